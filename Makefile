@@ -1,0 +1,37 @@
+# Two entry points: `make demo` (the paper run) and `make test` (the test suite).
+# Both create .venv with the system's python3 (3.11+) when it is missing.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+OUT    ?= results
+
+.PHONY: demo test lint urdf clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+# Installs are stamped so a second `make` does not reinstall; pyproject changes re-trigger them.
+$(VENV)/.demo-installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[viz,robots]'
+	touch $@
+
+$(VENV)/.test-installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $@ $(VENV)/.demo-installed
+
+demo: $(VENV)/.demo-installed
+	$(BIN)/ctc check
+
+test: $(VENV)/.test-installed
+	$(BIN)/python -m pytest
+
+lint: $(VENV)/.test-installed
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+urdf: $(VENV)/.demo-installed
+	$(BIN)/python scripts/make_two_link_urdf.py
+
+clean:
+	rm -rf $(VENV) $(OUT) build *.egg-info

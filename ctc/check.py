@@ -1,0 +1,220 @@
+"""Cross-checks of a robot's Pinocchio dynamics: the report behind ``ctc check``.
+
+A check compares two independent computations of a quantity over many sampled
+states and reports the largest absolute and relative difference. The relative
+error is the absolute one divided by the largest magnitude of the reference
+over the samples, so it stays meaningful where the reference crosses zero.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ctc import closed_form
+from ctc.params import TABLE1, TwoLinkParams
+from ctc.robot import Robot
+
+#: Default agreement required of two computations of the same quantity.
+DEFAULT_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class CheckRow:
+    """One checked quantity.
+
+    Attributes:
+        name: what was compared ("M (CRBA) vs closed form").
+        value: the figure the check is judged on (usually the max absolute error).
+        max_rel: max relative error, or ``None`` where not meaningful.
+        tol: the bound the value must stay below (or above, see ``kind``).
+        passed: whether the check holds.
+        unit: the unit of ``value``.
+        note: a short explanation (estimated bound, equation number).
+    """
+
+    name: str
+    value: float
+    max_rel: float | None
+    tol: float | None
+    passed: bool
+    unit: str = ""
+    note: str = ""
+
+
+@dataclass
+class CheckReport:
+    """All rows of one ``ctc check`` run.
+
+    Attributes:
+        robot: the robot's name.
+        samples: number of sampled states.
+        seed: the random seed used.
+        rows: the checks, in order.
+    """
+
+    robot: str
+    samples: int
+    seed: int
+    rows: list[CheckRow] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        """True when every row passed."""
+        return all(r.passed for r in self.rows)
+
+    def to_dict(self) -> dict:
+        """The report as plain JSON-ready data."""
+        return {
+            "robot": self.robot,
+            "samples": self.samples,
+            "seed": self.seed,
+            "passed": self.passed,
+            "checks": [asdict(r) for r in self.rows],
+        }
+
+    def to_json(self) -> str:
+        """The report as indented JSON text."""
+        return json.dumps(self.to_dict(), indent=2)
+
+    def table(self) -> str:
+        """The report as a readable fixed-width table."""
+        head = f"{'check':<44} {'value':>11} {'max rel':>11} {'bound':>9}  result  note"
+        lines = [f"ctc check: {self.robot}, {self.samples} sampled states (seed {self.seed})", head, "-" * len(head)]
+        for r in self.rows:
+            rel = "" if r.max_rel is None else f"{r.max_rel:.3e}"
+            tol = "" if r.tol is None else f"{r.tol:.0e}"
+            lines.append(
+                f"{r.name:<44} {r.value:>11.3e} {rel:>11} {tol:>9}  {'pass' if r.passed else 'FAIL':<6}  "
+                f"{r.unit + ('; ' if r.unit and r.note else '') + r.note}"
+            )
+        lines.append(f"overall: {'PASS' if self.passed else 'FAIL'}")
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class StateSamples:
+    """Sampled states for the cross-checks.
+
+    Attributes:
+        q: positions [rad], shape (N, nq).
+        v: velocities [rad/s], shape (N, nv).
+        a: accelerations [rad/s²], shape (N, nv).
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+def sample_two_link_states(samples: int, seed: int) -> StateSamples:
+    """Uniform states of the two-link: q in [−π, π], q̇ in [−6, 6] rad/s, q̈ in [−20, 20] rad/s².
+
+    Args:
+        samples: number of states N.
+        seed: seed of the random generator.
+    """
+    rng = np.random.default_rng(seed)
+    return StateSamples(
+        q=rng.uniform(-np.pi, np.pi, (samples, 2)),
+        v=rng.uniform(-6.0, 6.0, (samples, 2)),
+        a=rng.uniform(-20.0, 20.0, (samples, 2)),
+    )
+
+
+def pinocchio_terms(robot: Robot, s: StateSamples) -> dict[str, np.ndarray]:
+    """Pinocchio's M (CRBA), C (Coriolis matrix), G and RNEA τ at each sampled state.
+
+    Returns:
+        dict with "M": (N, nv, nv), "C": (N, nv, nv), "G": (N, nv), "tau": (N, nv).
+    """
+    model, data = robot.model, robot.data()
+    n = len(s.q)
+    out = {
+        "M": np.empty((n, model.nv, model.nv)),
+        "C": np.empty((n, model.nv, model.nv)),
+        "G": np.empty((n, model.nv)),
+        "tau": np.empty((n, model.nv)),
+    }
+    for k in range(n):
+        q, v, a = s.q[k], s.v[k], s.a[k]
+        out["M"][k] = pin.crba(model, data, q)
+        out["C"][k] = pin.computeCoriolisMatrix(model, data, q, v)
+        out["G"][k] = pin.computeGeneralizedGravity(model, data, q)
+        out["tau"][k] = pin.rnea(model, data, q, v, a)
+    return out
+
+
+def compare(name: str, got: np.ndarray, ref: np.ndarray, tol: float = DEFAULT_TOL, note: str = "") -> CheckRow:
+    """A row comparing ``got`` with ``ref`` (same shapes): max absolute and relative error."""
+    err = float(np.max(np.abs(got - ref)))
+    scale = float(np.max(np.abs(ref)))
+    rel = err / scale if scale > 0 else (0.0 if err == 0 else np.inf)
+    passed = bool(np.isfinite(err) and err <= tol)
+    return CheckRow(name=name, value=err, max_rel=rel, tol=tol, passed=passed, unit="max abs", note=note)
+
+
+def closed_form_rows(
+    robot: Robot,
+    params: TwoLinkParams = TABLE1,
+    samples: int = 1000,
+    seed: int = 0,
+    tol: float = DEFAULT_TOL,
+) -> list[CheckRow]:
+    """Compare Pinocchio's M, C, G and RNEA with the paper's closed form (Sec. 4).
+
+    The closed form uses ``params`` and the robot's own gravity magnitude.
+
+    Args:
+        robot: a two-link robot (nq = nv = 2).
+        params: the parameters the URDF is meant to have (default Table 1).
+        samples: number of random states.
+        seed: random seed.
+        tol: required max absolute agreement.
+    """
+    if robot.nq != 2 or robot.nv != 2:
+        raise ValueError(f"closed-form check needs a two-joint arm, got nq={robot.nq}, nv={robot.nv}")
+    s = sample_two_link_states(samples, seed)
+    pin_terms = pinocchio_terms(robot, s)
+    g = robot.gravity_magnitude
+    return [
+        compare("M (CRBA) vs closed form", pin_terms["M"], closed_form.mass_matrix(s.q, params)),
+        compare(
+            "C (computeCoriolisMatrix) vs closed form", pin_terms["C"], closed_form.coriolis_matrix(s.q, s.v, params)
+        ),
+        compare(
+            "G (computeGeneralizedGravity) vs closed form", pin_terms["G"], closed_form.gravity_vector(s.q, params, g)
+        ),
+        compare(
+            "RNEA tau vs closed-form M a + C v + G",
+            pin_terms["tau"],
+            closed_form.inverse_dynamics(s.q, s.v, s.a, params, g),
+        ),
+    ]
+
+
+def check_robot(
+    robot: Robot,
+    *,
+    samples: int = 1000,
+    seed: int = 0,
+    paper_params: bool | None = None,
+) -> CheckReport:
+    """Run the cross-checks on a robot.
+
+    Args:
+        robot: the loaded robot.
+        samples: number of sampled states.
+        seed: random seed.
+        paper_params: compare with the paper's closed form and Table 1; default: only
+            for the paper's arm loaded by name.
+    """
+    report = CheckReport(robot=robot.name, samples=samples, seed=seed)
+    if paper_params is None:
+        paper_params = robot.is_paper_arm
+    if paper_params:
+        report.rows.extend(closed_form_rows(robot, samples=samples, seed=seed))
+    return report

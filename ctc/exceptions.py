@@ -1,0 +1,120 @@
+"""The one place for ctc's exceptions.
+
+Every error ctc raises on bad input is a :class:`CtcError`. Each specific
+class also subclasses the matching builtin (``ValueError``, ``FileNotFoundError``
+...), so ``except ValueError`` keeps working for callers who do not know ctc.
+The fields carry the structured facts (file, link, joint, value) so that a
+program can react without parsing the message; the CLI prints ``str(err)`` on
+one line and exits with code 2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+
+class CtcError(Exception):
+    """Root of every error ctc raises on purpose."""
+
+
+class RobotFileError(CtcError, ValueError):
+    """A robot description file is missing, unreadable or invalid.
+
+    Attributes:
+        path: the file concerned (may be ``None`` for in-memory text).
+        link: the link concerned, if any.
+        joint: the joint concerned, if any.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        path: str | None = None,
+        link: str | None = None,
+        joint: str | None = None,
+    ) -> None:
+        prefix = f"{path}: " if path else ""
+        super().__init__(prefix + message)
+        self.path = path
+        self.link = link
+        self.joint = joint
+
+
+class RobotNotFound(CtcError, LookupError):
+    """A robot name or file that ctc cannot find.
+
+    Attributes:
+        name: what was asked for.
+        choices: the close matches, or the valid names.
+    """
+
+    def __init__(self, name: str, choices: Sequence[str] = (), hint: str = "") -> None:
+        message = f"unknown robot {name!r}"
+        if choices:
+            message += f"; did you mean one of: {', '.join(choices)}?"
+        if hint:
+            message += f" ({hint})"
+        super().__init__(message)
+        self.name = name
+        self.choices = tuple(choices)
+
+
+class InvalidGain(CtcError, ValueError):
+    """A gain or a time-domain specification that cannot be used.
+
+    Attributes:
+        name: the gain or spec concerned ("kp", "kd", "zeta", ...).
+        value: the offending value.
+    """
+
+    def __init__(self, name: str, value: Any, reason: str) -> None:
+        super().__init__(f"invalid {name} = {value!r}: {reason}")
+        self.name = name
+        self.value = value
+
+
+class InvalidTrajectory(CtcError, ValueError):
+    """A desired trajectory that is not finite, not increasing in time, or outside the limits."""
+
+
+class InvalidConfig(CtcError, ValueError):
+    """A run configuration with an unknown key, a wrong type or a missing value.
+
+    Attributes:
+        key: the dotted key path concerned ("trajectory.kind").
+        valid: the valid keys or values at that place, if known.
+    """
+
+    def __init__(self, key: str, reason: str, valid: Sequence[str] = ()) -> None:
+        message = f"config {key!r}: {reason}"
+        if valid:
+            message += f" (valid: {', '.join(valid)})"
+        super().__init__(message)
+        self.key = key
+        self.valid = tuple(valid)
+
+
+class InvalidSimulation(CtcError, ValueError):
+    """Simulation settings that cannot run: step, duration, control period, initial state."""
+
+
+class SimulationDiverged(CtcError, RuntimeError):
+    """A run whose state or torque became non-finite or exceeded its bound.
+
+    Attributes:
+        time: the simulated time [s] at which it was detected.
+        step: the step index at which it was detected.
+        result: the partial record up to that point (a ``SimulationResult``).
+    """
+
+    def __init__(self, message: str, *, time: float, step: int, result: Any = None) -> None:
+        super().__init__(message)
+        self.time = time
+        self.step = step
+        self.result = result
+
+
+class OutputDirError(CtcError, FileExistsError):
+    """An output folder that holds files ctc did not write (use ``--force``)."""

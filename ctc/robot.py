@@ -1,0 +1,309 @@
+"""Robots: a URDF file, the paper's two-link arm, or an example-robot-data name.
+
+:func:`load_robot` is the one entry point. It returns a :class:`Robot`, a small
+object of ours that holds the Pinocchio model (gravity set explicitly and
+recorded) and what the controller, the simulator and the viewer need to know
+about it. We never attach attributes to a ``pin.Model``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ctc.exceptions import RobotFileError, RobotNotFound
+from ctc.params import PAPER_GRAVITY
+
+#: Gravity magnitude for any robot but the paper's arm [m/s²] (Pinocchio's default).
+DEFAULT_GRAVITY = 9.81
+
+#: The name of the paper's arm; it loads ``robots/two_link.urdf`` with |g| = 9.8.
+TWO_LINK = "two_link"
+
+_REPO_ROBOTS = Path(__file__).resolve().parent.parent / "robots"
+_FLOATING_JOINTS = ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical")
+
+
+def two_link_urdf_path() -> Path:
+    """Path of the committed ``robots/two_link.urdf`` (generated from Table 1)."""
+    return _REPO_ROBOTS / "two_link.urdf"
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A fixed-base manipulator loaded into Pinocchio.
+
+    Attributes:
+        model: the Pinocchio model; its gravity is set by the loader.
+        name: a short name ("two_link", "panda", or the URDF's robot name).
+        source: what was loaded (file path or example-robot-data name).
+        urdf_path: the URDF file behind the model, for loading visuals.
+        package_dirs: folders searched for ``package://`` mesh paths.
+        q_ref: reference configuration [rad or m], shape (nq,).
+        locked_joints: names of joints locked at their reference value.
+        tool_frame: name of an end-effector frame, if one is known.
+    """
+
+    model: pin.Model
+    name: str
+    source: str
+    urdf_path: Path | None = None
+    package_dirs: tuple[str, ...] = ()
+    q_ref: np.ndarray = field(default=None)  # type: ignore[assignment]
+    locked_joints: tuple[str, ...] = ()
+    tool_frame: str | None = None
+
+    def __post_init__(self) -> None:
+        """Fill the reference configuration with Pinocchio's neutral one if not given."""
+        if self.q_ref is None:
+            object.__setattr__(self, "q_ref", pin.neutral(self.model))
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector q."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Size of the velocity vector v (number of degrees of freedom)."""
+        return self.model.nv
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """Gravity acceleration vector of the model [m/s²], shape (3,)."""
+        return np.array(self.model.gravity.linear, dtype=float)
+
+    @property
+    def gravity_magnitude(self) -> float:
+        """|g| [m/s²]."""
+        return float(np.linalg.norm(self.gravity))
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the movable joints, in model order (universe excluded)."""
+        return list(self.model.names)[1:]
+
+    @property
+    def dof_names(self) -> list[str]:
+        """One name per degree of freedom (velocity index), shape (nv,)."""
+        names = [""] * self.nv
+        for jid in range(1, self.model.njoints):
+            j = self.model.joints[jid]
+            for k in range(j.nv):
+                suffix = f"[{k}]" if j.nv > 1 else ""
+                names[j.idx_v + k] = self.model.names[jid] + suffix
+        return names
+
+    @property
+    def is_paper_arm(self) -> bool:
+        """True for the two-link arm of Table 1 loaded by name."""
+        return self.name == TWO_LINK
+
+    @property
+    def has_continuous_joints(self) -> bool:
+        """True when the configuration space differs from the velocity space (nq ≠ nv)."""
+        return self.nq != self.nv
+
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper joint position limits, shapes (nq,), (nq,); ±inf where none.
+
+        Continuous joints (cos/sin pairs) and URDF limits with lower ≥ upper count as
+        unlimited.
+        """
+        lower = np.array(self.model.lowerPositionLimit, dtype=float)
+        upper = np.array(self.model.upperPositionLimit, dtype=float)
+        bad = ~(np.isfinite(lower) & np.isfinite(upper) & (upper > lower))
+        for jid in range(1, self.model.njoints):
+            j = self.model.joints[jid]
+            if j.nq != j.nv:
+                bad[j.idx_q : j.idx_q + j.nq] = True
+        lower[bad] = -np.inf
+        upper[bad] = np.inf
+        return lower, upper
+
+    def velocity_limits(self) -> np.ndarray:
+        """Joint speed limits [rad/s or m/s], shape (nv,); inf where the URDF gives none (0)."""
+        lim = np.array(self.model.velocityLimit, dtype=float)
+        return np.where(lim > 0, lim, np.inf)
+
+    def effort_limits(self) -> np.ndarray:
+        """Joint effort limits [N m or N], shape (nv,); inf where the URDF gives none (0)."""
+        lim = np.array(self.model.effortLimit, dtype=float)
+        return np.where(lim > 0, lim, np.inf)
+
+    def data(self) -> pin.Data:
+        """A fresh ``pin.Data`` for this model (each user owns its own)."""
+        return self.model.createData()
+
+    def describe(self) -> dict:
+        """Plain facts about the robot, for summaries."""
+        return {
+            "name": self.name,
+            "source": self.source,
+            "nq": self.nq,
+            "nv": self.nv,
+            "joints": self.joint_names,
+            "locked_joints": list(self.locked_joints),
+            "gravity_m_s2": self.gravity.tolist(),
+        }
+
+
+def _gravity_vector(gravity: float | Sequence[float]) -> np.ndarray:
+    g = np.atleast_1d(np.asarray(gravity, dtype=float))
+    if g.shape == (1,):
+        g = np.array([0.0, 0.0, -g[0]])
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise RobotFileError(f"gravity: expected a magnitude or a 3-vector of finite numbers, got {gravity!r}")
+    return g
+
+
+def _check_fixed_base(model: pin.Model, source: str) -> None:
+    for jid in range(1, model.njoints):
+        kind = model.joints[jid].shortname()
+        if kind in _FLOATING_JOINTS:
+            raise RobotFileError(
+                f"joint {model.names[jid]!r} is a {kind.removeprefix('JointModel')} joint: ctc controls "
+                "fixed-base manipulators only (fix the base in the URDF)",
+                path=source,
+                joint=model.names[jid],
+            )
+    if model.nv == 0:
+        raise RobotFileError("the robot has no movable joint", path=source)
+
+
+def _build_from_urdf(path: Path) -> pin.Model:
+    from ctc import urdf_validation
+
+    urdf_validation.validate_urdf_file(path)
+    try:
+        return pin.buildModelFromUrdf(str(path))
+    except (ValueError, RuntimeError) as err:  # Pinocchio's parser errors
+        raise RobotFileError(f"Pinocchio cannot load it: {err}", path=str(path)) from err
+
+
+def _tool_frame(model: pin.Model) -> str | None:
+    """The last frame of the model that is not a joint frame (a tool or end-effector body)."""
+    names = [f.name for f in model.frames if f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)]
+    for preferred in ("tool", "ee_link", "tool0", "panda_hand_tcp", "panda_hand"):
+        if preferred in names:
+            return preferred
+    return names[-1] if names else None
+
+
+def _lock(model: pin.Model, q_ref: np.ndarray, lock: Sequence[str], source: str) -> tuple[pin.Model, np.ndarray]:
+    if not lock:
+        return model, q_ref
+    known = list(model.names)[1:]
+    ids = []
+    for name in lock:
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=5, cutoff=0.3) or known
+            raise RobotFileError(
+                f"cannot lock joint {name!r}: no such joint (joints: {', '.join(close)})", path=source, joint=name
+            )
+        ids.append(model.getJointId(name))
+    reduced = pin.buildReducedModel(model, ids, q_ref)
+    # The reference configuration of the joints that remain, in their order.
+    slices = []
+    for name in list(reduced.names)[1:]:
+        j = model.joints[model.getJointId(name)]
+        slices.append(q_ref[j.idx_q : j.idx_q + j.nq])
+    q_red = np.concatenate(slices)
+    return reduced, q_red
+
+
+def robot_names() -> list[str]:
+    """Names that :func:`load_robot` accepts besides file paths (example-robot-data needs its extra)."""
+    names = [TWO_LINK]
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:
+        return names
+    return names + sorted(ROBOTS)
+
+
+def _load_example_robot(name: str) -> tuple[pin.Model, np.ndarray, Path | None, tuple[str, ...]]:
+    try:
+        import example_robot_data
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError as err:
+        raise RobotNotFound(
+            name,
+            hint="robots by name need example-robot-data: pip install 'ctc[robots]'; or pass a URDF file path",
+        ) from err
+    if name not in ROBOTS:
+        choices = difflib.get_close_matches(name, [TWO_LINK, *ROBOTS], n=5, cutoff=0.5)
+        raise RobotNotFound(name, choices, hint="'ctc robots' lists the names; or pass a URDF file path")
+    loader_cls = ROBOTS[name]
+    wrapper = example_robot_data.load(name)
+    loader = loader_cls()
+    urdf = Path(loader.df_path) if getattr(loader, "df_path", None) else None
+    dirs = (str(loader.model_path),) if getattr(loader, "model_path", None) else ()
+    q0 = getattr(wrapper, "q0", None)
+    q_ref = np.array(q0, dtype=float) if q0 is not None else pin.neutral(wrapper.model)
+    return wrapper.model, q_ref, urdf, dirs
+
+
+def load_robot(
+    source: str | os.PathLike = TWO_LINK,
+    *,
+    gravity: float | Sequence[float] | None = None,
+    lock: Sequence[str] = (),
+    package_dirs: Sequence[str | os.PathLike] = (),
+) -> Robot:
+    """Load a fixed-base robot into Pinocchio.
+
+    Args:
+        source: ``"two_link"`` (the paper's arm, ``robots/two_link.urdf``), a URDF file
+            path, or an example-robot-data name (``"panda"``, ``"ur5"``...).
+        gravity: magnitude [m/s²] along −z, or a 3-vector [m/s²]. Default 9.8 for the
+            paper's arm (as in the paper's listing), 9.81 for any other robot.
+        lock: joint names to lock at their reference value (Pinocchio's reduced model).
+        package_dirs: folders searched for ``package://`` mesh paths of a URDF file.
+
+    Returns:
+        the :class:`Robot`.
+
+    Raises:
+        RobotNotFound: the name is not known (close matches listed).
+        RobotFileError: the file is missing or invalid, has a floating base or no
+            movable joint, or a joint to lock does not exist.
+    """
+    src = os.fspath(source)
+    dirs = tuple(os.fspath(d) for d in package_dirs)
+    looks_like_file = src.endswith((".urdf", ".xml")) or os.sep in src or Path(src).exists()
+    if src == TWO_LINK:
+        path = two_link_urdf_path()
+        model, name, urdf, q_ref = _build_from_urdf(path), TWO_LINK, path, None
+        default_g: float = PAPER_GRAVITY
+    elif looks_like_file:
+        urdf = Path(src).expanduser().resolve()
+        model = _build_from_urdf(urdf)
+        name, q_ref, default_g = model.name or urdf.stem, None, DEFAULT_GRAVITY
+        dirs = (*dirs, str(urdf.parent))
+    else:
+        model, q_ref, urdf, erd_dirs = _load_example_robot(src)
+        name, default_g, dirs = src, DEFAULT_GRAVITY, dirs + erd_dirs
+    _check_fixed_base(model, src)
+    if q_ref is None:
+        q_ref = pin.neutral(model)
+    model, q_ref = _lock(model, q_ref, lock, src)
+    model.gravity = pin.Motion(
+        np.concatenate([_gravity_vector(default_g if gravity is None else gravity), np.zeros(3)])
+    )
+    return Robot(
+        model=model,
+        name=name,
+        source=src,
+        urdf_path=urdf,
+        package_dirs=dirs,
+        q_ref=q_ref,
+        locked_joints=tuple(lock),
+        tool_frame=_tool_frame(model),
+    )
