@@ -62,6 +62,76 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _parse_floats(text: str) -> list[float]:
+    """One number or a comma-separated list of numbers ("6", "6,7.5"), one per joint.
+
+    Only the syntax is checked here (NaN, inf or signs are left to the library, which names the spec).
+    """
+    items = [item.strip() for item in text.split(",")]
+    if not items or any(not item for item in items):
+        raise argparse.ArgumentTypeError(f"expected a number or a comma-separated list of numbers, got {text!r}")
+    try:
+        return [float(item) for item in items]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a number or a comma-separated list of numbers, got {text!r}"
+        ) from None
+
+
+#: The spec pairs of ``ctc gains``: (flag dests) -> library function name.
+_GAIN_SPECS = {
+    ("wn", "zeta"): "gains_from_wn_zeta",
+    ("overshoot", "settling_time"): "gains_from_overshoot_settling",
+    ("rise_time", "zeta"): "gains_from_rise_time",
+    ("bandwidth", "zeta"): "gains_from_bandwidth",
+    ("kp", "kd"): "response_specs",
+}
+
+
+def _cmd_gains(args: argparse.Namespace) -> int:
+    import json
+
+    from ctc import gains
+    from ctc.exceptions import InvalidGain
+
+    given = tuple(
+        d
+        for d in ("wn", "overshoot", "settling_time", "rise_time", "bandwidth", "zeta", "kp", "kd")
+        if getattr(args, d) is not None
+    )
+    pair = next((p for p in _GAIN_SPECS if set(p) == set(given)), None)
+    if pair is None:
+        flags = " ".join("--" + d.replace("_", "-") for d in given) or "none"
+        valid = "; ".join(" with ".join("--" + d.replace("_", "-") for d in p) for p in _GAIN_SPECS)
+        raise InvalidGain("options", flags, f"give exactly one of: {valid}")
+    func = getattr(gains, _GAIN_SPECS[pair])
+    result = func(*(getattr(args, d) for d in pair))
+    specs = result if isinstance(result, gains.ResponseSpecs) else result.specs()
+    print(json.dumps(specs.as_dict()) if args.json else specs.table())
+    return EXIT_OK
+
+
+def _add_gains_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "gains",
+        help="PD gains kp, kd from time-domain specs of the error dynamics (eqs. 5-7), or the specs of given gains",
+        description="Each option takes one number or one per joint, comma-separated (--wn 6,7). "
+        "Frequencies in rad/s (MATLAB's jointSpaceMotionModel uses Hz). Give one pair: --wn with --zeta, "
+        "--overshoot with --settling-time, --rise-time with --zeta, --bandwidth with --zeta, or --kp with --kd.",
+    )
+    add = p.add_argument
+    add("--wn", type=_parse_floats, help="natural frequency [rad/s]")
+    add("--zeta", type=_parse_floats, help="damping ratio (> 0)")
+    add("--overshoot", type=_parse_floats, help="step overshoot [%%] (0 means zeta = 1)")
+    add("--settling-time", type=_parse_floats, help="2%% settling time [s]")
+    add("--rise-time", type=_parse_floats, help="10-90%% rise time [s]")
+    add("--bandwidth", type=_parse_floats, help="-3 dB bandwidth of the closed loop [rad/s]")
+    add("--kp", type=_parse_floats, help="proportional gain [1/s^2] (with --kd: print its specs)")
+    add("--kd", type=_parse_floats, help="derivative gain [1/s]")
+    add("--json", action="store_true", help="print JSON (lists per joint) instead of a table")
+    p.set_defaults(func=_cmd_gains)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ctc`` command."""
     from ctc import __version__
@@ -81,6 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_check)
+    _add_gains_parser(sub)
     return parser
 
 

@@ -1,0 +1,477 @@
+r"""PD gains of the outer loop and the time-domain specs they meet (eqs. 4-7).
+
+With the inner loop (2) cancelling the dynamics, the outer loop (4) leaves the
+linear error dynamics (5), one decoupled second-order system per joint when the
+gains are diagonal:
+
+.. math::
+
+    \ddot e + K_d \dot e + K_p e = 0, \qquad K_p = \omega_n^2, \quad K_d = 2 \zeta \omega_n
+    \qquad \text{(eqs. 5-7)}
+
+Spec definitions (all exact on (5), none of them textbook approximations): the
+response is the unit step response y(t) of :math:`\omega_n^2 / (s^2 + 2\zeta\omega_n s + \omega_n^2)`,
+equivalently :math:`y = 1 - e(t)/e(0)` for an initial error e(0) with ė(0) = 0.
+
+- overshoot [%]: (max y − 1)·100, i.e. :math:`100\,\exp(-\pi\zeta/\sqrt{1-\zeta^2})` for ζ < 1 and
+  0 for ζ ≥ 1. An overshoot spec of exactly 0 means ζ = 1 (critical damping, the fastest without overshoot).
+- rise time [s]: from the first time y = 0.1 to the first time y = 0.9 (10-90 %).
+- settling time [s]: sup{t : |y(t) − 1| > 0.02} (2 % band). It is the last time |y − 1| = 0.02, except at
+  the isolated ζ < 1 where a peak of |y − 1| is exactly 2 %: there the touching peak does not count.
+- bandwidth [rad/s]: the frequency where :math:`|H(j\omega)| = 1/\sqrt 2` (−3 dB, half power):
+  :math:`\omega_{bw} = \omega_n \sqrt{1 - 2\zeta^2 + \sqrt{4\zeta^4 - 4\zeta^2 + 2}}` (≈ 0.644 ω_n at ζ = 1).
+
+Frequencies are in rad/s everywhere (MATLAB's ``jointSpaceMotionModel`` gives its
+``NaturalFrequency`` in Hz). Since y depends on ω_n t and ζ only, every time spec
+is met exactly by scaling ω_n for a fixed ζ. The normalized settling time ω_n t_s
+jumps (it is discontinuous in ζ for ζ < 1, wherever one more oscillation peak
+leaves the 2 % band, e.g. at ζ ≈ 0.78); this does not matter for the
+(overshoot, settling time) spec, where ζ comes from the overshoot and ω_n is then
+scaled to meet t_s exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ctc.exceptions import InvalidGain
+
+#: Settling band: |y − 1| ≤ 2 %.
+SETTLING_BAND = 0.02
+#: Rise time thresholds: 10 % to 90 % of the final value.
+RISE_LOW, RISE_HIGH = 0.1, 0.9
+
+FloatArray = NDArray[np.float64]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The normalized response of (5): tau = wn * t, depends on zeta only.
+
+
+def _one_minus_y(tau: float, zeta: float) -> float:
+    """e(τ)/e(0) = 1 − y(τ) of (5) with ė(0) = 0, at normalized time τ = ω_n t, written without cancellation."""
+    if zeta < 1.0:
+        wd = math.sqrt((1.0 - zeta) * (1.0 + zeta))
+        return math.exp(-zeta * tau) * (math.cos(wd * tau) + zeta * math.sin(wd * tau) / wd)
+    if zeta == 1.0:
+        return math.exp(-tau) * (1.0 + tau)
+    beta = math.sqrt((zeta - 1.0) * (zeta + 1.0))
+    slow = 1.0 / (zeta + beta)  # |slow pole| = zeta - beta, without cancellation
+    x = -2.0 * beta * tau  # e^{-zeta tau} (cosh + zeta sinh/beta)(beta tau), factored as e^{-slow tau} (...)
+    return math.exp(-slow * tau) * (0.5 * (1.0 + math.exp(x)) - zeta * math.expm1(x) / (2.0 * beta))
+
+
+def _bisect(f: Callable[[float], float], lo: float, hi: float) -> float:
+    """The root of a function with f(lo) > 0 ≥ f(hi), to the last bit (bisection: robust, ~55 evaluations)."""
+    for _ in range(2000):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if f(mid) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _bracket_up(f: Callable[[float], float], cap: float = math.inf) -> float:
+    """A τ ≤ cap with f(τ) ≤ 0, doubling from 1 (f decreasing; the caller knows f(cap) ≤ 0 if cap is finite)."""
+    hi = 1.0
+    while hi < cap and f(hi) > 0.0:
+        hi *= 2.0
+    return min(hi, cap)
+
+
+def overshoot_from_zeta(zeta: float) -> float:
+    """Fractional overshoot exp(−πζ/√(1−ζ²)) of (5) (0 for ζ ≥ 1)."""
+    if zeta >= 1.0:
+        return 0.0
+    return math.exp(-math.pi * zeta / math.sqrt((1.0 - zeta) * (1.0 + zeta)))
+
+
+def zeta_from_overshoot(overshoot: float) -> float:
+    """Damping ratio ζ = −ln(OS)/√(π² + ln² OS) for a fractional overshoot 0 ≤ OS < 1 (OS = 0 gives ζ = 1)."""
+    if overshoot == 0.0:
+        return 1.0
+    log_os = math.log(overshoot)
+    return -log_os / math.sqrt(math.pi**2 + log_os**2)
+
+
+def normalized_rise_time(zeta: float) -> float:
+    """ω_n t_r: the 10-90 % rise time of (5) for ω_n = 1 [rad/s], any ζ > 0."""
+    # 1 - y falls monotonically from 1 until the first peak at tau = pi / wd (no peak for zeta >= 1).
+    cap = math.pi / math.sqrt((1.0 - zeta) * (1.0 + zeta)) if zeta < 1.0 else math.inf
+    times = []
+    for level in (RISE_LOW, RISE_HIGH):
+
+        def f(tau: float, level: float = level) -> float:
+            return _one_minus_y(tau, zeta) - (1.0 - level)
+
+        times.append(_bisect(f, 0.0, _bracket_up(f, cap)))
+    return times[1] - times[0]
+
+
+def normalized_settling_time(zeta: float) -> float:
+    """ω_n t_s: the 2 % settling time sup{τ : |y(τ) − 1| > 0.02} of (5) for ω_n = 1 [rad/s], any ζ > 0.
+
+    For ζ ≥ 1, 1 − y decreases monotonically to 0. For ζ < 1, the extrema of 1 − y
+    are at τ_k = kπ/ω_d with |1 − y(τ_k)| = OS^k exactly; the last one outside the
+    band is k = max{k : OS^k > 0.02}, and |1 − y| then falls monotonically to its
+    next zero at ((k + 1)π − arccos ζ)/ω_d, crossing 0.02 once on the way.
+    """
+    if zeta >= 1.0:
+
+        def f(tau: float) -> float:
+            return _one_minus_y(tau, zeta) - SETTLING_BAND
+
+        return _bisect(f, 0.0, _bracket_up(f))
+    wd = math.sqrt((1.0 - zeta) * (1.0 + zeta))
+    log_os = -math.pi * zeta / wd
+    k = max(0, math.ceil(math.log(SETTLING_BAND) / log_os) - 1)
+    while k > 0 and k * log_os <= math.log(SETTLING_BAND):  # guard the float rounding of the ceil
+        k -= 1
+    while (k + 1) * log_os > math.log(SETTLING_BAND):
+        k += 1
+    sign = -1.0 if k % 2 else 1.0
+
+    def g(tau: float) -> float:
+        return sign * _one_minus_y(tau, zeta) - SETTLING_BAND
+
+    return _bisect(g, k * math.pi / wd, ((k + 1) * math.pi - math.atan2(wd, zeta)) / wd)
+
+
+def normalized_bandwidth(zeta: float) -> float:
+    """ω_bw/ω_n of ω_n²/(s² + 2ζω_n s + ω_n²) at −3 dB (|H| = 1/√2), in closed form, any ζ > 0."""
+    a = 2.0 * zeta * zeta - 1.0  # (omega/wn)^2 = -a + sqrt(a^2 + 1), the positive root of u^2 + 2au - 1 = 0
+    root = math.hypot(a, 1.0)
+    u = 1.0 / (a + root) if a > 0.0 else root - a
+    return math.sqrt(u)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Input validation of specs
+
+
+def _spec_array(name: str, value: ArrayLike) -> FloatArray:
+    """A spec as a float vector (a scalar becomes shape (1,)); refuses non-numbers, NaN/inf and ndim > 1."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidGain(name, value, "expected a number or a vector of numbers, one per joint") from None
+    if arr.ndim > 1:
+        raise InvalidGain(name, value, f"expected a number or a vector (one value per joint), got shape {arr.shape}")
+    arr = np.atleast_1d(arr)
+    if arr.size == 0:
+        raise InvalidGain(name, value, "expected at least one value, got none")
+    for i, x in enumerate(arr):
+        if not math.isfinite(x):
+            raise InvalidGain(name, float(x), f"joint {i}: expected a finite number")
+    return arr
+
+
+def _positive(name: str, value: ArrayLike, unit: str) -> FloatArray:
+    arr = _spec_array(name, value)
+    for i, x in enumerate(arr):
+        if x <= 0.0:
+            raise InvalidGain(name, float(x), f"joint {i}: expected a value > 0 [{unit}]")
+    return arr
+
+
+def _zeta(value: ArrayLike) -> FloatArray:
+    arr = _spec_array("zeta", value)
+    for i, x in enumerate(arr):
+        if x <= 0.0:
+            raise InvalidGain(
+                "zeta", float(x), f"joint {i}: expected a damping ratio > 0 (0 never settles, < 0 diverges)"
+            )
+    return arr
+
+
+def _broadcast(**named: FloatArray) -> list[FloatArray]:
+    """The vectors broadcast to one common length; a length mismatch names both specs."""
+    arrays = list(named.values())
+    try:
+        return [np.array(a, dtype=float) for a in np.broadcast_arrays(*arrays)]
+    except ValueError:
+        (n1, a1), (n2, a2) = named.items()
+        raise InvalidGain(
+            n2, a2.tolist(), f"expected 1 or {a1.size} values (one per joint, as for {n1}), got {a2.size}"
+        ) from None
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Specs -> gains and back
+
+
+class DiagonalGains(NamedTuple):
+    """Per-joint gains of eq. (7): K_p = diag(kp), K_d = diag(kd).
+
+    Attributes:
+        kp: proportional gains ω_n² [1/s²], shape (n,).
+        kd: derivative gains 2ζω_n [1/s], shape (n,).
+    """
+
+    kp: FloatArray
+    kd: FloatArray
+
+    def to_gains(self, nv: int | None = None) -> Gains:
+        """As a :class:`Gains` for ``nv`` joints (default n); a single value is repeated for every joint."""
+        nv = self.kp.size if nv is None else nv
+        kp, kd = (float(x[0]) if x.size == 1 else x for x in (self.kp, self.kd))
+        return Gains.from_values(kp, kd, nv)
+
+    def specs(self) -> ResponseSpecs:
+        """The time-domain specs these gains meet (see :func:`response_specs`)."""
+        return response_specs(self.kp, self.kd)
+
+
+def gains_from_wn_zeta(wn: ArrayLike, zeta: ArrayLike) -> DiagonalGains:
+    """Gains of eq. (6): kp = ω_n², kd = 2ζω_n.
+
+    Args:
+        wn: natural frequency ω_n [rad/s] (not Hz), scalar or shape (n,).
+        zeta: damping ratio ζ > 0, scalar or shape (n,).
+    """
+    wn, zeta = _broadcast(wn=_positive("wn", wn, "rad/s"), zeta=_zeta(zeta))
+    return DiagonalGains(wn**2, 2.0 * zeta * wn)
+
+
+def gains_from_overshoot_settling(overshoot_percent: ArrayLike, settling_time_s: ArrayLike) -> DiagonalGains:
+    """Gains whose step response of (5) has exactly this overshoot and 2 % settling time.
+
+    ζ follows from the overshoot in closed form (0 % gives ζ = 1), then ω_n = (ω_n t_s)(ζ) / t_s.
+
+    Args:
+        overshoot_percent: overshoot in percent, 0 ≤ OS < 100, scalar or shape (n,).
+        settling_time_s: 2 % settling time [s] > 0, scalar or shape (n,).
+    """
+    os_pct = _spec_array("overshoot_percent", overshoot_percent)
+    for i, x in enumerate(os_pct):
+        if not 0.0 <= x < 100.0:
+            raise InvalidGain("overshoot_percent", float(x), f"joint {i}: expected 0 <= overshoot < 100 [%]")
+    os_pct, ts = _broadcast(
+        overshoot_percent=os_pct, settling_time_s=_positive("settling_time_s", settling_time_s, "s")
+    )
+    zeta = np.array([zeta_from_overshoot(x / 100.0) for x in os_pct])
+    wn = np.array([normalized_settling_time(z) for z in zeta]) / ts
+    return gains_from_wn_zeta(wn, zeta)
+
+
+def gains_from_rise_time(rise_time_s: ArrayLike, zeta: ArrayLike) -> DiagonalGains:
+    """Gains whose step response of (5) has exactly this 10-90 % rise time for damping ζ.
+
+    Args:
+        rise_time_s: 10-90 % rise time [s] > 0, scalar or shape (n,).
+        zeta: damping ratio ζ > 0, scalar or shape (n,).
+    """
+    tr, zeta = _broadcast(rise_time_s=_positive("rise_time_s", rise_time_s, "s"), zeta=_zeta(zeta))
+    wn = np.array([normalized_rise_time(z) for z in zeta]) / tr
+    return gains_from_wn_zeta(wn, zeta)
+
+
+def gains_from_bandwidth(bandwidth_rad_s: ArrayLike, zeta: ArrayLike) -> DiagonalGains:
+    """Gains whose closed loop ω_n²/(s² + 2ζω_n s + ω_n²) has exactly this −3 dB bandwidth.
+
+    Args:
+        bandwidth_rad_s: −3 dB (|H| = 1/√2) bandwidth [rad/s] (not Hz) > 0, scalar or shape (n,).
+        zeta: damping ratio ζ > 0, scalar or shape (n,).
+    """
+    bw, zeta = _broadcast(bandwidth_rad_s=_positive("bandwidth_rad_s", bandwidth_rad_s, "rad/s"), zeta=_zeta(zeta))
+    wn = bw / np.array([normalized_bandwidth(z) for z in zeta])
+    return gains_from_wn_zeta(wn, zeta)
+
+
+@dataclass(frozen=True, eq=False)
+class ResponseSpecs:
+    """Time-domain specs of (5) per joint, as defined in the module docstring. Every field has shape (n,).
+
+    Attributes:
+        kp: proportional gains [1/s²].
+        kd: derivative gains [1/s].
+        wn: natural frequency √kp [rad/s].
+        zeta: damping ratio kd/(2√kp).
+        overshoot_percent: overshoot [%] (0 for ζ ≥ 1).
+        rise_time_s: 10-90 % rise time [s].
+        settling_time_s: 2 % settling time [s].
+        bandwidth_rad_s: −3 dB bandwidth [rad/s].
+    """
+
+    kp: FloatArray
+    kd: FloatArray
+    wn: FloatArray
+    zeta: FloatArray
+    overshoot_percent: FloatArray
+    rise_time_s: FloatArray
+    settling_time_s: FloatArray
+    bandwidth_rad_s: FloatArray
+
+    def as_dict(self) -> dict[str, list[float]]:
+        """Every field as a list of floats, one per joint (JSON ready)."""
+        return {name: [float(x) for x in getattr(self, name)] for name in self.__dataclass_fields__}
+
+    def table(self) -> str:
+        """A readable table, one row per joint."""
+        head = ["joint", "kp [1/s²]", "kd [1/s]", "wn [rad/s]", "zeta", "overshoot [%]"]
+        head += ["rise 10-90% [s]", "settling 2% [s]", "bandwidth -3dB [rad/s]"]
+        cols = [self.kp, self.kd, self.wn, self.zeta, self.overshoot_percent]
+        cols += [self.rise_time_s, self.settling_time_s, self.bandwidth_rad_s]
+        rows = [[str(i)] + [f"{c[i]:.6g}" for c in cols] for i in range(self.kp.size)]
+        widths = [max(len(h), *(len(r[j]) for r in rows)) for j, h in enumerate(head)]
+        lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True))]
+        lines += ["  ".join(x.rjust(w) for x, w in zip(r, widths, strict=True)) for r in rows]
+        return "\n".join(lines)
+
+
+def response_specs(kp: ArrayLike, kd: ArrayLike) -> ResponseSpecs:
+    """The specs of (5) met by per-joint gains: ω_n = √kp, ζ = kd/(2√kp), then overshoot, rise, settling, bandwidth.
+
+    Args:
+        kp: proportional gains [1/s²] > 0, scalar or shape (n,).
+        kd: derivative gains [1/s] > 0 (ζ > 0: under-, critically or over-damped), scalar or shape (n,).
+    """
+    kp, kd = _broadcast(kp=_positive("kp", kp, "1/s²"), kd=_positive("kd", kd, "1/s"))
+    wn = np.sqrt(kp)
+    zeta = kd / (2.0 * wn)
+    return ResponseSpecs(
+        kp=kp,
+        kd=kd,
+        wn=wn,
+        zeta=zeta,
+        overshoot_percent=np.array([100.0 * overshoot_from_zeta(z) for z in zeta]),
+        rise_time_s=np.array([normalized_rise_time(z) for z in zeta]) / wn,
+        settling_time_s=np.array([normalized_settling_time(z) for z in zeta]) / wn,
+        bandwidth_rad_s=np.array([normalized_bandwidth(z) for z in zeta]) * wn,
+    )
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The gain matrices used by the controller
+
+
+def _gain_matrix(name: str, value: ArrayLike, nv: int) -> FloatArray:
+    """A scalar, a (nv,) diagonal or a (nv, nv) matrix as a (nv, nv) float matrix (no other check)."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidGain(name, value, "expected a number, a vector (nv,) or a matrix (nv, nv)") from None
+    if arr.ndim == 0:
+        return arr * np.eye(nv)
+    if arr.shape == (nv,):
+        return np.diag(arr)
+    if arr.shape != (nv, nv):
+        raise InvalidGain(
+            name, value, f"expected a number, shape ({nv},) or ({nv}, {nv}) for nv = {nv}, got {arr.shape}"
+        )
+    return arr
+
+
+def _checked_matrix(name: str, value: ArrayLike, nv: int, unit: str) -> FloatArray:
+    """A read-only copy of a (nv, nv) gain matrix; refuses NaN/inf, a diagonal entry ≤ 0, asymmetry, eigenvalue ≤ 0."""
+    try:
+        k = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidGain(name, value, f"expected a ({nv}, {nv}) matrix of numbers") from None
+    if k.shape != (nv, nv):
+        raise InvalidGain(name, value, f"expected shape ({nv}, {nv}), got {k.shape}")
+    for (i, j), x in np.ndenumerate(k):
+        if not math.isfinite(x):
+            raise InvalidGain(name, float(x), f"entry ({i}, {j}): expected a finite number")
+    for i, x in enumerate(np.diag(k)):
+        if x <= 0.0:
+            raise InvalidGain(name, float(x), f"joint {i}: diagonal entry must be > 0 [{unit}]")
+    asym = float(np.max(np.abs(k - k.T)))
+    if asym > 1e-12 * float(np.max(np.abs(k))):
+        raise InvalidGain(name, k.tolist(), f"expected a symmetric matrix, got max |K - K^T| = {asym:.3g}")
+    eig_min = float(np.linalg.eigvalsh(k)[0])
+    if eig_min <= 0.0:
+        raise InvalidGain(
+            name, k.tolist(), f"expected a positive definite matrix, got smallest eigenvalue {eig_min:.6g}"
+        )
+    k.setflags(write=False)
+    return k
+
+
+@dataclass(frozen=True, eq=False)
+class Gains:
+    """The outer-loop gains K_p, K_d of eq. (4): symmetric positive definite (nv, nv) matrices.
+
+    Symmetric positive definite K_p and K_d make the origin of (5) globally asymptotically
+    stable (Sec. 3, eqs. 8-13); diagonal ones decouple (5) into one system per joint (eq. 7).
+
+    Attributes:
+        kp: proportional gain matrix [1/s²], shape (nv, nv), read-only.
+        kd: derivative gain matrix [1/s], shape (nv, nv), read-only.
+    """
+
+    kp: FloatArray
+    kd: FloatArray
+
+    def __post_init__(self) -> None:
+        shape = np.shape(self.kp)
+        nv = shape[0] if len(shape) == 2 and shape[0] == shape[1] else 0
+        if nv == 0:
+            raise InvalidGain("kp", self.kp, f"expected a square matrix (nv, nv), got shape {shape}")
+        object.__setattr__(self, "kp", _checked_matrix("kp", self.kp, nv, "1/s²"))
+        object.__setattr__(self, "kd", _checked_matrix("kd", self.kd, nv, "1/s"))
+
+    @classmethod
+    def from_values(cls, kp: ArrayLike, kd: ArrayLike, nv: int) -> Gains:
+        """Gains from a scalar (same for every joint), a vector (nv,) (diagonal) or a matrix (nv, nv) each.
+
+        Args:
+            kp: proportional gain [1/s²].
+            kd: derivative gain [1/s].
+            nv: number of joint velocities of the robot.
+
+        Raises:
+            InvalidGain: wrong shape for nv, NaN/inf, a diagonal entry ≤ 0, an asymmetric
+                or a not positive definite matrix; ``name`` is "kp" or "kd".
+        """
+        if not isinstance(nv, int | np.integer) or nv < 1:
+            raise InvalidGain("nv", nv, "expected a positive whole number of joints")
+        return cls(_gain_matrix("kp", kp, int(nv)), _gain_matrix("kd", kd, int(nv)))
+
+    @property
+    def nv(self) -> int:
+        """Number of joints (size of the matrices)."""
+        return self.kp.shape[0]
+
+    @property
+    def is_diagonal(self) -> bool:
+        """True when both K_p and K_d are diagonal (decoupled joints, eq. 7)."""
+        return all(np.count_nonzero(k - np.diag(np.diag(k))) == 0 for k in (self.kp, self.kd))
+
+    def _require_diagonal(self, what: str) -> None:
+        for name in ("kp", "kd"):
+            k = getattr(self, name)
+            if np.count_nonzero(k - np.diag(np.diag(k))):
+                raise InvalidGain(name, k.tolist(), f"{what} is defined per joint for diagonal gains only")
+
+    @property
+    def wn(self) -> FloatArray:
+        """Natural frequency per joint √kp_ii [rad/s], shape (nv,) (diagonal gains only)."""
+        self._require_diagonal("wn")
+        return np.sqrt(np.diag(self.kp))
+
+    @property
+    def zeta(self) -> FloatArray:
+        """Damping ratio per joint kd_ii/(2√kp_ii), shape (nv,) (diagonal gains only)."""
+        self._require_diagonal("zeta")
+        return np.diag(self.kd) / (2.0 * np.sqrt(np.diag(self.kp)))
+
+    def response_specs(self) -> ResponseSpecs:
+        """The time-domain specs of (5) per joint (diagonal gains only), see :func:`response_specs`."""
+        self._require_diagonal("response_specs")
+        return response_specs(np.diag(self.kp), np.diag(self.kd))
+
+    def as_dict(self) -> dict[str, list]:
+        """{"kp": ..., "kd": ...} as lists: vectors when diagonal, nested lists (rows) otherwise."""
+        if self.is_diagonal:
+            return {"kp": np.diag(self.kp).tolist(), "kd": np.diag(self.kd).tolist()}
+        return {"kp": self.kp.tolist(), "kd": self.kd.tolist()}
