@@ -1,0 +1,89 @@
+"""Rest-to-rest minimum-jerk quintic between two joint positions."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctc.trajectories.base import (
+    Trajectory,
+    TrajectorySample,
+    as_times,
+    finite_scalar,
+    infer_n,
+    joint_vector,
+    positive,
+)
+
+#: Peak of ds/du for the minimum-jerk blend s(u) = 10u³ − 15u⁴ + 6u⁵ (reached at u = 1/2).
+QUINTIC_PEAK_SPEED_FACTOR = 15.0 / 8.0
+
+
+@dataclass(frozen=True, eq=False)
+class Quintic(Trajectory):
+    r"""Minimum-jerk motion from ``q_start`` to ``q_end``, at rest (zero v and a) at both ends.
+
+    .. math::
+        q_{des}(t) = q_{start} + (q_{end} - q_{start})\, s(u), \quad
+        s(u) = 10u^3 - 15u^4 + 6u^5, \quad u = \mathrm{clip}((t - t_{start}) / T, 0, 1)
+
+    so q_des is constant before ``t_start`` and after ``t_start + duration``. The peak speed
+    per joint is 15/8 · |Δq| / T, at mid-time.
+
+    Args:
+        q_start: start positions [rad], shape (n,) (a scalar is broadcast).
+        q_end: end positions [rad], shape (n,) (a scalar is broadcast).
+        duration: motion time T [s], > 0.
+        t_start: time the motion starts [s].
+    """
+
+    kind = "quintic"
+
+    q_start: np.ndarray
+    q_end: np.ndarray
+    duration: float
+    t_start: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Validate and store the parameters as read-only float arrays."""
+        n = infer_n(q_start=self.q_start, q_end=self.q_end)
+        object.__setattr__(self, "q_start", joint_vector("q_start", self.q_start, n))
+        object.__setattr__(self, "q_end", joint_vector("q_end", self.q_end, n))
+        object.__setattr__(self, "duration", positive("duration", finite_scalar("duration", self.duration), "s"))
+        object.__setattr__(self, "t_start", finite_scalar("t_start", self.t_start))
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.q_start.shape[0]
+
+    @property
+    def t_end(self) -> float:
+        """Time [s] the motion ends (q_des = q_end from then on)."""
+        return self.t_start + self.duration
+
+    def sample(self, t: ArrayLike) -> TrajectorySample:
+        """Desired q [rad], v [rad/s], a [rad/s²] at the times t [s]; shapes (N, n)."""
+        ts = as_times(t)
+        T = self.duration
+        u = np.clip((ts - self.t_start) / T, 0.0, 1.0)[:, None]  # (N, 1)
+        s = u**3 * (10 + u * (-15 + 6 * u))
+        ds = 30 * u**2 * (1 + u * (-2 + u))  # = 30u²(1 − u)²
+        dds = 60 * u * (1 + u * (-3 + 2 * u))  # = 60u(1 − u)(1 − 2u)
+        dq = self.q_end - self.q_start  # (n,)
+        q = self.q_start + dq * s
+        q[u[:, 0] >= 1.0] = self.q_end  # exact end value
+        return TrajectorySample(t=ts, q=q, v=dq * ds / T, a=dq * dds / T**2)
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"kind": "quintic", "q_start", "q_end", "duration", "t_start"}``."""
+        return {
+            "kind": self.kind,
+            "q_start": self.q_start.tolist(),
+            "q_end": self.q_end.tolist(),
+            "duration": self.duration,
+            "t_start": self.t_start,
+        }
