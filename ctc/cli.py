@@ -52,6 +52,97 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK if report.passed else EXIT_FAIL
 
 
+def _one_or_list(values: list[float] | None):
+    if values is None:
+        return None
+    return values[0] if len(values) == 1 else values
+
+
+class _ProgressBar:
+    """A one-line progress bar on stderr (only drawn when stderr is a terminal)."""
+
+    def __init__(self, enabled: bool, always: bool = False) -> None:
+        self.enabled = enabled and (always or sys.stderr.isatty())
+        self._last = -1
+
+    def __call__(self, k: int, n: int) -> None:
+        if not self.enabled:
+            return
+        pct = int(100 * k / max(n, 1))
+        if pct != self._last:
+            self._last = pct
+            bar = "#" * (pct // 4)
+            sys.stderr.write(f"\rsimulating [{bar:<25}] {pct:3d}% ({k}/{n} steps)")
+            if k >= n:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _summary_table(summary: dict, names: list[str]) -> str:
+    lines = [f"{'joint':<24} {'max |e| [rad]':>14} {'rms e [rad]':>12} {'max |tau| [N m]':>16}"]
+    for i, name in enumerate(names):
+        lines.append(
+            f"{name:<24} {summary['max_abs_error_rad'][i]:>14.3e} {summary['rms_error_rad'][i]:>12.3e} "
+            f"{summary['max_abs_torque_nm'][i]:>16.3f}"
+        )
+    return "\n".join(lines)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ctc.config import RunConfig, load_config
+    from ctc.exceptions import SimulationDiverged
+    from ctc.run import build_run, summary, write_outputs
+
+    cfg = load_config(args.config) if args.config else RunConfig()
+    lock = [j.strip() for j in args.lock.split(",") if j.strip()] if args.lock else None
+    cfg = cfg.override(
+        source=args.robot,
+        gravity=args.gravity,
+        lock=lock,
+        package_dirs=args.package_dir or None,
+        kind=args.controller,
+        kp=_one_or_list(args.kp),
+        kd=_one_or_list(args.kd),
+        wn=_one_or_list(args.wn),
+        zeta=_one_or_list(args.zeta),
+        duration=args.duration,
+        dt=args.dt,
+        control_period=args.control_period,
+        initial_error=args.initial_error,
+    )
+    if (args.kp or args.kd) and not (args.wn or args.zeta):
+        cfg.wn = cfg.zeta = None
+    if (args.wn or args.zeta) and not (args.kp or args.kd):
+        cfg.kp = cfg.kd = None
+    run = build_run(cfg)
+    out = Path(args.out)
+    status = EXIT_OK
+    try:
+        result = run.simulate(progress=_ProgressBar(not args.quiet, args.progress))
+    except SimulationDiverged as err:
+        result = err.result
+        print(f"ctc simulate: error: {err}", file=sys.stderr)
+        status = EXIT_FAIL
+    written = write_outputs(out, run, result, figures=not args.no_figures)
+    if result.status == "interrupted":
+        where = f"t = {result.t[-1]:.4g} s" if len(result.t) else "the start"
+        print(f"ctc simulate: interrupted at {where}; partial record in {out}", file=sys.stderr)
+        status = 130
+    if not args.quiet:
+        info = summary(run, result)
+        if info["max_abs_error_rad"] is not None:
+            print(_summary_table(info, result.v_names))
+        mode = info["control_mode"] + (f" ({info['control_period_s']:g} s)" if info["control_period_s"] else "")
+        print(
+            f"{run.robot.name}: {info['steps']} steps of {run.config.dt:g} s, {mode} control, "
+            f"{info['wall_time_s']:.2f} s wall, engine {info['engine']}, status {result.status}"
+        )
+        print("wrote " + ", ".join(str(p) for p in written))
+    return status
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -152,6 +243,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_check)
     _add_gains_parser(sub)
+
+    p = sub.add_parser("simulate", help="simulate the closed loop (default: the paper's run) and write results")
+    _add_robot_args(p)
+    p.add_argument("--config", metavar="FILE", help="TOML run configuration (flags override it)")
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default results/)")
+    p.add_argument("--controller", choices=["ctc", "pd", "pd_gravity"], default=None, help="controller (default ctc)")
+    p.add_argument("--kp", type=_parse_floats, help="K_p [1/s^2]: one number or one per joint (40,40)")
+    p.add_argument("--kd", type=_parse_floats, help="K_d [1/s]: one number or one per joint")
+    p.add_argument("--wn", type=_parse_floats, help="natural frequency [rad/s] (with --zeta; eq. 6)")
+    p.add_argument("--zeta", type=_parse_floats, help="damping ratio (with --wn)")
+    p.add_argument("--duration", type=float, help="simulated time [s] (default 10)")
+    p.add_argument("--dt", type=float, help="RK4 step [s] (default 0.001)")
+    p.add_argument("--control-period", type=float, metavar="S", help="sampled control with this period [s]")
+    p.add_argument("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
+    p.add_argument("--no-figures", action="store_true", help="write data only (scripted use)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--progress", action="store_true", help="draw the progress bar even when stderr is not a terminal")
+    p.set_defaults(func=_cmd_simulate)
     return parser
 
 

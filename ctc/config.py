@@ -1,0 +1,166 @@
+"""Run configuration: a TOML file that fully describes one simulation run.
+
+Sections and keys (every key optional; CLI flags override the file)::
+
+    [robot]
+    source = "two_link"          # URDF path, "two_link" or an example-robot-data name
+    gravity = 9.8                # [m/s²] along −z; default 9.8 for two_link, else 9.81
+    lock = ["panda_finger_joint1", "panda_finger_joint2"]
+    package_dirs = ["/path/to/meshes"]
+
+    [controller]
+    kind = "ctc"                 # "ctc", "pd" or "pd_gravity"
+    kp = 40.0                    # [1/s²]: one number, one per joint, or an nv×nv matrix
+    kd = 12.6                    # [1/s]
+    # or, instead of kp/kd, the specs of eq. (6): wn = 6.3246 [rad/s], zeta = 1.0
+
+    [trajectory]
+    kind = "paper"               # see ctc.trajectories: paper, quintic, trapezoid, sinusoid, waypoints
+
+    [simulation]
+    duration = 10.0              # [s]
+    dt = 0.001                   # RK4 step [s]
+    control_period = 0.001       # [s]: sampled (zero-order hold); omit for continuous
+    initial_error = 0.0          # [rad] on every joint
+    q0 = [0.0, 0.0]              # initial configuration (default: on the trajectory)
+    v0 = [0.0, 0.0]
+
+The resolved configuration (every default filled in, gains as K_p/K_d,
+the trajectory with all its parameters) is written as ``config.toml`` next to
+the results, so ``ctc simulate --config OUT/config.toml`` repeats the run.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from ctc.exceptions import InvalidConfig
+
+_NUMBER = (int, float)
+_SCHEMA: dict[str, dict[str, tuple[type | tuple[type, ...], str]]] = {
+    "robot": {
+        "source": (str, "a URDF path or robot name"),
+        "gravity": (_NUMBER, "a number [m/s^2]"),
+        "lock": (list, "a list of joint names"),
+        "package_dirs": (list, "a list of folders"),
+    },
+    "controller": {
+        "kind": (str, "a controller name"),
+        "kp": ((*_NUMBER, list), "a number, a list per joint or a matrix [1/s^2]"),
+        "kd": ((*_NUMBER, list), "a number, a list per joint or a matrix [1/s]"),
+        "wn": ((*_NUMBER, list), "a number or a list per joint [rad/s]"),
+        "zeta": ((*_NUMBER, list), "a number or a list per joint"),
+    },
+    "trajectory": {},  # validated by ctc.trajectories.trajectory_from_dict
+    "simulation": {
+        "duration": (_NUMBER, "a number of seconds"),
+        "dt": (_NUMBER, "a number of seconds"),
+        "control_period": (_NUMBER, "a number of seconds"),
+        "initial_error": (_NUMBER, "a number of radians"),
+        "q0": (list, "a list of numbers"),
+        "v0": (list, "a list of numbers"),
+    },
+}
+
+
+@dataclass
+class RunConfig:
+    """Everything that defines a run; ``None`` means "the default for this robot"."""
+
+    source: str = "two_link"
+    gravity: float | None = None
+    lock: list[str] = field(default_factory=list)
+    package_dirs: list[str] = field(default_factory=list)
+    kind: str = "ctc"
+    kp: Any = None
+    kd: Any = None
+    wn: Any = None
+    zeta: Any = None
+    trajectory: dict | None = None
+    duration: float = 10.0
+    dt: float = 1e-3
+    control_period: float | None = None
+    initial_error: float = 0.0
+    q0: list[float] | None = None
+    v0: list[float] | None = None
+
+    def override(self, **values: Any) -> RunConfig:
+        """A copy with the given non-None values replaced (CLI flags over the file)."""
+        known = {f.name for f in fields(self)}
+        for key in values:
+            if key not in known:
+                raise InvalidConfig(key, "unknown setting", valid=sorted(known))
+        merged = {f.name: getattr(self, f.name) for f in fields(self)}
+        merged.update({k: v for k, v in values.items() if v is not None})
+        return RunConfig(**merged)
+
+
+def _check_type(path: str, value: Any, types, what: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, types):
+        raise InvalidConfig(path, f"expected {what}, got {type(value).__name__} {value!r}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise InvalidConfig(path, f"expected a finite number, got {value!r}")
+
+
+def config_from_dict(data: dict) -> RunConfig:
+    """Validate a parsed TOML document and build the :class:`RunConfig`.
+
+    Raises:
+        InvalidConfig: an unknown section or key (the key path and valid keys are
+            named), or a value of the wrong type.
+    """
+    values: dict[str, Any] = {}
+    for section, content in data.items():
+        if section not in _SCHEMA:
+            raise InvalidConfig(section, "unknown section", valid=sorted(_SCHEMA))
+        if not isinstance(content, dict):
+            raise InvalidConfig(section, f"expected a table [{section}], got {content!r}")
+        if section == "trajectory":
+            values["trajectory"] = dict(content)
+            continue
+        for key, value in content.items():
+            path = f"{section}.{key}"
+            if key not in _SCHEMA[section]:
+                raise InvalidConfig(path, "unknown key", valid=[f"{section}.{k}" for k in _SCHEMA[section]])
+            types, what = _SCHEMA[section][key]
+            _check_type(path, value, types, what)
+            values[key] = value
+    return RunConfig(**values)
+
+
+def load_config(path: str | Path) -> RunConfig:
+    """Read and validate a TOML run configuration.
+
+    Raises:
+        InvalidConfig: missing file, TOML syntax error, unknown keys, wrong types.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InvalidConfig(str(path), "no such config file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise InvalidConfig(str(path), f"cannot read it: {err}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InvalidConfig(str(path), f"not valid TOML: {err}") from None
+    return config_from_dict(data)
+
+
+def config_to_toml(cfg: RunConfig) -> str:
+    """The configuration as TOML text (keys whose value is None are left out)."""
+    import tomli_w
+
+    doc: dict[str, dict] = {}
+    for section, keys in _SCHEMA.items():
+        if section == "trajectory":
+            if cfg.trajectory is not None:
+                doc["trajectory"] = cfg.trajectory
+            continue
+        table = {k: getattr(cfg, k) for k in keys if getattr(cfg, k) is not None}
+        if table:
+            doc[section] = table
+    return tomli_w.dumps(doc)

@@ -1,0 +1,80 @@
+"""Figures of a run, as the paper's Figs. 2–5: positions, velocities, errors, torques.
+
+Imports matplotlib (Agg backend) only when called.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ctc.result import SimulationResult
+
+#: The four figures, by file name: (record field, desired field or None, y label).
+FIGURES = {
+    "positions.png": ("q", "q_des", "position [rad]"),
+    "velocities.png": ("v", "v_des", "velocity [rad/s]"),
+    "errors.png": ("e", None, "position error e = q_des − q [rad]"),
+    "torques.png": ("tau", None, "joint torque τ [N m]"),
+}
+
+
+def _grid(n: int) -> tuple[int, int]:
+    cols = 1 if n <= 3 else 2
+    return (n + cols - 1) // cols, cols
+
+
+def _figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    key, des_key, ylabel = FIGURES[name]
+    values = getattr(result, key)
+    labels = result.q_names if values.shape[1] == len(result.q_names) and key == "q" else result.v_names
+    rows, cols = _grid(values.shape[1])
+    fig, axes = plt.subplots(rows, cols, figsize=(8 if cols == 1 else 11, 1.2 + 2.0 * rows), squeeze=False, sharex=True)
+    for i, ax in enumerate(axes.flat):
+        if i >= values.shape[1]:
+            ax.set_visible(False)
+            continue
+        ax.plot(result.t, values[:, i], label="actual" if des_key else key, color="C0")
+        if des_key:
+            ax.plot(result.t, getattr(result, des_key)[:, i], "--", label="desired", color="C1")
+        if ideal_error is not None and key == "e":
+            ax.plot(result.t, ideal_error[:, i], ":", label="ideal, eq. (5)", color="C3")
+        ax.set_title(labels[i], fontsize=9)
+        ax.set_ylabel(ylabel, fontsize=8)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("time t [s]")
+    mode = result.info.get("control_mode", "")
+    fig.suptitle(f"{result.info.get('robot', '')}: {Path(name).stem} ({mode} control)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def save_figures(result: SimulationResult, out_dir: Path, ideal_error: np.ndarray | None = None) -> list[Path]:
+    """Write positions.png, velocities.png, errors.png and torques.png into ``out_dir``.
+
+    Args:
+        result: the run.
+        out_dir: folder to write into (must exist).
+        ideal_error: the response of eq. (5) to overlay on errors.png, shape (N, nv), or None.
+
+    Returns:
+        the written paths.
+    """
+    import matplotlib.pyplot as plt
+
+    paths = []
+    for name in FIGURES:
+        fig = _figure(result, name, ideal_error)
+        path = Path(out_dir) / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths

@@ -1,0 +1,138 @@
+"""One simulation run from a :class:`~ctc.config.RunConfig`: build, simulate, write out.
+
+This is what ``ctc simulate`` does, as library calls::
+
+    run = build_run(load_config("run.toml"))
+    result = run.simulate()
+    write_outputs(Path("results"), run, result)
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ctc.config import RunConfig, config_to_toml
+from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
+from ctc.error_dynamics import ideal_error_response
+from ctc.exceptions import InvalidConfig
+from ctc.gains import Gains
+from ctc.result import SimulationResult
+from ctc.robot import Robot, load_robot
+from ctc.simulation import ProgressFn, default_trajectory, simulate
+from ctc.trajectories import Trajectory, trajectory_from_dict
+
+#: Files a run writes besides the figures.
+RECORD_FILE, CONFIG_FILE, SUMMARY_FILE = "record.csv", "config.toml", "summary.json"
+
+
+@dataclass
+class Run:
+    """A run ready to simulate.
+
+    Attributes:
+        config: the resolved configuration (all defaults filled in).
+        robot: the plant.
+        controller: the controller (on its own copy of the model).
+        trajectory: the desired motion.
+    """
+
+    config: RunConfig
+    robot: Robot
+    controller: Controller
+    trajectory: Trajectory
+
+    def simulate(self, progress: ProgressFn | None = None) -> SimulationResult:
+        """Simulate this run (see :func:`ctc.simulation.simulate`)."""
+        c = self.config
+        return simulate(
+            self.robot,
+            self.controller,
+            self.trajectory,
+            duration=c.duration,
+            dt=c.dt,
+            control_period=c.control_period,
+            q0=c.q0,
+            v0=c.v0,
+            initial_error=c.initial_error,
+            progress=progress,
+        )
+
+
+def resolve_gains(cfg: RunConfig, nv: int) -> Gains:
+    """K_p, K_d from the config: explicit kp/kd, or eq. (6) from wn/zeta, or the paper's 40/12.6."""
+    explicit = cfg.kp is not None or cfg.kd is not None
+    specs = cfg.wn is not None or cfg.zeta is not None
+    if explicit and specs:
+        raise InvalidConfig("controller", "give either kp/kd or wn/zeta, not both")
+    if specs:
+        if cfg.wn is None or cfg.zeta is None:
+            raise InvalidConfig("controller.wn" if cfg.wn is None else "controller.zeta", "wn and zeta go together")
+        from ctc.gains import gains_from_wn_zeta
+
+        return gains_from_wn_zeta(cfg.wn, cfg.zeta).to_gains(nv)
+    return Gains.from_values(PAPER_KP if cfg.kp is None else cfg.kp, PAPER_KD if cfg.kd is None else cfg.kd, nv)
+
+
+def build_run(cfg: RunConfig) -> Run:
+    """Load the robot, build gains, controller and trajectory; resolve the config."""
+    robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
+    gains = resolve_gains(cfg, robot.nv)
+    controller_robot = replace(robot, model=robot.model.copy())
+    controller = make_controller(cfg.kind, controller_robot, gains)
+    trajectory = default_trajectory(robot) if cfg.trajectory is None else trajectory_from_dict(cfg.trajectory, robot.nv)
+    resolved = cfg.override(
+        gravity=robot.gravity_magnitude,
+        trajectory=trajectory.to_dict(),
+        **gains.as_dict(),
+    )
+    resolved.wn = resolved.zeta = None
+    return Run(config=resolved, robot=robot, controller=controller, trajectory=trajectory)
+
+
+def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:
+    """The response of eq. (5) from the run's initial error (None when it starts on the trajectory)."""
+    if not np.any(result.e[0]) and not np.any(result.e_dot[0]):
+        return None
+    g = run.controller.gains
+    e, _ = ideal_error_response(g.kp, g.kd, result.e[0], result.e_dot[0], result.t - result.t[0])
+    return e
+
+
+def summary(run: Run, result: SimulationResult) -> dict:
+    """The content of summary.json."""
+    info = result.summary()
+    info.update(
+        robot=run.robot.name,
+        duration_s=run.config.duration,
+        simulated_s=float(result.t[-1]) if len(result.t) else 0.0,
+        written_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    )
+    return info
+
+
+def write_outputs(out_dir: Path, run: Run, result: SimulationResult, figures: bool = True) -> list[Path]:
+    """Write record.csv, config.toml, summary.json and (optionally) the four figures.
+
+    Returns:
+        the written paths.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in (
+        (RECORD_FILE, result.to_csv_text()),
+        (CONFIG_FILE, config_to_toml(run.config)),
+        (SUMMARY_FILE, json.dumps(summary(run, result), indent=2) + "\n"),
+    ):
+        (out_dir / name).write_text(text)
+        written.append(out_dir / name)
+    if figures and len(result.t) > 1:
+        from ctc.plots import save_figures
+
+        written += save_figures(result, out_dir, ideal_error(run, result))
+    return written

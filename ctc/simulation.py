@@ -1,0 +1,360 @@
+r"""Closed-loop simulation: the plant (Pinocchio ABA, fixed-step RK4) under a controller.
+
+The plant integrates
+
+.. math::
+
+    \ddot q = \mathrm{ABA}(q, \dot q, \tau) = M(q)^{-1} (\tau - C(q, \dot q)\dot q - G(q))
+
+with the classical fixed-step Runge–Kutta scheme (``pin.integrate`` for positions,
+so continuous joints work). Two control modes:
+
+- **continuous** (default): the controller is evaluated at each of the four RK4
+  stages, the ideal of eq. (5);
+- **sampled**: the controller runs every control period (an integer multiple
+  ``m`` of the step) and its torque is held in between (zero-order hold), as a
+  digital controller does.
+
+The desired motion is evaluated up front on the half-step grid
+``t_j = j·dt/2, j = 0..2N`` (RK4's stage times), so the Python loop and the
+compiled kernel see the very same numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque, Controller
+from ctc.exceptions import InvalidSimulation, SimulationDiverged
+from ctc.gains import Gains
+from ctc.result import SimulationResult
+from ctc.robot import Robot
+from ctc.trajectories import Trajectory, paper_trajectory
+
+#: Default integration step [s] (the paper's run: 10 s at 1 ms).
+DEFAULT_DT = 1e-3
+#: A run whose speed exceeds this [rad/s] (or becomes non-finite) has diverged.
+DEFAULT_MAX_SPEED = 1e3
+
+ProgressFn = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class DesiredGrid:
+    """The desired motion on the half-step grid t_j = j·dt/2, j = 0..2N.
+
+    Attributes:
+        t: times [s], shape (2N+1,).
+        q: desired configurations, shape (2N+1, nq).
+        v: desired velocities [rad/s], shape (2N+1, nv).
+        a: desired accelerations [rad/s²], shape (2N+1, nv).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+def steps_for(duration: float, dt: float) -> int:
+    """Number of steps N = duration / dt, which must be a whole number (to 1e-9).
+
+    Raises:
+        InvalidSimulation: non-finite or non-positive values, or duration not a multiple of dt.
+    """
+    for name, value in (("duration", duration), ("dt", dt)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise InvalidSimulation(f"{name}: expected a finite positive number of seconds, got {value!r}")
+    n = round(duration / dt)
+    if n < 1 or abs(n * dt - duration) > 1e-9 * max(1.0, duration):
+        raise InvalidSimulation(f"duration {duration} s is not a whole number of steps of dt = {dt} s")
+    return n
+
+
+def hold_steps(control_period: float | None, dt: float) -> int:
+    """Steps per control period m (0 for continuous control).
+
+    Raises:
+        InvalidSimulation: a period that is not finite, positive and a whole multiple of dt.
+    """
+    if control_period is None:
+        return 0
+    if not (isinstance(control_period, (int, float)) and math.isfinite(control_period) and control_period > 0):
+        raise InvalidSimulation(f"control_period: expected a finite positive number of seconds, got {control_period!r}")
+    m = round(control_period / dt)
+    if m < 1 or abs(m * dt - control_period) > 1e-9 * control_period:
+        raise InvalidSimulation(
+            f"control_period {control_period} s is not a whole multiple of the step dt = {dt} s "
+            f"(nearest: {max(m, 1) * dt:g} s)"
+        )
+    return m
+
+
+def to_configuration(robot: Robot, x: np.ndarray) -> np.ndarray:
+    """Map trajectory coordinates (joint angles, shape (N, nv)) to configurations (N, nq).
+
+    For revolute and prismatic joints the two coincide; a continuous joint's angle θ
+    becomes (cos θ, sin θ) through ``pin.integrate(model, neutral, x)``.
+    """
+    if not robot.has_continuous_joints:
+        return x
+    neutral = pin.neutral(robot.model)
+    return np.array([pin.integrate(robot.model, neutral, row) for row in x])
+
+
+def desired_grid(robot: Robot, trajectory: Trajectory, dt: float, n: int) -> DesiredGrid:
+    """Evaluate the trajectory at RK4's stage times t_j = j·dt/2, j = 0..2N."""
+    if trajectory.n != robot.nv:
+        raise InvalidSimulation(f"trajectory has {trajectory.n} joints, robot {robot.name!r} has nv = {robot.nv}")
+    t = np.arange(2 * n + 1) * (dt / 2)
+    s = trajectory.sample(t)
+    for name in ("q", "v", "a"):
+        if not np.all(np.isfinite(getattr(s, name))):
+            from ctc.exceptions import InvalidTrajectory
+
+            raise InvalidTrajectory(f"desired {name} is not finite over [0, {t[-1]:g}] s")
+    return DesiredGrid(t=t, q=to_configuration(robot, s.q), v=s.v, a=s.a)
+
+
+def default_controller(robot: Robot) -> ComputedTorque:
+    """Computed torque with the paper's gains K_p = 40, K_d = 12.6 on every joint, on a copy of the model."""
+    gains = Gains.from_values(PAPER_KP, PAPER_KD, robot.nv)
+    return ComputedTorque(dataclasses.replace(robot, model=robot.model.copy()), gains)
+
+
+def default_trajectory(robot: Robot) -> Trajectory:
+    """The paper's motion for the two-link arm, a seeded reach inside the limits for other robots."""
+    if robot.is_paper_arm:
+        return paper_trajectory()
+    from ctc.trajectories import random_reach
+
+    return random_reach(robot)
+
+
+def initial_state(
+    robot: Robot, grid: DesiredGrid, q0=None, v0=None, initial_error: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The start (q0, v0): on the trajectory by default, offset by ``initial_error`` [rad] on every joint.
+
+    With an offset δ, q(0) = q_des(0) ⊕ δ·1, so e(0) = −δ·1 and ė(0) = 0.
+    """
+    q = grid.q[0].copy() if q0 is None else np.asarray(q0, dtype=float).copy()
+    v = grid.v[0].copy() if v0 is None else np.asarray(v0, dtype=float).copy()
+    if q.shape != (robot.nq,) or v.shape != (robot.nv,):
+        raise InvalidSimulation(f"initial state: expected q0 ({robot.nq},), v0 ({robot.nv},), got {q.shape}, {v.shape}")
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        raise InvalidSimulation("initial state is not finite")
+    if initial_error:
+        if not math.isfinite(initial_error):
+            raise InvalidSimulation(f"initial_error: expected a finite number of radians, got {initial_error!r}")
+        q = pin.integrate(robot.model, q, np.full(robot.nv, float(initial_error)))
+    return q, v
+
+
+def _empty_record(robot: Robot, rows: int) -> dict[str, np.ndarray]:
+    nq, nv = robot.nq, robot.nv
+    return {
+        "q": np.full((rows, nq), np.nan),
+        "v": np.full((rows, nv), np.nan),
+        "tau": np.full((rows, nv), np.nan),
+    }
+
+
+def _healthy(q: np.ndarray, v: np.ndarray, tau: np.ndarray, max_speed: float) -> bool:
+    return bool(np.all(np.isfinite(q)) and np.all(np.isfinite(tau)) and np.all(np.abs(v) <= max_speed))
+
+
+def run_python(
+    plant: Robot,
+    controller: Controller,
+    grid: DesiredGrid,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    dt: float,
+    n: int,
+    hold: int,
+    *,
+    max_speed: float = DEFAULT_MAX_SPEED,
+    progress: ProgressFn | None = None,
+) -> tuple[dict[str, np.ndarray], int, str]:
+    """The reference closed loop in plain Python (the oracle of the compiled kernel).
+
+    Args:
+        plant: the simulated robot (its model integrates the motion).
+        controller: any :class:`~ctc.controller.Controller` (its own model).
+        grid: the desired motion on the half-step grid.
+        q0: initial configuration, shape (nq,).
+        v0: initial velocity [rad/s], shape (nv,).
+        dt: step [s].
+        n: number of steps N.
+        hold: steps per control period (0: continuous control).
+        max_speed: divergence bound on |q̇| [rad/s].
+        progress: called as progress(k, N) now and then.
+
+    Returns:
+        (record with "q" (N+1, nq), "v", "tau" (N+1, nv); rows filled; status), where
+        status is "completed", "diverged" (rows = last healthy row + 1) or "interrupted".
+    """
+    model, data = plant.model, plant.data()
+    aba, integrate, torque = pin.aba, pin.integrate, controller.torque
+    qd, vd, ad = grid.q, grid.v, grid.a
+    rec = _empty_record(plant, n + 1)
+    h2, h6 = dt / 2, dt / 6
+    q, v = q0, v0
+    tau = torque(q, v, qd[0], vd[0], ad[0])
+    every = max(n // 100, 1)
+    rows = 0
+    try:
+        for k in range(n):
+            j = 2 * k
+            if not hold:
+                tau = torque(q, v, qd[j], vd[j], ad[j]) if k else tau
+            elif k % hold == 0 and k:
+                tau = torque(q, v, qd[j], vd[j], ad[j])
+            if not _healthy(q, v, tau, max_speed):
+                return rec, k, "diverged"
+            rec["q"][k], rec["v"][k], rec["tau"][k] = q, v, tau
+            rows = k + 1
+            a1 = aba(model, data, q, v, tau)
+            q2, v2 = integrate(model, q, h2 * v), v + h2 * a1
+            a2 = aba(model, data, q2, v2, tau if hold else torque(q2, v2, qd[j + 1], vd[j + 1], ad[j + 1]))
+            q3, v3 = integrate(model, q, h2 * v2), v + h2 * a2
+            a3 = aba(model, data, q3, v3, tau if hold else torque(q3, v3, qd[j + 1], vd[j + 1], ad[j + 1]))
+            q4, v4 = integrate(model, q, dt * v3), v + dt * a3
+            a4 = aba(model, data, q4, v4, tau if hold else torque(q4, v4, qd[j + 2], vd[j + 2], ad[j + 2]))
+            q = integrate(model, q, h6 * (v + 2 * v2 + 2 * v3 + v4))
+            v = v + h6 * (a1 + 2 * a2 + 2 * a3 + a4)
+            if progress is not None and k % every == 0:
+                progress(k, n)
+    except KeyboardInterrupt:
+        return rec, rows, "interrupted"
+    if not hold or n % hold == 0:
+        tau = torque(q, v, qd[2 * n], vd[2 * n], ad[2 * n])
+    if not _healthy(q, v, tau, max_speed):
+        return rec, n, "diverged"
+    rec["q"][n], rec["v"][n], rec["tau"][n] = q, v, tau
+    if progress is not None:
+        progress(n, n)
+    return rec, n + 1, "completed"
+
+
+def tracking_errors(robot: Robot, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray):
+    """E = q_des ⊖ q [rad] and ė = q̇_des − q̇ [rad/s] row by row, shapes (N, nv)."""
+    if robot.has_continuous_joints:
+        e = np.array([pin.difference(robot.model, qa, qb) for qa, qb in zip(q, q_des, strict=True)])
+        e = e.reshape(len(q), robot.nv)
+    else:
+        e = q_des - q
+    return e, v_des - v
+
+
+def simulate(
+    robot: Robot,
+    controller: Controller | None = None,
+    trajectory: Trajectory | None = None,
+    *,
+    duration: float = 10.0,
+    dt: float = DEFAULT_DT,
+    control_period: float | None = None,
+    q0=None,
+    v0=None,
+    initial_error: float | None = None,
+    max_speed: float = DEFAULT_MAX_SPEED,
+    progress: ProgressFn | None = None,
+) -> SimulationResult:
+    """Simulate the closed loop of ``robot`` (the plant) under ``controller``.
+
+    Args:
+        robot: the plant.
+        controller: default computed torque with the paper's gains on a copy of the model.
+        trajectory: the desired motion (in joint coordinates, nv of them); default the
+            paper's motion for the two-link arm, a seeded reach for other robots.
+        duration: simulated time [s], a whole number of steps.
+        dt: RK4 step [s] (default 1 ms).
+        control_period: None for continuous control; else the sampling period [s] of a
+            zero-order-hold controller, a whole multiple of dt.
+        q0: initial configuration (nq,), default q_des(0).
+        v0: initial velocity [rad/s] (nv,), default q̇_des(0).
+        initial_error: offset δ [rad] added to q0 on every joint (e(0) = −δ).
+        max_speed: |q̇| [rad/s] beyond which the run counts as diverged.
+        progress: called as progress(k, N) while running.
+
+    Returns:
+        the record; ``status`` is "completed", or "interrupted" after Ctrl-C (the rows so far).
+
+    Raises:
+        InvalidSimulation: bad step, duration, control period or initial state.
+        SimulationDiverged: the state or torque became non-finite or too fast; the error
+            carries the partial record in ``.result``.
+    """
+    n = steps_for(duration, dt)
+    hold = hold_steps(control_period, dt)
+    controller = controller or default_controller(robot)
+    trajectory = trajectory or default_trajectory(robot)
+    grid = desired_grid(robot, trajectory, dt, n)
+    q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
+    start = time.perf_counter()
+    rec, rows, status = run_python(
+        robot, controller, grid, q_start, v_start, dt, n, hold, max_speed=max_speed, progress=progress
+    )
+    wall = time.perf_counter() - start
+    result = _assemble(robot, controller, grid, rec, rows, status, n, dt, hold)
+    result.info.update(wall_time_s=wall, engine="python", duration_s=duration)
+    if status == "diverged":
+        t_bad = rows * dt
+        raise SimulationDiverged(
+            f"the run diverged at t = {t_bad:.4g} s (step {rows} of {n}): state or torque non-finite "
+            f"or |v| > {max_speed:g} rad/s; the record up to t = {max(rows - 1, 0) * dt:.4g} s is kept",
+            time=t_bad,
+            step=rows,
+            result=result,
+        )
+    return result
+
+
+def _assemble(robot, controller, grid, rec, rows, status, n, dt, hold) -> SimulationResult:
+    idx = np.arange(rows) * 2
+    q, v, tau = rec["q"][:rows], rec["v"][:rows], rec["tau"][:rows]
+    q_des, v_des, a_des = grid.q[idx], grid.v[idx], grid.a[idx]
+    e, e_dot = tracking_errors(robot, q, v, q_des, v_des)
+    info = {
+        "robot": robot.name,
+        "robot_source": robot.source,
+        "controller": controller.kind or type(controller).__name__,
+        "dt_s": dt,
+        "steps_planned": n,
+        "control_mode": "sampled" if hold else "continuous",
+        "control_period_s": hold * dt if hold else None,
+        **{k: val for k, val in controller.describe().items() if k in ("kp", "kd")},
+    }
+    return SimulationResult(
+        t=grid.t[idx],
+        q=q,
+        v=v,
+        q_des=q_des,
+        v_des=v_des,
+        a_des=a_des,
+        tau=tau,
+        e=e,
+        e_dot=e_dot,
+        q_names=_q_names(robot),
+        v_names=robot.dof_names,
+        status=status,
+        info=info,
+    )
+
+
+def _q_names(robot: Robot) -> list[str]:
+    names = [""] * robot.nq
+    for jid in range(1, robot.model.njoints):
+        j = robot.model.joints[jid]
+        for k in range(j.nq):
+            names[j.idx_q + k] = robot.model.names[jid] + (f"[{k}]" if j.nq > 1 else "")
+    return names

@@ -1,0 +1,195 @@
+"""`ctc simulate`: the paper run by default, every flag, the outputs, and bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ctc.cli import main
+from ctc.config import load_config
+from ctc.result import SimulationResult
+
+FIGURES = ("positions.png", "velocities.png", "errors.png", "torques.png")
+
+
+def _summary(out) -> dict:
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_default_is_the_paper_run(tmp_path, capsys):
+    """No arguments but --out: two-link, K_p 40, K_d 12.6, 10 s at 1 ms, continuous; all files written."""
+    out = tmp_path / "paper"
+    assert main(["simulate", "--out", str(out)]) == 0
+    s = _summary(out)
+    assert s["robot"] == "two_link" and s["duration_s"] == 10.0 and s["dt_s"] == 0.001
+    assert s["control_mode"] == "continuous" and s["control_period_s"] is None
+    assert s["kp"] == [40.0, 40.0] and s["kd"] == [12.6, 12.6]
+    assert s["steps"] == 10_000 and s["wall_time_s"] > 0
+    assert max(s["max_abs_error_rad"]) <= 1e-9 and len(s["rms_error_rad"]) == 2
+    assert 5 < s["max_abs_torque_nm"][0] < 12
+    for name in (*FIGURES, "record.csv", "config.toml"):
+        assert (out / name).stat().st_size > 0, name
+    printed = capsys.readouterr().out
+    assert "max |e| [rad]" in printed and "joint2" in printed
+
+
+def test_flags_reach_the_run(tmp_path):
+    """--duration, --dt, --control-period, --kp/--kd per joint and --initial-error are all applied."""
+    out = tmp_path / "r"
+    argv = [
+        "simulate",
+        "--out",
+        str(out),
+        "--duration",
+        "1",
+        "--dt",
+        "0.0005",
+        "--control-period",
+        "0.002",
+        "--kp",
+        "30,50",
+        "--kd",
+        "11,14",
+        "--initial-error",
+        "0.05",
+        "--quiet",
+        "--no-figures",
+    ]
+    assert main(argv) == 0
+    s = _summary(out)
+    assert s["steps"] == 2000 and s["dt_s"] == 0.0005
+    assert s["control_mode"] == "sampled" and s["control_period_s"] == pytest.approx(0.002)
+    assert s["kp"] == [30.0, 50.0] and s["kd"] == [11.0, 14.0]
+    rec = SimulationResult.from_csv(out / "record.csv")
+    assert np.allclose(rec.e[0], -0.05)
+    assert not (out / "positions.png").exists()
+
+
+def test_wn_zeta_give_the_gains_of_eq_6(tmp_path):
+    """--wn 5.6 --zeta 1 runs with K_p = 31.36, K_d = 11.2 (errata item 1)."""
+    out = tmp_path / "r"
+    assert main(["simulate", "--out", str(out), "--duration", "0.1", "--wn", "5.6", "--zeta", "1", "--quiet"]) == 0
+    s = _summary(out)
+    assert s["kp"] == pytest.approx([31.36, 31.36]) and s["kd"] == pytest.approx([11.2, 11.2])
+
+
+def test_resolved_config_reproduces_the_run(tmp_path):
+    """config.toml written next to the results repeats the run exactly with --config."""
+    first, second = tmp_path / "a", tmp_path / "b"
+    assert (
+        main(
+            [
+                "simulate",
+                "--out",
+                str(first),
+                "--duration",
+                "0.5",
+                "--kp",
+                "35",
+                "--initial-error",
+                "0.02",
+                "--control-period",
+                "0.005",
+                "--quiet",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
+    cfg = load_config(first / "config.toml")
+    assert cfg.kp == [35.0, 35.0] and cfg.control_period == 0.005 and cfg.trajectory["kind"]
+    assert (
+        main(["simulate", "--config", str(first / "config.toml"), "--out", str(second), "--quiet", "--no-figures"]) == 0
+    )
+    a = SimulationResult.from_csv(first / "record.csv")
+    b = SimulationResult.from_csv(second / "record.csv")
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+
+
+def test_config_file_values_and_flag_override(tmp_path):
+    """A TOML file sets the run; a flag given on the command line wins over it."""
+    cfg = tmp_path / "run.toml"
+    cfg.write_text("[controller]\nkp = 20.0\nkd = 9.0\n[simulation]\nduration = 0.2\n")
+    out = tmp_path / "r"
+    assert main(["simulate", "--config", str(cfg), "--kd", "8", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    s = _summary(out)
+    assert s["kp"] == [20.0, 20.0] and s["kd"] == [8.0, 8.0] and s["steps"] == 200
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--dt", "0"], "dt"),
+        (["--duration", "-2"], "duration"),
+        (["--control-period", "0.0015"], "multiple"),
+        (["--kp", "40,40,40"], "kp"),
+        (["--kp", "-1"], "kp"),
+        (["--robot", "no_such_robot"], "no_such_robot"),
+        (["--wn", "5"], "zeta"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, needle):
+    """Bad values: exit 2, one line on stderr naming the problem, no traceback."""
+    assert main(["simulate", "--out", str(tmp_path / "r"), "--quiet", *argv]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_bad_config_key_names_the_key(tmp_path, capsys):
+    """An unknown key in the TOML file is refused with its path and the valid keys."""
+    cfg = tmp_path / "run.toml"
+    cfg.write_text("[simulation]\nduraton = 1.0\n")
+    assert main(["simulate", "--config", str(cfg), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "simulation.duraton" in err and "simulation.duration" in err
+
+
+def test_console_script_runs_without_traceback(tmp_path):
+    """`python -m ctc.cli` as a process: exit 2 and a single error line for a bad step."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "ctc.cli", "simulate", "--dt", "-1", "--out", str(tmp_path / "r")],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "dt" in proc.stderr
+
+
+def test_ctrl_c_keeps_what_was_done(tmp_path):
+    """SIGINT during a long run: exit 130, a message saying where it stopped, valid partial files."""
+    import os
+    import signal
+
+    out = tmp_path / "long"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ctc.cli",
+            "simulate",
+            "--duration",
+            "1000",
+            "--progress",
+            "--no-figures",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    seen = b""
+    while b"  1% (" not in seen:  # the loop has done 1 % of its steps
+        chunk = os.read(proc.stderr.fileno(), 256)
+        assert chunk, "process ended before the progress bar appeared"
+        seen += chunk
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err.decode()[-3000:]
+    assert b"interrupted at t =" in err and b"Traceback" not in err
+    s = _summary(out)
+    assert s["status"] == "interrupted" and 10_000 <= s["steps"] < 1_000_000
+    rec = SimulationResult.from_csv(out / "record.csv")
+    assert len(rec.t) == s["steps"] + 1 and np.all(np.isfinite(rec.q))
