@@ -22,6 +22,7 @@ $(VENV)/.test-installed: pyproject.toml | $(BIN)/python
 
 demo: $(VENV)/.demo-installed
 	$(BIN)/ctc check
+	$(BIN)/python scripts/reproduce_paper.py --out $(OUT) --no-html
 
 test: $(VENV)/.test-installed
 	$(BIN)/python -m pytest

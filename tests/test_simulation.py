@@ -194,3 +194,26 @@ def test_divergence_stops_with_the_partial_record(two_link):
     assert partial.status == "diverged" and 0 < len(partial.t) < 5001
     assert np.all(np.isfinite(partial.q)) and np.all(np.isfinite(partial.tau))
     assert info.value.time == pytest.approx(len(partial.t) * 1e-3)
+
+
+def _measured_specs(t: np.ndarray, e: np.ndarray) -> tuple[float, float]:
+    """Overshoot [%] and 2 % settling time [s] of y = 1 − e/e(0), read off a simulated record."""
+    y = 1.0 - e / e[0]
+    overshoot = max(0.0, 100.0 * (y.max() - 1.0))
+    outside = np.nonzero(np.abs(y - 1.0) > 0.02)[0]
+    k = outside[-1]  # last sample outside the band; interpolate the crossing
+    a, b = abs(y[k] - 1.0) - 0.02, abs(y[k + 1] - 1.0) - 0.02
+    return overshoot, t[k] + (t[k + 1] - t[k]) * a / (a - b)
+
+
+@pytest.mark.parametrize(("overshoot", "settling"), [(10.0, 1.0), (4.0, 0.6), (25.0, 2.0)])
+def test_simulated_step_meets_the_gains_specs(two_link, overshoot, settling):
+    """Gains from (overshoot, settling time): the nonlinear arm's initial-error response meets both within 1 %."""
+    from ctc.gains import gains_from_overshoot_settling
+
+    gains = gains_from_overshoot_settling(overshoot, settling).to_gains(2)
+    run = simulate(two_link, ComputedTorque(two_link, gains), initial_error=0.1, duration=3 * settling, dt=2e-4)
+    for j in range(2):
+        measured_os, measured_ts = _measured_specs(run.t, run.e[:, j])
+        assert measured_os == pytest.approx(overshoot, rel=0.01)
+        assert measured_ts == pytest.approx(settling, rel=0.01)

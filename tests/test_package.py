@@ -1,0 +1,22 @@
+"""The package's public face: sorted exports, a version, and no optional imports at import time."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import ctc
+
+
+def test_public_names_are_sorted_and_importable():
+    """__all__ is sorted and every name in it exists."""
+    assert ctc.__all__ == sorted(ctc.__all__)
+    assert all(hasattr(ctc, name) for name in ctc.__all__)
+    assert ctc.__version__
+
+
+def test_core_does_not_import_viewer_or_plotting():
+    """`import ctc` loads neither meshcat nor matplotlib (they are imported when used)."""
+    code = "import sys, ctc; print('meshcat' in sys.modules, 'matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]

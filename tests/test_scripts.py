@@ -1,0 +1,34 @@
+"""The scripts are runnable documentation: each runs quickly and does what its docstring says."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_reproduce_paper_writes_both_runs(tmp_path):
+    """reproduce_paper.py (short) writes the continuous and the 1 ms sampled run and prints the comparison."""
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "reproduce_paper.py"),
+            "--out",
+            str(tmp_path),
+            "--duration",
+            "1",
+            "--no-html",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "paper (Figs. 2–5)" in proc.stdout
+    continuous = json.loads((tmp_path / "paper" / "summary.json").read_text())
+    sampled = json.loads((tmp_path / "paper_sampled_1ms" / "summary.json").read_text())
+    assert max(continuous["max_abs_error_rad"]) <= 1e-9
+    assert 1e-5 < max(sampled["max_abs_error_rad"]) < 1e-2
+    assert (tmp_path / "paper" / "errors.png").exists()
