@@ -9,8 +9,13 @@ import ctc
 
 
 def test_public_names_are_sorted_and_importable():
-    """__all__ is sorted and every name in it exists."""
-    assert ctc.__all__ == sorted(ctc.__all__)
+    """__all__ is sorted (constants, classes, functions; ruff's RUF022 order) and every name in it exists."""
+
+    def kind(name: str) -> tuple[int, str]:
+        return (0 if name.isupper() else 1 if name[0].isupper() else 2, name)
+
+    assert ctc.__all__ == sorted(ctc.__all__, key=kind)
+    assert len(set(ctc.__all__)) == len(ctc.__all__)
     assert all(hasattr(ctc, name) for name in ctc.__all__)
     assert ctc.__version__
 
