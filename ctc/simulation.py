@@ -32,11 +32,11 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque, Controller
-from ctc.exceptions import InvalidSimulation, SimulationDiverged
+from ctc.exceptions import InvalidSimulation, InvalidTrajectory, SimulationDiverged
 from ctc.gains import Gains
 from ctc.result import SimulationResult
 from ctc.robot import Robot
-from ctc.trajectories import Trajectory, paper_trajectory
+from ctc.trajectories import Trajectory, limit_violations, paper_trajectory, velocity_coordinate_limits
 
 #: Default integration step [s] (the paper's run: 10 s at 1 ms).
 DEFAULT_DT = 1e-3
@@ -61,6 +61,7 @@ class DesiredGrid:
     q: np.ndarray
     v: np.ndarray
     a: np.ndarray
+    warnings: tuple[str, ...] = ()
 
 
 def steps_for(duration: float, dt: float) -> int:
@@ -109,18 +110,62 @@ def to_configuration(robot: Robot, x: np.ndarray) -> np.ndarray:
     return np.array([pin.integrate(robot.model, neutral, row) for row in x])
 
 
-def desired_grid(robot: Robot, trajectory: Trajectory, dt: float, n: int) -> DesiredGrid:
-    """Evaluate the trajectory at RK4's stage times t_j = j·dt/2, j = 0..2N."""
+def desired_grid(robot: Robot, trajectory: Trajectory, dt: float, n: int, allow_limits: bool = False) -> DesiredGrid:
+    """Evaluate the trajectory at RK4's stage times t_j = j·dt/2, j = 0..2N, and check it.
+
+    Raises:
+        InvalidSimulation: the trajectory has the wrong number of joints.
+        InvalidTrajectory: non-finite values, or a motion outside the joint position or
+            speed limits (unless ``allow_limits``; the messages are then warnings).
+    """
     if trajectory.n != robot.nv:
         raise InvalidSimulation(f"trajectory has {trajectory.n} joints, robot {robot.name!r} has nv = {robot.nv}")
     t = np.arange(2 * n + 1) * (dt / 2)
     s = trajectory.sample(t)
     for name in ("q", "v", "a"):
         if not np.all(np.isfinite(getattr(s, name))):
-            from ctc.exceptions import InvalidTrajectory
-
             raise InvalidTrajectory(f"desired {name} is not finite over [0, {t[-1]:g}] s")
-    return DesiredGrid(t=t, q=to_configuration(robot, s.q), v=s.v, a=s.a)
+    problems = limit_violations(s, *velocity_coordinate_limits(robot), robot.velocity_limits(), robot.dof_names)
+    if problems and not allow_limits:
+        raise InvalidTrajectory(
+            f"the desired motion leaves the limits of {robot.name!r}: "
+            + "; ".join(problems)
+            + " (allow it with allow_limits=True, --allow-limits on the command line)"
+        )
+    return DesiredGrid(t=t, q=to_configuration(robot, s.q), v=s.v, a=s.a, warnings=tuple(problems))
+
+
+def limit_usage(robot: Robot, result: SimulationResult, near: float = 0.9) -> dict:
+    """How close a run came to the robot's limits, per joint (None where the URDF gives none).
+
+    Returns:
+        dict with "max_speed_fraction" (max |q̇| / speed limit), "max_effort_fraction"
+        (max |τ| / effort limit), "position_range_fraction" (how far into the range from its
+        middle the motion went: 1 = at a limit), each a list of nv entries, and "approached":
+        True when any fraction exceeds ``near``. Torques are not saturated: a fraction above
+        1 means the commanded torque exceeds the URDF's effort limit.
+    """
+
+    def fractions(values: np.ndarray, limits: np.ndarray) -> list[float | None]:
+        return [float(x / lim) if np.isfinite(lim) else None for x, lim in zip(values, limits, strict=True)]
+
+    if len(result.t) == 0:
+        return {"approached": False}
+    speed = fractions(np.max(np.abs(result.v), axis=0), robot.velocity_limits())
+    effort = fractions(result.max_abs_torque(), robot.effort_limits())
+    lower, upper = velocity_coordinate_limits(robot)
+    position: list[float | None] = [None] * robot.nv
+    if not robot.has_continuous_joints:
+        mid, half = (upper + lower) / 2, (upper - lower) / 2
+        reach = np.max(np.abs(result.q - mid), axis=0)
+        position = fractions(reach, half)
+    every = [x for x in (*speed, *effort, *position) if x is not None]
+    return {
+        "max_speed_fraction": speed,
+        "max_effort_fraction": effort,
+        "position_range_fraction": position,
+        "approached": bool(every and max(every) > near),
+    }
 
 
 def default_controller(robot: Robot) -> ComputedTorque:
@@ -267,6 +312,7 @@ def simulate(
     v0=None,
     initial_error: float | None = None,
     max_speed: float = DEFAULT_MAX_SPEED,
+    allow_limits: bool = False,
     progress: ProgressFn | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop of ``robot`` (the plant) under ``controller``.
@@ -284,6 +330,8 @@ def simulate(
         v0: initial velocity [rad/s] (nv,), default q̇_des(0).
         initial_error: offset δ [rad] added to q0 on every joint (e(0) = −δ).
         max_speed: |q̇| [rad/s] beyond which the run counts as diverged.
+        allow_limits: run a desired motion that leaves the joint limits (the violations
+            are recorded in ``result.info["limit_warnings"]``) instead of refusing it.
         progress: called as progress(k, N) while running.
 
     Returns:
@@ -291,6 +339,7 @@ def simulate(
 
     Raises:
         InvalidSimulation: bad step, duration, control period or initial state.
+        InvalidTrajectory: a desired motion that is not finite or leaves the joint limits.
         SimulationDiverged: the state or torque became non-finite or too fast; the error
             carries the partial record in ``.result``.
     """
@@ -298,7 +347,7 @@ def simulate(
     hold = hold_steps(control_period, dt)
     controller = controller or default_controller(robot)
     trajectory = trajectory or default_trajectory(robot)
-    grid = desired_grid(robot, trajectory, dt, n)
+    grid = desired_grid(robot, trajectory, dt, n, allow_limits)
     q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
     start = time.perf_counter()
     rec, rows, status = run_python(
@@ -306,7 +355,13 @@ def simulate(
     )
     wall = time.perf_counter() - start
     result = _assemble(robot, controller, grid, rec, rows, status, n, dt, hold)
-    result.info.update(wall_time_s=wall, engine="python", duration_s=duration)
+    result.info.update(
+        wall_time_s=wall,
+        engine="python",
+        duration_s=duration,
+        limit_warnings=list(grid.warnings),
+        limits=limit_usage(robot, result),
+    )
     if status == "diverged":
         t_bad = rows * dt
         raise SimulationDiverged(
