@@ -1,0 +1,283 @@
+"""Output: atomic files, run folders refused when foreign, replaced as a whole, partial runs recorded."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from ctc import output
+from ctc.exceptions import OutputDirError
+from ctc.output import MANIFEST, RunDir, foreign_files, read_manifest, write_atomic
+
+
+def listing(folder: Path) -> set[str]:
+    """Every file under ``folder``, as relative POSIX paths (independent of ctc.output)."""
+    return {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()}
+
+
+def siblings(folder: Path) -> set[str]:
+    return {p.name for p in folder.parent.iterdir()}
+
+
+def manifest(folder: Path) -> dict:
+    return json.loads((folder / MANIFEST).read_text())
+
+
+# ------------------------------------------------------------ write_atomic
+
+
+def test_write_atomic_writes_and_replaces(tmp_path):
+    """Bytes and text land complete; a second write replaces the first; no temp file stays."""
+    path = tmp_path / "a.txt"
+    write_atomic(path, b"one")
+    write_atomic(path, "twø")
+    assert path.read_text(encoding="utf-8") == "twø"
+    assert listing(tmp_path) == {"a.txt"}
+
+
+@pytest.mark.parametrize("where", ["replace", "fsync"])
+def test_crash_mid_write_keeps_old_file(tmp_path, monkeypatch, where):
+    """A crash between writing and renaming leaves the old file intact and no temporary file."""
+    path = tmp_path / "a.txt"
+    path.write_text("old")
+
+    def crash(*args):
+        raise OSError(5, "simulated crash")
+
+    monkeypatch.setattr(output.os, where, crash)
+    with pytest.raises(OSError, match="simulated crash"):
+        write_atomic(path, "new content")
+    monkeypatch.undo()
+    assert path.read_text() == "old"
+    assert listing(tmp_path) == {"a.txt"}
+
+
+# ------------------------------------------------------------ one run
+
+
+def test_run_folder_is_made_and_manifest_lists_exactly_the_files(tmp_path):
+    """A new nested folder gets the run's files and a manifest that lists exactly them."""
+    target = tmp_path / "runs" / "r1"
+    run = RunDir(target)
+    assert target.is_dir()
+    run.write_text("summary.txt", "ok\n")
+    run.write_bytes("plots/q.bin", b"\x00\x01")
+    assert listing(target) == set()  # nothing in place before commit
+    assert run.commit() == target.resolve()
+    assert listing(target) == {"summary.txt", "plots/q.bin", MANIFEST}
+    m = manifest(target)
+    assert m["files"] == sorted(listing(target) - {MANIFEST})
+    assert m["status"] == "complete" and m["missing"] == []
+    assert (target / "plots" / "q.bin").read_bytes() == b"\x00\x01"
+    assert siblings(target) == {"r1"}  # no staging folder left
+
+
+def test_path_for_library_written_file(tmp_path):
+    """A file written by a library at path_for() lands at commit; an unwritten one is listed as missing."""
+    target = tmp_path / "out"
+    run = RunDir(target)
+    with open(run.path_for("fig/plot.svg"), "w") as f:  # as savefig would
+        f.write("<svg/>")
+    run.path_for("never/written.png")
+    run.commit()
+    assert listing(target) == {"fig/plot.svg", MANIFEST}
+    assert manifest(target)["missing"] == ["never/written.png"]
+    assert not (target / "never").exists()
+
+
+def test_partial_commit_records_status(tmp_path):
+    """commit(status="diverged", ...) puts the partial record on disk with the status and facts."""
+    run = RunDir(tmp_path / "out")
+    run.write_text("log.csv", "t,q\n0,0\n")
+    run.commit("diverged", time=1.25, step=125)
+    m = manifest(tmp_path / "out")
+    assert (m["status"], m["time"], m["step"], m["files"]) == ("diverged", 1.25, 125, ["log.csv"])
+
+
+def test_context_manager_commits_failed_run_and_reraises(tmp_path):
+    """An exception inside ``with RunDir(...)`` commits what was written as "failed" and propagates."""
+    target = tmp_path / "out"
+    with pytest.raises(ZeroDivisionError), RunDir(target) as run:
+        run.write_text("part.csv", "t\n0\n")
+        _ = 1 / 0
+    m = manifest(target)
+    assert m["status"] == "failed" and "ZeroDivisionError" in m["error"] and m["files"] == ["part.csv"]
+
+
+def test_context_manager_commits_complete(tmp_path):
+    """Normal exit of ``with RunDir(...)`` commits with status "complete"."""
+    with RunDir(tmp_path / "out") as run:
+        run.write_text("a.txt", "a")
+    assert manifest(tmp_path / "out")["status"] == "complete"
+
+
+def test_abort_leaves_target_untouched(tmp_path):
+    """abort() drops the staged files: the old run stays and no staging folder remains."""
+    target = tmp_path / "out"
+    with RunDir(target) as run:
+        run.write_text("a.txt", "first")
+    run = RunDir(target)
+    run.write_text("a.txt", "second")
+    run.abort()
+    assert (target / "a.txt").read_text() == "first" and siblings(target) == {"out"}
+
+
+def test_writes_after_commit_and_bad_names_are_refused(tmp_path):
+    """Names outside the folder or equal to the manifest are refused; so is writing after commit."""
+    run = RunDir(tmp_path / "out")
+    for bad in ("", "/etc/x", "../x", "a/../../x", MANIFEST):
+        with pytest.raises(OutputDirError, match="invalid output file name"):
+            run.write_text(bad, "x")
+    run.commit()
+    with pytest.raises(OutputDirError, match="already committed"):
+        run.write_text("late.txt", "x")
+
+
+def test_manifest_keys_cannot_be_overridden(tmp_path):
+    """commit(files=...) is refused: the manifest's own keys are not extra facts."""
+    run = RunDir(tmp_path / "out")
+    with pytest.raises(OutputDirError, match="files"):
+        run.commit(files=["fake"])
+
+
+# ------------------------------------------------------------ foreign files
+
+
+def test_foreign_files_refused_without_force(tmp_path):
+    """A folder holding files ctc did not write is refused, naming the folder and a few files."""
+    target = tmp_path / "mine"
+    target.mkdir()
+    for k in range(7):
+        (target / f"notes{k}.txt").write_text("mine")
+    with pytest.raises(OutputDirError) as info:
+        RunDir(target)
+    message = str(info.value)
+    assert str(target.resolve()) in message and "notes0.txt" in message and "(and 2 more)" in message
+    assert listing(target) == {f"notes{k}.txt" for k in range(7)}
+    assert siblings(target) == {"mine"}
+
+
+def test_foreign_files_kept_with_force(tmp_path):
+    """With force, the run is written beside the foreign files, which stay; the manifest lists only the run."""
+    target = tmp_path / "mine"
+    target.mkdir()
+    (target / "notes.txt").write_text("mine")
+    with RunDir(target, force=True) as run:
+        run.write_text("a.txt", "run 1")
+        run.write_text("sub/b.txt", "run 1")
+    with RunDir(target, force=True) as run:
+        run.write_text("c.txt", "run 2")
+    assert listing(target) == {"notes.txt", "c.txt", MANIFEST}
+    assert (target / "notes.txt").read_text() == "mine"
+    assert manifest(target)["files"] == ["c.txt"]
+    assert foreign_files(target) == ["notes.txt"]
+
+
+def test_foreign_file_appearing_before_commit_is_refused(tmp_path):
+    """Foreign files that appear during the run are refused at commit; the staged run is kept and named."""
+    target = tmp_path / "out"
+    run = RunDir(target)
+    run.write_text("a.txt", "run")
+    (target / "intruder.txt").write_text("x")
+    with pytest.raises(OutputDirError, match=r"intruder\.txt") as info:
+        run.commit()
+    assert str(run.staging) in str(info.value) and (run.staging / "a.txt").read_text() == "run"
+
+
+def test_corrupt_manifest_makes_everything_foreign(tmp_path):
+    """A manifest that is not valid JSON proves nothing: its folder's files are foreign."""
+    target = tmp_path / "out"
+    target.mkdir()
+    (target / MANIFEST).write_text("{not json")
+    (target / "a.txt").write_text("x")
+    assert read_manifest(target) is None
+    assert foreign_files(target) == [MANIFEST, "a.txt"]
+    with pytest.raises(OutputDirError):
+        RunDir(target)
+
+
+def test_target_that_is_a_file_is_refused(tmp_path):
+    """An output path that is a file is refused."""
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(OutputDirError, match="is a file"):
+        RunDir(tmp_path / "f")
+
+
+# ------------------------------------------------------------ a second run replaces the first
+
+
+@pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
+def test_second_run_replaces_first_completely(tmp_path, monkeypatch, exchange):
+    """A file only the first run wrote is gone after the second; no staging or old folder remains."""
+    if not exchange:
+        monkeypatch.setattr(output, "_exchange", lambda a, b: False)
+    target = tmp_path / "out"
+    with RunDir(target) as run:
+        run.write_text("only_first.txt", "1")
+        run.write_text("plots/shared.txt", "1")
+    with RunDir(target) as run:
+        run.write_text("plots/shared.txt", "2")
+        run.write_text("only_second.txt", "2")
+    assert listing(target) == {"plots/shared.txt", "only_second.txt", MANIFEST}
+    assert (target / "plots" / "shared.txt").read_text() == "2"
+    assert manifest(target)["files"] == ["only_second.txt", "plots/shared.txt"]
+    assert siblings(target) == {"out"}
+
+
+def test_renameat2_exchange_is_used_on_linux(tmp_path):
+    """_exchange swaps two folders' contents in one call where the kernel allows it."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    (a / "x").write_text("a")
+    (b / "y").write_text("b")
+    if not output._exchange(a, b):
+        pytest.fail("renameat2(RENAME_EXCHANGE) unavailable here: the fallback path is then the only one")
+    assert listing(a) == {"y"} and listing(b) == {"x"}
+
+
+def test_crash_during_commit_keeps_previous_run(tmp_path, monkeypatch):
+    """A crash while the new manifest is written leaves the first run exactly as it was."""
+    target = tmp_path / "out"
+    with RunDir(target) as run:
+        run.write_text("a.txt", "first")
+    before = {f: (target / f).read_bytes() for f in listing(target)}
+    run = RunDir(target)
+    run.write_text("b.txt", "second")
+    real = output.write_atomic
+
+    def crash(path, data, **kwargs):
+        if Path(path).name == MANIFEST:
+            raise OSError(28, "No space left on device")
+        return real(path, data, **kwargs)
+
+    monkeypatch.setattr(output, "write_atomic", crash)
+    with pytest.raises(OSError, match="No space"):
+        run.commit()
+    assert {f: (target / f).read_bytes() for f in listing(target)} == before
+
+
+def test_crash_between_the_two_renames_leaves_no_mix(tmp_path, monkeypatch):
+    """Without renameat2, a failure of the second rename puts the old run back whole."""
+    monkeypatch.setattr(output, "_exchange", lambda a, b: False)
+    target = tmp_path / "out"
+    with RunDir(target) as run:
+        run.write_text("a.txt", "first")
+    run = RunDir(target)
+    run.write_text("b.txt", "second")
+    real, calls = os.rename, []
+
+    def second_fails(src, dst):
+        calls.append(src)
+        if len(calls) == 2:
+            raise OSError(5, "simulated crash")
+        return real(src, dst)
+
+    monkeypatch.setattr(output.os, "rename", second_fails)
+    with pytest.raises(OSError, match="simulated crash"):
+        run.commit()
+    monkeypatch.undo()
+    assert listing(target) == {"a.txt", MANIFEST} and manifest(target)["files"] == ["a.txt"]
