@@ -117,6 +117,8 @@ def validate_urdf_file(
             docstring); the message and the ``link``/``joint`` fields name the item.
     """
     path = Path(path)
+    if path.is_dir():
+        raise RobotFileError("is a folder, expected a URDF file", path=str(path))
     if not path.is_file():
         raise RobotFileError("no such file", path=str(path))
     try:
@@ -162,7 +164,9 @@ def validate_urdf_text(
 # ---------------------------------------------------------------- parsing
 
 
-def _err(urdf_or_source: _Urdf | str, message: str, *, link: str | None = None, joint: str | None = None):
+def _err(
+    urdf_or_source: _Urdf | str, message: str, *, link: str | None = None, joint: str | None = None
+) -> RobotFileError:
     source = urdf_or_source if isinstance(urdf_or_source, str) else urdf_or_source.source
     return RobotFileError(message, path=source, link=link, joint=joint)
 

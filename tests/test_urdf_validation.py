@@ -128,6 +128,12 @@ def test_missing_file_is_named(tmp_path):
     assert str(path) in str(err) and "no such file" in str(err)
 
 
+def test_folder_instead_of_file(tmp_path):
+    """A folder given as the URDF is refused, naming it."""
+    err = refused_file(tmp_path)
+    assert str(tmp_path) in str(err) and "is a folder" in str(err)
+
+
 def refused_file(path: Path) -> RobotFileError:
     with pytest.raises(RobotFileError) as info:
         validate_urdf_file(path)
