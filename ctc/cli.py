@@ -93,6 +93,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     from ctc.config import RunConfig, load_config
     from ctc.exceptions import SimulationDiverged
+    from ctc.output import RunDir
     from ctc.run import build_run, summary, write_outputs
 
     cfg = load_config(args.config) if args.config else RunConfig()
@@ -111,13 +112,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         dt=args.dt,
         control_period=args.control_period,
         initial_error=args.initial_error,
+        allow_limits=args.allow_limits or None,
     )
     if (args.kp or args.kd) and not (args.wn or args.zeta):
         cfg.wn = cfg.zeta = None
     if (args.wn or args.zeta) and not (args.kp or args.kd):
         cfg.kp = cfg.kd = None
     run = build_run(cfg)
-    out = Path(args.out)
+    out = RunDir(args.out, force=args.force)  # refuses a foreign folder before the run
     status = EXIT_OK
     try:
         result = run.simulate(progress=_ProgressBar(not args.quiet, args.progress))
@@ -125,7 +127,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         result = err.result
         print(f"ctc simulate: error: {err}", file=sys.stderr)
         status = EXIT_FAIL
+    except BaseException:
+        out.abort()
+        raise
     written = write_outputs(out, run, result, figures=not args.no_figures)
+    out.commit("complete" if result.status == "completed" else result.status)
     if result.status == "interrupted":
         where = f"t = {result.t[-1]:.4g} s" if len(result.t) else "the start"
         print(f"ctc simulate: interrupted at {where}; partial record in {out}", file=sys.stderr)
@@ -258,6 +264,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--control-period", type=float, metavar="S", help="sampled control with this period [s]")
     p.add_argument("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
     p.add_argument("--no-figures", action="store_true", help="write data only (scripted use)")
+    p.add_argument("--force", action="store_true", help="write into a folder that holds files ctc did not write")
+    p.add_argument(
+        "--allow-limits", action="store_true", help="run a desired motion outside the joint limits (warn, not refuse)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.add_argument("--progress", action="store_true", help="draw the progress bar even when stderr is not a terminal")
     p.set_defaults(func=_cmd_simulate)

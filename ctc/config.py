@@ -22,6 +22,7 @@ Sections and keys (every key optional; CLI flags override the file)::
     dt = 0.001                   # RK4 step [s]
     control_period = 0.001       # [s]: sampled (zero-order hold); omit for continuous
     initial_error = 0.0          # [rad] on every joint
+    allow_limits = false         # run a desired motion outside the joint limits (warn only)
     q0 = [0.0, 0.0]              # initial configuration (default: on the trajectory)
     v0 = [0.0, 0.0]
 
@@ -61,6 +62,7 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple[type, ...], str]]] = {
         "dt": (_NUMBER, "a number of seconds"),
         "control_period": (_NUMBER, "a number of seconds"),
         "initial_error": (_NUMBER, "a number of radians"),
+        "allow_limits": (bool, "true or false"),
         "q0": (list, "a list of numbers"),
         "v0": (list, "a list of numbers"),
     },
@@ -85,6 +87,7 @@ class RunConfig:
     dt: float = 1e-3
     control_period: float | None = None
     initial_error: float = 0.0
+    allow_limits: bool = False
     q0: list[float] | None = None
     v0: list[float] | None = None
 
@@ -100,7 +103,7 @@ class RunConfig:
 
 
 def _check_type(path: str, value: Any, types, what: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, types):
+    if (isinstance(value, bool) and types is not bool) or not isinstance(value, types):
         raise InvalidConfig(path, f"expected {what}, got {type(value).__name__} {value!r}")
     if isinstance(value, float) and not math.isfinite(value):
         raise InvalidConfig(path, f"expected a finite number, got {value!r}")

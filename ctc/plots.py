@@ -5,6 +5,7 @@ Imports matplotlib (Agg backend) only when called.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -57,12 +58,15 @@ def _figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None)
     return fig
 
 
-def save_figures(result: SimulationResult, out_dir: Path, ideal_error: np.ndarray | None = None) -> list[Path]:
-    """Write positions.png, velocities.png, errors.png and torques.png into ``out_dir``.
+def save_figures(
+    result: SimulationResult, out: Path | Callable[[str], Path], ideal_error: np.ndarray | None = None
+) -> list[Path]:
+    """Write positions.png, velocities.png, errors.png and torques.png.
 
     Args:
         result: the run.
-        out_dir: folder to write into (must exist).
+        out: folder to write into (must exist), or a function giving the path for a
+            file name (``RunDir.path_for``).
         ideal_error: the response of eq. (5) to overlay on errors.png, shape (N, nv), or None.
 
     Returns:
@@ -70,10 +74,11 @@ def save_figures(result: SimulationResult, out_dir: Path, ideal_error: np.ndarra
     """
     import matplotlib.pyplot as plt
 
+    path_for = out if callable(out) else (lambda name: Path(out) / name)
     paths = []
     for name in FIGURES:
         fig = _figure(result, name, ideal_error)
-        path = Path(out_dir) / name
+        path = path_for(name)
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)

@@ -21,6 +21,7 @@ from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
 from ctc.error_dynamics import ideal_error_response
 from ctc.exceptions import InvalidConfig
 from ctc.gains import Gains
+from ctc.output import RunDir
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.simulation import ProgressFn, default_trajectory, simulate
@@ -59,6 +60,7 @@ class Run:
             q0=c.q0,
             v0=c.v0,
             initial_error=c.initial_error,
+            allow_limits=c.allow_limits,
             progress=progress,
         )
 
@@ -115,24 +117,40 @@ def summary(run: Run, result: SimulationResult) -> dict:
     return info
 
 
-def write_outputs(out_dir: Path, run: Run, result: SimulationResult, figures: bool = True) -> list[Path]:
+def write_outputs(
+    target: Path | RunDir, run: Run, result: SimulationResult, figures: bool = True, force: bool = False
+) -> list[Path]:
     """Write record.csv, config.toml, summary.json and (optionally) the four figures.
 
-    Returns:
-        the written paths.
-    """
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, text in (
-        (RECORD_FILE, result.to_csv_text()),
-        (CONFIG_FILE, config_to_toml(run.config)),
-        (SUMMARY_FILE, json.dumps(summary(run, result), indent=2) + "\n"),
-    ):
-        (out_dir / name).write_text(text)
-        written.append(out_dir / name)
-    if figures and len(result.t) > 1:
-        from ctc.plots import save_figures
+    Args:
+        target: the output folder, or an open :class:`~ctc.output.RunDir` (the caller then
+            adds more files and commits). A folder is written as a whole and committed
+            with the result's status (see :mod:`ctc.output`).
+        run: the run.
+        result: its record (complete or partial).
+        figures: also write positions.png, velocities.png, errors.png, torques.png.
+        force: write into a folder that holds files ctc did not write.
 
-        written += save_figures(result, out_dir, ideal_error(run, result))
-    return written
+    Returns:
+        the final paths of the written files.
+
+    Raises:
+        OutputDirError: the folder holds foreign files and ``force`` is False.
+    """
+    out = target if isinstance(target, RunDir) else RunDir(target, force=force)
+    names = [RECORD_FILE, CONFIG_FILE, SUMMARY_FILE]
+    out.write_text(RECORD_FILE, result.to_csv_text())
+    out.write_text(CONFIG_FILE, config_to_toml(run.config))
+    out.write_text(SUMMARY_FILE, json.dumps(summary(run, result), indent=2) + "\n")
+    if figures and len(result.t) > 1:
+        from ctc.plots import FIGURES, save_figures
+
+        save_figures(result, out.path_for, ideal_error(run, result))
+        names += list(FIGURES)
+    if not isinstance(target, RunDir):
+        out.commit(_manifest_status(result.status))
+    return [out.path / name for name in names]
+
+
+def _manifest_status(status: str) -> str:
+    return "complete" if status == "completed" else status
