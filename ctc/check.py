@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctc import closed_form
+from ctc.exceptions import InvalidConfig
 from ctc.params import TABLE1, TwoLinkParams
 from ctc.robot import Robot
 
@@ -28,12 +29,16 @@ class CheckRow:
 
     Attributes:
         name: what was compared ("M (CRBA) vs closed form").
-        value: the figure the check is judged on (usually the max absolute error).
+        value: the figure the check is judged on (an error, or an estimated bound such as μ1).
         max_rel: max relative error, or ``None`` where not meaningful.
-        tol: the bound the value must stay below (or above, see ``kind``).
+        tol: the bound the value is judged against (see ``kind``), ``None`` for estimates.
         passed: whether the check holds.
         unit: the unit of ``value``.
         note: a short explanation (estimated bound, equation number).
+        section: where the property comes from: "closed form" (paper Sec. 4) or the
+            paper's Sec. 2 property number ("2.1", "1.a", "eq. 1", "energy").
+        kind: "max" (passes when value ≤ tol), "min" (value ≥ tol) or "estimate"
+            (a figure that passes when finite and consistent).
     """
 
     name: str
@@ -43,6 +48,8 @@ class CheckRow:
     passed: bool
     unit: str = ""
     note: str = ""
+    section: str = "closed form"
+    kind: str = "max"
 
 
 @dataclass
@@ -51,15 +58,17 @@ class CheckReport:
 
     Attributes:
         robot: the robot's name.
-        samples: number of sampled states.
+        samples: number of sampled states of the property checks.
         seed: the random seed used.
         rows: the checks, in order.
+        closed_form_samples: number of sampled states of the closed-form rows, if any.
     """
 
     robot: str
     samples: int
     seed: int
     rows: list[CheckRow] = field(default_factory=list)
+    closed_form_samples: int | None = None
 
     @property
     def passed(self) -> bool:
@@ -71,6 +80,7 @@ class CheckReport:
         return {
             "robot": self.robot,
             "samples": self.samples,
+            "closed_form_samples": self.closed_form_samples,
             "seed": self.seed,
             "passed": self.passed,
             "checks": [asdict(r) for r in self.rows],
@@ -82,13 +92,16 @@ class CheckReport:
 
     def table(self) -> str:
         """The report as a readable fixed-width table."""
-        head = f"{'check':<44} {'value':>11} {'max rel':>11} {'bound':>9}  result  note"
-        lines = [f"ctc check: {self.robot}, {self.samples} sampled states (seed {self.seed})", head, "-" * len(head)]
+        head = f"{'sec.':<11} {'check':<44} {'value':>11} {'max rel':>11} {'bound':>10}  result  note"
+        closed = "" if self.closed_form_samples is None else f"; closed form: {self.closed_form_samples}"
+        title = f"ctc check: {self.robot}, {self.samples} sampled states{closed} (seed {self.seed})"
+        lines = [title, head, "-" * len(head)]
         for r in self.rows:
             rel = "" if r.max_rel is None else f"{r.max_rel:.3e}"
-            tol = "" if r.tol is None else f"{r.tol:.0e}"
+            tol = "" if r.tol is None else ("≥ " if r.kind == "min" else "≤ ") + f"{r.tol:.0e}"
+            result = "pass" if r.passed else "FAIL"
             lines.append(
-                f"{r.name:<44} {r.value:>11.3e} {rel:>11} {tol:>9}  {'pass' if r.passed else 'FAIL':<6}  "
+                f"{r.section:<11} {r.name:<44} {r.value:>11.3e} {rel:>11} {tol:>10}  {result:<6}  "
                 f"{r.unit + ('; ' if r.unit and r.note else '') + r.note}"
             )
         lines.append(f"overall: {'PASS' if self.passed else 'FAIL'}")
@@ -196,25 +209,47 @@ def closed_form_rows(
     ]
 
 
+#: Default number of sampled states of the Sec. 2 property checks.
+PROPERTY_SAMPLES = 500
+#: Default number of sampled states of the closed-form comparison (two-link arm).
+CLOSED_FORM_SAMPLES = 1000
+
+
 def check_robot(
     robot: Robot,
     *,
-    samples: int = 1000,
+    samples: int | None = None,
     seed: int = 0,
     paper_params: bool | None = None,
 ) -> CheckReport:
-    """Run the cross-checks on a robot.
+    """Run the cross-checks on a robot: the Sec. 2 properties, then the closed form if asked.
 
     Args:
         robot: the loaded robot.
-        samples: number of sampled states.
+        samples: number of sampled states; default 500 for the properties and 1000
+            for the closed-form rows.
         seed: random seed.
         paper_params: compare with the paper's closed form and Table 1; default: only
             for the paper's arm loaded by name.
+
+    Raises:
+        InvalidConfig: ``paper_params`` for a robot that is not a two-joint arm.
     """
-    report = CheckReport(robot=robot.name, samples=samples, seed=seed)
+    from ctc.properties import property_rows
+
     if paper_params is None:
         paper_params = robot.is_paper_arm
+    if paper_params and (robot.nq != 2 or robot.nv != 2):
+        raise InvalidConfig(
+            "paper_params",
+            f"the closed form is the two-link arm's: expected nq = nv = 2, got nq={robot.nq}, nv={robot.nv}",
+        )
+    n_props = PROPERTY_SAMPLES if samples is None else samples
+    n_closed = CLOSED_FORM_SAMPLES if samples is None else samples
+    report = CheckReport(
+        robot=robot.name, samples=n_props, seed=seed, closed_form_samples=n_closed if paper_params else None
+    )
+    report.rows.extend(property_rows(robot, samples=n_props, seed=seed))
     if paper_params:
-        report.rows.extend(closed_form_rows(robot, samples=samples, seed=seed))
+        report.rows.extend(closed_form_rows(robot, samples=n_closed, seed=seed))
     return report

@@ -52,6 +52,22 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK if report.passed else EXIT_FAIL
 
 
+def _cmd_robots(args: argparse.Namespace) -> int:
+    import json
+
+    from ctc.robot import available_robots
+
+    robots = available_robots()
+    if args.json:
+        print(json.dumps(robots, indent=2))
+        return EXIT_OK
+    print(f"{'name':<28} {'nq':>4} {'nv':>4}  source")
+    for r in robots:
+        print(f"{r['name']:<28} {r['nq']:>4} {r['nv']:>4}  {r['source']}")
+    print(f"{len(robots)} robots load here by name (--robot NAME); any URDF file loads by path")
+    return EXIT_OK
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -70,9 +86,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"ctc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("check", help="cross-check the robot's dynamics (closed form, Sec. 2 properties)")
+    p = sub.add_parser("check", help="check the robot's dynamics: Sec. 2 properties (and the closed form)")
     _add_robot_args(p)
-    p.add_argument("--samples", type=_positive_int, default=1000, help="number of sampled states (default 1000)")
+    p.add_argument(
+        "--samples",
+        type=_positive_int,
+        default=None,
+        help="number of sampled states (default 500 for the properties, 1000 for the closed form)",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument(
         "--paper-params",
@@ -81,6 +102,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser("robots", help="list the robot names that load here (slow: loads each one)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=_cmd_robots)
     return parser
 
 

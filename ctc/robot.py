@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ctc.exceptions import RobotFileError, RobotNotFound
+from ctc.exceptions import CtcError, InvalidConfig, RobotFileError, RobotNotFound
 from ctc.params import PAPER_GRAVITY
 
 #: Gravity magnitude for any robot but the paper's arm [m/s²] (Pinocchio's default).
@@ -48,6 +48,9 @@ class Robot:
         q_ref: reference configuration [rad or m], shape (nq,).
         locked_joints: names of joints locked at their reference value.
         tool_frame: name of an end-effector frame, if one is known.
+        unlocked: the model and its reference configuration before locking joints
+            (``None`` when nothing is locked); :meth:`geometry_model` reduces the
+            URDF's geometry with it.
     """
 
     model: pin.Model
@@ -58,6 +61,7 @@ class Robot:
     q_ref: np.ndarray = field(default=None)  # type: ignore[assignment]
     locked_joints: tuple[str, ...] = ()
     tool_frame: str | None = None
+    unlocked: tuple[pin.Model, np.ndarray] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         """Fill the reference configuration with Pinocchio's neutral one if not given."""
@@ -141,6 +145,38 @@ class Robot:
         """A fresh ``pin.Data`` for this model (each user owns its own)."""
         return self.model.createData()
 
+    def geometry_model(self, kind: str = "visual") -> pin.GeometryModel:
+        """The URDF's visual or collision geometry, matching :attr:`model` (locked joints merged).
+
+        Mesh paths ``package://NAME/...`` are searched in :attr:`package_dirs`, and
+        relative paths against them too (the URDF's folder is one of them).
+
+        Args:
+            kind: "visual" or "collision".
+
+        Raises:
+            RobotFileError: no URDF behind the robot, or a mesh that cannot be found
+                (the message names it and the folders searched).
+        """
+        kinds = {"visual": pin.GeometryType.VISUAL, "collision": pin.GeometryType.COLLISION}
+        if kind not in kinds:
+            raise ValueError(f"kind: expected 'visual' or 'collision', got {kind!r}")
+        if self.urdf_path is None:
+            raise RobotFileError(f"robot {self.name!r} has no URDF file to load {kind} geometry from")
+        full, q_full = self.unlocked if self.unlocked is not None else (self.model, self.q_ref)
+        try:
+            geom = pin.buildGeomFromUrdf(full, str(self.urdf_path), kinds[kind], package_dirs=list(self.package_dirs))
+        except (ValueError, RuntimeError, OSError) as err:
+            searched = ", ".join(self.package_dirs) or "none"
+            raise RobotFileError(
+                f"cannot load its {kind} geometry: {err} (package dirs searched: {searched}; add --package-dir DIR)",
+                path=str(self.urdf_path),
+            ) from err
+        if self.unlocked is not None:
+            ids = [full.getJointId(name) for name in self.locked_joints]
+            _, geom = pin.buildReducedModel(full, geom, ids, q_full)
+        return geom
+
     def describe(self) -> dict:
         """Plain facts about the robot, for summaries."""
         return {
@@ -155,11 +191,16 @@ class Robot:
 
 
 def _gravity_vector(gravity: float | Sequence[float]) -> np.ndarray:
-    g = np.atleast_1d(np.asarray(gravity, dtype=float))
-    if g.shape == (1,):
-        g = np.array([0.0, 0.0, -g[0]])
+    try:
+        g = np.atleast_1d(np.asarray(gravity, dtype=float))
+    except (TypeError, ValueError):
+        g = np.array([np.nan])
+    if g.shape == (1,) and np.isfinite(g[0]) and g[0] >= 0:
+        return np.array([0.0, 0.0, -g[0]])
     if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise RobotFileError(f"gravity: expected a magnitude or a 3-vector of finite numbers, got {gravity!r}")
+        raise InvalidConfig(
+            "gravity", f"expected a magnitude ≥ 0 [m/s²] (along −z) or a 3-vector of finite numbers, got {gravity!r}"
+        )
     return g
 
 
@@ -175,6 +216,45 @@ def _check_fixed_base(model: pin.Model, source: str) -> None:
             )
     if model.nv == 0:
         raise RobotFileError("the robot has no movable joint", path=source)
+
+
+def _mesh_packages(urdf: Path) -> list[str]:
+    """Names NAME of the ``package://NAME/...`` mesh paths of a URDF file, in order of appearance."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError):
+        return []  # Pinocchio's parser has already accepted or refused the file
+    names: list[str] = []
+    for mesh in root.iter("mesh"):
+        filename = mesh.get("filename", "")
+        if filename.startswith("package://"):
+            name = filename.removeprefix("package://").split("/", 1)[0]
+            if name and name not in names:
+                names.append(name)
+    return names
+
+
+def mesh_package_dirs(urdf: Path, extra: Sequence[str] = ()) -> tuple[str, ...]:
+    """Folders to search for the meshes of a URDF file.
+
+    In order: the ``extra`` folders (``--package-dir``), the URDF's folder (for
+    relative mesh paths), then for each ``package://NAME`` the nearest ancestor of the
+    URDF holding a folder NAME (the usual ``NAME/urdf/robot.urdf`` layout).
+
+    Args:
+        urdf: the URDF file.
+        extra: folders given by the user, searched first.
+    """
+    dirs = [os.fspath(Path(d).expanduser().resolve()) for d in extra]
+    dirs.append(os.fspath(urdf.parent))
+    for name in _mesh_packages(urdf):
+        for ancestor in urdf.parents:
+            if (ancestor / name).is_dir():
+                dirs.append(os.fspath(ancestor))
+                break
+    return tuple(dict.fromkeys(dirs))
 
 
 def _build_from_urdf(path: Path) -> pin.Model:
@@ -208,7 +288,9 @@ def _lock(model: pin.Model, q_ref: np.ndarray, lock: Sequence[str], source: str)
                 f"cannot lock joint {name!r}: no such joint (joints: {', '.join(close)})", path=source, joint=name
             )
         ids.append(model.getJointId(name))
-    reduced = pin.buildReducedModel(model, ids, q_ref)
+    reduced = pin.buildReducedModel(model, list(dict.fromkeys(ids)), q_ref)
+    if reduced.nv == 0:
+        raise RobotFileError(f"locking {', '.join(lock)} leaves no movable joint", path=source)
     # The reference configuration of the joints that remain, in their order.
     slices = []
     for name in list(reduced.names)[1:]:
@@ -228,7 +310,8 @@ def robot_names() -> list[str]:
     return names + sorted(ROBOTS)
 
 
-def _load_example_robot(name: str) -> tuple[pin.Model, np.ndarray, Path | None, tuple[str, ...]]:
+def _load_example_robot(name: str) -> tuple[pin.Model, np.ndarray, Path | None]:
+    """Model, reference configuration (the SRDF's posture) and URDF file of an example-robot-data robot."""
     try:
         import example_robot_data
         from example_robot_data.robots_loader import ROBOTS
@@ -240,14 +323,22 @@ def _load_example_robot(name: str) -> tuple[pin.Model, np.ndarray, Path | None, 
     if name not in ROBOTS:
         choices = difflib.get_close_matches(name, [TWO_LINK, *ROBOTS], n=5, cutoff=0.5)
         raise RobotNotFound(name, choices, hint="'ctc robots' lists the names; or pass a URDF file path")
-    loader_cls = ROBOTS[name]
-    wrapper = example_robot_data.load(name)
-    loader = loader_cls()
-    urdf = Path(loader.df_path) if getattr(loader, "df_path", None) else None
-    dirs = (str(loader.model_path),) if getattr(loader, "model_path", None) else ()
+    try:
+        wrapper = example_robot_data.load(name)
+    except (ValueError, RuntimeError, OSError, ImportError) as err:
+        raise RobotFileError(f"example-robot-data cannot load it: {err}", path=name) from err
+    urdf_text = getattr(wrapper, "urdf", None)
+    urdf = Path(urdf_text).resolve() if urdf_text and Path(urdf_text).is_file() else None
+    if ROBOTS[name].free_flyer:
+        hint = f"; its URDF loads with a fixed base: --robot {urdf}" if urdf is not None else ""
+        raise RobotFileError(
+            "example-robot-data gives it a floating base (FreeFlyer root joint): ctc controls fixed-base "
+            f"manipulators only{hint}",
+            path=name,
+        )
     q0 = getattr(wrapper, "q0", None)
     q_ref = np.array(q0, dtype=float) if q0 is not None else pin.neutral(wrapper.model)
-    return wrapper.model, q_ref, urdf, dirs
+    return wrapper.model, q_ref, urdf
 
 
 def load_robot(
@@ -265,38 +356,42 @@ def load_robot(
         gravity: magnitude [m/s²] along −z, or a 3-vector [m/s²]. Default 9.8 for the
             paper's arm (as in the paper's listing), 9.81 for any other robot.
         lock: joint names to lock at their reference value (Pinocchio's reduced model).
-        package_dirs: folders searched for ``package://`` mesh paths of a URDF file.
+        package_dirs: folders searched first for the meshes (``package://`` and relative
+            paths); the URDF's folder and the ancestors holding its packages follow
+            (see :func:`mesh_package_dirs`).
 
     Returns:
         the :class:`Robot`.
 
     Raises:
         RobotNotFound: the name is not known (close matches listed).
-        RobotFileError: the file is missing or invalid, has a floating base or no
-            movable joint, or a joint to lock does not exist.
+        RobotFileError: the file is missing or invalid, has a floating base (also when
+            example-robot-data adds one) or no movable joint, or a joint to lock does
+            not exist.
+        InvalidConfig: a gravity that is not a magnitude ≥ 0 or a finite 3-vector.
     """
     src = os.fspath(source)
     dirs = tuple(os.fspath(d) for d in package_dirs)
-    looks_like_file = src.endswith((".urdf", ".xml")) or os.sep in src or Path(src).exists()
+    looks_like_file = src.endswith((".urdf", ".xml")) or os.sep in src or Path(src).is_file()
     if src == TWO_LINK:
-        path = two_link_urdf_path()
-        model, name, urdf, q_ref = _build_from_urdf(path), TWO_LINK, path, None
+        urdf = two_link_urdf_path()
+        model, name, q_ref = _build_from_urdf(urdf), TWO_LINK, None
         default_g: float = PAPER_GRAVITY
     elif looks_like_file:
         urdf = Path(src).expanduser().resolve()
         model = _build_from_urdf(urdf)
         name, q_ref, default_g = model.name or urdf.stem, None, DEFAULT_GRAVITY
-        dirs = (*dirs, str(urdf.parent))
     else:
-        model, q_ref, urdf, erd_dirs = _load_example_robot(src)
-        name, default_g, dirs = src, DEFAULT_GRAVITY, dirs + erd_dirs
+        model, q_ref, urdf = _load_example_robot(src)
+        name, default_g = src, DEFAULT_GRAVITY
     _check_fixed_base(model, src)
+    g = _gravity_vector(default_g if gravity is None else gravity)
+    dirs = mesh_package_dirs(urdf, dirs) if urdf is not None else dirs
     if q_ref is None:
         q_ref = pin.neutral(model)
+    unlocked = (model, q_ref) if lock else None
     model, q_ref = _lock(model, q_ref, lock, src)
-    model.gravity = pin.Motion(
-        np.concatenate([_gravity_vector(default_g if gravity is None else gravity), np.zeros(3)])
-    )
+    model.gravity = pin.Motion(np.concatenate([g, np.zeros(3)]))
     return Robot(
         model=model,
         name=name,
@@ -306,4 +401,27 @@ def load_robot(
         q_ref=q_ref,
         locked_joints=tuple(lock),
         tool_frame=_tool_frame(model),
+        unlocked=unlocked,
     )
+
+
+def available_robots() -> list[dict]:
+    """The robots that load here by name, as :meth:`Robot.describe` facts, ``two_link`` first.
+
+    Tries every example-robot-data name whose loader does not add a floating base
+    (those are refused by :func:`load_robot` anyway) and keeps the ones that load as
+    fixed-base robots. Slow (seconds per robot: each loads its meshes); nothing is cached.
+    """
+    found = [load_robot(TWO_LINK).describe()]
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:
+        return found
+    for name in sorted(ROBOTS):
+        if ROBOTS[name].free_flyer:
+            continue
+        try:
+            found.append(load_robot(name).describe())
+        except (CtcError, ValueError, RuntimeError, OSError):
+            continue
+    return found
