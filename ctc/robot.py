@@ -107,7 +107,7 @@ class Robot:
     @property
     def is_paper_arm(self) -> bool:
         """True for the two-link arm of Table 1 loaded by name."""
-        return self.name == TWO_LINK
+        return self.source == TWO_LINK
 
     @property
     def has_continuous_joints(self) -> bool:
