@@ -43,10 +43,16 @@ def _load(args: argparse.Namespace):
     return load_robot(args.robot, gravity=args.gravity, lock=[j.strip() for j in lock], package_dirs=args.package_dir)
 
 
+def _warn(command: str, warnings) -> None:
+    for w in warnings:
+        print(f"ctc {command}: warning: {w}", file=sys.stderr)
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from ctc.check import check_robot
 
     robot = _load(args)
+    _warn(args.command, robot.warnings)
     report = check_robot(robot, samples=args.samples, seed=args.seed, paper_params=args.paper_params or None)
     print(report.to_json() if args.json else report.table())
     return EXIT_OK if report.passed else EXIT_FAIL
@@ -89,7 +95,6 @@ def _summary_table(summary: dict, names: list[str]) -> str:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
     from ctc.config import RunConfig, load_config
     from ctc.exceptions import SimulationDiverged
@@ -119,6 +124,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if (args.wn or args.zeta) and not (args.kp or args.kd):
         cfg.kp = cfg.kd = None
     run = build_run(cfg)
+    _warn(args.command, run.robot.warnings)
     out = RunDir(args.out, force=args.force)  # refuses a foreign folder before the run
     status = EXIT_OK
     try:
@@ -147,6 +153,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         )
         print("wrote " + ", ".join(str(p) for p in written))
     return status
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    import json
+
+    from ctc.robot import available_robots
+
+    robots = available_robots()
+    if args.json:
+        print(json.dumps(robots, indent=2))
+        return EXIT_OK
+    print(f"{'name':<28} {'nq':>4} {'nv':>4}  source")
+    for r in robots:
+        print(f"{r['name']:<28} {r['nq']:>4} {r['nv']:>4}  {r['source']}")
+    print(f"{len(robots)} robots load here by name (--robot NAME); any URDF file loads by path")
+    return EXIT_OK
 
 
 def _positive_int(text: str) -> int:
@@ -237,9 +259,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"ctc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("check", help="cross-check the robot's dynamics (closed form, Sec. 2 properties)")
+    p = sub.add_parser("check", help="check the robot's dynamics: Sec. 2 properties (and the closed form)")
     _add_robot_args(p)
-    p.add_argument("--samples", type=_positive_int, default=1000, help="number of sampled states (default 1000)")
+    p.add_argument(
+        "--samples",
+        type=_positive_int,
+        default=None,
+        help="number of sampled states (default 500 for the properties, 1000 for the closed form)",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument(
         "--paper-params",
@@ -271,6 +298,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.add_argument("--progress", action="store_true", help="draw the progress bar even when stderr is not a terminal")
     p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("robots", help="list the robot names that load here (slow: loads each one)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=_cmd_robots)
     return parser
 
 
