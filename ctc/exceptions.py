@@ -116,5 +116,9 @@ class SimulationDiverged(CtcError, RuntimeError):
         self.result = result
 
 
+class KernelUnavailable(CtcError, ImportError):
+    """The compiled closed loop ``ctc._kernel`` is not built, or was built against other library versions."""
+
+
 class OutputDirError(CtcError, FileExistsError):
     """An output folder that holds files ctc did not write (use ``--force``)."""
