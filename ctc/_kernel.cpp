@@ -1,0 +1,300 @@
+// ctc._kernel: the closed loop of the built-in controllers with the RK4 plant, compiled.
+//
+// The reference semantics are the pure-Python simulator's; ctc/kernel.py validates the inputs once
+// and calls `run_batch` here. The models are the very pin.Model objects the Python side built
+// (received by reference through Pinocchio's boost.python converters, no copy); each case gets its
+// own pin::Data, so cases run on several threads with the GIL released.
+//
+// Loop (dt the step, N steps, desired arrays on the half-step grid t_j = j dt / 2, j = 0..2N):
+//   e = difference(Mc, q, q_des[j]), edot = v_des[j] - v
+//   ctc:        tau = rnea(Mc, q, v, a_des[j] + kd edot + kp e)      (paper eqs. 2, 4)
+//   pd:         tau = m0 (kp e + kd edot)
+//   pd_gravity: tau = m0 (kp e + kd edot) + g_Mc(q)
+//   plant:      (qdot, vdot) = (v, aba(P, q, v, tau))
+//   continuous control: stage torques at (q_k, v_k, 2k), (q2, v2, 2k+1), (q3, v3, 2k+1), (q4, v4, 2k+2);
+//   sampled control (hold m): tau(q_k, v_k, 2k) when k % m == 0, held over every stage of the step.
+
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+
+#include <eigenpy/eigenpy.hpp>
+
+#include <boost/python.hpp>
+
+#include <Python.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <exception>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace ctc_kernel {
+
+namespace bp = boost::python;
+using Model = pinocchio::Model;
+using Data = pinocchio::Data;
+using Vec = Eigen::VectorXd;
+using Mat = Eigen::MatrixXd;
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+enum Controller { CTC = 0, PD = 1, PD_GRAVITY = 2 };
+// Keep in sync with STATUS_NAMES below and ctc/kernel.py.
+enum Status { OK = 0, NON_FINITE = 1, TAU_BOUND = 2, V_BOUND = 3, ERROR = 4 };
+const char* const STATUS_NAMES[] = {"ok", "non_finite", "tau_bound", "v_bound", "error"};
+
+// One closed-loop run; the Python wrapper has checked every shape and value.
+struct Case {
+  int controller = CTC;
+  Mat kp, kd, m0;     // (nv, nv) [1/s^2], [1/s], [kg m^2]
+  double dt = 0.0;    // [s]
+  long n_steps = 0;   // N
+  long hold = 0;      // 0: continuous control; m >= 1: sampled, control period m dt
+  Vec q0, v0;         // (nq,), (nv,)
+  RowMat q_des, v_des, a_des;  // (2N+1, nq), (2N+1, nv), (2N+1, nv)
+  double tau_bound = INFINITY, v_bound = INFINITY;
+};
+
+// Rows k = 0..n_valid-1 of the record (allocated for N+1 rows, truncated on divergence).
+struct Record {
+  RowMat q, v, tau, e, edot;
+  long n_valid = 0;
+  int status = OK;
+  std::string message;
+};
+
+// The controller: torque from the state (q, v) and the index j of the desired sample.
+class ControlLaw {
+ public:
+  ControlLaw(const Model& model, const Case& c)
+      : model_(model), data_(model), c_(c), q_des_(model.nq), e_(model.nv), edot_(model.nv), y_(model.nv) {}
+
+  void operator()(const Vec& q, const Vec& v, long j, Vec& tau) {
+    q_des_ = c_.q_des.row(j).transpose();
+    pinocchio::difference(model_, q, q_des_, e_);                      // (nv,) q_des - q
+    edot_ = c_.v_des.row(j).transpose() - v;                             // (nv,)
+    if (c_.controller == CTC) {
+      y_ = c_.a_des.row(j).transpose() + c_.kd * edot_ + c_.kp * e_;  // eq. (4)
+      tau = pinocchio::rnea(model_, data_, q, v, y_);                   // eq. (2): M y + C v + G
+    } else {
+      tau = c_.m0 * (c_.kp * e_ + c_.kd * edot_);
+      if (c_.controller == PD_GRAVITY) tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
+    }
+  }
+
+ private:
+  const Model& model_;
+  Data data_;
+  const Case& c_;
+  Vec q_des_, e_, edot_, y_;
+};
+
+// The plant: forward dynamics of the (true) model. Friction and disturbances would enter here.
+class Plant {
+ public:
+  explicit Plant(const Model& model) : model_(model), data_(model) {}
+
+  const Vec& acceleration(const Vec& q, const Vec& v, const Vec& tau) {
+    return pinocchio::aba(model_, data_, q, v, tau);
+  }
+
+  void integrate(const Vec& q, const Vec& dq, Vec& q_out) const { pinocchio::integrate(model_, q, dq, q_out); }
+
+  const Model& model() const { return model_; }
+
+ private:
+  const Model& model_;
+  Data data_;
+};
+
+class Loop {
+ public:
+  Loop(const Model& plant, const Model& controller, const Case& c)
+      : c_(c), plant_(plant), law_(controller, c), nv_(plant.nv) {
+    const long nq = plant.nq;
+    for (Vec* x : {&q2_, &q3_, &q4_, &q_next_}) x->resize(nq);
+    for (Vec* x : {&v2_, &v3_, &v4_, &a1_, &a2_, &a3_, &a4_, &tau2_, &tau3_, &tau4_, &dq_}) x->resize(nv_);
+  }
+
+  Record run() {
+    const long N = c_.n_steps;
+    Record r;
+    r.q.resize(N + 1, plant_.model().nq);
+    for (RowMat* m : {&r.v, &r.tau, &r.e, &r.edot}) m->resize(N + 1, nv_);
+    Vec q = c_.q0, v = c_.v0, tau(nv_), e(nv_), q_des(q.size());
+    for (long k = 0; k <= N; ++k) {
+      // tau: the continuous law's first stage torque, or the torque held during step k.
+      if (c_.hold == 0 || k % c_.hold == 0) law_(q, v, 2 * k, tau);
+      q_des = c_.q_des.row(2 * k).transpose();
+      pinocchio::difference(plant_.model(), q, q_des, e);
+      r.q.row(k) = q.transpose();
+      r.v.row(k) = v.transpose();
+      r.tau.row(k) = tau.transpose();
+      r.e.row(k) = e.transpose();
+      r.edot.row(k) = (c_.v_des.row(2 * k).transpose() - v).transpose();
+      r.status = check(q, v, tau);
+      if (r.status != OK) {
+        r.message = describe(r.status, k, v, tau);
+        break;
+      }
+      r.n_valid = k + 1;
+      if (k < N) step(k, q, v, tau);
+    }
+    return r;
+  }
+
+ private:
+  // Stage torque of the continuous law, or the held torque of sampled control.
+  const Vec& stage_torque(const Vec& q, const Vec& v, long j, const Vec& held, Vec& out) {
+    if (c_.hold != 0) return held;
+    law_(q, v, j, out);
+    return out;
+  }
+
+  // One classical RK4 step on the configuration manifold, in place on (q, v); tau1 is the first stage torque.
+  void step(long k, Vec& q, Vec& v, const Vec& tau1) {
+    const double dt = c_.dt, h = 0.5 * dt;
+    a1_ = plant_.acceleration(q, v, tau1);
+    dq_ = h * v;
+    plant_.integrate(q, dq_, q2_);
+    v2_ = v + h * a1_;
+    a2_ = plant_.acceleration(q2_, v2_, stage_torque(q2_, v2_, 2 * k + 1, tau1, tau2_));
+    dq_ = h * v2_;
+    plant_.integrate(q, dq_, q3_);
+    v3_ = v + h * a2_;
+    a3_ = plant_.acceleration(q3_, v3_, stage_torque(q3_, v3_, 2 * k + 1, tau1, tau3_));
+    dq_ = dt * v3_;
+    plant_.integrate(q, dq_, q4_);
+    v4_ = v + dt * a3_;
+    a4_ = plant_.acceleration(q4_, v4_, stage_torque(q4_, v4_, 2 * k + 2, tau1, tau4_));
+    dq_ = (dt / 6.0) * (v + 2.0 * v2_ + 2.0 * v3_ + v4_);
+    plant_.integrate(q, dq_, q_next_);
+    q = q_next_;
+    v = v + (dt / 6.0) * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_);
+  }
+
+  int check(const Vec& q, const Vec& v, const Vec& tau) const {
+    if (!q.allFinite() || !v.allFinite() || !tau.allFinite()) return NON_FINITE;
+    if (nv_ > 0 && tau.cwiseAbs().maxCoeff() > c_.tau_bound) return TAU_BOUND;
+    if (nv_ > 0 && v.cwiseAbs().maxCoeff() > c_.v_bound) return V_BOUND;
+    return OK;
+  }
+
+  std::string describe(int status, long k, const Vec& v, const Vec& tau) const {
+    std::string where = "at step " + std::to_string(k) + " (t = " + std::to_string(k * c_.dt) + " s)";
+    if (status == NON_FINITE) return "state or torque not finite " + where;
+    if (status == TAU_BOUND)
+      return "|tau| = " + std::to_string(tau.cwiseAbs().maxCoeff()) + " N m exceeds tau_bound = " +
+             std::to_string(c_.tau_bound) + " " + where;
+    return "|v| = " + std::to_string(v.cwiseAbs().maxCoeff()) + " exceeds v_bound = " + std::to_string(c_.v_bound) +
+           " " + where;
+  }
+
+  const Case& c_;
+  Plant plant_;
+  ControlLaw law_;
+  const long nv_;
+  Vec q2_, q3_, q4_, q_next_, v2_, v3_, v4_, a1_, a2_, a3_, a4_, tau2_, tau3_, tau4_, dq_;
+};
+
+Record run_case(const Model& plant, const Model& controller, const Case& c) {
+  try {
+    return Loop(plant, controller, c).run();
+  } catch (const std::exception& err) {
+    Record r;
+    r.status = ERROR;
+    r.message = err.what();
+    return r;
+  }
+}
+
+// --- Python boundary -------------------------------------------------------------------------------
+
+Case case_from_dict(const bp::dict& d) {
+  Case c;
+  c.controller = bp::extract<int>(d["controller"]);
+  c.kp = bp::extract<Mat>(d["kp"]);
+  c.kd = bp::extract<Mat>(d["kd"]);
+  c.m0 = bp::extract<Mat>(d["m0"]);
+  c.dt = bp::extract<double>(d["dt"]);
+  c.n_steps = bp::extract<long>(d["n_steps"]);
+  c.hold = bp::extract<long>(d["hold"]);
+  c.q0 = bp::extract<Vec>(d["q0"]);
+  c.v0 = bp::extract<Vec>(d["v0"]);
+  c.q_des = bp::extract<RowMat>(d["q_des"]);
+  c.v_des = bp::extract<RowMat>(d["v_des"]);
+  c.a_des = bp::extract<RowMat>(d["a_des"]);
+  c.tau_bound = bp::extract<double>(d["tau_bound"]);
+  c.v_bound = bp::extract<double>(d["v_bound"]);
+  return c;
+}
+
+bp::dict record_to_dict(const Record& r) {
+  bp::dict d;
+  const long n = r.n_valid;
+  d["q"] = RowMat(r.q.topRows(n));
+  d["v"] = RowMat(r.v.topRows(n));
+  d["tau"] = RowMat(r.tau.topRows(n));
+  d["e"] = RowMat(r.e.topRows(n));
+  d["edot"] = RowMat(r.edot.topRows(n));
+  d["n_valid"] = n;
+  d["status"] = r.status;
+  d["message"] = r.message;
+  return d;
+}
+
+// Releases the GIL for its lifetime (no Python object may be touched meanwhile).
+class GilRelease {
+ public:
+  GilRelease() : state_(PyEval_SaveThread()) {}
+  ~GilRelease() { PyEval_RestoreThread(state_); }
+  GilRelease(const GilRelease&) = delete;
+  GilRelease& operator=(const GilRelease&) = delete;
+
+ private:
+  PyThreadState* state_;
+};
+
+// Runs every case (a list of dicts, see case_from_dict) on `threads` threads; one dict of arrays per case.
+bp::list run_batch(const Model& plant, const Model& controller, const bp::list& cases, int threads) {
+  const long n = bp::len(cases);
+  std::vector<Case> inputs;
+  inputs.reserve(n);
+  for (long i = 0; i < n; ++i) inputs.push_back(case_from_dict(bp::extract<bp::dict>(cases[i])));
+  std::vector<Record> records(n);
+  {
+    GilRelease no_gil;
+    std::atomic<long> next{0};
+    auto worker = [&]() {
+      for (long i = next++; i < n; i = next++) records[i] = run_case(plant, controller, inputs[i]);
+    };
+    const long n_threads = std::max(1L, std::min<long>(threads, n));
+    std::vector<std::thread> pool;
+    for (long t = 1; t < n_threads; ++t) pool.emplace_back(worker);
+    worker();
+    for (std::thread& t : pool) t.join();
+  }
+  bp::list out;
+  for (const Record& r : records) out.append(record_to_dict(r));
+  return out;
+}
+
+}  // namespace ctc_kernel
+
+BOOST_PYTHON_MODULE(_kernel) {
+  namespace bp = boost::python;
+  eigenpy::enableEigenPy();
+  eigenpy::enableEigenPySpecific<ctc_kernel::RowMat>();
+  bp::scope().attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  bp::scope().attr("EIGENPY_VERSION") = EIGENPY_VERSION;
+  bp::list names;
+  for (const char* name : ctc_kernel::STATUS_NAMES) names.append(name);
+  bp::scope().attr("STATUS_NAMES") = bp::tuple(names);
+  bp::def("run_batch", &ctc_kernel::run_batch, (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"),
+                                                bp::arg("threads")),
+          "Run closed-loop cases (dicts of arrays, checked by ctc.kernel) on threads; one dict of arrays per case.");
+}
