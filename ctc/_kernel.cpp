@@ -77,11 +77,16 @@ class ControlLaw {
     q_des_ = c_.q_des.row(j).transpose();
     pinocchio::difference(model_, q, q_des_, e_);                      // (nv,) q_des - q
     edot_ = c_.v_des.row(j).transpose() - v;                             // (nv,)
+    // Products accumulate in place (noalias: no temporaries in the loop), in the order written in the comments.
     if (c_.controller == CTC) {
-      y_ = c_.a_des.row(j).transpose() + c_.kd * edot_ + c_.kp * e_;  // eq. (4)
-      tau = pinocchio::rnea(model_, data_, q, v, y_);                   // eq. (2): M y + C v + G
+      y_ = c_.a_des.row(j).transpose();  // y = (a_des + kd edot) + kp e, eq. (4)
+      y_.noalias() += c_.kd * edot_;
+      y_.noalias() += c_.kp * e_;
+      tau = pinocchio::rnea(model_, data_, q, v, y_);  // eq. (2): M y + C v + G
     } else {
-      tau = c_.m0 * (c_.kp * e_ + c_.kd * edot_);
+      y_.noalias() = c_.kp * e_;  // tau = m0 (kp e + kd edot) [+ g(q)]
+      y_.noalias() += c_.kd * edot_;
+      tau.noalias() = c_.m0 * y_;
       if (c_.controller == PD_GRAVITY) tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
     }
   }

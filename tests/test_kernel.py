@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from ctc import kernel
-from ctc.exceptions import InvalidGain, InvalidSimulation, InvalidTrajectory
+from ctc.exceptions import InvalidGain, InvalidSimulation, InvalidTrajectory, KernelUnavailable
 from ctc.kernel import KernelCase
 from ctc.robot import load_robot
 
@@ -129,6 +129,19 @@ def test_kernel_is_built_against_the_installed_pin():
     assert kernel.available(), kernel.unavailable_reason()
     assert kernel.unavailable_reason() is None
     assert kernel._kernel.PINOCCHIO_VERSION == pin.__version__
+
+
+def test_other_pin_version_disables_the_kernel(monkeypatch, two_link):
+    """A pin other than the one the kernel was built against makes it unavailable, and run() says why."""
+    monkeypatch.setattr(pin, "__version__", "9.9.9")
+    ext, reason = kernel._load_extension()
+    assert ext is None
+    assert f"built against pin {kernel._kernel.PINOCCHIO_VERSION}" in reason and "pin 9.9.9" in reason
+    monkeypatch.setattr(kernel, "_kernel", None)
+    monkeypatch.setattr(kernel, "_UNAVAILABLE", reason)
+    assert not kernel.available() and kernel.unavailable_reason() == reason
+    with pytest.raises(KernelUnavailable, match=r"pin 9\.9\.9"):
+        kernel.run(two_link.model, make_case(two_link, n_steps=2))
 
 
 @pytest.mark.parametrize("control", kernel.CONTROL_MODES)
