@@ -118,6 +118,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         control_period=args.control_period,
         initial_error=args.initial_error,
         allow_limits=args.allow_limits or None,
+        engine=args.engine,
     )
     if (args.kp or args.kd) and not (args.wn or args.zeta):
         cfg.wn = cfg.zeta = None
@@ -290,6 +291,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, help="RK4 step [s] (default 0.001)")
     p.add_argument("--control-period", type=float, metavar="S", help="sampled control with this period [s]")
     p.add_argument("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
+    p.add_argument(
+        "--engine",
+        choices=["auto", "python", "kernel"],
+        default=None,
+        help="closed loop in the compiled kernel or in Python (default auto: the kernel for built-in controllers)",
+    )
     p.add_argument("--no-figures", action="store_true", help="write data only (scripted use)")
     p.add_argument("--force", action="store_true", help="write into a folder that holds files ctc did not write")
     p.add_argument(

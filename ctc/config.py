@@ -23,6 +23,7 @@ Sections and keys (every key optional; CLI flags override the file)::
     control_period = 0.001       # [s]: sampled (zero-order hold); omit for continuous
     initial_error = 0.0          # [rad] on every joint
     allow_limits = false         # run a desired motion outside the joint limits (warn only)
+    engine = "auto"              # "kernel" (compiled), "python" (reference) or "auto"
     q0 = [0.0, 0.0]              # initial configuration (default: on the trajectory)
     v0 = [0.0, 0.0]
 
@@ -63,6 +64,7 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple[type, ...], str]]] = {
         "control_period": (_NUMBER, "a number of seconds"),
         "initial_error": (_NUMBER, "a number of radians"),
         "allow_limits": (bool, "true or false"),
+        "engine": (str, '"auto", "python" or "kernel"'),
         "q0": (list, "a list of numbers"),
         "v0": (list, "a list of numbers"),
     },
@@ -88,6 +90,7 @@ class RunConfig:
     control_period: float | None = None
     initial_error: float = 0.0
     allow_limits: bool = False
+    engine: str = "auto"
     q0: list[float] | None = None
     v0: list[float] | None = None
 

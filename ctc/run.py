@@ -61,6 +61,7 @@ class Run:
             v0=c.v0,
             initial_error=c.initial_error,
             allow_limits=c.allow_limits,
+            engine=c.engine,
             progress=progress,
         )
 

@@ -290,6 +290,78 @@ def run_python(
     return rec, n + 1, "completed"
 
 
+#: Steps per kernel call: the kernel runs in chunks so a long run shows progress and stops on Ctrl-C.
+KERNEL_CHUNK_STEPS = 20_000
+
+#: Engines of :func:`simulate`.
+ENGINES = ("auto", "python", "kernel")
+
+
+def kernel_reason(controller: Controller) -> str | None:
+    """Why the compiled kernel cannot run this controller (None when it can)."""
+    from ctc import kernel
+    from ctc.controller import CONTROLLERS
+
+    if type(controller) is not CONTROLLERS.get(controller.kind):
+        return (
+            f"the kernel runs the built-in controllers only ({', '.join(CONTROLLERS)}), not {type(controller).__name__}"
+        )
+    return kernel.unavailable_reason()
+
+
+def run_kernel(
+    plant: Robot,
+    controller: Controller,
+    grid: DesiredGrid,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    dt: float,
+    n: int,
+    hold: int,
+    *,
+    max_speed: float = DEFAULT_MAX_SPEED,
+    progress: ProgressFn | None = None,
+) -> tuple[dict[str, np.ndarray], int, str]:
+    """The same closed loop as :func:`run_python`, in the compiled kernel (``ctc.kernel``).
+
+    The run is cut into chunks of whole control periods (about ``KERNEL_CHUNK_STEPS``
+    steps each), each starting from the last state of the previous one: the record is
+    the same as one call's, and between chunks progress is reported and Ctrl-C honoured.
+    Arguments and return value as :func:`run_python`.
+    """
+    from ctc import kernel
+
+    period = max(hold, 1)
+    chunk = period * max(1, round(KERNEL_CHUNK_STEPS / period))
+    rec = _empty_record(plant, n + 1)
+    m0 = getattr(controller, "m0", None)
+    gains, mode = controller.gains, "sampled" if hold else "continuous"
+    k0, rows, q, v = 0, 0, q0, v0
+    try:
+        while True:
+            steps = min(chunk, n - k0)
+            window = slice(2 * k0, 2 * (k0 + steps) + 1)
+            case = kernel.KernelCase(
+                controller.kind, gains.kp, gains.kd, dt, steps, q, v,
+                grid.q[window], grid.v[window], grid.a[window],
+                m0=m0, control=mode, hold=period, v_bound=max_speed,
+            )  # fmt: skip
+            res = kernel.run(plant.model, case, controller_model=controller.robot.model)
+            got = res.n_valid
+            rec["q"][k0 : k0 + got], rec["v"][k0 : k0 + got], rec["tau"][k0 : k0 + got] = res.q, res.v, res.tau
+            rows = k0 + got
+            if res.diverged:
+                return rec, rows, "diverged"
+            k0 += steps
+            if progress is not None:
+                progress(k0, n)
+            if k0 >= n:
+                return rec, n + 1, "completed"
+            q, v = res.q[-1], res.v[-1]
+    except KeyboardInterrupt:
+        return rec, rows, "interrupted"
+
+
 def tracking_errors(robot: Robot, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray):
     """E = q_des ⊖ q [rad] and ė = q̇_des − q̇ [rad/s] row by row, shapes (N, nv)."""
     if robot.has_continuous_joints:
@@ -313,6 +385,7 @@ def simulate(
     initial_error: float | None = None,
     max_speed: float = DEFAULT_MAX_SPEED,
     allow_limits: bool = False,
+    engine: str = "auto",
     progress: ProgressFn | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop of ``robot`` (the plant) under ``controller``.
@@ -332,6 +405,10 @@ def simulate(
         max_speed: |q̇| [rad/s] beyond which the run counts as diverged.
         allow_limits: run a desired motion that leaves the joint limits (the violations
             are recorded in ``result.info["limit_warnings"]``) instead of refusing it.
+        engine: "python" (the reference loop, any controller), "kernel" (the compiled
+            loop, built-in controllers only; same record to round-off) or "auto" (the
+            kernel when it can run the controller, else Python). ``info["engine"]``
+            says which ran.
         progress: called as progress(k, N) while running.
 
     Returns:
@@ -349,15 +426,17 @@ def simulate(
     trajectory = trajectory or default_trajectory(robot)
     grid = desired_grid(robot, trajectory, dt, n, allow_limits)
     q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
+    engine_used = _choose_engine(engine, controller)
+    loop = run_kernel if engine_used == "kernel" else run_python
     start = time.perf_counter()
-    rec, rows, status = run_python(
+    rec, rows, status = loop(
         robot, controller, grid, q_start, v_start, dt, n, hold, max_speed=max_speed, progress=progress
     )
     wall = time.perf_counter() - start
     result = _assemble(robot, controller, grid, rec, rows, status, n, dt, hold)
     result.info.update(
         wall_time_s=wall,
-        engine="python",
+        engine=engine_used,
         duration_s=duration,
         limit_warnings=list(grid.warnings),
         limits=limit_usage(robot, result),
@@ -372,6 +451,19 @@ def simulate(
             result=result,
         )
     return result
+
+
+def _choose_engine(engine: str, controller: Controller) -> str:
+    if engine not in ENGINES:
+        raise InvalidSimulation(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "python":
+        return "python"
+    reason = kernel_reason(controller)
+    if engine == "kernel" and reason:
+        from ctc.exceptions import KernelUnavailable
+
+        raise KernelUnavailable(f"engine 'kernel' cannot run: {reason}")
+    return "python" if reason else "kernel"
 
 
 def _assemble(robot, controller, grid, rec, rows, status, n, dt, hold) -> SimulationResult:

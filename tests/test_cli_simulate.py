@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -181,7 +182,7 @@ def test_ctrl_c_keeps_what_was_done(tmp_path):
         stderr=subprocess.PIPE,
     )
     seen = b""
-    while b"  1% (" not in seen:  # the loop has done 1 % of its steps
+    while not any(int(k) >= 10_000 for k in re.findall(rb"\((\d+)/", seen)):  # 10 000 steps done
         chunk = os.read(proc.stderr.fileno(), 256)
         assert chunk, "process ended before the progress bar appeared"
         seen += chunk
@@ -193,3 +194,13 @@ def test_ctrl_c_keeps_what_was_done(tmp_path):
     assert s["status"] == "interrupted" and 10_000 <= s["steps"] < 1_000_000
     rec = SimulationResult.from_csv(out / "record.csv")
     assert len(rec.t) == s["steps"] + 1 and np.all(np.isfinite(rec.q))
+
+
+@pytest.mark.parametrize("engine", ["python", "kernel"])
+def test_engine_flag_is_recorded(tmp_path, engine):
+    """--engine chooses the loop and summary.json says which one ran."""
+    out = tmp_path / engine
+    assert (
+        main(["simulate", "--engine", engine, "--duration", "0.2", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    )
+    assert _summary(out)["engine"] == engine
