@@ -1,0 +1,163 @@
+"""Where the viewer's meshcat commands go: an in-memory scene (for files) or a server on 127.0.0.1.
+
+- :class:`LocalScene` runs meshcat's own server logic in this process, so ``static_html()``
+  works without a process or a port (the exported file and notebooks use it).
+- :class:`LoopbackServer` runs meshcat's server in a child process whose web and zmq sockets
+  bind 127.0.0.1 only (meshcat's own web server binds every interface), and stops it on
+  :meth:`~LoopbackServer.stop`, on garbage collection and at exit.
+
+meshcat is imported inside the functions, never when this module is imported.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+import weakref
+from typing import Any
+
+
+def import_meshcat():
+    """``import meshcat`` (and its server module), without pyzmq's DeprecationWarning about its ioloop."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
+        import meshcat.servers.zmqserver
+    return meshcat
+
+
+class _Reply:
+    """Stands in for the zmq socket through which meshcat's server answers."""
+
+    data = b""
+
+    def send(self, data: bytes) -> None:
+        self.data = data
+
+
+class LocalScene:
+    """A ``meshcat.visualizer.ViewerWindow`` without a server: keeps the scene tree in memory.
+
+    Commands run through meshcat's own ``ZMQWebSocketBridge.handle_zmq``, so :meth:`get_scene`
+    returns exactly the page that meshcat's ``static_html()`` returns from a real server.
+
+    Attributes:
+        tree: meshcat's scene tree (per node: packed object, properties, transform, animation).
+    """
+
+    web_url = None
+
+    def __init__(self) -> None:
+        from meshcat.servers.tree import SceneTree
+
+        self.tree = SceneTree()
+        self.websocket_pool: set = set()  # no browser attached
+        self.zmq_socket = _Reply()
+
+    def forward_to_websockets(self, frames: list) -> None:
+        """Nothing to forward: no browser is attached."""
+
+    def _handle(self, frames: list) -> bytes:
+        from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+        ZMQWebSocketBridge.handle_zmq(self, frames)  # type: ignore[arg-type]
+        return self.zmq_socket.data
+
+    def send(self, command: Any) -> None:
+        """Apply a meshcat command (``SetObject``, ``SetTransform``, ``SetAnimation``...)."""
+        import umsgpack
+
+        data = command.lower()
+        reply = self._handle([data["type"].encode(), data["path"].encode(), umsgpack.packb(data)])
+        if reply != b"ok":
+            raise RuntimeError(f"meshcat refused {data['type']} at {data['path']!r}: {reply!r}")
+
+    def get_scene(self) -> str:
+        """The self-contained HTML page of the scene (meshcat's JavaScript inlined, commands as data: URLs)."""
+        return self._handle([b"get_scene"]).decode("utf-8")
+
+
+# meshcat's server with its web server bound to 127.0.0.1 (meshcat passes its host only to the zmq
+# socket and the printed URL). After printing its URLs it sends its output to /dev/null, so that no
+# pipe fills up and closing ours cannot break it.
+_SERVER_CODE = """
+import os
+from meshcat.servers import zmqserver
+class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
+    def make_app(self):
+        app = super().make_app()
+        listen = app.listen
+        app.listen = lambda port, **kw: listen(port, address="127.0.0.1", **kw)
+        return app
+bridge = LoopbackBridge(host="127.0.0.1")
+print("zmq_url=" + bridge.zmq_url, flush=True)
+print("web_url=" + bridge.web_url, flush=True)
+null = os.open(os.devnull, os.O_WRONLY)
+os.dup2(null, 1)
+os.dup2(null, 2)
+try:
+    bridge.run()
+except KeyboardInterrupt:
+    pass
+"""
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    for pipe in (proc.stdout, proc.stderr):
+        if pipe is not None:
+            pipe.close()
+
+
+class LoopbackServer:
+    """A meshcat server process listening on 127.0.0.1 only.
+
+    Attributes:
+        web_url: the page for a browser, ``http://127.0.0.1:PORT/static/``.
+        zmq_url: the command socket, ``tcp://127.0.0.1:PORT``.
+        pid: the server's process id.
+    """
+
+    def __init__(self) -> None:
+        self._proc = subprocess.Popen(
+            [sys.executable, "-u", "-c", _SERVER_CODE],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            start_new_session=True,  # Ctrl-C in a terminal reaches only us; we stop the server
+        )
+        self._finalizer = weakref.finalize(self, _stop, self._proc)
+        self.pid = self._proc.pid
+        urls = {}
+        while len(urls) < 2:
+            key, _, value = self._proc.stdout.readline().decode().strip().partition("=")
+            if not value:
+                err = self._proc.stderr.read().decode(errors="replace").strip().splitlines()
+                self.stop()
+                raise RuntimeError(f"the meshcat server did not start: {err[-1] if err else 'no output'}")
+            urls[key] = value
+        self.zmq_url, self.web_url = urls["zmq_url"], urls["web_url"]
+
+    @property
+    def running(self) -> bool:
+        """True while the server process is alive."""
+        return self._proc.poll() is None
+
+    def window(self):
+        """A ``meshcat.visualizer.ViewerWindow`` connected to this server (one socket, prints nothing)."""
+        ViewerWindow = import_meshcat().visualizer.ViewerWindow
+        window = ViewerWindow.__new__(ViewerWindow)  # its __init__ prints and opens two sockets
+        window.server_proc, window.zmq_url, window.web_url = None, self.zmq_url, self.web_url
+        window.connect_zmq()
+        return window
+
+    def stop(self) -> None:
+        """Terminate the server process and wait for it (idempotent)."""
+        self._finalizer()

@@ -1,0 +1,201 @@
+"""What the viewer needs from a robot: its visual geometry, its end-effector path and a camera.
+
+No meshcat here: these are Pinocchio computations on a :class:`ctc.robot.Robot`.
+
+Visual geometry is built against the robot's own (possibly reduced) model with
+``pin.buildGeomFromUrdf``. A mesh that cannot be found is dropped with a warning
+naming it; the rest of the robot is kept. Meshes are handed to meshcat as the
+triangles Pinocchio loaded (compact binary, colorable for the ghost), so the
+``meshScale`` that those triangles already include is reset to 1.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from ctc.robot import Robot
+
+#: Vertical field of view of meshcat's default camera [deg], and the picture's aspect (width / height).
+CAMERA_FOV_DEG = 75.0
+CAMERA_ASPECT = 4.0 / 3.0
+
+
+def _search_dirs(robot: Robot) -> list[str]:
+    """The robot's package folders and their two parents.
+
+    ``package://example-robot-data/robots/...`` resolves against the folder that holds
+    ``example-robot-data``, two levels above the loader's ``robots`` folder.
+    """
+    dirs: list[str] = []
+    for d in robot.package_dirs:
+        p = Path(d).resolve()
+        for c in (p, p.parent, p.parent.parent):
+            if str(c) not in dirs:
+                dirs.append(str(c))
+    if robot.urdf_path is not None:
+        dirs.append(str(Path(robot.urdf_path).resolve().parent))
+    return dirs
+
+
+def _resolve_mesh(filename: str, urdf_dir: Path, dirs: list[str]) -> Path | None:
+    if filename.startswith("package://"):
+        rel = filename[len("package://") :]
+        for d in dirs:
+            if (Path(d) / rel).is_file():
+                return Path(d) / rel
+        return None
+    path = Path(filename.removeprefix("file://"))
+    path = path if path.is_absolute() else urdf_dir / path
+    return path if path.is_file() else None
+
+
+def _urdf_without_missing_meshes(urdf: Path, dirs: list[str]) -> str:
+    """The URDF text with mesh paths made absolute and visuals whose mesh is missing removed (warned)."""
+    from lxml import etree
+
+    tree = etree.parse(str(urdf))
+    for link in tree.getroot().iter("link"):
+        for visual in link.findall("visual"):
+            mesh = visual.find("geometry/mesh")
+            if mesh is None:
+                continue
+            found = _resolve_mesh(mesh.get("filename", ""), urdf.parent, dirs)
+            if found is None:
+                warnings.warn(
+                    f"{urdf}: link {link.get('name')!r}: mesh {mesh.get('filename')!r} not found; "
+                    "the viewer shows that link without it",
+                    stacklevel=4,
+                )
+                link.remove(visual)
+            else:
+                mesh.set("filename", str(found))
+    return etree.tostring(tree, encoding="unicode")
+
+
+def _binary_meshes(geom: pin.GeometryModel) -> pin.GeometryModel:
+    """Copy with mesh files replaced by Pinocchio's loaded triangles (already scaled)."""
+    import coal
+
+    out = pin.GeometryModel()
+    for obj in geom.geometryObjects:
+        obj = obj.copy()
+        if obj.meshPath and isinstance(obj.geometry, coal.BVHModelBase):
+            obj.meshPath = ""
+            obj.meshScale = np.ones(3)
+        out.addGeometryObject(obj)
+    return out
+
+
+def visual_model(robot: Robot) -> pin.GeometryModel:
+    """The robot's visual geometry for meshcat, attached to ``robot.model``'s joints.
+
+    Never raises for missing meshes or a missing URDF: it warns (``UserWarning``) and
+    returns what could be loaded (possibly nothing).
+    """
+    if robot.urdf_path is None:
+        warnings.warn(f"robot {robot.name!r} has no URDF file: the viewer shows no robot geometry", stacklevel=2)
+        return pin.GeometryModel()
+    urdf, dirs = Path(robot.urdf_path), _search_dirs(robot)
+    try:
+        geom = pin.buildGeomFromUrdf(robot.model, str(urdf), pin.GeometryType.VISUAL, package_dirs=dirs)
+    except (ValueError, RuntimeError):  # a mesh Pinocchio cannot find or read
+        try:
+            text = _urdf_without_missing_meshes(urdf, dirs)
+            geom = pin.buildGeomFromUrdfString(robot.model, text, pin.GeometryType.VISUAL, package_dirs=dirs)
+        except (ValueError, RuntimeError, OSError) as err:
+            warnings.warn(f"{urdf}: cannot load the visual geometry ({err}); the viewer shows none", stacklevel=2)
+            return pin.GeometryModel()
+    return _binary_meshes(geom)
+
+
+def tool_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """World positions of the end effector along a motion [m], shape (K, 3).
+
+    Args:
+        robot: the robot.
+        q: joint positions, shape (K, nq).
+
+    The end effector is ``robot.tool_frame``, or the last joint when the robot names none.
+    """
+    model, data = robot.model, robot.data()
+    fid = model.getFrameId(robot.tool_frame) if robot.tool_frame else None
+    out = np.empty((len(q), 3))
+    for k, qk in enumerate(q):
+        pin.forwardKinematics(model, data, qk)
+        if fid is not None:
+            out[k] = pin.updateFramePlacement(model, data, fid).translation
+        else:
+            out[k] = data.oMi[model.njoints - 1].translation
+    return out
+
+
+def _key_points(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """Joint origins and end effector over a motion [m], shape (M, 3)."""
+    model, data = robot.model, robot.data()
+    points = [tool_positions(robot, q)]
+    for qk in q:
+        pin.forwardKinematics(model, data, qk)
+        points.append(np.array([data.oMi[j].translation for j in range(model.njoints)]))
+    return np.vstack(points)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A camera looking at ``target`` from ``position`` (world frame [m], z up), each shape (3,).
+
+    ``extent`` [m] is the largest distance of a framed point from ``target``.
+    """
+
+    target: np.ndarray
+    position: np.ndarray
+    extent: float = 1.0
+
+
+def _view_direction(points: np.ndarray) -> np.ndarray:
+    """Unit vector from the target towards the camera: across the plane of least motion, slightly from above."""
+    centered = points - points.mean(axis=0)
+    _, vecs = np.linalg.eigh(centered.T @ centered)  # (3, 3), ascending variance
+    normal = vecs[:, 0]
+    horizontal = np.array([normal[0], normal[1], 0.0])
+    if np.linalg.norm(horizontal) < 0.5:  # motion mostly horizontal: look from an oblique corner
+        return np.array([1.0, -1.0, 1.2]) / np.linalg.norm([1.0, -1.0, 1.2])
+    horizontal /= np.linalg.norm(horizontal)
+    if horizontal @ np.array([1.0, -1.0, 0.0]) < 0:  # prefer the camera on the -y / +x side
+        horizontal = -horizontal
+    d = horizontal + np.array([0.0, 0.0, 0.35])
+    return d / np.linalg.norm(d)
+
+
+def camera_for(robot: Robot, q: np.ndarray, q_des: np.ndarray | None = None, margin: float = 1.2) -> Camera:
+    """A camera that frames every joint and end-effector position of the motion(s).
+
+    Args:
+        robot: the robot.
+        q: joint positions, shape (K, nq).
+        q_des: desired joint positions, shape (K, nq), or None.
+        margin: factor >= 1 on the tight framing.
+
+    The picture (vertical field of view :data:`CAMERA_FOV_DEG`, aspect :data:`CAMERA_ASPECT`)
+    holds all those points with ``margin`` to spare, plus room for the link thickness.
+    """
+    points = _key_points(robot, q if q_des is None else np.vstack([q, q_des]))
+    center = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    d = _view_direction(points)
+    right = np.cross(-d, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -d)
+    rel = points - center
+    half_w = np.abs(rel @ right).max() + 0.05
+    half_h = np.abs(rel @ up).max() + 0.05
+    depth = np.abs(rel @ d).max()
+    tan_v = np.tan(np.radians(CAMERA_FOV_DEG) / 2)
+    dist = margin * max(half_h / tan_v, half_w / (tan_v * CAMERA_ASPECT)) + depth
+    extent = float(np.linalg.norm(rel, axis=1).max())
+    return Camera(target=center, position=center + dist * d, extent=extent)
