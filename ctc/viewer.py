@@ -1,0 +1,349 @@
+"""Meshcat animation of a run: the robot, a translucent ghost of the desired motion, and end-effector paths.
+
+The scene is built with Pinocchio's ``pin.visualize.MeshcatVisualizer`` from a record of plain arrays
+``t`` (N,) [s], ``q`` (N, nq) and optionally ``q_des`` (N, nq), the fields of a simulation result.
+Frames are taken from the record on a uniform grid at ``fps`` and stored as one meshcat animation,
+which the browser plays at true speed times ``rate`` (its "Animations" panel can replay and scrub).
+
+- :func:`export_html` writes one self-contained HTML file (no server, no network; opens by double-click).
+- :class:`LiveViewer` / :func:`play` start a meshcat server bound to 127.0.0.1 and show the run there.
+- :func:`view_arrays` is what ``ctc simulate --view/--html`` and ``ctc view RESULT_DIR`` call.
+- In a notebook, the same animation shows inline::
+
+      from ctc.viewer import show_inline
+      show_inline(robot, result.t, result.q, result.q_des)   # last line of the cell
+
+meshcat is imported only when a scene is built, never when this module is imported.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ctc.exceptions import InvalidConfig, InvalidTrajectory
+from ctc.meshcat_server import LocalScene, LoopbackServer, import_meshcat
+from ctc.viewer_geometry import Camera, camera_for, tool_positions, visual_model
+
+if TYPE_CHECKING:
+    from ctc.robot import Robot
+
+__all__ = ["Camera", "LiveViewer", "export_html", "play", "scene_html", "show_inline", "view_arrays"]
+
+#: Colors (RGB in [0, 1]) and opacity of the desired-motion ghost, and of the two end-effector paths.
+GHOST_RGBA = (0.1, 0.75, 0.3, 0.35)
+DESIRED_PATH_RGB = (0.1, 0.6, 0.25)
+ACTUAL_PATH_RGB = (0.8, 0.1, 0.1)
+_BACKGROUND = ((0.98, 0.98, 0.98), (0.82, 0.82, 0.85))  # top, bottom
+
+
+def _check_record(robot: Robot, t, q, q_des) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise InvalidTrajectory(f"t: expected a 1-D array of increasing finite times [s], got shape {t.shape}")
+    arrays = {"q": q, "q_des": q_des}
+    for name, value in arrays.items():
+        if value is None:
+            continue
+        value = np.asarray(value, dtype=float)
+        if value.shape != (t.size, robot.nq):
+            raise InvalidTrajectory(f"{name}: expected shape ({t.size}, {robot.nq}) (N, nq), got {value.shape}")
+        if not np.all(np.isfinite(value)):
+            raise InvalidTrajectory(f"{name}: expected finite joint positions, got non-finite values")
+        arrays[name] = value
+    return t, arrays["q"], arrays["q_des"]
+
+
+def _check_positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (np.isfinite(value) and value > 0):
+        raise InvalidConfig(name, f"expected a finite number > 0, got {value!r}")
+    return value
+
+
+def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
+    """Indices of the record samples nearest to the times ``t[0] + k / fps``, k = 0, 1, ...
+
+    Args:
+        t: increasing sample times [s], shape (N,).
+        fps: animation frames per second of record time [1/s].
+
+    Returns:
+        sample indices, shape (K,), K = floor((t[-1] - t[0]) * fps) + 1.
+    """
+    grid = t[0] + np.arange(int(np.floor((t[-1] - t[0]) * fps + 1e-9)) + 1) / fps
+    right = np.clip(np.searchsorted(t, grid), 1, max(t.size - 1, 1))
+    left = right - 1
+    nearest = np.where(np.abs(t[right] - grid) < np.abs(grid - t[left]), right, left)
+    return np.clip(nearest, 0, t.size - 1)
+
+
+def _rgb_int(rgb) -> int:
+    r, g, b = (round(255 * float(c)) for c in rgb[:3])
+    return (r << 16) + (g << 8) + b
+
+
+def _set_camera(vis, camera: Camera) -> None:
+    """Point meshcat's camera at ``camera.target`` from ``camera.position``; size the floor grid to the robot.
+
+    meshcat's orbit controls always look at the world origin, so the scene (``vis``'s root and the
+    grid) is shifted by ``-target`` instead of moving the camera's target. meshcat's grid (20 m,
+    0.5 m cells) is scaled to 4 ``camera.extent`` across, so that its cells mean something at the
+    robot's size (and no line passes behind the camera, which the software renderer draws wrongly).
+    """
+    import meshcat.transformations as tf
+
+    shift = tf.translation_matrix(-np.asarray(camera.target, dtype=float))
+    vis.set_transform(shift)
+    vis["/Grid"].set_transform(shift @ tf.scale_matrix(4.0 * camera.extent / 20.0))
+    rel = np.asarray(camera.position, dtype=float) - np.asarray(camera.target, dtype=float)
+    # meshcat's camera lives in a y-up frame: world (x, y, z) -> (x, z, -y).
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [rel[0], rel[2], -rel[1]])
+
+
+def _style(vis) -> None:
+    """A light background (the robots' blues and greys stand out on it), no axes triad."""
+    vis["/Background"].set_property("top_color", list(_BACKGROUND[0]))
+    vis["/Background"].set_property("bottom_color", list(_BACKGROUND[1]))
+    vis["/Axes"].set_property("visible", False)
+
+
+def _add_path(vis, name: str, points: np.ndarray, rgb) -> None:
+    import meshcat.geometry as mg
+
+    geometry = mg.PointsGeometry(np.ascontiguousarray(points.T, dtype=np.float32))
+    vis["paths"][name].set_object(mg.Line(geometry, mg.LineBasicMaterial(color=_rgb_int(rgb), linewidth=2)))
+
+
+def _ghost_material(rgba):
+    import meshcat.geometry as mg
+
+    # Drawn behind coincident robot surfaces (polygon offset) and without depth writes, so that a
+    # ghost that matches the robot leaves it clean instead of z-fighting with it.
+    return mg.MeshPhongMaterial(
+        color=_rgb_int(rgba),
+        opacity=float(rgba[3]),
+        transparent=True,
+        depthWrite=False,
+        polygonOffset=True,
+        polygonOffsetFactor=1.0,
+        polygonOffsetUnits=1.0,
+    )
+
+
+def _robot_visualizer(vis, robot: Robot, geom: pin.GeometryModel, root: str, rgba=None):
+    """Pinocchio's meshcat visualizer of ``robot`` under ``root``; with ``rgba``, a see-through ghost."""
+    from pinocchio.visualize import MeshcatVisualizer
+
+    class GhostVisualizer(MeshcatVisualizer):
+        def loadViewerGeometryObject(self, geometry_object, geometry_type, color=None):  # noqa: N802 (Pinocchio's)
+            import coal
+            import meshcat.geometry as mg
+            from pinocchio.visualize.meshcat_visualizer import loadMesh
+
+            node = self.viewer[self.getViewerNodeName(geometry_object, geometry_type)]
+            geometry = geometry_object.geometry
+            try:
+                obj = (
+                    self.loadPrimitive(geometry_object) if isinstance(geometry, coal.ShapeBase) else loadMesh(geometry)
+                )
+            except Exception as err:  # an unsupported geometry: no ghost for it, as Pinocchio does
+                warnings.warn(f"ghost: cannot show {geometry_object.name!r}: {err}", stacklevel=2)
+                return
+            if isinstance(obj, mg.Object):
+                node.set_object(obj)
+            elif obj is not None:
+                node.set_object(obj, _ghost_material(rgba))
+
+    viz = (MeshcatVisualizer if rgba is None else GhostVisualizer)(robot.model, None, geom)
+    viz.initViewer(viewer=vis)
+    viz.loadViewerModel(rootNodeName=root)
+    return viz
+
+
+def build_scene(vis, robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0) -> None:
+    """Fill a meshcat visualizer with the robot, the ghost, the paths, the camera and the animation.
+
+    Args:
+        vis: a ``meshcat.Visualizer`` (live or in-process).
+        robot: the robot whose configurations ``q`` are.
+        t: sample times [s], shape (N,), increasing.
+        q: actual joint positions [rad or m], shape (N, nq).
+        q_des: desired joint positions, shape (N, nq), or None (no ghost, no desired path).
+        fps: animation frames per second of record time [1/s].
+        rate: playback speed relative to true time (0.5 = slow motion).
+
+    Raises:
+        InvalidTrajectory: the arrays have wrong shapes, non-finite values or decreasing times.
+        InvalidConfig: fps or rate is not a finite number > 0.
+    """
+    import meshcat.animation
+
+    t, q, q_des = _check_record(robot, t, q, q_des)
+    fps, rate = _check_positive("fps", fps), _check_positive("rate", rate)
+    idx = frame_indices(t, fps)  # (K,)
+    geom = visual_model(robot)
+    _style(vis)
+    viz = {"robot": (_robot_visualizer(vis, robot, geom, "robot"), q)}
+    if q_des is not None:
+        viz["desired"] = (_robot_visualizer(vis, robot, geom.copy(), "desired", GHOST_RGBA), q_des)
+        _add_path(vis, "desired", tool_positions(robot, q_des[idx]), DESIRED_PATH_RGB)
+    _add_path(vis, "actual", tool_positions(robot, q[idx]), ACTUAL_PATH_RGB)
+    _set_camera(vis, camera_for(robot, q[idx], None if q_des is None else q_des[idx]))
+    for v, qs in viz.values():
+        v.display(qs[idx[0]])
+    anim = meshcat.animation.Animation(default_framerate=fps * rate)
+    for k, i in enumerate(idx):
+        with anim.at_frame(vis, k) as frame:
+            for v, qs in viz.values():
+                v.viewer = frame
+                v.display(qs[i])
+                v.viewer = vis
+    vis.set_animation(anim, play=True, repetitions=1)
+
+
+def scene_html(robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0) -> str:
+    """The self-contained HTML page of the animated scene (meshcat's ``static_html()``), as text.
+
+    Arguments as for :func:`build_scene`.
+    """
+    vis = import_meshcat().Visualizer(window=LocalScene())
+    build_scene(vis, robot, t, q, q_des, fps=fps, rate=rate)
+    return vis.static_html()
+
+
+def export_html(
+    robot: Robot, t, q, q_des=None, path: str | os.PathLike = "run.html", *, fps: float = 30.0, rate: float = 1.0
+) -> Path:
+    """Write the animation as one HTML file that opens offline (no server, no network).
+
+    Arguments as for :func:`build_scene`; ``path`` is the file to write (folders are created).
+
+    Returns:
+        the absolute path written.
+    """
+    out = Path(path).expanduser().resolve()
+    html = scene_html(robot, t, q, q_des, fps=fps, rate=rate)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(html, encoding="utf-8")
+    return out
+
+
+def show_inline(robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0, height: int = 400):
+    """The animation as an IPython HTML object for a notebook cell (no server needed).
+
+    Arguments as for :func:`build_scene`; ``height`` of the cell [px].
+    """
+    from IPython.display import HTML
+    from meshcat.visualizer import srcdoc_escape
+
+    page = srcdoc_escape(scene_html(robot, t, q, q_des, fps=fps, rate=rate))
+    return HTML(
+        f'<div style="height: {int(height)}px; width: 100%; overflow: hidden; resize: both">'
+        f'<iframe srcdoc="{page}" style="width: 100%; height: 100%; border: none"></iframe></div>'
+    )
+
+
+class LiveViewer:
+    """A meshcat server on 127.0.0.1 (own process) showing runs to a browser.
+
+    Use as a context manager, or call :meth:`close`; the server also stops when the object is
+    garbage-collected or Python exits.
+
+    Attributes:
+        url: the page to open in a browser, ``http://127.0.0.1:PORT/static/``.
+        zmq_url: the server's command socket.
+        vis: the ``meshcat.Visualizer`` connected to it (None once closed).
+    """
+
+    def __init__(self, *, print_url: bool = True) -> None:
+        self._server = LoopbackServer()
+        self.url, self.zmq_url, self.pid = self._server.web_url, self._server.zmq_url, self._server.pid
+        self.vis = import_meshcat().Visualizer(window=self._server.window())
+        if print_url:
+            print(f"meshcat viewer: open {self.url}")
+
+    @property
+    def running(self) -> bool:
+        """True while the server process is alive."""
+        return self._server.running
+
+    def show(self, robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0) -> None:
+        """Replace the scene with this run and start its animation (arguments as for :func:`build_scene`)."""
+        self.vis.delete()
+        build_scene(self.vis, robot, t, q, q_des, fps=fps, rate=rate)
+
+    def close(self) -> None:
+        """Stop the server process and close the connection (idempotent)."""
+        if self.vis is not None:
+            self.vis.window.zmq_socket.close(linger=0)
+            self.vis = None
+        self._server.stop()
+
+    def __enter__(self) -> LiveViewer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def play(robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0) -> LiveViewer:
+    """Start a :class:`LiveViewer`, print its URL and show the run; the caller closes it."""
+    viewer = LiveViewer()
+    try:
+        viewer.show(robot, t, q, q_des, fps=fps, rate=rate)
+    except BaseException:
+        viewer.close()
+        raise
+    return viewer
+
+
+def _wait_for_enter() -> None:
+    input("press Enter (or Ctrl-C) to stop the viewer ")
+
+
+def view_arrays(
+    robot: Robot,
+    t,
+    q,
+    q_des=None,
+    *,
+    html: str | os.PathLike | None = None,
+    live: bool = False,
+    fps: float = 30.0,
+    rate: float = 1.0,
+    wait: Callable[[], Any] = _wait_for_enter,
+) -> Path | None:
+    """What the CLI calls: write ``html`` if given, and/or show the run live until ``wait()`` returns.
+
+    Args:
+        robot: the robot.
+        t: sample times [s], shape (N,).
+        q: actual joint positions, shape (N, nq).
+        q_des: desired joint positions, shape (N, nq), or None.
+        html: file to write with :func:`export_html`, or None.
+        live: start a :class:`LiveViewer` on 127.0.0.1, print its URL, block in ``wait()``
+            (Enter or Ctrl-C by default), then stop the server.
+        fps: animation frames per second of record time [1/s].
+        rate: playback speed relative to true time.
+        wait: the blocking call of the live mode.
+
+    Returns:
+        the HTML file written, or None.
+    """
+    written = export_html(robot, t, q, q_des, html, fps=fps, rate=rate) if html is not None else None
+    if written is not None:
+        print(f"animation written to {written}")
+    if live:
+        with play(robot, t, q, q_des, fps=fps, rate=rate):
+            try:
+                wait()
+            except (KeyboardInterrupt, EOFError):
+                pass
+    return written
