@@ -35,3 +35,11 @@ urdf: $(VENV)/.demo-installed
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info
+
+# Headless Chromium for tests/test_viewer.py (it renders the exported animation); apt-get only if missing.
+.PHONY: browser
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" -ne 0 ]; then echo "chromium is missing: run 'sudo make browser' (apt-get install chromium)" >&2; exit 1; fi; \
+	  apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium; }
+	@chromium --version 2>/dev/null
