@@ -49,6 +49,7 @@ class LocalScene:
     web_url = None
 
     def __init__(self) -> None:
+        import_meshcat()
         from meshcat.servers.tree import SceneTree
 
         self.tree = SceneTree()

@@ -77,8 +77,10 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     Returns:
         sample indices, shape (K,), K = floor((t[-1] - t[0]) * fps) + 1.
     """
+    if t.size == 1:
+        return np.zeros(1, dtype=int)
     grid = t[0] + np.arange(int(np.floor((t[-1] - t[0]) * fps + 1e-9)) + 1) / fps
-    right = np.clip(np.searchsorted(t, grid), 1, max(t.size - 1, 1))
+    right = np.clip(np.searchsorted(t, grid), 1, t.size - 1)
     left = right - 1
     nearest = np.where(np.abs(t[right] - grid) < np.abs(grid - t[left]), right, left)
     return np.clip(nearest, 0, t.size - 1)

@@ -280,6 +280,7 @@ def test_frame_indices_are_the_nearest_samples():
     assert grid[-1] <= t[-1] < grid[-1] + 1 / 24.0
     brute = np.abs(t[None, :] - grid[:, None]).argmin(axis=1)
     assert np.array_equal(idx, brute)
+    assert np.array_equal(viewer.frame_indices(np.array([3.0]), 30.0), [0])  # a one-sample record: one frame
 
 
 def test_bad_records_are_refused(two_link):
