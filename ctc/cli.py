@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 from ctc.exceptions import CtcError
 
@@ -138,7 +139,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         out.abort()
         raise
     written = write_outputs(out, run, result, figures=not args.no_figures)
+    html = _html_target(args.html, out)
+    if html is not None and len(result.t):
+        from ctc.viewer import export_html
+
+        written.append(export_html(run.robot, result.t, result.q, result.q_des, html[0], rate=args.rate))
+        written[-1] = html[1]
     out.commit("complete" if result.status == "completed" else result.status)
+    if args.view and len(result.t):
+        from ctc.viewer import view_arrays
+
+        view_arrays(run.robot, result.t, result.q, result.q_des, live=True, rate=args.rate)
     if result.status == "interrupted":
         where = f"t = {result.t[-1]:.4g} s" if len(result.t) else "the start"
         print(f"ctc simulate: interrupted at {where}; partial record in {out}", file=sys.stderr)
@@ -154,6 +165,42 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         )
         print("wrote " + ", ".join(str(p) for p in written))
     return status
+
+
+def _html_target(html: str | None, out) -> tuple[Path, Path] | None:
+    """Where to write the animation (a staging path inside the run folder, or the file itself) and its final path."""
+    if html is None:
+        return None
+    final = Path(html).expanduser().resolve()
+    if final.is_relative_to(out.path):
+        return out.path_for(final.relative_to(out.path).as_posix()), final
+    return final, final
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from ctc.config import load_config
+    from ctc.exceptions import CtcError
+    from ctc.output import adopt_file
+    from ctc.result import SimulationResult
+    from ctc.robot import load_robot
+    from ctc.run import CONFIG_FILE, RECORD_FILE
+    from ctc.viewer import view_arrays
+
+    folder = Path(args.result_dir).expanduser().resolve()
+    if not (folder / RECORD_FILE).is_file():
+        raise CtcError(f"{folder}: not a ctc result folder (no {RECORD_FILE})")
+    cfg = load_config(folder / CONFIG_FILE)
+    robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
+    result = SimulationResult.from_csv(folder / RECORD_FILE)
+    if result.q.shape[1] != robot.nq:
+        raise CtcError(
+            f"{folder}: the record has {result.q.shape[1]} positions, robot {robot.name!r} has nq = {robot.nq}"
+        )
+    html = Path(args.html).expanduser().resolve() if args.html else None
+    view_arrays(robot, result.t, result.q, result.q_des, html=html, live=html is None or args.live, rate=args.rate)
+    if html is not None and html.is_relative_to(folder):
+        adopt_file(folder, html.relative_to(folder).as_posix())
+    return EXIT_OK
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -298,6 +345,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="closed loop in the compiled kernel or in Python (default auto: the kernel for built-in controllers)",
     )
     p.add_argument("--no-figures", action="store_true", help="write data only (scripted use)")
+    p.add_argument("--html", metavar="FILE", help="also write the meshcat animation as one self-contained HTML file")
+    p.add_argument("--view", action="store_true", help="then show the run in a local meshcat viewer (Enter to stop)")
+    p.add_argument("--rate", type=float, default=1.0, help="playback speed of --view/--html (default 1: true speed)")
     p.add_argument("--force", action="store_true", help="write into a folder that holds files ctc did not write")
     p.add_argument(
         "--allow-limits", action="store_true", help="run a desired motion outside the joint limits (warn, not refuse)"
@@ -305,6 +355,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.add_argument("--progress", action="store_true", help="draw the progress bar even when stderr is not a terminal")
     p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("view", help="replay a saved run in meshcat (live), or write it as an HTML animation")
+    p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by ctc simulate")
+    p.add_argument("--html", metavar="FILE", help="write the animation as one self-contained HTML file (no server)")
+    p.add_argument("--live", action="store_true", help="with --html, also show it live")
+    p.add_argument("--rate", type=float, default=1.0, help="playback speed (default 1: true speed)")
+    p.set_defaults(func=_cmd_view)
 
     p = sub.add_parser("robots", help="list the robot names that load here (slow: loads each one)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")

@@ -152,6 +152,23 @@ def read_manifest(folder: str | os.PathLike) -> dict[str, Any] | None:
     return manifest
 
 
+def adopt_file(folder: str | os.PathLike, name: str) -> None:
+    """Record ``name`` (already written in a committed ctc run folder) in that run's manifest.
+
+    Used for files added to a finished run (``ctc view RUN --html RUN/animation.html``), so
+    the folder stays a ctc run and the next run there replaces that file too.
+
+    Raises:
+        OutputDirError: ``folder`` is not a ctc run folder.
+    """
+    manifest = read_manifest(folder)
+    if manifest is None:
+        raise OutputDirError(f"{folder} is not a ctc run folder (no valid {MANIFEST})")
+    rel = _check_name(name)
+    manifest["files"] = sorted({*manifest["files"], rel})
+    write_atomic(Path(folder) / MANIFEST, json.dumps(manifest, indent=2, default=str) + "\n")
+
+
 def foreign_files(folder: str | os.PathLike) -> list[str]:
     """Files (and empty folders, with a trailing ``/``) in ``folder`` that no ctc manifest lists, sorted."""
     folder = Path(folder)

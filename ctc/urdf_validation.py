@@ -156,7 +156,7 @@ def validate_urdf_text(
     warnings = _check_mass_matrix(urdf)
     dirs = ([Path(base_dir)] if base_dir is not None else []) + [Path(d) for d in package_dirs]
     for link, filename in urdf.meshes:
-        if _resolve_mesh(filename, dirs) is None:
+        if resolve_mesh(filename, dirs) is None:
             warnings.append(f"{source}: link {link!r}: mesh {filename!r} not found; its visuals will be skipped")
     return warnings
 
@@ -507,8 +507,8 @@ def _check_mass_matrix(urdf: _Urdf) -> list[str]:
 # ---------------------------------------------------------------- meshes
 
 
-def _resolve_mesh(filename: str, dirs: Sequence[Path]) -> Path | None:
-    """The mesh file, resolved as described in the module docstring, or None."""
+def resolve_mesh(filename: str, dirs: Sequence[Path]) -> Path | None:
+    """The mesh file, resolved as described in the module docstring, or None (also used by the viewer)."""
     if filename.startswith("package://"):
         candidates = [d / filename.removeprefix("package://").lstrip("/") for d in dirs]
     elif filename.startswith("file://"):

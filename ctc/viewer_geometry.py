@@ -27,38 +27,11 @@ CAMERA_FOV_DEG = 75.0
 CAMERA_ASPECT = 4.0 / 3.0
 
 
-def _search_dirs(robot: Robot) -> list[str]:
-    """The robot's package folders and their two parents.
-
-    ``package://example-robot-data/robots/...`` resolves against the folder that holds
-    ``example-robot-data``, two levels above the loader's ``robots`` folder.
-    """
-    dirs: list[str] = []
-    for d in robot.package_dirs:
-        p = Path(d).resolve()
-        for c in (p, p.parent, p.parent.parent):
-            if str(c) not in dirs:
-                dirs.append(str(c))
-    if robot.urdf_path is not None:
-        dirs.append(str(Path(robot.urdf_path).resolve().parent))
-    return dirs
-
-
-def _resolve_mesh(filename: str, urdf_dir: Path, dirs: list[str]) -> Path | None:
-    if filename.startswith("package://"):
-        rel = filename[len("package://") :]
-        for d in dirs:
-            if (Path(d) / rel).is_file():
-                return Path(d) / rel
-        return None
-    path = Path(filename.removeprefix("file://"))
-    path = path if path.is_absolute() else urdf_dir / path
-    return path if path.is_file() else None
-
-
-def _urdf_without_missing_meshes(urdf: Path, dirs: list[str]) -> str:
+def _urdf_without_missing_meshes(urdf: Path, dirs: list[Path]) -> str:
     """The URDF text with mesh paths made absolute and visuals whose mesh is missing removed (warned)."""
     from lxml import etree
+
+    from ctc.urdf_validation import resolve_mesh
 
     tree = etree.parse(str(urdf))
     for link in tree.getroot().iter("link"):
@@ -66,7 +39,7 @@ def _urdf_without_missing_meshes(urdf: Path, dirs: list[str]) -> str:
             mesh = visual.find("geometry/mesh")
             if mesh is None:
                 continue
-            found = _resolve_mesh(mesh.get("filename", ""), urdf.parent, dirs)
+            found = resolve_mesh(mesh.get("filename", ""), dirs)
             if found is None:
                 warnings.warn(
                     f"{urdf}: link {link.get('name')!r}: mesh {mesh.get('filename')!r} not found; "
@@ -99,16 +72,20 @@ def visual_model(robot: Robot) -> pin.GeometryModel:
     Never raises for missing meshes or a missing URDF: it warns (``UserWarning``) and
     returns what could be loaded (possibly nothing).
     """
+    from ctc.exceptions import RobotFileError
+
     if robot.urdf_path is None:
         warnings.warn(f"robot {robot.name!r} has no URDF file: the viewer shows no robot geometry", stacklevel=2)
         return pin.GeometryModel()
-    urdf, dirs = Path(robot.urdf_path), _search_dirs(robot)
     try:
-        geom = pin.buildGeomFromUrdf(robot.model, str(urdf), pin.GeometryType.VISUAL, package_dirs=dirs)
-    except (ValueError, RuntimeError):  # a mesh Pinocchio cannot find or read
+        geom = robot.geometry_model("visual")
+    except RobotFileError:  # a mesh Pinocchio cannot find or read: drop it, keep the rest
+        urdf, dirs = Path(robot.urdf_path), [Path(d) for d in robot.package_dirs]
         try:
             text = _urdf_without_missing_meshes(urdf, dirs)
-            geom = pin.buildGeomFromUrdfString(robot.model, text, pin.GeometryType.VISUAL, package_dirs=dirs)
+            geom = pin.buildGeomFromUrdfString(
+                robot.model, text, pin.GeometryType.VISUAL, package_dirs=list(robot.package_dirs)
+            )
         except (ValueError, RuntimeError, OSError) as err:
             warnings.warn(f"{urdf}: cannot load the visual geometry ({err}); the viewer shows none", stacklevel=2)
             return pin.GeometryModel()

@@ -445,8 +445,9 @@ def test_robot_without_urdf_warns_and_exports_paths_only(two_link, tmp_path):
 
 def test_mesh_scale_is_applied_once(tmp_path):
     """A mesh with scale 2 is shown at twice its file size, not four times (Pinocchio pre-scales it)."""
-    erd = Path(load_robot("ur5").package_dirs[0])
-    stl = erd / "ur_description" / "meshes" / "ur5" / "collision" / "base.stl"
+    rel = Path("ur_description", "meshes", "ur5", "collision", "base.stl")
+    dirs = [Path(d) for d in load_robot("ur5").package_dirs]
+    stl = next(d / rel for d in dirs + [d / "example-robot-data" / "robots" for d in dirs] if (d / rel).is_file())
     extents = {}
     for s in (1, 2):
         mesh_xml = f'<mesh filename="{stl}" scale="{s} {s} {s}"/>'
