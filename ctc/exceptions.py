@@ -107,13 +107,15 @@ class SimulationDiverged(CtcError, RuntimeError):
         time: the simulated time [s] at which it was detected.
         step: the step index at which it was detected.
         result: the partial record up to that point (a ``SimulationResult``).
+        joint: the first joint (or configuration entry) whose state or torque broke, if known.
     """
 
-    def __init__(self, message: str, *, time: float, step: int, result: Any = None) -> None:
+    def __init__(self, message: str, *, time: float, step: int, result: Any = None, joint: str | None = None) -> None:
         super().__init__(message)
         self.time = time
         self.step = step
         self.result = result
+        self.joint = joint
 
 
 class OutputDirError(CtcError, FileExistsError):
