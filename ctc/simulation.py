@@ -216,6 +216,36 @@ def _healthy(q: np.ndarray, v: np.ndarray, tau: np.ndarray, max_speed: float) ->
     return bool(np.all(np.isfinite(q)) and np.all(np.isfinite(tau)) and np.all(np.abs(v) <= max_speed))
 
 
+def divergence_cause(
+    robot: Robot, q: np.ndarray, v: np.ndarray, tau: np.ndarray, max_speed: float
+) -> tuple[str, str | None]:
+    """What broke in an unhealthy state, by quantity and joint, and the first joint named.
+
+    Args:
+        robot: the plant (for the joint names).
+        q: the configuration, shape (nq,).
+        v: the velocity [rad/s], shape (nv,).
+        tau: the torque [N m], shape (nv,).
+        max_speed: the divergence bound on |v| [rad/s].
+
+    Returns:
+        (text such as "|v| > 1000 rad/s at joint2 (1861 rad/s); tau not finite at joint1", first joint),
+        ("", None) when the state is healthy.
+    """
+    parts, first = [], []
+    for what, values, names in (("q", q, _q_names(robot)), ("v", v, robot.dof_names), ("tau", tau, robot.dof_names)):
+        bad = [names[i] for i in np.flatnonzero(~np.isfinite(values))]
+        if bad:
+            parts.append(f"{what} not finite at {', '.join(bad)}")
+            first += bad[:1]
+    fast = np.flatnonzero(np.isfinite(v) & (np.abs(v) > max_speed))
+    if fast.size:
+        at = ", ".join(f"{robot.dof_names[i]} ({abs(v[i]):.4g} rad/s)" for i in fast)
+        parts.append(f"|v| > {max_speed:g} rad/s at {at}")
+        first.append(robot.dof_names[fast[0]])
+    return "; ".join(parts), (first[0] if first else None)
+
+
 def run_python(
     plant: Robot,
     controller: Controller,
@@ -245,7 +275,8 @@ def run_python(
 
     Returns:
         (record with "q" (N+1, nq), "v", "tau" (N+1, nv); rows filled; status), where
-        status is "completed", "diverged" (rows = last healthy row + 1) or "interrupted".
+        status is "completed", "diverged" (rows = last healthy row + 1; row ``rows`` holds the
+        unhealthy state) or "interrupted".
     """
     model, data = plant.model, plant.data()
     aba, integrate, torque = pin.aba, pin.integrate, controller.torque
@@ -264,6 +295,7 @@ def run_python(
             elif k % hold == 0 and k:
                 tau = torque(q, v, qd[j], vd[j], ad[j])
             if not _healthy(q, v, tau, max_speed):
+                rec["q"][k], rec["v"][k], rec["tau"][k] = q, v, tau  # the bad state, past the rows
                 return rec, k, "diverged"
             rec["q"][k], rec["v"][k], rec["tau"][k] = q, v, tau
             rows = k + 1
@@ -283,6 +315,7 @@ def run_python(
     if not hold or n % hold == 0:
         tau = torque(q, v, qd[2 * n], vd[2 * n], ad[2 * n])
     if not _healthy(q, v, tau, max_speed):
+        rec["q"][n], rec["v"][n], rec["tau"][n] = q, v, tau  # the bad state, past the rows
         return rec, n, "diverged"
     rec["q"][n], rec["v"][n], rec["tau"][n] = q, v, tau
     if progress is not None:
@@ -350,9 +383,10 @@ def simulate(
     grid = desired_grid(robot, trajectory, dt, n, allow_limits)
     q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
     start = time.perf_counter()
-    rec, rows, status = run_python(
-        robot, controller, grid, q_start, v_start, dt, n, hold, max_speed=max_speed, progress=progress
-    )
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging run overflows: caught as "diverged"
+        rec, rows, status = run_python(
+            robot, controller, grid, q_start, v_start, dt, n, hold, max_speed=max_speed, progress=progress
+        )
     wall = time.perf_counter() - start
     result = _assemble(robot, controller, grid, rec, rows, status, n, dt, hold)
     result.info.update(
@@ -364,12 +398,15 @@ def simulate(
     )
     if status == "diverged":
         t_bad = rows * dt
+        cause, joint = divergence_cause(robot, rec["q"][rows], rec["v"][rows], rec["tau"][rows], max_speed)
+        kept = f"the record up to t = {(rows - 1) * dt:.4g} s is kept" if rows else "nothing was recorded"
         raise SimulationDiverged(
-            f"the run diverged at t = {t_bad:.4g} s (step {rows} of {n}): state or torque non-finite "
-            f"or |v| > {max_speed:g} rad/s; the record up to t = {max(rows - 1, 0) * dt:.4g} s is kept",
+            f"the run diverged at t = {t_bad:.4g} s (step {rows} of {n}): "
+            f"{cause or f'state or torque non-finite or |v| > {max_speed:g} rad/s'}; {kept}",
             time=t_bad,
             step=rows,
             result=result,
+            joint=joint,
         )
     return result
 
