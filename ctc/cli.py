@@ -126,18 +126,23 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     run = build_run(cfg)
     _warn(args.command, run.robot.warnings)
     out = RunDir(args.out, force=args.force)  # refuses a foreign folder before the run
-    status = EXIT_OK
+    status, diverged = EXIT_OK, None
     try:
         result = run.simulate(progress=_ProgressBar(not args.quiet, args.progress))
     except SimulationDiverged as err:
-        result = err.result
-        print(f"ctc simulate: error: {err}", file=sys.stderr)
+        result, diverged = err.result, err
         status = EXIT_FAIL
     except BaseException:
         out.abort()
         raise
+    _warn(
+        args.command,
+        [f"desired motion outside the limits (--allow-limits): {w}" for w in result.info.get("limit_warnings", ())],
+    )
     written = write_outputs(out, run, result, figures=not args.no_figures)
     out.commit("complete" if result.status == "completed" else result.status)
+    if diverged is not None:
+        print(f"ctc simulate: error: {diverged}; partial record in {out.path}", file=sys.stderr)
     if result.status == "interrupted":
         where = f"t = {result.t[-1]:.4g} s" if len(result.t) else "the start"
         print(f"ctc simulate: interrupted at {where}; partial record in {out}", file=sys.stderr)
