@@ -361,7 +361,7 @@ def _gain_matrix(name: str, value: ArrayLike, nv: int) -> FloatArray:
     except (TypeError, ValueError):
         raise InvalidGain(name, value, "expected a number, a vector (nv,) or a matrix (nv, nv)") from None
     if arr.ndim == 0:
-        return arr * np.eye(nv)
+        return np.diag(np.full(nv, float(arr)))  # not arr * eye: inf * 0 would warn and give NaN
     if arr.shape == (nv,):
         return np.diag(arr)
     if arr.shape != (nv, nv):
