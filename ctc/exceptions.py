@@ -70,7 +70,8 @@ class InvalidGain(CtcError, ValueError):
     """
 
     def __init__(self, name: str, value: Any, reason: str) -> None:
-        super().__init__(f"invalid {name} = {value!r}: {reason}")
+        shown = value.tolist() if hasattr(value, "tolist") else value  # a NumPy array on one line
+        super().__init__(f"invalid {name} = {shown!r}: {reason}")
         self.name = name
         self.value = value
 
