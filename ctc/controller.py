@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ctc.exceptions import InvalidGain
 from ctc.gains import Gains
 from ctc.robot import Robot
 
@@ -42,7 +43,11 @@ class Controller(ABC):
 
     def __init__(self, robot: Robot, gains: Gains) -> None:
         if gains.kp.shape != (robot.nv, robot.nv):
-            raise ValueError(f"gains are for nv={gains.kp.shape[0]}, robot {robot.name!r} has nv={robot.nv}")
+            raise InvalidGain(
+                "kp",
+                gains.kp.tolist(),
+                f"gains are for nv = {gains.kp.shape[0]}, robot {robot.name!r} has nv = {robot.nv}",
+            )
         self.robot = robot
         self.gains = gains
         self._model = robot.model
