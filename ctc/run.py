@@ -19,7 +19,7 @@ import numpy as np
 from ctc.config import RunConfig, config_to_toml
 from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
 from ctc.error_dynamics import ideal_error_response
-from ctc.exceptions import InvalidConfig
+from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.gains import Gains
 from ctc.output import RunDir
 from ctc.result import SimulationResult
@@ -86,7 +86,7 @@ def build_run(cfg: RunConfig) -> Run:
     gains = resolve_gains(cfg, robot.nv)
     controller_robot = replace(robot, model=robot.model.copy())
     controller = make_controller(cfg.kind, controller_robot, gains)
-    trajectory = default_trajectory(robot) if cfg.trajectory is None else trajectory_from_dict(cfg.trajectory, robot.nv)
+    trajectory = default_trajectory(robot) if cfg.trajectory is None else _config_trajectory(cfg.trajectory, robot.nv)
     resolved = cfg.override(
         gravity=robot.gravity_magnitude,
         trajectory=trajectory.to_dict(),
@@ -94,6 +94,14 @@ def build_run(cfg: RunConfig) -> Run:
     )
     resolved.wn = resolved.zeta = None
     return Run(config=resolved, robot=robot, controller=controller, trajectory=trajectory)
+
+
+def _config_trajectory(table: dict, nv: int) -> Trajectory:
+    """The trajectory of a config's [trajectory] table; a value it refuses is named with its table."""
+    try:
+        return trajectory_from_dict(table, nv)
+    except InvalidTrajectory as err:
+        raise InvalidTrajectory(f"config 'trajectory': {err}") from err
 
 
 def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:
