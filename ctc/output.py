@@ -189,6 +189,7 @@ class RunDir:
         if self.path.exists() and not self.path.is_dir():
             raise OutputDirError(f"output folder {self.path} is a file, not a folder")
         self._refuse_foreign()
+        self._made = not self.path.exists()  # abort() removes a folder it made, so bad input leaves nothing
         try:
             self.path.mkdir(parents=True, exist_ok=True)
             self.staging = Path(tempfile.mkdtemp(dir=self.path.parent, prefix=f".{self.path.name}.ctc-staging-"))
@@ -317,9 +318,12 @@ class RunDir:
         shutil.rmtree(self.staging)
 
     def abort(self) -> None:
-        """Drop the staged files; the target folder stays as it was."""
+        """Drop the staged files; the target folder stays as it was (not there, if this ``RunDir`` made it)."""
         if not self.committed:
             shutil.rmtree(self.staging, ignore_errors=True)
+            if self._made:
+                with contextlib.suppress(OSError):  # only if still empty
+                    self.path.rmdir()
             self.committed = True
 
     def __enter__(self) -> RunDir:
