@@ -7,8 +7,11 @@ input (any :class:`ctc.exceptions.CtcError`, printed as one line, no traceback).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
 
 from ctc.exceptions import CtcError
 
@@ -84,6 +87,20 @@ class _ProgressBar:
             sys.stderr.flush()
 
 
+@contextlib.contextmanager
+def _holding_ctrl_c() -> Iterator[list[int]]:
+    """Hold Ctrl-C (SIGINT) inside the block; the yielded list records each press (main thread only)."""
+    pressed: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield pressed
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
+    try:
+        yield pressed
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _summary_table(summary: dict, names: list[str]) -> str:
     lines = [f"{'joint':<24} {'max |e| [rad]':>14} {'rms e [rad]':>12} {'max |tau| [N m]':>16}"]
     for i, name in enumerate(names):
@@ -97,7 +114,7 @@ def _summary_table(summary: dict, names: list[str]) -> str:
 def _cmd_simulate(args: argparse.Namespace) -> int:
 
     from ctc.config import RunConfig, load_config
-    from ctc.exceptions import SimulationDiverged
+    from ctc.exceptions import OutputDirError, SimulationDiverged
     from ctc.output import RunDir
     from ctc.run import build_run, summary, write_outputs
 
@@ -139,13 +156,26 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         args.command,
         [f"desired motion outside the limits (--allow-limits): {w}" for w in result.info.get("limit_warnings", ())],
     )
-    written = write_outputs(out, run, result, figures=not args.no_figures)
-    out.commit("complete" if result.status == "completed" else result.status)
+    with _holding_ctrl_c() as pressed:  # a second of writing: finish it, never leave the run in staging
+        try:
+            written = write_outputs(out, run, result, figures=not args.no_figures)
+            out.commit("complete" if result.status == "completed" else result.status)
+        except CtcError:
+            raise  # OutputDirError (an OSError too): a foreign file appeared; the staged run is kept
+        except OSError as err:  # disk full, permission denied
+            out.abort()
+            raise OutputDirError(f"cannot write the results in {out.path}: {err}") from err
+    if pressed and result.status != "interrupted":
+        print(
+            f"ctc simulate: interrupted while writing the results; finished writing them first, in {out.path}",
+            file=sys.stderr,
+        )
+        status = 130
     if diverged is not None:
         print(f"ctc simulate: error: {diverged}; partial record in {out.path}", file=sys.stderr)
     if result.status == "interrupted":
         where = f"t = {result.t[-1]:.4g} s" if len(result.t) else "the start"
-        print(f"ctc simulate: interrupted at {where}; partial record in {out}", file=sys.stderr)
+        print(f"ctc simulate: interrupted at {where}; partial record in {out.path}", file=sys.stderr)
         status = 130
     if not args.quiet:
         info = summary(run, result)
