@@ -604,3 +604,94 @@ def test_random_gains_in_a_simulation_work_or_raise_ctc_error(two_link, kp, kd, 
     event("completed")
     assert result.status == "completed" and len(result.t) == 21
     assert np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau))
+
+
+# ------------------------------------------------------------ faults while writing the results
+
+
+def _wrap_write_outputs(monkeypatch, before) -> None:
+    """Make ``ctc simulate`` call ``before(out)`` just before it writes its files."""
+    import ctc.run
+
+    real = ctc.run.write_outputs
+
+    def wrapped(out, *args, **kwargs):
+        before(out)
+        return real(out, *args, **kwargs)
+
+    monkeypatch.setattr(ctc.run, "write_outputs", wrapped)
+
+
+def test_ctrl_c_during_the_run_says_where_the_record_is(tmp_path, capsys, monkeypatch):
+    """SIGINT at step 100 (sent from the progress callback): exit 130, the time and the folder, valid files."""
+    import os
+    import signal
+
+    import ctc.cli
+
+    class InterruptAt100:
+        def __init__(self, *args) -> None:
+            pass
+
+        def __call__(self, k: int, n: int) -> None:
+            if k == 100:
+                os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(ctc.cli, "_ProgressBar", InterruptAt100)
+    out = tmp_path / "out"
+    code, err = run_into(capsys, out, "--duration", "10", "--no-figures")
+    assert code == 130 and "Traceback" not in err
+    (line,) = err.splitlines()
+    match = re.fullmatch(r"ctc simulate: interrupted at t = ([0-9.]+) s; partial record in (.+)", line)
+    assert match and match.group(2) == str(out), line
+    rec = SimulationResult.from_csv(out / "record.csv")
+    assert rec.t[-1] == pytest.approx(float(match.group(1))) and 100 <= len(rec.t) <= 10_000
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+    assert json.loads((out / MANIFEST).read_text())["status"] == "interrupted"
+
+
+def test_ctrl_c_while_writing_finishes_the_files_first(tmp_path, capsys, monkeypatch):
+    """SIGINT arriving as the figures are written: exit 130, and every file is there and whole."""
+    import os
+    import signal
+
+    _wrap_write_outputs(monkeypatch, lambda out: os.kill(os.getpid(), signal.SIGINT))
+    out = tmp_path / "out"
+    code, err = run_into(capsys, out)
+    assert code == 130 and "Traceback" not in err
+    (line,) = err.splitlines()
+    assert line == f"ctc simulate: interrupted while writing the results; finished writing them first, in {out}"
+    manifest = json.loads((out / MANIFEST).read_text())
+    assert manifest["status"] == "complete" and manifest["missing"] == [] and "torques.png" in manifest["files"]
+    assert len(SimulationResult.from_csv(out / "record.csv").t) == 21
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Ctrl-C works again afterwards
+
+
+def test_disk_error_while_writing_keeps_the_previous_run(tmp_path, capsys, monkeypatch):
+    """An OSError while writing (disk full): exit 2, one line naming the folder; the previous run is intact."""
+    out = tmp_path / "out"
+    assert run_into(capsys, out, "--no-figures") == (0, "")
+    before = (out / "record.csv").read_text()
+
+    def disk_full(out):
+        raise OSError(28, "No space left on device")
+
+    _wrap_write_outputs(monkeypatch, disk_full)
+    code, err = run_into(capsys, out, "--no-figures", "--duration", "0.01")
+    assert code == 2
+    line = error_line(err, "simulate")
+    assert f"cannot write the results in {out}" in line and "No space left on device" in line
+    assert (out / "record.csv").read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # the staging folder is gone
+
+
+def test_foreign_file_appearing_during_the_run_keeps_the_staged_run(tmp_path, capsys, monkeypatch):
+    """A file dropped into --out while the run goes: exit 2 naming it; the finished run waits in staging."""
+    out = tmp_path / "out"
+    _wrap_write_outputs(monkeypatch, lambda run_dir: (out / "intruder.txt").write_text("x"))
+    code, err = run_into(capsys, out, "--no-figures")
+    assert code == 2
+    line = error_line(err, "simulate")
+    assert "intruder.txt" in line and "this run is kept in" in line
+    staged = [p for p in tmp_path.iterdir() if p.name.startswith(".out.ctc-staging-")]
+    assert len(staged) == 1 and (staged[0] / "record.csv").is_file() and str(staged[0]) in line
