@@ -1,7 +1,8 @@
 """The ``ctc`` command: a thin layer that parses, calls the library, prints and writes.
 
-Exit codes: 0 success, 1 a check or run that failed on its own terms, 2 bad
-input (any :class:`ctc.exceptions.CtcError`, printed as one line, no traceback).
+Exit codes: 0 success, 1 a check or run that failed on its own terms (a diverged
+run: its partial record is written), 2 bad input (any :class:`ctc.exceptions.CtcError`,
+printed as one line, no traceback), 130 interrupted by Ctrl-C (what was done is written).
 """
 
 from __future__ import annotations
