@@ -178,7 +178,8 @@ def _parse(text: str | bytes, source: str, lock: frozenset[str] = frozenset()) -
         root = etree.fromstring(data, parser)
     except etree.XMLSyntaxError as err:
         line, col = err.position
-        raise _err(source, f"not XML: {err.msg} (line {line}, column {col})") from err
+        msg = re.sub(r", line \d+, column \d+$", "", err.msg)  # libxml2 ends it with the place: say it once
+        raise _err(source, f"not XML: {msg} (line {line}, column {col})") from err
     except ValueError as err:  # e.g. bytes in no known encoding
         raise _err(source, f"not XML: {err}") from err
     default_ns = root.nsmap.get(None)
