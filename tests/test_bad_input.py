@@ -141,6 +141,7 @@ def test_bad_urdf_is_one_line_naming_file_and_item(tmp_path, capsys, command, ca
     assert str(path) in line
     for needle in needles:
         assert needle in line, line
+    assert line.count("column") <= 1  # a place is said once
     assert not (tmp_path / "out").exists()
 
 
