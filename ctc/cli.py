@@ -1,14 +1,18 @@
 """The ``ctc`` command: a thin layer that parses, calls the library, prints and writes.
 
-Exit codes: 0 success, 1 a check or run that failed on its own terms, 2 bad
-input (any :class:`ctc.exceptions.CtcError`, printed as one line, no traceback).
+Exit codes: 0 success, 1 a check or run that failed on its own terms (a diverged
+run: its partial record is written), 2 bad input (any :class:`ctc.exceptions.CtcError`,
+printed as one line, no traceback), 130 interrupted by Ctrl-C (what was done is written).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from ctc.exceptions import CtcError
@@ -85,6 +89,20 @@ class _ProgressBar:
             sys.stderr.flush()
 
 
+@contextlib.contextmanager
+def _holding_ctrl_c() -> Iterator[list[int]]:
+    """Hold Ctrl-C (SIGINT) inside the block; the yielded list records each press (main thread only)."""
+    pressed: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield pressed
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
+    try:
+        yield pressed
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _summary_table(summary: dict, names: list[str]) -> str:
     lines = [f"{'joint':<24} {'max |e| [rad]':>14} {'rms e [rad]':>12} {'max |tau| [N m]':>16}"]
     for i, name in enumerate(names):
@@ -96,9 +114,8 @@ def _summary_table(summary: dict, names: list[str]) -> str:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-
     from ctc.config import RunConfig, load_config
-    from ctc.exceptions import SimulationDiverged
+    from ctc.exceptions import OutputDirError, SimulationDiverged
     from ctc.output import RunDir
     from ctc.run import build_run, summary, write_outputs
 
@@ -128,31 +145,45 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     run = build_run(cfg)
     _warn(args.command, run.robot.warnings)
     out = RunDir(args.out, force=args.force)  # refuses a foreign folder before the run
-    status = EXIT_OK
+    status, diverged = EXIT_OK, None
     try:
         result = run.simulate(progress=_ProgressBar(not args.quiet, args.progress))
     except SimulationDiverged as err:
-        result = err.result
-        print(f"ctc simulate: error: {err}", file=sys.stderr)
+        result, diverged = err.result, err
         status = EXIT_FAIL
     except BaseException:
         out.abort()
         raise
-    written = write_outputs(out, run, result, figures=not args.no_figures)
-    html = _html_target(args.html, out)
-    if html is not None and len(result.t):
-        from ctc.viewer import export_html
+    _warn(
+        args.command,
+        [f"desired motion outside the limits (--allow-limits): {w}" for w in result.info.get("limit_warnings", ())],
+    )
+    with _holding_ctrl_c() as pressed:  # a second of writing: finish it, never leave the run in staging
+        try:
+            written = write_outputs(out, run, result, figures=not args.no_figures)
+            html = _html_target(args.html, out)
+            if html is not None and len(result.t):
+                from ctc.viewer import export_html
 
-        written.append(export_html(run.robot, result.t, result.q, result.q_des, html[0], rate=args.rate))
-        written[-1] = html[1]
-    out.commit("complete" if result.status == "completed" else result.status)
-    if args.view and len(result.t):
-        from ctc.viewer import view_arrays
-
-        view_arrays(run.robot, result.t, result.q, result.q_des, live=True, rate=args.rate)
+                export_html(run.robot, result.t, result.q, result.q_des, html[0], rate=args.rate)
+                written.append(html[1])
+            out.commit("complete" if result.status == "completed" else result.status)
+        except CtcError:
+            raise  # OutputDirError (an OSError too): a foreign file appeared; the staged run is kept
+        except OSError as err:  # disk full, permission denied
+            out.abort()
+            raise OutputDirError(f"cannot write the results in {out.path}: {err}") from err
+    if pressed and result.status != "interrupted":
+        print(
+            f"ctc simulate: interrupted while writing the results; finished writing them first, in {out.path}",
+            file=sys.stderr,
+        )
+        status = 130
+    if diverged is not None:
+        print(f"ctc simulate: error: {diverged}; partial record in {out.path}", file=sys.stderr)
     if result.status == "interrupted":
         where = f"t = {result.t[-1]:.4g} s" if len(result.t) else "the start"
-        print(f"ctc simulate: interrupted at {where}; partial record in {out}", file=sys.stderr)
+        print(f"ctc simulate: interrupted at {where}; partial record in {out.path}", file=sys.stderr)
         status = 130
     if not args.quiet:
         info = summary(run, result)
@@ -164,6 +195,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             f"{info['wall_time_s']:.2f} s wall, engine {info['engine']}, status {result.status}"
         )
         print("wrote " + ", ".join(str(p) for p in written))
+    if args.view and len(result.t):
+        from ctc.viewer import view_arrays
+
+        view_arrays(run.robot, result.t, result.q, result.q_des, live=True, rate=args.rate)
     return status
 
 

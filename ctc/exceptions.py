@@ -70,7 +70,8 @@ class InvalidGain(CtcError, ValueError):
     """
 
     def __init__(self, name: str, value: Any, reason: str) -> None:
-        super().__init__(f"invalid {name} = {value!r}: {reason}")
+        shown = value.tolist() if hasattr(value, "tolist") else value  # a NumPy array on one line
+        super().__init__(f"invalid {name} = {shown!r}: {reason}")
         self.name = name
         self.value = value
 
@@ -107,13 +108,15 @@ class SimulationDiverged(CtcError, RuntimeError):
         time: the simulated time [s] at which it was detected.
         step: the step index at which it was detected.
         result: the partial record up to that point (a ``SimulationResult``).
+        joint: the first joint (or configuration entry) whose state or torque broke, if known.
     """
 
-    def __init__(self, message: str, *, time: float, step: int, result: Any = None) -> None:
+    def __init__(self, message: str, *, time: float, step: int, result: Any = None, joint: str | None = None) -> None:
         super().__init__(message)
         self.time = time
         self.step = step
         self.result = result
+        self.joint = joint
 
 
 class KernelUnavailable(CtcError, ImportError):

@@ -86,3 +86,16 @@ def test_unknown_engine_is_refused():
     """An engine name that does not exist is an InvalidSimulation naming the valid ones."""
     with pytest.raises(simulation.InvalidSimulation, match="auto, python, kernel"):
         simulate(load_robot("two_link"), duration=0.1, engine="gpu")
+
+
+def test_kernel_divergence_names_the_joint_like_python():
+    """The kernel's divergence message names the same quantity and joints as the Python loop's."""
+    robot = load_robot("two_link")
+    stiff = make_controller("ctc", robot, Gains.from_values(1e6, 2e3, 2))
+    messages = {}
+    for engine in ("python", "kernel"):
+        with pytest.raises(simulation.SimulationDiverged) as info:
+            simulate(robot, stiff, control_period=1e-2, duration=5.0, engine=engine)
+        messages[engine] = (str(info.value), info.value.joint)
+    assert messages["python"] == messages["kernel"]
+    assert "joint1" in messages["kernel"][0]
