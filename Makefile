@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: demo test lint urdf clean
+.PHONY: demo test lint urdf clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -20,11 +20,14 @@ $(VENV)/.test-installed: pyproject.toml CMakeLists.txt ctc/_kernel.cpp | $(BIN)/
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@ $(VENV)/.demo-installed
 
+# The paper run: the cross-check table, then Figs. 2-5, the record and the HTML animation in $(OUT)/.
 demo: $(VENV)/.demo-installed
 	$(BIN)/ctc check
-	$(BIN)/python scripts/reproduce_paper.py --out $(OUT) --no-html
+	$(BIN)/python scripts/reproduce_paper.py --out $(OUT)
 
-test: $(VENV)/.test-installed
+# The browser test renders the exported animation in headless Chromium: `browser` installs it if missing.
+test: $(VENV)/.test-installed browser
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
 
 lint: $(VENV)/.test-installed
@@ -38,7 +41,6 @@ clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info
 
 # Headless Chromium for tests/test_viewer.py (it renders the exported animation); apt-get only if missing.
-.PHONY: browser
 browser:
 	@command -v chromium >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" -ne 0 ]; then echo "chromium is missing: run 'sudo make browser' (apt-get install chromium)" >&2; exit 1; fi; \

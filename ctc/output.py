@@ -90,6 +90,7 @@ def write_atomic(path: str | os.PathLike, data: bytes | str, *, encoding: str = 
     raw = data.encode(encoding) if isinstance(data, str) else bytes(data)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a result file is as readable as any other
         with os.fdopen(fd, "wb") as f:
             f.write(raw)
             f.flush()
@@ -101,6 +102,13 @@ def write_atomic(path: str | os.PathLike, data: bytes | str, *, encoding: str = 
         raise
     _fsync_dir(path.parent)
     return path
+
+
+def _umask() -> int:
+    """The process's file-creation mask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -210,6 +218,7 @@ class RunDir:
         try:
             self.path.mkdir(parents=True, exist_ok=True)
             self.staging = Path(tempfile.mkdtemp(dir=self.path.parent, prefix=f".{self.path.name}.ctc-staging-"))
+            self.staging.chmod(0o777 & ~_umask())  # it becomes the run folder: not mkdtemp's 0700
         except OSError as err:
             raise OutputDirError(f"cannot make output folder {self.path}: {err.strerror}") from err
 

@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from ctc.config import RunConfig
+from ctc.output import RunDir
 from ctc.run import build_run, write_outputs
 
 #: What the paper's figures show (PAPER.md Sec. 3), for the comparison table.
@@ -36,18 +37,19 @@ def reproduce(out: Path, duration: float = 10.0, html: bool = True) -> dict[str,
     for name, period in (("paper", None), ("paper_sampled_1ms", 1e-3)):
         run = build_run(RunConfig(duration=duration, control_period=period))
         result = run.simulate()
-        folder = out / name
+        folder = RunDir(out / name)  # written as a whole, replacing a previous run there
         write_outputs(folder, run, result)
         if html and period is None:
             from ctc.viewer import export_html
 
-            export_html(run.robot, result.t, result.q, result.q_des, folder / "animation.html")
+            export_html(run.robot, result.t, result.q, result.q_des, folder.path_for("animation.html"))
+        folder.commit()
         summaries[name] = {
             "q_min": result.q.min(axis=0).round(3).tolist(),
             "q_max": result.q.max(axis=0).round(3).tolist(),
             "max_abs_error_rad": result.max_abs_error().tolist(),
             "max_abs_torque_nm": result.max_abs_torque().tolist(),
-            "folder": str(folder),
+            "folder": str(folder.path),
         }
     return summaries
 

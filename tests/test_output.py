@@ -281,3 +281,19 @@ def test_crash_between_the_two_renames_leaves_no_mix(tmp_path, monkeypatch):
         run.commit()
     monkeypatch.undo()
     assert listing(target) == {"a.txt", MANIFEST} and manifest(target)["files"] == ["a.txt"]
+
+
+def test_written_files_and_folders_follow_the_umask(tmp_path):
+    """Run files and the run folder get the usual permissions (0644/0755 under umask 022), not mkstemp's 0600."""
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        run = RunDir(tmp_path / "perm")
+        run.write_text("summary.json", "{}")
+        run.commit()
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "perm").stat().st_mode) == 0o755
+    assert stat.S_IMODE((tmp_path / "perm" / "summary.json").stat().st_mode) == 0o644

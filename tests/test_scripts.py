@@ -32,3 +32,23 @@ def test_reproduce_paper_writes_both_runs(tmp_path):
     assert max(continuous["max_abs_error_rad"]) <= 1e-9
     assert 1e-5 < max(sampled["max_abs_error_rad"]) < 1e-2
     assert (tmp_path / "paper" / "errors.png").exists()
+
+
+def test_reproduce_paper_writes_the_animation_with_the_run(tmp_path):
+    """With the animation, animation.html is part of the paper run's folder (its manifest lists it)."""
+    subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "reproduce_paper.py"), "--out", str(tmp_path), "--duration", "0.5"],
+        capture_output=True,
+        check=True,
+    )
+    manifest = json.loads((tmp_path / "paper" / ".ctc-run.json").read_text())
+    assert "animation.html" in manifest["files"] and (tmp_path / "paper" / "animation.html").stat().st_size > 10_000
+
+
+def test_make_two_link_urdf_script_writes_where_asked(tmp_path):
+    """make_two_link_urdf.py --out FILE writes a URDF that Pinocchio loads with two joints."""
+    import pinocchio as pin
+
+    out = tmp_path / "arm.urdf"
+    subprocess.run([sys.executable, str(ROOT / "scripts" / "make_two_link_urdf.py"), "--out", str(out)], check=True)
+    assert pin.buildModelFromUrdf(str(out)).nv == 2
