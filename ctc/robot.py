@@ -270,20 +270,28 @@ def _build_from_urdf(path: Path, dirs: Sequence[str], lock: Sequence[str]) -> tu
         raise RobotFileError(f"Pinocchio cannot load it: {err}", path=str(path)) from err
 
 
-def reference_configuration(model: pin.Model) -> np.ndarray:
-    """Pinocchio's neutral configuration, moved to the middle of the range of any joint whose limits exclude it."""
-    q = pin.neutral(model)
+def reference_configuration(model: pin.Model, q: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
+    """A reference configuration inside the joint limits, and what had to be moved.
+
+    Starts from ``q`` (default Pinocchio's neutral one); a joint whose value lies outside its
+    position limits is put at the middle of its range, and a warning says so.
+    """
+    q = pin.neutral(model) if q is None else np.array(q, dtype=float)
     lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+    moved = []
     for jid in range(1, model.njoints):
         j = model.joints[jid]
         if j.nq != j.nv:
             continue
-        iq = slice(j.idx_q, j.idx_q + j.nq)
-        lo, hi = lower[iq], upper[iq]
-        limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
-        outside = limited & ((q[iq] < lo) | (q[iq] > hi))
-        q[iq] = np.where(outside, (lo + hi) / 2, q[iq])
-    return q
+        for i in range(j.idx_q, j.idx_q + j.nq):
+            lo, hi = lower[i], upper[i]
+            if np.isfinite(lo) and np.isfinite(hi) and hi > lo and not lo <= q[i] <= hi:
+                moved.append(
+                    f"joint {model.names[jid]!r}: reference value {q[i]:.6g} lies outside its limits "
+                    f"[{lo:.6g}, {hi:.6g}]; using the middle of the range, {(lo + hi) / 2:.6g}"
+                )
+                q[i] = (lo + hi) / 2
+    return q, moved
 
 
 def _tool_frame(model: pin.Model) -> str | None:
@@ -407,8 +415,8 @@ def load_robot(
     _check_fixed_base(model, src)
     g = _gravity_vector(default_g if gravity is None else gravity)
     dirs = mesh_package_dirs(urdf, dirs) if urdf is not None else dirs
-    if q_ref is None:
-        q_ref = reference_configuration(model)
+    q_ref, moved = reference_configuration(model, q_ref)
+    warnings = [*warnings, *moved]
     unlocked = (model, q_ref) if lock else None
     model, q_ref = _lock(model, q_ref, lock, src)
     model.gravity = pin.Motion(np.concatenate([g, np.zeros(3)]))

@@ -161,7 +161,7 @@ def test_available_robots_keeps_fixed_base_names_that_load(monkeypatch):
 
 
 def test_reference_configuration_lies_inside_the_limits(tmp_path):
-    """A URDF whose limits exclude q = 0 gets its reference at the middle of that joint's range."""
+    """A URDF whose limits exclude q = 0 gets its reference at the middle of that joint's range, with a warning."""
     from ctc.robot import load_robot, two_link_urdf_path
 
     text = (
@@ -173,6 +173,7 @@ def test_reference_configuration_lies_inside_the_limits(tmp_path):
     path.write_text(text)
     robot = load_robot(path)
     assert robot.q_ref.tolist() == [1.0, 0.0]
+    assert any("'joint1'" in w and "middle of the range" in w for w in robot.warnings)
 
 
 def test_missing_mesh_is_a_warning_not_an_error(tmp_path):
