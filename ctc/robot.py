@@ -97,13 +97,22 @@ class Robot:
 
     @property
     def dof_names(self) -> list[str]:
-        """One name per degree of freedom (velocity index), shape (nv,)."""
-        names = [""] * self.nv
+        """One name per degree of freedom (velocity index), length nv."""
+        return self._entry_names("v")
+
+    @property
+    def config_names(self) -> list[str]:
+        """One name per configuration entry, length nq (a continuous joint's cos, sin: ``name[0]``, ``name[1]``)."""
+        return self._entry_names("q")
+
+    def _entry_names(self, space: str) -> list[str]:
+        size = self.nq if space == "q" else self.nv
+        names = [""] * size
         for jid in range(1, self.model.njoints):
             j = self.model.joints[jid]
-            for k in range(j.nv):
-                suffix = f"[{k}]" if j.nv > 1 else ""
-                names[j.idx_v + k] = self.model.names[jid] + suffix
+            start, width = (j.idx_q, j.nq) if space == "q" else (j.idx_v, j.nv)
+            for k in range(width):
+                names[start + k] = self.model.names[jid] + (f"[{k}]" if width > 1 else "")
         return names
 
     @property

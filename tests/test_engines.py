@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ctc import simulation
+from ctc import loops, simulation
 from ctc.controller import make_controller
 from ctc.exceptions import KernelUnavailable
 from ctc.gains import Gains
@@ -49,7 +49,7 @@ def test_kernel_chunks_give_the_single_call_record(monkeypatch):
     """Cut into chunks of 7 control periods, the kernel's sampled record equals the one-call record."""
     robot = load_robot("two_link")
     whole = simulate(robot, duration=1.0, control_period=3e-3, engine="kernel")
-    monkeypatch.setattr(simulation, "KERNEL_CHUNK_STEPS", 20)
+    monkeypatch.setattr(loops, "KERNEL_CHUNK_STEPS", 20)
     cut = simulate(robot, duration=1.0, control_period=3e-3, engine="kernel")
     assert np.array_equal(whole.q, cut.q) and np.array_equal(whole.tau, cut.tau)
 
