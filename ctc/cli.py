@@ -41,11 +41,15 @@ def _add_robot_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _parse_lock(text: str) -> list[str]:
+    """Joint names from "--lock a,b" (blanks dropped)."""
+    return [j.strip() for j in text.split(",") if j.strip()] if text else []
+
+
 def _load(args: argparse.Namespace):
     from ctc.robot import load_robot
 
-    lock = [j for j in args.lock.split(",") if j.strip()] if args.lock else []
-    return load_robot(args.robot, gravity=args.gravity, lock=[j.strip() for j in lock], package_dirs=args.package_dir)
+    return load_robot(args.robot, gravity=args.gravity, lock=_parse_lock(args.lock), package_dirs=args.package_dir)
 
 
 def _warn(command: str, warnings) -> None:
@@ -113,18 +117,15 @@ def _summary_table(summary: dict, names: list[str]) -> str:
     return "\n".join(lines)
 
 
-def _cmd_simulate(args: argparse.Namespace) -> int:
+def _config_from_args(args: argparse.Namespace):
+    """The run configuration: the --config file (or the defaults) with the flags given on top."""
     from ctc.config import RunConfig, load_config
-    from ctc.exceptions import OutputDirError, SimulationDiverged
-    from ctc.output import RunDir
-    from ctc.run import build_run, summary, write_outputs
 
     cfg = load_config(args.config) if args.config else RunConfig()
-    lock = [j.strip() for j in args.lock.split(",") if j.strip()] if args.lock else None
     cfg = cfg.override(
         source=args.robot,
         gravity=args.gravity,
-        lock=lock,
+        lock=_parse_lock(args.lock) or None,
         package_dirs=args.package_dir or None,
         kind=args.controller,
         kp=_one_or_list(args.kp),
@@ -142,22 +143,18 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         cfg.wn = cfg.zeta = None
     if (args.wn or args.zeta) and not (args.kp or args.kd):
         cfg.kp = cfg.kd = None
-    run = build_run(cfg)
-    _warn(args.command, run.robot.warnings)
-    out = RunDir(args.out, force=args.force)  # refuses a foreign folder before the run
-    status, diverged = EXIT_OK, None
-    try:
-        result = run.simulate(progress=_ProgressBar(not args.quiet, args.progress))
-    except SimulationDiverged as err:
-        result, diverged = err.result, err
-        status = EXIT_FAIL
-    except BaseException:
-        out.abort()
-        raise
-    _warn(
-        args.command,
-        [f"desired motion outside the limits (--allow-limits): {w}" for w in result.info.get("limit_warnings", ())],
-    )
+    return cfg
+
+
+def _write_results(args: argparse.Namespace, out, run, result) -> tuple[list[Path], bool]:
+    """Write the run (and --html) into its RunDir and commit; Ctrl-C is held until the files are in place.
+
+    Returns:
+        (the final paths written, whether Ctrl-C was pressed meanwhile).
+    """
+    from ctc.exceptions import OutputDirError
+    from ctc.run import write_outputs
+
     with _holding_ctrl_c() as pressed:  # a second of writing: finish it, never leave the run in staging
         try:
             written = write_outputs(out, run, result, figures=not args.no_figures)
@@ -173,6 +170,31 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         except OSError as err:  # disk full, permission denied
             out.abort()
             raise OutputDirError(f"cannot write the results in {out.path}: {err}") from err
+    return written, pressed
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from ctc.exceptions import SimulationDiverged
+    from ctc.output import RunDir
+    from ctc.run import build_run, summary
+
+    run = build_run(_config_from_args(args))
+    _warn(args.command, run.robot.warnings)
+    out = RunDir(args.out, force=args.force)  # refuses a foreign folder before the run
+    status, diverged = EXIT_OK, None
+    try:
+        result = run.simulate(progress=_ProgressBar(not args.quiet, args.progress))
+    except SimulationDiverged as err:
+        result, diverged = err.result, err
+        status = EXIT_FAIL
+    except BaseException:
+        out.abort()
+        raise
+    _warn(
+        args.command,
+        [f"desired motion outside the limits (--allow-limits): {w}" for w in result.info.get("limit_warnings", ())],
+    )
+    written, pressed = _write_results(args, out, run, result)
     if pressed and result.status != "interrupted":
         print(
             f"ctc simulate: interrupted while writing the results; finished writing them first, in {out.path}",
