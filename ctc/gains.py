@@ -33,7 +33,6 @@ scaled to meet t_s exactly.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -41,117 +40,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ctc.exceptions import InvalidGain
-
-#: Settling band: |y − 1| ≤ 2 %.
-SETTLING_BAND = 0.02
-#: Rise time thresholds: 10 % to 90 % of the final value.
-RISE_LOW, RISE_HIGH = 0.1, 0.9
+from ctc.step_response import (
+    normalized_bandwidth,
+    normalized_rise_time,
+    normalized_settling_time,
+    overshoot_from_zeta,
+    zeta_from_overshoot,
+)
 
 FloatArray = NDArray[np.float64]
-
-
-# ---------------------------------------------------------------------------------------------------------------
-# The normalized response of (5): tau = wn * t, depends on zeta only.
-
-
-def _one_minus_y(tau: float, zeta: float) -> float:
-    """e(τ)/e(0) = 1 − y(τ) of (5) with ė(0) = 0, at normalized time τ = ω_n t, written without cancellation."""
-    if zeta < 1.0:
-        wd = math.sqrt((1.0 - zeta) * (1.0 + zeta))
-        return math.exp(-zeta * tau) * (math.cos(wd * tau) + zeta * math.sin(wd * tau) / wd)
-    if zeta == 1.0:
-        return math.exp(-tau) * (1.0 + tau)
-    beta = math.sqrt((zeta - 1.0) * (zeta + 1.0))
-    slow = 1.0 / (zeta + beta)  # |slow pole| = zeta - beta, without cancellation
-    x = -2.0 * beta * tau  # e^{-zeta tau} (cosh + zeta sinh/beta)(beta tau), factored as e^{-slow tau} (...)
-    return math.exp(-slow * tau) * (0.5 * (1.0 + math.exp(x)) - zeta * math.expm1(x) / (2.0 * beta))
-
-
-def _bisect(f: Callable[[float], float], lo: float, hi: float) -> float:
-    """The root of a function with f(lo) > 0 ≥ f(hi), to the last bit (bisection: robust, ~55 evaluations)."""
-    for _ in range(2000):
-        mid = 0.5 * (lo + hi)
-        if mid <= lo or mid >= hi:
-            break
-        if f(mid) > 0.0:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
-
-
-def _bracket_up(f: Callable[[float], float], cap: float = math.inf) -> float:
-    """A τ ≤ cap with f(τ) ≤ 0, doubling from 1 (f decreasing; the caller knows f(cap) ≤ 0 if cap is finite)."""
-    hi = 1.0
-    while hi < cap and f(hi) > 0.0:
-        hi *= 2.0
-    return min(hi, cap)
-
-
-def overshoot_from_zeta(zeta: float) -> float:
-    """Fractional overshoot exp(−πζ/√(1−ζ²)) of (5) (0 for ζ ≥ 1)."""
-    if zeta >= 1.0:
-        return 0.0
-    return math.exp(-math.pi * zeta / math.sqrt((1.0 - zeta) * (1.0 + zeta)))
-
-
-def zeta_from_overshoot(overshoot: float) -> float:
-    """Damping ratio ζ = −ln(OS)/√(π² + ln² OS) for a fractional overshoot 0 ≤ OS < 1 (OS = 0 gives ζ = 1)."""
-    if overshoot == 0.0:
-        return 1.0
-    log_os = math.log(overshoot)
-    return -log_os / math.sqrt(math.pi**2 + log_os**2)
-
-
-def normalized_rise_time(zeta: float) -> float:
-    """ω_n t_r: the 10-90 % rise time of (5) for ω_n = 1 [rad/s], any ζ > 0."""
-    # 1 - y falls monotonically from 1 until the first peak at tau = pi / wd (no peak for zeta >= 1).
-    cap = math.pi / math.sqrt((1.0 - zeta) * (1.0 + zeta)) if zeta < 1.0 else math.inf
-    times = []
-    for level in (RISE_LOW, RISE_HIGH):
-
-        def f(tau: float, level: float = level) -> float:
-            return _one_minus_y(tau, zeta) - (1.0 - level)
-
-        times.append(_bisect(f, 0.0, _bracket_up(f, cap)))
-    return times[1] - times[0]
-
-
-def normalized_settling_time(zeta: float) -> float:
-    """ω_n t_s: the 2 % settling time sup{τ : |y(τ) − 1| > 0.02} of (5) for ω_n = 1 [rad/s], any ζ > 0.
-
-    For ζ ≥ 1, 1 − y decreases monotonically to 0. For ζ < 1, the extrema of 1 − y
-    are at τ_k = kπ/ω_d with |1 − y(τ_k)| = OS^k exactly; the last one outside the
-    band is k = max{k : OS^k > 0.02}, and |1 − y| then falls monotonically to its
-    next zero at ((k + 1)π − arccos ζ)/ω_d, crossing 0.02 once on the way.
-    """
-    if zeta >= 1.0:
-
-        def f(tau: float) -> float:
-            return _one_minus_y(tau, zeta) - SETTLING_BAND
-
-        return _bisect(f, 0.0, _bracket_up(f))
-    wd = math.sqrt((1.0 - zeta) * (1.0 + zeta))
-    log_os = -math.pi * zeta / wd
-    k = max(0, math.ceil(math.log(SETTLING_BAND) / log_os) - 1)
-    while k > 0 and k * log_os <= math.log(SETTLING_BAND):  # guard the float rounding of the ceil
-        k -= 1
-    while (k + 1) * log_os > math.log(SETTLING_BAND):
-        k += 1
-    sign = -1.0 if k % 2 else 1.0
-
-    def g(tau: float) -> float:
-        return sign * _one_minus_y(tau, zeta) - SETTLING_BAND
-
-    return _bisect(g, k * math.pi / wd, ((k + 1) * math.pi - math.atan2(wd, zeta)) / wd)
-
-
-def normalized_bandwidth(zeta: float) -> float:
-    """ω_bw/ω_n of ω_n²/(s² + 2ζω_n s + ω_n²) at −3 dB (|H| = 1/√2), in closed form, any ζ > 0."""
-    a = 2.0 * zeta * zeta - 1.0  # (omega/wn)^2 = -a + sqrt(a^2 + 1), the positive root of u^2 + 2au - 1 = 0
-    root = math.hypot(a, 1.0)
-    u = 1.0 / (a + root) if a > 0.0 else root - a
-    return math.sqrt(u)
 
 
 # ---------------------------------------------------------------------------------------------------------------
