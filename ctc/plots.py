@@ -50,8 +50,10 @@ def _figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None)
         ax.set_ylabel(ylabel, fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="best")
-    for ax in axes[-1]:
-        ax.set_xlabel("time t [s]")
+    for col in range(cols):  # the lowest visible plot of each column carries the time axis
+        lowest = max(r for r in range(rows) if axes[r, col].get_visible())
+        axes[lowest, col].set_xlabel("time t [s]")
+        axes[lowest, col].tick_params(labelbottom=True)
     mode = result.info.get("control_mode", "")
     fig.suptitle(f"{result.info.get('robot', '')}: {Path(name).stem} ({mode} control)", fontsize=10)
     fig.tight_layout()
