@@ -29,6 +29,7 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -67,35 +68,56 @@ struct Record {
   std::string message;
 };
 
-// The controller: torque from the state (q, v) and the index j of the desired sample.
-class ControlLaw {
- public:
-  ControlLaw(const Model& model, const Case& c)
-      : model_(model), data_(model), c_(c), q_des_(model.nq), e_(model.nv), edot_(model.nv), y_(model.nv) {}
+using VecRef = Eigen::Ref<const Vec>;
 
-  void operator()(const Vec& q, const Vec& v, long j, Vec& tau) {
-    q_des_ = c_.q_des.row(j).transpose();
-    pinocchio::difference(model_, q, q_des_, e_);                      // (nv,) q_des - q
-    edot_ = c_.v_des.row(j).transpose() - v;                             // (nv,)
+// The control law of the built-in controllers: torque from the state (q, v) and the desired (q_des, v_des, a_des).
+// Used by the loop below (ControlLaw) and by Python's one-call step (StepLaw, exposed as _kernel.ControlLaw).
+class Law {
+ public:
+  Law(const Model& model, int kind, const Mat& kp, const Mat& kd, const Mat& m0)
+      : model_(model), data_(model), kind_(kind), kp_(kp), kd_(kd), m0_(m0), e_(model.nv), edot_(model.nv),
+        y_(model.nv) {}
+
+  void torque(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
+              Vec& tau) {
+    pinocchio::difference(model_, q, q_des, e_);  // (nv,) q_des - q
+    edot_ = v_des - v;                             // (nv,)
     // Products accumulate in place (noalias: no temporaries in the loop), in the order written in the comments.
-    if (c_.controller == CTC) {
-      y_ = c_.a_des.row(j).transpose();  // y = (a_des + kd edot) + kp e, eq. (4)
-      y_.noalias() += c_.kd * edot_;
-      y_.noalias() += c_.kp * e_;
+    if (kind_ == CTC) {
+      y_ = a_des;  // y = (a_des + kd edot) + kp e, eq. (4)
+      y_.noalias() += kd_ * edot_;
+      y_.noalias() += kp_ * e_;
       tau = pinocchio::rnea(model_, data_, q, v, y_);  // eq. (2): M y + C v + G
     } else {
-      y_.noalias() = c_.kp * e_;  // tau = m0 (kp e + kd edot) [+ g(q)]
-      y_.noalias() += c_.kd * edot_;
-      tau.noalias() = c_.m0 * y_;
-      if (c_.controller == PD_GRAVITY) tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
+      y_.noalias() = kp_ * e_;  // tau = m0 (kp e + kd edot) [+ g(q)]
+      y_.noalias() += kd_ * edot_;
+      tau.noalias() = m0_ * y_;
+      if (kind_ == PD_GRAVITY) tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
     }
   }
+
+  const Model& model() const { return model_; }
 
  private:
   const Model& model_;
   Data data_;
+  const int kind_;
+  const Mat kp_, kd_, m0_;
+  Vec e_, edot_, y_;
+};
+
+// The loop's controller: the law at the state (q, v) and the desired sample j of the case.
+class ControlLaw {
+ public:
+  ControlLaw(const Model& model, const Case& c) : law_(model, c.controller, c.kp, c.kd, c.m0), c_(c) {}
+
+  void operator()(const Vec& q, const Vec& v, long j, Vec& tau) {
+    law_.torque(q, v, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), tau);
+  }
+
+ private:
+  Law law_;
   const Case& c_;
-  Vec q_des_, e_, edot_, y_;
 };
 
 // The plant: forward dynamics of the (true) model. Friction and disturbances would enter here.
@@ -288,6 +310,37 @@ bp::list run_batch(const Model& plant, const Model& controller, const bp::list& 
   return out;
 }
 
+
+// One controller step from Python: keeps the pin.Model object alive and owns its pin::Data.
+class StepLaw {
+ public:
+  StepLaw(bp::object model, int kind, const Mat& kp, const Mat& kd, const Mat& m0)
+      : owner_(model), law_(bp::extract<const Model&>(model)(), kind, kp, kd, m0), tau_(law_.model().nv) {}
+
+  // Arguments must be float64 arrays (else boost.python raises ArgumentError, a TypeError); sizes are checked.
+  Vec torque(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des) {
+    const Model& m = law_.model();
+    check_size("q", q, m.nq);
+    check_size("v", v, m.nv);
+    check_size("q_des", q_des, m.nq);
+    check_size("v_des", v_des, m.nv);
+    check_size("a_des", a_des, m.nv);
+    law_.torque(q, v, q_des, v_des, a_des, tau_);
+    return tau_;
+  }
+
+ private:
+  static void check_size(const char* name, const VecRef& x, long n) {
+    if (x.size() != n)
+      throw std::invalid_argument(std::string(name) + ": expected shape (" + std::to_string(n) + ",), got " +
+                                  std::to_string(x.size()) + " values");
+  }
+
+  bp::object owner_;
+  Law law_;
+  Vec tau_;
+};
+
 }  // namespace ctc_kernel
 
 BOOST_PYTHON_MODULE(_kernel) {
@@ -302,4 +355,11 @@ BOOST_PYTHON_MODULE(_kernel) {
   bp::def("run_batch", &ctc_kernel::run_batch, (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"),
                                                 bp::arg("threads")),
           "Run closed-loop cases (dicts of arrays, checked by ctc.kernel) on threads; one dict of arrays per case.");
+  bp::class_<ctc_kernel::StepLaw, boost::noncopyable>(
+      "ControlLaw", "A built-in control law on a pin.Model (kind 0 ctc, 1 pd, 2 pd_gravity; checked by ctc.kernel).",
+      bp::init<bp::object, int, const ctc_kernel::Mat&, const ctc_kernel::Mat&, const ctc_kernel::Mat&>(
+          (bp::arg("model"), bp::arg("kind"), bp::arg("kp"), bp::arg("kd"), bp::arg("m0"))))
+      .def("torque", &ctc_kernel::StepLaw::torque,
+           (bp::arg("self"), bp::arg("q"), bp::arg("v"), bp::arg("q_des"), bp::arg("v_des"), bp::arg("a_des")),
+           "Joint torques tau [N m], shape (nv,), from float64 arrays q (nq,), v (nv,), q_des (nq,), v_des, a_des.");
 }

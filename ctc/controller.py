@@ -76,7 +76,27 @@ class Controller(ABC):
         """
 
     def __call__(self, q: ArrayLike, v: ArrayLike, q_des: ArrayLike, v_des: ArrayLike, a_des: ArrayLike) -> np.ndarray:
-        """:meth:`torque` on array-likes (converted once; the simulator calls ``torque`` directly)."""
+        """One controller step: τ [N m], shape (nv,), from array-likes (arguments as :meth:`torque`).
+
+        ComputedTorque, PD and PDGravity themselves (not subclasses) run their law in the
+        compiled kernel (:class:`ctc.kernel.ControlLaw`, equal to :meth:`torque` to round-off)
+        when it is built; any other controller calls its own :meth:`torque`. The simulator's
+        Python loop calls ``torque`` directly.
+        """
+        try:
+            step = self._step
+        except AttributeError:
+            step = self._step = self._make_step()
+        return step(q, v, q_des, v_des, a_des)
+
+    def _make_step(self):
+        from ctc import kernel
+
+        if type(self) is CONTROLLERS.get(self.kind) and kernel.available():
+            return kernel.ControlLaw(self._model, self.kind, self._kp, self._kd, getattr(self, "m0", None))
+        return self._torque_of_array_likes
+
+    def _torque_of_array_likes(self, q, v, q_des, v_des, a_des) -> np.ndarray:
         f = np.asarray
         return self.torque(f(q, float), f(v, float), f(q_des, float), f(v_des, float), f(a_des, float))
 

@@ -332,3 +332,73 @@ def _unpack(plant: pin.Model, case: KernelCase, out: dict, index: int) -> Kernel
         status=status,
         message=out["message"],
     )
+
+
+class ControlLaw:
+    r"""One built-in control law in the compiled kernel, called once per state (the one-call controller step).
+
+    The same law as the loop's (see the module docstring), with its own ``pin.Data``:
+    ``law(q, v, q_des, v_des, a_des)`` returns τ [N m], shape (nv,). Float64 arrays go to C++
+    without a copy; anything else (lists, integers) is converted first.
+
+    Args:
+        model: the controller's model M_c (kept alive by the law; not to be resized meanwhile).
+        controller: ``"ctc"``, ``"pd"`` or ``"pd_gravity"``.
+        kp: proportional gain K_p [1/s²], shape (nv, nv).
+        kd: derivative gain K_d [1/s], shape (nv, nv).
+        m0: constant inertia M_0 [kg m²] of the PD baselines, shape (nv, nv); unused by ``"ctc"``.
+
+    Raises:
+        KernelUnavailable: the kernel is not built or does not match the installed pin.
+        InvalidSimulation, InvalidGain: a model, controller kind or gain of the wrong type or shape.
+    """
+
+    def __init__(self, model: pin.Model, controller: str, kp, kd, m0=None) -> None:
+        if _kernel is None:
+            raise KernelUnavailable(_UNAVAILABLE)
+        if not isinstance(model, pin.Model):
+            raise InvalidSimulation(f"model: expected a pin.Model, got {type(model).__name__}")
+        if controller not in CONTROLLERS:
+            raise InvalidSimulation(f"controller: expected one of {', '.join(CONTROLLERS)}, got {controller!r}")
+        nv = model.nv
+        if m0 is None and controller != "ctc":
+            raise InvalidGain("m0", None, f"controller {controller!r} needs a constant inertia of shape ({nv}, {nv})")
+        gains = [_step_gain(x, nv, name) for x, name in ((kp, "kp"), (kd, "kd"), (m0, "m0"))]
+        self.controller = controller
+        self._law = _kernel.ControlLaw(model, CONTROLLERS.index(controller), *gains)
+        self._torque = self._law.torque
+
+    def __call__(self, q, v, q_des, v_des, a_des) -> np.ndarray:
+        """Joint torques τ [N m], shape (nv,), from q (nq,), v [rad/s] (nv,), q_des (nq,), v_des, a_des (nv,).
+
+        Raises:
+            InvalidSimulation: an argument of the wrong size (the message names it) or not numbers.
+        """
+        try:
+            return self._torque(q, v, q_des, v_des, a_des)
+        except TypeError:  # boost.python's ArgumentError: not all float64 arrays
+            return self._call_converted(q, v, q_des, v_des, a_des)
+        except ValueError as err:  # a size, checked in C++
+            raise InvalidSimulation(str(err)) from None
+
+    def _call_converted(self, *values) -> np.ndarray:
+        args = [_as_float(x, name, InvalidSimulation) for x, name in zip(values, _ARGS, strict=True)]
+        for x, name in zip(args, _ARGS, strict=True):
+            if x.ndim != 1:
+                raise InvalidSimulation(f"{name}: expected a vector, got shape {x.shape}")
+        try:
+            return self._torque(*args)
+        except ValueError as err:
+            raise InvalidSimulation(str(err)) from None
+
+
+_ARGS = ("q", "v", "q_des", "v_des", "a_des")
+
+
+def _step_gain(value, nv: int, name: str) -> np.ndarray:
+    if value is None:  # m0 of "ctc": unused
+        return np.zeros((nv, nv))
+    arr = _as_float(value, name, InvalidSimulation)
+    if arr.shape != (nv, nv) or not np.all(np.isfinite(arr)):
+        raise InvalidGain(name, f"array of shape {arr.shape}", f"expected finite numbers, shape ({nv}, {nv})")
+    return arr
