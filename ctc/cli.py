@@ -254,6 +254,23 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from ctc.benchmark import format_table, run_benchmark
+
+    progress = None if args.quiet else (lambda text: print(f"ctc bench: {text}", file=sys.stderr))
+    report = run_benchmark(quick=args.quick, threads=args.threads, progress=progress)
+    print(format_table(report))
+    if args.json:
+        try:
+            Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+        except OSError as err:
+            raise CtcError(f"cannot write {args.json}: {err}") from err
+        print(f"wrote {args.json}")
+    return EXIT_OK
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -401,6 +418,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("robots", help="list the robot names that load here (slow: loads each one)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_robots)
+
+    p = sub.add_parser("bench", help="benchmark: controller step, paper run vs a plain loop and MuJoCo, batch, memory")
+    p.add_argument("--json", metavar="FILE", help="also write the report as JSON")
+    p.add_argument("--quick", action="store_true", help="tiny sizes (seconds; checks the keys, not the speed)")
+    p.add_argument("--threads", type=_positive_int, default=2, help="batch threads besides 1 and 2 (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=_cmd_bench)
     return parser
 
 

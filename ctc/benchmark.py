@@ -1,0 +1,617 @@
+"""The benchmark: controller step, closed-loop paper run, batch throughput and memory, as one report.
+
+Every figure is a median over repeated runs (``time.perf_counter``), and every comparison is a
+ratio of two figures measured in the same process run, ``ours / theirs`` (below 1: ours is faster):
+
+1. **controller step**: one call of the public API ``controller(q, v, q_des, v_des, a_des)``
+   (computed torque, the paper's gains) against a bare ``pin.rnea`` call on the same inputs;
+2. **paper run**: 10 s at 1 ms RK4, sampled (1 ms zero-order hold) and continuous control,
+   ``ctc.simulate`` end to end (kernel and Python engines), against a plain reference loop written
+   here as a user would (RK4 with 4 ``pin.aba`` and 1 ``pin.rnea`` per step; 4 of each in continuous
+   control) and, when ``mujoco`` is installed, the same arm in MuJoCo (its MJCF written here from the
+   very ``pin.Model``). Each comparison checks that both end in the same state, so that both solve
+   the same problem;
+3. **batch**: cases per second for many cases sharing one model, one by one in Python
+   (``ctc.simulate(engine="python")``, a subset timed) and in the kernel (``run_batch``) with 1 and 2
+   threads, the batch checked against single runs;
+4. **memory**: peak RSS (VmHWM) of the paper run and of the batch, each in a child process.
+
+``run_benchmark(quick=True)`` runs tiny sizes (seconds) with the same keys.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque
+from ctc.gains import Gains
+from ctc.robot import Robot, load_robot
+from ctc.simulation import default_controller, default_trajectory, desired_grid, initial_state, simulate, steps_for
+from ctc.trajectories import Trajectory
+
+#: The benchmark's robots: the paper's arm and the Panda with its fingers locked (7 DoF).
+ROBOTS = {"two_link": ("two_link", ()), "panda7": ("panda", ("panda_finger_joint1", "panda_finger_joint2"))}
+MODES = ("sampled", "continuous")
+DT = 1e-3
+#: End states must agree this well [rad, rad/s]: the plain loop does the same arithmetic; MuJoCo its own.
+REFERENCE_TOL, MUJOCO_TOL = 1e-9, 1e-6
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """How much to measure: calls, durations [s], case counts and repeats."""
+
+    step_calls: int
+    step_repeats: int
+    run_duration: float
+    run_repeats: int
+    python_run_repeats: int
+    batch_cases: int
+    batch_duration: float
+    batch_python_cases: int
+    batch_repeats: int
+
+
+FULL = Sizes(20_000, 7, 10.0, 5, 3, 1000, 1.0, 50, 3)
+QUICK = Sizes(200, 3, 0.05, 2, 1, 20, 0.05, 4, 1)
+
+
+def _median_time(fn: Callable[[], object], repeats: int, warmup: bool = True) -> float:
+    """Median wall time [s] of ``fn()`` over ``repeats`` calls (after one unmeasured call)."""
+    if warmup:
+        fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def load_robots() -> dict[str, Robot]:
+    """The benchmark's robots by key ("two_link", "panda7")."""
+    return {key: load_robot(name, lock=list(lock)) for key, (name, lock) in ROBOTS.items()}
+
+
+# --- 1. controller step ----------------------------------------------------------------------------
+
+
+def controller_step(robot: Robot, calls: int, repeats: int, seed: int = 0) -> dict:
+    """µs per call of ``controller(q, v, q_des, v_des, a_des)`` and of a bare ``pin.rnea`` on the same inputs.
+
+    Returns:
+        dict with step_us, bare_rnea_us, ratio (step / rnea), python_torque_us (the pure-Python
+        ``torque()``, the simulator's oracle), engine ("kernel" or "python"), calls, repeats.
+    """
+    from ctc import kernel
+
+    ctrl = default_controller(robot)
+    rng = np.random.default_rng(seed)
+    q = pin.integrate(robot.model, robot.q_ref, rng.uniform(-0.5, 0.5, robot.nv))
+    v, q_des, v_des, a_des = (rng.uniform(-0.5, 0.5, robot.nv) for _ in range(4))
+    q_des = pin.integrate(robot.model, robot.q_ref, q_des)
+    model, data = ctrl.robot.model, ctrl.robot.data()
+    rnea, torque = pin.rnea, ctrl.torque
+    ctrl(q, v, q_des, v_des, a_des)  # builds the compiled step
+
+    def step_loop():
+        for _ in range(calls):
+            ctrl(q, v, q_des, v_des, a_des)
+
+    def rnea_loop():
+        for _ in range(calls):
+            rnea(model, data, q, v, a_des)
+
+    def python_loop():
+        for _ in range(calls):
+            torque(q, v, q_des, v_des, a_des)
+
+    per_loop = _interleaved({"step": step_loop, "rnea": rnea_loop, "python": python_loop}, repeats)
+    step_us, bare_us = (1e6 * per_loop[key] / calls for key in ("step", "rnea"))
+    return {
+        "step_us": step_us,
+        "bare_rnea_us": bare_us,
+        "ratio": step_us / bare_us,
+        "python_torque_us": 1e6 * per_loop["python"] / calls,
+        "engine": "kernel" if kernel.available() else "python",
+        "calls": calls,
+        "repeats": repeats,
+    }
+
+
+# --- 2. paper run ----------------------------------------------------------------------------------
+
+
+def reference_loop(robot: Robot, trajectory: Trajectory, duration: float, dt: float, continuous: bool):
+    """The closed loop as a user would write it: paper gains, RK4 with bare pin.aba / pin.rnea calls.
+
+    Revolute joints only (q + dt v, q_des − q). Returns the final (q, v).
+    """
+    model, data = robot.model, robot.model.createData()
+    n = round(duration / dt)
+    s = trajectory.sample(np.arange(2 * n + 1) * (dt / 2))
+    qd, vd, ad = s.q, s.v, s.a
+    kp, kd = PAPER_KP * np.eye(robot.nv), PAPER_KD * np.eye(robot.nv)
+    aba, rnea = pin.aba, pin.rnea
+    q, v = qd[0].copy(), vd[0].copy()
+    h = dt / 2
+    for k in range(n):
+        j = 2 * k
+        tau = rnea(model, data, q, v, ad[j] + kd @ (vd[j] - v) + kp @ (qd[j] - q))
+        a1 = aba(model, data, q, v, tau)
+        q2, v2 = q + h * v, v + h * a1
+        if continuous:
+            tau = rnea(model, data, q2, v2, ad[j + 1] + kd @ (vd[j + 1] - v2) + kp @ (qd[j + 1] - q2))
+        a2 = aba(model, data, q2, v2, tau)
+        q3, v3 = q + h * v2, v + h * a2
+        if continuous:
+            tau = rnea(model, data, q3, v3, ad[j + 1] + kd @ (vd[j + 1] - v3) + kp @ (qd[j + 1] - q3))
+        a3 = aba(model, data, q3, v3, tau)
+        q4, v4 = q + dt * v3, v + dt * a3
+        if continuous:
+            tau = rnea(model, data, q4, v4, ad[j + 2] + kd @ (vd[j + 2] - v4) + kp @ (qd[j + 2] - q4))
+        a4 = aba(model, data, q4, v4, tau)
+        q = q + dt / 6 * (v + 2 * v2 + 2 * v3 + v4)
+        v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+    return q, v
+
+
+def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None) -> dict:
+    """Wall times and ratios of one paper run (``mode`` "sampled" or "continuous"), with end-state checks.
+
+    Returns:
+        dict with wall_s (kernel engine), rtf (simulated / wall time), python_wall_s, reference_wall_s,
+        ratio_vs_reference, reference_check, mujoco_wall_s, ratio_vs_mujoco, mujoco_check (MuJoCo
+        entries None, with mujoco_note, when ``mujoco_model`` is None), duration_s, dt_s, repeats.
+    """
+    duration, continuous = sizes.run_duration, mode == "continuous"
+    ctrl, trajectory = default_controller(robot), default_trajectory(robot)
+    period = None if continuous else DT
+
+    def ours(engine: str):
+        return simulate(robot, ctrl, trajectory, duration=duration, dt=DT, control_period=period, engine=engine)
+
+    def plain():
+        return reference_loop(robot, trajectory, duration, DT, continuous)
+
+    def theirs():
+        return mujoco_loop(mujoco_model, trajectory, duration, DT, continuous)
+
+    timed = {"wall_s": lambda: ours("kernel"), "reference_wall_s": plain}
+    if mujoco_model is not None:
+        timed["mujoco_wall_s"] = theirs
+    out = {"duration_s": duration, "dt_s": DT, "repeats": sizes.run_repeats, "mujoco_wall_s": None}
+    out.update(_interleaved(timed, sizes.run_repeats))
+    out["python_wall_s"] = _median_time(lambda: ours("python"), sizes.python_run_repeats)
+    end = ours("kernel")
+    q_end, v_end = end.q[-1], end.v[-1]
+    wall = out["wall_s"]
+    out.update(
+        rtf=duration / wall,
+        ratio_vs_reference=wall / out["reference_wall_s"],
+        reference_check=_end_check(plain(), q_end, v_end, REFERENCE_TOL),
+        ratio_vs_mujoco=None,
+        mujoco_check=None,
+    )
+    if mujoco_model is None:
+        out["mujoco_note"] = "mujoco is not installed (pip install 'ctc[bench]')"
+        return out
+    out["ratio_vs_mujoco"] = wall / out["mujoco_wall_s"]
+    out["mujoco_check"] = _end_check(theirs(), q_end, v_end, MUJOCO_TOL)
+    out["mujoco_note"] = MUJOCO_NOTES[mode]
+    return out
+
+
+def _interleaved(fns: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """Median wall time [s] of each function, timed in turn in every round (machine drifts hit all alike)."""
+    for fn in fns.values():
+        fn()  # warm-up
+    times: dict[str, list[float]] = {key: [] for key in fns}
+    for _ in range(repeats):
+        for key, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            times[key].append(time.perf_counter() - start)
+    return {key: statistics.median(t) for key, t in times.items()}
+
+
+def _end_check(theirs: tuple[np.ndarray, np.ndarray], q_end: np.ndarray, v_end: np.ndarray, tol: float) -> dict:
+    dq, dv = float(np.max(np.abs(theirs[0] - q_end))), float(np.max(np.abs(theirs[1] - v_end)))
+    return {"max_abs_q_diff_rad": dq, "max_abs_v_diff_rad_s": dv, "tolerance": tol, "passed": max(dq, dv) <= tol}
+
+
+# --- 3. batch --------------------------------------------------------------------------------------
+
+
+def batch_cases(robot: Robot, count: int, duration: float, seed: int = 0) -> list[dict]:
+    """``count`` paper-trajectory runs with random gains (ω_n 4–9 rad/s, ζ 0.7–1.2) and initial errors (±0.1 rad)."""
+    rng = np.random.default_rng(seed)
+    wn, zeta = rng.uniform(4, 9, count), rng.uniform(0.7, 1.2, count)
+    error = rng.uniform(-0.1, 0.1, count)
+    return [
+        {"gains": Gains.from_values(w * w, 2 * z * w, robot.nv), "initial_error": float(e), "duration": duration}
+        for w, z, e in zip(wn, zeta, error, strict=True)
+    ]
+
+
+def _kernel_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threads: int):
+    from ctc import kernel
+
+    n = steps_for(cases[0]["duration"], DT)
+    grid = desired_grid(robot, trajectory, DT, n)
+    runs = []
+    for c in cases:
+        q0, v0 = initial_state(robot, grid, initial_error=c["initial_error"])
+        g = c["gains"]
+        runs.append(kernel.KernelCase("ctc", g.kp, g.kd, DT, n, q0, v0, grid.q, grid.v, grid.a))
+    return kernel.run_batch(robot.model, runs, threads=threads)
+
+
+def batch(robot: Robot, sizes: Sizes, threads: int = 2) -> dict:
+    """Cases per second: one by one in Python, and in the kernel with 1, 2 (and ``threads``) threads.
+
+    Returns:
+        dict with cases, case_duration_s, control ("continuous"), python_cases_timed, python_cases_per_s,
+        kernel_1thread_cases_per_s, kernel_2threads_cases_per_s (and kernel_<n>threads_cases_per_s),
+        check (the batch's end states against single runs).
+    """
+    trajectory = default_trajectory(robot)
+    cases = batch_cases(robot, sizes.batch_cases, sizes.batch_duration)
+    subset = cases[: sizes.batch_python_cases]
+
+    def one(c: dict, engine: str):
+        ctrl = ComputedTorque(robot, c["gains"])
+        return simulate(
+            robot, ctrl, trajectory, duration=c["duration"], dt=DT, initial_error=c["initial_error"], engine=engine
+        )
+
+    python_wall = _median_time(lambda: [one(c, "python") for c in subset], 1, warmup=False)
+    out = {
+        "cases": len(cases),
+        "case_duration_s": sizes.batch_duration,
+        "dt_s": DT,
+        "control": "continuous",
+        "controller": "ctc",
+        "python_cases_timed": len(subset),
+        "python_cases_per_s": len(subset) / python_wall,
+        "repeats": sizes.batch_repeats,
+    }
+    for n in sorted({1, 2, threads}):
+        wall = _median_time(lambda n=n: _kernel_batch(robot, trajectory, cases, n), sizes.batch_repeats)
+        key = "kernel_1thread_cases_per_s" if n == 1 else f"kernel_{n}threads_cases_per_s"
+        out[key] = len(cases) / wall
+    results = _kernel_batch(robot, trajectory, cases, 2)
+    worst_single = max(float(np.max(np.abs(results[i].q - one(cases[i], "kernel").q))) for i in (0, len(cases) - 1))
+    worst_python = max(float(np.max(np.abs(results[i].q[-1] - one(c, "python").q[-1]))) for i, c in enumerate(subset))
+    out["check"] = {
+        "max_abs_q_diff_vs_single_kernel_run_rad": worst_single,
+        "max_abs_q_end_diff_vs_python_rad": worst_python,
+        "passed": worst_single <= 1e-12 and worst_python <= REFERENCE_TOL,
+    }
+    return out
+
+
+# --- 4. memory -------------------------------------------------------------------------------------
+
+_CHILD = """
+import json, sys
+from ctc import benchmark
+print(json.dumps(benchmark.child_workload(sys.argv[1], sys.argv[2] == "quick", int(sys.argv[3]))))
+"""
+
+
+def child_workload(name: str, quick: bool, threads: int = 2) -> dict:
+    """Run one workload ("import", "paper_run", "batch") and return this process's peak RSS [MB] (in a child)."""
+    sizes = QUICK if quick else FULL
+    robot = load_robot("two_link")
+    if name == "paper_run":
+        simulate(robot, duration=sizes.run_duration, dt=DT, control_period=DT)
+    elif name == "batch":
+        _kernel_batch(
+            robot, default_trajectory(robot), batch_cases(robot, sizes.batch_cases, sizes.batch_duration), threads
+        )
+    return {"rss_mb": peak_rss_mb()}
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident set size [MB] (VmHWM; ru_maxrss where /proc is missing)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    import resource
+
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return rss / (1024 * 1024 if sys.platform == "darwin" else 1024)
+
+
+def memory(quick: bool, threads: int = 2) -> dict:
+    """Peak RSS [MB] of the two-link paper run (10 s, sampled, kernel) and of the batch, each in a fresh child."""
+
+    def child(name: str) -> float:
+        proc = subprocess.run(
+            [sys.executable, "-c", _CHILD, name, "quick" if quick else "full", str(threads)],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        return json.loads(proc.stdout.splitlines()[-1])["rss_mb"]
+
+    return {
+        "paper_run_rss_mb": child("paper_run"),
+        "batch_rss_mb": child("batch"),
+        "baseline_rss_mb": child("import"),
+        "note": "peak RSS (VmHWM) of a child process; baseline: import ctc and load the two-link arm only",
+    }
+
+
+# --- MuJoCo: the same arm, the same loop -----------------------------------------------------------
+
+MUJOCO_NOTES = {
+    "sampled": "mj_step (RK4, 1 ms) with qfrc_applied = mj_inverse(qacc = y) held over the step",
+    "continuous": "mj_step (RK4, 1 ms); mjcb_control recomputes qfrc_applied = mj_inverse(qacc = y) at each "
+    "RK4 stage, on a second MjData",
+}
+_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
+
+
+def mjcf_from_model(model: pin.Model, dt: float = DT) -> str:
+    """MJCF of a revolute chain, body by body from the pin.Model: same frames, inertias, armature and gravity.
+
+    No geometry; contacts, constraints, joint limits, friction loss and equality constraints disabled;
+    no damping; integrator RK4 with step ``dt``.
+
+    Raises:
+        ValueError: a joint that is not revolute.
+    """
+
+    def num(xs) -> str:
+        return " ".join(repr(float(x)) for x in xs)
+
+    def body(i: int) -> str:
+        j = model.joints[i]
+        kind = j.shortname()
+        if kind in _AXES:
+            axis = _AXES[kind]
+        elif kind == "JointModelRevoluteUnaligned":
+            axis = tuple(j.extract().axis)
+        else:
+            raise ValueError(f"joint {model.names[i]!r}: the MuJoCo comparison takes revolute joints, got {kind}")
+        place, inertia = model.jointPlacements[i], model.inertias[i]
+        quat, c = pin.Quaternion(place.rotation), inertia.inertia  # c: about the COM, in the joint frame
+        children = "".join(body(k) for k in range(1, model.njoints) if model.parents[k] == i)
+        return (
+            f'<body name="{model.names[i]}" pos="{num(place.translation)}" '
+            f'quat="{num([quat.w, quat.x, quat.y, quat.z])}">'
+            f'<joint name="{model.names[i]}" type="hinge" axis="{num(axis)}" '
+            f'armature="{float(model.armature[j.idx_v])!r}"/>'
+            f'<inertial pos="{num(inertia.lever)}" mass="{float(inertia.mass)!r}" '
+            f'fullinertia="{num([c[0, 0], c[1, 1], c[2, 2], c[0, 1], c[0, 2], c[1, 2]])}"/>'
+            f"{children}</body>"
+        )
+
+    world = "".join(body(k) for k in range(1, model.njoints) if model.parents[k] == 0)
+    return (
+        '<mujoco model="ctc_benchmark">'
+        '<compiler angle="radian" inertiafromgeom="false" balanceinertia="false" boundmass="0" boundinertia="0"/>'
+        f'<option timestep="{dt!r}" integrator="RK4" gravity="{num(model.gravity.linear)}">'
+        '<flag contact="disable" constraint="disable" limit="disable" frictionloss="disable" equality="disable"/>'
+        f"</option><worldbody>{world}</worldbody></mujoco>"
+    )
+
+
+def mujoco_model(robot: Robot):
+    """The robot as a ``mujoco.MjModel`` (see :func:`mjcf_from_model`); None when mujoco is not installed."""
+    try:
+        import mujoco
+    except ImportError:
+        return None
+    return mujoco.MjModel.from_xml_string(mjcf_from_model(robot.model))
+
+
+def mujoco_loop(model, trajectory: Trajectory, duration: float, dt: float, continuous: bool):
+    """The paper run in MuJoCo (computed torque by ``mj_inverse``, paper gains); returns the final (q, v).
+
+    Sampled control: τ_k = mj_inverse(q_k, v_k, qacc = y_k) as ``qfrc_applied``, held by ``mj_step``
+    over its four RK4 stages (ours too). ``mj_inverse`` runs on the stepping MjData: ``mj_step``
+    recomputes everything from qpos, qvel, qfrc_applied and time. Continuous control: a control
+    callback sets τ at each RK4 stage (stage time t → desired sample 2t/dt), with ``mj_inverse`` on
+    a second MjData so that the stage's own data is left alone.
+    """
+    import mujoco
+
+    n = round(duration / dt)
+    s = trajectory.sample(np.arange(2 * n + 1) * (dt / 2))
+    qd, vd, ad = s.q, s.v, s.a
+    nv = model.nv
+    kp, kd = PAPER_KP * np.eye(nv), PAPER_KD * np.eye(nv)
+    d = mujoco.MjData(model)
+    d.qpos[:], d.qvel[:] = qd[0], vd[0]
+    step, inverse = mujoco.mj_step, mujoco.mj_inverse
+    if not continuous:
+        for k in range(2 * n)[::2]:
+            q, v = d.qpos, d.qvel
+            d.qacc[:] = ad[k] + kd @ (vd[k] - v) + kp @ (qd[k] - q)
+            inverse(model, d)
+            d.qfrc_applied[:] = d.qfrc_inverse
+            step(model, d)
+        return d.qpos.copy(), d.qvel.copy()
+    inv = mujoco.MjData(model)
+
+    def control(m, stage) -> None:
+        j = round(2 * stage.time / dt)
+        q, v = stage.qpos, stage.qvel
+        inv.qpos[:], inv.qvel[:] = q, v
+        inv.qacc[:] = ad[j] + kd @ (vd[j] - v) + kp @ (qd[j] - q)
+        inverse(m, inv)
+        stage.qfrc_applied[:] = inv.qfrc_inverse
+
+    mujoco.set_mjcb_control(control)
+    try:
+        for _ in range(n):
+            step(model, d)
+    finally:
+        mujoco.set_mjcb_control(None)
+    return d.qpos.copy(), d.qvel.copy()
+
+
+# --- the report ------------------------------------------------------------------------------------
+
+
+def machine_info() -> dict:
+    """CPU, cores and versions (no hostname)."""
+    import eigenpy
+
+    from ctc import __version__, kernel
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    try:
+        import mujoco
+
+        mujoco_version = mujoco.__version__
+    except ImportError:
+        mujoco_version = None
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "usable_cores": usable,
+        "system": f"{platform.system()} {platform.release()} {platform.machine()}",
+        "python": platform.python_version(),
+        "ctc": __version__,
+        "pin": pin.__version__,
+        "eigenpy": eigenpy.__version__,
+        "numpy": np.__version__,
+        "mujoco": mujoco_version,
+        "kernel": kernel.available(),
+    }
+
+
+#: The issue's goals: (figure path, comparison, bound, what it means).
+GOALS = (
+    (("paper_run", "two_link", "sampled", "ratio_vs_reference"), "<=", 0.2, "paper run >= 5x the plain loop"),
+    (("paper_run", "two_link", "sampled", "ratio_vs_mujoco"), "<=", 0.5, "paper run >= 2x MuJoCo"),
+    (("paper_run", "panda7", "sampled", "ratio_vs_reference"), "<=", 0.5, "Panda run >= 2x its plain loop"),
+    (("controller_step", "panda7", "ratio"), "<=", 2.5, "Panda step <= 2.5x bare rnea"),
+    (("controller_step", "two_link", "ratio"), "<=", 4.0, "two-link step <= 4x bare rnea"),
+    (("batch", "threads_speedup"), ">=", 1.7, "batch: 2 threads >= 1.7x 1 thread"),
+    (("batch", "kernel_2threads_vs_python"), ">=", 10.0, "batch: 2 threads >= 10x one by one in Python"),
+)
+
+
+def goals(report: dict) -> list[dict]:
+    """Each goal with its figure and whether this run met it (None where the figure is missing)."""
+    out = []
+    for path, op, bound, text in GOALS:
+        value = report
+        for key in path:
+            value = value.get(key) if isinstance(value, dict) else None
+        met = None if value is None else (value <= bound if op == "<=" else value >= bound)
+        out.append({"goal": text, "figure": ".".join(path), "value": value, "bound": f"{op} {bound}", "met": met})
+    return out
+
+
+def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str], None] | None = None) -> dict:
+    """Run every measurement; return the report (JSON-ready dict, see the module docstring).
+
+    Args:
+        quick: tiny sizes (a few seconds, the same keys) instead of the real ones.
+        threads: the batch's thread count besides 1 and 2.
+        progress: called with a short text before each part.
+    """
+    sizes = QUICK if quick else FULL
+    say = progress or (lambda text: None)
+    robots = load_robots()
+    report: dict = {"quick": quick, "sizes": asdict(sizes), "machine": machine_info(), "controller_step": {}}
+    for key, robot in robots.items():
+        say(f"controller step: {key}")
+        report["controller_step"][key] = controller_step(robot, sizes.step_calls, sizes.step_repeats)
+    report["paper_run"] = {}
+    for key, robot in robots.items():
+        model = mujoco_model(robot)
+        for mode in MODES:
+            say(f"paper run: {key}, {mode}")
+            report["paper_run"].setdefault(key, {})[mode] = paper_run(robot, mode, sizes, model)
+    say("batch")
+    b = report["batch"] = batch(robots["two_link"], sizes, threads)
+    b["threads_speedup"] = b["kernel_2threads_cases_per_s"] / b["kernel_1thread_cases_per_s"]
+    b["kernel_2threads_vs_python"] = b["kernel_2threads_cases_per_s"] / b["python_cases_per_s"]
+    say("memory")
+    report["memory"] = memory(quick, threads)
+    report["goals"] = goals(report)
+    return report
+
+
+def format_table(report: dict) -> str:
+    """The report as a plain-text table."""
+
+    def fmt(x, spec: str) -> str:
+        return "—" if x is None else format(x, spec)
+
+    lines = [
+        f"ctc benchmark{' (quick)' if report['quick'] else ''}: {report['machine']['cpu']}, "
+        f"{report['machine']['usable_cores']} usable cores, pin {report['machine']['pin']}, "
+        f"mujoco {report['machine']['mujoco']}"
+    ]
+    lines += ["", f"{'controller step':<24} {'step [us]':>10} {'rnea [us]':>10} {'ratio':>7} {'torque() [us]':>14}"]
+    for key, s in report["controller_step"].items():
+        lines.append(
+            f"{key:<24} {s['step_us']:>10.3f} {s['bare_rnea_us']:>10.3f} {s['ratio']:>7.2f} "
+            f"{s['python_torque_us']:>14.3f}"
+        )
+    lines += [
+        "",
+        f"{'paper run':<24} {'kernel [s]':>10} {'rtf':>7} {'python [s]':>10} {'plain [s]':>10} "
+        f"{'ours/plain':>10} {'mujoco [s]':>10} {'ours/mujoco':>11} {'same end':>9}",
+    ]
+    for key, modes in report["paper_run"].items():
+        for mode, r in modes.items():
+            same = r["reference_check"]["passed"] and (r["mujoco_check"] or {"passed": True})["passed"]
+            lines.append(
+                f"{key + ' ' + mode:<24} {r['wall_s']:>10.4f} {r['rtf']:>7.0f} {r['python_wall_s']:>10.4f} "
+                f"{r['reference_wall_s']:>10.4f} {r['ratio_vs_reference']:>10.3f} {fmt(r['mujoco_wall_s'], '.4f'):>10} "
+                f"{fmt(r['ratio_vs_mujoco'], '.3f'):>11} {'yes' if same else 'NO':>9}"
+            )
+    b = report["batch"]
+    lines += ["", f"batch: {b['cases']} two-link cases of {b['case_duration_s']:g} s ({b['control']} control)"]
+    for key, value in b.items():
+        if key.endswith("cases_per_s"):
+            lines.append(f"  {key:<34} {value:>12.1f}")
+    same = "yes" if b["check"]["passed"] else "NO"
+    lines.append(
+        f"  2 threads / 1 thread {b['threads_speedup']:.2f}, 2 threads / python {b['kernel_2threads_vs_python']:.0f}, "
+        f"same as single runs: {same}"
+    )
+    m = report["memory"]
+    if report["quick"]:
+        lines += ["", "quick mode: sizes too small for the figures to mean anything (a check of the keys only)"]
+    lines += [
+        "",
+        f"peak RSS [MB]: paper run {m['paper_run_rss_mb']:.0f}, batch {m['batch_rss_mb']:.0f}, "
+        f"baseline (import + load) {m['baseline_rss_mb']:.0f}",
+        "",
+        "goals:",
+    ]
+    for g in report["goals"]:
+        verdict = {True: "met", False: "NOT met", None: "n/a"}[g["met"]]
+        lines.append(f"  {g['goal']:<46} {fmt(g['value'], '.3f'):>8} {g['bound']:>7}  {verdict}")
+    return "\n".join(lines)

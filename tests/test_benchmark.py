@@ -1,0 +1,135 @@
+"""The benchmark runs (quick mode) from the library, `ctc bench` and scripts/benchmark.py, and its report is whole."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ctc import benchmark
+from ctc.cli import main
+from ctc.robot import load_robot
+
+ROOT = Path(__file__).resolve().parent.parent
+HAS_MUJOCO = importlib.util.find_spec("mujoco") is not None
+ROBOTS = ("two_link", "panda7")
+MODES = ("sampled", "continuous")
+
+
+@pytest.fixture(scope="module")
+def report() -> dict:
+    return benchmark.run_benchmark(quick=True)
+
+
+def _number(x) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def assert_complete(report: dict) -> None:
+    """Every key the issue lists is there, with a finite number (MuJoCo's: None only without mujoco)."""
+    for robot in ROBOTS:
+        step = report["controller_step"][robot]
+        assert all(_number(step[k]) and step[k] > 0 for k in ("step_us", "bare_rnea_us", "ratio")), step
+        for mode in MODES:
+            run = report["paper_run"][robot][mode]
+            assert all(
+                _number(run[k]) and run[k] > 0 for k in ("wall_s", "rtf", "reference_wall_s", "ratio_vs_reference")
+            )
+            for key in ("mujoco_wall_s", "ratio_vs_mujoco"):
+                assert (_number(run[key]) and run[key] > 0) if HAS_MUJOCO else run[key] is None, (robot, mode, key)
+    b = report["batch"]
+    for key in ("cases", "python_cases_per_s", "kernel_1thread_cases_per_s", "kernel_2threads_cases_per_s"):
+        assert _number(b[key]) and b[key] > 0, key
+    assert _number(b["case_duration_s"]) and _number(b["python_cases_timed"])
+    for key in ("paper_run_rss_mb", "batch_rss_mb"):
+        assert _number(report["memory"][key]) and report["memory"][key] > 0, key
+    machine = report["machine"]
+    for key in ("cpu", "cores", "python", "pin", "numpy"):
+        assert machine[key], key
+    assert (machine["mujoco"] is not None) == HAS_MUJOCO
+
+
+def test_quick_report_has_every_key(report):
+    """The library's quick report has every key of the issue, with numbers (MuJoCo's too: it is installed)."""
+    assert report["quick"] is True
+    assert_complete(report)
+    json.dumps(report)  # JSON-ready
+
+
+def test_plain_loop_and_mujoco_solve_the_same_problem(report):
+    """The plain reference loop ends where ctc.simulate ends (1e-9); MuJoCo too (1e-6), in both modes."""
+    for robot in ROBOTS:
+        for mode in MODES:
+            run = report["paper_run"][robot][mode]
+            assert run["reference_check"]["passed"], run["reference_check"]
+            assert run["reference_check"]["max_abs_q_diff_rad"] <= 1e-9
+            if HAS_MUJOCO:
+                assert run["mujoco_check"]["passed"], (robot, mode, run["mujoco_check"])
+                assert run["mujoco_check"]["max_abs_q_diff_rad"] <= 1e-6
+
+
+def test_batch_matches_single_runs(report):
+    """The batch's cases equal single kernel runs and the Python engine's runs of the same cases."""
+    check = report["batch"]["check"]
+    assert check["passed"], check
+    assert check["max_abs_q_end_diff_vs_python_rad"] <= 1e-9
+
+
+def test_goals_are_reported_and_no_hostname(report):
+    """Each goal of the issue is listed with its figure; the report does not hold the host's name."""
+    assert len(report["goals"]) == len(benchmark.GOALS)
+    assert all(_number(g["value"]) and isinstance(g["met"], bool) for g in report["goals"])
+    host = socket.gethostname()
+    if len(host) >= 4:
+        assert host not in json.dumps(report)
+
+
+@pytest.mark.parametrize("name", ["two_link", "panda"])
+def test_mujoco_model_has_pinocchios_dynamics(name, rng):
+    """The MJCF written from the pin.Model has the same inverse and forward dynamics (1e-9) at random states."""
+    import mujoco  # in the test extra
+
+    robot = load_robot(name, lock=["panda_finger_joint1", "panda_finger_joint2"] if name == "panda" else [])
+    model = benchmark.mujoco_model(robot)
+    assert (model.nq, model.nv) == (robot.nq, robot.nv)
+    assert np.allclose(model.opt.gravity, robot.model.gravity.linear, atol=0)
+    data, pdata = mujoco.MjData(model), robot.data()
+    for _ in range(50):
+        q, v, a = rng.uniform(-2, 2, robot.nv), rng.uniform(-2, 2, robot.nv), rng.uniform(-5, 5, robot.nv)
+        data.qpos[:], data.qvel[:], data.qacc[:] = q, v, a
+        mujoco.mj_inverse(model, data)
+        tau = pin.rnea(robot.model, pdata, q, v, a)
+        assert np.max(np.abs(data.qfrc_inverse - tau)) <= 1e-9
+        data.qfrc_applied[:] = tau
+        mujoco.mj_forward(model, data)
+        assert np.max(np.abs(data.qacc - a)) <= 1e-9
+
+
+def test_cli_bench_quick_writes_the_json(tmp_path, capsys):
+    """`ctc bench --quick --json F` prints the table and writes a complete report."""
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--quiet", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "controller step" in printed and "goals:" in printed
+    assert_complete(json.loads(out.read_text()))
+
+
+def test_script_quick_writes_the_json(tmp_path):
+    """`python scripts/benchmark.py --quick --json F` writes a complete report."""
+    out = tmp_path / "bench.json"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--quick", "--json", str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "paper run" in proc.stdout
+    assert_complete(json.loads(out.read_text()))
