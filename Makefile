@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: demo test lint urdf clean browser
+.PHONY: demo test bench lint urdf clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,10 @@ demo: $(VENV)/.demo-installed
 test: $(VENV)/.test-installed browser
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
+
+# The speed and memory figures of issue 6 (full sizes: about a minute; run it alone).
+bench: $(VENV)/.test-installed
+	$(BIN)/python scripts/benchmark.py --json bench.json
 
 lint: $(VENV)/.test-installed
 	$(BIN)/ruff check .
