@@ -42,3 +42,5 @@ target_link_libraries(_kernel PRIVATE pinocchio::pinocchio_default eigenpy::eige
 set_target_properties(_kernel PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
 
 install(TARGETS _kernel LIBRARY DESTINATION ctc)
+# The paper's arm ships inside the package too, for installs without the repository (pip install .).
+install(FILES robots/two_link.urdf DESTINATION ctc/robots)

@@ -27,12 +27,14 @@ DEFAULT_GRAVITY = 9.81
 TWO_LINK = "two_link"
 
 _REPO_ROBOTS = Path(__file__).resolve().parent.parent / "robots"
+_PACKAGED_ROBOTS = Path(__file__).resolve().parent / "robots"  # installed by CMakeLists.txt
 _FLOATING_JOINTS = ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical")
 
 
 def two_link_urdf_path() -> Path:
-    """Path of the committed ``robots/two_link.urdf`` (generated from Table 1)."""
-    return _REPO_ROBOTS / "two_link.urdf"
+    """Path of ``robots/two_link.urdf`` (generated from Table 1): the repository's, else the installed copy."""
+    repo = _REPO_ROBOTS / "two_link.urdf"
+    return repo if repo.is_file() else _PACKAGED_ROBOTS / "two_link.urdf"
 
 
 @dataclass(frozen=True, eq=False)

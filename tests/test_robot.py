@@ -187,3 +187,18 @@ def test_missing_mesh_is_a_warning_not_an_error(tmp_path):
     path.write_text(text)
     robot = load_robot(path)
     assert robot.nv == 2 and any("nowhere.stl" in w for w in robot.warnings)
+
+
+def test_two_link_falls_back_to_the_installed_copy(tmp_path, monkeypatch):
+    """Without the repository (pip install .), two_link loads the copy installed inside the package."""
+    import shutil
+
+    from ctc import robot as robot_module
+
+    packaged = tmp_path / "pkg"
+    packaged.mkdir()
+    shutil.copy(robot_module.two_link_urdf_path(), packaged / "two_link.urdf")
+    monkeypatch.setattr(robot_module, "_REPO_ROBOTS", tmp_path / "no_repo")
+    monkeypatch.setattr(robot_module, "_PACKAGED_ROBOTS", packaged)
+    assert robot_module.two_link_urdf_path() == packaged / "two_link.urdf"
+    assert robot_module.load_robot("two_link").nv == 2
