@@ -63,3 +63,18 @@ def test_view_of_a_folder_without_a_record_is_refused(tmp_path, capsys):
     assert main(["view", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert str(tmp_path) in err and "record.csv" in err and "Traceback" not in err
+
+
+def test_simulate_view_plays_live_and_returns(tmp_path):
+    """`ctc simulate --view` runs, serves the motion on 127.0.0.1, and returns when stdin closes."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "ctc.cli", "simulate", "--duration", "0.5", "--view", "--no-figures", "--out",
+         str(tmp_path / "run")],
+        stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    ports = re.findall(r"http://127\.0\.0\.1:(\d+)", proc.stdout)
+    assert ports and (tmp_path / "run" / "summary.json").exists()
+    for port in ports:
+        with pytest.raises(ConnectionRefusedError), socket.create_connection(("127.0.0.1", int(port)), timeout=5):
+            pass
