@@ -1,13 +1,14 @@
 """Reproduce the paper's run (Figs. 2–5): Table 1 arm, K_p = 40, K_d = 12.6, 10 s at 1 ms.
 
-Writes two runs side by side and prints how they compare with the paper:
+Writes two runs and prints how they compare with the paper:
 
-- ``OUT/paper``: continuous control (the ideal of eq. 5) — figures, record, summary
-  and, with ``--html``, the meshcat animation;
-- ``OUT/paper_sampled_1ms``: the same with a 1 ms zero-order-hold controller, whose
-  ~1e-3 rad errors look like the paper's Fig. 4 (errata item 5).
+- ``--out`` (default ``results/``, the folder ``ctc simulate`` writes by default): continuous
+  control (the ideal of eq. 5) — figures, record, config, summary and the meshcat animation;
+- ``--sampled-out`` (default ``results_sampled_1ms/``): the same with a 1 ms zero-order-hold
+  controller, whose ~1e-3 rad errors look like the paper's Fig. 4 (errata item 5).
 
-Usage: ``python scripts/reproduce_paper.py [--out results] [--duration 10] [--no-html]``.
+Usage: ``python scripts/reproduce_paper.py [--out results] [--sampled-out results_sampled_1ms]
+[--duration 10] [--no-html]``.
 """
 
 from __future__ import annotations
@@ -31,13 +32,13 @@ PAPER_FIGURES = {
 }
 
 
-def reproduce(out: Path, duration: float = 10.0, html: bool = True) -> dict[str, dict]:
-    """Run the continuous and the 1 ms sampled paper runs; return their summaries by folder name."""
+def reproduce(out: Path, sampled_out: Path, duration: float = 10.0, html: bool = True) -> dict[str, dict]:
+    """Run the continuous and the 1 ms sampled paper runs; return their summaries by run name."""
     summaries = {}
-    for name, period in (("paper", None), ("paper_sampled_1ms", 1e-3)):
+    for name, period, target in (("paper", None, out), ("paper_sampled_1ms", 1e-3, sampled_out)):
         run = build_run(RunConfig(duration=duration, control_period=period))
         result = run.simulate()
-        folder = RunDir(out / name)  # written as a whole, replacing a previous run there
+        folder = RunDir(target)  # written as a whole, replacing a previous run there
         write_outputs(folder, run, result)
         if html and period is None:
             from ctc.viewer import export_html
@@ -57,11 +58,17 @@ def reproduce(out: Path, duration: float = 10.0, html: bool = True) -> dict[str,
 def main(argv: list[str] | None = None) -> int:
     """Run and print the comparison; return the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=ROOT / "results", help="output folder (default results/)")
+    parser.add_argument("--out", type=Path, default=ROOT / "results", help="the paper run's folder (default results/)")
+    parser.add_argument(
+        "--sampled-out",
+        type=Path,
+        default=ROOT / "results_sampled_1ms",
+        help="the 1 ms sampled run's folder (default results_sampled_1ms/)",
+    )
     parser.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10, the paper's)")
     parser.add_argument("--no-html", action="store_true", help="skip the meshcat animation")
     args = parser.parse_args(argv)
-    summaries = reproduce(args.out, args.duration, html=not args.no_html)
+    summaries = reproduce(args.out, args.sampled_out, args.duration, html=not args.no_html)
     print(f"{'run':<20} {'q1 range':>14} {'q2 range':>14} {'max |e1|,|e2| [rad]':>24} {'max |tau| [N m]':>16}")
     for name, s in summaries.items():
         e = ", ".join(f"{x:.1e}" for x in s["max_abs_error_rad"])

@@ -37,7 +37,16 @@ def test_reproduce_paper_writes_both_runs(tmp_path):
 def test_reproduce_paper_writes_the_animation_with_the_run(tmp_path):
     """With the animation, animation.html is part of the paper run's folder (its manifest lists it)."""
     subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "reproduce_paper.py"), "--out", str(tmp_path), "--duration", "0.5"],
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "reproduce_paper.py"),
+            "--out",
+            str(tmp_path / "paper"),
+            "--sampled-out",
+            str(tmp_path / "sampled"),
+            "--duration",
+            "0.5",
+        ],
         capture_output=True,
         check=True,
     )
