@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +24,7 @@ from ctc.gains import Gains
 from ctc.output import RunDir
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
-from ctc.simulation import ProgressFn, default_trajectory, simulate
+from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
 from ctc.trajectories import Trajectory, trajectory_from_dict
 
 #: Files a run writes besides the figures.
@@ -85,8 +85,7 @@ def build_run(cfg: RunConfig) -> Run:
     """Load the robot, build gains, controller and trajectory; resolve the config."""
     robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
     gains = resolve_gains(cfg, robot.nv)
-    controller_robot = replace(robot, model=robot.model.copy())
-    controller = make_controller(cfg.kind, controller_robot, gains)
+    controller = make_controller(cfg.kind, model_copy(robot), gains)
     trajectory = default_trajectory(robot) if cfg.trajectory is None else _config_trajectory(cfg.trajectory, robot.nv)
     resolved = cfg.override(
         gravity=robot.gravity_magnitude,

@@ -159,10 +159,14 @@ def limit_usage(robot: Robot, result: SimulationResult, near: float = 0.9) -> di
     }
 
 
+def model_copy(robot: Robot) -> Robot:
+    """The robot on its own copy of the Pinocchio model: the controller's, apart from the plant's."""
+    return dataclasses.replace(robot, model=robot.model.copy())
+
+
 def default_controller(robot: Robot) -> ComputedTorque:
     """Computed torque with the paper's gains K_p = 40, K_d = 12.6 on every joint, on a copy of the model."""
-    gains = Gains.from_values(PAPER_KP, PAPER_KD, robot.nv)
-    return ComputedTorque(dataclasses.replace(robot, model=robot.model.copy()), gains)
+    return ComputedTorque(model_copy(robot), Gains.from_values(PAPER_KP, PAPER_KD, robot.nv))
 
 
 def default_trajectory(robot: Robot) -> Trajectory:
@@ -195,7 +199,7 @@ def initial_state(
 
 
 def tracking_errors(robot: Robot, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray):
-    """E = q_des ⊖ q [rad] and ė = q̇_des − q̇ [rad/s] row by row, shapes (N, nv)."""
+    """Tracking errors e = q_des ⊖ q [rad] and ė = q̇_des − q̇ [rad/s] row by row, shapes (N, nv)."""
     if robot.has_continuous_joints:
         e = np.array([pin.difference(robot.model, qa, qb) for qa, qb in zip(q, q_des, strict=True)])
         e = e.reshape(len(q), robot.nv)
