@@ -92,7 +92,7 @@ class Controller(ABC):
     def _make_step(self):
         from ctc import kernel
 
-        if type(self) is CONTROLLERS.get(self.kind) and kernel.available():
+        if is_builtin(self) and kernel.available():
             return kernel.ControlLaw(self._model, self.kind, self._kp, self._kd, getattr(self, "m0", None))
         return self._torque_of_array_likes
 
@@ -175,6 +175,11 @@ class PDGravity(PD):
 
 #: The built-in controllers by kind.
 CONTROLLERS: dict[str, type[Controller]] = {c.kind: c for c in (ComputedTorque, PD, PDGravity)}
+
+
+def is_builtin(controller: Controller) -> bool:
+    """True for ComputedTorque, PD and PDGravity themselves (not subclasses): their law is also compiled."""
+    return type(controller) is CONTROLLERS.get(controller.kind)
 
 
 def make_controller(kind: str, robot: Robot, gains: Gains) -> Controller:

@@ -172,9 +172,9 @@ KERNEL_CHUNK_STEPS = 20_000
 def kernel_reason(controller: Controller) -> str | None:
     """Why the compiled kernel cannot run this controller (None when it can)."""
     from ctc import kernel
-    from ctc.controller import CONTROLLERS
+    from ctc.controller import CONTROLLERS, is_builtin
 
-    if type(controller) is not CONTROLLERS.get(controller.kind):
+    if not is_builtin(controller):
         return (
             f"the kernel runs the built-in controllers only ({', '.join(CONTROLLERS)}), not {type(controller).__name__}"
         )
