@@ -271,10 +271,13 @@ def mesh_package_dirs(urdf: Path, extra: Sequence[str] = ()) -> tuple[str, ...]:
 
 
 def _build_from_urdf(path: Path, dirs: Sequence[str], lock: Sequence[str]) -> tuple[pin.Model, list[str]]:
-    """Check the file (ctc.urdf_validation: Pinocchio's parser lets some errors through), then parse it."""
+    """Check the file (ctc.urdf_validation: Pinocchio's parser lets some errors through), then parse it.
+
+    ``dirs`` are the mesh folders of :func:`mesh_package_dirs`.
+    """
     from ctc import urdf_validation
 
-    warnings = urdf_validation.validate_urdf_file(path, package_dirs=mesh_package_dirs(path, dirs), lock=lock)
+    warnings = urdf_validation.validate_urdf_file(path, package_dirs=dirs, lock=lock)
     try:
         return pin.buildModelFromUrdf(str(path)), warnings
     except (ValueError, RuntimeError) as err:  # Pinocchio's parser errors
@@ -411,21 +414,20 @@ def load_robot(
     src = os.fspath(source)
     dirs = tuple(os.fspath(d) for d in package_dirs)
     looks_like_file = src.endswith((".urdf", ".xml")) or os.sep in src or Path(src).is_file()
+    q_ref: np.ndarray | None = None
     warnings: list[str] = []
-    if src == TWO_LINK:
-        urdf = two_link_urdf_path()
-        (model, warnings), name, q_ref = _build_from_urdf(urdf, dirs, lock), TWO_LINK, None
-        default_g: float = PAPER_GRAVITY
-    elif looks_like_file:
-        urdf = Path(src).expanduser().resolve()
+    if src == TWO_LINK or looks_like_file:
+        urdf = two_link_urdf_path() if src == TWO_LINK else Path(src).expanduser().resolve()
+        dirs = mesh_package_dirs(urdf, dirs)
         model, warnings = _build_from_urdf(urdf, dirs, lock)
-        name, q_ref, default_g = model.name or urdf.stem, None, DEFAULT_GRAVITY
+        name = TWO_LINK if src == TWO_LINK else model.name or urdf.stem
     else:
         model, q_ref, urdf = _load_example_robot(src)
-        name, default_g = src, DEFAULT_GRAVITY
+        dirs = mesh_package_dirs(urdf, dirs) if urdf is not None else dirs
+        name = src
     _check_fixed_base(model, src)
+    default_g = PAPER_GRAVITY if src == TWO_LINK else DEFAULT_GRAVITY
     g = _gravity_vector(default_g if gravity is None else gravity)
-    dirs = mesh_package_dirs(urdf, dirs) if urdf is not None else dirs
     q_ref, moved = reference_configuration(model, q_ref)
     warnings = [*warnings, *moved]
     unlocked = (model, q_ref) if lock else None
