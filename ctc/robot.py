@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.exceptions import CtcError, InvalidConfig, RobotFileError, RobotNotFound
+from ctc.meshes import mesh_package_dirs
 from ctc.params import PAPER_GRAVITY
 
 #: Gravity magnitude for any robot but the paper's arm [m/s²] (Pinocchio's default).
@@ -231,49 +232,10 @@ def _check_fixed_base(model: pin.Model, source: str) -> None:
         raise RobotFileError("the robot has no movable joint", path=source)
 
 
-def _mesh_packages(urdf: Path) -> list[str]:
-    """Names NAME of the ``package://NAME/...`` mesh paths of a URDF file, in order of appearance."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.parse(urdf).getroot()
-    except (ET.ParseError, OSError):
-        return []  # Pinocchio's parser has already accepted or refused the file
-    names: list[str] = []
-    for mesh in root.iter("mesh"):
-        filename = mesh.get("filename", "")
-        if filename.startswith("package://"):
-            name = filename.removeprefix("package://").split("/", 1)[0]
-            if name and name not in names:
-                names.append(name)
-    return names
-
-
-def mesh_package_dirs(urdf: Path, extra: Sequence[str] = ()) -> tuple[str, ...]:
-    """Folders to search for the meshes of a URDF file.
-
-    In order: the ``extra`` folders (``--package-dir``), the URDF's folder (for
-    relative mesh paths), then for each ``package://NAME`` the nearest ancestor of the
-    URDF holding a folder NAME (the usual ``NAME/urdf/robot.urdf`` layout).
-
-    Args:
-        urdf: the URDF file.
-        extra: folders given by the user, searched first.
-    """
-    dirs = [os.fspath(Path(d).expanduser().resolve()) for d in extra]
-    dirs.append(os.fspath(urdf.parent))
-    for name in _mesh_packages(urdf):
-        for ancestor in urdf.parents:
-            if (ancestor / name).is_dir():
-                dirs.append(os.fspath(ancestor))
-                break
-    return tuple(dict.fromkeys(dirs))
-
-
 def _build_from_urdf(path: Path, dirs: Sequence[str], lock: Sequence[str]) -> tuple[pin.Model, list[str]]:
     """Check the file (ctc.urdf_validation: Pinocchio's parser lets some errors through), then parse it.
 
-    ``dirs`` are the mesh folders of :func:`mesh_package_dirs`.
+    ``dirs`` are the mesh folders of :func:`ctc.meshes.mesh_package_dirs`.
     """
     from ctc import urdf_validation
 
@@ -399,7 +361,7 @@ def load_robot(
         lock: joint names to lock at their reference value (Pinocchio's reduced model).
         package_dirs: folders searched first for the meshes (``package://`` and relative
             paths); the URDF's folder and the ancestors holding its packages follow
-            (see :func:`mesh_package_dirs`).
+            (see :func:`ctc.meshes.mesh_package_dirs`).
 
     Returns:
         the :class:`Robot`.

@@ -35,11 +35,9 @@ file itself with lxml, independent of Pinocchio, and refuses with a
 
 Mesh files are not an error: a visual ``<mesh filename>`` that cannot be resolved
 gives a warning naming the link and the file (its visuals will be skipped).
-Paths are resolved as Pinocchio does, plus the URDF's own folder (which
-:func:`ctc.robot.load_robot` adds to the package dirs): ``package://pkg/rest`` as
-``DIR/pkg/rest`` for each ``DIR`` in ``package_dirs``; a relative path against the
-URDF's folder and each ``DIR``; ``file://`` and absolute paths as they are.
-Collision meshes are not checked (ctc does not use them).
+Paths are resolved by :func:`ctc.meshes.resolve_mesh` (as Pinocchio does) in the
+URDF's folder and ``package_dirs``. Collision meshes are not checked (ctc does
+not use them).
 """
 
 from __future__ import annotations
@@ -55,6 +53,7 @@ import numpy as np
 from lxml import etree
 
 from ctc.exceptions import RobotFileError
+from ctc.meshes import resolve_mesh
 
 #: Relative tolerance of the inertia checks (PSD and triangle inequality).
 INERTIA_RTOL = 1e-9
@@ -503,21 +502,3 @@ def _check_mass_matrix(urdf: _Urdf) -> list[str]:
             "move no inertia independently (e.g. coaxial joints)"
         )
     raise _err(urdf, message, joint=involved[0])
-
-
-# ---------------------------------------------------------------- meshes
-
-
-def resolve_mesh(filename: str, dirs: Sequence[Path]) -> Path | None:
-    """The mesh file, resolved as described in the module docstring, or None (also used by the viewer)."""
-    if filename.startswith("package://"):
-        candidates = [d / filename.removeprefix("package://").lstrip("/") for d in dirs]
-    elif filename.startswith("file://"):
-        candidates = [Path(filename.removeprefix("file://"))]
-    elif "://" in filename:
-        return None
-    elif Path(filename).is_absolute():
-        candidates = [Path(filename)]
-    else:
-        candidates = [d / filename for d in dirs]
-    return next((c for c in candidates if c.is_file()), None)
