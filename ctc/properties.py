@@ -1,11 +1,11 @@
 """The structural properties of manipulator dynamics (paper Sec. 2), checked on any robot.
 
-Each check evaluates the dynamics through a :class:`Dynamics` bundle of functions
-(Pinocchio's by default, see :func:`pinocchio_dynamics`) over sampled states and
-returns :class:`ctc.check.CheckRow` s: the figure (an estimated bound such as μ1,
-or a relative error), the bound it is judged against and pass/fail. Any function
-of the bundle can be replaced (``dataclasses.replace``) to show that a check fails
-on dynamics built to break it.
+Each check evaluates the dynamics through a :class:`~ctc.dynamics.Dynamics` bundle of
+functions (Pinocchio's by default, :func:`~ctc.dynamics.pinocchio_dynamics`) over sampled
+states, or along a run for the energy balance (:mod:`ctc.energy_balance`), and returns
+:class:`ctc.check.CheckRow` s: the figure (an estimated bound such as μ1, or a relative
+error), the bound it is judged against and pass/fail. Any function of the bundle can be
+replaced (``dataclasses.replace``) to show that a check fails on dynamics built to break it.
 
 Relative errors are ``max |got − ref| / max |ref|`` over all samples and entries.
 Derivatives that the properties relate (Ṁ, ∂U/∂q) are central finite differences
@@ -14,16 +14,15 @@ along ``pin.integrate``, independent of the quantity they are checked against.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-
 import numpy as np
 import pinocchio as pin
 
 from ctc.check import CheckRow, StateSamples
+from ctc.dynamics import Dynamics, Vec, pinocchio_dynamics
+from ctc.dynamics import dynamic_parameters as dynamic_parameters  # re-exported, as EnergyRun below
+from ctc.energy_balance import EnergyRun as EnergyRun
+from ctc.energy_balance import probe_torque, simulate_energy
 from ctc.robot import Robot
-
-Vec = np.ndarray
 
 #: Agreement required of two exact computations of the same quantity (relative).
 EXACT_TOL = 1e-9
@@ -35,78 +34,6 @@ ENERGY_TOL = 1e-6
 FD_STEP = 1e-5
 #: M must have λ_min(M) > POSDEF_RTOL · λ_max(M) to count as positive definite.
 POSDEF_RTOL = 1e-12
-
-
-@dataclass(frozen=True)
-class Dynamics:
-    """The functions of eq. (1) that the property checks evaluate.
-
-    Shapes: q (nq,), v and a (nv,), M and C (nv, nv), Y (nv, p), parameters (p,).
-
-    Attributes:
-        model: the Pinocchio model (used for ``integrate`` and gravity only).
-        mass: q -> M(q) [kg m²].
-        coriolis: (q, v) -> C(q, v) [kg m²/s], with C(q, v) v the Coriolis/centripetal torques.
-        gravity: q -> G(q) [N m].
-        inverse: (q, v, a) -> τ [N m] (inverse dynamics).
-        forward: (q, v, tau) -> a [rad/s²] (forward dynamics).
-        regressor: (q, v, a) -> Y(q, v, a), eq. (1.a).
-        parameters: Φ, the dynamic parameters that go with ``regressor``.
-        kinetic: (q, v) -> kinetic energy [J].
-        potential: q -> potential energy [J].
-    """
-
-    model: pin.Model
-    mass: Callable[[Vec], Vec]
-    coriolis: Callable[[Vec, Vec], Vec]
-    gravity: Callable[[Vec], Vec]
-    inverse: Callable[[Vec, Vec, Vec], Vec]
-    forward: Callable[[Vec, Vec, Vec], Vec]
-    regressor: Callable[[Vec, Vec, Vec], Vec]
-    parameters: Vec
-    kinetic: Callable[[Vec, Vec], float]
-    potential: Callable[[Vec], float]
-
-    def integrate(self, q: Vec, dq: Vec) -> Vec:
-        """Return q ⊕ dq on the configuration space (``pin.integrate``), shape (nq,)."""
-        return pin.integrate(self.model, q, dq)
-
-
-def dynamic_parameters(model: pin.Model) -> Vec:
-    """Φ of eq. (1.a): per body [m, m·c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz] (joint frame), then the armatures.
-
-    Returns:
-        shape (10·(njoints − 1) + nv,).
-    """
-    bodies = [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
-    return np.concatenate([*bodies, np.asarray(model.armature, dtype=float)])
-
-
-def pinocchio_dynamics(model: pin.Model) -> Dynamics:
-    """Pinocchio's CRBA, Coriolis matrix, gravity, RNEA, ABA, regressor and energies for ``model``.
-
-    The regressor is ``pin.computeJointTorqueRegressor`` extended by diag(a), whose
-    parameters are the rotor inertias (``model.armature``) that RNEA adds to τ.
-    """
-    data = model.createData()
-
-    def regressor(q: Vec, v: Vec, a: Vec) -> Vec:
-        # (nv, 10·(njoints − 1)); Pinocchio hands a single row back as a 1-D array
-        y = np.reshape(pin.computeJointTorqueRegressor(model, data, q, v, a), (model.nv, -1))
-        return np.hstack([y, np.diag(a)])
-
-    return Dynamics(
-        model=model,
-        mass=lambda q: pin.crba(model, data, q).copy(),
-        coriolis=lambda q, v: pin.computeCoriolisMatrix(model, data, q, v).copy(),
-        gravity=lambda q: pin.computeGeneralizedGravity(model, data, q).copy(),
-        inverse=lambda q, v, a: pin.rnea(model, data, q, v, a).copy(),
-        forward=lambda q, v, tau: pin.aba(model, data, q, v, tau).copy(),
-        regressor=regressor,
-        parameters=dynamic_parameters(model),
-        kinetic=lambda q, v: float(pin.computeKineticEnergy(model, data, q, v)),
-        potential=lambda q: float(pin.computePotentialEnergy(model, data, q)),
-    )
 
 
 def sample_states(robot: Robot, samples: int, seed: int, v_max: float = 2.0, a_max: float = 5.0) -> StateSamples:
@@ -328,92 +255,6 @@ def consistency_rows(dyn: Dynamics, s: StateSamples) -> list[CheckRow]:
         _within("eq. 1", "RNEA = M q̈ + C q̇ + G", _rel(split, tau), EXACT_TOL, "M by CRBA"),
         _within("eq. 1", "ABA(q, q̇, RNEA(q, q̇, q̈)) = q̈", _rel(back, s.a), EXACT_TOL, ""),
     ]
-
-
-@dataclass(frozen=True)
-class EnergyRun:
-    """A forward-dynamics run with the energy and the work of the input torque.
-
-    Attributes:
-        t: times [s], shape (K,).
-        energy: kinetic + potential energy E [J], shape (K,).
-        work: ∫ q̇ᵀτ dt from 0 [J], shape (K,).
-        abs_work: ∫ |q̇ᵀτ| dt from 0 [J], shape (K,) (the scale of the balance).
-    """
-
-    t: np.ndarray
-    energy: np.ndarray
-    work: np.ndarray
-    abs_work: np.ndarray
-
-    def balance_error(self) -> float:
-        """Return max |E(t) − E(0) − W(t)| / ∫|q̇ᵀτ| dt over the run (inf if the run broke off)."""
-        err = np.abs(self.energy - self.energy[0] - self.work)
-        if not np.all(np.isfinite(err)):
-            return float("inf")
-        return float(err.max() / self.abs_work[-1]) if self.abs_work[-1] > 0 else float(err.max())
-
-
-def probe_torque(dyn: Dynamics, q_ref: Vec, period: float = 1.0) -> Callable[[float, Vec, Vec], Vec]:
-    """τ(t, q, q̇) = G(q) + diag(M(q_ref)) · 1 rad/s² · sin(2π t/period + φ_i), a smooth bounded input [N m]."""
-    nv = dyn.model.nv
-    amplitude = np.diag(dyn.mass(q_ref)) * 1.0  # (nv,)
-    phase = np.linspace(0.0, np.pi, nv, endpoint=False)
-
-    def torque(t: float, q: Vec, v: Vec) -> Vec:
-        return dyn.gravity(q) + amplitude * np.sin(2 * np.pi * t / period + phase)
-
-    return torque
-
-
-def simulate_energy(
-    dyn: Dynamics,
-    q0: Vec,
-    v0: Vec,
-    torque: Callable[[float, Vec, Vec], Vec],
-    duration: float = 1.0,
-    dt: float = 1e-3,
-) -> EnergyRun:
-    """Integrate q̈ = forward(q, q̇, τ) and Ẇ = q̇ᵀτ with classical RK4 (positions by ``pin.integrate``).
-
-    Args:
-        dyn: the dynamics.
-        q0: initial configuration, shape (nq,).
-        v0: initial velocity [rad/s], shape (nv,).
-        torque: τ(t, q, q̇) [N m], shape (nv,).
-        duration: simulated time [s].
-        dt: step [s].
-
-    Returns:
-        the run; it stops early (last values non-finite) if the state stops being finite.
-    """
-
-    def deriv(t: float, q: Vec, v: Vec) -> tuple[Vec, Vec, float, float]:
-        tau = torque(t, q, v)
-        power = float(v @ tau)
-        return v, dyn.forward(q, v, tau), power, abs(power)
-
-    steps = round(duration / dt)
-    q, v, w, w_abs = np.array(q0, dtype=float), np.array(v0, dtype=float), 0.0, 0.0
-    ts, es, ws, was = [0.0], [dyn.kinetic(q, v) + dyn.potential(q)], [0.0], [0.0]
-    with np.errstate(all="ignore"):
-        for k in range(steps):
-            t = k * dt
-            k1 = deriv(t, q, v)
-            k2 = deriv(t + dt / 2, dyn.integrate(q, dt / 2 * k1[0]), v + dt / 2 * k1[1])
-            k3 = deriv(t + dt / 2, dyn.integrate(q, dt / 2 * k2[0]), v + dt / 2 * k2[1])
-            k4 = deriv(t + dt, dyn.integrate(q, dt * k3[0]), v + dt * k3[1])
-            q = dyn.integrate(q, dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]))
-            v = v + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            w += dt / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-            w_abs += dt / 6 * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])
-            ts.append(t + dt)
-            es.append(dyn.kinetic(q, v) + dyn.potential(q))
-            ws.append(w)
-            was.append(w_abs)
-            if not (np.all(np.isfinite(v)) and np.isfinite(es[-1])):
-                break
-    return EnergyRun(np.array(ts), np.array(es), np.array(ws), np.array(was))
 
 
 def energy_rows(dyn: Dynamics, q_ref: Vec, duration: float = 1.0, dt: float = 1e-3) -> list[CheckRow]:
