@@ -12,9 +12,9 @@ import json
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from ctc import closed_form
+from ctc.dynamics import pinocchio_dynamics
 from ctc.exceptions import InvalidConfig
 from ctc.params import TABLE1, TwoLinkParams
 from ctc.robot import Robot
@@ -144,30 +144,36 @@ def pinocchio_terms(robot: Robot, s: StateSamples) -> dict[str, np.ndarray]:
     Returns:
         dict with "M": (N, nv, nv), "C": (N, nv, nv), "G": (N, nv), "tau": (N, nv).
     """
-    model, data = robot.model, robot.data()
-    n = len(s.q)
-    out = {
-        "M": np.empty((n, model.nv, model.nv)),
-        "C": np.empty((n, model.nv, model.nv)),
-        "G": np.empty((n, model.nv)),
-        "tau": np.empty((n, model.nv)),
+    dyn = pinocchio_dynamics(robot.model)
+    return {
+        "M": np.array([dyn.mass(q) for q in s.q]),
+        "C": np.array([dyn.coriolis(q, v) for q, v in zip(s.q, s.v, strict=True)]),
+        "G": np.array([dyn.gravity(q) for q in s.q]),
+        "tau": np.array([dyn.inverse(q, v, a) for q, v, a in zip(s.q, s.v, s.a, strict=True)]),
     }
-    for k in range(n):
-        q, v, a = s.q[k], s.v[k], s.a[k]
-        out["M"][k] = pin.crba(model, data, q)
-        out["C"][k] = pin.computeCoriolisMatrix(model, data, q, v)
-        out["G"][k] = pin.computeGeneralizedGravity(model, data, q)
-        out["tau"][k] = pin.rnea(model, data, q, v, a)
-    return out
+
+
+def relative_error(got: np.ndarray, ref: np.ndarray, floor: float = 0.0) -> float:
+    """Return max |got − ref| / max(max |ref|, floor): 0 where both are 0, inf where only the error is not.
+
+    The floor keeps rounding noise of a quantity that is zero (C of a single joint, G
+    about a vertical axis) from counting as a relative error of 1.
+    """
+    return error_ratio(float(np.max(np.abs(got - ref))), max(float(np.max(np.abs(ref))), floor))
+
+
+def error_ratio(err: float, scale: float) -> float:
+    """Return err / scale, with 0 / 0 = 0 and err / 0 = inf."""
+    return err / scale if scale > 0 else (0.0 if err == 0 else np.inf)
 
 
 def compare(name: str, got: np.ndarray, ref: np.ndarray, tol: float = DEFAULT_TOL, note: str = "") -> CheckRow:
     """A row comparing ``got`` with ``ref`` (same shapes): max absolute and relative error."""
     err = float(np.max(np.abs(got - ref)))
-    scale = float(np.max(np.abs(ref)))
-    rel = err / scale if scale > 0 else (0.0 if err == 0 else np.inf)
     passed = bool(np.isfinite(err) and err <= tol)
-    return CheckRow(name=name, value=err, max_rel=rel, tol=tol, passed=passed, unit="max abs", note=note)
+    return CheckRow(
+        name=name, value=err, max_rel=relative_error(got, ref), tol=tol, passed=passed, unit="max abs", note=note
+    )
 
 
 def closed_form_rows(

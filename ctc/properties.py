@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ctc.check import CheckRow, StateSamples
+from ctc.check import CheckRow, StateSamples, error_ratio, relative_error
 from ctc.dynamics import Dynamics, Vec, pinocchio_dynamics
 from ctc.dynamics import dynamic_parameters as dynamic_parameters  # re-exported, as EnergyRun below
 from ctc.energy_balance import EnergyRun as EnergyRun
@@ -79,17 +79,6 @@ def sample_states(robot: Robot, samples: int, seed: int, v_max: float = 2.0, a_m
 SCALE_FLOOR = 1e-4
 
 
-def _rel(got: np.ndarray, ref: np.ndarray, floor: float = 0.0) -> float:
-    """Return max |got − ref| / max(max |ref|, floor).
-
-    The floor keeps rounding noise of a quantity that is zero (C of a single joint, G
-    about a vertical axis) from counting as a relative error of 1.
-    """
-    err = float(np.max(np.abs(got - ref)))
-    scale = max(float(np.max(np.abs(ref))), floor)
-    return err / scale if scale > 0 else (0.0 if err == 0 else np.inf)
-
-
 def _coriolis_floor(dyn: Dynamics, s: StateSamples) -> float:
     """SCALE_FLOOR · max |M| · max |q̇|: the size C(q, q̇) has for links of unit lever [kg m²/s]."""
     m_max = max(float(np.max(np.abs(dyn.mass(q)))) for q in s.q[:20])
@@ -119,7 +108,7 @@ def mass_matrix_rows(dyn: Dynamics, s: StateSamples) -> list[CheckRow]:
     definite when μ1 > POSDEF_RTOL · μ2.
     """
     m = np.array([dyn.mass(q) for q in s.q])  # (N, nv, nv)
-    asym = _rel(m, np.swapaxes(m, 1, 2))
+    asym = relative_error(m, np.swapaxes(m, 1, 2))
     eig = np.linalg.eigvalsh((m + np.swapaxes(m, 1, 2)) / 2)  # (N, nv), ascending
     mu1, mu2 = float(eig[:, 0].min()), float(eig[:, -1].max())
     floor = POSDEF_RTOL * abs(mu2)
@@ -158,7 +147,7 @@ def coriolis_rows(dyn: Dynamics, s: StateSamples, seed: int = 0) -> list[CheckRo
         _within(
             "2.2",
             "C(q, σq̇) = σ C(q, q̇) (C q̇ quadratic)",
-            _rel(c_scaled, sigma[:, None, None] * c, floor),
+            relative_error(c_scaled, sigma[:, None, None] * c, floor),
             EXACT_TOL,
             "",
         ),
@@ -183,7 +172,7 @@ def skew_rows(dyn: Dynamics, s: StateSamples) -> list[CheckRow]:
         n = m_dot - two_c
         worst = max(worst, float(np.max(np.abs(n + n.T))))
         scale = max(scale, float(np.max(np.abs(m_dot))), float(np.max(np.abs(two_c))))
-    rel = worst / scale if scale > 0 else (0.0 if worst == 0 else np.inf)
+    rel = error_ratio(worst, scale)
     return [_within("2.3", "Ṁ − 2C skew-symmetric", rel, FD_TOL, "max |N + Nᵀ|, N = Ṁ − 2C, Ṁ by central diff.")]
 
 
@@ -200,7 +189,13 @@ def gravity_rows(dyn: Dynamics, s: StateSamples, h: float = FD_STEP) -> list[Che
     )  # (N, nv)
     g_b = float(np.max(np.linalg.norm(g, axis=1)))
     return [
-        _within("2.5", "G(q) = ∂U/∂q", _rel(g, grad, _gravity_floor(dyn)), FD_TOL, "U potential energy, central diff."),
+        _within(
+            "2.5",
+            "G(q) = ∂U/∂q",
+            relative_error(g, grad, _gravity_floor(dyn)),
+            FD_TOL,
+            "U potential energy, central diff.",
+        ),
         _estimate("2.5", "G bounded: g_B = max ‖G(q)‖", g_b, "N m", f"g = {dyn.model.gravity.linear.tolist()} m/s²"),
     ]
 
@@ -210,7 +205,7 @@ def regressor_rows(dyn: Dynamics, s: StateSamples) -> list[CheckRow]:
     got = np.array([dyn.regressor(q, v, a) @ dyn.parameters for q, v, a in zip(s.q, s.v, s.a, strict=True)])
     ref = np.array([dyn.inverse(q, v, a) for q, v, a in zip(s.q, s.v, s.a, strict=True)])
     p = len(dyn.parameters)
-    return [_within("1.a", "Y(q, q̇, q̈) Φ = RNEA", _rel(got, ref), EXACT_TOL, f"p = {p} parameters")]
+    return [_within("1.a", "Y(q, q̇, q̈) Φ = RNEA", relative_error(got, ref), EXACT_TOL, f"p = {p} parameters")]
 
 
 def inertia_rows(model: pin.Model) -> list[CheckRow]:
@@ -252,8 +247,8 @@ def consistency_rows(dyn: Dynamics, s: StateSamples) -> list[CheckRow]:
     )
     back = np.array([dyn.forward(q, v, t) for q, v, t in zip(s.q, s.v, tau, strict=True)])
     return [
-        _within("eq. 1", "RNEA = M q̈ + C q̇ + G", _rel(split, tau), EXACT_TOL, "M by CRBA"),
-        _within("eq. 1", "ABA(q, q̇, RNEA(q, q̇, q̈)) = q̈", _rel(back, s.a), EXACT_TOL, ""),
+        _within("eq. 1", "RNEA = M q̈ + C q̇ + G", relative_error(split, tau), EXACT_TOL, "M by CRBA"),
+        _within("eq. 1", "ABA(q, q̇, RNEA(q, q̇, q̈)) = q̈", relative_error(back, s.a), EXACT_TOL, ""),
     ]
 
 
