@@ -252,7 +252,7 @@ def consistency_rows(dyn: Dynamics, s: StateSamples) -> list[CheckRow]:
     ]
 
 
-def energy_rows(dyn: Dynamics, q_ref: Vec, duration: float = 1.0, dt: float = 1e-3) -> list[CheckRow]:
+def energy_rows(dyn: Dynamics, q_ref: Vec, duration: float = 1.0, dt: float = 2.5e-4) -> list[CheckRow]:
     """Energy balance d/dt (T + U) = q̇ᵀτ along an RK4 run from rest at q_ref under :func:`probe_torque`."""
     run = simulate_energy(dyn, q_ref, np.zeros(dyn.model.nv), probe_torque(dyn, q_ref), duration, dt)
     return [
