@@ -3,7 +3,9 @@
 // The reference semantics are the pure-Python simulator's; ctc/kernel.py validates the inputs once
 // and calls `run_batch` here. The models are the very pin.Model objects the Python side built
 // (received by reference through Pinocchio's boost.python converters, no copy); each case gets its
-// own pin::Data, so cases run on several threads with the GIL released.
+// own pin::Data, so cases run on several threads with the GIL released. The desired arrays are read and
+// the record arrays (allocated by ctc/kernel.py) written in place, through the buffer protocol: cases
+// that share a desired grid share its memory, and each record row is written once.
 //
 // Loop (dt the step, N steps, desired arrays on the half-step grid t_j = j dt / 2, j = 0..2N):
 //   e = difference(Mc, q, q_des[j]), edot = v_des[j] - v
@@ -28,6 +30,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
+#include <deque>
 #include <exception>
 #include <stdexcept>
 #include <string>
@@ -42,6 +46,8 @@ using Data = pinocchio::Data;
 using Vec = Eigen::VectorXd;
 using Mat = Eigen::MatrixXd;
 using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using RowMap = Eigen::Map<const RowMat>;  // a numpy array read in place
+using RowMapOut = Eigen::Map<RowMat>;     // a numpy array written in place
 
 enum Controller { CTC = 0, PD = 1, PD_GRAVITY = 2 };
 // Keep in sync with STATUS_NAMES below and ctc/kernel.py.
@@ -50,19 +56,19 @@ const char* const STATUS_NAMES[] = {"ok", "non_finite", "tau_bound", "v_bound", 
 
 // One closed-loop run; the Python wrapper has checked every shape and value.
 struct Case {
-  int controller = CTC;
-  Mat kp, kd, m0;     // (nv, nv) [1/s^2], [1/s], [kg m^2]
-  double dt = 0.0;    // [s]
-  long n_steps = 0;   // N
-  long hold = 0;      // 0: continuous control; m >= 1: sampled, control period m dt
-  Vec q0, v0;         // (nq,), (nv,)
-  RowMat q_des, v_des, a_des;  // (2N+1, nq), (2N+1, nv), (2N+1, nv)
-  double tau_bound = INFINITY, v_bound = INFINITY;
+  int controller;
+  Mat kp, kd, m0;              // (nv, nv) [1/s^2], [1/s], [kg m^2]
+  double dt;                   // [s]
+  long n_steps;                // N
+  long hold;                   // 0: continuous control; m >= 1: sampled, control period m dt
+  Vec q0, v0;                  // (nq,), (nv,)
+  RowMap q_des, v_des, a_des;  // (2N+1, nq), (2N+1, nv), (2N+1, nv): the numpy arrays, read in place
+  double tau_bound, v_bound;
 };
 
-// Rows k = 0..n_valid-1 of the record (allocated for N+1 rows, truncated on divergence).
+// The record: N+1 rows in numpy arrays written in place; rows k = 0..n_valid-1 are valid (fewer on divergence).
 struct Record {
-  RowMat q, v, tau, e, edot;
+  RowMapOut q, v, tau, e, edot;  // (N+1, nq), (N+1, nv) x 4
   long n_valid = 0;
   int status = OK;
   std::string message;
@@ -147,11 +153,8 @@ class Loop {
     for (Vec* x : {&v2_, &v3_, &v4_, &a1_, &a2_, &a3_, &a4_, &tau2_, &tau3_, &tau4_, &dq_}) x->resize(nv_);
   }
 
-  Record run() {
+  void run(Record& r) {
     const long N = c_.n_steps;
-    Record r;
-    r.q.resize(N + 1, plant_.model().nq);
-    for (RowMat* m : {&r.v, &r.tau, &r.e, &r.edot}) m->resize(N + 1, nv_);
     Vec q = c_.q0, v = c_.v0, tau(nv_), e(nv_), q_des(q.size());
     for (long k = 0; k <= N; ++k) {
       // tau: the continuous law's first stage torque, or the torque held during step k.
@@ -171,7 +174,6 @@ class Loop {
       r.n_valid = k + 1;
       if (k < N) step(k, q, v, tau);
     }
-    return r;
   }
 
  private:
@@ -228,50 +230,77 @@ class Loop {
   Vec q2_, q3_, q4_, q_next_, v2_, v3_, v4_, a1_, a2_, a3_, a4_, tau2_, tau3_, tau4_, dq_;
 };
 
-Record run_case(const Model& plant, const Model& controller, const Case& c) {
+void run_case(const Model& plant, const Model& controller, const Case& c, Record& r) {
   try {
-    return Loop(plant, controller, c).run();
+    Loop(plant, controller, c).run(r);
   } catch (const std::exception& err) {
-    Record r;
+    r.n_valid = 0;
     r.status = ERROR;
     r.message = err.what();
-    return r;
   }
 }
 
 // --- Python boundary -------------------------------------------------------------------------------
 
-Case case_from_dict(const bp::dict& d) {
-  Case c;
-  c.controller = bp::extract<int>(d["controller"]);
-  c.kp = bp::extract<Mat>(d["kp"]);
-  c.kd = bp::extract<Mat>(d["kd"]);
-  c.m0 = bp::extract<Mat>(d["m0"]);
-  c.dt = bp::extract<double>(d["dt"]);
-  c.n_steps = bp::extract<long>(d["n_steps"]);
-  c.hold = bp::extract<long>(d["hold"]);
-  c.q0 = bp::extract<Vec>(d["q0"]);
-  c.v0 = bp::extract<Vec>(d["v0"]);
-  c.q_des = bp::extract<RowMat>(d["q_des"]);
-  c.v_des = bp::extract<RowMat>(d["v_des"]);
-  c.a_des = bp::extract<RowMat>(d["a_des"]);
-  c.tau_bound = bp::extract<double>(d["tau_bound"]);
-  c.v_bound = bp::extract<double>(d["v_bound"]);
-  return c;
+// Float64 C-contiguous numpy arrays seen in place through the buffer protocol. Each view holds a reference
+// to its array until this object is destroyed (the GIL held), so the arrays outlive the threads that use them.
+class Views {
+ public:
+  Views() = default;
+  Views(const Views&) = delete;
+  Views& operator=(const Views&) = delete;
+  ~Views() {
+    for (Py_buffer& b : views_) PyBuffer_Release(&b);
+  }
+
+  RowMap read(const bp::object& array, long rows, long cols, const char* name) {
+    return RowMap(static_cast<const double*>(take(array, rows, cols, name, false)), rows, cols);
+  }
+
+  RowMapOut write(const bp::object& array, long rows, long cols, const char* name) {
+    return RowMapOut(static_cast<double*>(take(array, rows, cols, name, true)), rows, cols);
+  }
+
+ private:
+  void* take(const bp::object& array, long rows, long cols, const char* name, bool writable) {
+    const int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    Py_buffer& b = views_.emplace_back();  // a deque: the views already taken stay where they are
+    if (PyObject_GetBuffer(array.ptr(), &b, flags) != 0) {
+      views_.pop_back();
+      bp::throw_error_already_set();
+    }
+    const bool is_double = b.itemsize == sizeof(double) && b.format && std::strcmp(b.format, "d") == 0;
+    if (!is_double || b.ndim != 2 || b.shape[0] != rows || b.shape[1] != cols)
+      throw std::invalid_argument(std::string(name) + ": expected a C-contiguous float64 array of shape (" +
+                                  std::to_string(rows) + ", " + std::to_string(cols) + ")");
+    return b.buf;
+  }
+
+  std::deque<Py_buffer> views_;
+};
+
+Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
+  const long rows = 2 * bp::extract<long>(d["n_steps"])() + 1;
+  return Case{bp::extract<int>(d["controller"]),
+              bp::extract<Mat>(d["kp"]),
+              bp::extract<Mat>(d["kd"]),
+              bp::extract<Mat>(d["m0"]),
+              bp::extract<double>(d["dt"]),
+              bp::extract<long>(d["n_steps"]),
+              bp::extract<long>(d["hold"]),
+              bp::extract<Vec>(d["q0"]),
+              bp::extract<Vec>(d["v0"]),
+              views.read(d["q_des"], rows, nq, "q_des"),
+              views.read(d["v_des"], rows, nv, "v_des"),
+              views.read(d["a_des"], rows, nv, "a_des"),
+              bp::extract<double>(d["tau_bound"]),
+              bp::extract<double>(d["v_bound"])};
 }
 
-bp::dict record_to_dict(const Record& r) {
-  bp::dict d;
-  const long n = r.n_valid;
-  d["q"] = RowMat(r.q.topRows(n));
-  d["v"] = RowMat(r.v.topRows(n));
-  d["tau"] = RowMat(r.tau.topRows(n));
-  d["e"] = RowMat(r.e.topRows(n));
-  d["edot"] = RowMat(r.edot.topRows(n));
-  d["n_valid"] = n;
-  d["status"] = r.status;
-  d["message"] = r.message;
-  return d;
+Record record_from_dict(const bp::dict& d, long rows, long nq, long nv, Views& views) {
+  return Record{views.write(d["q"], rows, nq, "q"), views.write(d["v"], rows, nv, "v"),
+                views.write(d["tau"], rows, nv, "tau"), views.write(d["e"], rows, nv, "e"),
+                views.write(d["edot"], rows, nv, "edot")};
 }
 
 // Releases the GIL for its lifetime (no Python object may be touched meanwhile).
@@ -286,18 +315,27 @@ class GilRelease {
   PyThreadState* state_;
 };
 
-// Runs every case (a list of dicts, see case_from_dict) on `threads` threads; one dict of arrays per case.
-bp::list run_batch(const Model& plant, const Model& controller, const bp::list& cases, int threads) {
+// Runs every case (a list of dicts, see case_from_dict) on `threads` threads, writing its record into the arrays of
+// the matching dict of `records` (see record_from_dict); returns one (n_valid, status, message) tuple per case.
+bp::list run_batch(const Model& plant, const Model& controller, const bp::list& cases, const bp::list& records,
+                   int threads) {
   const long n = bp::len(cases);
+  if (bp::len(records) != n) throw std::invalid_argument("records: expected one dict per case");
+  Views views;  // declared first: released last, after the threads are done, with the GIL
   std::vector<Case> inputs;
+  std::vector<Record> outputs;
   inputs.reserve(n);
-  for (long i = 0; i < n; ++i) inputs.push_back(case_from_dict(bp::extract<bp::dict>(cases[i])));
-  std::vector<Record> records(n);
+  outputs.reserve(n);
+  for (long i = 0; i < n; ++i) {
+    inputs.push_back(case_from_dict(bp::extract<bp::dict>(cases[i]), plant.nq, plant.nv, views));
+    outputs.push_back(record_from_dict(bp::extract<bp::dict>(records[i]), inputs[i].n_steps + 1, plant.nq,
+                                       plant.nv, views));
+  }
   {
     GilRelease no_gil;
     std::atomic<long> next{0};
     auto worker = [&]() {
-      for (long i = next++; i < n; i = next++) records[i] = run_case(plant, controller, inputs[i]);
+      for (long i = next++; i < n; i = next++) run_case(plant, controller, inputs[i], outputs[i]);
     };
     const long n_threads = std::max(1L, std::min<long>(threads, n));
     std::vector<std::thread> pool;
@@ -306,10 +344,9 @@ bp::list run_batch(const Model& plant, const Model& controller, const bp::list& 
     for (std::thread& t : pool) t.join();
   }
   bp::list out;
-  for (const Record& r : records) out.append(record_to_dict(r));
+  for (const Record& r : outputs) out.append(bp::make_tuple(r.n_valid, r.status, r.message));
   return out;
 }
-
 
 // One controller step from Python: keeps the pin.Model object alive and owns its pin::Data.
 class StepLaw {
@@ -346,15 +383,15 @@ class StepLaw {
 BOOST_PYTHON_MODULE(_kernel) {
   namespace bp = boost::python;
   eigenpy::enableEigenPy();
-  eigenpy::enableEigenPySpecific<ctc_kernel::RowMat>();
   bp::scope().attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
   bp::scope().attr("EIGENPY_VERSION") = EIGENPY_VERSION;
   bp::list names;
   for (const char* name : ctc_kernel::STATUS_NAMES) names.append(name);
   bp::scope().attr("STATUS_NAMES") = bp::tuple(names);
-  bp::def("run_batch", &ctc_kernel::run_batch, (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"),
-                                                bp::arg("threads")),
-          "Run closed-loop cases (dicts of arrays, checked by ctc.kernel) on threads; one dict of arrays per case.");
+  bp::def("run_batch", &ctc_kernel::run_batch,
+          (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"), bp::arg("records"), bp::arg("threads")),
+          "Run closed-loop cases (dicts of arrays, checked by ctc.kernel) on threads, writing each record into its "
+          "dict of arrays; one (n_valid, status, message) tuple per case.");
   bp::class_<ctc_kernel::StepLaw, boost::noncopyable>(
       "ControlLaw", "A built-in control law on a pin.Model (kind 0 ctc, 1 pd, 2 pd_gravity; checked by ctc.kernel).",
       bp::init<bp::object, int, const ctc_kernel::Mat&, const ctc_kernel::Mat&, const ctc_kernel::Mat&>(

@@ -210,9 +210,10 @@ def run_batch(
         threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise InvalidSimulation(f"threads: expected an integer >= 1, got {threads!r}")
-    packed = [_pack(plant, case, i) for i, case in enumerate(cases)]
-    raw = _kernel.run_batch(plant, ctrl, packed, threads)
-    return [_unpack(plant, case, out, i) for i, (case, out) in enumerate(zip(cases, raw, strict=True))]
+    packed = [_pack(plant, case, i) for i, case in enumerate(cases)]  # desired arrays: the very ones, when float64
+    records = [_empty_record(plant, case.n_steps) for case in cases]  # the kernel writes into them
+    raw = _kernel.run_batch(plant, ctrl, packed, records, threads)
+    return [_unpack(case, rec, out, i) for i, (case, rec, out) in enumerate(zip(cases, records, raw, strict=True))]
 
 
 def _check_models(plant: pin.Model, ctrl: pin.Model) -> None:
@@ -313,25 +314,18 @@ def _pack(plant: pin.Model, case: KernelCase, index: int) -> dict:
     }
 
 
-def _unpack(plant: pin.Model, case: KernelCase, out: dict, index: int) -> KernelResult:
-    status = _kernel.STATUS_NAMES[out["status"]]
+def _empty_record(plant: pin.Model, n_steps: int) -> dict[str, np.ndarray]:
+    rows = n_steps + 1
+    return {key: np.empty((rows, plant.nq if key == "q" else plant.nv)) for key in ("q", "v", "tau", "e", "edot")}
+
+
+def _unpack(case: KernelCase, rec: dict[str, np.ndarray], out: tuple[int, int, str], index: int) -> KernelResult:
+    n_valid, status, message = out[0], _kernel.STATUS_NAMES[out[1]], out[2]
     if status == "error":  # a C++ exception: an input the checks above let through
-        raise InvalidSimulation(f"case {index}: the kernel failed: {out['message']}")
-
-    def rows(key: str, width: int) -> np.ndarray:
-        return out[key].reshape(out["n_valid"], width)
-
-    return KernelResult(
-        q=rows("q", plant.nq),
-        v=rows("v", plant.nv),
-        tau=rows("tau", plant.nv),
-        e=rows("e", plant.nv),
-        edot=rows("edot", plant.nv),
-        dt=float(case.dt),
-        n_steps=int(case.n_steps),
-        status=status,
-        message=out["message"],
-    )
+        raise InvalidSimulation(f"case {index}: the kernel failed: {message}")
+    if n_valid < case.n_steps + 1:  # a truncated record: keep the valid rows only, not the whole allocation
+        rec = {key: x[:n_valid].copy() for key, x in rec.items()}
+    return KernelResult(dt=float(case.dt), n_steps=int(case.n_steps), status=status, message=message, **rec)
 
 
 class ControlLaw:

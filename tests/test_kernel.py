@@ -190,6 +190,30 @@ def test_batch_equals_cases_run_one_by_one(two_link):
     assert batch[3].status == "tau_bound"  # the batch carries a truncated case along
 
 
+def test_batch_sharing_one_desired_grid_equals_separate_copies(two_link):
+    """Cases reading one read-only desired grid (the same arrays) give the records of cases with their own copies."""
+    base = make_case(two_link)
+    grid = [x.copy() for x in (base.q_des, base.v_des, base.a_des)]
+    for x in grid:
+        x.flags.writeable = False
+    variants = [
+        {},
+        {"controller": "pd", "kp": 60.0 * np.eye(2)},
+        {"control": "sampled", "q0": base.q0 + 0.02},
+        {"controller": "pd_gravity", "v0": np.array([0.3, -0.1])},
+    ]
+    shared = [replace(base, q_des=grid[0], v_des=grid[1], a_des=grid[2], **kw) for kw in variants]
+    separate = [replace(c, q_des=c.q_des.copy(), v_des=c.v_des.copy(), a_des=c.a_des.copy()) for c in shared]
+    got, expected = (kernel.run_batch(two_link.model, cases, threads=2) for cases in (shared, separate))
+    for a, b in zip(got, expected, strict=True):
+        assert a.status == b.status == "ok"
+        for key in ("q", "v", "tau", "e", "edot"):
+            np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+    assert len({tuple(r.q[-1]) for r in got}) == len(variants)  # the variants are different runs
+    for x, original in zip(grid, (base.q_des, base.v_des, base.a_des), strict=True):
+        np.testing.assert_array_equal(x, original)  # the kernel read the shared grid and left it alone
+
+
 def test_torque_bound_truncates_the_record(two_link):
     """With tau_bound below the peak torque the run stops at the first row above it, keeping the rows before."""
     case = make_case(two_link, offset=0.0)
