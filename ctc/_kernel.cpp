@@ -77,7 +77,7 @@ struct Record {
 using VecRef = Eigen::Ref<const Vec>;
 
 // The control law of the built-in controllers: torque from the state (q, v) and the desired (q_des, v_des, a_des).
-// Used by the loop below (ControlLaw) and by Python's one-call step (StepLaw, exposed as _kernel.ControlLaw).
+// Used by the loop below and by Python's one-call step (StepLaw, exposed as _kernel.ControlLaw).
 class Law {
  public:
   Law(const Model& model, int kind, const Mat& kp, const Mat& kd, const Mat& m0)
@@ -112,20 +112,6 @@ class Law {
   Vec e_, edot_, y_;
 };
 
-// The loop's controller: the law at the state (q, v) and the desired sample j of the case.
-class ControlLaw {
- public:
-  ControlLaw(const Model& model, const Case& c) : law_(model, c.controller, c.kp, c.kd, c.m0), c_(c) {}
-
-  void operator()(const Vec& q, const Vec& v, long j, Vec& tau) {
-    law_.torque(q, v, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), tau);
-  }
-
- private:
-  Law law_;
-  const Case& c_;
-};
-
 // The plant: forward dynamics of the (true) model. Friction and disturbances would enter here.
 class Plant {
  public:
@@ -147,7 +133,7 @@ class Plant {
 class Loop {
  public:
   Loop(const Model& plant, const Model& controller, const Case& c)
-      : c_(c), plant_(plant), law_(controller, c), nv_(plant.nv) {
+      : c_(c), plant_(plant), law_(controller, c.controller, c.kp, c.kd, c.m0), nv_(plant.nv) {
     const long nq = plant.nq;
     for (Vec* x : {&q2_, &q3_, &q4_, &q_next_}) x->resize(nq);
     for (Vec* x : {&v2_, &v3_, &v4_, &a1_, &a2_, &a3_, &a4_, &tau2_, &tau3_, &tau4_, &dq_}) x->resize(nv_);
@@ -155,12 +141,11 @@ class Loop {
 
   void run(Record& r) {
     const long N = c_.n_steps;
-    Vec q = c_.q0, v = c_.v0, tau(nv_), e(nv_), q_des(q.size());
+    Vec q = c_.q0, v = c_.v0, tau(nv_), e(nv_);
     for (long k = 0; k <= N; ++k) {
       // tau: the continuous law's first stage torque, or the torque held during step k.
-      if (c_.hold == 0 || k % c_.hold == 0) law_(q, v, 2 * k, tau);
-      q_des = c_.q_des.row(2 * k).transpose();
-      pinocchio::difference(plant_.model(), q, q_des, e);
+      if (c_.hold == 0 || k % c_.hold == 0) control(q, v, 2 * k, tau);
+      pinocchio::difference(plant_.model(), q, VecRef(c_.q_des.row(2 * k).transpose()), e);
       r.q.row(k) = q.transpose();
       r.v.row(k) = v.transpose();
       r.tau.row(k) = tau.transpose();
@@ -177,10 +162,15 @@ class Loop {
   }
 
  private:
+  // The law at the state (q, v) and the desired sample j.
+  void control(const Vec& q, const Vec& v, long j, Vec& tau) {
+    law_.torque(q, v, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), tau);
+  }
+
   // Stage torque of the continuous law, or the held torque of sampled control.
   const Vec& stage_torque(const Vec& q, const Vec& v, long j, const Vec& held, Vec& out) {
     if (c_.hold != 0) return held;
-    law_(q, v, j, out);
+    control(q, v, j, out);
     return out;
   }
 
@@ -225,7 +215,7 @@ class Loop {
 
   const Case& c_;
   Plant plant_;
-  ControlLaw law_;
+  Law law_;
   const long nv_;
   Vec q2_, q3_, q4_, q_next_, v2_, v3_, v4_, a1_, a2_, a3_, a4_, tau2_, tau3_, tau4_, dq_;
 };
