@@ -243,13 +243,27 @@ def _array(value, shape: tuple[int, ...], what: str, error) -> np.ndarray:
     return arr
 
 
-def _gain(value, nv: int, name: str, index: int) -> np.ndarray:
-    arr = _as_float(value, f"case {index}: {name}", InvalidSimulation)
+def _law_gains(controller: str, kp, kd, m0, nv: int, index: int | None = None) -> tuple[np.ndarray, ...]:
+    """The checked (kp, kd, m0) of a control law (m0 zeros for ``"ctc"`` without one); ``index``: the batch case."""
+    case, where = ("", "") if index is None else (f"case {index}: ", f" (case {index})")
+    if controller not in CONTROLLERS:
+        raise InvalidSimulation(f"{case}controller: expected one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    if m0 is None and controller != "ctc":
+        raise InvalidGain(
+            "m0", None, f"controller {controller!r} needs a constant inertia of shape ({nv}, {nv}){where}"
+        )
+    return tuple(_gain(x, nv, name, where) for x, name in ((kp, "kp"), (kd, "kd"), (m0, "m0")))
+
+
+def _gain(value, nv: int, name: str, where: str) -> np.ndarray:
+    if value is None:  # m0 of "ctc": unused
+        return np.zeros((nv, nv))
+    arr = _as_float(value, f"{name}{where}", InvalidSimulation)
     got = f"array of shape {arr.shape}"
     if arr.shape != (nv, nv):
-        raise InvalidGain(name, got, f"expected shape ({nv}, {nv}) (case {index})")
+        raise InvalidGain(name, got, f"expected shape ({nv}, {nv}){where}")
     if not np.all(np.isfinite(arr)):
-        raise InvalidGain(name, got, f"expected finite numbers (case {index})")
+        raise InvalidGain(name, got, f"expected finite numbers{where}")
     return arr
 
 
@@ -270,40 +284,21 @@ def _check_unit_pairs(plant: pin.Model, q: np.ndarray, what: str) -> None:
 def _pack(plant: pin.Model, case: KernelCase, index: int) -> dict:
     where = f"case {index}: "
     nq, nv = plant.nq, plant.nv
-    if case.controller not in CONTROLLERS:
-        raise InvalidSimulation(f"{where}controller: expected one of {', '.join(CONTROLLERS)}, got {case.controller!r}")
-    if case.control not in CONTROL_MODES:
-        raise InvalidSimulation(f"{where}control: expected one of {', '.join(CONTROL_MODES)}, got {case.control!r}")
-    if not (isinstance(case.dt, int | float) and math.isfinite(case.dt) and case.dt > 0):
-        raise InvalidSimulation(f"{where}dt: expected a finite step > 0 s, got {case.dt!r}")
-    n = case.n_steps
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise InvalidSimulation(f"{where}n_steps: expected an integer >= 1, got {n!r}")
-    hold = case.hold
-    if isinstance(hold, bool) or not isinstance(hold, int | np.integer) or hold < 1:
-        raise InvalidSimulation(f"{where}hold: expected an integer number of steps >= 1, got {hold!r}")
-    for name in ("tau_bound", "v_bound"):
-        bound = getattr(case, name)
-        if not (isinstance(bound, int | float) and bound > 0):  # NaN fails too
-            raise InvalidSimulation(f"{where}{name}: expected a bound > 0 (inf for none), got {bound!r}")
-    if case.m0 is None and case.controller != "ctc":
-        raise InvalidGain(
-            "m0", None, f"controller {case.controller!r} needs a constant inertia of shape ({nv}, {nv}) (case {index})"
-        )
-    m0 = np.zeros((nv, nv)) if case.m0 is None else _gain(case.m0, nv, "m0", index)
-    rows = 2 * int(n) + 1
+    kp, kd, m0 = _law_gains(case.controller, case.kp, case.kd, case.m0, nv, index)
+    _check_settings(case, where)
+    rows = 2 * int(case.n_steps) + 1
     q0 = _array(case.q0, (nq,), f"{where}q0", InvalidSimulation)
     q_des = _array(case.q_des, (rows, nq), f"{where}q_des (2 n_steps + 1 rows)", InvalidTrajectory)
     _check_unit_pairs(plant, q0, f"{where}q0")
     _check_unit_pairs(plant, q_des, f"{where}q_des")
     return {
         "controller": CONTROLLERS.index(case.controller),
-        "kp": _gain(case.kp, nv, "kp", index),
-        "kd": _gain(case.kd, nv, "kd", index),
+        "kp": kp,
+        "kd": kd,
         "m0": m0,
         "dt": float(case.dt),
-        "n_steps": int(n),
-        "hold": 0 if case.control == "continuous" else int(hold),
+        "n_steps": int(case.n_steps),
+        "hold": 0 if case.control == "continuous" else int(case.hold),
         "q0": q0,
         "v0": _array(case.v0, (nv,), f"{where}v0", InvalidSimulation),
         "q_des": q_des,
@@ -312,6 +307,22 @@ def _pack(plant: pin.Model, case: KernelCase, index: int) -> dict:
         "tau_bound": float(case.tau_bound),
         "v_bound": float(case.v_bound),
     }
+
+
+def _check_settings(case: KernelCase, where: str) -> None:
+    """The control mode, step, step count, hold and bounds of a case."""
+    if case.control not in CONTROL_MODES:
+        raise InvalidSimulation(f"{where}control: expected one of {', '.join(CONTROL_MODES)}, got {case.control!r}")
+    if not (isinstance(case.dt, int | float) and math.isfinite(case.dt) and case.dt > 0):
+        raise InvalidSimulation(f"{where}dt: expected a finite step > 0 s, got {case.dt!r}")
+    for name, what in (("n_steps", "an integer"), ("hold", "an integer number of steps")):
+        count = getattr(case, name)
+        if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 1:
+            raise InvalidSimulation(f"{where}{name}: expected {what} >= 1, got {count!r}")
+    for name in ("tau_bound", "v_bound"):
+        bound = getattr(case, name)
+        if not (isinstance(bound, int | float) and bound > 0):  # NaN fails too
+            raise InvalidSimulation(f"{where}{name}: expected a bound > 0 (inf for none), got {bound!r}")
 
 
 def _empty_record(plant: pin.Model, n_steps: int) -> dict[str, np.ndarray]:
@@ -352,12 +363,7 @@ class ControlLaw:
             raise KernelUnavailable(_UNAVAILABLE)
         if not isinstance(model, pin.Model):
             raise InvalidSimulation(f"model: expected a pin.Model, got {type(model).__name__}")
-        if controller not in CONTROLLERS:
-            raise InvalidSimulation(f"controller: expected one of {', '.join(CONTROLLERS)}, got {controller!r}")
-        nv = model.nv
-        if m0 is None and controller != "ctc":
-            raise InvalidGain("m0", None, f"controller {controller!r} needs a constant inertia of shape ({nv}, {nv})")
-        gains = [_step_gain(x, nv, name) for x, name in ((kp, "kp"), (kd, "kd"), (m0, "m0"))]
+        gains = _law_gains(controller, kp, kd, m0, model.nv)
         self.controller = controller
         self._law = _kernel.ControlLaw(model, CONTROLLERS.index(controller), *gains)
         self._torque = self._law.torque
@@ -387,12 +393,3 @@ class ControlLaw:
 
 
 _ARGS = ("q", "v", "q_des", "v_des", "a_des")
-
-
-def _step_gain(value, nv: int, name: str) -> np.ndarray:
-    if value is None:  # m0 of "ctc": unused
-        return np.zeros((nv, nv))
-    arr = _as_float(value, name, InvalidSimulation)
-    if arr.shape != (nv, nv) or not np.all(np.isfinite(arr)):
-        raise InvalidGain(name, f"array of shape {arr.shape}", f"expected finite numbers, shape ({nv}, {nv})")
-    return arr
