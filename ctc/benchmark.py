@@ -381,11 +381,10 @@ def machine_info() -> dict:
         mujoco_version = mujoco.__version__
     except ImportError:
         mujoco_version = None
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return {
         "cpu": cpu,
         "cores": os.cpu_count(),
-        "usable_cores": usable,
+        "usable_cores": kernel.usable_cores(),
         "system": f"{platform.system()} {platform.release()} {platform.machine()}",
         "python": platform.python_version(),
         "ctc": __version__,

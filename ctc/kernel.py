@@ -80,6 +80,11 @@ def unavailable_reason() -> str | None:
     return _UNAVAILABLE
 
 
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system has one): run_batch's default threads."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 @dataclass(frozen=True, eq=False)
 class KernelCase:
     """One closed-loop run for the kernel.
@@ -207,7 +212,7 @@ def run_batch(
     ctrl = plant if controller_model is None else controller_model
     _check_models(plant, ctrl)
     if threads is None:
-        threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        threads = usable_cores()
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise InvalidSimulation(f"threads: expected an integer >= 1, got {threads!r}")
     packed = [_pack(plant, case, i) for i, case in enumerate(cases)]  # desired arrays: the very ones, when float64
