@@ -68,16 +68,22 @@ FULL = Sizes(20_000, 7, 10.0, 5, 3, 1000, 1.0, 50, 3)
 QUICK = Sizes(200, 3, 0.05, 2, 1, 20, 0.05, 4, 1)
 
 
-def _median_time(fn: Callable[[], object], repeats: int, warmup: bool = True) -> float:
-    """Median wall time [s] of ``fn()`` over ``repeats`` calls (after one unmeasured call)."""
-    if warmup:
+def _interleaved(fns: dict[str, Callable[[], object]], repeats: int, warmup: bool = True) -> dict[str, float]:
+    """Median wall time [s] of each function, timed in turn in every round (machine drifts hit all alike)."""
+    for fn in fns.values() if warmup else ():
         fn()
-    times = []
+    times: dict[str, list[float]] = {key: [] for key in fns}
     for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        for key, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            times[key].append(time.perf_counter() - start)
+    return {key: statistics.median(t) for key, t in times.items()}
+
+
+def _median_time(fn: Callable[[], object], repeats: int, warmup: bool = True) -> float:
+    """Median wall time [s] of ``fn()`` over ``repeats`` calls (after one unmeasured call if ``warmup``)."""
+    return _interleaved({"fn": fn}, repeats, warmup)["fn"]
 
 
 def load_robots() -> dict[str, Robot]:
@@ -212,19 +218,6 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None) -> dict:
     out["mujoco_check"] = _end_check(theirs(), q_end, v_end, MUJOCO_TOL)
     out["mujoco_note"] = MUJOCO_NOTES[mode]
     return out
-
-
-def _interleaved(fns: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
-    """Median wall time [s] of each function, timed in turn in every round (machine drifts hit all alike)."""
-    for fn in fns.values():
-        fn()  # warm-up
-    times: dict[str, list[float]] = {key: [] for key in fns}
-    for _ in range(repeats):
-        for key, fn in fns.items():
-            start = time.perf_counter()
-            fn()
-            times[key].append(time.perf_counter() - start)
-    return {key: statistics.median(t) for key, t in times.items()}
 
 
 def _end_check(theirs: tuple[np.ndarray, np.ndarray], q_end: np.ndarray, v_end: np.ndarray, tol: float) -> dict:
