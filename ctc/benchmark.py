@@ -14,19 +14,16 @@ ratio of two figures measured in the same process run, ``ours / theirs`` (below 
 3. **batch**: cases per second for many cases sharing one model, one by one in Python
    (``ctc.simulate(engine="python")``, a subset timed) and in the kernel (``run_batch``) with 1 and 2
    threads, the batch checked against single runs;
-4. **memory**: peak RSS (VmHWM) of the paper run and of the batch, each in a child process.
+4. **memory**: peak RSS (VmHWM) of the paper run and of the batch, each in a child process
+   (:mod:`ctc.benchmark_memory`).
 
-``run_benchmark(quick=True)`` runs tiny sizes (seconds) with the same keys.
+``run_benchmark(quick=True)`` runs tiny sizes (seconds) with the same keys; :mod:`ctc.benchmark_report`
+holds the machine description, the goals and the table.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import platform
 import statistics
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -34,12 +31,36 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import pinocchio as pin
 
+from ctc.benchmark_memory import memory, peak_rss_mb
 from ctc.benchmark_mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
+from ctc.benchmark_report import GOALS, format_table, goals, machine_info
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque
 from ctc.gains import Gains
 from ctc.robot import Robot, load_robot
 from ctc.simulation import default_controller, default_trajectory, desired_grid, initial_state, simulate, steps_for
 from ctc.trajectories import Trajectory
+
+__all__ = [
+    "FULL",
+    "GOALS",
+    "QUICK",
+    "ROBOTS",
+    "Sizes",
+    "batch",
+    "batch_cases",
+    "child_workload",
+    "controller_step",
+    "format_table",
+    "goals",
+    "load_robots",
+    "machine_info",
+    "memory",
+    "mujoco_model",
+    "paper_run",
+    "peak_rss_mb",
+    "reference_loop",
+    "run_benchmark",
+]
 
 #: The benchmark's robots: the paper's arm and the Panda with its fingers locked (7 DoF).
 ROBOTS = {"two_link": ("two_link", ()), "panda7": ("panda", ("panda_finger_joint1", "panda_finger_joint2"))}
@@ -298,12 +319,6 @@ def batch(robot: Robot, sizes: Sizes, threads: int = 2) -> dict:
 
 # --- 4. memory -------------------------------------------------------------------------------------
 
-_CHILD = """
-import json, sys
-from ctc import benchmark
-print(json.dumps(benchmark.child_workload(sys.argv[1], sys.argv[2] == "quick", int(sys.argv[3]))))
-"""
-
 
 def child_workload(name: str, quick: bool, threads: int = 2) -> dict:
     """Run one workload ("import", "paper_run", "batch") and return this process's peak RSS [MB] (in a child)."""
@@ -318,99 +333,7 @@ def child_workload(name: str, quick: bool, threads: int = 2) -> dict:
     return {"rss_mb": peak_rss_mb()}
 
 
-def peak_rss_mb() -> float:
-    """This process's peak resident set size [MB] (VmHWM; ru_maxrss where /proc is missing)."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    import resource
-
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return rss / (1024 * 1024 if sys.platform == "darwin" else 1024)
-
-
-def memory(quick: bool, threads: int = 2) -> dict:
-    """Peak RSS [MB] of the two-link paper run (10 s, sampled, kernel) and of the batch, each in a fresh child."""
-
-    def child(name: str) -> float:
-        proc = subprocess.run(
-            [sys.executable, "-c", _CHILD, name, "quick" if quick else "full", str(threads)],
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-        return json.loads(proc.stdout.splitlines()[-1])["rss_mb"]
-
-    return {
-        "paper_run_rss_mb": child("paper_run"),
-        "batch_rss_mb": child("batch"),
-        "baseline_rss_mb": child("import"),
-        "note": "peak RSS (VmHWM) of a child process; baseline: import ctc and load the two-link arm only",
-    }
-
-
 # --- the report ------------------------------------------------------------------------------------
-
-
-def machine_info() -> dict:
-    """CPU, cores and versions (no hostname)."""
-    import eigenpy
-
-    from ctc import __version__, kernel
-
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
-    except OSError:
-        pass
-    try:
-        import mujoco
-
-        mujoco_version = mujoco.__version__
-    except ImportError:
-        mujoco_version = None
-    return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "usable_cores": kernel.usable_cores(),
-        "system": f"{platform.system()} {platform.release()} {platform.machine()}",
-        "python": platform.python_version(),
-        "ctc": __version__,
-        "pin": pin.__version__,
-        "eigenpy": eigenpy.__version__,
-        "numpy": np.__version__,
-        "mujoco": mujoco_version,
-        "kernel": kernel.available(),
-    }
-
-
-#: The issue's goals: (figure path, comparison, bound, what it means).
-GOALS = (
-    (("paper_run", "two_link", "sampled", "ratio_vs_reference"), "<=", 0.2, "paper run >= 5x the plain loop"),
-    (("paper_run", "two_link", "sampled", "ratio_vs_mujoco"), "<=", 0.5, "paper run >= 2x MuJoCo"),
-    (("paper_run", "panda7", "sampled", "ratio_vs_reference"), "<=", 0.5, "Panda run >= 2x its plain loop"),
-    (("controller_step", "panda7", "ratio"), "<=", 2.5, "Panda step <= 2.5x bare rnea"),
-    (("controller_step", "two_link", "ratio"), "<=", 4.0, "two-link step <= 4x bare rnea"),
-    (("batch", "threads_speedup"), ">=", 1.7, "batch: 2 threads >= 1.7x 1 thread"),
-    (("batch", "kernel_2threads_vs_python"), ">=", 10.0, "batch: 2 threads >= 10x one by one in Python"),
-)
-
-
-def goals(report: dict) -> list[dict]:
-    """Each goal with its figure and whether this run met it (None where the figure is missing)."""
-    out = []
-    for path, op, bound, text in GOALS:
-        value = report
-        for key in path:
-            value = value.get(key) if isinstance(value, dict) else None
-        met = None if value is None else (value <= bound if op == "<=" else value >= bound)
-        out.append({"goal": text, "figure": ".".join(path), "value": value, "bound": f"{op} {bound}", "met": met})
-    return out
 
 
 def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str], None] | None = None) -> dict:
@@ -442,59 +365,3 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
     report["memory"] = memory(quick, threads)
     report["goals"] = goals(report)
     return report
-
-
-def format_table(report: dict) -> str:
-    """The report as a plain-text table."""
-
-    def fmt(x, spec: str) -> str:
-        return "—" if x is None else format(x, spec)
-
-    lines = [
-        f"ctc benchmark{' (quick)' if report['quick'] else ''}: {report['machine']['cpu']}, "
-        f"{report['machine']['usable_cores']} usable cores, pin {report['machine']['pin']}, "
-        f"mujoco {report['machine']['mujoco']}"
-    ]
-    lines += ["", f"{'controller step':<24} {'step [us]':>10} {'rnea [us]':>10} {'ratio':>7} {'torque() [us]':>14}"]
-    for key, s in report["controller_step"].items():
-        lines.append(
-            f"{key:<24} {s['step_us']:>10.3f} {s['bare_rnea_us']:>10.3f} {s['ratio']:>7.2f} "
-            f"{s['python_torque_us']:>14.3f}"
-        )
-    lines += [
-        "",
-        f"{'paper run':<24} {'kernel [s]':>10} {'rtf':>7} {'python [s]':>10} {'plain [s]':>10} "
-        f"{'ours/plain':>10} {'mujoco [s]':>10} {'ours/mujoco':>11} {'same end':>9}",
-    ]
-    for key, modes in report["paper_run"].items():
-        for mode, r in modes.items():
-            same = r["reference_check"]["passed"] and (r["mujoco_check"] or {"passed": True})["passed"]
-            lines.append(
-                f"{key + ' ' + mode:<24} {r['wall_s']:>10.4f} {r['rtf']:>7.0f} {r['python_wall_s']:>10.4f} "
-                f"{r['reference_wall_s']:>10.4f} {r['ratio_vs_reference']:>10.3f} {fmt(r['mujoco_wall_s'], '.4f'):>10} "
-                f"{fmt(r['ratio_vs_mujoco'], '.3f'):>11} {'yes' if same else 'NO':>9}"
-            )
-    b = report["batch"]
-    lines += ["", f"batch: {b['cases']} two-link cases of {b['case_duration_s']:g} s ({b['control']} control)"]
-    for key, value in b.items():
-        if key.endswith("cases_per_s"):
-            lines.append(f"  {key:<34} {value:>12.1f}")
-    same = "yes" if b["check"]["passed"] else "NO"
-    lines.append(
-        f"  2 threads / 1 thread {b['threads_speedup']:.2f}, 2 threads / python {b['kernel_2threads_vs_python']:.0f}, "
-        f"same as single runs: {same}"
-    )
-    m = report["memory"]
-    if report["quick"]:
-        lines += ["", "quick mode: sizes too small for the figures to mean anything (a check of the keys only)"]
-    lines += [
-        "",
-        f"peak RSS [MB]: paper run {m['paper_run_rss_mb']:.0f}, batch {m['batch_rss_mb']:.0f}, "
-        f"baseline (import + load) {m['baseline_rss_mb']:.0f}",
-        "",
-        "goals:",
-    ]
-    for g in report["goals"]:
-        verdict = {True: "met", False: "NOT met", None: "n/a"}[g["met"]]
-        lines.append(f"  {g['goal']:<46} {fmt(g['value'], '.3f'):>8} {g['bound']:>7}  {verdict}")
-    return "\n".join(lines)

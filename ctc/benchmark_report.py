@@ -1,0 +1,122 @@
+"""The benchmark's report: the machine it ran on, the issue's goals met or not, and the plain-text table."""
+
+from __future__ import annotations
+
+import os
+import platform
+
+import numpy as np
+import pinocchio as pin
+
+
+def machine_info() -> dict:
+    """CPU, cores and versions (no hostname)."""
+    import eigenpy
+
+    from ctc import __version__, kernel
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    try:
+        import mujoco
+
+        mujoco_version = mujoco.__version__
+    except ImportError:
+        mujoco_version = None
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "usable_cores": kernel.usable_cores(),
+        "system": f"{platform.system()} {platform.release()} {platform.machine()}",
+        "python": platform.python_version(),
+        "ctc": __version__,
+        "pin": pin.__version__,
+        "eigenpy": eigenpy.__version__,
+        "numpy": np.__version__,
+        "mujoco": mujoco_version,
+        "kernel": kernel.available(),
+    }
+
+
+#: The issue's goals: (figure path, comparison, bound, what it means).
+GOALS = (
+    (("paper_run", "two_link", "sampled", "ratio_vs_reference"), "<=", 0.2, "paper run >= 5x the plain loop"),
+    (("paper_run", "two_link", "sampled", "ratio_vs_mujoco"), "<=", 0.5, "paper run >= 2x MuJoCo"),
+    (("paper_run", "panda7", "sampled", "ratio_vs_reference"), "<=", 0.5, "Panda run >= 2x its plain loop"),
+    (("controller_step", "panda7", "ratio"), "<=", 2.5, "Panda step <= 2.5x bare rnea"),
+    (("controller_step", "two_link", "ratio"), "<=", 4.0, "two-link step <= 4x bare rnea"),
+    (("batch", "threads_speedup"), ">=", 1.7, "batch: 2 threads >= 1.7x 1 thread"),
+    (("batch", "kernel_2threads_vs_python"), ">=", 10.0, "batch: 2 threads >= 10x one by one in Python"),
+)
+
+
+def goals(report: dict) -> list[dict]:
+    """Each goal with its figure and whether this run met it (None where the figure is missing)."""
+    out = []
+    for path, op, bound, text in GOALS:
+        value = report
+        for key in path:
+            value = value.get(key) if isinstance(value, dict) else None
+        met = None if value is None else (value <= bound if op == "<=" else value >= bound)
+        out.append({"goal": text, "figure": ".".join(path), "value": value, "bound": f"{op} {bound}", "met": met})
+    return out
+
+
+def format_table(report: dict) -> str:
+    """The report as a plain-text table."""
+
+    def fmt(x, spec: str) -> str:
+        return "—" if x is None else format(x, spec)
+
+    lines = [
+        f"ctc benchmark{' (quick)' if report['quick'] else ''}: {report['machine']['cpu']}, "
+        f"{report['machine']['usable_cores']} usable cores, pin {report['machine']['pin']}, "
+        f"mujoco {report['machine']['mujoco']}"
+    ]
+    lines += ["", f"{'controller step':<24} {'step [us]':>10} {'rnea [us]':>10} {'ratio':>7} {'torque() [us]':>14}"]
+    for key, s in report["controller_step"].items():
+        lines.append(
+            f"{key:<24} {s['step_us']:>10.3f} {s['bare_rnea_us']:>10.3f} {s['ratio']:>7.2f} "
+            f"{s['python_torque_us']:>14.3f}"
+        )
+    lines += [
+        "",
+        f"{'paper run':<24} {'kernel [s]':>10} {'rtf':>7} {'python [s]':>10} {'plain [s]':>10} "
+        f"{'ours/plain':>10} {'mujoco [s]':>10} {'ours/mujoco':>11} {'same end':>9}",
+    ]
+    for key, modes in report["paper_run"].items():
+        for mode, r in modes.items():
+            same = r["reference_check"]["passed"] and (r["mujoco_check"] or {"passed": True})["passed"]
+            lines.append(
+                f"{key + ' ' + mode:<24} {r['wall_s']:>10.4f} {r['rtf']:>7.0f} {r['python_wall_s']:>10.4f} "
+                f"{r['reference_wall_s']:>10.4f} {r['ratio_vs_reference']:>10.3f} {fmt(r['mujoco_wall_s'], '.4f'):>10} "
+                f"{fmt(r['ratio_vs_mujoco'], '.3f'):>11} {'yes' if same else 'NO':>9}"
+            )
+    b = report["batch"]
+    lines += ["", f"batch: {b['cases']} two-link cases of {b['case_duration_s']:g} s ({b['control']} control)"]
+    for key, value in b.items():
+        if key.endswith("cases_per_s"):
+            lines.append(f"  {key:<34} {value:>12.1f}")
+    same = "yes" if b["check"]["passed"] else "NO"
+    lines.append(
+        f"  2 threads / 1 thread {b['threads_speedup']:.2f}, 2 threads / python {b['kernel_2threads_vs_python']:.0f}, "
+        f"same as single runs: {same}"
+    )
+    m = report["memory"]
+    if report["quick"]:
+        lines += ["", "quick mode: sizes too small for the figures to mean anything (a check of the keys only)"]
+    lines += [
+        "",
+        f"peak RSS [MB]: paper run {m['paper_run_rss_mb']:.0f}, batch {m['batch_rss_mb']:.0f}, "
+        f"baseline (import + load) {m['baseline_rss_mb']:.0f}",
+        "",
+        "goals:",
+    ]
+    for g in report["goals"]:
+        verdict = {True: "met", False: "NOT met", None: "n/a"}[g["met"]]
+        lines.append(f"  {g['goal']:<46} {fmt(g['value'], '.3f'):>8} {g['bound']:>7}  {verdict}")
+    return "\n".join(lines)
