@@ -193,6 +193,9 @@ def run_batch(
 ) -> list[KernelResult]:
     """Run many closed loops sharing one plant and controller model, on threads, the GIL released.
 
+    The kernel reads float64 C-contiguous desired arrays in place (cases that share one grid share
+    its memory; other arrays are converted once) and writes each record straight into its arrays.
+
     Args:
         plant: the simulated robot's model P (not to be changed while this runs).
         cases: the runs (gains, trajectories, initial states, steps may all differ).
