@@ -69,8 +69,9 @@ def test_auto_picks_the_kernel_for_builtins_and_python_otherwise():
         simulate(robot, mine, duration=0.1, engine="kernel")
 
 
-def test_kernel_divergence_keeps_the_partial_record():
-    """The stiff sampled run diverges in the kernel at the same step as in Python, with the same rows."""
+@pytest.fixture(scope="module")
+def stiff_divergence() -> dict[str, simulation.SimulationDiverged]:
+    """The stiff sampled run (K_p = 1e6, 10 ms hold) diverging in each engine: the errors by engine."""
     robot = load_robot("two_link")
     stiff = make_controller("ctc", robot, Gains.from_values(1e6, 2e3, 2))
     errors = {}
@@ -78,6 +79,12 @@ def test_kernel_divergence_keeps_the_partial_record():
         with pytest.raises(simulation.SimulationDiverged) as info:
             simulate(robot, stiff, control_period=1e-2, duration=5.0, engine=engine)
         errors[engine] = info.value
+    return errors
+
+
+def test_kernel_divergence_keeps_the_partial_record(stiff_divergence):
+    """The stiff sampled run diverges in the kernel at the same step as in Python, with the same rows."""
+    errors = stiff_divergence
     assert errors["python"].step == errors["kernel"].step
     assert np.array_equal(errors["python"].result.q, errors["kernel"].result.q)
 
@@ -88,14 +95,8 @@ def test_unknown_engine_is_refused():
         simulate(load_robot("two_link"), duration=0.1, engine="gpu")
 
 
-def test_kernel_divergence_names_the_joint_like_python():
+def test_kernel_divergence_names_the_joint_like_python(stiff_divergence):
     """The kernel's divergence message names the same quantity and joints as the Python loop's."""
-    robot = load_robot("two_link")
-    stiff = make_controller("ctc", robot, Gains.from_values(1e6, 2e3, 2))
-    messages = {}
-    for engine in ("python", "kernel"):
-        with pytest.raises(simulation.SimulationDiverged) as info:
-            simulate(robot, stiff, control_period=1e-2, duration=5.0, engine=engine)
-        messages[engine] = (str(info.value), info.value.joint)
+    messages = {engine: (str(err), err.joint) for engine, err in stiff_divergence.items()}
     assert messages["python"] == messages["kernel"]
     assert "joint1" in messages["kernel"][0]
