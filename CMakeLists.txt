@@ -1,4 +1,4 @@
-# ctc._kernel: the compiled closed loop (see ctc/_kernel.cpp), built by pip through scikit-build-core.
+# ctc.engines._kernel: the compiled closed loop (see ctc/engines/_kernel.cpp), built by pip through scikit-build-core.
 #
 # It compiles against the headers and libraries that the `pin` wheels ship under
 # site-packages/cmeel.prefix (Pinocchio, eigenpy, boost.python; Eigen from `cmeel-eigen`),
@@ -33,14 +33,14 @@ message(STATUS "ctc kernel: cmeel prefixes ${CMEEL_PREFIXES}")
 find_package(pinocchio 4.1 REQUIRED CONFIG)
 find_package(eigenpy REQUIRED CONFIG)
 
-Python_add_library(_kernel MODULE WITH_SOABI ctc/_kernel.cpp)
+Python_add_library(_kernel MODULE WITH_SOABI ctc/engines/_kernel.cpp)
 # pinocchio_default brings its compile definitions (BOOST_MPL_LIMIT_*, PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION...);
 # eigenpy brings Boost::python311 and numpy's include directory.
 target_link_libraries(_kernel PRIVATE pinocchio::pinocchio_default eigenpy::eigenpy Python::NumPy)
-# Installed as site-packages/ctc/_kernel*.so beside site-packages/cmeel.prefix/lib. `import pinocchio`
-# (done first by ctc/kernel.py) has loaded these libraries already; the rpath is the second line of defence.
-set_target_properties(_kernel PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
+# Installed as site-packages/ctc/engines/_kernel*.so beside site-packages/cmeel.prefix/lib. `import pinocchio`
+# (done first by ctc/engines/kernel.py) has loaded these libraries already; the rpath is the second line of defence.
+set_target_properties(_kernel PROPERTIES INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib")
 
-install(TARGETS _kernel LIBRARY DESTINATION ctc)
+install(TARGETS _kernel LIBRARY DESTINATION ctc/engines)
 # The paper's arm ships inside the package too, for installs without the repository (pip install .).
 install(FILES robots/two_link.urdf DESTINATION ctc/robots)

@@ -12,11 +12,11 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 # Installs are stamped so a second `make` does not reinstall; pyproject changes re-trigger them.
-$(VENV)/.demo-installed: pyproject.toml CMakeLists.txt ctc/_kernel.cpp | $(BIN)/python
+$(VENV)/.demo-installed: pyproject.toml CMakeLists.txt ctc/engines/_kernel.cpp | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[viz,robots]'
 	touch $@
 
-$(VENV)/.test-installed: pyproject.toml CMakeLists.txt ctc/_kernel.cpp | $(BIN)/python
+$(VENV)/.test-installed: pyproject.toml CMakeLists.txt ctc/engines/_kernel.cpp | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@ $(VENV)/.demo-installed
 

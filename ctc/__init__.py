@@ -1,7 +1,7 @@
 """ctc: computed-torque control of robot manipulators, built on Pinocchio."""
 
-from ctc.check import CheckReport, CheckRow, check_robot
-from ctc.config import RunConfig, load_config
+from ctc.checks.report import CheckReport, CheckRow
+from ctc.checks.suite import check_robot
 from ctc.controller import PD, ComputedTorque, Controller, PDGravity, make_controller
 from ctc.exceptions import (
     CtcError,
@@ -24,9 +24,9 @@ from ctc.gains import (
     gains_from_wn_zeta,
     response_specs,
 )
-from ctc.params import PAPER_GRAVITY, TABLE1, TwoLinkParams
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot, robot_names
+from ctc.runs.config import RunConfig, load_config
 from ctc.simulation import simulate
 from ctc.trajectories import (
     Quintic,
@@ -39,8 +39,8 @@ from ctc.trajectories import (
     random_reach,
     trajectory_from_dict,
 )
-
-__version__ = "0.1.0"
+from ctc.two_link.params import PAPER_GRAVITY, TABLE1, TwoLinkParams
+from ctc.version import __version__
 
 __all__ = [
     "PAPER_GRAVITY",

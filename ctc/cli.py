@@ -58,7 +58,7 @@ def _warn(command: str, warnings) -> None:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from ctc.check import check_robot
+    from ctc.checks.suite import check_robot
 
     robot = _load(args)
     _warn(args.command, robot.warnings)
@@ -119,7 +119,7 @@ def _summary_table(summary: dict, names: list[str]) -> str:
 
 def _config_from_args(args: argparse.Namespace):
     """The run configuration: the --config file (or the defaults) with the flags given on top."""
-    from ctc.config import RunConfig, load_config
+    from ctc.runs.config import RunConfig, load_config
 
     cfg = load_config(args.config) if args.config else RunConfig()
     cfg = cfg.override(
@@ -153,14 +153,14 @@ def _write_results(args: argparse.Namespace, out, run, result) -> tuple[list[Pat
         (the final paths written, whether Ctrl-C was pressed meanwhile).
     """
     from ctc.exceptions import OutputDirError
-    from ctc.run import write_outputs
+    from ctc.runs.run import write_outputs
 
     with _holding_ctrl_c() as pressed:  # a second of writing: finish it, never leave the run in staging
         try:
             written = write_outputs(out, run, result, figures=not args.no_figures)
             html = _html_target(args.html, out)
             if html is not None and len(result.t):
-                from ctc.viewer import export_html
+                from ctc.viz.viewer import export_html
 
                 export_html(run.robot, result.t, result.q, result.q_des, html[0], rate=args.rate)
                 written.append(html[1])
@@ -175,8 +175,8 @@ def _write_results(args: argparse.Namespace, out, run, result) -> tuple[list[Pat
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from ctc.exceptions import SimulationDiverged
-    from ctc.output import RunDir
-    from ctc.run import build_run, summary
+    from ctc.runs.folder import RunDir
+    from ctc.runs.run import build_run, summary
 
     run = build_run(_config_from_args(args))
     _warn(args.command, run.robot.warnings)
@@ -218,7 +218,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         )
         print("wrote " + ", ".join(str(p) for p in written))
     if args.view and len(result.t):
-        from ctc.viewer import view_arrays
+        from ctc.viz.viewer import view_arrays
 
         view_arrays(run.robot, result.t, result.q, result.q_des, live=True, rate=args.rate)
     return status
@@ -235,13 +235,13 @@ def _html_target(html: str | None, out) -> tuple[Path, Path] | None:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from ctc.config import load_config
     from ctc.exceptions import CtcError
-    from ctc.output import adopt_file
     from ctc.result import SimulationResult
     from ctc.robot import load_robot
-    from ctc.run import CONFIG_FILE, RECORD_FILE
-    from ctc.viewer import view_arrays
+    from ctc.runs.config import load_config
+    from ctc.runs.folder import adopt_file
+    from ctc.runs.run import CONFIG_FILE, RECORD_FILE
+    from ctc.viz.viewer import view_arrays
 
     folder = Path(args.result_dir).expanduser().resolve()
     if not (folder / RECORD_FILE).is_file():
@@ -279,7 +279,7 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     import json
 
-    from ctc.benchmark import format_table, run_benchmark
+    from ctc.bench.suite import format_table, run_benchmark
 
     progress = None if args.quiet else (lambda text: print(f"ctc bench: {text}", file=sys.stderr))
     report = run_benchmark(quick=args.quick, threads=args.threads, progress=progress)
@@ -332,7 +332,7 @@ _GAIN_SPECS = {
 def _cmd_gains(args: argparse.Namespace) -> int:
     import json
 
-    from ctc import gains
+    import ctc.gains as gains
     from ctc.exceptions import InvalidGain
 
     given = tuple(
@@ -375,7 +375,7 @@ def _add_gains_parser(sub: argparse._SubParsersAction) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ctc`` command."""
-    from ctc import __version__
+    from ctc.version import __version__
 
     parser = argparse.ArgumentParser(prog="ctc", description="Computed-torque control of robot manipulators.")
     parser.add_argument("--version", action="version", version=f"ctc {__version__}")

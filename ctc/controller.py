@@ -79,7 +79,7 @@ class Controller(ABC):
         """One controller step: τ [N m], shape (nv,), from array-likes (arguments as :meth:`torque`).
 
         ComputedTorque, PD and PDGravity themselves (not subclasses) run their law in the
-        compiled kernel (:class:`ctc.kernel.ControlLaw`, equal to :meth:`torque` to round-off)
+        compiled kernel (:class:`ctc.engines.kernel.ControlLaw`, equal to :meth:`torque` to round-off)
         when it is built; any other controller calls its own :meth:`torque`. The simulator's
         Python loop calls ``torque`` directly.
         """
@@ -90,7 +90,7 @@ class Controller(ABC):
         return step(q, v, q_des, v_des, a_des)
 
     def _make_step(self):
-        from ctc import kernel
+        from ctc.engines import kernel
 
         if is_builtin(self) and kernel.available():
             return kernel.ControlLaw(self._model, self.kind, self._kp, self._kd, getattr(self, "m0", None))

@@ -120,7 +120,7 @@ class SimulationDiverged(CtcError, RuntimeError):
 
 
 class KernelUnavailable(CtcError, ImportError):
-    """The compiled closed loop ``ctc._kernel`` is not built, or was built against other library versions."""
+    """The compiled closed loop ``ctc.engines._kernel`` is not built, or was built against other library versions."""
 
 
 class OutputDirError(CtcError, FileExistsError):

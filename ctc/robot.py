@@ -18,8 +18,8 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.exceptions import CtcError, InvalidConfig, RobotFileError, RobotNotFound
-from ctc.meshes import mesh_package_dirs
-from ctc.params import PAPER_GRAVITY
+from ctc.two_link.params import PAPER_GRAVITY
+from ctc.urdf.meshes import mesh_package_dirs
 
 #: Gravity magnitude for any robot but the paper's arm [m/s²] (Pinocchio's default).
 DEFAULT_GRAVITY = 9.81
@@ -233,11 +233,11 @@ def _check_fixed_base(model: pin.Model, source: str) -> None:
 
 
 def _build_from_urdf(path: Path, dirs: Sequence[str], lock: Sequence[str]) -> tuple[pin.Model, list[str]]:
-    """Check the file (ctc.urdf_validation: Pinocchio's parser lets some errors through), then parse it.
+    """Check the file (ctc.urdf.validation: Pinocchio's parser lets some errors through), then parse it.
 
-    ``dirs`` are the mesh folders of :func:`ctc.meshes.mesh_package_dirs`.
+    ``dirs`` are the mesh folders of :func:`ctc.urdf.meshes.mesh_package_dirs`.
     """
-    from ctc import urdf_validation
+    from ctc.urdf import validation as urdf_validation
 
     warnings = urdf_validation.validate_urdf_file(path, package_dirs=dirs, lock=lock)
     try:
@@ -361,7 +361,7 @@ def load_robot(
         lock: joint names to lock at their reference value (Pinocchio's reduced model).
         package_dirs: folders searched first for the meshes (``package://`` and relative
             paths); the URDF's folder and the ancestors holding its packages follow
-            (see :func:`ctc.meshes.mesh_package_dirs`).
+            (see :func:`ctc.urdf.meshes.mesh_package_dirs`).
 
     Returns:
         the :class:`Robot`.

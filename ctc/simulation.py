@@ -30,9 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque, Controller
-from ctc.exceptions import InvalidSimulation, InvalidTrajectory, SimulationDiverged
-from ctc.gains import Gains
-from ctc.loops import (
+from ctc.engines.python_loop import (
     DEFAULT_MAX_SPEED,
     DesiredGrid,
     ProgressFn,
@@ -41,6 +39,8 @@ from ctc.loops import (
     run_kernel,
     run_python,
 )
+from ctc.exceptions import InvalidSimulation, InvalidTrajectory, SimulationDiverged
+from ctc.gains import Gains
 from ctc.result import SimulationResult
 from ctc.robot import Robot
 from ctc.trajectories import Trajectory, limit_violations, paper_trajectory, velocity_coordinate_limits

@@ -1,6 +1,6 @@
 """Benchmark ctc: controller step, paper run (vs a plain loop and MuJoCo), batch throughput, memory.
 
-Prints a table and, with ``--json FILE``, writes the report (see ``ctc.benchmark``): the same
+Prints a table and, with ``--json FILE``, writes the report (see ``ctc.bench.suite``): the same
 command as ``ctc bench``, runnable from a checkout. Usage:
 ``python scripts/benchmark.py [--json FILE] [--quick] [--threads N] [--quiet]``.
 """

@@ -1,4 +1,4 @@
-"""Write robots/two_link.urdf from the paper's Table 1 (ctc.params.TABLE1)."""
+"""Write robots/two_link.urdf from the paper's Table 1 (ctc.two_link.params.TABLE1)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ctc.two_link_urdf import two_link_urdf_text
+from ctc.two_link.urdf import two_link_urdf_text
 
 DEFAULT_OUT = ROOT / "robots" / "two_link.urdf"
 

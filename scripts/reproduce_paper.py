@@ -20,9 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ctc.config import RunConfig
-from ctc.output import RunDir
-from ctc.run import build_run, write_outputs
+from ctc.runs.config import RunConfig
+from ctc.runs.folder import RunDir
+from ctc.runs.run import build_run, write_outputs
 
 #: What the paper's figures show (PAPER.md Sec. 3), for the comparison table.
 PAPER_FIGURES = {
@@ -41,7 +41,7 @@ def reproduce(out: Path, sampled_out: Path, duration: float = 10.0, html: bool =
         folder = RunDir(target)  # written as a whole, replacing a previous run there
         write_outputs(folder, run, result)
         if html and period is None:
-            from ctc.viewer import export_html
+            from ctc.viz.viewer import export_html
 
             export_html(run.robot, result.t, result.q, result.q_des, folder.path_for("animation.html"))
         folder.commit()

@@ -20,13 +20,13 @@ from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from ctc.cli import main
-from ctc.config import config_from_dict, load_config
 from ctc.controller import ComputedTorque
 from ctc.exceptions import CtcError, InvalidConfig, InvalidGain, InvalidTrajectory, SimulationDiverged
 from ctc.gains import Gains
-from ctc.output import MANIFEST
 from ctc.result import SimulationResult
-from ctc.run import build_run
+from ctc.runs.config import config_from_dict, load_config
+from ctc.runs.folder import MANIFEST
+from ctc.runs.run import build_run
 from ctc.simulation import simulate
 
 # ------------------------------------------------------------ helpers
@@ -612,15 +612,15 @@ def test_random_gains_in_a_simulation_work_or_raise_ctc_error(two_link, kp, kd, 
 
 def _wrap_write_outputs(monkeypatch, before) -> None:
     """Make ``ctc simulate`` call ``before(out)`` just before it writes its files."""
-    import ctc.run
+    import ctc.runs.run
 
-    real = ctc.run.write_outputs
+    real = ctc.runs.run.write_outputs
 
     def wrapped(out, *args, **kwargs):
         before(out)
         return real(out, *args, **kwargs)
 
-    monkeypatch.setattr(ctc.run, "write_outputs", wrapped)
+    monkeypatch.setattr(ctc.runs.run, "write_outputs", wrapped)
 
 
 def test_ctrl_c_during_the_run_says_where_the_record_is(tmp_path, capsys, monkeypatch):

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ctc import benchmark
+from ctc.bench import suite as benchmark
 from ctc.cli import main
 from ctc.robot import load_robot
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from ctc.cli import main
-from ctc.config import load_config
 from ctc.result import SimulationResult
+from ctc.runs.config import load_config
 
 FIGURES = ("positions.png", "velocities.png", "errors.png", "torques.png")
 

@@ -7,11 +7,11 @@ import pinocchio as pin
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ctc import closed_form
-from ctc.check import pinocchio_terms, sample_two_link_states
-from ctc.params import PAPER_GRAVITY, TABLE1, TwoLinkParams
+from ctc.checks.closed_form import pinocchio_terms, sample_two_link_states
 from ctc.robot import load_robot
-from ctc.two_link_urdf import two_link_urdf_text
+from ctc.two_link import closed_form
+from ctc.two_link.params import PAPER_GRAVITY, TABLE1, TwoLinkParams
+from ctc.two_link.urdf import two_link_urdf_text
 
 TOL = 1e-9
 

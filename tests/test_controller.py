@@ -6,10 +6,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ctc import closed_form
 from ctc.controller import PD, ComputedTorque, PDGravity, make_controller
 from ctc.exceptions import InvalidConfig
 from ctc.gains import Gains
+from ctc.two_link import closed_form
 
 
 def _random_inputs(rng, n=2):

@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ctc import kernel
 from ctc.controller import PD, ComputedTorque, PDGravity
+from ctc.engines import kernel
 from ctc.exceptions import InvalidGain, InvalidSimulation
 from ctc.gains import Gains
 from ctc.robot import load_robot

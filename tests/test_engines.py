@@ -7,8 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ctc import loops, simulation
+from ctc import simulation
 from ctc.controller import make_controller
+from ctc.engines import python_loop as loops
 from ctc.exceptions import KernelUnavailable
 from ctc.gains import Gains
 from ctc.robot import load_robot

@@ -1,4 +1,4 @@
-"""The compiled closed loop (ctc.kernel) against a plain-Python RK4 loop written from the same semantics."""
+"""The compiled closed loop (ctc.engines.kernel) against a plain-Python RK4 loop written from the same semantics."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ctc import kernel
+from ctc.engines import kernel
+from ctc.engines.kernel import KernelCase
 from ctc.exceptions import InvalidGain, InvalidSimulation, InvalidTrajectory, KernelUnavailable
-from ctc.kernel import KernelCase
 from ctc.robot import load_robot
 
 TOL = 1e-12

@@ -8,13 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from ctc import output
 from ctc.exceptions import OutputDirError
-from ctc.output import MANIFEST, RunDir, foreign_files, read_manifest, write_atomic
+from ctc.runs import folder as output
+from ctc.runs.folder import MANIFEST, RunDir, foreign_files, read_manifest, write_atomic
 
 
 def listing(folder: Path) -> set[str]:
-    """Every file under ``folder``, as relative POSIX paths (independent of ctc.output)."""
+    """Every file under ``folder``, as relative POSIX paths (independent of ctc.runs.folder)."""
     return {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()}
 
 

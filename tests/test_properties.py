@@ -10,19 +10,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from strategies import random_chain_urdf
 
-from ctc import closed_form
-from ctc.params import TABLE1
-from ctc.properties import (
-    dynamic_parameters,
-    inertia_rows,
-    mass_derivative,
-    pinocchio_dynamics,
-    probe_torque,
-    property_rows,
-    sample_states,
-    simulate_energy,
-)
+from ctc.checks.dynamics import dynamic_parameters, pinocchio_dynamics
+from ctc.checks.energy_balance import probe_torque, simulate_energy
+from ctc.checks.properties import inertia_rows, mass_derivative, property_rows, sample_states
 from ctc.robot import Robot, load_robot
+from ctc.two_link import closed_form
+from ctc.two_link.params import TABLE1
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 
@@ -100,7 +93,7 @@ def test_two_link_figures_match_the_closed_form(two_link):
 
 
 def _rows_on(robot, s, dyn=None):
-    from ctc import properties as p
+    from ctc.checks import properties as p
 
     dyn = dyn or pinocchio_dynamics(robot.model)
     rows = [*p.mass_matrix_rows(dyn, s), *p.coriolis_rows(dyn, s), *p.gravity_rows(dyn, s)]

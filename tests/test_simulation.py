@@ -6,15 +6,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ctc import closed_form
 from ctc.controller import ComputedTorque, Controller
 from ctc.error_dynamics import ideal_error_response, lyapunov, lyapunov_rate, valid_epsilon
 from ctc.exceptions import InvalidSimulation, SimulationDiverged
 from ctc.gains import Gains
-from ctc.params import TABLE1
 from ctc.result import SimulationResult
 from ctc.simulation import simulate
 from ctc.trajectories import paper_trajectory
+from ctc.two_link import closed_form
+from ctc.two_link.params import TABLE1
 
 
 class ZeroTorque(Controller):

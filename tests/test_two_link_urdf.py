@@ -10,9 +10,9 @@ import numpy as np
 import pinocchio as pin
 import yourdfpy
 
-from ctc.params import TABLE1
 from ctc.robot import two_link_urdf_path
-from ctc.two_link_urdf import EFFORT_LIMIT_NM, TOOL_FRAME, two_link_urdf_text
+from ctc.two_link.params import TABLE1
+from ctc.two_link.urdf import EFFORT_LIMIT_NM, TOOL_FRAME, two_link_urdf_text
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -11,10 +11,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from lxml import etree
 
-from ctc import urdf_validation
 from ctc.exceptions import CtcError, RobotFileError
 from ctc.robot import load_robot, two_link_urdf_path
-from ctc.urdf_validation import validate_urdf_file, validate_urdf_text
+from ctc.urdf.mass_matrix import configurations, mass_matrix
+from ctc.urdf.parse import movable_joints, parse_urdf
+from ctc.urdf.tree import check_tree
+from ctc.urdf.validation import validate_urdf_file, validate_urdf_text
 
 # ------------------------------------------------------------ tiny URDF builders
 
@@ -106,15 +108,15 @@ def test_mass_matrix_equals_pinocchio_crba():
 
     for name in ("ur5", "panda"):
         path = ROBOTS[name]().df_path
-        urdf = urdf_validation._parse(Path(path).read_bytes(), path)
-        urdf_validation._check_tree(urdf)
+        urdf = parse_urdf(Path(path).read_bytes(), path)
+        check_tree(urdf)
         model = pin.buildModelFromUrdf(path)
-        order = [model.joints[model.getJointId(j.name)].idx_v for j in urdf_validation._movable(urdf)]
-        for q in urdf_validation._configurations(urdf):
+        order = [model.joints[model.getJointId(j.name)].idx_v for j in movable_joints(urdf)]
+        for q in configurations(urdf):
             q_pin = np.array([q[model.names[i]] for i in range(1, model.njoints)])  # all nq = 1 here
             m_pin = pin.crba(model, model.createData(), q_pin)
             m_pin = np.triu(m_pin) + np.triu(m_pin, 1).T
-            mine = urdf_validation._mass_matrix(urdf, q)
+            mine = mass_matrix(urdf, q)
             np.testing.assert_allclose(mine, m_pin[np.ix_(order, order)], rtol=0, atol=1e-12 * np.abs(m_pin).max())
 
 

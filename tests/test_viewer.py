@@ -18,12 +18,12 @@ import pinocchio as pin
 import pytest
 from lxml import etree
 
-from ctc import viewer
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
-from ctc.meshcat_server import LocalScene, import_meshcat
-from ctc.params import TABLE1
 from ctc.robot import Robot, load_robot
-from ctc.viewer_geometry import CAMERA_ASPECT, CAMERA_FOV_DEG, camera_for, tool_positions, visual_model
+from ctc.two_link.params import TABLE1
+from ctc.viz import viewer
+from ctc.viz.geometry import CAMERA_ASPECT, CAMERA_FOV_DEG, camera_for, tool_positions, visual_model
+from ctc.viz.server import LocalScene, import_meshcat
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 
@@ -308,7 +308,7 @@ def test_notebook_cell_holds_the_page(two_link):
 
 def test_importing_the_viewer_does_not_import_meshcat():
     """The viewer modules import meshcat only when a scene is built."""
-    modules = "ctc.viewer, ctc.viewer_geometry, ctc.meshcat_server"
+    modules = "ctc.viz.viewer, ctc.viz.geometry, ctc.viz.server"
     code = f"import sys, {modules}; print([m for m in sys.modules if m.startswith('meshcat')])"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

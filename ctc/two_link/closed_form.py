@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ctc.params import PAPER_GRAVITY, TABLE1, TwoLinkParams
+from ctc.two_link.params import PAPER_GRAVITY, TABLE1, TwoLinkParams
 
 Array = NDArray[np.float64]
 

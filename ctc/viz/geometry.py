@@ -31,7 +31,7 @@ def _urdf_without_missing_meshes(urdf: Path, dirs: list[Path]) -> str:
     """The URDF text with mesh paths made absolute and visuals whose mesh is missing removed (warned)."""
     from lxml import etree
 
-    from ctc.meshes import resolve_mesh
+    from ctc.urdf.meshes import resolve_mesh
 
     tree = etree.parse(str(urdf))
     for link in tree.getroot().iter("link"):

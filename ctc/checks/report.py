@@ -1,4 +1,4 @@
-"""Cross-checks of a robot's Pinocchio dynamics: the report behind ``ctc check``.
+"""The report of ``ctc check``: its rows, the sampled states they are computed on, and how errors compare.
 
 A check compares two independent computations of a quantity over many sampled
 states and reports the largest absolute and relative difference. The relative
@@ -12,12 +12,6 @@ import json
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-
-from ctc import closed_form
-from ctc.dynamics import pinocchio_dynamics
-from ctc.exceptions import InvalidConfig
-from ctc.params import TABLE1, TwoLinkParams
-from ctc.robot import Robot
 
 #: Default agreement required of two computations of the same quantity.
 DEFAULT_TOL = 1e-9
@@ -123,36 +117,6 @@ class StateSamples:
     a: np.ndarray
 
 
-def sample_two_link_states(samples: int, seed: int) -> StateSamples:
-    """Uniform states of the two-link: q in [−π, π], q̇ in [−6, 6] rad/s, q̈ in [−20, 20] rad/s².
-
-    Args:
-        samples: number of states N.
-        seed: seed of the random generator.
-    """
-    rng = np.random.default_rng(seed)
-    return StateSamples(
-        q=rng.uniform(-np.pi, np.pi, (samples, 2)),
-        v=rng.uniform(-6.0, 6.0, (samples, 2)),
-        a=rng.uniform(-20.0, 20.0, (samples, 2)),
-    )
-
-
-def pinocchio_terms(robot: Robot, s: StateSamples) -> dict[str, np.ndarray]:
-    """Pinocchio's M (CRBA), C (Coriolis matrix), G and RNEA τ at each sampled state.
-
-    Returns:
-        dict with "M": (N, nv, nv), "C": (N, nv, nv), "G": (N, nv), "tau": (N, nv).
-    """
-    dyn = pinocchio_dynamics(robot.model)
-    return {
-        "M": np.array([dyn.mass(q) for q in s.q]),
-        "C": np.array([dyn.coriolis(q, v) for q, v in zip(s.q, s.v, strict=True)]),
-        "G": np.array([dyn.gravity(q) for q in s.q]),
-        "tau": np.array([dyn.inverse(q, v, a) for q, v, a in zip(s.q, s.v, s.a, strict=True)]),
-    }
-
-
 def relative_error(got: np.ndarray, ref: np.ndarray, floor: float = 0.0) -> float:
     """Return max |got − ref| / max(max |ref|, floor): 0 where both are 0, inf where only the error is not.
 
@@ -174,88 +138,3 @@ def compare(name: str, got: np.ndarray, ref: np.ndarray, tol: float = DEFAULT_TO
     return CheckRow(
         name=name, value=err, max_rel=relative_error(got, ref), tol=tol, passed=passed, unit="max abs", note=note
     )
-
-
-def closed_form_rows(
-    robot: Robot,
-    params: TwoLinkParams = TABLE1,
-    samples: int = 1000,
-    seed: int = 0,
-    tol: float = DEFAULT_TOL,
-) -> list[CheckRow]:
-    """Compare Pinocchio's M, C, G and RNEA with the paper's closed form (Sec. 4).
-
-    The closed form uses ``params`` and the robot's own gravity magnitude.
-
-    Args:
-        robot: a two-link robot (nq = nv = 2).
-        params: the parameters the URDF is meant to have (default Table 1).
-        samples: number of random states.
-        seed: random seed.
-        tol: required max absolute agreement.
-    """
-    if robot.nq != 2 or robot.nv != 2:
-        raise ValueError(f"closed-form check needs a two-joint arm, got nq={robot.nq}, nv={robot.nv}")
-    s = sample_two_link_states(samples, seed)
-    pin_terms = pinocchio_terms(robot, s)
-    g = robot.gravity_magnitude
-    return [
-        compare("M (CRBA) vs closed form", pin_terms["M"], closed_form.mass_matrix(s.q, params)),
-        compare(
-            "C (computeCoriolisMatrix) vs closed form", pin_terms["C"], closed_form.coriolis_matrix(s.q, s.v, params)
-        ),
-        compare(
-            "G (computeGeneralizedGravity) vs closed form", pin_terms["G"], closed_form.gravity_vector(s.q, params, g)
-        ),
-        compare(
-            "RNEA tau vs closed-form M a + C v + G",
-            pin_terms["tau"],
-            closed_form.inverse_dynamics(s.q, s.v, s.a, params, g),
-        ),
-    ]
-
-
-#: Default number of sampled states of the Sec. 2 property checks.
-PROPERTY_SAMPLES = 500
-#: Default number of sampled states of the closed-form comparison (two-link arm).
-CLOSED_FORM_SAMPLES = 1000
-
-
-def check_robot(
-    robot: Robot,
-    *,
-    samples: int | None = None,
-    seed: int = 0,
-    paper_params: bool | None = None,
-) -> CheckReport:
-    """Run the cross-checks on a robot: the Sec. 2 properties, then the closed form if asked.
-
-    Args:
-        robot: the loaded robot.
-        samples: number of sampled states; default 500 for the properties and 1000
-            for the closed-form rows.
-        seed: random seed.
-        paper_params: compare with the paper's closed form and Table 1; default: only
-            for the paper's arm loaded by name.
-
-    Raises:
-        InvalidConfig: ``paper_params`` for a robot that is not a two-joint arm.
-    """
-    from ctc.properties import property_rows
-
-    if paper_params is None:
-        paper_params = robot.is_paper_arm
-    if paper_params and (robot.nq != 2 or robot.nv != 2):
-        raise InvalidConfig(
-            "paper_params",
-            f"the closed form is the two-link arm's: expected nq = nv = 2, got nq={robot.nq}, nv={robot.nv}",
-        )
-    n_props = PROPERTY_SAMPLES if samples is None else samples
-    n_closed = CLOSED_FORM_SAMPLES if samples is None else samples
-    report = CheckReport(
-        robot=robot.name, samples=n_props, seed=seed, closed_form_samples=n_closed if paper_params else None
-    )
-    report.rows.extend(property_rows(robot, samples=n_props, seed=seed))
-    if paper_params:
-        report.rows.extend(closed_form_rows(robot, samples=n_closed, seed=seed))
-    return report

@@ -1,6 +1,6 @@
 """The benchmark's memory figures: peak RSS of a workload, each measured in a fresh child process.
 
-The child runs :func:`ctc.benchmark.child_workload` ("import", "paper_run" or "batch") and prints
+The child runs :func:`ctc.bench.suite.child_workload` ("import", "paper_run" or "batch") and prints
 its own peak RSS, so that one workload's allocations do not hide in another's high-water mark.
 """
 
@@ -12,7 +12,7 @@ import sys
 
 _CHILD = """
 import json, sys
-from ctc import benchmark
+from ctc.bench import suite as benchmark
 print(json.dumps(benchmark.child_workload(sys.argv[1], sys.argv[2] == "quick", int(sys.argv[3]))))
 """
 

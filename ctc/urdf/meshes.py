@@ -20,7 +20,7 @@ def _mesh_packages(urdf: Path) -> list[str]:
     try:
         root = ET.parse(urdf).getroot()
     except (ET.ParseError, OSError):
-        return []  # the URDF check (ctc.urdf_validation) accepts or refuses the file
+        return []  # the URDF check (ctc.urdf.validation) accepts or refuses the file
     names: list[str] = []
     for mesh in root.iter("mesh"):
         filename = mesh.get("filename", "")

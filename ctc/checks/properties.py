@@ -1,9 +1,9 @@
 """The structural properties of manipulator dynamics (paper Sec. 2), checked on any robot.
 
-Each check evaluates the dynamics through a :class:`~ctc.dynamics.Dynamics` bundle of
-functions (Pinocchio's by default, :func:`~ctc.dynamics.pinocchio_dynamics`) over sampled
-states, or along a run for the energy balance (:mod:`ctc.energy_balance`), and returns
-:class:`ctc.check.CheckRow` s: the figure (an estimated bound such as μ1, or a relative
+Each check evaluates the dynamics through a :class:`~ctc.checks.dynamics.Dynamics` bundle of
+functions (Pinocchio's by default, :func:`~ctc.checks.dynamics.pinocchio_dynamics`) over sampled
+states, or along a run for the energy balance (:mod:`ctc.checks.energy_balance`), and returns
+:class:`ctc.checks.suite.CheckRow` s: the figure (an estimated bound such as μ1, or a relative
 error), the bound it is judged against and pass/fail. Any function of the bundle can be
 replaced (``dataclasses.replace``) to show that a check fails on dynamics built to break it.
 
@@ -17,11 +17,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ctc.check import CheckRow, StateSamples, error_ratio, relative_error
-from ctc.dynamics import Dynamics, Vec, pinocchio_dynamics
-from ctc.dynamics import dynamic_parameters as dynamic_parameters  # re-exported, as EnergyRun below
-from ctc.energy_balance import EnergyRun as EnergyRun
-from ctc.energy_balance import probe_torque, simulate_energy
+from ctc.checks.dynamics import Dynamics, Vec, pinocchio_dynamics
+from ctc.checks.energy_balance import probe_torque, simulate_energy
+from ctc.checks.report import CheckRow, StateSamples, error_ratio, relative_error
 from ctc.robot import Robot
 
 #: Agreement required of two exact computations of the same quantity (relative).

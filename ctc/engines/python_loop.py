@@ -5,7 +5,7 @@ Both integrate the plant with classical RK4 (``pin.aba`` for the accelerations,
 stage (continuous control) or every ``hold`` steps with its torque held in between
 (sampled control), over the desired motion evaluated up front on the half-step grid.
 :func:`run_python` is the oracle, plain and general (any :class:`~ctc.controller.Controller`);
-:func:`run_kernel` runs the built-in controllers in ``ctc._kernel`` and gives the same
+:func:`run_kernel` runs the built-in controllers in ``ctc.engines._kernel`` and gives the same
 record to round-off. Both stop at the first unhealthy state (non-finite, or
 |q̇| > ``max_speed``) and return the rows recorded so far.
 """
@@ -171,8 +171,8 @@ KERNEL_CHUNK_STEPS = 20_000
 
 def kernel_reason(controller: Controller) -> str | None:
     """Why the compiled kernel cannot run this controller (None when it can)."""
-    from ctc import kernel
     from ctc.controller import CONTROLLERS, is_builtin
+    from ctc.engines import kernel
 
     if not is_builtin(controller):
         return (
@@ -194,14 +194,14 @@ def run_kernel(
     max_speed: float = DEFAULT_MAX_SPEED,
     progress: ProgressFn | None = None,
 ) -> tuple[dict[str, np.ndarray], int, str]:
-    """The same closed loop as :func:`run_python`, in the compiled kernel (``ctc.kernel``).
+    """The same closed loop as :func:`run_python`, in the compiled kernel (``ctc.engines.kernel``).
 
     The run is cut into chunks of whole control periods (about ``KERNEL_CHUNK_STEPS``
     steps each), each starting from the last state of the previous one: the record is
     the same as one call's, and between chunks progress is reported and Ctrl-C honoured.
     Arguments and return value as :func:`run_python`.
     """
-    from ctc import kernel
+    from ctc.engines import kernel
 
     period = max(hold, 1)
     chunk = period * max(1, round(KERNEL_CHUNK_STEPS / period))

@@ -13,7 +13,8 @@ def machine_info() -> dict:
     """CPU, cores and versions (no hostname)."""
     import eigenpy
 
-    from ctc import __version__, kernel
+    from ctc.engines import kernel
+    from ctc.version import __version__
 
     cpu = platform.processor() or platform.machine()
     try:

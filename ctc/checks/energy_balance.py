@@ -2,7 +2,7 @@
 
 :func:`simulate_energy` integrates the motion and the work of the input torque with
 classical RK4; :meth:`EnergyRun.balance_error` says how well the energy change
-follows the work. :func:`ctc.properties.energy_rows` makes the check row of it.
+follows the work. :func:`ctc.checks.properties.energy_rows` makes the check row of it.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ctc.dynamics import Dynamics, Vec
+from ctc.checks.dynamics import Dynamics, Vec
 
 
 @dataclass(frozen=True)

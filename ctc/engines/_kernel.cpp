@@ -1,10 +1,10 @@
-// ctc._kernel: the closed loop of the built-in controllers with the RK4 plant, compiled.
+// ctc.engines._kernel: the closed loop of the built-in controllers with the RK4 plant, compiled.
 //
-// The reference semantics are the pure-Python simulator's; ctc/kernel.py validates the inputs once
+// The reference semantics are the pure-Python simulator's; ctc/engines/kernel.py validates the inputs once
 // and calls `run_batch` here. The models are the very pin.Model objects the Python side built
 // (received by reference through Pinocchio's boost.python converters, no copy); each case gets its
 // own pin::Data, so cases run on several threads with the GIL released. The desired arrays are read and
-// the record arrays (allocated by ctc/kernel.py) written in place, through the buffer protocol: cases
+// the record arrays (allocated by ctc/engines/kernel.py) written in place, through the buffer protocol: cases
 // that share a desired grid share its memory, and each record row is written once.
 //
 // Loop (dt the step, N steps, desired arrays on the half-step grid t_j = j dt / 2, j = 0..2N):
@@ -50,7 +50,7 @@ using RowMap = Eigen::Map<const RowMat>;  // a numpy array read in place
 using RowMapOut = Eigen::Map<RowMat>;     // a numpy array written in place
 
 enum Controller { CTC = 0, PD = 1, PD_GRAVITY = 2 };
-// Keep in sync with STATUS_NAMES below and ctc/kernel.py.
+// Keep in sync with STATUS_NAMES below and ctc/engines/kernel.py.
 enum Status { OK = 0, NON_FINITE = 1, TAU_BOUND = 2, V_BOUND = 3, ERROR = 4 };
 const char* const STATUS_NAMES[] = {"ok", "non_finite", "tau_bound", "v_bound", "error"};
 
@@ -380,10 +380,10 @@ BOOST_PYTHON_MODULE(_kernel) {
   bp::scope().attr("STATUS_NAMES") = bp::tuple(names);
   bp::def("run_batch", &ctc_kernel::run_batch,
           (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"), bp::arg("records"), bp::arg("threads")),
-          "Run closed-loop cases (dicts of arrays, checked by ctc.kernel) on threads, writing each record into its "
+          "Run closed-loop cases (dicts of arrays, checked by ctc.engines.kernel) on threads, writing each record into its "
           "dict of arrays; one (n_valid, status, message) tuple per case.");
   bp::class_<ctc_kernel::StepLaw, boost::noncopyable>(
-      "ControlLaw", "A built-in control law on a pin.Model (kind 0 ctc, 1 pd, 2 pd_gravity; checked by ctc.kernel).",
+      "ControlLaw", "A built-in control law on a pin.Model (kind 0 ctc, 1 pd, 2 pd_gravity; checked by ctc.engines.kernel).",
       bp::init<bp::object, int, const ctc_kernel::Mat&, const ctc_kernel::Mat&, const ctc_kernel::Mat&>(
           (bp::arg("model"), bp::arg("kind"), bp::arg("kp"), bp::arg("kd"), bp::arg("m0"))))
       .def("torque", &ctc_kernel::StepLaw::torque,

@@ -35,13 +35,12 @@ file itself with lxml, independent of Pinocchio, and refuses with a
 
 Mesh files are not an error: a visual ``<mesh filename>`` that cannot be resolved
 gives a warning naming the link and the file (its visuals will be skipped).
-Paths are resolved by :func:`ctc.meshes.resolve_mesh` (as Pinocchio does) in the
+Paths are resolved by :func:`ctc.urdf.meshes.resolve_mesh` (as Pinocchio does) in the
 URDF's folder and ``package_dirs``. Collision meshes are not checked (ctc does
 not use them).
 
-The file is read by :mod:`ctc.urdf_parse` (which makes the item checks) and M(q)
-checked by :mod:`ctc.urdf_mass_matrix`; this module checks the tree and is the entry
-point. Their constants and the M(q) helpers are importable from here as well.
+The file is read by :mod:`ctc.urdf.parse` (which makes the item checks) and M(q)
+checked by :mod:`ctc.urdf.mass_matrix`, the tree by :mod:`ctc.urdf.tree`; this module is the entry point.
 """
 
 from __future__ import annotations
@@ -51,14 +50,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ctc.exceptions import RobotFileError
-from ctc.meshes import resolve_mesh as resolve_mesh
-from ctc.urdf_mass_matrix import MASS_MATRIX_RTOL as MASS_MATRIX_RTOL
-from ctc.urdf_mass_matrix import _check_mass_matrix
-from ctc.urdf_mass_matrix import _configurations as _configurations
-from ctc.urdf_mass_matrix import _mass_matrix as _mass_matrix
-from ctc.urdf_parse import _MOVABLE, _err, _links_below, _movable, _parse, _Urdf
-from ctc.urdf_parse import INERTIA_ATOL as INERTIA_ATOL
-from ctc.urdf_parse import INERTIA_RTOL as INERTIA_RTOL
+from ctc.urdf.mass_matrix import check_mass_matrix
+from ctc.urdf.meshes import resolve_mesh
+from ctc.urdf.parse import parse_urdf
+from ctc.urdf.tree import check_tree
 
 
 def validate_urdf_file(
@@ -114,55 +109,11 @@ def validate_urdf_text(
     Raises:
         RobotFileError: the text is not a valid URDF of a fixed-base manipulator.
     """
-    urdf = _parse(text, source, frozenset(lock))
-    _check_tree(urdf)
-    warnings = _check_mass_matrix(urdf)
+    urdf = parse_urdf(text, source, frozenset(lock))
+    check_tree(urdf)
+    warnings = check_mass_matrix(urdf)
     dirs = ([Path(base_dir)] if base_dir is not None else []) + [Path(d) for d in package_dirs]
     for link, filename in urdf.meshes:
         if resolve_mesh(filename, dirs) is None:
             warnings.append(f"{source}: link {link!r}: mesh {filename!r} not found; its visuals will be skipped")
     return warnings
-
-
-# ---------------------------------------------------------------- the tree
-
-
-def _parent_joints(urdf: _Urdf) -> dict[str, str]:
-    """Child link -> its parent joint; refuses a joint end that is no link, and a link with two parents."""
-    parent_of: dict[str, str] = {}
-    for j in urdf.joints:
-        for end in (j.parent, j.child):
-            if end not in urdf.links:
-                raise _err(
-                    urdf, f"joint {j.name!r} refers to link {end!r}, which does not exist", joint=j.name, link=end
-                )
-        if j.child in parent_of:
-            raise _err(
-                urdf,
-                f"link {j.child!r} has two parent joints: {parent_of[j.child]!r} and {j.name!r}",
-                link=j.child,
-                joint=j.name,
-            )
-        parent_of[j.child] = j.name
-    return parent_of
-
-
-def _check_tree(urdf: _Urdf) -> None:
-    """Refuse links that are not one tree, or no movable joint left; sets ``urdf.root``."""
-    parent_of = _parent_joints(urdf)
-    roots = [name for name in urdf.links if name not in parent_of]
-    if not urdf.links:
-        raise _err(urdf, "the robot has no <link> element")
-    if not roots:
-        raise _err(urdf, "no root link: every link has a parent joint (the joints form a cycle)")
-    if len(roots) > 1:
-        raise _err(urdf, f"expected one tree, got {len(roots)} root links: {', '.join(roots[:5])}", link=roots[1])
-    urdf.root = roots[0]
-    reached = set(_links_below(urdf, urdf.root))
-    lost = [name for name in urdf.links if name not in reached]
-    if lost:
-        raise _err(urdf, f"links not connected to root {urdf.root!r} (a cycle): {', '.join(lost[:5])}", link=lost[0])
-    if not any(j.kind in _MOVABLE for j in urdf.joints):
-        raise _err(urdf, "the robot has no movable joint (all joints are fixed)")
-    if not _movable(urdf):
-        raise _err(urdf, f"no movable joint is left after locking {', '.join(sorted(urdf.lock))}")

@@ -1,7 +1,7 @@
 """The functions of eq. (1) as one bundle, :class:`Dynamics`, and Pinocchio's bundle for a model.
 
-The property checks (:mod:`ctc.properties`) and the energy-balance run
-(:mod:`ctc.energy_balance`) evaluate the dynamics only through a bundle, so any
+The property checks (:mod:`ctc.checks.properties`) and the energy-balance run
+(:mod:`ctc.checks.energy_balance`) evaluate the dynamics only through a bundle, so any
 function of it can be replaced (``dataclasses.replace``) by one built to break a
 property.
 """

@@ -1,4 +1,4 @@
-"""One simulation run from a :class:`~ctc.config.RunConfig`: build, simulate, write out.
+"""One simulation run from a :class:`~ctc.runs.config.RunConfig`: build, simulate, write out.
 
 This is what ``ctc simulate`` does, as library calls::
 
@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ctc.config import RunConfig, config_to_toml
+from ctc.runs.config import RunConfig, config_to_toml
 from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
 from ctc.error_dynamics import ideal_error_response
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.gains import Gains
-from ctc.output import RunDir
+from ctc.runs.folder import RunDir
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
@@ -131,9 +131,9 @@ def write_outputs(
     """Write record.csv, config.toml, summary.json and (optionally) the four figures.
 
     Args:
-        target: the output folder, or an open :class:`~ctc.output.RunDir` (the caller then
+        target: the output folder, or an open :class:`~ctc.runs.folder.RunDir` (the caller then
             adds more files and commits). A folder is written as a whole and committed
-            with the result's status (see :mod:`ctc.output`).
+            with the result's status (see :mod:`ctc.runs.folder`).
         run: the run.
         result: its record (complete or partial).
         figures: also write positions.png, velocities.png, errors.png, torques.png.
@@ -151,7 +151,7 @@ def write_outputs(
     out.write_text(CONFIG_FILE, config_to_toml(run.config))
     out.write_text(SUMMARY_FILE, json.dumps(summary(run, result), indent=2) + "\n")
     if figures and len(result.t) > 1:
-        from ctc.plots import FIGURES, save_figures
+        from ctc.runs.plots import FIGURES, save_figures
 
         save_figures(result, out.path_for, ideal_error(run, result))
         names += list(FIGURES)

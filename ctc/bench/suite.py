@@ -15,9 +15,9 @@ ratio of two figures measured in the same process run, ``ours / theirs`` (below 
    (``ctc.simulate(engine="python")``, a subset timed) and in the kernel (``run_batch``) with 1 and 2
    threads, the batch checked against single runs;
 4. **memory**: peak RSS (VmHWM) of the paper run and of the batch, each in a child process
-   (:mod:`ctc.benchmark_memory`).
+   (:mod:`ctc.bench.memory`).
 
-``run_benchmark(quick=True)`` runs tiny sizes (seconds) with the same keys; :mod:`ctc.benchmark_report`
+``run_benchmark(quick=True)`` runs tiny sizes (seconds) with the same keys; :mod:`ctc.bench.report`
 holds the machine description, the goals and the table.
 """
 
@@ -31,9 +31,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import pinocchio as pin
 
-from ctc.benchmark_memory import memory, peak_rss_mb
-from ctc.benchmark_mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
-from ctc.benchmark_report import GOALS, format_table, goals, machine_info
+from ctc.bench.memory import memory, peak_rss_mb
+from ctc.bench.mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
+from ctc.bench.report import GOALS, format_table, goals, machine_info
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque
 from ctc.gains import Gains
 from ctc.robot import Robot, load_robot
@@ -122,7 +122,7 @@ def controller_step(robot: Robot, calls: int, repeats: int, seed: int = 0) -> di
         dict with step_us, bare_rnea_us, ratio (step / rnea), python_torque_us (the pure-Python
         ``torque()``, the simulator's oracle), engine ("kernel" or "python"), calls, repeats.
     """
-    from ctc import kernel
+    from ctc.engines import kernel
 
     ctrl = default_controller(robot)
     rng = np.random.default_rng(seed)
@@ -261,7 +261,7 @@ def batch_cases(robot: Robot, count: int, duration: float, seed: int = 0) -> lis
 
 
 def _kernel_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threads: int):
-    from ctc import kernel
+    from ctc.engines import kernel
 
     n = steps_for(cases[0]["duration"], DT)
     grid = desired_grid(robot, trajectory, DT, n)

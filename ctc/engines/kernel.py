@@ -1,4 +1,4 @@
-r"""The compiled closed loop: the built-in controllers with the RK4 plant, in C++ (``ctc._kernel``).
+r"""The compiled closed loop: the built-in controllers with the RK4 plant, in C++ (``ctc.engines._kernel``).
 
 The kernel runs the same loop as the pure-Python simulator (the reference path) on the
 very ``pin.Model`` objects the Python side built (locked joints, changed gravity, a
@@ -54,14 +54,14 @@ CONTROL_MODES = ("continuous", "sampled")
 
 def _load_extension():
     try:
-        from ctc import _kernel
+        from ctc.engines import _kernel
     except ImportError as err:
-        return None, f"ctc._kernel is not built ({err}); reinstall ctc with pip (pip install -e .)"
+        return None, f"ctc.engines._kernel is not built ({err}); reinstall ctc with pip (pip install -e .)"
     built = (_kernel.PINOCCHIO_VERSION, _kernel.EIGENPY_VERSION)
     running = (pin.__version__, eigenpy.__version__)
     if built != running:
         return None, (
-            f"ctc._kernel was built against pin {built[0]} / eigenpy {built[1]} but pin {running[0]} / eigenpy "
+            f"ctc.engines._kernel was built against pin {built[0]} / eigenpy {built[1]} but pin {running[0]} / eigenpy "
             f"{running[1]} is installed (C++ ABI): rebuild it with pip install -e ."
         )
     return _kernel, None

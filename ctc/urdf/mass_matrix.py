@@ -1,8 +1,8 @@
 """The URDF's own joint-space inertia matrix M(q), and the refusal of a singular one.
 
 M(q) is built from the file with our own kinematics (eq. (1)'s M as Σ Jᵀ diag(m I, I_c) J
-over links, see :func:`_mass_matrix`), independent of Pinocchio, at q = 0 and at three
-seeded random configurations (see :mod:`ctc.urdf_validation` for what is refused).
+over links, see :func:`mass_matrix`), independent of Pinocchio, at q = 0 and at three
+seeded random configurations (see :mod:`ctc.urdf.validation` for what is refused).
 """
 
 from __future__ import annotations
@@ -12,19 +12,19 @@ import math
 import numpy as np
 
 from ctc.exceptions import RobotFileError
-from ctc.urdf_parse import _children, _err, _Inertial, _links_below, _movable, _rot, _Urdf
+from ctc.urdf.parse import Inertial, Urdf, child_joints, file_error, links_below, movable_joints, rotation
 
 #: M(q) counts as singular when λ_min(M) ≤ MASS_MATRIX_RTOL · λ_max(M).
 MASS_MATRIX_RTOL = 1e-12
 
 
-def _mass_matrix(urdf: _Urdf, q: dict[str, float]) -> np.ndarray:
-    """Joint-space inertia matrix M(q), shape (nv, nv), joints in file order of :func:`_movable`.
+def mass_matrix(urdf: Urdf, q: dict[str, float]) -> np.ndarray:
+    """Joint-space inertia matrix M(q), shape (nv, nv), joints in file order of :func:`movable_joints`.
 
     M = Σ_links m Jᵥᵀ Jᵥ + J_ωᵀ I_c J_ω, with Jᵥ the linear Jacobian of the link's COM
     and J_ω its angular Jacobian, both in the root frame; q: joint name -> [rad or m].
     """
-    index = {j.name: k for k, j in enumerate(_movable(urdf))}
+    index = {j.name: k for k, j in enumerate(movable_joints(urdf))}
     m_q = np.zeros((len(index), len(index)))
     # (link, rotation, position, columns [(dof index, kind, axis, point on axis)]), all in the root frame
     stack = [(urdf.root, np.eye(3), np.zeros(3), [])]
@@ -33,7 +33,7 @@ def _mass_matrix(urdf: _Urdf, q: dict[str, float]) -> np.ndarray:
         inertial = urdf.links[link]
         if inertial is not None and cols:
             m_q += _link_mass_matrix(inertial, rot, pos, cols, len(index))
-        for j in _children(urdf, link):
+        for j in child_joints(urdf, link):
             r_j, p_j = rot @ j.rot, pos + rot @ j.xyz
             if j.name not in index:
                 stack.append((j.child, r_j, p_j, cols))
@@ -43,12 +43,12 @@ def _mass_matrix(urdf: _Urdf, q: dict[str, float]) -> np.ndarray:
             if j.kind == "prismatic":
                 stack.append((j.child, r_j, p_j + a * q[j.name], [*cols, col]))
             else:
-                stack.append((j.child, r_j @ _rot(j.axis, q[j.name]), p_j, [*cols, col]))
+                stack.append((j.child, r_j @ rotation(j.axis, q[j.name]), p_j, [*cols, col]))
     return m_q
 
 
 def _link_mass_matrix(
-    inertial: _Inertial, rot: np.ndarray, pos: np.ndarray, cols: list[tuple[int, str, np.ndarray, np.ndarray]], nv: int
+    inertial: Inertial, rot: np.ndarray, pos: np.ndarray, cols: list[tuple[int, str, np.ndarray, np.ndarray]], nv: int
 ) -> np.ndarray:
     """One link's m Jᵥᵀ Jᵥ + J_ωᵀ I_c J_ω, shape (nv, nv); ``rot``, ``pos``: its frame in the root frame."""
     com = pos + rot @ inertial.com  # (3,)
@@ -64,7 +64,7 @@ def _link_mass_matrix(
     return inertial.mass * (j_v.T @ j_v) + j_w.T @ i_c @ j_w
 
 
-def _configurations(urdf: _Urdf) -> list[dict[str, float]]:
+def configurations(urdf: Urdf) -> list[dict[str, float]]:
     """The configurations tried: q = 0 and three seeded random ones.
 
     Angles are drawn in [-π, π] and displacements in [-0.5, 0.5] m whatever the limits:
@@ -72,7 +72,7 @@ def _configurations(urdf: _Urdf) -> list[dict[str, float]]:
     everywhere, so points outside the limits decide "singular everywhere" as well.
     """
     rng = np.random.default_rng(7)
-    movable = _movable(urdf)
+    movable = movable_joints(urdf)
     samples = [{j.name: 0.0 for j in movable}]
     for _ in range(3):
         samples.append(
@@ -89,23 +89,23 @@ def _is_singular(m_q: np.ndarray) -> tuple[bool, np.ndarray]:
     return bool(values[0] <= MASS_MATRIX_RTOL * max(values[-1], 0.0)), vectors[:, 0]
 
 
-def _spectra(urdf: _Urdf) -> list[tuple[bool, np.ndarray]]:
+def _spectra(urdf: Urdf) -> list[tuple[bool, np.ndarray]]:
     out = []
     with np.errstate(all="ignore"):
-        for q in _configurations(urdf):
-            m_q = _mass_matrix(urdf, q)
+        for q in configurations(urdf):
+            m_q = mass_matrix(urdf, q)
             if not np.all(np.isfinite(m_q)):
-                raise _err(urdf, "masses, inertias or lengths too large: M(q) overflows")
+                raise file_error(urdf, "masses, inertias or lengths too large: M(q) overflows")
             out.append(_is_singular(m_q))
     return out
 
 
-def _check_mass_matrix(urdf: _Urdf) -> list[str]:
-    """Refuse a singular M(q) (see :mod:`ctc.urdf_validation`); warn when singular at q = 0 only."""
-    for j in _movable(urdf):
-        carried = [urdf.links[name] for name in _links_below(urdf, j.child)]
+def check_mass_matrix(urdf: Urdf) -> list[str]:
+    """Refuse a singular M(q) (see :mod:`ctc.urdf.validation`); warn when singular at q = 0 only."""
+    for j in movable_joints(urdf):
+        carried = [urdf.links[name] for name in links_below(urdf, j.child)]
         if not any(c is not None and (c.mass > 0 or np.any(c.inertia)) for c in carried):
-            raise _err(
+            raise file_error(
                 urdf,
                 f"joint {j.name!r} moves no mass: no link after it has mass or inertia, so M(q) is singular "
                 "(give those links an <inertial>, or lock the joint)",
@@ -119,10 +119,10 @@ def _check_mass_matrix(urdf: _Urdf) -> list[str]:
     return []
 
 
-def _singular_everywhere(urdf: _Urdf, null_vector: np.ndarray) -> RobotFileError:
+def _singular_everywhere(urdf: Urdf, null_vector: np.ndarray) -> RobotFileError:
     """The error for an M(q) singular at every configuration tried, naming the joints of its null vector."""
     null = np.abs(null_vector)
-    movable = _movable(urdf)
+    movable = movable_joints(urdf)
     involved = [movable[k].name for k in np.flatnonzero(null > 0.1 * null.max())]
     if len(involved) == 1 and movable[int(np.argmax(null))].kind != "prismatic":
         message = (
@@ -134,4 +134,4 @@ def _singular_everywhere(urdf: _Urdf, null_vector: np.ndarray) -> RobotFileError
             f"M(q) is singular at every configuration tried: joints {', '.join(involved)} "
             "move no inertia independently (e.g. coaxial joints)"
         )
-    return _err(urdf, message, joint=involved[0])
+    return file_error(urdf, message, joint=involved[0])

@@ -1,6 +1,6 @@
 """The benchmark's MuJoCo side: the same arm, written as MJCF from the ``pin.Model``, and the same loop.
 
-Imported only by :mod:`ctc.benchmark`; ``mujoco`` itself is imported when a function runs.
+Imported only by :mod:`ctc.bench.suite`; ``mujoco`` itself is imported when a function runs.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ which the browser plays at true speed times ``rate`` (its "Animations" panel can
 - :func:`view_arrays` is what ``ctc simulate --view/--html`` and ``ctc view RESULT_DIR`` call.
 - In a notebook, the same animation shows inline::
 
-      from ctc.viewer import show_inline
+      from ctc.viz.viewer import show_inline
       show_inline(robot, result.t, result.q, result.q_des)   # last line of the cell
 
 meshcat is imported only when a scene is built, never when this module is imported.
@@ -28,8 +28,8 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
-from ctc.meshcat_server import LocalScene, LoopbackServer, import_meshcat
-from ctc.viewer_geometry import Camera, camera_for, tool_positions, visual_model
+from ctc.viz.geometry import Camera, camera_for, tool_positions, visual_model
+from ctc.viz.server import LocalScene, LoopbackServer, import_meshcat
 
 if TYPE_CHECKING:
     from ctc.robot import Robot

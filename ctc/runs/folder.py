@@ -277,7 +277,7 @@ class RunDir:
                 force); the staged run is kept and its folder named in the message.
         """
         self._open()
-        from ctc import __version__
+        from ctc.version import __version__
 
         clash = sorted(set(info) & {"ctc_run", "ctc_version", "status", "created_utc", "files", "missing"})
         if clash:

@@ -1,0 +1,52 @@
+"""``ctc check``: the Sec. 2 properties of any robot, and the paper's closed form for its arm."""
+
+from __future__ import annotations
+
+from ctc.checks.closed_form import closed_form_rows
+from ctc.checks.properties import property_rows
+from ctc.checks.report import CheckReport
+from ctc.exceptions import InvalidConfig
+from ctc.robot import Robot
+
+#: Default number of sampled states of the Sec. 2 property checks.
+PROPERTY_SAMPLES = 500
+#: Default number of sampled states of the closed-form comparison (two-link arm).
+CLOSED_FORM_SAMPLES = 1000
+
+
+def check_robot(
+    robot: Robot,
+    *,
+    samples: int | None = None,
+    seed: int = 0,
+    paper_params: bool | None = None,
+) -> CheckReport:
+    """Run the cross-checks on a robot: the Sec. 2 properties, then the closed form if asked.
+
+    Args:
+        robot: the loaded robot.
+        samples: number of sampled states; default 500 for the properties and 1000
+            for the closed-form rows.
+        seed: random seed.
+        paper_params: compare with the paper's closed form and Table 1; default: only
+            for the paper's arm loaded by name.
+
+    Raises:
+        InvalidConfig: ``paper_params`` for a robot that is not a two-joint arm.
+    """
+    if paper_params is None:
+        paper_params = robot.is_paper_arm
+    if paper_params and (robot.nq != 2 or robot.nv != 2):
+        raise InvalidConfig(
+            "paper_params",
+            f"the closed form is the two-link arm's: expected nq = nv = 2, got nq={robot.nq}, nv={robot.nv}",
+        )
+    n_props = PROPERTY_SAMPLES if samples is None else samples
+    n_closed = CLOSED_FORM_SAMPLES if samples is None else samples
+    report = CheckReport(
+        robot=robot.name, samples=n_props, seed=seed, closed_form_samples=n_closed if paper_params else None
+    )
+    report.rows.extend(property_rows(robot, samples=n_props, seed=seed))
+    if paper_params:
+        report.rows.extend(closed_form_rows(robot, samples=n_closed, seed=seed))
+    return report
