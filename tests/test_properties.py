@@ -56,6 +56,7 @@ def test_every_property_holds_with_continuous_joints(pendulum_continuous):
     assert not _failed(_rows(pendulum_continuous, samples=200))
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(urdf=random_chain_urdf(joint_types=("revolute", "continuous")))
 def test_every_property_holds_on_random_chains(urdf, tmp_path_factory):

@@ -52,12 +52,16 @@ CHROMIUM_FLAGS = [
 
 
 def chromium() -> str:
+    """Debian's chromium; without it the browser tests skip, saying how to get it (under CI they fail)."""
     exe = shutil.which("chromium") or shutil.which("chromium-browser")
     if exe is None:
-        pytest.fail(
+        message = (
             "chromium not found on PATH: the viewer's browser tests need Debian's chromium; "
-            "install it with `make browser` (as root; it runs apt-get install -y chromium)"
+            "install it with `sudo make browser` (apt-get install -y chromium)"
         )
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
     return exe
 
 
@@ -97,20 +101,26 @@ def empty_scene_html(path: Path, robot: Robot, q: np.ndarray, q_des: np.ndarray)
 
 
 @pytest.fixture(scope="module")
-def shots(tmp_path_factory, two_link):
+def page(tmp_path_factory, two_link) -> Path:
+    """The two-link's exported page of :func:`motion`."""
+    t, q, q_des = motion()
+    return viewer.export_html(two_link, t, q, q_des, tmp_path_factory.mktemp("page") / "run.html")
+
+
+@pytest.fixture(scope="module")
+def shots(tmp_path_factory, two_link, page):
     """Screenshots of the two-link's exported page at two animation times, and of the empty scene."""
     tmp = tmp_path_factory.mktemp("shots")
-    t, q, q_des = motion()
-    page = viewer.export_html(two_link, t, q, q_des, tmp / "run.html")
+    _, q, q_des = motion()
     empty = empty_scene_html(tmp / "empty.html", two_link, q, q_des)
     return {
-        "page": page,
         "early": screenshot(page.as_uri(), tmp, "early", 300),
         "late": screenshot(page.as_uri(), tmp, "late", 2500),
         "empty": screenshot(empty.as_uri(), tmp, "empty", 300),
     }
 
 
+@pytest.mark.browser
 def test_browser_shows_robot_ghost_and_paths(shots):
     """Chromium renders the exported file offline: the arm's two link colors and the green ghost show."""
     robot_vs_empty = changed_fraction(shots["early"], shots["empty"])
@@ -124,15 +134,16 @@ def test_browser_shows_robot_ghost_and_paths(shots):
     assert color_pixels(shots["empty"], link2) < 50
 
 
+@pytest.mark.browser
 def test_browser_animation_moves_the_arm(shots):
     """Screenshots after 0.3 s and 2.5 s of playback differ: the arm moves."""
     moved = changed_fraction(shots["early"], shots["late"])
     assert moved > 0.01, f"only {moved:.1%} of the pixels changed between t = 0.3 s and t = 2.5 s"
 
 
-def test_exported_file_fetches_nothing(shots):
+def test_exported_file_fetches_nothing(page):
     """The page has no http(s) reference to fetch: no src/href but data:, only the XHTML namespace name."""
-    text = shots["page"].read_text(encoding="utf-8")
+    text = page.read_text(encoding="utf-8")
     urls = set(re.findall(r"https?://[^\s\"'<>)]*", text))
     assert urls <= {"http://www.w3.org/1999/xhtml"}, urls  # a namespace identifier, never fetched
 
@@ -394,6 +405,8 @@ def test_example_robot_meshes_load_on_the_reduced_model(name, lock):
         assert g.geometry.num_tris > 100 and g.meshPath == "" and np.all(g.meshScale == 1)
 
 
+@pytest.mark.browser
+@pytest.mark.slow
 def test_panda_page_renders_in_the_browser(tmp_path):
     """The panda's meshes (robot and ghost) render in Chromium, and the page stays under 15 MB."""
     robot = load_robot("panda", lock=PANDA_FINGERS)

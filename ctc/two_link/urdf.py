@@ -26,8 +26,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import yourdfpy
 from lxml import etree
+
+try:
+    import yourdfpy
+except ImportError as err:  # an optional dependency: only the generator needs it
+    raise ImportError(
+        "ctc.two_link.urdf writes robots/two_link.urdf with yourdfpy, which is not installed: "
+        "pip install 'ctc[urdf]' (the committed file loads without it)"
+    ) from err
 
 from ctc.two_link.params import TABLE1, TwoLinkParams
 
