@@ -1,9 +1,9 @@
 r"""The normalized step response of the error system (5) and its time-domain specs, for ω_n = 1.
 
-y(τ) is the unit step response of 1/(s² + 2ζ s + 1) at normalized time τ = ω_n t (equivalently
-1 − e(τ)/e(0) for an initial error with ė(0) = 0); it depends on ζ only, so each spec of a
-joint with natural frequency ω_n is the normalized one divided by ω_n (times for t, times
-ω_n for the bandwidth). Definitions: see :mod:`ctc.gains`. Everything here is solved to the
+y(ω_n t) is the unit step response of 1/(s² + 2ζ s + 1) at the normalized time ω_n t [rad]
+(``wn_t`` in the code; equivalently 1 − e/e(0) for an initial error with ė(0) = 0); it depends
+on ζ only, so each spec of a joint with natural frequency ω_n is the normalized one divided by
+ω_n (times for t, times ω_n for the bandwidth). Definitions: see :mod:`ctc.gains`. Everything here is solved to the
 last bit with closed forms or bisection (numpy only, no approximations such as 4/ζ).
 """
 
@@ -24,20 +24,20 @@ FloatArray = NDArray[np.float64]
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# The normalized response of (5): tau = wn * t, depends on zeta only.
+# The normalized response of (5): a function of wn_t = wn * t [rad] and zeta only.
 
 
-def _one_minus_y(tau: float, zeta: float) -> float:
-    """e(τ)/e(0) = 1 − y(τ) of (5) with ė(0) = 0, at normalized time τ = ω_n t, written without cancellation."""
+def _one_minus_y(wn_t: float, zeta: float) -> float:
+    """e/e(0) = 1 − y of (5) with ė(0) = 0, at the normalized time wn_t = ω_n t, written without cancellation."""
     if zeta < 1.0:
         wd = math.sqrt((1.0 - zeta) * (1.0 + zeta))
-        return math.exp(-zeta * tau) * (math.cos(wd * tau) + zeta * math.sin(wd * tau) / wd)
+        return math.exp(-zeta * wn_t) * (math.cos(wd * wn_t) + zeta * math.sin(wd * wn_t) / wd)
     if zeta == 1.0:
-        return math.exp(-tau) * (1.0 + tau)
+        return math.exp(-wn_t) * (1.0 + wn_t)
     beta = math.sqrt((zeta - 1.0) * (zeta + 1.0))
     slow = 1.0 / (zeta + beta)  # |slow pole| = zeta - beta, without cancellation
-    x = -2.0 * beta * tau  # e^{-zeta tau} (cosh + zeta sinh/beta)(beta tau), factored as e^{-slow tau} (...)
-    return math.exp(-slow * tau) * (0.5 * (1.0 + math.exp(x)) - zeta * math.expm1(x) / (2.0 * beta))
+    x = -2.0 * beta * wn_t  # e^{-zeta wn_t} (cosh + zeta sinh/beta)(beta wn_t), factored as e^{-slow wn_t} (...)
+    return math.exp(-slow * wn_t) * (0.5 * (1.0 + math.exp(x)) - zeta * math.expm1(x) / (2.0 * beta))
 
 
 def _bisect(f: Callable[[float], float], lo: float, hi: float) -> float:
@@ -54,7 +54,7 @@ def _bisect(f: Callable[[float], float], lo: float, hi: float) -> float:
 
 
 def _bracket_up(f: Callable[[float], float], cap: float = math.inf) -> float:
-    """A τ ≤ cap with f(τ) ≤ 0, doubling from 1 (f decreasing; the caller knows f(cap) ≤ 0 if cap is finite)."""
+    """An x ≤ cap with f(x) ≤ 0, doubling from 1 (f decreasing; the caller knows f(cap) ≤ 0 if cap is finite)."""
     hi = 1.0
     while hi < cap and f(hi) > 0.0:
         hi *= 2.0
@@ -78,30 +78,30 @@ def zeta_from_overshoot(overshoot: float) -> float:
 
 def normalized_rise_time(zeta: float) -> float:
     """ω_n t_r: the 10-90 % rise time of (5) for ω_n = 1 [rad/s], any ζ > 0."""
-    # 1 - y falls monotonically from 1 until the first peak at tau = pi / wd (no peak for zeta >= 1).
+    # 1 - y falls monotonically from 1 until the first peak at wn_t = pi / wd (no peak for zeta >= 1).
     cap = math.pi / math.sqrt((1.0 - zeta) * (1.0 + zeta)) if zeta < 1.0 else math.inf
     times = []
     for level in (RISE_LOW, RISE_HIGH):
 
-        def f(tau: float, level: float = level) -> float:
-            return _one_minus_y(tau, zeta) - (1.0 - level)
+        def f(wn_t: float, level: float = level) -> float:
+            return _one_minus_y(wn_t, zeta) - (1.0 - level)
 
         times.append(_bisect(f, 0.0, _bracket_up(f, cap)))
     return times[1] - times[0]
 
 
 def normalized_settling_time(zeta: float) -> float:
-    """ω_n t_s: the 2 % settling time sup{τ : |y(τ) − 1| > 0.02} of (5) for ω_n = 1 [rad/s], any ζ > 0.
+    """ω_n t_s: the 2 % settling time sup{ω_n t : |y(ω_n t) − 1| > 0.02} of (5) for ω_n = 1 [rad/s], any ζ > 0.
 
     For ζ ≥ 1, 1 − y decreases monotonically to 0. For ζ < 1, the extrema of 1 − y
-    are at τ_k = kπ/ω_d with |1 − y(τ_k)| = OS^k exactly; the last one outside the
+    are at ω_n t_k = kπ/ω_d with |1 − y| = OS^k exactly; the last one outside the
     band is k = max{k : OS^k > 0.02}, and |1 − y| then falls monotonically to its
     next zero at ((k + 1)π − arccos ζ)/ω_d, crossing 0.02 once on the way.
     """
     if zeta >= 1.0:
 
-        def f(tau: float) -> float:
-            return _one_minus_y(tau, zeta) - SETTLING_BAND
+        def f(wn_t: float) -> float:
+            return _one_minus_y(wn_t, zeta) - SETTLING_BAND
 
         return _bisect(f, 0.0, _bracket_up(f))
     wd = math.sqrt((1.0 - zeta) * (1.0 + zeta))
@@ -113,8 +113,8 @@ def normalized_settling_time(zeta: float) -> float:
         k += 1
     sign = -1.0 if k % 2 else 1.0
 
-    def g(tau: float) -> float:
-        return sign * _one_minus_y(tau, zeta) - SETTLING_BAND
+    def g(wn_t: float) -> float:
+        return sign * _one_minus_y(wn_t, zeta) - SETTLING_BAND
 
     return _bisect(g, k * math.pi / wd, ((k + 1) * math.pi - math.atan2(wd, zeta)) / wd)
 
