@@ -93,6 +93,39 @@ def test_sample_shapes_and_scalar_time():
         assert many.t.shape == (7,) and many.q.shape == (7, 2) and many.n == 2
 
 
+def test_every_kind_provides_n_duration_t_end_and_q_des_is_constant_after_t_end():
+    """Every kind has n = 2 here, t_end = t_start + duration (None for a sinusoid), and q_des constant from t_end."""
+    for kind, traj in _two_joint_examples().items():
+        assert traj.n == 2, kind
+        if traj.t_end is None:
+            assert traj.duration is None, kind
+            continue
+        assert traj.t_end == pytest.approx(traj.t_start + traj.duration, rel=1e-15), kind
+        after = traj.sample(np.linspace(traj.t_end, traj.t_end + 2.0, 5))
+        np.testing.assert_array_equal(after.q, np.broadcast_to(after.q[0], after.q.shape), err_msg=kind)
+        np.testing.assert_array_equal(after.v, 0.0, err_msg=kind)
+
+
+def test_a_kind_without_the_simulator_properties_cannot_be_built():
+    """Trajectory declares n, duration and t_end abstract: a kind that lacks one cannot be instantiated."""
+
+    class Incomplete(Trajectory):
+        kind = "incomplete"
+
+        @property
+        def n(self) -> int:
+            return 1
+
+        def sample(self, t):
+            raise NotImplementedError
+
+        def to_dict(self):
+            return {"kind": self.kind}
+
+    with pytest.raises(TypeError, match="duration"):
+        Incomplete()
+
+
 # ---------------------------------------------------------------- quintic
 
 

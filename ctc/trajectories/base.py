@@ -11,12 +11,14 @@ from __future__ import annotations
 import abc
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctc.exceptions import InvalidTrajectory
+
+_Number = TypeVar("_Number", float, np.ndarray)
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,17 +46,33 @@ class TrajectorySample:
 class Trajectory(abc.ABC):
     """A desired joint motion q_des(t), with analytical v_des(t) and a_des(t).
 
-    Every kind is a frozen dataclass whose constructor validates its parameters. Besides
-    :meth:`sample` and :meth:`to_dict`, each kind provides:
-
-    - ``n``: the number of joints (velocity coordinates);
-    - ``duration``: how long it moves [s], ``None`` if it never stops;
-    - ``t_end``: the time [s] from which q_des stays constant (``t_start + duration``), ``None`` if never.
+    Every kind is a frozen dataclass whose constructor validates its parameters (array
+    parameters are taken as any array-like and stored as read-only float arrays) and
+    provides :meth:`sample`, :meth:`to_dict` and the properties :attr:`n`, :attr:`duration`
+    and :attr:`t_end` that the simulator reads. A parameter that is one of these
+    properties (``Quintic.duration``, ``Sinusoid.n``) is a slot of its dataclass.
 
     Two trajectories are equal when they are of the same kind with equal parameters.
     """
 
     kind: ClassVar[str]
+    # Declared for type checkers (every kind is a dataclass, so dataclasses.fields works on it).
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
+
+    @property
+    @abc.abstractmethod
+    def n(self) -> int:
+        """Number of joints (velocity coordinates)."""
+
+    @property
+    @abc.abstractmethod
+    def duration(self) -> float | None:
+        """How long the motion lasts [s], ``None`` if it never stops."""
+
+    @property
+    @abc.abstractmethod
+    def t_end(self) -> float | None:
+        """Time [s] from which q_des stays constant (``t_start + duration``), ``None`` if never."""
 
     @abc.abstractmethod
     def sample(self, t: ArrayLike) -> TrajectorySample:
@@ -67,7 +85,9 @@ class Trajectory(abc.ABC):
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+        for f in dataclasses.fields(self):
+            if not f.compare:  # derived from the parameters
+                continue
             a, b = getattr(self, f.name), getattr(other, f.name)
             if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
                 if not np.array_equal(a, b):
@@ -98,7 +118,7 @@ def as_times(t: ArrayLike) -> np.ndarray:
     return arr
 
 
-def float_array(name: str, value: Any) -> np.ndarray:
+def float_array(name: str, value: ArrayLike) -> np.ndarray:
     """A finite float array (a copy) of any shape.
 
     Raises:
@@ -113,7 +133,7 @@ def float_array(name: str, value: Any) -> np.ndarray:
     return arr
 
 
-def infer_n(**values: Any) -> int:
+def infer_n(**values: ArrayLike) -> int:
     """The common length of the per-joint values that are not scalars (1 if all are scalars).
 
     Raises:
@@ -131,7 +151,7 @@ def infer_n(**values: Any) -> int:
     return n
 
 
-def joint_vector(name: str, value: Any, n: int) -> np.ndarray:
+def joint_vector(name: str, value: ArrayLike, n: int) -> np.ndarray:
     """A per-joint value as a read-only float array of shape (n,); a scalar is broadcast.
 
     Raises:
@@ -146,7 +166,7 @@ def joint_vector(name: str, value: Any, n: int) -> np.ndarray:
     return read_only(arr)
 
 
-def joint_matrix(name: str, value: Any, rows: int, n: int | None = None) -> np.ndarray:
+def joint_matrix(name: str, value: ArrayLike, rows: int, n: int | None = None) -> np.ndarray:
     """Per-waypoint, per-joint values as a read-only float array of shape (rows, n).
 
     Raises:
@@ -159,7 +179,7 @@ def joint_matrix(name: str, value: Any, rows: int, n: int | None = None) -> np.n
     return read_only(arr)
 
 
-def finite_scalar(name: str, value: Any) -> float:
+def finite_scalar(name: str, value: ArrayLike) -> float:
     """A finite float.
 
     Raises:
@@ -171,7 +191,7 @@ def finite_scalar(name: str, value: Any) -> float:
     return float(arr)
 
 
-def positive(name: str, value: Any, unit: str) -> float | np.ndarray:
+def positive(name: str, value: _Number, unit: str) -> _Number:
     """Check that a scalar or an array is positive (and finite) and return it.
 
     Raises:
@@ -199,14 +219,14 @@ def quintic_hermite(
     r"""The quintic polynomial with given position, velocity and acceleration at both ends of [0, h].
 
     .. math::
-        q(\tau) = \sum_{k=0}^{5} c_k u^k, \quad u = \tau / h \in [0, 1]
+        q(t) = \sum_{k=0}^{5} c_k u^k, \quad u = t / h \in [0, 1]
 
-    with :math:`c_0 = p_0,\ c_1 = v_0 h,\ c_2 = a_0 h^2 / 2` and :math:`c_3, c_4, c_5` solving the
-    three end conditions at u = 1. With zero end velocities and accelerations it is the
-    minimum-jerk profile :math:`p_0 + (p_1 - p_0)(10u^3 - 15u^4 + 6u^5)`.
+    (t: the time from the segment's start) with :math:`c_0 = p_0,\ c_1 = v_0 h,\ c_2 = a_0 h^2 / 2`
+    and :math:`c_3, c_4, c_5` solving the three end conditions at u = 1. With zero end velocities
+    and accelerations it is the minimum-jerk profile :math:`p_0 + (p_1 - p_0)(10u^3 - 15u^4 + 6u^5)`.
 
     Args:
-        u: normalised times τ/h in [0, 1], shape (N, 1).
+        u: normalised times t/h in [0, 1], shape (N, 1).
         h: segment durations [s], shape (N, 1).
         p0: start positions [rad], shape (N, n).
         v0: start velocities [rad/s], shape (N, n).

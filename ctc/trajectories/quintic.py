@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -22,7 +22,7 @@ from ctc.trajectories.base import (
 QUINTIC_PEAK_SPEED_FACTOR = 15.0 / 8.0
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False, slots=True)
 class Quintic(Trajectory):
     r"""Minimum-jerk motion from ``q_start`` to ``q_end``, at rest (zero v and a) at both ends.
 
@@ -44,16 +44,16 @@ class Quintic(Trajectory):
 
     q_start: np.ndarray
     q_end: np.ndarray
-    duration: float
+    # field(): no default (a bare annotation would take the base's abstract property as one).
+    duration: float = field()
     t_start: float = 0.0
 
-    def __post_init__(self) -> None:
-        """Validate and store the parameters as read-only float arrays."""
-        n = infer_n(q_start=self.q_start, q_end=self.q_end)
-        object.__setattr__(self, "q_start", joint_vector("q_start", self.q_start, n))
-        object.__setattr__(self, "q_end", joint_vector("q_end", self.q_end, n))
-        object.__setattr__(self, "duration", positive("duration", finite_scalar("duration", self.duration), "s"))
-        object.__setattr__(self, "t_start", finite_scalar("t_start", self.t_start))
+    def __init__(self, q_start: ArrayLike, q_end: ArrayLike, duration: float, t_start: float = 0.0) -> None:
+        n = infer_n(q_start=q_start, q_end=q_end)
+        object.__setattr__(self, "q_start", joint_vector("q_start", q_start, n))
+        object.__setattr__(self, "q_end", joint_vector("q_end", q_end, n))
+        object.__setattr__(self, "duration", positive("duration", finite_scalar("duration", duration), "s"))
+        object.__setattr__(self, "t_start", finite_scalar("t_start", t_start))
 
     @property
     def n(self) -> int:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -13,7 +13,7 @@ from ctc.exceptions import InvalidTrajectory
 from ctc.trajectories.base import Trajectory, TrajectorySample, as_times, infer_n, joint_vector
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False, slots=True)
 class Sinusoid(Trajectory):
     r"""An endless sinusoid per joint.
 
@@ -32,22 +32,27 @@ class Sinusoid(Trajectory):
 
     amplitude: np.ndarray
     frequency_hz: np.ndarray
-    phase: np.ndarray = 0.0  # type: ignore[assignment]
-    offset: np.ndarray = 0.0  # type: ignore[assignment]
-    n: int | None = None  # type: ignore[assignment]
+    phase: np.ndarray
+    offset: np.ndarray
+    # field(): no default (a bare annotation would take the base's abstract property as one).
+    n: int = field()
 
-    def __post_init__(self) -> None:
-        """Validate and broadcast the parameters to read-only arrays of shape (n,)."""
-        names = ("amplitude", "frequency_hz", "phase", "offset")
-        values = {k: getattr(self, k) for k in names}
-        n = self.n
+    def __init__(
+        self,
+        amplitude: ArrayLike,
+        frequency_hz: ArrayLike,
+        phase: ArrayLike = 0.0,
+        offset: ArrayLike = 0.0,
+        n: int | None = None,
+    ) -> None:
+        values = {"amplitude": amplitude, "frequency_hz": frequency_hz, "phase": phase, "offset": offset}
         if n is None:
             n = infer_n(**values)
         elif isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise InvalidTrajectory(f"n: expected a positive number of joints, got {n!r}")
         object.__setattr__(self, "n", int(n))
-        for k in names:
-            object.__setattr__(self, k, joint_vector(k, values[k], int(n)))
+        for k, x in values.items():
+            object.__setattr__(self, k, joint_vector(k, x, int(n)))
         if np.any(self.frequency_hz < 0):
             raise InvalidTrajectory(
                 f"frequency_hz: expected frequencies ≥ 0 [Hz] (use phase for the sign), "

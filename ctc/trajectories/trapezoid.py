@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,7 @@ def time_optimal_durations(distance: np.ndarray, v_max: np.ndarray, a_max: np.nd
     return np.where(trapezoidal, distance / v_max + v_max / a_max, 2.0 * np.sqrt(distance / a_max))
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Trapezoid(Trajectory):
     r"""Rest-to-rest motion with a trapezoidal (or triangular) velocity profile per joint.
 
@@ -68,15 +68,20 @@ class Trapezoid(Trajectory):
     v_max: np.ndarray
     a_max: np.ndarray
     t_start: float = 0.0
+    # The synchronised profile, derived from the parameters.
+    _T: float = field(init=False, repr=False, compare=False)
+    _cruise: np.ndarray = field(init=False, repr=False, compare=False)
+    _t_acc: np.ndarray = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self) -> None:
-        """Validate the parameters and compute the synchronised profiles."""
-        n = infer_n(q_start=self.q_start, q_end=self.q_end, v_max=self.v_max, a_max=self.a_max)
-        for name in ("q_start", "q_end"):
-            object.__setattr__(self, name, joint_vector(name, getattr(self, name), n))
-        object.__setattr__(self, "v_max", positive("v_max", joint_vector("v_max", self.v_max, n), "rad/s"))
-        object.__setattr__(self, "a_max", positive("a_max", joint_vector("a_max", self.a_max, n), "rad/s²"))
-        object.__setattr__(self, "t_start", finite_scalar("t_start", self.t_start))
+    def __init__(
+        self, q_start: ArrayLike, q_end: ArrayLike, v_max: ArrayLike, a_max: ArrayLike, t_start: float = 0.0
+    ) -> None:
+        n = infer_n(q_start=q_start, q_end=q_end, v_max=v_max, a_max=a_max)
+        object.__setattr__(self, "q_start", joint_vector("q_start", q_start, n))
+        object.__setattr__(self, "q_end", joint_vector("q_end", q_end, n))
+        object.__setattr__(self, "v_max", positive("v_max", joint_vector("v_max", v_max, n), "rad/s"))
+        object.__setattr__(self, "a_max", positive("a_max", joint_vector("a_max", a_max, n), "rad/s²"))
+        object.__setattr__(self, "t_start", finite_scalar("t_start", t_start))
         dist = np.abs(self.q_end - self.q_start)  # (n,)
         t_opt = time_optimal_durations(dist, self.v_max, self.a_max)  # (n,)
         T = float(np.max(t_opt))
@@ -100,7 +105,7 @@ class Trapezoid(Trajectory):
     @property
     def duration(self) -> float:
         """Synchronised motion time T [s] (0 when q_start = q_end)."""
-        return self._T  # type: ignore[attr-defined]
+        return self._T
 
     @property
     def t_end(self) -> float:
@@ -110,31 +115,31 @@ class Trapezoid(Trajectory):
     @property
     def cruise_speed(self) -> np.ndarray:
         """Cruise speed |v| of each joint after synchronisation [rad/s], shape (n,)."""
-        return self._cruise.copy()  # type: ignore[attr-defined]
+        return self._cruise.copy()
 
     @property
     def acceleration_time(self) -> np.ndarray:
         """Length of each joint's acceleration (and braking) phase [s], shape (n,)."""
-        return self._t_acc.copy()  # type: ignore[attr-defined]
+        return self._t_acc.copy()
 
     def sample(self, t: ArrayLike) -> TrajectorySample:
         """Desired q [rad], v [rad/s], a [rad/s²] at the times t [s]; shapes (N, n)."""
         ts = as_times(t)
-        T, vc, ta = self._T, self._cruise, self._t_acc  # type: ignore[attr-defined]
+        T, vc, ta = self._T, self._cruise, self._t_acc
         sign = np.sign(self.q_end - self.q_start)  # (n,)
         acc = sign * self.a_max  # (n,)
-        tau = (ts - self.t_start)[:, None]  # (N, 1)
-        r = T - tau  # time to go, (N, 1)
-        accel = tau < ta  # (N, n)
+        elapsed = (ts - self.t_start)[:, None]  # time since the start, (N, 1)
+        r = T - elapsed  # time to go, (N, 1)
+        accel = elapsed < ta  # (N, n)
         brake = r <= ta
         q = np.where(
             accel,
-            self.q_start + 0.5 * acc * tau**2,
-            np.where(brake, self.q_end - 0.5 * acc * r**2, self.q_start + sign * vc * (tau - 0.5 * ta)),
+            self.q_start + 0.5 * acc * elapsed**2,
+            np.where(brake, self.q_end - 0.5 * acc * r**2, self.q_start + sign * vc * (elapsed - 0.5 * ta)),
         )
-        v = np.where(accel, acc * tau, np.where(brake, acc * r, sign * vc))
+        v = np.where(accel, acc * elapsed, np.where(brake, acc * r, sign * vc))
         a = np.where(accel, acc, np.where(brake, -acc, 0.0))
-        before, after = tau[:, 0] < 0, r[:, 0] <= 0
+        before, after = elapsed[:, 0] < 0, r[:, 0] <= 0
         q[before], v[before], a[before] = self.q_start, 0.0, 0.0
         q[after], v[after], a[after] = self.q_end, 0.0, 0.0
         return TrajectorySample(t=ts, q=q, v=v, a=a)

@@ -32,7 +32,7 @@ def default_velocities(times: np.ndarray, positions: np.ndarray) -> np.ndarray:
     return v
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Waypoints(Trajectory):
     """A piecewise quintic through K time-stamped waypoints.
 
@@ -54,11 +54,10 @@ class Waypoints(Trajectory):
 
     times: np.ndarray
     positions: np.ndarray
-    velocities: np.ndarray | None = None
+    velocities: np.ndarray
 
-    def __post_init__(self) -> None:
-        """Validate the waypoints and fill in the default velocities."""
-        times = float_array("times", self.times)
+    def __init__(self, times: ArrayLike, positions: ArrayLike, velocities: ArrayLike | None = None) -> None:
+        times = float_array("times", times)
         if times.ndim != 1 or times.shape[0] < 2:
             raise InvalidTrajectory(
                 f"times: expected at least 2 waypoint times [s] in a 1-D list, got shape {times.shape}"
@@ -71,11 +70,11 @@ class Waypoints(Trajectory):
                 f"times[{k + 1}] = {times[k + 1]}"
             )
         K = times.shape[0]
-        positions = joint_matrix("positions", self.positions, K)
-        if self.velocities is None:
+        positions = joint_matrix("positions", positions, K)
+        if velocities is None:
             velocities = read_only(default_velocities(times, positions))
         else:
-            velocities = joint_matrix("velocities", self.velocities, K, positions.shape[1])
+            velocities = joint_matrix("velocities", velocities, K, positions.shape[1])
             for row in (0, K - 1):
                 if np.any(velocities[row] != 0):
                     raise InvalidTrajectory(
@@ -122,7 +121,6 @@ class Waypoints(Trajectory):
 
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "waypoints", "times", "positions", "velocities"}`` (velocities as stored)."""
-        assert self.velocities is not None  # filled in __post_init__
         return {
             "kind": self.kind,
             "times": self.times.tolist(),
