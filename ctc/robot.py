@@ -38,7 +38,7 @@ def two_link_urdf_path() -> Path:
     return repo if repo.is_file() else _PACKAGED_ROBOTS / "two_link.urdf"
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Robot:
     """A fixed-base manipulator loaded into Pinocchio.
 
@@ -55,23 +55,49 @@ class Robot:
             (``None`` when nothing is locked); :meth:`geometry_model` reduces the
             URDF's geometry with it.
         warnings: what the URDF check found but let pass (e.g. a mesh file not found).
+
+    The constructor takes the attributes in this order; all but the first three are optional,
+    and ``q_ref=None`` (the default) stands for Pinocchio's neutral configuration.
     """
 
     model: pin.Model
     name: str
     source: str
-    urdf_path: Path | None = None
-    package_dirs: tuple[str, ...] = ()
-    q_ref: np.ndarray = field(default=None)  # type: ignore[assignment]
-    locked_joints: tuple[str, ...] = ()
-    tool_frame: str | None = None
-    unlocked: tuple[pin.Model, np.ndarray] | None = field(default=None, repr=False)
-    warnings: tuple[str, ...] = ()
+    urdf_path: Path | None
+    package_dirs: tuple[str, ...]
+    q_ref: np.ndarray
+    locked_joints: tuple[str, ...]
+    tool_frame: str | None
+    unlocked: tuple[pin.Model, np.ndarray] | None = field(repr=False)
+    warnings: tuple[str, ...]
 
-    def __post_init__(self) -> None:
-        """Fill the reference configuration with Pinocchio's neutral one if not given."""
-        if self.q_ref is None:
-            object.__setattr__(self, "q_ref", pin.neutral(self.model))
+    def __init__(
+        self,
+        model: pin.Model,
+        name: str,
+        source: str,
+        urdf_path: Path | None = None,
+        package_dirs: tuple[str, ...] = (),
+        q_ref: np.ndarray | None = None,
+        locked_joints: tuple[str, ...] = (),
+        tool_frame: str | None = None,
+        unlocked: tuple[pin.Model, np.ndarray] | None = None,
+        warnings: tuple[str, ...] = (),
+    ) -> None:
+        attributes = {
+            "model": model,
+            "name": name,
+            "source": source,
+            "urdf_path": urdf_path,
+            "package_dirs": package_dirs,
+            "q_ref": pin.neutral(model) if q_ref is None else q_ref,
+            "locked_joints": locked_joints,
+            "tool_frame": tool_frame,
+            "unlocked": unlocked,
+            "warnings": warnings,
+        }
+        for key, value in attributes.items():
+            object.__setattr__(self, key, value)
 
     @property
     def nq(self) -> int:
@@ -377,6 +403,7 @@ def load_robot(
     dirs = tuple(os.fspath(d) for d in package_dirs)
     looks_like_file = src.endswith((".urdf", ".xml")) or os.sep in src or Path(src).is_file()
     q_ref: np.ndarray | None = None
+    urdf: Path | None
     warnings: list[str] = []
     if src == TWO_LINK or looks_like_file:
         urdf = two_link_urdf_path() if src == TWO_LINK else Path(src).expanduser().resolve()
