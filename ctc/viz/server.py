@@ -15,10 +15,14 @@ import subprocess
 import sys
 import warnings
 import weakref
-from typing import Any
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from meshcat.visualizer import ViewerWindow
 
 
-def import_meshcat():
+def import_meshcat() -> ModuleType:
     """``import meshcat`` (and its server module), without pyzmq's DeprecationWarning about its ioloop."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
@@ -53,16 +57,16 @@ class LocalScene:
         from meshcat.servers.tree import SceneTree
 
         self.tree = SceneTree()
-        self.websocket_pool: set = set()  # no browser attached
+        self.websocket_pool: set[Any] = set()  # no browser attached
         self.zmq_socket = _Reply()
 
-    def forward_to_websockets(self, frames: list) -> None:
+    def forward_to_websockets(self, frames: list[bytes]) -> None:
         """Nothing to forward: no browser is attached."""
 
-    def _handle(self, frames: list) -> bytes:
+    def _handle(self, frames: list[bytes]) -> bytes:
         from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
-        ZMQWebSocketBridge.handle_zmq(self, frames)  # type: ignore[arg-type]
+        ZMQWebSocketBridge.handle_zmq(self, frames)  # self stands in for the bridge
         return self.zmq_socket.data
 
     def send(self, command: Any) -> None:
@@ -104,7 +108,7 @@ except KeyboardInterrupt:
 """
 
 
-def _stop(proc: subprocess.Popen) -> None:
+def _stop(proc: subprocess.Popen[bytes]) -> None:
     if proc.poll() is None:
         proc.terminate()
         try:
@@ -136,11 +140,13 @@ class LoopbackServer:
         )
         self._finalizer = weakref.finalize(self, _stop, self._proc)
         self.pid = self._proc.pid
-        urls = {}
+        stdout, stderr = self._proc.stdout, self._proc.stderr
+        assert stdout is not None and stderr is not None  # both are pipes
+        urls: dict[str, str] = {}
         while len(urls) < 2:
-            key, _, value = self._proc.stdout.readline().decode().strip().partition("=")
+            key, _, value = stdout.readline().decode().strip().partition("=")
             if not value:
-                err = self._proc.stderr.read().decode(errors="replace").strip().splitlines()
+                err = stderr.read().decode(errors="replace").strip().splitlines()
                 self.stop()
                 raise RuntimeError(f"the meshcat server did not start: {err[-1] if err else 'no output'}")
             urls[key] = value
@@ -151,7 +157,7 @@ class LoopbackServer:
         """True while the server process is alive."""
         return self._proc.poll() is None
 
-    def window(self):
+    def window(self) -> ViewerWindow:
         """A ``meshcat.visualizer.ViewerWindow`` connected to this server (one socket, prints nothing)."""
         ViewerWindow = import_meshcat().visualizer.ViewerWindow
         window = ViewerWindow.__new__(ViewerWindow)  # its __init__ prints and opens two sockets

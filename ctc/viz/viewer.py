@@ -20,18 +20,24 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.viz.geometry import Camera, camera_for, tool_positions, visual_model
 from ctc.viz.server import LocalScene, LoopbackServer, import_meshcat
 
 if TYPE_CHECKING:
+    from IPython.display import HTML
+    from meshcat import Visualizer
+    from meshcat.geometry import MeshPhongMaterial
+    from pinocchio.visualize import MeshcatVisualizer
+
     from ctc.robot import Robot
 
 __all__ = ["Camera", "LiveViewer", "export_html", "play", "scene_html", "show_inline", "view_arrays"]
@@ -43,21 +49,23 @@ ACTUAL_PATH_RGB = (0.8, 0.1, 0.1)
 _BACKGROUND = ((0.98, 0.98, 0.98), (0.82, 0.82, 0.85))  # top, bottom
 
 
-def _check_record(robot: Robot, t, q, q_des) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-        raise InvalidTrajectory(f"t: expected a 1-D array of increasing finite times [s], got shape {t.shape}")
-    arrays = {"q": q, "q_des": q_des}
-    for name, value in arrays.items():
-        if value is None:
-            continue
-        value = np.asarray(value, dtype=float)
-        if value.shape != (t.size, robot.nq):
-            raise InvalidTrajectory(f"{name}: expected shape ({t.size}, {robot.nq}) (N, nq), got {value.shape}")
-        if not np.all(np.isfinite(value)):
-            raise InvalidTrajectory(f"{name}: expected finite joint positions, got non-finite values")
-        arrays[name] = value
-    return t, arrays["q"], arrays["q_des"]
+def _check_record(
+    robot: Robot, t: ArrayLike, q: ArrayLike, q_des: ArrayLike | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    times = np.asarray(t, dtype=float)
+    if times.ndim != 1 or times.size < 1 or not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
+        raise InvalidTrajectory(f"t: expected a 1-D array of increasing finite times [s], got shape {times.shape}")
+    shape = (times.size, robot.nq)
+    return times, _check_positions("q", q, shape), None if q_des is None else _check_positions("q_des", q_des, shape)
+
+
+def _check_positions(name: str, value: ArrayLike, shape: tuple[int, int]) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape:
+        raise InvalidTrajectory(f"{name}: expected shape {shape} (N, nq), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidTrajectory(f"{name}: expected finite joint positions, got non-finite values")
+    return arr
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -86,12 +94,12 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     return np.clip(nearest, 0, t.size - 1)
 
 
-def _rgb_int(rgb) -> int:
+def _rgb_int(rgb: Sequence[float]) -> int:
     r, g, b = (round(255 * float(c)) for c in rgb[:3])
     return (r << 16) + (g << 8) + b
 
 
-def _set_camera(vis, camera: Camera) -> None:
+def _set_camera(vis: Visualizer, camera: Camera) -> None:
     """Point meshcat's camera at ``camera.target`` from ``camera.position``; size the floor grid to the robot.
 
     meshcat's orbit controls always look at the world origin, so the scene (``vis``'s root and the
@@ -109,21 +117,21 @@ def _set_camera(vis, camera: Camera) -> None:
     vis["/Cameras/default/rotated/<object>"].set_property("position", [rel[0], rel[2], -rel[1]])
 
 
-def _style(vis) -> None:
+def _style(vis: Visualizer) -> None:
     """A light background (the robots' blues and greys stand out on it), no axes triad."""
     vis["/Background"].set_property("top_color", list(_BACKGROUND[0]))
     vis["/Background"].set_property("bottom_color", list(_BACKGROUND[1]))
     vis["/Axes"].set_property("visible", False)
 
 
-def _add_path(vis, name: str, points: np.ndarray, rgb) -> None:
+def _add_path(vis: Visualizer, name: str, points: np.ndarray, rgb: Sequence[float]) -> None:
     import meshcat.geometry as mg
 
     geometry = mg.PointsGeometry(np.ascontiguousarray(points.T, dtype=np.float32))
     vis["paths"][name].set_object(mg.Line(geometry, mg.LineBasicMaterial(color=_rgb_int(rgb), linewidth=2)))
 
 
-def _ghost_material(rgba):
+def _ghost_material(rgba: Sequence[float]) -> MeshPhongMaterial:
     import meshcat.geometry as mg
 
     # Drawn behind coincident robot surfaces (polygon offset) and without depth writes, so that a
@@ -139,12 +147,17 @@ def _ghost_material(rgba):
     )
 
 
-def _robot_visualizer(vis, robot: Robot, geom: pin.GeometryModel, root: str, rgba=None):
-    """Pinocchio's meshcat visualizer of ``robot`` under ``root``; with ``rgba``, a see-through ghost."""
+def _ghost_visualizer_class(rgba: Sequence[float]) -> type[MeshcatVisualizer]:
+    """Pinocchio's meshcat visualizer, drawing the robot's meshes see-through in ``rgba``."""
     from pinocchio.visualize import MeshcatVisualizer
 
     class GhostVisualizer(MeshcatVisualizer):
-        def loadViewerGeometryObject(self, geometry_object, geometry_type, color=None):  # noqa: N802 (Pinocchio's)
+        def loadViewerGeometryObject(  # noqa: N802 (Pinocchio's name)
+            self,
+            geometry_object: pin.GeometryObject,
+            geometry_type: pin.GeometryType,
+            color: Sequence[float] | None = None,
+        ) -> None:
             import coal
             import meshcat.geometry as mg
             from pinocchio.visualize.meshcat_visualizer import loadMesh
@@ -163,13 +176,32 @@ def _robot_visualizer(vis, robot: Robot, geom: pin.GeometryModel, root: str, rgb
             elif obj is not None:
                 node.set_object(obj, _ghost_material(rgba))
 
-    viz = (MeshcatVisualizer if rgba is None else GhostVisualizer)(robot.model, None, geom)
+    return GhostVisualizer
+
+
+def _robot_visualizer(
+    vis: Visualizer, robot: Robot, geom: pin.GeometryModel, root: str, rgba: Sequence[float] | None = None
+) -> MeshcatVisualizer:
+    """Pinocchio's meshcat visualizer of ``robot`` under ``root``; with ``rgba``, a see-through ghost."""
+    from pinocchio.visualize import MeshcatVisualizer
+
+    kind = MeshcatVisualizer if rgba is None else _ghost_visualizer_class(rgba)
+    viz = kind(robot.model, None, geom)
     viz.initViewer(viewer=vis)
     viz.loadViewerModel(rootNodeName=root)
     return viz
 
 
-def build_scene(vis, robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0) -> None:
+def build_scene(
+    vis: Visualizer,
+    robot: Robot,
+    t: ArrayLike,
+    q: ArrayLike,
+    q_des: ArrayLike | None = None,
+    *,
+    fps: float = 30.0,
+    rate: float = 1.0,
+) -> None:
     """Fill a meshcat visualizer with the robot, the ghost, the paths, the camera and the animation.
 
     Args:
@@ -187,17 +219,17 @@ def build_scene(vis, robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate:
     """
     import meshcat.animation
 
-    t, q, q_des = _check_record(robot, t, q, q_des)
+    times, qs_actual, qs_des = _check_record(robot, t, q, q_des)
     fps, rate = _check_positive("fps", fps), _check_positive("rate", rate)
-    idx = frame_indices(t, fps)  # (K,)
+    idx = frame_indices(times, fps)  # (K,)
     geom = visual_model(robot)
     _style(vis)
-    viz = {"robot": (_robot_visualizer(vis, robot, geom, "robot"), q)}
-    if q_des is not None:
-        viz["desired"] = (_robot_visualizer(vis, robot, geom.copy(), "desired", GHOST_RGBA), q_des)
-        _add_path(vis, "desired", tool_positions(robot, q_des[idx]), DESIRED_PATH_RGB)
-    _add_path(vis, "actual", tool_positions(robot, q[idx]), ACTUAL_PATH_RGB)
-    _set_camera(vis, camera_for(robot, q[idx], None if q_des is None else q_des[idx]))
+    viz = {"robot": (_robot_visualizer(vis, robot, geom, "robot"), qs_actual)}
+    if qs_des is not None:
+        viz["desired"] = (_robot_visualizer(vis, robot, geom.copy(), "desired", GHOST_RGBA), qs_des)
+        _add_path(vis, "desired", tool_positions(robot, qs_des[idx]), DESIRED_PATH_RGB)
+    _add_path(vis, "actual", tool_positions(robot, qs_actual[idx]), ACTUAL_PATH_RGB)
+    _set_camera(vis, camera_for(robot, qs_actual[idx], None if qs_des is None else qs_des[idx]))
     for v, qs in viz.values():
         v.display(qs[idx[0]])
     anim = meshcat.animation.Animation(default_framerate=fps * rate)
@@ -210,7 +242,15 @@ def build_scene(vis, robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate:
     vis.set_animation(anim, play=True, repetitions=1)
 
 
-def scene_html(robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0) -> str:
+def scene_html(
+    robot: Robot,
+    t: ArrayLike,
+    q: ArrayLike,
+    q_des: ArrayLike | None = None,
+    *,
+    fps: float = 30.0,
+    rate: float = 1.0,
+) -> str:
     """The self-contained HTML page of the animated scene (meshcat's ``static_html()``), as text.
 
     Arguments as for :func:`build_scene`.
@@ -221,7 +261,14 @@ def scene_html(robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float
 
 
 def export_html(
-    robot: Robot, t, q, q_des=None, path: str | os.PathLike = "run.html", *, fps: float = 30.0, rate: float = 1.0
+    robot: Robot,
+    t: ArrayLike,
+    q: ArrayLike,
+    q_des: ArrayLike | None = None,
+    path: str | os.PathLike[str] = "run.html",
+    *,
+    fps: float = 30.0,
+    rate: float = 1.0,
 ) -> Path:
     """Write the animation as one HTML file that opens offline (no server, no network).
 
@@ -237,7 +284,16 @@ def export_html(
     return out
 
 
-def show_inline(robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0, height: int = 400):
+def show_inline(
+    robot: Robot,
+    t: ArrayLike,
+    q: ArrayLike,
+    q_des: ArrayLike | None = None,
+    *,
+    fps: float = 30.0,
+    rate: float = 1.0,
+    height: int = 400,
+) -> HTML:
     """The animation as an IPython HTML object for a notebook cell (no server needed).
 
     Arguments as for :func:`build_scene`; ``height`` of the cell [px].
@@ -267,7 +323,7 @@ class LiveViewer:
     def __init__(self, *, print_url: bool = True) -> None:
         self._server = LoopbackServer()
         self.url, self.zmq_url, self.pid = self._server.web_url, self._server.zmq_url, self._server.pid
-        self.vis = import_meshcat().Visualizer(window=self._server.window())
+        self.vis: Visualizer | None = import_meshcat().Visualizer(window=self._server.window())
         if print_url:
             print(f"meshcat viewer: open {self.url}")
 
@@ -276,8 +332,23 @@ class LiveViewer:
         """True while the server process is alive."""
         return self._server.running
 
-    def show(self, robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0) -> None:
-        """Replace the scene with this run and start its animation (arguments as for :func:`build_scene`)."""
+    def show(
+        self,
+        robot: Robot,
+        t: ArrayLike,
+        q: ArrayLike,
+        q_des: ArrayLike | None = None,
+        *,
+        fps: float = 30.0,
+        rate: float = 1.0,
+    ) -> None:
+        """Replace the scene with this run and start its animation (arguments as for :func:`build_scene`).
+
+        Raises:
+            RuntimeError: the viewer is closed.
+        """
+        if self.vis is None:
+            raise RuntimeError("LiveViewer.show: the viewer is closed")
         self.vis.delete()
         build_scene(self.vis, robot, t, q, q_des, fps=fps, rate=rate)
 
@@ -291,11 +362,19 @@ class LiveViewer:
     def __enter__(self) -> LiveViewer:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-def play(robot: Robot, t, q, q_des=None, *, fps: float = 30.0, rate: float = 1.0) -> LiveViewer:
+def play(
+    robot: Robot,
+    t: ArrayLike,
+    q: ArrayLike,
+    q_des: ArrayLike | None = None,
+    *,
+    fps: float = 30.0,
+    rate: float = 1.0,
+) -> LiveViewer:
     """Start a :class:`LiveViewer`, print its URL and show the run; the caller closes it."""
     viewer = LiveViewer()
     try:
@@ -312,11 +391,11 @@ def _wait_for_enter() -> None:
 
 def view_arrays(
     robot: Robot,
-    t,
-    q,
-    q_des=None,
+    t: ArrayLike,
+    q: ArrayLike,
+    q_des: ArrayLike | None = None,
     *,
-    html: str | os.PathLike | None = None,
+    html: str | os.PathLike[str] | None = None,
     live: bool = False,
     fps: float = 30.0,
     rate: float = 1.0,
