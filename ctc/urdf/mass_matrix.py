@@ -17,6 +17,9 @@ from ctc.urdf.parse import Inertial, Urdf, child_joints, file_error, links_below
 #: M(q) counts as singular when λ_min(M) ≤ MASS_MATRIX_RTOL · λ_max(M).
 MASS_MATRIX_RTOL = 1e-12
 
+# A column of a link's Jacobians: (dof index, joint kind, axis, point on the axis), all in the root frame.
+_Column = tuple[int, str, np.ndarray, np.ndarray]
+
 
 def mass_matrix(urdf: Urdf, q: dict[str, float]) -> np.ndarray:
     """Joint-space inertia matrix M(q), shape (nv, nv), joints in file order of :func:`movable_joints`.
@@ -26,8 +29,8 @@ def mass_matrix(urdf: Urdf, q: dict[str, float]) -> np.ndarray:
     """
     index = {j.name: k for k, j in enumerate(movable_joints(urdf))}
     m_q = np.zeros((len(index), len(index)))
-    # (link, rotation, position, columns [(dof index, kind, axis, point on axis)]), all in the root frame
-    stack = [(urdf.root, np.eye(3), np.zeros(3), [])]
+    # (link, rotation, position, columns), all in the root frame
+    stack: list[tuple[str, np.ndarray, np.ndarray, list[_Column]]] = [(urdf.root, np.eye(3), np.zeros(3), [])]
     while stack:
         link, rot, pos, cols = stack.pop()
         inertial = urdf.links[link]
@@ -47,9 +50,7 @@ def mass_matrix(urdf: Urdf, q: dict[str, float]) -> np.ndarray:
     return m_q
 
 
-def _link_mass_matrix(
-    inertial: Inertial, rot: np.ndarray, pos: np.ndarray, cols: list[tuple[int, str, np.ndarray, np.ndarray]], nv: int
-) -> np.ndarray:
+def _link_mass_matrix(inertial: Inertial, rot: np.ndarray, pos: np.ndarray, cols: list[_Column], nv: int) -> np.ndarray:
     """One link's m Jᵥᵀ Jᵥ + J_ωᵀ I_c J_ω, shape (nv, nv); ``rot``, ``pos``: its frame in the root frame."""
     com = pos + rot @ inertial.com  # (3,)
     r_c = rot @ inertial.rot

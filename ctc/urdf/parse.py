@@ -100,7 +100,7 @@ def parse_urdf(text: str | bytes, source: str, lock: frozenset[str] = frozenset(
         for el in root.iter(f"{{{default_ns}}}*"):
             el.tag = etree.QName(el).localname
     if root.tag != "robot":
-        raise file_error(source, f"expected a <robot> root element, got <{root.tag}>")
+        raise file_error(source, f"expected a <robot> root element, got <{root.tag!s}>")
     if not root.get("name"):
         raise file_error(source, "the <robot> element needs a name attribute")
     urdf = Urdf(source, {}, [], [], lock)
@@ -225,12 +225,13 @@ def _joint(urdf: Urdf, el: etree._Element) -> Joint:
         raise file_error(urdf, f"{what}: unknown type {kind!r} (expected one of {', '.join(_JOINT_TYPES)})", joint=name)
     if kind in ("floating", "planar"):
         raise file_error(urdf, f"{what} is {kind}: ctc controls fixed-base manipulators only", joint=name)
-    ends = {}
+    ends: dict[str, str] = {}
     for end in ("parent", "child"):
         end_el = el.find(end)
-        if end_el is None or not end_el.get("link"):
+        link = None if end_el is None else end_el.get("link")
+        if not link:
             raise file_error(urdf, f"{what}: needs <{end} link=...>", joint=name)
-        ends[end] = end_el.get("link")
+        ends[end] = link
     xyz, rot = _origin(urdf, el, what, joint=name)
     axis = _vector(urdf, el.find("axis"), "xyz", "1 0 0", f"{what} <axis>", joint=name)
     norm = float(np.linalg.norm(axis))

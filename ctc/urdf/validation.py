@@ -57,7 +57,7 @@ from ctc.urdf.tree import check_tree
 
 
 def validate_urdf_file(
-    path: Path | str, *, package_dirs: Sequence[str | os.PathLike] = (), lock: Sequence[str] = ()
+    path: Path | str, *, package_dirs: Sequence[str | os.PathLike[str]] = (), lock: Sequence[str] = ()
 ) -> list[str]:
     """Refuse a URDF file that Pinocchio would misread or that ctc cannot control.
 
@@ -91,7 +91,7 @@ def validate_urdf_text(
     source: str = "<string>",
     *,
     base_dir: Path | str | None = None,
-    package_dirs: Sequence[str | os.PathLike] = (),
+    package_dirs: Sequence[str | os.PathLike[str]] = (),
     lock: Sequence[str] = (),
 ) -> list[str]:
     """Like :func:`validate_urdf_file` for URDF text in memory.
