@@ -367,7 +367,7 @@ class Gains:
         self._require_diagonal("response_specs")
         return response_specs(np.diag(self.kp), np.diag(self.kd))
 
-    def as_dict(self) -> dict[str, list]:
+    def as_dict(self) -> dict[str, list[float] | list[list[float]]]:
         """{"kp": ..., "kd": ...} as lists: vectors when diagonal, nested lists (rows) otherwise."""
         if self.is_diagonal:
             return {"kp": np.diag(self.kp).tolist(), "kd": np.diag(self.kd).tolist()}

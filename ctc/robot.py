@@ -13,6 +13,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -217,7 +218,7 @@ class Robot:
             _, geom = pin.buildReducedModel(full, geom, ids, q_full)
         return geom
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         """Plain facts about the robot, for summaries."""
         return {
             "name": self.name,
@@ -371,11 +372,11 @@ def _load_example_robot(name: str) -> tuple[pin.Model, np.ndarray, Path | None]:
 
 
 def load_robot(
-    source: str | os.PathLike = TWO_LINK,
+    source: str | os.PathLike[str] = TWO_LINK,
     *,
     gravity: float | Sequence[float] | None = None,
     lock: Sequence[str] = (),
-    package_dirs: Sequence[str | os.PathLike] = (),
+    package_dirs: Sequence[str | os.PathLike[str]] = (),
 ) -> Robot:
     """Load a fixed-base robot into Pinocchio.
 
@@ -436,7 +437,7 @@ def load_robot(
     )
 
 
-def available_robots() -> list[dict]:
+def available_robots() -> list[dict[str, Any]]:
     """The robots that load here by name, as :meth:`Robot.describe` facts, ``two_link`` first.
 
     Tries every example-robot-data name whose loader does not add a floating base

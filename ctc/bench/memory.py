@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from typing import Any
 
 _CHILD = """
 import json, sys
@@ -32,7 +33,7 @@ def peak_rss_mb() -> float:
     return rss / (1024 * 1024 if sys.platform == "darwin" else 1024)
 
 
-def memory(quick: bool, threads: int = 2) -> dict:
+def memory(quick: bool, threads: int = 2) -> dict[str, Any]:
     """Peak RSS [MB] of the two-link paper run (10 s, sampled, kernel) and of the batch, each in a fresh child."""
 
     def child(name: str) -> float:

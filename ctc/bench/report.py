@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import os
 import platform
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 
-def machine_info() -> dict:
+def machine_info() -> dict[str, Any]:
     """CPU, cores and versions (no hostname)."""
     import eigenpy
 
@@ -55,11 +56,11 @@ GOALS = (
 )
 
 
-def goals(report: dict) -> list[dict]:
+def goals(report: dict[str, Any]) -> list[dict[str, Any]]:
     """Each goal with its figure and whether this run met it (None where the figure is missing)."""
     out = []
     for path, op, bound, text in GOALS:
-        value = report
+        value: Any = report  # a nested dict of the report, then the figure (or None)
         for key in path:
             value = value.get(key) if isinstance(value, dict) else None
         met = None if value is None else (value <= bound if op == "<=" else value >= bound)
@@ -67,10 +68,10 @@ def goals(report: dict) -> list[dict]:
     return out
 
 
-def format_table(report: dict) -> str:
+def format_table(report: dict[str, Any]) -> str:
     """The report as a plain-text table."""
 
-    def fmt(x, spec: str) -> str:
+    def fmt(x: float | None, spec: str) -> str:
         return "—" if x is None else format(x, spec)
 
     lines = [

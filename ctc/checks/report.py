@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -69,7 +70,7 @@ class CheckReport:
         """True when every row passed."""
         return all(r.passed for r in self.rows)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The report as plain JSON-ready data."""
         return {
             "robot": self.robot,

@@ -56,7 +56,7 @@ def _inertial(mass: float, lc: float, inertia_axis: float) -> yourdfpy.Inertial:
     return yourdfpy.Inertial(origin=_origin(-lc), mass=mass, inertia=np.diag([ixx, iyy, izz]))
 
 
-def _link_visuals(length: float, color: tuple[float, float, float, float], name: str) -> list:
+def _link_visuals(length: float, color: tuple[float, float, float, float], name: str) -> list[yourdfpy.Visual]:
     radius = 0.02
     material = yourdfpy.Material(name=f"{name}_color", color=yourdfpy.Color(rgba=np.array(color)))
     rod = yourdfpy.Visual(
