@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ctc.exceptions import CtcError, InvalidConfig, RobotFileError, RobotNotFound
 from ctc.two_link.params import PAPER_GRAVITY
@@ -273,13 +274,13 @@ def _build_from_urdf(path: Path, dirs: Sequence[str], lock: Sequence[str]) -> tu
         raise RobotFileError(f"Pinocchio cannot load it: {err}", path=str(path)) from err
 
 
-def reference_configuration(model: pin.Model, q: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
+def reference_configuration(model: pin.Model, q: ArrayLike | None = None) -> tuple[np.ndarray, list[str]]:
     """A reference configuration inside the joint limits, and what had to be moved.
 
     Starts from ``q`` (default Pinocchio's neutral one); a joint whose value lies outside its
     position limits is put at the middle of its range, and a warning says so.
     """
-    q = pin.neutral(model) if q is None else np.array(q, dtype=float)
+    q_ref = pin.neutral(model) if q is None else np.array(q, dtype=float)
     lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
     moved = []
     for jid in range(1, model.njoints):
@@ -288,13 +289,13 @@ def reference_configuration(model: pin.Model, q: np.ndarray | None = None) -> tu
             continue
         for i in range(j.idx_q, j.idx_q + j.nq):
             lo, hi = lower[i], upper[i]
-            if np.isfinite(lo) and np.isfinite(hi) and hi > lo and not lo <= q[i] <= hi:
+            if np.isfinite(lo) and np.isfinite(hi) and hi > lo and not lo <= q_ref[i] <= hi:
                 moved.append(
-                    f"joint {model.names[jid]!r}: reference value {q[i]:.6g} lies outside its limits "
+                    f"joint {model.names[jid]!r}: reference value {q_ref[i]:.6g} lies outside its limits "
                     f"[{lo:.6g}, {hi:.6g}]; using the middle of the range, {(lo + hi) / 2:.6g}"
                 )
-                q[i] = (lo + hi) / 2
-    return q, moved
+                q_ref[i] = (lo + hi) / 2
+    return q_ref, moved
 
 
 def _tool_frame(model: pin.Model) -> str | None:

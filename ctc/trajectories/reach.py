@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ctc.exceptions import InvalidTrajectory
 from ctc.trajectories.base import finite_scalar, positive
@@ -18,7 +19,7 @@ if TYPE_CHECKING:
 SPEED_LIMIT_FRACTION = 0.9
 
 
-def velocity_coordinates(robot: Robot, q: np.ndarray) -> np.ndarray:
+def velocity_coordinates(robot: Robot, q: ArrayLike) -> np.ndarray:
     """The trajectory coordinates x of a configuration q, shape (nv,), with ``pin.integrate(model, neutral, x) = q``.
 
     For revolute and prismatic joints x is q itself (their neutral value is 0); for a
@@ -28,10 +29,10 @@ def velocity_coordinates(robot: Robot, q: np.ndarray) -> np.ndarray:
         robot: the robot.
         q: a configuration [rad or m], shape (nq,).
     """
-    q = np.asarray(q, dtype=float)
-    if q.shape != (robot.nq,):
-        raise InvalidTrajectory(f"q: expected shape ({robot.nq},) (nq), got {q.shape}")
-    return np.asarray(pin.difference(robot.model, pin.neutral(robot.model), q), dtype=float)
+    config = np.asarray(q, dtype=float)
+    if config.shape != (robot.nq,):
+        raise InvalidTrajectory(f"q: expected shape ({robot.nq},) (nq), got {config.shape}")
+    return np.asarray(pin.difference(robot.model, pin.neutral(robot.model), config), dtype=float)
 
 
 def velocity_coordinate_limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
