@@ -37,6 +37,7 @@ bench: $(VENV)/.test-installed
 lint: $(VENV)/.test-installed
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/mypy
 
 urdf: $(VENV)/.demo-installed
 	$(BIN)/python scripts/make_two_link_urdf.py
