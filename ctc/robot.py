@@ -13,9 +13,11 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ctc.exceptions import CtcError, InvalidConfig, RobotFileError, RobotNotFound
 from ctc.two_link.params import PAPER_GRAVITY
@@ -38,7 +40,7 @@ def two_link_urdf_path() -> Path:
     return repo if repo.is_file() else _PACKAGED_ROBOTS / "two_link.urdf"
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Robot:
     """A fixed-base manipulator loaded into Pinocchio.
 
@@ -55,23 +57,49 @@ class Robot:
             (``None`` when nothing is locked); :meth:`geometry_model` reduces the
             URDF's geometry with it.
         warnings: what the URDF check found but let pass (e.g. a mesh file not found).
+
+    The constructor takes the attributes in this order; all but the first three are optional,
+    and ``q_ref=None`` (the default) stands for Pinocchio's neutral configuration.
     """
 
     model: pin.Model
     name: str
     source: str
-    urdf_path: Path | None = None
-    package_dirs: tuple[str, ...] = ()
-    q_ref: np.ndarray = field(default=None)  # type: ignore[assignment]
-    locked_joints: tuple[str, ...] = ()
-    tool_frame: str | None = None
-    unlocked: tuple[pin.Model, np.ndarray] | None = field(default=None, repr=False)
-    warnings: tuple[str, ...] = ()
+    urdf_path: Path | None
+    package_dirs: tuple[str, ...]
+    q_ref: np.ndarray
+    locked_joints: tuple[str, ...]
+    tool_frame: str | None
+    unlocked: tuple[pin.Model, np.ndarray] | None = field(repr=False)
+    warnings: tuple[str, ...]
 
-    def __post_init__(self) -> None:
-        """Fill the reference configuration with Pinocchio's neutral one if not given."""
-        if self.q_ref is None:
-            object.__setattr__(self, "q_ref", pin.neutral(self.model))
+    def __init__(
+        self,
+        model: pin.Model,
+        name: str,
+        source: str,
+        urdf_path: Path | None = None,
+        package_dirs: tuple[str, ...] = (),
+        q_ref: np.ndarray | None = None,
+        locked_joints: tuple[str, ...] = (),
+        tool_frame: str | None = None,
+        unlocked: tuple[pin.Model, np.ndarray] | None = None,
+        warnings: tuple[str, ...] = (),
+    ) -> None:
+        attributes = {
+            "model": model,
+            "name": name,
+            "source": source,
+            "urdf_path": urdf_path,
+            "package_dirs": package_dirs,
+            "q_ref": pin.neutral(model) if q_ref is None else q_ref,
+            "locked_joints": locked_joints,
+            "tool_frame": tool_frame,
+            "unlocked": unlocked,
+            "warnings": warnings,
+        }
+        for key, value in attributes.items():
+            object.__setattr__(self, key, value)
 
     @property
     def nq(self) -> int:
@@ -191,7 +219,7 @@ class Robot:
             _, geom = pin.buildReducedModel(full, geom, ids, q_full)
         return geom
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         """Plain facts about the robot, for summaries."""
         return {
             "name": self.name,
@@ -246,13 +274,13 @@ def _build_from_urdf(path: Path, dirs: Sequence[str], lock: Sequence[str]) -> tu
         raise RobotFileError(f"Pinocchio cannot load it: {err}", path=str(path)) from err
 
 
-def reference_configuration(model: pin.Model, q: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
+def reference_configuration(model: pin.Model, q: ArrayLike | None = None) -> tuple[np.ndarray, list[str]]:
     """A reference configuration inside the joint limits, and what had to be moved.
 
     Starts from ``q`` (default Pinocchio's neutral one); a joint whose value lies outside its
     position limits is put at the middle of its range, and a warning says so.
     """
-    q = pin.neutral(model) if q is None else np.array(q, dtype=float)
+    q_ref = pin.neutral(model) if q is None else np.array(q, dtype=float)
     lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
     moved = []
     for jid in range(1, model.njoints):
@@ -261,13 +289,13 @@ def reference_configuration(model: pin.Model, q: np.ndarray | None = None) -> tu
             continue
         for i in range(j.idx_q, j.idx_q + j.nq):
             lo, hi = lower[i], upper[i]
-            if np.isfinite(lo) and np.isfinite(hi) and hi > lo and not lo <= q[i] <= hi:
+            if np.isfinite(lo) and np.isfinite(hi) and hi > lo and not lo <= q_ref[i] <= hi:
                 moved.append(
-                    f"joint {model.names[jid]!r}: reference value {q[i]:.6g} lies outside its limits "
+                    f"joint {model.names[jid]!r}: reference value {q_ref[i]:.6g} lies outside its limits "
                     f"[{lo:.6g}, {hi:.6g}]; using the middle of the range, {(lo + hi) / 2:.6g}"
                 )
-                q[i] = (lo + hi) / 2
-    return q, moved
+                q_ref[i] = (lo + hi) / 2
+    return q_ref, moved
 
 
 def _tool_frame(model: pin.Model) -> str | None:
@@ -345,11 +373,11 @@ def _load_example_robot(name: str) -> tuple[pin.Model, np.ndarray, Path | None]:
 
 
 def load_robot(
-    source: str | os.PathLike = TWO_LINK,
+    source: str | os.PathLike[str] = TWO_LINK,
     *,
     gravity: float | Sequence[float] | None = None,
     lock: Sequence[str] = (),
-    package_dirs: Sequence[str | os.PathLike] = (),
+    package_dirs: Sequence[str | os.PathLike[str]] = (),
 ) -> Robot:
     """Load a fixed-base robot into Pinocchio.
 
@@ -377,6 +405,7 @@ def load_robot(
     dirs = tuple(os.fspath(d) for d in package_dirs)
     looks_like_file = src.endswith((".urdf", ".xml")) or os.sep in src or Path(src).is_file()
     q_ref: np.ndarray | None = None
+    urdf: Path | None
     warnings: list[str] = []
     if src == TWO_LINK or looks_like_file:
         urdf = two_link_urdf_path() if src == TWO_LINK else Path(src).expanduser().resolve()
@@ -409,7 +438,7 @@ def load_robot(
     )
 
 
-def available_robots() -> list[dict]:
+def available_robots() -> list[dict[str, Any]]:
     """The robots that load here by name, as :meth:`Robot.describe` facts, ``two_link`` first.
 
     Tries every example-robot-data name whose loader does not add a floating base
