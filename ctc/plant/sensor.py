@@ -103,11 +103,12 @@ def exact_sensor(nv: int) -> Sensor:
     return Sensor(position_noise=np.zeros(nv))
 
 
-def _positive(table: Mapping[str, Any], key: str, kind: type | tuple[type, ...]) -> Any:
+def _positive(table: Mapping[str, Any], key: str, *, integer: bool = False) -> float:
     value = table[key]
+    kind: tuple[type, ...] = (int,) if integer else (int, float)
     if isinstance(value, bool) or not isinstance(value, kind) or not math.isfinite(value) or value <= 0:
-        raise InvalidConfig(f"sensor.{key}", f"expected a number > 0, got {value!r}")
-    return value
+        raise InvalidConfig(f"sensor.{key}", f"expected {'an integer' if integer else 'a number'} > 0, got {value!r}")
+    return float(value)
 
 
 def sensor_from_dict(table: Mapping[str, Any], nv: int, seed: int = 0) -> Sensor:
@@ -129,14 +130,10 @@ def sensor_from_dict(table: Mapping[str, Any], nv: int, seed: int = 0) -> Sensor
         raise InvalidConfig("sensor.seed", f"expected an integer >= 0, got {noise_seed!r}")
     return Sensor(
         position_noise=joint_vector(table.get("position_noise", 0.0), nv, "sensor.position_noise"),
-        encoder_counts=int(_positive(table, "encoder_counts", int)) if "encoder_counts" in table else None,
-        encoder_resolution=float(_positive(table, "encoder_resolution", int | float))
-        if "encoder_resolution" in table
-        else None,
+        encoder_counts=int(_positive(table, "encoder_counts", integer=True)) if "encoder_counts" in table else None,
+        encoder_resolution=_positive(table, "encoder_resolution") if "encoder_resolution" in table else None,
         velocity=velocity,
-        velocity_filter_hz=float(_positive(table, "velocity_filter_hz", int | float))
-        if "velocity_filter_hz" in table
-        else None,
+        velocity_filter_hz=_positive(table, "velocity_filter_hz") if "velocity_filter_hz" in table else None,
         seed=noise_seed,
     )
 
