@@ -105,8 +105,8 @@ def exact_sensor(nv: int) -> Sensor:
 
 def _positive(table: Mapping[str, Any], key: str, *, integer: bool = False) -> float:
     value = table[key]
-    kind: tuple[type, ...] = (int,) if integer else (int, float)
-    if isinstance(value, bool) or not isinstance(value, kind) or not math.isfinite(value) or value <= 0:
+    ok = isinstance(value, int) if integer else isinstance(value, int | float)
+    if isinstance(value, bool) or not ok or not math.isfinite(value) or value <= 0:
         raise InvalidConfig(f"sensor.{key}", f"expected {'an integer' if integer else 'a number'} > 0, got {value!r}")
     return float(value)
 
