@@ -16,14 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ctc.runs.config import RunConfig, config_to_toml
 from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
 from ctc.error_dynamics import ideal_error_response
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.gains import Gains
-from ctc.runs.folder import RunDir
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
+from ctc.runs.config import RunConfig, config_to_toml
+from ctc.runs.folder import RunDir
 from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
 from ctc.trajectories import Trajectory, trajectory_from_dict
 
