@@ -153,6 +153,7 @@ def _write_results(args: argparse.Namespace, out, run, result) -> tuple[list[Pat
         (the final paths written, whether Ctrl-C was pressed meanwhile).
     """
     from ctc.exceptions import OutputDirError
+    from ctc.runs.folder import folder_status
     from ctc.runs.run import write_outputs
 
     with _holding_ctrl_c() as pressed:  # a second of writing: finish it, never leave the run in staging
@@ -164,7 +165,7 @@ def _write_results(args: argparse.Namespace, out, run, result) -> tuple[list[Pat
 
                 export_html(run.robot, result.t, result.q, result.q_des, html[0], rate=args.rate)
                 written.append(html[1])
-            out.commit("complete" if result.status == "completed" else result.status)
+            out.commit(folder_status(result.status))
         except CtcError:
             raise  # OutputDirError (an OSError too): a foreign file appeared; the staged run is kept
         except OSError as err:  # disk full, permission denied

@@ -663,7 +663,7 @@ def test_ctrl_c_while_writing_finishes_the_files_first(tmp_path, capsys, monkeyp
     (line,) = err.splitlines()
     assert line == f"ctc simulate: interrupted while writing the results; finished writing them first, in {out}"
     manifest = json.loads((out / MANIFEST).read_text())
-    assert manifest["status"] == "complete" and manifest["missing"] == [] and "torques.png" in manifest["files"]
+    assert manifest["status"] == "completed" and manifest["missing"] == [] and "torques.png" in manifest["files"]
     assert len(SimulationResult.from_csv(out / "record.csv").t) == 21
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Ctrl-C works again afterwards
 

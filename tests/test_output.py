@@ -70,7 +70,7 @@ def test_run_folder_is_made_and_manifest_lists_exactly_the_files(tmp_path):
     assert listing(target) == {"summary.txt", "plots/q.bin", MANIFEST}
     m = manifest(target)
     assert m["files"] == sorted(listing(target) - {MANIFEST})
-    assert m["status"] == "complete" and m["missing"] == []
+    assert m["status"] == "completed" and m["missing"] == []
     assert (target / "plots" / "q.bin").read_bytes() == b"\x00\x01"
     assert siblings(target) == {"r1"}  # no staging folder left
 
@@ -107,11 +107,22 @@ def test_context_manager_commits_failed_run_and_reraises(tmp_path):
     assert m["status"] == "failed" and "ZeroDivisionError" in m["error"] and m["files"] == ["part.csv"]
 
 
-def test_context_manager_commits_complete(tmp_path):
-    """Normal exit of ``with RunDir(...)`` commits with status "complete"."""
+def test_context_manager_commits_completed(tmp_path):
+    """Normal exit of ``with RunDir(...)`` commits with status "completed"."""
     with RunDir(tmp_path / "out") as run:
         run.write_text("a.txt", "a")
-    assert manifest(tmp_path / "out")["status"] == "complete"
+    assert manifest(tmp_path / "out")["status"] == "completed"
+
+
+def test_statuses_are_the_run_statuses_and_failed(tmp_path):
+    """A folder's statuses are the engines' run statuses plus "failed"; another word is refused, nothing committed."""
+    from ctc.engines.contract import RUN_STATUSES
+
+    assert output.FOLDER_STATUSES == (*RUN_STATUSES, "failed")
+    run = RunDir(tmp_path / "out")
+    with pytest.raises(OutputDirError, match=r"invalid run folder status 'complete': expected one of completed"):
+        run.commit("complete")  # type: ignore[arg-type]
+    assert not run.committed and not (tmp_path / "out" / MANIFEST).exists()
 
 
 def test_abort_leaves_target_untouched(tmp_path):

@@ -15,8 +15,8 @@ atomic on POSIX and Windows).
   never in the target, and a name asked for but never written is recorded as
   ``missing`` in the manifest.
 - **Manifest.** ctc marks its folders with ``.ctc-run.json``: the format version,
-  ctc's version, the status (``"complete"``, ``"diverged"``, ``"failed"``,
-  ``"interrupted"``...), the UTC time, the sorted list of the run's files
+  ctc's version, the status (:data:`FolderStatus`: how the run ended, ``"completed"``,
+  ``"diverged"`` or ``"interrupted"``, or ``"failed"``), the UTC time, the sorted list of the run's files
   (relative POSIX paths, the manifest excluded), the missing names and any extra
   facts given to ``commit``. A file in the target that the manifest does not list
   is *foreign*.
@@ -40,7 +40,7 @@ atomic on POSIX and Windows).
   foreign file with the name of a new file is overwritten.
 - **Partial results.** ``commit(status="diverged", time=1.2)`` commits whatever
   was written so far. Used as a context manager, a ``RunDir`` commits with
-  status ``"complete"`` on normal exit, and on an exception commits what it has
+  status ``"completed"`` on normal exit, and on an exception commits what it has
   with status ``"failed"`` (``"interrupted"`` for Ctrl-C) and the error text,
   then lets the exception propagate; :meth:`RunDir.abort` drops the staging
   folder instead and leaves the target untouched.
@@ -61,8 +61,9 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path, PurePosixPath
-from typing import Any
+from typing import Any, Literal, get_args
 
+from ctc.engines.contract import RunStatus
 from ctc.exceptions import OutputDirError
 
 #: The manifest file that marks a folder as a ctc run.
@@ -70,6 +71,23 @@ MANIFEST = ".ctc-run.json"
 #: Version of the manifest format.
 MANIFEST_FORMAT = 1
 _SHOW = 5  # foreign files named in a message
+
+#: The status of a run folder: how its run ended (:data:`~ctc.engines.contract.RunStatus`), or
+#: ``"failed"`` when an error stopped the writing (``with RunDir(...)`` around code that raised).
+FolderStatus = Literal[RunStatus, "failed"]
+FOLDER_STATUSES: tuple[FolderStatus, ...] = get_args(FolderStatus)
+
+
+def folder_status(status: str) -> FolderStatus:
+    """``status`` as a :data:`FolderStatus` (a run's status is one).
+
+    Raises:
+        OutputDirError: ``status`` is none of :data:`FOLDER_STATUSES`.
+    """
+    for known in FOLDER_STATUSES:
+        if status == known:
+            return known
+    raise OutputDirError(f"invalid run folder status {status!r}: expected one of {', '.join(FOLDER_STATUSES)}")
 
 
 def write_atomic(path: str | os.PathLike, data: bytes | str, *, encoding: str = "utf-8") -> Path:
@@ -140,7 +158,7 @@ def _exchange(a: Path, b: Path) -> bool:
 
 def _files_under(folder: Path) -> set[str]:
     """Relative POSIX paths of all files and empty folders under ``folder``."""
-    found = set()
+    found: set[str] = set()
     for root, dirs, files in os.walk(folder):
         rel = Path(root).relative_to(folder)
         found.update((rel / f).as_posix() for f in files)
@@ -261,11 +279,11 @@ class RunDir:
 
     # ------------------------------------------------------------ commit
 
-    def commit(self, status: str = "complete", **info: Any) -> Path:
+    def commit(self, status: FolderStatus = "completed", **info: Any) -> Path:
         """Put the run in place as a whole, partial or not.
 
         Args:
-            status: ``"complete"``, or what happened (``"diverged"``, ``"failed"``...).
+            status: how the run ended: ``"completed"``, ``"diverged"``, ``"interrupted"`` or ``"failed"``.
             **info: extra facts recorded in the manifest (values that JSON cannot hold are
                 written as ``str(value)``); the manifest's own keys are refused.
 
@@ -273,10 +291,11 @@ class RunDir:
             the run folder.
 
         Raises:
-            OutputDirError: foreign files appeared in the target meanwhile (without
-                force); the staged run is kept and its folder named in the message.
+            OutputDirError: an unknown status, or foreign files appeared in the target meanwhile
+                (without force); the staged run is kept and its folder named in the message.
         """
         self._open()
+        status = folder_status(status)
         from ctc.version import __version__
 
         clash = sorted(set(info) & {"ctc_run", "ctc_version", "status", "created_utc", "files", "missing"})
@@ -361,7 +380,7 @@ class RunDir:
         if err is None:
             self.commit()
         else:
-            status = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
+            status: FolderStatus = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
             self.commit(status, error=f"{type(err).__name__}: {err}")
 
 

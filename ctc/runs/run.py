@@ -23,7 +23,7 @@ from ctc.gains import Gains
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.runs.config import RunConfig, config_to_toml
-from ctc.runs.folder import RunDir
+from ctc.runs.folder import RunDir, folder_status
 from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
 from ctc.trajectories import Trajectory, trajectory_from_dict
 
@@ -156,9 +156,5 @@ def write_outputs(
         save_figures(result, out.path_for, ideal_error(run, result))
         names += list(FIGURES)
     if not isinstance(target, RunDir):
-        out.commit(_manifest_status(result.status))
+        out.commit(folder_status(result.status))
     return [out.path / name for name in names]
-
-
-def _manifest_status(status: str) -> str:
-    return "complete" if status == "completed" else status
