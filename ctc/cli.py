@@ -118,7 +118,7 @@ def _summary_table(summary: dict, names: list[str]) -> str:
 
 
 def _config_from_args(args: argparse.Namespace):
-    """The run configuration: the --config file (or the defaults) with the flags given on top."""
+    """The run configuration: the --config file (or the defaults) with the flags given over it (RunConfig.override)."""
     from ctc.runs.config import RunConfig, load_config
 
     cfg = load_config(args.config) if args.config else RunConfig()
@@ -139,10 +139,6 @@ def _config_from_args(args: argparse.Namespace):
         allow_limits=args.allow_limits or None,
         engine=args.engine,
     )
-    if (args.kp or args.kd) and not (args.wn or args.zeta):
-        cfg.wn = cfg.zeta = None
-    if (args.wn or args.zeta) and not (args.kp or args.kd):
-        cfg.kp = cfg.kd = None
     return cfg
 
 

@@ -204,3 +204,25 @@ def test_engine_flag_is_recorded(tmp_path, engine):
         main(["simulate", "--engine", engine, "--duration", "0.2", "--out", str(out), "--quiet", "--no-figures"]) == 0
     )
     assert _summary(out)["engine"] == engine
+
+
+# ------------------------------------------------------------ flags over a config file
+
+
+def test_kp_flags_replace_the_files_wn_zeta(tmp_path):
+    """A config with wn/zeta and --kp 30 --kd 11 on the command line: the run uses K_p = 30, K_d = 11."""
+    cfg = tmp_path / "run.toml"
+    cfg.write_text("[controller]\nwn = 5.6\nzeta = 1.0\n[simulation]\nduration = 0.1\n")
+    out = tmp_path / "r"
+    argv = ["simulate", "--config", str(cfg), "--kp", "30", "--kd", "11", "--out", str(out), "--quiet", "--no-figures"]
+    assert main(argv) == 0
+    s = _summary(out)
+    assert s["kp"] == [30.0, 30.0] and s["kd"] == [11.0, 11.0]
+
+
+def test_both_gain_kinds_as_flags_are_refused(tmp_path, capsys):
+    """--kp with --wn/--zeta: exit 2, one line naming the keys given."""
+    argv = ["simulate", "--kp", "30", "--wn", "5", "--zeta", "1", "--out", str(tmp_path / "r"), "--quiet"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not both (got kp, wn, zeta)" in err and not (tmp_path / "r").exists()

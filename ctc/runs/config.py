@@ -1,6 +1,6 @@
 """Run configuration: a TOML file that fully describes one simulation run.
 
-Sections and keys (every key optional; CLI flags override the file)::
+Sections and keys (every key optional; CLI flags override the file, see :meth:`RunConfig.override`)::
 
     [robot]
     source = "two_link"          # URDF path, "two_link" or an example-robot-data name
@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -71,9 +72,28 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple[type, ...], str]]] = {
 }
 
 
+#: The two ways to give the PD gains: K_p, K_d themselves, or eq. (6)'s natural frequency and damping.
+GAIN_KEYS, SPEC_KEYS = ("kp", "kd"), ("wn", "zeta")
+
+
+def check_one_gain_kind(values: Mapping[str, Any]) -> None:
+    """Refuse kp/kd together with wn/zeta in one source (a file, or the values of one override).
+
+    Raises:
+        InvalidConfig: both kinds given; the keys given are named.
+    """
+    given = [k for k in (*GAIN_KEYS, *SPEC_KEYS) if values.get(k) is not None]
+    if set(given) & set(GAIN_KEYS) and set(given) & set(SPEC_KEYS):
+        raise InvalidConfig("controller", f"give either kp/kd or wn/zeta, not both (got {', '.join(given)})")
+
+
 @dataclass
 class RunConfig:
-    """Everything that defines a run; ``None`` means "the default for this robot"."""
+    """Everything that defines a run; ``None`` means "the default for this robot".
+
+    Raises:
+        InvalidConfig: kp or kd given together with wn or zeta (the keys are named).
+    """
 
     source: str = "two_link"
     gravity: float | None = None
@@ -94,14 +114,35 @@ class RunConfig:
     q0: list[float] | None = None
     v0: list[float] | None = None
 
+    def __post_init__(self) -> None:
+        """Refuse both kinds of gains at once."""
+        check_one_gain_kind(vars(self))
+
     def override(self, **values: Any) -> RunConfig:
-        """A copy with the given non-None values replaced (CLI flags over the file)."""
+        """A copy with the values given (not None) over this configuration: CLI flags over a file.
+
+        A value given replaces the same setting. The gains come one kind at a time: any of
+        kp/kd given drops this configuration's wn/zeta, any of wn/zeta drops its kp/kd; the
+        other half of the kind given comes from this configuration (else kp 40, kd 12.6;
+        wn and zeta must then be both there).
+
+        Args:
+            **values: settings by field name; None means "not given".
+
+        Raises:
+            InvalidConfig: an unknown setting, or kp/kd given together with wn/zeta.
+        """
         known = {f.name for f in fields(self)}
         for key in values:
             if key not in known:
                 raise InvalidConfig(key, "unknown setting", valid=sorted(known))
+        given = {k: v for k, v in values.items() if v is not None}
+        check_one_gain_kind(given)
         merged = {f.name: getattr(self, f.name) for f in fields(self)}
-        merged.update({k: v for k, v in values.items() if v is not None})
+        for kind, other in ((GAIN_KEYS, SPEC_KEYS), (SPEC_KEYS, GAIN_KEYS)):
+            if given.keys() & set(kind):
+                merged.update(dict.fromkeys(other))
+        merged.update(given)
         return RunConfig(**merged)
 
 

@@ -22,7 +22,7 @@ from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.gains import Gains
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
-from ctc.runs.config import RunConfig, config_to_toml
+from ctc.runs.config import RunConfig, check_one_gain_kind, config_to_toml
 from ctc.runs.folder import RunDir, folder_status
 from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
 from ctc.trajectories import Trajectory, trajectory_from_dict
@@ -68,11 +68,8 @@ class Run:
 
 def resolve_gains(cfg: RunConfig, nv: int) -> Gains:
     """K_p, K_d from the config: explicit kp/kd, or eq. (6) from wn/zeta, or the paper's 40/12.6."""
-    explicit = cfg.kp is not None or cfg.kd is not None
-    specs = cfg.wn is not None or cfg.zeta is not None
-    if explicit and specs:
-        raise InvalidConfig("controller", "give either kp/kd or wn/zeta, not both")
-    if specs:
+    check_one_gain_kind(vars(cfg))  # a RunConfig changed after it was made
+    if cfg.wn is not None or cfg.zeta is not None:
         if cfg.wn is None or cfg.zeta is None:
             raise InvalidConfig("controller.wn" if cfg.wn is None else "controller.zeta", "wn and zeta go together")
         from ctc.gains import gains_from_wn_zeta
@@ -92,7 +89,6 @@ def build_run(cfg: RunConfig) -> Run:
         trajectory=trajectory.to_dict(),
         **gains.as_dict(),
     )
-    resolved.wn = resolved.zeta = None
     return Run(config=resolved, robot=robot, controller=controller, trajectory=trajectory)
 
 

@@ -1,0 +1,64 @@
+"""ctc.runs: values given over a config (which gains win)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ctc.exceptions import InvalidConfig
+from ctc.runs.config import RunConfig, config_from_dict
+from ctc.runs.run import build_run
+
+SHORT = {"simulation": {"duration": 0.01}}
+
+
+# ------------------------------------------------------------ which gains win
+
+
+def test_kp_over_a_wn_zeta_config_gives_the_kp_gains():
+    """A config with wn/zeta overridden by kp, kd: the run uses K_p = 30, K_d = 11, not eq. (6)'s 31.36, 11.2."""
+    cfg = config_from_dict({"controller": {"wn": 5.6, "zeta": 1.0}, **SHORT}).override(kp=30.0, kd=11.0)
+    assert (cfg.kp, cfg.kd, cfg.wn, cfg.zeta) == (30.0, 11.0, None, None)
+    run = build_run(cfg)
+    np.testing.assert_array_equal(run.controller.gains.kp, 30.0 * np.eye(2))
+    np.testing.assert_array_equal(run.controller.gains.kd, 11.0 * np.eye(2))
+
+
+def test_wn_zeta_over_a_kp_kd_config_give_the_gains_of_eq_6():
+    """A config with kp/kd overridden by wn, zeta: K_p = wn² = 31.36, K_d = 2 zeta wn = 11.2 (1e-12)."""
+    cfg = config_from_dict({"controller": {"kp": 20.0, "kd": 9.0}, **SHORT}).override(wn=5.6, zeta=1.0)
+    assert (cfg.kp, cfg.kd) == (None, None)
+    gains = build_run(cfg).controller.gains
+    np.testing.assert_allclose(np.diag(gains.kp), [31.36, 31.36], rtol=1e-12)
+    np.testing.assert_allclose(np.diag(gains.kd), [11.2, 11.2], rtol=1e-12)
+
+
+def test_one_value_given_replaces_only_that_setting():
+    """A kd given over a kp/kd config keeps the file's kp; None means "not given" and changes nothing."""
+    cfg = RunConfig(kp=20.0, kd=9.0, duration=0.2).override(kd=8.0, kp=None, duration=None)
+    assert (cfg.kp, cfg.kd, cfg.duration) == (20.0, 8.0, 0.2)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: RunConfig().override(kp=30.0, wn=5.0, zeta=1.0),
+        lambda: RunConfig(kd=3.0, zeta=1.0),
+        lambda: config_from_dict({"controller": {"kp": 40.0, "wn": 6.0}}),
+    ],
+    ids=["override", "constructor", "file"],
+)
+def test_both_kinds_of_gains_in_one_source_are_refused(make):
+    """kp/kd with wn/zeta in one source (the values of one override, a RunConfig, a file): InvalidConfig naming them."""
+    message = r"config 'controller': give either kp/kd or wn/zeta, not both \(got "
+    with pytest.raises(InvalidConfig, match=message) as info:
+        make()
+    named = str(info.value).split("(got ")[1]
+    assert ("kp" in named or "kd" in named) and ("wn" in named or "zeta" in named)
+
+
+def test_an_unknown_setting_is_refused_with_the_valid_ones():
+    """override(spped=...) raises InvalidConfig naming the key and listing the settings."""
+    with pytest.raises(InvalidConfig, match=r"'spped': unknown setting.*duration") as info:
+        RunConfig().override(spped=2.0)
+    assert info.value.key == "spped"
