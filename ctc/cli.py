@@ -20,36 +20,26 @@ from ctc.exceptions import CtcError
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
 
-def _add_robot_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--robot",
-        default="two_link",
-        help="URDF file, 'two_link' (the paper's arm, default) or an example-robot-data name",
-    )
-    p.add_argument("--gravity", type=float, default=None, help="gravity magnitude along -z [m/s^2]")
-    p.add_argument(
-        "--lock",
-        default="",
-        help="comma-separated joints to lock at their reference value (e.g. the Panda's fingers)",
-    )
-    p.add_argument(
-        "--package-dir",
-        action="append",
-        default=[],
-        metavar="DIR",
-        help="folder searched for package:// mesh paths (repeatable)",
-    )
-
-
 def _parse_lock(text: str) -> list[str]:
     """Joint names from "--lock a,b" (blanks dropped)."""
-    return [j.strip() for j in text.split(",") if j.strip()] if text else []
+    return [j.strip() for j in text.split(",") if j.strip()]
+
+
+def _add_robot_args(p: argparse.ArgumentParser) -> None:
+    """The robot flags; each defaults to None ("not given"), so a config file's value stands."""
+    add = p.add_argument
+    add("--robot", help="URDF file, 'two_link' (the paper's arm, default) or an example-robot-data name")
+    add("--gravity", type=float, help="gravity magnitude along -z [m/s^2]")
+    lock_help = "comma-separated joints to lock at their reference value (e.g. the Panda's fingers)"
+    add("--lock", type=_parse_lock, help=lock_help)
+    add("--package-dir", action="append", metavar="DIR", help="folder searched for package:// mesh paths (repeatable)")
 
 
 def _load(args: argparse.Namespace):
-    from ctc.robot import load_robot
+    from ctc.robot import TWO_LINK, load_robot
 
-    return load_robot(args.robot, gravity=args.gravity, lock=_parse_lock(args.lock), package_dirs=args.package_dir)
+    lock, dirs = args.lock or (), args.package_dir or ()
+    return load_robot(args.robot or TWO_LINK, gravity=args.gravity, lock=lock, package_dirs=dirs)
 
 
 def _warn(command: str, warnings) -> None:
@@ -125,8 +115,8 @@ def _config_from_args(args: argparse.Namespace):
     cfg = cfg.override(
         source=args.robot,
         gravity=args.gravity,
-        lock=_parse_lock(args.lock) or None,
-        package_dirs=args.package_dir or None,
+        lock=args.lock,
+        package_dirs=args.package_dir,
         kind=args.controller,
         kp=_one_or_list(args.kp),
         kd=_one_or_list(args.kd),
@@ -136,7 +126,7 @@ def _config_from_args(args: argparse.Namespace):
         dt=args.dt,
         control_period=args.control_period,
         initial_error=args.initial_error,
-        allow_limits=args.allow_limits or None,
+        allow_limits=args.allow_limits,
         engine=args.engine,
     )
     return cfg
@@ -372,6 +362,8 @@ def _add_gains_parser(sub: argparse._SubParsersAction) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ctc`` command."""
+    from ctc.controller import CONTROLLERS
+    from ctc.engines.contract import ENGINES
     from ctc.version import __version__
 
     parser = argparse.ArgumentParser(prog="ctc", description="Computed-torque control of robot manipulators.")
@@ -398,9 +390,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="simulate the closed loop (default: the paper's run) and write results")
     _add_robot_args(p)
+    # a setting a config file can hold defaults to None ("not given"): the file's value stands
     p.add_argument("--config", metavar="FILE", help="TOML run configuration (flags override it)")
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (default results/)")
-    p.add_argument("--controller", choices=["ctc", "pd", "pd_gravity"], default=None, help="controller (default ctc)")
+    p.add_argument("--controller", choices=sorted(CONTROLLERS), help="controller (default ctc)")
     p.add_argument("--kp", type=_parse_floats, help="K_p [1/s^2]: one number or one per joint (40,40)")
     p.add_argument("--kd", type=_parse_floats, help="K_d [1/s]: one number or one per joint")
     p.add_argument("--wn", type=_parse_floats, help="natural frequency [rad/s] (with --zeta; eq. 6)")
@@ -411,8 +404,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
     p.add_argument(
         "--engine",
-        choices=["auto", "python", "kernel"],
-        default=None,
+        choices=ENGINES,
         help="closed loop in the compiled kernel or in Python (default auto: the kernel for built-in controllers)",
     )
     p.add_argument("--no-figures", action="store_true", help="write data only (scripted use)")
@@ -421,7 +413,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=1.0, help="playback speed of --view/--html (default 1: true speed)")
     p.add_argument("--force", action="store_true", help="write into a folder that holds files ctc did not write")
     p.add_argument(
-        "--allow-limits", action="store_true", help="run a desired motion outside the joint limits (warn, not refuse)"
+        "--allow-limits",
+        action="store_true",
+        default=None,  # not given: the config file's value stands
+        help="run a desired motion outside the joint limits (warn, not refuse)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.add_argument("--progress", action="store_true", help="draw the progress bar even when stderr is not a terminal")

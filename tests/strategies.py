@@ -1,4 +1,4 @@
-"""Hypothesis strategies shared by the tests: random serial chains as URDF text.
+"""Serial chains as URDF text shared by the tests: random ones (a hypothesis strategy) and a plain one.
 
 ``from strategies import random_chain_urdf`` works from any test module (pytest puts
 ``tests/`` on ``sys.path``).
@@ -97,5 +97,26 @@ def random_chain_urdf(
         else:
             parts.append('    <limit effort="100.0" velocity="5.0"/>')
         parts.append("  </joint>")
+    parts.append("</robot>")
+    return "\n".join(parts) + "\n"
+
+
+def chain_urdf(n: int, name: str = "chain") -> str:
+    """URDF text of a plain fixed-base chain of ``n`` revolute joints about y (not random).
+
+    Each link is a 1 kg rod hanging 0.3 m below its joint (centre of mass at 0.15 m, inertia
+    of a thin rod about its centre), each joint limited to ±3 rad; no visuals.
+    """
+    rod = 'ixx="0.0075" ixy="0" ixz="0" iyy="0.0075" iyz="0" izz="1e-4"'
+    parts = ['<?xml version="1.0"?>', f'<robot name="{name}">', '  <link name="base"/>']
+    for i in range(1, n + 1):
+        parent = "base" if i == 1 else f"link{i - 1}"
+        parts += [
+            f'  <link name="link{i}"><inertial><origin xyz="0 0 -0.15"/><mass value="1.0"/>'
+            f"<inertia {rod}/></inertial></link>",
+            f'  <joint name="joint{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
+            f'<origin xyz="0 0 {0 if i == 1 else -0.3}"/><axis xyz="0 1 0"/>'
+            '<limit lower="-3" upper="3" effort="100" velocity="5"/></joint>',
+        ]
     parts.append("</robot>")
     return "\n".join(parts) + "\n"

@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+from strategies import chain_urdf
 
 from ctc.cli import main
 from ctc.result import SimulationResult
@@ -226,3 +227,56 @@ def test_both_gain_kinds_as_flags_are_refused(tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not both (got kp, wn, zeta)" in err and not (tmp_path / "r").exists()
+
+
+def test_choices_come_from_the_registries():
+    """--controller offers the controller registry's kinds and --engine the engine table's names."""
+    from ctc.cli import build_parser
+    from ctc.controller import CONTROLLERS
+    from ctc.engines.contract import ENGINES
+
+    simulate = build_parser()._subparsers._group_actions[0].choices["simulate"]
+    choices = {a.dest: a.choices for a in simulate._actions if a.choices}
+    assert list(choices["controller"]) == sorted(CONTROLLERS) and tuple(choices["engine"]) == ENGINES
+
+
+def test_saved_panda_run_repeats_from_its_config(tmp_path):
+    """`--config RUN/config.toml --out OTHER` repeats a 7-DoF Panda run (the file's robot, not two_link)."""
+    first, second = tmp_path / "panda", tmp_path / "again"
+    argv = ["simulate", "--robot", "panda", "--lock", "panda_finger_joint1,panda_finger_joint2", "--duration", "0.05"]
+    assert main([*argv, "--out", str(first), "--quiet", "--no-figures"]) == 0
+    argv = ["simulate", "--config", str(first / "config.toml"), "--out", str(second), "--quiet", "--no-figures"]
+    assert main(argv) == 0
+    s = _summary(second)
+    assert s["robot"] == "panda" and s["nv"] == 7 and s["robot_source"] == "panda"
+    a = SimulationResult.from_csv(first / "record.csv")
+    b = SimulationResult.from_csv(second / "record.csv")
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+
+
+@pytest.fixture
+def chain3(tmp_path):
+    """A three-joint chain's URDF file (tests/strategies.py)."""
+    path = tmp_path / "chain3.urdf"
+    path.write_text(chain_urdf(3, name="chain3"))
+    return path
+
+
+def test_hand_written_config_simulates_its_own_urdf(tmp_path, chain3):
+    """A config naming another URDF with scalar gains simulates that robot: robot 'chain3', nv = 3, K_p per joint."""
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(f'[robot]\nsource = "{chain3}"\n[controller]\nkp = 30.0\nkd = 11.0\n[simulation]\nduration = 0.05\n')
+    out = tmp_path / "r"
+    assert main(["simulate", "--config", str(cfg), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    s = _summary(out)
+    assert s["robot"] == "chain3" and s["nq"] == s["nv"] == 3 and s["kp"] == [30.0] * 3
+    assert SimulationResult.from_csv(out / "record.csv").q.shape == (51, 3)
+
+
+def test_robot_flag_given_overrides_the_files_robot(tmp_path, chain3):
+    """--robot two_link over a config naming another URDF: the flag wins (it was given)."""
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(f'[robot]\nsource = "{chain3}"\n[simulation]\nduration = 0.01\n')
+    out = tmp_path / "r"
+    assert main(["simulate", "--config", str(cfg), "--robot", "two_link", "--out", str(out), "--quiet"]) == 0
+    assert _summary(out)["robot"] == "two_link" and _summary(out)["nv"] == 2

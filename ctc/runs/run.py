@@ -110,10 +110,12 @@ def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:
 
 
 def summary(run: Run, result: SimulationResult) -> dict:
-    """The content of summary.json."""
+    """The content of summary.json (the robot's name, nq and nv among them)."""
     info = result.summary()
     info.update(
         robot=run.robot.name,
+        nq=run.robot.nq,
+        nv=run.robot.nv,
         duration_s=run.config.duration,
         simulated_s=float(result.t[-1]) if len(result.t) else 0.0,
         written_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
