@@ -45,7 +45,8 @@ class Robot:
     Attributes:
         model: the Pinocchio model; its gravity is set by the loader.
         name: a short name ("two_link", "panda", or the URDF's robot name).
-        source: what was loaded (file path or example-robot-data name).
+        source: what was loaded: the URDF file's absolute path, ``"two_link"`` or the
+            example-robot-data name.
         urdf_path: the URDF file behind the model, for loading visuals.
         package_dirs: folders searched for ``package://`` mesh paths.
         q_ref: reference configuration [rad or m], shape (nq,).
@@ -398,7 +399,7 @@ def load_robot(
     return Robot(
         model=model,
         name=name,
-        source=src,
+        source=src if src == TWO_LINK or not looks_like_file else os.fspath(urdf),
         urdf_path=urdf,
         package_dirs=dirs,
         q_ref=q_ref,

@@ -280,3 +280,37 @@ def test_robot_flag_given_overrides_the_files_robot(tmp_path, chain3):
     out = tmp_path / "r"
     assert main(["simulate", "--config", str(cfg), "--robot", "two_link", "--out", str(out), "--quiet"]) == 0
     assert _summary(out)["robot"] == "two_link" and _summary(out)["nv"] == 2
+
+
+# ------------------------------------------------------------ run folders usable from any folder
+
+
+def test_run_folder_stores_absolute_paths_and_works_from_elsewhere(tmp_path, monkeypatch):
+    """Relative --robot and --package-dir are stored absolute; `ctc view` and `--config` then work from elsewhere."""
+    start, elsewhere = tmp_path / "start", tmp_path / "elsewhere"
+    (start / "robots").mkdir(parents=True)
+    (start / "meshes").mkdir()
+    elsewhere.mkdir()
+    (start / "robots" / "arm.urdf").write_text(chain_urdf(1, name="arm"))
+    monkeypatch.chdir(start)
+    argv = ["simulate", "--robot", "robots/arm.urdf", "--package-dir", "meshes", "--duration", "0.05"]
+    assert main([*argv, "--out", "run", "--quiet", "--no-figures"]) == 0
+    urdf, meshes = str((start / "robots" / "arm.urdf").resolve()), str((start / "meshes").resolve())
+    cfg = load_config(start / "run" / "config.toml")
+    assert cfg.source == urdf and cfg.package_dirs == [meshes]
+    s = _summary(start / "run")
+    assert s["robot_source"] == urdf and s["package_dirs"] == [meshes]
+
+    monkeypatch.chdir(elsewhere)
+    run = str(start / "run")
+    assert main(["view", run, "--html", "x.html"]) == 0
+    assert (elsewhere / "x.html").stat().st_size > 10_000
+    assert main(["simulate", "--config", f"{run}/config.toml", "--out", "again", "--quiet", "--no-figures"]) == 0
+    assert _summary(elsewhere / "again")["robot"] == "arm"
+
+
+def test_two_link_stays_a_name(tmp_path):
+    """The paper's arm is stored as "two_link" in config.toml and summary.json, not as a path."""
+    out = tmp_path / "r"
+    assert main(["simulate", "--duration", "0.01", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert load_config(out / "config.toml").source == "two_link" and _summary(out)["robot_source"] == "two_link"

@@ -1,15 +1,27 @@
-"""ctc.runs: values given over a config (which gains win)."""
+"""ctc.runs: values given over a config (which gains win), the resolved config a run keeps."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+from strategies import chain_urdf
 
 from ctc.exceptions import InvalidConfig
 from ctc.runs.config import RunConfig, config_from_dict
 from ctc.runs.run import build_run
 
 SHORT = {"simulation": {"duration": 0.01}}
+
+
+@pytest.fixture
+def chain3(tmp_path: Path) -> Path:
+    """A three-joint chain's URDF file (tests/strategies.py)."""
+    path = tmp_path / "robots" / "chain3.urdf"
+    path.parent.mkdir()
+    path.write_text(chain_urdf(3, name="chain3"))
+    return path
 
 
 # ------------------------------------------------------------ which gains win
@@ -62,3 +74,22 @@ def test_an_unknown_setting_is_refused_with_the_valid_ones():
     with pytest.raises(InvalidConfig, match=r"'spped': unknown setting.*duration") as info:
         RunConfig().override(spped=2.0)
     assert info.value.key == "spped"
+
+
+# ------------------------------------------------------------ the resolved config
+
+
+def test_resolved_config_holds_absolute_paths(chain3, tmp_path, monkeypatch):
+    """A URDF and package folders given relative to the working folder are kept as absolute paths."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "meshes").mkdir()
+    run = build_run(RunConfig(source="robots/chain3.urdf", package_dirs=["meshes"], kp=30.0, kd=11.0))
+    assert run.config.source == str(chain3.resolve()) and run.robot.source == run.config.source
+    assert run.config.package_dirs == [str((tmp_path / "meshes").resolve())]
+
+
+@pytest.mark.parametrize("name", ["two_link", "panda"])
+def test_robot_names_stay_names(name):
+    """The paper's arm and an example-robot-data name are kept as names, not turned into paths."""
+    lock = ["panda_finger_joint1", "panda_finger_joint2"] if name == "panda" else []
+    assert build_run(RunConfig(source=name, lock=lock)).config.source == name

@@ -27,9 +27,11 @@ Sections and keys (every key optional; CLI flags override the file, see :meth:`R
     q0 = [0.0, 0.0]              # initial configuration (default: on the trajectory)
     v0 = [0.0, 0.0]
 
+A relative URDF path or package folder is taken from the working folder of the run.
 The resolved configuration (every default filled in, gains as K_p/K_d,
-the trajectory with all its parameters) is written as ``config.toml`` next to
-the results, so ``ctc simulate --config OUT/config.toml`` repeats the run.
+the trajectory with all its parameters, the URDF file and the package folders as
+absolute paths) is written as ``config.toml`` next to the results, so
+``ctc simulate --config OUT/config.toml`` repeats the run from any folder.
 """
 
 from __future__ import annotations

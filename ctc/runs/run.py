@@ -10,7 +10,9 @@ This is what ``ctc simulate`` does, as library calls::
 from __future__ import annotations
 
 import json
+import os
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,7 +38,7 @@ class Run:
     """A run ready to simulate.
 
     Attributes:
-        config: the resolved configuration (all defaults filled in).
+        config: the resolved configuration (all defaults filled in, paths absolute).
         robot: the plant.
         controller: the controller (on its own copy of the model).
         trajectory: the desired motion.
@@ -79,17 +81,30 @@ def resolve_gains(cfg: RunConfig, nv: int) -> Gains:
 
 
 def build_run(cfg: RunConfig) -> Run:
-    """Load the robot, build gains, controller and trajectory; resolve the config."""
+    """Load the robot, build gains, controller and trajectory; resolve the config.
+
+    The resolved config holds what the run used, so that it repeats the run from any folder:
+    the gravity, K_p and K_d (eq. (6) applied to wn/zeta), the trajectory with all its
+    parameters, a URDF source and the package folders as absolute paths (a robot name stays
+    a name).
+    """
     robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
     gains = resolve_gains(cfg, robot.nv)
     controller = make_controller(cfg.kind, model_copy(robot), gains)
     trajectory = default_trajectory(robot) if cfg.trajectory is None else _config_trajectory(cfg.trajectory, robot.nv)
     resolved = cfg.override(
+        source=robot.source,
+        package_dirs=_absolute_paths(cfg.package_dirs),
         gravity=robot.gravity_magnitude,
         trajectory=trajectory.to_dict(),
         **gains.as_dict(),
     )
     return Run(config=resolved, robot=robot, controller=controller, trajectory=trajectory)
+
+
+def _absolute_paths(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
+    """The paths made absolute (``~`` expanded, links and ``..`` resolved against the working folder)."""
+    return [os.fspath(Path(p).expanduser().resolve()) for p in paths]
 
 
 def _config_trajectory(table: dict, nv: int) -> Trajectory:
@@ -110,10 +125,12 @@ def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:
 
 
 def summary(run: Run, result: SimulationResult) -> dict:
-    """The content of summary.json (the robot's name, nq and nv among them)."""
+    """The content of summary.json (the robot's name, source and package folders as in config.toml, nq, nv)."""
     info = result.summary()
     info.update(
         robot=run.robot.name,
+        robot_source=run.config.source,
+        package_dirs=list(run.config.package_dirs),
         nq=run.robot.nq,
         nv=run.robot.nv,
         duration_s=run.config.duration,
