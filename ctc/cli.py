@@ -8,16 +8,17 @@ printed as one line, no traceback), 130 interrupted by Ctrl-C (what was done is 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import signal
 import sys
-import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ctc.exceptions import CtcError
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+if TYPE_CHECKING:
+    from ctc.runs.config import RunConfig
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 def _parse_lock(text: str) -> list[str]:
@@ -35,32 +36,26 @@ def _add_robot_args(p: argparse.ArgumentParser) -> None:
     add("--package-dir", action="append", metavar="DIR", help="folder searched for package:// mesh paths (repeatable)")
 
 
-def _load(args: argparse.Namespace):
-    from ctc.robot import TWO_LINK, load_robot
-
-    lock, dirs = args.lock or (), args.package_dir or ()
-    return load_robot(args.robot or TWO_LINK, gravity=args.gravity, lock=lock, package_dirs=dirs)
-
-
-def _warn(command: str, warnings) -> None:
+def _warn(command: str, warnings: Iterable[str]) -> None:
     for w in warnings:
         print(f"ctc {command}: warning: {w}", file=sys.stderr)
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from ctc.checks.suite import check_robot
+    from ctc.robot import TWO_LINK, load_robot
 
-    robot = _load(args)
+    robot = load_robot(
+        args.robot or TWO_LINK, gravity=args.gravity, lock=args.lock or (), package_dirs=args.package_dir or ()
+    )
     _warn(args.command, robot.warnings)
     report = check_robot(robot, samples=args.samples, seed=args.seed, paper_params=args.paper_params or None)
     print(report.to_json() if args.json else report.table())
     return EXIT_OK if report.passed else EXIT_FAIL
 
 
-def _one_or_list(values: list[float] | None):
-    if values is None:
-        return None
-    return values[0] if len(values) == 1 else values
+def _one_or_list(values: list[float] | None) -> float | list[float] | None:
+    return values[0] if values is not None and len(values) == 1 else values
 
 
 class _ProgressBar:
@@ -83,36 +78,12 @@ class _ProgressBar:
             sys.stderr.flush()
 
 
-@contextlib.contextmanager
-def _holding_ctrl_c() -> Iterator[list[int]]:
-    """Hold Ctrl-C (SIGINT) inside the block; the yielded list records each press (main thread only)."""
-    pressed: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield pressed
-        return
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
-    try:
-        yield pressed
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _summary_table(summary: dict, names: list[str]) -> str:
-    lines = [f"{'joint':<24} {'max |e| [rad]':>14} {'rms e [rad]':>12} {'max |tau| [N m]':>16}"]
-    for i, name in enumerate(names):
-        lines.append(
-            f"{name:<24} {summary['max_abs_error_rad'][i]:>14.3e} {summary['rms_error_rad'][i]:>12.3e} "
-            f"{summary['max_abs_torque_nm'][i]:>16.3f}"
-        )
-    return "\n".join(lines)
-
-
-def _config_from_args(args: argparse.Namespace):
-    """The run configuration: the --config file (or the defaults) with the flags given over it (RunConfig.override)."""
+def _run_config(args: argparse.Namespace) -> RunConfig:
+    """The --config file (or the defaults) with the flags the user gave over it."""
     from ctc.runs.config import RunConfig, load_config
 
     cfg = load_config(args.config) if args.config else RunConfig()
-    cfg = cfg.override(
+    return cfg.override(
         source=args.robot,
         gravity=args.gravity,
         lock=args.lock,
@@ -129,81 +100,37 @@ def _config_from_args(args: argparse.Namespace):
         allow_limits=args.allow_limits,
         engine=args.engine,
     )
-    return cfg
-
-
-def _write_results(args: argparse.Namespace, out, run, result) -> tuple[list[Path], bool]:
-    """Write the run (and --html) into its RunDir and commit; Ctrl-C is held until the files are in place.
-
-    Returns:
-        (the final paths written, whether Ctrl-C was pressed meanwhile).
-    """
-    from ctc.exceptions import OutputDirError
-    from ctc.runs.folder import folder_status
-    from ctc.runs.run import write_outputs
-
-    with _holding_ctrl_c() as pressed:  # a second of writing: finish it, never leave the run in staging
-        try:
-            written = write_outputs(out, run, result, figures=not args.no_figures)
-            html = _html_target(args.html, out)
-            if html is not None and len(result.t):
-                from ctc.viz.viewer import export_html
-
-                export_html(run.robot, result.t, result.q, result.q_des, html[0], rate=args.rate)
-                written.append(html[1])
-            out.commit(folder_status(result.status))
-        except CtcError:
-            raise  # OutputDirError (an OSError too): a foreign file appeared; the staged run is kept
-        except OSError as err:  # disk full, permission denied
-            out.abort()
-            raise OutputDirError(f"cannot write the results in {out.path}: {err}") from err
-    return written, pressed
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from ctc.exceptions import SimulationDiverged
-    from ctc.runs.folder import RunDir
-    from ctc.runs.run import build_run, summary
+    from ctc.runs.run import build_run
+    from ctc.runs.saved import simulate_to_folder
+    from ctc.runs.summary import summary_line, summary_table
 
-    run = build_run(_config_from_args(args))
+    run = build_run(_run_config(args))
     _warn(args.command, run.robot.warnings)
-    out = RunDir(args.out, force=args.force)  # refuses a foreign folder before the run
-    status, diverged = EXIT_OK, None
-    try:
-        result = run.simulate(progress=_ProgressBar(not args.quiet, args.progress))
-    except SimulationDiverged as err:
-        result, diverged = err.result, err
-        status = EXIT_FAIL
-    except BaseException:
-        out.abort()
-        raise
-    _warn(
-        args.command,
-        [f"desired motion outside the limits (--allow-limits): {w}" for w in result.info.get("limit_warnings", ())],
+    bar = _ProgressBar(not args.quiet, args.progress)
+    done = simulate_to_folder(
+        run, args.out, progress=bar, figures=not args.no_figures, html=args.html, rate=args.rate, force=args.force
     )
-    written, pressed = _write_results(args, out, run, result)
-    if pressed and result.status != "interrupted":
-        print(
-            f"ctc simulate: interrupted while writing the results; finished writing them first, in {out.path}",
-            file=sys.stderr,
-        )
-        status = 130
-    if diverged is not None:
-        print(f"ctc simulate: error: {diverged}; partial record in {out.path}", file=sys.stderr)
+    result, written = done.result, done.written
+    limits = result.info.get("limit_warnings", ())
+    _warn(args.command, (f"desired motion outside the limits (--allow-limits): {w}" for w in limits))
+    status = EXIT_OK if done.diverged is None else EXIT_FAIL
+    if written.ctrl_c_held and result.status != "interrupted":
+        _say(f"interrupted while writing the results; finished writing them first, in {written.folder}")
+        status = EXIT_INTERRUPTED
+    if done.diverged is not None:
+        _say(f"error: {done.diverged}; partial record in {written.folder}")
     if result.status == "interrupted":
         where = f"t = {result.t[-1]:.4g} s" if len(result.t) else "the start"
-        print(f"ctc simulate: interrupted at {where}; partial record in {out.path}", file=sys.stderr)
-        status = 130
+        _say(f"interrupted at {where}; partial record in {written.folder}")
+        status = EXIT_INTERRUPTED
     if not args.quiet:
-        info = summary(run, result)
-        if info["max_abs_error_rad"] is not None:
-            print(_summary_table(info, result.v_names))
-        mode = info["control_mode"] + (f" ({info['control_period_s']:g} s)" if info["control_period_s"] else "")
-        print(
-            f"{run.robot.name}: {info['steps']} steps of {run.config.dt:g} s, {mode} control, "
-            f"{info['wall_time_s']:.2f} s wall, engine {info['engine']}, status {result.status}"
-        )
-        print("wrote " + ", ".join(str(p) for p in written))
+        if written.summary["max_abs_error_rad"] is not None:
+            print(summary_table(written.summary, result.v_names))
+        print(summary_line(written.summary))
+        print("wrote " + ", ".join(str(p) for p in written.files))
     if args.view and len(result.t):
         from ctc.viz.viewer import view_arrays
 
@@ -211,39 +138,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return status
 
 
-def _html_target(html: str | None, out) -> tuple[Path, Path] | None:
-    """Where to write the animation (a staging path inside the run folder, or the file itself) and its final path."""
-    if html is None:
-        return None
-    final = Path(html).expanduser().resolve()
-    if final.is_relative_to(out.path):
-        return out.path_for(final.relative_to(out.path).as_posix()), final
-    return final, final
+def _say(text: str) -> None:
+    """A line of ``ctc simulate`` on stderr."""
+    print(f"ctc simulate: {text}", file=sys.stderr)
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from ctc.exceptions import CtcError
-    from ctc.result import SimulationResult
-    from ctc.robot import load_robot
-    from ctc.runs.config import load_config
-    from ctc.runs.folder import adopt_file
-    from ctc.runs.run import CONFIG_FILE, RECORD_FILE
-    from ctc.viz.viewer import view_arrays
+    from ctc.runs.saved import load_run
 
-    folder = Path(args.result_dir).expanduser().resolve()
-    if not (folder / RECORD_FILE).is_file():
-        raise CtcError(f"{folder}: not a ctc result folder (no {RECORD_FILE})")
-    cfg = load_config(folder / CONFIG_FILE)
-    robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
-    result = SimulationResult.from_csv(folder / RECORD_FILE)
-    if result.q.shape[1] != robot.nq:
-        raise CtcError(
-            f"{folder}: the record has {result.q.shape[1]} positions, robot {robot.name!r} has nq = {robot.nq}"
-        )
-    html = Path(args.html).expanduser().resolve() if args.html else None
-    view_arrays(robot, result.t, result.q, result.q_des, html=html, live=html is None or args.live, rate=args.rate)
-    if html is not None and html.is_relative_to(folder):
-        adopt_file(folder, html.relative_to(folder).as_posix())
+    load_run(args.result_dir).view(html=args.html, live=args.live, rate=args.rate)
     return EXIT_OK
 
 
@@ -295,11 +198,8 @@ def _parse_floats(text: str) -> list[float]:
 
     Only the syntax is checked here (NaN, inf or signs are left to the library, which names the spec).
     """
-    items = [item.strip() for item in text.split(",")]
-    if not items or any(not item for item in items):
-        raise argparse.ArgumentTypeError(f"expected a number or a comma-separated list of numbers, got {text!r}")
     try:
-        return [float(item) for item in items]
+        return [float(item) for item in text.split(",")]  # float() refuses an empty item, allows blanks around
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected a number or a comma-separated list of numbers, got {text!r}"
@@ -360,10 +260,40 @@ def _add_gains_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_gains)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``ctc`` command."""
+def _add_simulate_parser(sub: argparse._SubParsersAction) -> None:
     from ctc.controller import CONTROLLERS
     from ctc.engines.contract import ENGINES
+
+    p = sub.add_parser("simulate", help="simulate the closed loop (default: the paper's run) and write results")
+    _add_robot_args(p)
+    add = p.add_argument  # a setting a config file can hold defaults to None: the file's value stands
+    add("--config", metavar="FILE", help="TOML run configuration (flags override it)")
+    add("--out", default="results", metavar="DIR", help="output folder (default results/)")
+    add("--controller", choices=sorted(CONTROLLERS), help="controller (default ctc)")
+    add("--kp", type=_parse_floats, help="K_p [1/s^2]: one number or one per joint (40,40)")
+    add("--kd", type=_parse_floats, help="K_d [1/s]: one number or one per joint")
+    add("--wn", type=_parse_floats, help="natural frequency [rad/s] (with --zeta; eq. 6)")
+    add("--zeta", type=_parse_floats, help="damping ratio (with --wn)")
+    add("--duration", type=float, help="simulated time [s] (default 10)")
+    add("--dt", type=float, help="RK4 step [s] (default 0.001)")
+    add("--control-period", type=float, metavar="S", help="sampled control with this period [s]")
+    add("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
+    engine_help = "closed loop in the compiled kernel or in Python (default auto: the kernel for built-in controllers)"
+    add("--engine", choices=ENGINES, help=engine_help)
+    add("--no-figures", action="store_true", help="write data only (scripted use)")
+    add("--html", metavar="FILE", help="also write the meshcat animation as one self-contained HTML file")
+    add("--view", action="store_true", help="then show the run in a local meshcat viewer (Enter to stop)")
+    add("--rate", type=float, default=1.0, help="playback speed of --view/--html (default 1: true speed)")
+    add("--force", action="store_true", help="write into a folder that holds files ctc did not write")
+    limits_help = "run a desired motion outside the joint limits (warn, not refuse)"
+    add("--allow-limits", action="store_true", default=None, help=limits_help)
+    add("--quiet", action="store_true", help="no progress bar, no summary")
+    add("--progress", action="store_true", help="draw the progress bar even when stderr is not a terminal")
+    p.set_defaults(func=_cmd_simulate)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``ctc`` command."""
     from ctc.version import __version__
 
     parser = argparse.ArgumentParser(prog="ctc", description="Computed-torque control of robot manipulators.")
@@ -372,55 +302,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("check", help="check the robot's dynamics: Sec. 2 properties (and the closed form)")
     _add_robot_args(p)
-    p.add_argument(
-        "--samples",
-        type=_positive_int,
-        default=None,
-        help="number of sampled states (default 500 for the properties, 1000 for the closed form)",
-    )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument(
-        "--paper-params",
-        action="store_true",
-        help="also compare with the paper's closed form and Table 1 (default for 'two_link')",
-    )
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add = p.add_argument
+    samples_help = "number of sampled states (default 500 for the properties, 1000 for the closed form)"
+    add("--samples", type=_positive_int, help=samples_help)
+    add("--seed", type=int, default=0, help="random seed (default 0)")
+    paper_help = "also compare with the paper's closed form and Table 1 (default for 'two_link')"
+    add("--paper-params", action="store_true", help=paper_help)
+    add("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_check)
     _add_gains_parser(sub)
 
-    p = sub.add_parser("simulate", help="simulate the closed loop (default: the paper's run) and write results")
-    _add_robot_args(p)
-    # a setting a config file can hold defaults to None ("not given"): the file's value stands
-    p.add_argument("--config", metavar="FILE", help="TOML run configuration (flags override it)")
-    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default results/)")
-    p.add_argument("--controller", choices=sorted(CONTROLLERS), help="controller (default ctc)")
-    p.add_argument("--kp", type=_parse_floats, help="K_p [1/s^2]: one number or one per joint (40,40)")
-    p.add_argument("--kd", type=_parse_floats, help="K_d [1/s]: one number or one per joint")
-    p.add_argument("--wn", type=_parse_floats, help="natural frequency [rad/s] (with --zeta; eq. 6)")
-    p.add_argument("--zeta", type=_parse_floats, help="damping ratio (with --wn)")
-    p.add_argument("--duration", type=float, help="simulated time [s] (default 10)")
-    p.add_argument("--dt", type=float, help="RK4 step [s] (default 0.001)")
-    p.add_argument("--control-period", type=float, metavar="S", help="sampled control with this period [s]")
-    p.add_argument("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
-    p.add_argument(
-        "--engine",
-        choices=ENGINES,
-        help="closed loop in the compiled kernel or in Python (default auto: the kernel for built-in controllers)",
-    )
-    p.add_argument("--no-figures", action="store_true", help="write data only (scripted use)")
-    p.add_argument("--html", metavar="FILE", help="also write the meshcat animation as one self-contained HTML file")
-    p.add_argument("--view", action="store_true", help="then show the run in a local meshcat viewer (Enter to stop)")
-    p.add_argument("--rate", type=float, default=1.0, help="playback speed of --view/--html (default 1: true speed)")
-    p.add_argument("--force", action="store_true", help="write into a folder that holds files ctc did not write")
-    p.add_argument(
-        "--allow-limits",
-        action="store_true",
-        default=None,  # not given: the config file's value stands
-        help="run a desired motion outside the joint limits (warn, not refuse)",
-    )
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
-    p.add_argument("--progress", action="store_true", help="draw the progress bar even when stderr is not a terminal")
-    p.set_defaults(func=_cmd_simulate)
+    _add_simulate_parser(sub)
 
     p = sub.add_parser("view", help="replay a saved run in meshcat (live), or write it as an HTML animation")
     p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by ctc simulate")
@@ -454,7 +346,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"ctc {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

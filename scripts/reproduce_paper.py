@@ -21,8 +21,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from ctc.runs.config import RunConfig
-from ctc.runs.folder import RunDir
-from ctc.runs.run import build_run, write_outputs
+from ctc.runs.run import build_run
+from ctc.runs.saved import write_run
 
 #: What the paper's figures show (PAPER.md Sec. 3), for the comparison table.
 PAPER_FIGURES = {
@@ -38,19 +38,14 @@ def reproduce(out: Path, sampled_out: Path, duration: float = 10.0, html: bool =
     for name, period, target in (("paper", None, out), ("paper_sampled_1ms", 1e-3, sampled_out)):
         run = build_run(RunConfig(duration=duration, control_period=period))
         result = run.simulate()
-        folder = RunDir(target)  # written as a whole, replacing a previous run there
-        write_outputs(folder, run, result)
-        if html and period is None:
-            from ctc.viz.viewer import export_html
-
-            export_html(run.robot, result.t, result.q, result.q_des, folder.path_for("animation.html"))
-        folder.commit()
+        animation = Path(target) / "animation.html" if html and period is None else None
+        written = write_run(target, run, result, html=animation)  # as a whole, replacing a previous run there
         summaries[name] = {
             "q_min": result.q.min(axis=0).round(3).tolist(),
             "q_max": result.q.max(axis=0).round(3).tolist(),
             "max_abs_error_rad": result.max_abs_error().tolist(),
             "max_abs_torque_nm": result.max_abs_torque().tolist(),
-            "folder": str(folder.path),
+            "folder": str(written.folder),
         }
     return summaries
 

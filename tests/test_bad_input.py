@@ -611,16 +611,19 @@ def test_random_gains_in_a_simulation_work_or_raise_ctc_error(two_link, kp, kd, 
 
 
 def _wrap_write_outputs(monkeypatch, before) -> None:
-    """Make ``ctc simulate`` call ``before(out)`` just before it writes its files."""
-    import ctc.runs.run
+    """Make ``ctc simulate`` call ``before(out)`` just before it writes its first file (``out``: the RunDir)."""
+    from ctc.runs.folder import RunDir
 
-    real = ctc.runs.run.write_outputs
+    real = RunDir.write_text
+    calls = []
 
-    def wrapped(out, *args, **kwargs):
-        before(out)
-        return real(out, *args, **kwargs)
+    def wrapped(self, *args, **kwargs):
+        if not calls:
+            calls.append(self)
+            before(self)
+        return real(self, *args, **kwargs)
 
-    monkeypatch.setattr(ctc.runs.run, "write_outputs", wrapped)
+    monkeypatch.setattr(RunDir, "write_text", wrapped)
 
 
 def test_ctrl_c_during_the_run_says_where_the_record_is(tmp_path, capsys, monkeypatch):

@@ -1,16 +1,20 @@
-"""ctc.runs: values given over a config (which gains win), the resolved config a run keeps."""
+"""ctc.runs: values given over a config, the resolved config a run keeps, writing and loading run folders."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 from strategies import chain_urdf
 
-from ctc.exceptions import InvalidConfig
-from ctc.runs.config import RunConfig, config_from_dict
+from ctc.exceptions import CtcError, InvalidConfig
+from ctc.runs.config import RunConfig, config_from_dict, load_config
+from ctc.runs.folder import MANIFEST
 from ctc.runs.run import build_run
+from ctc.runs.saved import CONFIG_FILE, RECORD_FILE, SUMMARY_FILE, load_run, simulate_to_folder, write_run
+from ctc.runs.summary import summary_line, summary_table
 
 SHORT = {"simulation": {"duration": 0.01}}
 
@@ -93,3 +97,59 @@ def test_robot_names_stay_names(name):
     """The paper's arm and an example-robot-data name are kept as names, not turned into paths."""
     lock = ["panda_finger_joint1", "panda_finger_joint2"] if name == "panda" else []
     assert build_run(RunConfig(source=name, lock=lock)).config.source == name
+
+
+# ------------------------------------------------------------ writing and loading a run folder
+
+
+def test_write_then_load_from_another_folder(chain3, tmp_path, monkeypatch):
+    """write_run then load_run elsewhere: the same config, robot and record; the HTML file inside joins the run."""
+    monkeypatch.chdir(chain3.parent)
+    run = build_run(RunConfig(source="chain3.urdf", kp=30.0, kd=11.0, duration=0.05, initial_error=0.01))
+    result = run.simulate()
+    written = write_run("run", run, result, figures=False, html="run/animation.html", rate=0.5)
+    folder = chain3.parent / "run"
+    assert written.folder == folder and not written.ctrl_c_held
+    assert written.files == [folder / n for n in (RECORD_FILE, CONFIG_FILE, SUMMARY_FILE, "animation.html")]
+    manifest = json.loads((folder / MANIFEST).read_text())
+    assert manifest["status"] == "completed" and "animation.html" in manifest["files"]
+    assert written.summary == json.loads((folder / SUMMARY_FILE).read_text())
+    assert written.summary["nv"] == 3 and written.summary["robot_source"] == str(chain3.resolve())
+
+    monkeypatch.chdir(tmp_path)
+    saved = load_run(folder)
+    assert saved.config == load_config(folder / CONFIG_FILE) and saved.config.source == str(chain3.resolve())
+    assert saved.robot.name == "chain3" and saved.result.status == "completed"
+    np.testing.assert_array_equal(saved.result.q, result.q)
+
+
+def test_simulate_to_folder_refuses_a_foreign_folder_before_the_run(tmp_path):
+    """A folder of foreign files is refused before simulating (the progress callback never runs)."""
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "notes.txt").write_text("mine")
+    calls = []
+    with pytest.raises(CtcError, match=r"notes\.txt"):
+        simulate_to_folder(build_run(RunConfig(duration=0.01)), tmp_path / "out", progress=lambda k, n: calls.append(k))
+    assert calls == []
+
+
+def test_load_run_refuses_a_record_of_another_robot(chain3, tmp_path):
+    """A record whose widths differ from the config's robot: CtcError naming the folder, nq and the robot."""
+    run = build_run(RunConfig(duration=0.01))
+    write_run(tmp_path / "run", run, run.simulate(), figures=False)
+    (tmp_path / "run" / CONFIG_FILE).write_text(f'[robot]\nsource = "{chain3}"\n')
+    with pytest.raises(CtcError, match=r"run: the record has 2 positions, robot 'chain3' has nq = 3"):
+        load_run(tmp_path / "run")
+
+
+def test_summary_table_and_line(tmp_path):
+    """The printed summary: a header and one row per joint with max |e|, rms e, max |tau|; one status line."""
+    run = build_run(RunConfig(duration=0.01, control_period=0.002))
+    info = write_run(tmp_path / "r", run, run.simulate(), figures=False).summary
+    header, *rows = summary_table(info, ["joint1", "joint2"]).splitlines()
+    assert header.split() == ["joint", "max", "|e|", "[rad]", "rms", "e", "[rad]", "max", "|tau|", "[N", "m]"]
+    assert [r.split()[0] for r in rows] == ["joint1", "joint2"]
+    assert float(rows[1].split()[3]) == pytest.approx(info["max_abs_torque_nm"][1], abs=1e-3)
+    line = summary_line(info)
+    assert line.startswith("two_link: 10 steps of 0.001 s, sampled (0.002 s) control, ")
+    assert line.endswith(f"engine {info['engine']}, status completed")

@@ -1,17 +1,15 @@
-"""One simulation run from a :class:`~ctc.runs.config.RunConfig`: build, simulate, write out.
+"""One simulation run from a :class:`~ctc.runs.config.RunConfig`: build and simulate.
 
 This is what ``ctc simulate`` does, as library calls::
 
-    run = build_run(load_config("run.toml"))
+    run = build_run(load_config("run.toml").override(kp=30.0))
     result = run.simulate()
-    write_outputs(Path("results"), run, result)
+    write_run("results", run, result, html="results/animation.html")  # ctc.runs.saved
 """
 
 from __future__ import annotations
 
-import json
 import os
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,13 +22,9 @@ from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.gains import Gains
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
-from ctc.runs.config import RunConfig, check_one_gain_kind, config_to_toml
-from ctc.runs.folder import RunDir, folder_status
+from ctc.runs.config import RunConfig, check_one_gain_kind
 from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
 from ctc.trajectories import Trajectory, trajectory_from_dict
-
-#: Files a run writes besides the figures.
-RECORD_FILE, CONFIG_FILE, SUMMARY_FILE = "record.csv", "config.toml", "summary.json"
 
 
 @dataclass
@@ -122,54 +116,3 @@ def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:
     g = run.controller.gains
     e, _ = ideal_error_response(g.kp, g.kd, result.e[0], result.e_dot[0], result.t - result.t[0])
     return e
-
-
-def summary(run: Run, result: SimulationResult) -> dict:
-    """The content of summary.json (the robot's name, source and package folders as in config.toml, nq, nv)."""
-    info = result.summary()
-    info.update(
-        robot=run.robot.name,
-        robot_source=run.config.source,
-        package_dirs=list(run.config.package_dirs),
-        nq=run.robot.nq,
-        nv=run.robot.nv,
-        duration_s=run.config.duration,
-        simulated_s=float(result.t[-1]) if len(result.t) else 0.0,
-        written_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    )
-    return info
-
-
-def write_outputs(
-    target: Path | RunDir, run: Run, result: SimulationResult, figures: bool = True, force: bool = False
-) -> list[Path]:
-    """Write record.csv, config.toml, summary.json and (optionally) the four figures.
-
-    Args:
-        target: the output folder, or an open :class:`~ctc.runs.folder.RunDir` (the caller then
-            adds more files and commits). A folder is written as a whole and committed
-            with the result's status (see :mod:`ctc.runs.folder`).
-        run: the run.
-        result: its record (complete or partial).
-        figures: also write positions.png, velocities.png, errors.png, torques.png.
-        force: write into a folder that holds files ctc did not write.
-
-    Returns:
-        the final paths of the written files.
-
-    Raises:
-        OutputDirError: the folder holds foreign files and ``force`` is False.
-    """
-    out = target if isinstance(target, RunDir) else RunDir(target, force=force)
-    names = [RECORD_FILE, CONFIG_FILE, SUMMARY_FILE]
-    out.write_text(RECORD_FILE, result.to_csv_text())
-    out.write_text(CONFIG_FILE, config_to_toml(run.config))
-    out.write_text(SUMMARY_FILE, json.dumps(summary(run, result), indent=2) + "\n")
-    if figures and len(result.t) > 1:
-        from ctc.runs.plots import FIGURES, save_figures
-
-        save_figures(result, out.path_for, ideal_error(run, result))
-        names += list(FIGURES)
-    if not isinstance(target, RunDir):
-        out.commit(folder_status(result.status))
-    return [out.path / name for name in names]

@@ -1,0 +1,57 @@
+"""The summary of a run: the facts of ``summary.json`` and the table ``ctc simulate`` prints."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from ctc.result import SimulationResult
+from ctc.runs.run import Run
+
+
+def summary(run: Run, result: SimulationResult) -> dict[str, Any]:
+    """The content of summary.json.
+
+    The result's facts (:meth:`~ctc.result.SimulationResult.summary`: settings, status, steps,
+    per-joint max |e| [rad], rms e [rad], max |tau| [N m]) plus the robot (name, ``nq``, ``nv``,
+    its source and package folders as in ``config.toml``), the planned and simulated time [s]
+    and when the summary was written.
+    """
+    info = result.summary()
+    info.update(
+        robot=run.robot.name,
+        robot_source=run.config.source,
+        package_dirs=list(run.config.package_dirs),
+        nq=run.robot.nq,
+        nv=run.robot.nv,
+        duration_s=run.config.duration,
+        simulated_s=float(result.t[-1]) if len(result.t) else 0.0,
+        written_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    )
+    return info
+
+
+def summary_table(info: dict[str, Any], names: Sequence[str]) -> str:
+    """Per joint: max |e| [rad], rms e [rad], max |tau| [N m], one line each under a header.
+
+    Args:
+        info: a :func:`summary` with its figures (not None: the run has rows).
+        names: the joint names (the record's ``v_names``), one per figure.
+    """
+    lines = [f"{'joint':<24} {'max |e| [rad]':>14} {'rms e [rad]':>12} {'max |tau| [N m]':>16}"]
+    for i, name in enumerate(names):
+        lines.append(
+            f"{name:<24} {info['max_abs_error_rad'][i]:>14.3e} {info['rms_error_rad'][i]:>12.3e} "
+            f"{info['max_abs_torque_nm'][i]:>16.3f}"
+        )
+    return "\n".join(lines)
+
+
+def summary_line(info: dict[str, Any]) -> str:
+    """One line: robot, steps and step, control mode, wall time, engine and status of a :func:`summary`."""
+    mode = info["control_mode"] + (f" ({info['control_period_s']:g} s)" if info["control_period_s"] else "")
+    return (
+        f"{info['robot']}: {info['steps']} steps of {info['dt_s']:g} s, {mode} control, "
+        f"{info['wall_time_s']:.2f} s wall, engine {info['engine']}, status {info['status']}"
+    )
