@@ -193,7 +193,7 @@ def test_two_link_falls_back_to_the_installed_copy(tmp_path, monkeypatch):
     """Without the repository (pip install .), two_link loads the copy installed inside the package."""
     import shutil
 
-    from ctc import robot as robot_module
+    import ctc.robot as robot_module
 
     packaged = tmp_path / "pkg"
     packaged.mkdir()
