@@ -699,3 +699,14 @@ def test_foreign_file_appearing_during_the_run_keeps_the_staged_run(tmp_path, ca
     assert "intruder.txt" in line and "this run is kept in" in line
     staged = [p for p in tmp_path.iterdir() if p.name.startswith(".out.ctc-staging-")]
     assert len(staged) == 1 and (staged[0] / "record.csv").is_file() and str(staged[0]) in line
+
+
+def test_bad_animation_rate_leaves_no_staging_and_the_previous_run(tmp_path, capsys):
+    """--html with --rate 0: exit 2 naming the rate; the previous run stays and no staging folder is left."""
+    out = tmp_path / "out"
+    assert run_into(capsys, out, "--no-figures") == (0, "")
+    before = (out / "record.csv").read_text()
+    code, err = run_into(capsys, out, "--no-figures", "--html", str(out / "animation.html"), "--rate", "0")
+    assert code == 2 and "'rate'" in error_line(err, "simulate")
+    assert (out / "record.csv").read_text() == before and not (out / "animation.html").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
