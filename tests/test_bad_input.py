@@ -611,16 +611,19 @@ def test_random_gains_in_a_simulation_work_or_raise_ctc_error(two_link, kp, kd, 
 
 
 def _wrap_write_outputs(monkeypatch, before) -> None:
-    """Make ``ctc simulate`` call ``before(out)`` just before it writes its files."""
-    import ctc.runs.run
+    """Make ``ctc simulate`` call ``before(out)`` just before it writes its first file (``out``: the RunDir)."""
+    from ctc.runs.folder import RunDir
 
-    real = ctc.runs.run.write_outputs
+    real = RunDir.write_text
+    calls = []
 
-    def wrapped(out, *args, **kwargs):
-        before(out)
-        return real(out, *args, **kwargs)
+    def wrapped(self, *args, **kwargs):
+        if not calls:
+            calls.append(self)
+            before(self)
+        return real(self, *args, **kwargs)
 
-    monkeypatch.setattr(ctc.runs.run, "write_outputs", wrapped)
+    monkeypatch.setattr(RunDir, "write_text", wrapped)
 
 
 def test_ctrl_c_during_the_run_says_where_the_record_is(tmp_path, capsys, monkeypatch):
@@ -663,7 +666,7 @@ def test_ctrl_c_while_writing_finishes_the_files_first(tmp_path, capsys, monkeyp
     (line,) = err.splitlines()
     assert line == f"ctc simulate: interrupted while writing the results; finished writing them first, in {out}"
     manifest = json.loads((out / MANIFEST).read_text())
-    assert manifest["status"] == "complete" and manifest["missing"] == [] and "torques.png" in manifest["files"]
+    assert manifest["status"] == "completed" and manifest["missing"] == [] and "torques.png" in manifest["files"]
     assert len(SimulationResult.from_csv(out / "record.csv").t) == 21
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Ctrl-C works again afterwards
 
@@ -696,3 +699,14 @@ def test_foreign_file_appearing_during_the_run_keeps_the_staged_run(tmp_path, ca
     assert "intruder.txt" in line and "this run is kept in" in line
     staged = [p for p in tmp_path.iterdir() if p.name.startswith(".out.ctc-staging-")]
     assert len(staged) == 1 and (staged[0] / "record.csv").is_file() and str(staged[0]) in line
+
+
+def test_bad_animation_rate_leaves_no_staging_and_the_previous_run(tmp_path, capsys):
+    """--html with --rate 0: exit 2 naming the rate; the previous run stays and no staging folder is left."""
+    out = tmp_path / "out"
+    assert run_into(capsys, out, "--no-figures") == (0, "")
+    before = (out / "record.csv").read_text()
+    code, err = run_into(capsys, out, "--no-figures", "--html", str(out / "animation.html"), "--rate", "0")
+    assert code == 2 and "'rate'" in error_line(err, "simulate")
+    assert (out / "record.csv").read_text() == before and not (out / "animation.html").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

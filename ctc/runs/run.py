@@ -1,34 +1,30 @@
-"""One simulation run from a :class:`~ctc.runs.config.RunConfig`: build, simulate, write out.
+"""One simulation run from a :class:`~ctc.runs.config.RunConfig`: build and simulate.
 
 This is what ``ctc simulate`` does, as library calls::
 
-    run = build_run(load_config("run.toml"))
+    run = build_run(load_config("run.toml").override(kp=30.0))
     result = run.simulate()
-    write_outputs(Path("results"), run, result)
+    write_run("results", run, result, html="results/animation.html")  # ctc.runs.saved
 """
 
 from __future__ import annotations
 
-import json
-import time
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ctc.runs.config import RunConfig, config_to_toml
 from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
 from ctc.error_dynamics import ideal_error_response
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.gains import Gains
-from ctc.runs.folder import RunDir
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
+from ctc.runs.config import RunConfig, check_one_gain_kind
 from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
 from ctc.trajectories import Trajectory, trajectory_from_dict
-
-#: Files a run writes besides the figures.
-RECORD_FILE, CONFIG_FILE, SUMMARY_FILE = "record.csv", "config.toml", "summary.json"
 
 
 @dataclass
@@ -36,7 +32,7 @@ class Run:
     """A run ready to simulate.
 
     Attributes:
-        config: the resolved configuration (all defaults filled in).
+        config: the resolved configuration (all defaults filled in, paths absolute).
         robot: the plant.
         controller: the controller (on its own copy of the model).
         trajectory: the desired motion.
@@ -68,11 +64,8 @@ class Run:
 
 def resolve_gains(cfg: RunConfig, nv: int) -> Gains:
     """K_p, K_d from the config: explicit kp/kd, or eq. (6) from wn/zeta, or the paper's 40/12.6."""
-    explicit = cfg.kp is not None or cfg.kd is not None
-    specs = cfg.wn is not None or cfg.zeta is not None
-    if explicit and specs:
-        raise InvalidConfig("controller", "give either kp/kd or wn/zeta, not both")
-    if specs:
+    check_one_gain_kind(vars(cfg))  # a RunConfig changed after it was made
+    if cfg.wn is not None or cfg.zeta is not None:
         if cfg.wn is None or cfg.zeta is None:
             raise InvalidConfig("controller.wn" if cfg.wn is None else "controller.zeta", "wn and zeta go together")
         from ctc.gains import gains_from_wn_zeta
@@ -82,18 +75,30 @@ def resolve_gains(cfg: RunConfig, nv: int) -> Gains:
 
 
 def build_run(cfg: RunConfig) -> Run:
-    """Load the robot, build gains, controller and trajectory; resolve the config."""
+    """Load the robot, build gains, controller and trajectory; resolve the config.
+
+    The resolved config holds what the run used, so that it repeats the run from any folder:
+    the gravity, K_p and K_d (eq. (6) applied to wn/zeta), the trajectory with all its
+    parameters, a URDF source and the package folders as absolute paths (a robot name stays
+    a name).
+    """
     robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
     gains = resolve_gains(cfg, robot.nv)
     controller = make_controller(cfg.kind, model_copy(robot), gains)
     trajectory = default_trajectory(robot) if cfg.trajectory is None else _config_trajectory(cfg.trajectory, robot.nv)
     resolved = cfg.override(
+        source=robot.source,
+        package_dirs=_absolute_paths(cfg.package_dirs),
         gravity=robot.gravity_magnitude,
         trajectory=trajectory.to_dict(),
         **gains.as_dict(),
     )
-    resolved.wn = resolved.zeta = None
     return Run(config=resolved, robot=robot, controller=controller, trajectory=trajectory)
+
+
+def _absolute_paths(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
+    """The paths made absolute (``~`` expanded, links and ``..`` resolved against the working folder)."""
+    return [os.fspath(Path(p).expanduser().resolve()) for p in paths]
 
 
 def _config_trajectory(table: dict, nv: int) -> Trajectory:
@@ -111,54 +116,3 @@ def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:
     g = run.controller.gains
     e, _ = ideal_error_response(g.kp, g.kd, result.e[0], result.e_dot[0], result.t - result.t[0])
     return e
-
-
-def summary(run: Run, result: SimulationResult) -> dict:
-    """The content of summary.json."""
-    info = result.summary()
-    info.update(
-        robot=run.robot.name,
-        duration_s=run.config.duration,
-        simulated_s=float(result.t[-1]) if len(result.t) else 0.0,
-        written_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    )
-    return info
-
-
-def write_outputs(
-    target: Path | RunDir, run: Run, result: SimulationResult, figures: bool = True, force: bool = False
-) -> list[Path]:
-    """Write record.csv, config.toml, summary.json and (optionally) the four figures.
-
-    Args:
-        target: the output folder, or an open :class:`~ctc.runs.folder.RunDir` (the caller then
-            adds more files and commits). A folder is written as a whole and committed
-            with the result's status (see :mod:`ctc.runs.folder`).
-        run: the run.
-        result: its record (complete or partial).
-        figures: also write positions.png, velocities.png, errors.png, torques.png.
-        force: write into a folder that holds files ctc did not write.
-
-    Returns:
-        the final paths of the written files.
-
-    Raises:
-        OutputDirError: the folder holds foreign files and ``force`` is False.
-    """
-    out = target if isinstance(target, RunDir) else RunDir(target, force=force)
-    names = [RECORD_FILE, CONFIG_FILE, SUMMARY_FILE]
-    out.write_text(RECORD_FILE, result.to_csv_text())
-    out.write_text(CONFIG_FILE, config_to_toml(run.config))
-    out.write_text(SUMMARY_FILE, json.dumps(summary(run, result), indent=2) + "\n")
-    if figures and len(result.t) > 1:
-        from ctc.runs.plots import FIGURES, save_figures
-
-        save_figures(result, out.path_for, ideal_error(run, result))
-        names += list(FIGURES)
-    if not isinstance(target, RunDir):
-        out.commit(_manifest_status(result.status))
-    return [out.path / name for name in names]
-
-
-def _manifest_status(status: str) -> str:
-    return "complete" if status == "completed" else status
