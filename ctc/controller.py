@@ -16,14 +16,21 @@ differ from the plant's (model mismatch) — the simulator never shares one.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
+from functools import cached_property
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ctc.exceptions import InvalidGain
+from ctc.engines.contract import CONTROLLER_KINDS, ControllerKind, KernelLaw
+from ctc.exceptions import InvalidConfig, InvalidGain
 from ctc.gains import Gains
 from ctc.robot import Robot
+
+#: A controller step: τ [N m] from (q, v, q_des, v_des, a_des), array-likes.
+StepFn = Callable[[ArrayLike, ArrayLike, ArrayLike, ArrayLike, ArrayLike], np.ndarray]
 
 #: The gains printed in the paper (Sec. 5): K_p = diag(40, 40), K_d = diag(12.6, 12.6).
 PAPER_KP = 40.0
@@ -36,7 +43,8 @@ class Controller(ABC):
     Attributes:
         robot: the controller's own robot model (may differ from the plant's).
         gains: K_p [1/s²] and K_d [1/s], each (nv, nv).
-        kind: a short name ("ctc", "pd", "pd_gravity"), used in summaries and by the kernel.
+        kind: a short name ("ctc", "pd", "pd_gravity" for the built-in controllers, see
+            :data:`~ctc.engines.contract.CONTROLLER_KINDS`), used in summaries; "" for others.
     """
 
     kind: str = ""
@@ -51,9 +59,14 @@ class Controller(ABC):
         self.robot = robot
         self.gains = gains
         self._model = robot.model
-        self._data = robot.data()
         self._kp = gains.kp
         self._kd = gains.kd
+        self._step: StepFn | None = None  # the one-call step, made at the first call
+
+    @cached_property
+    def _data(self) -> pin.Data:
+        """The controller's own ``pin.Data``, made at first use (a batch of kernel runs never needs one)."""
+        return self.robot.data()
 
     def errors(
         self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray
@@ -83,24 +96,40 @@ class Controller(ABC):
         when it is built; any other controller calls its own :meth:`torque`. The simulator's
         Python loop calls ``torque`` directly.
         """
-        try:
-            step = self._step
-        except AttributeError:
+        step = self._step
+        if step is None:
             step = self._step = self._make_step()
         return step(q, v, q_des, v_des, a_des)
 
-    def _make_step(self):
+    def kernel_law(self) -> KernelLaw | None:
+        """The law the compiled kernel runs for this controller: its kind, model and gains.
+
+        None for a subclass or any other controller: only ComputedTorque, PD and PDGravity
+        themselves are compiled (a subclass may change :meth:`torque`).
+        """
+        if not is_builtin(self):
+            return None
+        return KernelLaw(cast(ControllerKind, self.kind), self._model, self._kp, self._kd, self._kernel_m0())
+
+    def _kernel_m0(self) -> np.ndarray:
+        """M_0 [kg m²] of the PD laws, shape (nv, nv) (zeros: computed torque has none)."""
+        return np.zeros((self.robot.nv, self.robot.nv))
+
+    def _make_step(self) -> StepFn:
         from ctc.engines import kernel
 
-        if is_builtin(self) and kernel.available():
-            return kernel.ControlLaw(self._model, self.kind, self._kp, self._kd, getattr(self, "m0", None))
+        law = self.kernel_law()
+        if law is not None and kernel.available():
+            return kernel.ControlLaw(law)
         return self._torque_of_array_likes
 
-    def _torque_of_array_likes(self, q, v, q_des, v_des, a_des) -> np.ndarray:
+    def _torque_of_array_likes(
+        self, q: ArrayLike, v: ArrayLike, q_des: ArrayLike, v_des: ArrayLike, a_des: ArrayLike
+    ) -> np.ndarray:
         f = np.asarray
         return self.torque(f(q, float), f(v, float), f(q_des, float), f(v_des, float), f(a_des, float))
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, object]:
         """Plain facts for summaries: kind and gains."""
         return {"kind": self.kind, **self.gains.as_dict()}
 
@@ -125,11 +154,15 @@ class ComputedTorque(Controller):
         """The commanded acceleration y of eq. (4) [rad/s²], shape (nv,)."""
         return a_des + self._kd @ e_dot + self._kp @ e  # (nv,)
 
-    def torque(self, q, v, q_des, v_des, a_des):  # noqa: D102 - documented on the base
+    def torque(  # noqa: D102 - documented on the base
+        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
+    ) -> np.ndarray:
         e, e_dot = self.errors(q, v, q_des, v_des)
         return pin.rnea(self._model, self._data, q, v, self.outer_loop(e, e_dot, a_des))
 
-    def torque_explicit(self, q, v, q_des, v_des, a_des) -> np.ndarray:
+    def torque_explicit(
+        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
+    ) -> np.ndarray:
         """The same τ from CRBA M, the Coriolis matrix C and the gravity G, term by term (eq. 2)."""
         e, e_dot = self.errors(q, v, q_des, v_des)
         y = self.outer_loop(e, e_dot, a_des)
@@ -159,7 +192,12 @@ class PD(Controller):
         self._m0kp = self.m0 @ self._kp
         self._m0kd = self.m0 @ self._kd
 
-    def torque(self, q, v, q_des, v_des, a_des):  # noqa: D102 - documented on the base
+    def _kernel_m0(self) -> np.ndarray:
+        return self.m0
+
+    def torque(  # noqa: D102 - documented on the base
+        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
+    ) -> np.ndarray:
         e, e_dot = self.errors(q, v, q_des, v_des)
         return self._m0kp @ e + self._m0kd @ e_dot
 
@@ -169,23 +207,31 @@ class PDGravity(PD):
 
     kind = "pd_gravity"
 
-    def torque(self, q, v, q_des, v_des, a_des):  # noqa: D102 - documented on the base
+    def torque(  # noqa: D102 - documented on the base
+        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
+    ) -> np.ndarray:
         return super().torque(q, v, q_des, v_des, a_des) + pin.computeGeneralizedGravity(self._model, self._data, q)
 
 
-#: The built-in controllers by kind.
-CONTROLLERS: dict[str, type[Controller]] = {c.kind: c for c in (ComputedTorque, PD, PDGravity)}
+def _registry(*classes: type[Controller]) -> dict[str, type[Controller]]:
+    """The classes by kind, in the order of CONTROLLER_KINDS: one class for each kind, or an error at import."""
+    by_kind = {c.kind: c for c in classes}
+    if sorted(by_kind) != sorted(CONTROLLER_KINDS) or len(classes) != len(CONTROLLER_KINDS):
+        raise ImportError(f"ctc.controller: expected one class per kind of {CONTROLLER_KINDS}, got {sorted(by_kind)}")
+    return {kind: by_kind[kind] for kind in CONTROLLER_KINDS}
 
 
-def is_builtin(controller: Controller) -> bool:
+#: The built-in controllers by kind (the kinds of :data:`~ctc.engines.contract.CONTROLLER_KINDS`, in order).
+CONTROLLERS: dict[str, type[Controller]] = _registry(ComputedTorque, PD, PDGravity)
+
+
+def is_builtin(controller: object) -> bool:
     """True for ComputedTorque, PD and PDGravity themselves (not subclasses): their law is also compiled."""
-    return type(controller) is CONTROLLERS.get(controller.kind)
+    return any(type(controller) is cls for cls in CONTROLLERS.values())
 
 
 def make_controller(kind: str, robot: Robot, gains: Gains) -> Controller:
     """Build a built-in controller by its kind ("ctc", "pd", "pd_gravity")."""
-    from ctc.exceptions import InvalidConfig
-
     if kind not in CONTROLLERS:
         raise InvalidConfig("controller.kind", f"unknown controller {kind!r}", valid=sorted(CONTROLLERS))
     return CONTROLLERS[kind](robot, gains)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ctc.engines.contract import RunStatus
 from ctc.exceptions import CtcError
 
 #: Record fields in file order, with their dimension ("q" = nq, "v" = nv) and unit.
@@ -64,7 +65,7 @@ class SimulationResult:
     e_dot: np.ndarray
     q_names: list[str]
     v_names: list[str]
-    status: str = "completed"
+    status: RunStatus = "completed"
     info: dict = field(default_factory=dict)
 
     @property
@@ -84,7 +85,7 @@ class SimulationResult:
         """Largest |τ| per joint [N m], shape (nv,)."""
         return np.max(np.abs(self.tau), axis=0)
 
-    def truncated(self, rows: int, status: str) -> SimulationResult:
+    def truncated(self, rows: int, status: RunStatus) -> SimulationResult:
         """The first ``rows`` rows, with a new status (a run that stopped early)."""
         arrays = {name: getattr(self, name)[:rows] for name in ("t", *(f[0] for f in FIELDS))}
         return SimulationResult(
@@ -107,7 +108,7 @@ class SimulationResult:
         return buf.getvalue()
 
     @classmethod
-    def from_csv(cls, path: str | Path, status: str = "completed", info: dict | None = None) -> SimulationResult:
+    def from_csv(cls, path: str | Path, status: RunStatus = "completed", info: dict | None = None) -> SimulationResult:
         """Read a record written by :meth:`to_csv_text`.
 
         Raises:

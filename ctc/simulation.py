@@ -25,34 +25,28 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque, Controller
-from ctc.engines.python_loop import (
-    DEFAULT_MAX_SPEED,
-    DesiredGrid,
-    ProgressFn,
-    divergence_cause,
-    kernel_reason,
-    run_kernel,
-    run_python,
-)
-from ctc.exceptions import InvalidSimulation, InvalidTrajectory, SimulationDiverged
+from ctc.engines import python_loop
+from ctc.engines.contract import ENGINES, DesiredGrid, Divergence, EngineName, LoopInput, LoopOutput, ProgressFn
+from ctc.exceptions import InvalidSimulation, InvalidTrajectory, KernelUnavailable, SimulationDiverged
 from ctc.gains import Gains
 from ctc.result import SimulationResult
 from ctc.robot import Robot
 from ctc.trajectories import Trajectory, limit_violations, paper_trajectory, velocity_coordinate_limits
 
-__all__ = ["DEFAULT_DT", "DEFAULT_MAX_SPEED", "ENGINES", "DesiredGrid", "run_kernel", "run_python", "simulate"]
+__all__ = ["DEFAULT_DT", "DEFAULT_MAX_SPEED", "simulate"]
 
 #: Default integration step [s] (the paper's run: 10 s at 1 ms).
 DEFAULT_DT = 1e-3
 
-
-#: Engines of :func:`simulate`.
-ENGINES = ("auto", "python", "kernel")
+#: A run whose speed exceeds this [rad/s] (or becomes non-finite) has diverged.
+DEFAULT_MAX_SPEED = 1e3
 
 
 def steps_for(duration: float, dt: float) -> int:
@@ -179,7 +173,11 @@ def default_trajectory(robot: Robot) -> Trajectory:
 
 
 def initial_state(
-    robot: Robot, grid: DesiredGrid, q0=None, v0=None, initial_error: float | None = None
+    robot: Robot,
+    grid: DesiredGrid,
+    q0: ArrayLike | None = None,
+    v0: ArrayLike | None = None,
+    initial_error: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The start (q0, v0): on the trajectory by default, offset by ``initial_error`` [rad] on every joint.
 
@@ -198,7 +196,9 @@ def initial_state(
     return q, v
 
 
-def tracking_errors(robot: Robot, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray):
+def tracking_errors(
+    robot: Robot, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Tracking errors e = q_des ⊖ q [rad] and ė = q̇_des − q̇ [rad/s] row by row, shapes (N, nv)."""
     if robot.has_continuous_joints:
         e = np.array([pin.difference(robot.model, qa, qb) for qa, qb in zip(q, q_des, strict=True)])
@@ -216,12 +216,12 @@ def simulate(
     duration: float = 10.0,
     dt: float = DEFAULT_DT,
     control_period: float | None = None,
-    q0=None,
-    v0=None,
+    q0: ArrayLike | None = None,
+    v0: ArrayLike | None = None,
     initial_error: float | None = None,
     max_speed: float = DEFAULT_MAX_SPEED,
     allow_limits: bool = False,
-    engine: str = "auto",
+    engine: EngineName = "auto",
     progress: ProgressFn | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop of ``robot`` (the plant) under ``controller``.
@@ -263,14 +263,17 @@ def simulate(
     grid = desired_grid(robot, trajectory, dt, n, allow_limits)
     q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
     engine_used = _choose_engine(engine, controller)
-    loop = run_kernel if engine_used == "kernel" else run_python
+    inp = LoopInput(robot.model, controller, grid, q_start, v_start, dt, n, hold, v_bound=max_speed)
+    run_loop = python_loop.run_loop
+    if engine_used == "kernel":
+        from ctc.engines import kernel  # the extension loads when a run needs it, not at import ctc
+
+        run_loop = kernel.run_loop
     start = time.perf_counter()
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging run overflows: caught as "diverged"
-        rec, rows, status = loop(
-            robot, controller, grid, q_start, v_start, dt, n, hold, max_speed=max_speed, progress=progress
-        )
+        out = run_loop(inp, progress)
     wall = time.perf_counter() - start
-    result = _assemble(robot, controller, grid, rec, rows, status, n, dt, hold)
+    result = _assemble(robot, controller, inp, out)
     result.info.update(
         wall_time_s=wall,
         engine=engine_used,
@@ -278,61 +281,64 @@ def simulate(
         limit_warnings=list(grid.warnings),
         limits=limit_usage(robot, result),
     )
-    if status == "diverged":
-        t_bad = rows * dt
-        cause, joint = divergence_cause(robot, rec["q"][rows], rec["v"][rows], rec["tau"][rows], max_speed)
-        kept = f"the record up to t = {(rows - 1) * dt:.4g} s is kept" if rows else "nothing was recorded"
-        raise SimulationDiverged(
-            f"the run diverged at t = {t_bad:.4g} s (step {rows} of {n}): "
-            f"{cause or f'state or torque non-finite or |v| > {max_speed:g} rad/s'}; {kept}",
-            time=t_bad,
-            step=rows,
-            result=result,
-            joint=joint,
-        )
+    if out.divergence is not None:
+        raise _diverged(inp, out.divergence, result)
     return result
 
 
-def _choose_engine(engine: str, controller: Controller) -> str:
+def _diverged(inp: LoopInput, failed: Divergence, result: SimulationResult) -> SimulationDiverged:
+    """The error of a diverged run: when (step, time), what broke where (the failing row's message), the record."""
+    dt = inp.dt
+    rows, t_bad = failed.step, failed.step * dt
+    kept = f"the record up to t = {(rows - 1) * dt:.4g} s is kept" if rows else "nothing was recorded"
+    return SimulationDiverged(
+        f"the run diverged at t = {t_bad:.4g} s (step {rows} of {inp.n_steps}): {failed.message}; {kept}",
+        time=t_bad,
+        step=rows,
+        result=result,
+        joint=failed.joint,
+    )
+
+
+def _choose_engine(engine: str, controller: Controller) -> EngineName:
     if engine not in ENGINES:
         raise InvalidSimulation(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
     if engine == "python":
         return "python"
-    reason = kernel_reason(controller)
-    if engine == "kernel" and reason:
-        from ctc.exceptions import KernelUnavailable
+    from ctc.engines import kernel
 
+    reason = kernel.unavailable_reason(controller)
+    if engine == "kernel" and reason:
         raise KernelUnavailable(f"engine 'kernel' cannot run: {reason}")
     return "python" if reason else "kernel"
 
 
-def _assemble(robot, controller, grid, rec, rows, status, n, dt, hold) -> SimulationResult:
-    idx = np.arange(rows) * 2
-    q, v, tau = rec["q"][:rows], rec["v"][:rows], rec["tau"][:rows]
-    q_des, v_des, a_des = grid.q[idx], grid.v[idx], grid.a[idx]
-    e, e_dot = tracking_errors(robot, q, v, q_des, v_des)
-    info = {
+def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOutput) -> SimulationResult:
+    """The result of a run: the loop's record (its e and e_dot) with the desired samples of its rows."""
+    grid, hold, dt = inp.grid, inp.hold, inp.dt
+    idx = np.arange(out.rows) * 2
+    info: dict[str, Any] = {
         "robot": robot.name,
         "robot_source": robot.source,
         "controller": controller.kind or type(controller).__name__,
         "dt_s": dt,
-        "steps_planned": n,
-        "control_mode": "sampled" if hold else "continuous",
+        "steps_planned": inp.n_steps,
+        "control_mode": inp.control,
         "control_period_s": hold * dt if hold else None,
         **{k: val for k, val in controller.describe().items() if k in ("kp", "kd")},
     }
     return SimulationResult(
         t=grid.t[idx],
-        q=q,
-        v=v,
-        q_des=q_des,
-        v_des=v_des,
-        a_des=a_des,
-        tau=tau,
-        e=e,
-        e_dot=e_dot,
+        q=out.q,
+        v=out.v,
+        q_des=grid.q[idx],
+        v_des=grid.v[idx],
+        a_des=grid.a[idx],
+        tau=out.tau,
+        e=out.e,
+        e_dot=out.e_dot,
         q_names=robot.config_names,
         v_names=robot.dof_names,
-        status=status,
+        status=out.status,
         info=info,
     )

@@ -6,7 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ctc.controller import PD, ComputedTorque, PDGravity, make_controller
+from ctc.controller import CONTROLLERS, PD, ComputedTorque, PDGravity, is_builtin, make_controller
+from ctc.engines.contract import CONTROLLER_KINDS
 from ctc.exceptions import InvalidConfig
 from ctc.gains import Gains
 from ctc.two_link import closed_form
@@ -81,3 +82,31 @@ def test_unknown_controller_kind_is_refused(two_link, paper_gains):
     """make_controller names the unknown kind and lists the valid ones."""
     with pytest.raises(InvalidConfig, match="ctc, pd, pd_gravity"):
         make_controller("lqr", two_link, paper_gains)
+
+
+def test_registry_follows_the_table_of_kinds(two_link, paper_gains):
+    """CONTROLLERS has one class per kind of CONTROLLER_KINDS, in its order; is_builtin holds for them only."""
+    assert tuple(CONTROLLERS) == CONTROLLER_KINDS
+    assert all(cls.kind == kind for kind, cls in CONTROLLERS.items())
+
+    class Mine(PD):
+        """A user's variant."""
+
+    assert all(is_builtin(make_controller(kind, two_link, paper_gains)) for kind in CONTROLLER_KINDS)
+    assert not is_builtin(Mine(two_link, paper_gains)) and not is_builtin(object())
+
+
+def test_builtins_hand_the_kernel_their_law_and_subclasses_none(two_link, paper_gains):
+    """kernel_law() is the kind, the controller's own model, its gains and (PD laws) its M_0; None for a subclass."""
+    for kind in CONTROLLER_KINDS:
+        ctrl = make_controller(kind, two_link, paper_gains)
+        law = ctrl.kernel_law()
+        assert law is not None and law.kind == kind and law.model is two_link.model
+        np.testing.assert_array_equal(law.kp, paper_gains.kp)
+        np.testing.assert_array_equal(law.kd, paper_gains.kd)
+        np.testing.assert_array_equal(law.m0, getattr(ctrl, "m0", np.zeros((2, 2))))
+
+    class Mine(ComputedTorque):
+        """A user's variant (its torque could be anything)."""
+
+    assert Mine(two_link, paper_gains).kernel_law() is None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -10,11 +11,12 @@ import pytest
 
 from ctc.controller import PD, ComputedTorque, PDGravity
 from ctc.engines import kernel
-from ctc.exceptions import InvalidGain, InvalidSimulation
+from ctc.engines.contract import KernelLaw
+from ctc.exceptions import InvalidSimulation
 from ctc.gains import Gains
 from ctc.robot import load_robot
 
-ROBOTS = {
+ROBOTS: dict[str, dict[str, Any]] = {
     "two_link": {},
     "panda": {"lock": ["panda_finger_joint1", "panda_finger_joint2"]},
     "double_pendulum_continuous": {},
@@ -126,14 +128,12 @@ def test_step_refuses_a_matrix_argument(two_link):
         ctrl(np.zeros(2), np.zeros(2), np.zeros(2), [[0, 0], [0, 0]], np.zeros(2))
 
 
-def test_control_law_checks_its_inputs(two_link):
-    """kernel.ControlLaw refuses an unknown kind, a PD law without M_0 and a gain of the wrong shape."""
-    model, kp = two_link.model, 40.0 * np.eye(2)
-    with pytest.raises(InvalidSimulation, match="controller: expected one of ctc, pd, pd_gravity, got 'lqr'"):
-        kernel.ControlLaw(model, "lqr", kp, kp)
-    with pytest.raises(InvalidGain, match="m0"):
-        kernel.ControlLaw(model, "pd", kp, kp)
-    with pytest.raises(InvalidGain, match=r"kd.*\(2, 2\)"):
-        kernel.ControlLaw(model, "ctc", kp, np.eye(3))
-    with pytest.raises(InvalidSimulation, match=r"model: expected a pin\.Model"):
-        kernel.ControlLaw("two_link", "ctc", kp, kp)
+def test_control_law_runs_the_law_it_is_given(two_link, rng):
+    """kernel.ControlLaw(KernelLaw) runs that law: a PD law with M_0 = 2 M(q_ref) gives twice PD's torque."""
+    pd = PD(two_link, Gains.from_values(40.0, 12.6, 2))
+    law = pd.kernel_law()
+    assert law is not None and law.kind == "pd" and law.model is two_link.model
+    doubled = kernel.ControlLaw(KernelLaw("pd", law.model, law.kp, law.kd, 2 * law.m0))
+    args = _inputs(two_link, rng)
+    expected = 2 * pd.torque(*args)
+    assert np.max(np.abs(doubled(*args) - expected)) <= 1e-12 * max(1.0, float(np.max(np.abs(expected))))

@@ -1,4 +1,4 @@
-"""`simulate(engine=...)`: the compiled kernel gives the Python loop's record, for every built-in controller."""
+"""The two engines on one contract: the kernel gives the Python loop's record, for every built-in controller."""
 
 from __future__ import annotations
 
@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from ctc import simulation
-from ctc.controller import make_controller
-from ctc.engines import python_loop as loops
+from ctc.controller import ComputedTorque, Controller, make_controller
+from ctc.engines import kernel, python_loop
+from ctc.engines.contract import CONTROLLER_KINDS, RECORD_FIELDS, LoopInput
 from ctc.exceptions import KernelUnavailable
 from ctc.gains import Gains
-from ctc.robot import load_robot
-from ctc.simulation import simulate
+from ctc.robot import Robot, load_robot
+from ctc.simulation import desired_grid, initial_state, simulate, steps_for, tracking_errors
 
 ROBOTS = {
     "two_link": lambda: load_robot("two_link"),
@@ -23,17 +24,17 @@ ROBOTS = {
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
-def robot(request):
+def robot(request: pytest.FixtureRequest) -> Robot:
     return ROBOTS[request.param]()
 
 
-def _controller(robot, kind):
+def _controller(robot: Robot, kind: str) -> Controller:
     own = replace(robot, model=robot.model.copy())
     return make_controller(kind, own, Gains.from_values(40.0, 12.6, robot.nv))
 
 
 @pytest.mark.parametrize("period", [None, 5e-3], ids=["continuous", "sampled"])
-@pytest.mark.parametrize("kind", ["ctc", "pd", "pd_gravity"])
+@pytest.mark.parametrize("kind", CONTROLLER_KINDS)
 def test_kernel_equals_python(robot, kind, period):
     """Same robot, controller, mode and start off the trajectory: records agree to ≤ 1e-12."""
     ctrl = _controller(robot, kind)
@@ -50,7 +51,7 @@ def test_kernel_chunks_give_the_single_call_record(monkeypatch):
     """Cut into chunks of 7 control periods, the kernel's sampled record equals the one-call record."""
     robot = load_robot("two_link")
     whole = simulate(robot, duration=1.0, control_period=3e-3, engine="kernel")
-    monkeypatch.setattr(loops, "KERNEL_CHUNK_STEPS", 20)
+    monkeypatch.setattr(kernel, "KERNEL_CHUNK_STEPS", 20)
     cut = simulate(robot, duration=1.0, control_period=3e-3, engine="kernel")
     assert np.array_equal(whole.q, cut.q) and np.array_equal(whole.tau, cut.tau)
 
@@ -93,7 +94,7 @@ def test_kernel_divergence_keeps_the_partial_record(stiff_divergence):
 def test_unknown_engine_is_refused():
     """An engine name that does not exist is an InvalidSimulation naming the valid ones."""
     with pytest.raises(simulation.InvalidSimulation, match="auto, python, kernel"):
-        simulate(load_robot("two_link"), duration=0.1, engine="gpu")
+        simulate(load_robot("two_link"), duration=0.1, engine="gpu")  # type: ignore[arg-type]
 
 
 def test_kernel_divergence_names_the_joint_like_python(stiff_divergence):
@@ -101,3 +102,61 @@ def test_kernel_divergence_names_the_joint_like_python(stiff_divergence):
     messages = {engine: (str(err), err.joint) for engine, err in stiff_divergence.items()}
     assert messages["python"] == messages["kernel"]
     assert "joint1" in messages["kernel"][0]
+
+
+@pytest.mark.parametrize("engine", ["python", "kernel"])
+def test_recorded_errors_are_the_tracking_errors_of_the_record(robot, engine):
+    """Each engine's e and e_dot are exactly tracking_errors() of its recorded q, v against the desired samples."""
+    result = simulate(robot, _controller(robot, "pd"), duration=0.2, initial_error=0.05, engine=engine)
+    e, e_dot = tracking_errors(robot, result.q, result.v, result.q_des, result.v_des)
+    np.testing.assert_array_equal(result.e, e)
+    np.testing.assert_array_equal(result.e_dot, e_dot)
+
+
+def _stiff_input(robot: Robot) -> LoopInput:
+    """K_p = 1e6 held for 10 ms from the paper's start: diverges (|v| > 1000 rad/s) within 5 s."""
+    n = steps_for(5.0, 1e-3)
+    grid = desired_grid(robot, simulation.default_trajectory(robot), 1e-3, n)
+    q0, v0 = initial_state(robot, grid)
+    stiff = make_controller("ctc", robot, Gains.from_values(1e6, 2e3, 2))
+    return LoopInput(robot.model, stiff, grid, q0, v0, 1e-3, n, hold=10, v_bound=simulation.DEFAULT_MAX_SPEED)
+
+
+def test_both_engines_return_the_same_output_and_failing_row_on_divergence():
+    """On a diverging run both loops keep the same rows and the same unhealthy row: same step, joint and message."""
+    inp = _stiff_input(load_robot("two_link"))
+    with np.errstate(over="ignore", invalid="ignore"):
+        py, kern = python_loop.run_loop(inp), kernel.run_loop(inp)
+    assert py.status == kern.status == "diverged" and py.rows == kern.rows > 0
+    for key in RECORD_FIELDS:
+        scale = max(1.0, float(np.max(np.abs(getattr(py, key)))))
+        assert np.max(np.abs(getattr(py, key) - getattr(kern, key))) <= 1e-12 * scale, key
+    a, b = py.divergence, kern.divergence
+    assert a is not None and b is not None
+    assert (a.step, a.cause, a.joint, a.message) == (b.step, b.cause, b.joint, b.message)
+    assert a.step == py.rows and a.cause == "v_bound" and a.message.startswith("|v| > 1000 rad/s at joint")
+    for key in RECORD_FIELDS:
+        np.testing.assert_allclose(getattr(a, key), getattr(b, key), rtol=1e-9, atol=1e-12, err_msg=key)
+    assert np.max(np.abs(a.v)) > 1e3 >= np.max(np.abs(py.v))  # the failing row is past the bound, the rows are not
+
+
+def test_a_controller_subclass_runs_in_python_only():
+    """A subclass of a built-in controller hands the kernel no law: Python runs it, the kernel refuses it."""
+
+    class Softer(ComputedTorque):
+        """A user's variant: half the torque."""
+
+        def torque(self, q, v, q_des, v_des, a_des):  # type: ignore[no-untyped-def]
+            return 0.5 * super().torque(q, v, q_des, v_des, a_des)
+
+    robot = load_robot("two_link")
+    mine = Softer(robot, Gains.from_values(40.0, 12.6, 2))
+    assert mine.kernel_law() is None
+    stiff = _stiff_input(robot)
+    inp = replace(stiff, controller=mine, hold=0, n_steps=50, grid=stiff.grid.window(0, 50))
+    out = python_loop.run_loop(inp)
+    assert out.status == "completed" and out.rows == 51
+    desired = inp.grid.q[0], inp.grid.v[0], inp.grid.a[0]
+    np.testing.assert_array_equal(out.tau[0], 0.5 * ComputedTorque.torque(mine, inp.q0, inp.v0, *desired))
+    with pytest.raises(KernelUnavailable, match=r"built-in controllers only .* not Softer"):
+        kernel.run_loop(inp)

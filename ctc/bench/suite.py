@@ -35,7 +35,9 @@ from ctc.bench.memory import memory, peak_rss_mb
 from ctc.bench.mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
 from ctc.bench.report import GOALS, format_table, goals, machine_info
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque
+from ctc.engines.contract import EngineName, LoopInput, LoopOutput
 from ctc.gains import Gains
+from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.simulation import default_controller, default_trajectory, desired_grid, initial_state, simulate, steps_for
 from ctc.trajectories import Trajectory
@@ -122,7 +124,7 @@ def controller_step(robot: Robot, calls: int, repeats: int, seed: int = 0) -> di
         dict with step_us, bare_rnea_us, ratio (step / rnea), python_torque_us (the pure-Python
         ``torque()``, the simulator's oracle), engine ("kernel" or "python"), calls, repeats.
     """
-    from ctc.engines import kernel
+    from ctc.engines import kernel  # the extension loads when used: the "import" memory figure is without it
 
     ctrl = default_controller(robot)
     rng = np.random.default_rng(seed)
@@ -207,7 +209,7 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None) -> dict:
     ctrl, trajectory = default_controller(robot), default_trajectory(robot)
     period = None if continuous else DT
 
-    def ours(engine: str):
+    def ours(engine: EngineName) -> SimulationResult:
         return simulate(robot, ctrl, trajectory, duration=duration, dt=DT, control_period=period, engine=engine)
 
     def plain():
@@ -260,7 +262,8 @@ def batch_cases(robot: Robot, count: int, duration: float, seed: int = 0) -> lis
     ]
 
 
-def _kernel_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threads: int):
+def _kernel_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threads: int) -> list[LoopOutput]:
+    """The cases as one kernel batch: computed torque on the plant's own model, one shared desired grid."""
     from ctc.engines import kernel
 
     n = steps_for(cases[0]["duration"], DT)
@@ -268,9 +271,8 @@ def _kernel_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threa
     runs = []
     for c in cases:
         q0, v0 = initial_state(robot, grid, initial_error=c["initial_error"])
-        g = c["gains"]
-        runs.append(kernel.KernelCase("ctc", g.kp, g.kd, DT, n, q0, v0, grid.q, grid.v, grid.a))
-    return kernel.run_batch(robot.model, runs, threads=threads)
+        runs.append(LoopInput(robot.model, ComputedTorque(robot, c["gains"]), grid, q0, v0, DT, n))
+    return kernel.run_batch(runs, threads=threads)
 
 
 def batch(robot: Robot, sizes: Sizes, threads: int = 2) -> dict:
@@ -285,7 +287,7 @@ def batch(robot: Robot, sizes: Sizes, threads: int = 2) -> dict:
     cases = batch_cases(robot, sizes.batch_cases, sizes.batch_duration)
     subset = cases[: sizes.batch_python_cases]
 
-    def one(c: dict, engine: str):
+    def one(c: dict, engine: EngineName) -> SimulationResult:
         ctrl = ComputedTorque(robot, c["gains"])
         return simulate(
             robot, ctrl, trajectory, duration=c["duration"], dt=DT, initial_error=c["initial_error"], engine=engine

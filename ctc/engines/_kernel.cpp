@@ -1,17 +1,18 @@
 // ctc.engines._kernel: the closed loop of the built-in controllers with the RK4 plant, compiled.
 //
-// The reference semantics are the pure-Python simulator's; ctc/engines/kernel.py validates the inputs once
-// and calls `run_batch` here. The models are the very pin.Model objects the Python side built
+// The reference semantics are those of ctc/engines/python_loop.py, written in the same shape (Loop::run,
+// rk4_step, stage_torque); ctc/engines/kernel.py validates the inputs once and calls `run_batch` here. The
+// models are the very pin.Model objects the Python side built
 // (received by reference through Pinocchio's boost.python converters, no copy); each case gets its
 // own pin::Data, so cases run on several threads with the GIL released. The desired arrays are read and
 // the record arrays (allocated by ctc/engines/kernel.py) written in place, through the buffer protocol: cases
 // that share a desired grid share its memory, and each record row is written once.
 //
 // Loop (dt the step, N steps, desired arrays on the half-step grid t_j = j dt / 2, j = 0..2N):
-//   e = difference(Mc, q, q_des[j]), edot = v_des[j] - v
-//   ctc:        tau = rnea(Mc, q, v, a_des[j] + kd edot + kp e)      (paper eqs. 2, 4)
-//   pd:         tau = m0 (kp e + kd edot)
-//   pd_gravity: tau = m0 (kp e + kd edot) + g_Mc(q)
+//   e = difference(Mc, q, q_des[j]), e_dot = v_des[j] - v
+//   ctc:        tau = rnea(Mc, q, v, a_des[j] + kd e_dot + kp e)      (paper eqs. 2, 4)
+//   pd:         tau = m0 (kp e + kd e_dot)
+//   pd_gravity: tau = m0 (kp e + kd e_dot) + g_Mc(q)
 //   plant:      (qdot, vdot) = (v, aba(P, q, v, tau))
 //   continuous control: stage torques at (q_k, v_k, 2k), (q2, v2, 2k+1), (q3, v3, 2k+1), (q4, v4, 2k+2);
 //   sampled control (hold m): tau(q_k, v_k, 2k) when k % m == 0, held over every stage of the step.
@@ -49,10 +50,12 @@ using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 using RowMap = Eigen::Map<const RowMat>;  // a numpy array read in place
 using RowMapOut = Eigen::Map<RowMat>;     // a numpy array written in place
 
+// The tables of names, exported to Python next to each other; ctc/engines/kernel.py checks at import that they
+// equal CONTROLLER_KINDS and KERNEL_STATUSES of ctc/engines/contract.py.
 enum Controller { CTC = 0, PD = 1, PD_GRAVITY = 2 };
-// Keep in sync with STATUS_NAMES below and ctc/engines/kernel.py.
-enum Status { OK = 0, NON_FINITE = 1, TAU_BOUND = 2, V_BOUND = 3, ERROR = 4 };
-const char* const STATUS_NAMES[] = {"ok", "non_finite", "tau_bound", "v_bound", "error"};
+const char* const CONTROLLER_KINDS[] = {"ctc", "pd", "pd_gravity"};
+enum Status { COMPLETED = 0, NON_FINITE = 1, TAU_BOUND = 2, V_BOUND = 3, ERROR = 4 };
+const char* const STATUS_NAMES[] = {"completed", "non_finite", "tau_bound", "v_bound", "error"};
 
 // One closed-loop run; the Python wrapper has checked every shape and value.
 struct Case {
@@ -66,12 +69,13 @@ struct Case {
   double tau_bound, v_bound;
 };
 
-// The record: N+1 rows in numpy arrays written in place; rows k = 0..n_valid-1 are valid (fewer on divergence).
+// The record: N+1 rows in numpy arrays written in place; rows k = 0..n_valid-1 are valid (fewer on divergence,
+// and then row n_valid holds the unhealthy state).
 struct Record {
-  RowMapOut q, v, tau, e, edot;  // (N+1, nq), (N+1, nv) x 4
+  RowMapOut q, v, tau, e, e_dot;  // (N+1, nq), (N+1, nv) x 4
   long n_valid = 0;
-  int status = OK;
-  std::string message;
+  int status = COMPLETED;
+  std::string message;  // the C++ exception's, for status ERROR
 };
 
 using VecRef = Eigen::Ref<const Vec>;
@@ -81,22 +85,22 @@ using VecRef = Eigen::Ref<const Vec>;
 class Law {
  public:
   Law(const Model& model, int kind, const Mat& kp, const Mat& kd, const Mat& m0)
-      : model_(model), data_(model), kind_(kind), kp_(kp), kd_(kd), m0_(m0), e_(model.nv), edot_(model.nv),
+      : model_(model), data_(model), kind_(kind), kp_(kp), kd_(kd), m0_(m0), e_(model.nv), e_dot_(model.nv),
         y_(model.nv) {}
 
   void torque(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
               Vec& tau) {
     pinocchio::difference(model_, q, q_des, e_);  // (nv,) q_des - q
-    edot_ = v_des - v;                             // (nv,)
+    e_dot_ = v_des - v;                            // (nv,)
     // Products accumulate in place (noalias: no temporaries in the loop), in the order written in the comments.
     if (kind_ == CTC) {
-      y_ = a_des;  // y = (a_des + kd edot) + kp e, eq. (4)
-      y_.noalias() += kd_ * edot_;
+      y_ = a_des;  // y = (a_des + kd e_dot) + kp e, eq. (4)
+      y_.noalias() += kd_ * e_dot_;
       y_.noalias() += kp_ * e_;
       tau = pinocchio::rnea(model_, data_, q, v, y_);  // eq. (2): M y + C v + G
     } else {
-      y_.noalias() = kp_ * e_;  // tau = m0 (kp e + kd edot) [+ g(q)]
-      y_.noalias() += kd_ * edot_;
+      y_.noalias() = kp_ * e_;  // tau = m0 (kp e + kd e_dot) [+ g(q)]
+      y_.noalias() += kd_ * e_dot_;
       tau.noalias() = m0_ * y_;
       if (kind_ == PD_GRAVITY) tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
     }
@@ -109,7 +113,7 @@ class Law {
   Data data_;
   const int kind_;
   const Mat kp_, kd_, m0_;
-  Vec e_, edot_, y_;
+  Vec e_, e_dot_, y_;
 };
 
 // The plant: forward dynamics of the (true) model. Friction and disturbances would enter here.
@@ -150,14 +154,11 @@ class Loop {
       r.v.row(k) = v.transpose();
       r.tau.row(k) = tau.transpose();
       r.e.row(k) = e.transpose();
-      r.edot.row(k) = (c_.v_des.row(2 * k).transpose() - v).transpose();
+      r.e_dot.row(k) = (c_.v_des.row(2 * k).transpose() - v).transpose();
       r.status = check(q, v, tau);
-      if (r.status != OK) {
-        r.message = describe(r.status, k, v, tau);
-        break;
-      }
+      if (r.status != COMPLETED) break;  // row k stays in the record, past the valid rows
       r.n_valid = k + 1;
-      if (k < N) step(k, q, v, tau);
+      if (k < N) rk4_step(k, q, v, tau);
     }
   }
 
@@ -175,7 +176,7 @@ class Loop {
   }
 
   // One classical RK4 step on the configuration manifold, in place on (q, v); tau1 is the first stage torque.
-  void step(long k, Vec& q, Vec& v, const Vec& tau1) {
+  void rk4_step(long k, Vec& q, Vec& v, const Vec& tau1) {
     const double dt = c_.dt, h = 0.5 * dt;
     a1_ = plant_.acceleration(q, v, tau1);
     dq_ = h * v;
@@ -200,17 +201,7 @@ class Loop {
     if (!q.allFinite() || !v.allFinite() || !tau.allFinite()) return NON_FINITE;
     if (nv_ > 0 && tau.cwiseAbs().maxCoeff() > c_.tau_bound) return TAU_BOUND;
     if (nv_ > 0 && v.cwiseAbs().maxCoeff() > c_.v_bound) return V_BOUND;
-    return OK;
-  }
-
-  std::string describe(int status, long k, const Vec& v, const Vec& tau) const {
-    std::string where = "at step " + std::to_string(k) + " (t = " + std::to_string(k * c_.dt) + " s)";
-    if (status == NON_FINITE) return "state or torque not finite " + where;
-    if (status == TAU_BOUND)
-      return "|tau| = " + std::to_string(tau.cwiseAbs().maxCoeff()) + " N m exceeds tau_bound = " +
-             std::to_string(c_.tau_bound) + " " + where;
-    return "|v| = " + std::to_string(v.cwiseAbs().maxCoeff()) + " exceeds v_bound = " + std::to_string(c_.v_bound) +
-           " " + where;
+    return COMPLETED;
   }
 
   const Case& c_;
@@ -290,7 +281,7 @@ Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
 Record record_from_dict(const bp::dict& d, long rows, long nq, long nv, Views& views) {
   return Record{views.write(d["q"], rows, nq, "q"), views.write(d["v"], rows, nv, "v"),
                 views.write(d["tau"], rows, nv, "tau"), views.write(d["e"], rows, nv, "e"),
-                views.write(d["edot"], rows, nv, "edot")};
+                views.write(d["e_dot"], rows, nv, "e_dot")};
 }
 
 // Releases the GIL for its lifetime (no Python object may be touched meanwhile).
@@ -375,9 +366,11 @@ BOOST_PYTHON_MODULE(_kernel) {
   eigenpy::enableEigenPy();
   bp::scope().attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
   bp::scope().attr("EIGENPY_VERSION") = EIGENPY_VERSION;
-  bp::list names;
-  for (const char* name : ctc_kernel::STATUS_NAMES) names.append(name);
-  bp::scope().attr("STATUS_NAMES") = bp::tuple(names);
+  bp::list kinds, statuses;
+  for (const char* name : ctc_kernel::CONTROLLER_KINDS) kinds.append(name);
+  for (const char* name : ctc_kernel::STATUS_NAMES) statuses.append(name);
+  bp::scope().attr("CONTROLLER_KINDS") = bp::tuple(kinds);
+  bp::scope().attr("STATUS_NAMES") = bp::tuple(statuses);
   bp::def("run_batch", &ctc_kernel::run_batch,
           (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"), bp::arg("records"), bp::arg("threads")),
           "Run closed-loop cases (dicts of arrays, checked by ctc.engines.kernel) on threads, writing each record into its "

@@ -1,13 +1,31 @@
-"""The contract of the closed-loop engines: one input type, one output type, and the tables of names.
+r"""The contract of the closed-loop engines: one input type, one output type, and the tables of names.
+
+Both engines (:mod:`ctc.engines.python_loop`, :mod:`ctc.engines.kernel`) take a :class:`LoopInput`
+and return a :class:`LoopOutput`: the record of rows :math:`k = 0..N` at :math:`t_k = k\,dt`,
+
+.. math::
+
+    q_k,\quad v_k,\quad \tau_k,\quad e_k = q_{des}(t_k) \ominus q_k,\quad \dot e_k = v_{des}(t_k) - v_k
+
+(:math:`\tau_k` the first RK4 stage's torque, or the torque held during step :math:`k`), cut at
+the first unhealthy row, which is kept apart in :class:`Divergence` with what broke where.
 
 Every enumeration of the engines is written once here, as a ``Literal`` type and the tuple of its
 values, and every copy elsewhere (the CLI's choices, the controller registry, the compiled kernel's
-tables, checked at import) derives from it.
+tables, checked at import) derives from it. This module imports nothing of ctc but its exceptions.
 """
 
 from __future__ import annotations
 
-from typing import Literal, get_args
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal, Protocol, get_args
+
+import numpy as np
+import pinocchio as pin
+
+from ctc.exceptions import InvalidGain, InvalidSimulation
 
 #: Engines of :func:`ctc.simulation.simulate`: the compiled kernel when it can run the controller
 #: ("auto"), the reference loop in Python, or the kernel.
@@ -25,3 +43,281 @@ CONTROL_MODES: tuple[ControlMode, ...] = get_args(ControlMode)
 #: How a closed-loop run ended.
 RunStatus = Literal["completed", "diverged", "interrupted"]
 RUN_STATUSES: tuple[RunStatus, ...] = get_args(RunStatus)
+
+#: Why a run diverged, in the order both engines test it: a non-finite q, v or τ, then max|τ| above
+#: the torque bound, then max|v| above the speed bound.
+DivergenceCause = Literal["non_finite", "tau_bound", "v_bound"]
+DIVERGENCE_CAUSES: tuple[DivergenceCause, ...] = get_args(DivergenceCause)
+
+#: How one run of the compiled kernel ended, in the order of its C++ enum (``error``: a C++ exception).
+KernelStatus = Literal["completed", DivergenceCause, "error"]
+KERNEL_STATUSES: tuple[KernelStatus, ...] = get_args(KernelStatus)
+
+#: Called as progress(k, N) now and then while a run goes on (k steps of N done).
+ProgressFn = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class DesiredGrid:
+    """The desired motion on the half-step grid t_j = j·dt/2, j = 0..2N (RK4's stage times).
+
+    Attributes:
+        t: times [s], shape (2N+1,).
+        q: desired configurations, shape (2N+1, nq).
+        v: desired velocities [rad/s], shape (2N+1, nv).
+        a: desired accelerations [rad/s²], shape (2N+1, nv).
+        warnings: the joint limits the motion leaves (when allowed).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    warnings: tuple[str, ...] = ()
+
+    def window(self, k0: int, steps: int) -> DesiredGrid:
+        """The samples of steps k0..k0+steps, j = 2·k0..2·(k0+steps) (views, no copy)."""
+        j = slice(2 * k0, 2 * (k0 + steps) + 1)
+        return DesiredGrid(t=self.t[j], q=self.q[j], v=self.v[j], a=self.a[j], warnings=self.warnings)
+
+
+@dataclass(frozen=True, eq=False)
+class KernelLaw:
+    r"""A built-in control law as the compiled kernel runs it (what a built-in controller hands it).
+
+    .. math::
+
+        \text{ctc: } \tau = \mathrm{RNEA}_c(q, v, a_{des} + K_d \dot e + K_p e) \qquad
+        \text{pd: } \tau = M_0 (K_p e + K_d \dot e) \qquad
+        \text{pd\_gravity: } \tau = M_0 (K_p e + K_d \dot e) + G_c(q)
+
+    Attributes:
+        kind: the law, one of :data:`CONTROLLER_KINDS`.
+        model: the controller's model M_c (may differ from the plant's).
+        kp: proportional gain K_p [1/s²], shape (nv, nv).
+        kd: derivative gain K_d [1/s], shape (nv, nv).
+        m0: constant inertia M_0 [kg m²] of the PD baselines, shape (nv, nv) (unused by ``"ctc"``: zeros).
+
+    Raises:
+        InvalidSimulation: an unknown kind, a model that is not a ``pin.Model``, gains that are not numbers.
+        InvalidGain: a gain or M_0 of the wrong shape or not finite.
+    """
+
+    kind: ControllerKind
+    model: pin.Model
+    kp: np.ndarray
+    kd: np.ndarray
+    m0: np.ndarray
+
+    def __post_init__(self) -> None:
+        """Check the kind, the model and the matrices; store them as float64 arrays."""
+        if self.kind not in CONTROLLER_KINDS:
+            raise InvalidSimulation(f"kind: expected one of {', '.join(CONTROLLER_KINDS)}, got {self.kind!r}")
+        if not isinstance(self.model, pin.Model):
+            raise InvalidSimulation(f"model: expected a pin.Model, got {type(self.model).__name__}")
+        for name in ("kp", "kd", "m0"):
+            object.__setattr__(self, name, _gain(getattr(self, name), self.model.nv, name))
+
+
+def _gain(value: object, nv: int, name: str) -> np.ndarray:
+    try:
+        arr = np.ascontiguousarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidSimulation(f"{name}: expected an array of numbers, got {type(value).__name__}") from None
+    got = f"array of shape {arr.shape}"
+    if arr.shape != (nv, nv):
+        raise InvalidGain(name, got, f"expected shape ({nv}, {nv})")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidGain(name, got, "expected finite numbers")
+    return arr
+
+
+class LoopController(Protocol):
+    """The controller the engines call: its torque (Python loop) and its compiled law, if any (kernel)."""
+
+    def torque(
+        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
+    ) -> np.ndarray:
+        """Joint torques τ [N m], shape (nv,), from q (nq,), v [rad/s] (nv,), q_des (nq,), v_des, a_des (nv,)."""
+        ...
+
+    def kernel_law(self) -> KernelLaw | None:
+        """The law the compiled kernel runs in place of :meth:`torque` (None: Python only)."""
+        ...
+
+
+@dataclass(frozen=True, eq=False)
+class LoopInput:
+    """One closed-loop run: the plant under a controller along a desired grid, N steps of RK4.
+
+    Attributes:
+        plant: the simulated robot's model P (``pin.aba`` integrates it).
+        controller: the controller, with its own model.
+        grid: the desired motion at t_j = j·dt/2, j = 0..2N.
+        q0: initial configuration, shape (nq,).
+        v0: initial velocity [rad/s], shape (nv,).
+        dt: integration step [s].
+        n_steps: number of steps N (the run lasts N·dt).
+        hold: steps per control period under sampled control (zero-order hold); 0: continuous control.
+        v_bound: the run diverges when max|v| exceeds it [rad/s].
+        tau_bound: the run diverges when max|τ| exceeds it [N m].
+    """
+
+    plant: pin.Model
+    controller: LoopController
+    grid: DesiredGrid
+    q0: np.ndarray
+    v0: np.ndarray
+    dt: float
+    n_steps: int
+    hold: int = 0
+    v_bound: float = math.inf
+    tau_bound: float = math.inf
+
+    @property
+    def control(self) -> ControlMode:
+        """The control mode: "continuous" (hold 0) or "sampled"."""
+        return "sampled" if self.hold else "continuous"
+
+    def window(self, k0: int, steps: int, q0: np.ndarray, v0: np.ndarray) -> LoopInput:
+        """The run of steps k0..k0+steps from (q0, v0): a piece of this one when k0 is a whole number of periods."""
+        return LoopInput(
+            self.plant, self.controller, self.grid.window(k0, steps), q0, v0, self.dt, steps,
+            self.hold, self.v_bound, self.tau_bound,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class Divergence:
+    """The first unhealthy row of a run, kept apart from the record, and what broke where.
+
+    Attributes:
+        step: its row index k (the number of valid rows before it).
+        q: configuration, shape (nq,).
+        v: velocity [rad/s], shape (nv,).
+        tau: torque [N m], shape (nv,).
+        e: position error [rad], shape (nv,).
+        e_dot: velocity error [rad/s], shape (nv,).
+        cause: the first failed test (see :data:`DIVERGENCE_CAUSES`).
+        joint: the first joint named in ``message``.
+        message: what broke, by quantity and joint, e.g. "|v| > 1000 rad/s at joint2 (1861 rad/s)".
+    """
+
+    step: int
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+    cause: DivergenceCause
+    joint: str | None
+    message: str
+
+
+@dataclass(frozen=True, eq=False)
+class LoopOutput:
+    """The record of one closed-loop run, rows k = 0..rows−1 at t_k = k·dt.
+
+    Attributes:
+        q: configurations, shape (rows, nq).
+        v: velocities [rad/s], shape (rows, nv).
+        tau: torques [N m], shape (rows, nv): the first RK4 stage's, or the one held during step k.
+        e: position errors q_des ⊖ q [rad], shape (rows, nv).
+        e_dot: velocity errors v_des − v [rad/s], shape (rows, nv).
+        status: "completed" (rows = N + 1), "diverged" or "interrupted" (the rows so far).
+        divergence: the unhealthy row (index ``rows``) when ``status`` is "diverged", else None.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+    status: RunStatus
+    divergence: Divergence | None = None
+
+    @property
+    def rows(self) -> int:
+        """Number of valid rows."""
+        return self.q.shape[0]
+
+    @classmethod
+    def of_record(
+        cls, rec: dict[str, np.ndarray], rows: int, status: RunStatus, failed: Divergence | None = None
+    ) -> LoopOutput:
+        """The output of the first ``rows`` rows of the record arrays ``rec`` (views), keys :data:`RECORD_FIELDS`."""
+        q, v, tau, e, e_dot = (rec[key][:rows] for key in RECORD_FIELDS)
+        return cls(q=q, v=v, tau=tau, e=e, e_dot=e_dot, status=status, divergence=failed)
+
+
+#: The arrays of a record, in the order of :class:`LoopOutput` (and of the kernel's record).
+RECORD_FIELDS = ("q", "v", "tau", "e", "e_dot")
+
+
+def empty_record(plant: pin.Model, n_steps: int) -> dict[str, np.ndarray]:
+    """Uninitialised record arrays of N + 1 rows: "q" (N+1, nq), "v", "tau", "e", "e_dot" (N+1, nv)."""
+    return {key: np.empty((n_steps + 1, plant.nq if key == "q" else plant.nv)) for key in RECORD_FIELDS}
+
+
+def unhealthy(
+    q: np.ndarray, v: np.ndarray, tau: np.ndarray, v_bound: float, tau_bound: float
+) -> DivergenceCause | None:
+    """The first failed health test of a row (None when healthy), in the kernel's order.
+
+    Args:
+        q: configuration, shape (nq,).
+        v: velocity [rad/s], shape (nv,).
+        tau: torque [N m], shape (nv,).
+        v_bound: bound on max|v| [rad/s].
+        tau_bound: bound on max|τ| [N m].
+    """
+    isfinite = np.isfinite
+    if not (isfinite(q).all() and isfinite(v).all() and isfinite(tau).all()):
+        return "non_finite"
+    if tau.size and np.abs(tau).max() > tau_bound:
+        return "tau_bound"
+    if v.size and np.abs(v).max() > v_bound:
+        return "v_bound"
+    return None
+
+
+def entry_names(model: pin.Model, space: Literal["q", "v"]) -> list[str]:
+    """One name per configuration ("q", length nq) or velocity ("v", length nv) entry of a model.
+
+    A joint with several entries (a continuous joint's cos, sin) names them ``name[0]``, ``name[1]``.
+    """
+    size = model.nq if space == "q" else model.nv
+    names = [""] * size
+    for jid in range(1, model.njoints):
+        j = model.joints[jid]
+        start, width = (j.idx_q, j.nq) if space == "q" else (j.idx_v, j.nv)
+        for k in range(width):
+            names[start + k] = model.names[jid] + (f"[{k}]" if width > 1 else "")
+    return names
+
+
+def divergence(inp: LoopInput, step: int, row: dict[str, np.ndarray], cause: DivergenceCause) -> Divergence:
+    """The :class:`Divergence` of an unhealthy row (``row``: "q", "v", "tau", "e", "e_dot"), named for ``inp.plant``.
+
+    The message lists every quantity that broke and the joints concerned, in the order of the tests
+    (non-finite q, v, τ; then |τ| and |v| above their bounds); ``joint`` is the first joint named.
+    """
+    q, v, tau = row["q"], row["v"], row["tau"]
+    q_names, v_names = entry_names(inp.plant, "q"), entry_names(inp.plant, "v")
+    parts: list[str] = []
+    first: list[str] = []
+    for what, values, names in (("q", q, q_names), ("v", v, v_names), ("tau", tau, v_names)):
+        bad = [names[i] for i in np.flatnonzero(~np.isfinite(values))]
+        if bad:
+            parts.append(f"{what} not finite at {', '.join(bad)}")
+            first += bad[:1]
+    for what, values, bound, unit in (("tau", tau, inp.tau_bound, "N m"), ("v", v, inp.v_bound, "rad/s")):
+        over = np.flatnonzero(np.isfinite(values) & (np.abs(values) > bound))
+        if over.size:
+            at = ", ".join(f"{v_names[i]} ({abs(values[i]):.4g} {unit})" for i in over)
+            parts.append(f"|{what}| > {bound:g} {unit} at {at}")
+            first.append(v_names[over[0]])
+    return Divergence(
+        step=step, cause=cause, joint=first[0] if first else None, message="; ".join(parts),
+        **{key: row[key].copy() for key in RECORD_FIELDS},
+    )  # fmt: skip

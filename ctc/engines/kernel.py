@@ -1,14 +1,15 @@
 r"""The compiled closed loop: the built-in controllers with the RK4 plant, in C++ (``ctc.engines._kernel``).
 
-The kernel runs the same loop as the pure-Python simulator (the reference path) on the
-very ``pin.Model`` objects the Python side built (locked joints, changed gravity, a
-mismatched controller model), received by reference, with no copy. The desired
-trajectory is evaluated up front on the half-step grid :math:`t_j = j\,dt/2`,
+The kernel runs the loop of :mod:`ctc.engines.python_loop` (the reference) on the very
+``pin.Model`` objects the Python side built (locked joints, changed gravity, a mismatched
+controller model), received by reference, with no copy; it takes and returns the same
+:class:`~ctc.engines.contract.LoopInput` and :class:`~ctc.engines.contract.LoopOutput`.
+The desired trajectory is evaluated up front on the half-step grid :math:`t_j = j\,dt/2`,
 :math:`j = 0..2N`, because RK4 evaluates the controller at :math:`t_k`,
 :math:`t_k + dt/2` and :math:`t_k + dt`.
 
-Control laws, with :math:`e = q_{des} \ominus q` (``pin.difference``) and
-:math:`\dot e = v_{des} - v`:
+Control laws (:class:`~ctc.engines.contract.KernelLaw`), with :math:`e = q_{des} \ominus q`
+(``pin.difference``) and :math:`\dot e = v_{des} - v`:
 
 .. math::
 
@@ -19,42 +20,67 @@ Control laws, with :math:`e = q_{des} \ominus q` (``pin.difference``) and
     \text{pd\_gravity:}\quad \tau = M_0 (K_p e + K_d \dot e) + G_c(q)
 
 Plant: :math:`\dot q = v`, :math:`\dot v = \mathrm{ABA}_P(q, v, \tau)`, classical RK4
-on the configuration manifold (``pin.integrate``). In ``"continuous"`` control each RK4
-stage evaluates the controller; in ``"sampled"`` control the torque computed at step
+on the configuration manifold (``pin.integrate``). In continuous control (``hold`` 0) each RK4
+stage evaluates the controller; in sampled control the torque computed at step
 ``k`` with ``k % hold == 0`` is held (zero-order hold) over ``hold`` steps.
 
 Record, ``N + 1`` rows ``k = 0..N``: ``q_k``, ``v_k``, ``tau_k`` (the first-stage torque,
-or the torque held during step ``k``), ``e_k``, ``edot_k`` (against the desired sample
+or the torque held during step ``k``), ``e_k``, ``e_dot_k`` (against the desired sample
 ``2k``). A run stops at the first row whose q, v or tau is not finite, or whose
 :math:`\max|\tau|` exceeds ``tau_bound`` or :math:`\max|v|` exceeds ``v_bound``; the
-record then holds the rows before it and ``status`` says why.
+record then holds the rows before it, and that row is kept in ``divergence``.
 
-``import pinocchio`` happens here before the extension is imported: it loads the
-libraries the extension links (``libpinocchio_default``, ``libeigenpy``, boost.python).
+The C++ module's tables of controller kinds and statuses are checked at import against
+:mod:`ctc.engines.contract`'s; ``import pinocchio`` happens here before the extension is imported:
+it loads the libraries the extension links (``libpinocchio_default``, ``libeigenpy``, boost.python).
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 import os
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from types import ModuleType
+from typing import Any, cast
 
 import eigenpy
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
-from ctc.exceptions import InvalidGain, InvalidSimulation, InvalidTrajectory, KernelUnavailable
+from ctc.engines.contract import (
+    CONTROLLER_KINDS,
+    KERNEL_STATUSES,
+    DivergenceCause,
+    KernelLaw,
+    KernelStatus,
+    LoopController,
+    LoopInput,
+    LoopOutput,
+    ProgressFn,
+    divergence,
+    empty_record,
+)
+from ctc.exceptions import CtcError, InvalidSimulation, InvalidTrajectory, KernelUnavailable
 
-#: Controller kinds the kernel runs, in the order of the C++ enum.
-CONTROLLERS = ("ctc", "pd", "pd_gravity")
-#: Control modes: every RK4 stage, or a zero-order hold over ``hold`` steps.
-CONTROL_MODES = ("continuous", "sampled")
+__all__ = [
+    "KERNEL_CHUNK_STEPS",
+    "ControlLaw",
+    "available",
+    "run_batch",
+    "run_loop",
+    "unavailable_reason",
+    "usable_cores",
+]
+
+#: Steps per kernel call of :func:`run_loop`: a long run goes in chunks, to show progress and stop on Ctrl-C.
+KERNEL_CHUNK_STEPS = 20_000
 
 
-def _load_extension():
+def _load_extension() -> tuple[ModuleType | None, str | None]:
     try:
-        from ctc.engines import _kernel
+        _kernel = importlib.import_module("ctc.engines._kernel")
     except ImportError as err:
         return None, f"ctc.engines._kernel is not built ({err}); reinstall ctc with pip (pip install -e .)"
     built = (_kernel.PINOCCHIO_VERSION, _kernel.EIGENPY_VERSION)
@@ -64,6 +90,13 @@ def _load_extension():
             f"ctc.engines._kernel was built against pin {built[0]} / eigenpy {built[1]} but pin {running[0]} / eigenpy "
             f"{running[1]} is installed (C++ ABI): rebuild it with pip install -e ."
         )
+    for name, ours in (("CONTROLLER_KINDS", CONTROLLER_KINDS), ("STATUS_NAMES", KERNEL_STATUSES)):
+        theirs = getattr(_kernel, name, None)
+        if theirs != ours:
+            return None, (
+                f"ctc.engines._kernel's {name} {theirs} differ from ctc.engines.contract's {ours}: rebuild it with "
+                "pip install -e ."
+            )
     return _kernel, None
 
 
@@ -71,12 +104,17 @@ _kernel, _UNAVAILABLE = _load_extension()
 
 
 def available() -> bool:
-    """True when the compiled kernel is built and matches the installed pin and eigenpy."""
+    """True when the compiled kernel is built and matches the installed pin, eigenpy and our tables."""
     return _kernel is not None
 
 
-def unavailable_reason() -> str | None:
-    """Why :func:`available` is False (``None`` when it is True)."""
+def unavailable_reason(controller: LoopController | None = None) -> str | None:
+    """Why the kernel cannot run (this controller, when given); ``None`` when it can."""
+    if controller is not None and controller.kernel_law() is None:
+        return (
+            f"the kernel runs the built-in controllers only ({', '.join(CONTROLLER_KINDS)}), not "
+            f"{type(controller).__name__}"
+        )
     return _UNAVAILABLE
 
 
@@ -85,193 +123,142 @@ def usable_cores() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
-@dataclass(frozen=True, eq=False)
-class KernelCase:
-    """One closed-loop run for the kernel.
+def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
+    """The closed loop of :func:`ctc.engines.python_loop.run_loop`, in the compiled kernel.
 
-    Attributes:
-        controller: ``"ctc"``, ``"pd"`` or ``"pd_gravity"``.
-        kp: proportional gain K_p [1/s²], shape (nv, nv).
-        kd: derivative gain K_d [1/s], shape (nv, nv).
-        dt: integration step [s].
-        n_steps: number of steps N (the run lasts N·dt).
-        q0: initial configuration [rad], shape (nq,).
-        v0: initial velocity [rad/s], shape (nv,).
-        q_des: desired configurations at t_j = j·dt/2, shape (2N+1, nq).
-        v_des: desired velocities [rad/s], shape (2N+1, nv).
-        a_des: desired accelerations [rad/s²], shape (2N+1, nv).
-        m0: constant inertia M_0 [kg m²] of the PD baselines, shape (nv, nv); unused by ``"ctc"``.
-        control: ``"continuous"`` or ``"sampled"``.
-        hold: for ``"sampled"``: steps per control period (period = hold·dt), ≥ 1.
-        tau_bound: the run stops when max|tau| exceeds it [N m].
-        v_bound: the run stops when max|v| exceeds it [rad/s].
-    """
-
-    controller: str
-    kp: np.ndarray
-    kd: np.ndarray
-    dt: float
-    n_steps: int
-    q0: np.ndarray
-    v0: np.ndarray
-    q_des: np.ndarray
-    v_des: np.ndarray
-    a_des: np.ndarray
-    m0: np.ndarray | None = None
-    control: str = "continuous"
-    hold: int = 1
-    tau_bound: float = math.inf
-    v_bound: float = math.inf
-
-
-@dataclass(frozen=True, eq=False)
-class KernelResult:
-    """The record of one kernel run, rows k = 0..n_valid−1 at t_k = k·dt.
-
-    Attributes:
-        q: configurations [rad], shape (n_valid, nq).
-        v: velocities [rad/s], shape (n_valid, nv).
-        tau: controller torques [N m], shape (n_valid, nv).
-        e: position errors q_des ⊖ q [rad], shape (n_valid, nv).
-        edot: velocity errors v_des − v [rad/s], shape (n_valid, nv).
-        dt: integration step [s].
-        n_steps: the number of steps asked for (a full record has n_steps + 1 rows).
-        status: ``"ok"``, or why the run stopped: ``"non_finite"``, ``"tau_bound"``, ``"v_bound"``.
-        message: what happened where, for an error message ("" when ok).
-    """
-
-    q: np.ndarray
-    v: np.ndarray
-    tau: np.ndarray
-    e: np.ndarray
-    edot: np.ndarray
-    dt: float
-    n_steps: int
-    status: str
-    message: str
-
-    @property
-    def n_valid(self) -> int:
-        """Number of valid rows (n_steps + 1 unless the run diverged)."""
-        return self.q.shape[0]
-
-    @property
-    def diverged(self) -> bool:
-        """True when the run stopped before its end."""
-        return self.status != "ok"
-
-    @property
-    def t(self) -> np.ndarray:
-        """Times of the rows [s], shape (n_valid,)."""
-        return self.dt * np.arange(self.n_valid)
-
-
-def run(plant: pin.Model, case: KernelCase, *, controller_model: pin.Model | None = None) -> KernelResult:
-    """Run one closed loop in the compiled kernel.
-
-    Args:
-        plant: the simulated robot's model P.
-        case: the run.
-        controller_model: the model M_c the controller believes (default: the plant's).
-
-    Returns:
-        the record; check ``diverged`` before use.
+    The run is cut into chunks of whole control periods (about ``KERNEL_CHUNK_STEPS`` steps
+    each), each starting from the last state of the previous one and writing its rows straight
+    into the record: the record is the same as one call's, and between chunks progress is
+    reported (progress(k, N)) and Ctrl-C honoured (status "interrupted", the rows so far).
 
     Raises:
-        KernelUnavailable: the kernel is not built or does not match the installed pin.
+        KernelUnavailable: the kernel is not built, or the controller has no compiled law.
         InvalidSimulation, InvalidGain, InvalidTrajectory: an input of the wrong shape or value.
     """
-    return run_batch(plant, [case], controller_model=controller_model, threads=1)[0]
+    law = _law(inp)
+    n, period = inp.n_steps, max(inp.hold, 1)
+    chunk = period * max(1, round(KERNEL_CHUNK_STEPS / period))
+    rec = empty_record(inp.plant, n)
+    k0, rows, q, v = 0, 0, inp.q0, inp.v0
+    try:
+        while True:
+            steps = min(chunk, n - k0)
+            part = {key: x[k0 : k0 + steps + 1] for key, x in rec.items()}  # the kernel writes rows k0..k0+steps
+            got, status = _run([inp.window(k0, steps, q, v)], [law], [part], 1)[0]
+            rows = k0 + got
+            if status != "completed":
+                return _diverged(inp, rec, rows, status)
+            k0 += steps
+            if progress is not None:
+                progress(k0, n)
+            if k0 >= n:
+                return LoopOutput.of_record(rec, n + 1, "completed")
+            q, v = rec["q"][k0].copy(), rec["v"][k0].copy()
+    except KeyboardInterrupt:
+        return LoopOutput.of_record(rec, rows, "interrupted")
 
 
-def run_batch(
-    plant: pin.Model,
-    cases: Sequence[KernelCase],
-    *,
-    controller_model: pin.Model | None = None,
-    threads: int | None = None,
-) -> list[KernelResult]:
-    """Run many closed loops sharing one plant and controller model, on threads, the GIL released.
+def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[LoopOutput]:
+    """Run many closed loops sharing one plant and one controller model, on threads, the GIL released.
 
-    The kernel reads float64 C-contiguous desired arrays in place (cases that share one grid share
+    The kernel reads float64 C-contiguous desired arrays in place (inputs that share one grid share
     its memory; other arrays are converted once) and writes each record straight into its arrays.
+    Gains, trajectories, initial states, steps and bounds may differ from input to input.
 
     Args:
-        plant: the simulated robot's model P (not to be changed while this runs).
-        cases: the runs (gains, trajectories, initial states, steps may all differ).
-        controller_model: the model M_c the controller believes (default: the plant's).
+        inputs: the runs; all on the same plant ``pin.Model`` object, all their controllers' laws
+            on the same controller ``pin.Model`` object (not to be changed while this runs).
         threads: worker threads; default: the cores this process may use.
 
     Returns:
-        one record per case, in order.
+        one record per input, in order (a truncated record is copied out of its allocation).
 
     Raises:
-        KernelUnavailable: the kernel is not built or does not match the installed pin.
-        InvalidSimulation, InvalidGain, InvalidTrajectory: an input of the wrong shape or value
-            (the message names the case index).
+        KernelUnavailable: the kernel is not built, or a controller has no compiled law.
+        InvalidSimulation, InvalidGain, InvalidTrajectory: an input of the wrong shape or value, or
+            inputs on different models (the message names the input's index).
     """
-    if _kernel is None:
-        raise KernelUnavailable(_UNAVAILABLE)
-    ctrl = plant if controller_model is None else controller_model
-    _check_models(plant, ctrl)
     if threads is None:
         threads = usable_cores()
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise InvalidSimulation(f"threads: expected an integer >= 1, got {threads!r}")
-    packed = [_pack(plant, case, i) for i, case in enumerate(cases)]  # desired arrays: the very ones, when float64
-    records = [_empty_record(plant, case.n_steps) for case in cases]  # the kernel writes into them
-    raw = _kernel.run_batch(plant, ctrl, packed, records, threads)
-    return [_unpack(case, rec, out, i) for i, (case, rec, out) in enumerate(zip(cases, records, raw, strict=True))]
+    laws = [_law(inp, f"case {i}: ") for i, inp in enumerate(inputs)]
+    records = [empty_record(inp.plant, inp.n_steps) for inp in inputs]  # the kernel writes into them
+    outcomes = _run(inputs, laws, records, threads)
+    return [
+        LoopOutput.of_record(rec, rows, "completed") if status == "completed" else _diverged(inp, rec, rows, status)
+        for inp, rec, (rows, status) in zip(inputs, records, outcomes, strict=True)
+    ]
 
 
-def _check_models(plant: pin.Model, ctrl: pin.Model) -> None:
-    for name, model in (("plant", plant), ("controller_model", ctrl)):
-        if not isinstance(model, pin.Model):
-            raise InvalidSimulation(f"{name}: expected a pin.Model, got {type(model).__name__}")
+def _law(inp: LoopInput, where: str = "") -> KernelLaw:
+    """The controller's compiled law (``where``: the batch index, for the error message)."""
+    if _kernel is None:
+        raise KernelUnavailable(_UNAVAILABLE)
+    law = inp.controller.kernel_law()
+    if law is None:
+        raise KernelUnavailable(f"{where}{unavailable_reason(inp.controller)}")
+    return law
+
+
+def _run(
+    inputs: Sequence[LoopInput], laws: Sequence[KernelLaw], records: Sequence[dict[str, np.ndarray]], threads: int
+) -> list[tuple[int, KernelStatus]]:
+    """Check and run the inputs, writing into ``records``; per input: (valid rows, kernel status)."""
+    if not inputs:
+        return []
+    plant, ctrl = _shared_models(inputs, laws)
+    packed = [_pack(inp, law, i) for i, (inp, law) in enumerate(zip(inputs, laws, strict=True))]
+    raw = cast(ModuleType, _kernel).run_batch(plant, ctrl, packed, list(records), threads)
+    outcomes: list[tuple[int, KernelStatus]] = []
+    for i, (rows, code, message) in enumerate(raw):
+        status = KERNEL_STATUSES[code]
+        if status == "error":  # a C++ exception: an input the checks here let through
+            raise InvalidSimulation(f"case {i}: the kernel failed: {message}")
+        outcomes.append((rows, status))
+    return outcomes
+
+
+def _diverged(inp: LoopInput, rec: dict[str, np.ndarray], rows: int, status: KernelStatus) -> LoopOutput:
+    """The output of a run the kernel stopped at row ``rows`` (written, unhealthy) for ``status``."""
+    cause = cast(DivergenceCause, status)  # not "completed" (the caller's test) nor "error" (raised by _run)
+    failed = divergence(inp, rows, {key: x[rows] for key, x in rec.items()}, cause)
+    return LoopOutput.of_record({key: x[:rows].copy() for key, x in rec.items()}, rows, "diverged", failed)
+
+
+def _shared_models(inputs: Sequence[LoopInput], laws: Sequence[KernelLaw]) -> tuple[pin.Model, pin.Model]:
+    """The one plant model and the one controller model of a batch (each the very same object in every input)."""
+    plant, ctrl = inputs[0].plant, laws[0].model
+    if not isinstance(plant, pin.Model):
+        raise InvalidSimulation(f"case 0: plant: expected a pin.Model, got {type(plant).__name__}")
+    for i, (inp, law) in enumerate(zip(inputs, laws, strict=True)):
+        for what, model, first in (("plant", inp.plant, plant), ("controller model", law.model, ctrl)):
+            if model is not first:
+                raise InvalidSimulation(
+                    f"case {i}: {what}: expected the very {what} object of case 0 (a batch runs on one plant "
+                    f"model and one controller model), got another {type(model).__name__}"
+                )
     if (ctrl.nq, ctrl.nv) != (plant.nq, plant.nv):
         raise InvalidSimulation(
-            f"controller_model: expected nq = {plant.nq}, nv = {plant.nv} as the plant, got nq = {ctrl.nq}, "
+            f"controller model: expected nq = {plant.nq}, nv = {plant.nv} as the plant, got nq = {ctrl.nq}, "
             f"nv = {ctrl.nv}"
         )
+    return plant, ctrl
 
 
-def _as_float(value, what: str, error) -> np.ndarray:
+def _as_float(value: object, what: str, error: Callable[[str], CtcError]) -> np.ndarray:
     try:
         return np.ascontiguousarray(value, dtype=float)
     except (TypeError, ValueError):
         raise error(f"{what}: expected an array of numbers, got {type(value).__name__}") from None
 
 
-def _array(value, shape: tuple[int, ...], what: str, error) -> np.ndarray:
+def _array(value: object, shape: tuple[int, ...], what: str, error: Callable[[str], CtcError]) -> np.ndarray:
     arr = _as_float(value, what, error)
     if arr.shape != shape:
         raise error(f"{what}: expected shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise error(f"{what}: expected finite numbers, got {np.count_nonzero(~np.isfinite(arr))} non-finite")
-    return arr
-
-
-def _law_gains(controller: str, kp, kd, m0, nv: int, index: int | None = None) -> tuple[np.ndarray, ...]:
-    """The checked (kp, kd, m0) of a control law (m0 zeros for ``"ctc"`` without one); ``index``: the batch case."""
-    case, where = ("", "") if index is None else (f"case {index}: ", f" (case {index})")
-    if controller not in CONTROLLERS:
-        raise InvalidSimulation(f"{case}controller: expected one of {', '.join(CONTROLLERS)}, got {controller!r}")
-    if m0 is None and controller != "ctc":
-        raise InvalidGain(
-            "m0", None, f"controller {controller!r} needs a constant inertia of shape ({nv}, {nv}){where}"
-        )
-    return tuple(_gain(x, nv, name, where) for x, name in ((kp, "kp"), (kd, "kd"), (m0, "m0")))
-
-
-def _gain(value, nv: int, name: str, where: str) -> np.ndarray:
-    if value is None:  # m0 of "ctc": unused
-        return np.zeros((nv, nv))
-    arr = _as_float(value, f"{name}{where}", InvalidSimulation)
-    got = f"array of shape {arr.shape}"
-    if arr.shape != (nv, nv):
-        raise InvalidGain(name, got, f"expected shape ({nv}, {nv}){where}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidGain(name, got, f"expected finite numbers{where}")
     return arr
 
 
@@ -289,62 +276,46 @@ def _check_unit_pairs(plant: pin.Model, q: np.ndarray, what: str) -> None:
                 )
 
 
-def _pack(plant: pin.Model, case: KernelCase, index: int) -> dict:
+def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
+    """The kernel's dict of one input, checked (its desired arrays: the very ones, when float64)."""
     where = f"case {index}: "
-    nq, nv = plant.nq, plant.nv
-    kp, kd, m0 = _law_gains(case.controller, case.kp, case.kd, case.m0, nv, index)
-    _check_settings(case, where)
-    rows = 2 * int(case.n_steps) + 1
-    q0 = _array(case.q0, (nq,), f"{where}q0", InvalidSimulation)
-    q_des = _array(case.q_des, (rows, nq), f"{where}q_des (2 n_steps + 1 rows)", InvalidTrajectory)
-    _check_unit_pairs(plant, q0, f"{where}q0")
-    _check_unit_pairs(plant, q_des, f"{where}q_des")
+    nq, nv = inp.plant.nq, inp.plant.nv
+    _check_settings(inp, where)
+    rows = 2 * int(inp.n_steps) + 1
+    q0 = _array(inp.q0, (nq,), f"{where}q0", InvalidSimulation)
+    q_des = _array(inp.grid.q, (rows, nq), f"{where}q_des (2 n_steps + 1 rows)", InvalidTrajectory)
+    _check_unit_pairs(inp.plant, q0, f"{where}q0")
+    _check_unit_pairs(inp.plant, q_des, f"{where}q_des")
     return {
-        "controller": CONTROLLERS.index(case.controller),
-        "kp": kp,
-        "kd": kd,
-        "m0": m0,
-        "dt": float(case.dt),
-        "n_steps": int(case.n_steps),
-        "hold": 0 if case.control == "continuous" else int(case.hold),
+        "controller": CONTROLLER_KINDS.index(law.kind),
+        "kp": law.kp,
+        "kd": law.kd,
+        "m0": law.m0,
+        "dt": float(inp.dt),
+        "n_steps": int(inp.n_steps),
+        "hold": int(inp.hold),
         "q0": q0,
-        "v0": _array(case.v0, (nv,), f"{where}v0", InvalidSimulation),
+        "v0": _array(inp.v0, (nv,), f"{where}v0", InvalidSimulation),
         "q_des": q_des,
-        "v_des": _array(case.v_des, (rows, nv), f"{where}v_des (2 n_steps + 1 rows)", InvalidTrajectory),
-        "a_des": _array(case.a_des, (rows, nv), f"{where}a_des (2 n_steps + 1 rows)", InvalidTrajectory),
-        "tau_bound": float(case.tau_bound),
-        "v_bound": float(case.v_bound),
+        "v_des": _array(inp.grid.v, (rows, nv), f"{where}v_des (2 n_steps + 1 rows)", InvalidTrajectory),
+        "a_des": _array(inp.grid.a, (rows, nv), f"{where}a_des (2 n_steps + 1 rows)", InvalidTrajectory),
+        "tau_bound": float(inp.tau_bound),
+        "v_bound": float(inp.v_bound),
     }
 
 
-def _check_settings(case: KernelCase, where: str) -> None:
-    """The control mode, step, step count, hold and bounds of a case."""
-    if case.control not in CONTROL_MODES:
-        raise InvalidSimulation(f"{where}control: expected one of {', '.join(CONTROL_MODES)}, got {case.control!r}")
-    if not (isinstance(case.dt, int | float) and math.isfinite(case.dt) and case.dt > 0):
-        raise InvalidSimulation(f"{where}dt: expected a finite step > 0 s, got {case.dt!r}")
-    for name, what in (("n_steps", "an integer"), ("hold", "an integer number of steps")):
-        count = getattr(case, name)
-        if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 1:
-            raise InvalidSimulation(f"{where}{name}: expected {what} >= 1, got {count!r}")
+def _check_settings(inp: LoopInput, where: str) -> None:
+    """The step, step count, hold and bounds of an input."""
+    if not (isinstance(inp.dt, int | float) and math.isfinite(inp.dt) and inp.dt > 0):
+        raise InvalidSimulation(f"{where}dt: expected a finite step > 0 s, got {inp.dt!r}")
+    for name, what, least in (("n_steps", "an integer", 1), ("hold", "an integer number of steps (0: continuous)", 0)):
+        count = getattr(inp, name)
+        if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < least:
+            raise InvalidSimulation(f"{where}{name}: expected {what} >= {least}, got {count!r}")
     for name in ("tau_bound", "v_bound"):
-        bound = getattr(case, name)
+        bound = getattr(inp, name)
         if not (isinstance(bound, int | float) and bound > 0):  # NaN fails too
             raise InvalidSimulation(f"{where}{name}: expected a bound > 0 (inf for none), got {bound!r}")
-
-
-def _empty_record(plant: pin.Model, n_steps: int) -> dict[str, np.ndarray]:
-    rows = n_steps + 1
-    return {key: np.empty((rows, plant.nq if key == "q" else plant.nv)) for key in ("q", "v", "tau", "e", "edot")}
-
-
-def _unpack(case: KernelCase, rec: dict[str, np.ndarray], out: tuple[int, int, str], index: int) -> KernelResult:
-    n_valid, status, message = out[0], _kernel.STATUS_NAMES[out[1]], out[2]
-    if status == "error":  # a C++ exception: an input the checks above let through
-        raise InvalidSimulation(f"case {index}: the kernel failed: {message}")
-    if n_valid < case.n_steps + 1:  # a truncated record: keep the valid rows only, not the whole allocation
-        rec = {key: x[:n_valid].copy() for key, x in rec.items()}
-    return KernelResult(dt=float(case.dt), n_steps=int(case.n_steps), status=status, message=message, **rec)
 
 
 class ControlLaw:
@@ -355,28 +326,20 @@ class ControlLaw:
     without a copy; anything else (lists, integers) is converted first.
 
     Args:
-        model: the controller's model M_c (kept alive by the law; not to be resized meanwhile).
-        controller: ``"ctc"``, ``"pd"`` or ``"pd_gravity"``.
-        kp: proportional gain K_p [1/s²], shape (nv, nv).
-        kd: derivative gain K_d [1/s], shape (nv, nv).
-        m0: constant inertia M_0 [kg m²] of the PD baselines, shape (nv, nv); unused by ``"ctc"``.
+        law: the kind, the controller's model M_c (kept alive; not to be resized meanwhile) and the gains.
 
     Raises:
         KernelUnavailable: the kernel is not built or does not match the installed pin.
-        InvalidSimulation, InvalidGain: a model, controller kind or gain of the wrong type or shape.
     """
 
-    def __init__(self, model: pin.Model, controller: str, kp, kd, m0=None) -> None:
+    def __init__(self, law: KernelLaw) -> None:
         if _kernel is None:
             raise KernelUnavailable(_UNAVAILABLE)
-        if not isinstance(model, pin.Model):
-            raise InvalidSimulation(f"model: expected a pin.Model, got {type(model).__name__}")
-        gains = _law_gains(controller, kp, kd, m0, model.nv)
-        self.controller = controller
-        self._law = _kernel.ControlLaw(model, CONTROLLERS.index(controller), *gains)
+        self.law = law
+        self._law = _kernel.ControlLaw(law.model, CONTROLLER_KINDS.index(law.kind), law.kp, law.kd, law.m0)
         self._torque = self._law.torque
 
-    def __call__(self, q, v, q_des, v_des, a_des) -> np.ndarray:
+    def __call__(self, q: ArrayLike, v: ArrayLike, q_des: ArrayLike, v_des: ArrayLike, a_des: ArrayLike) -> np.ndarray:
         """Joint torques τ [N m], shape (nv,), from q (nq,), v [rad/s] (nv,), q_des (nq,), v_des, a_des (nv,).
 
         Raises:
@@ -389,7 +352,7 @@ class ControlLaw:
         except ValueError as err:  # a size, checked in C++
             raise InvalidSimulation(str(err)) from None
 
-    def _call_converted(self, *values) -> np.ndarray:
+    def _call_converted(self, *values: ArrayLike) -> np.ndarray:
         args = [_as_float(x, name, InvalidSimulation) for x, name in zip(values, _ARGS, strict=True)]
         for x, name in zip(args, _ARGS, strict=True):
             if x.ndim != 1:
