@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ctc.engines.contract import entry_names
 from ctc.exceptions import CtcError, InvalidConfig, RobotFileError, RobotNotFound
 from ctc.two_link.params import PAPER_GRAVITY
 from ctc.urdf.meshes import mesh_package_dirs
@@ -101,22 +102,12 @@ class Robot:
     @property
     def dof_names(self) -> list[str]:
         """One name per degree of freedom (velocity index), length nv."""
-        return self._entry_names("v")
+        return entry_names(self.model, "v")
 
     @property
     def config_names(self) -> list[str]:
         """One name per configuration entry, length nq (a continuous joint's cos, sin: ``name[0]``, ``name[1]``)."""
-        return self._entry_names("q")
-
-    def _entry_names(self, space: str) -> list[str]:
-        size = self.nq if space == "q" else self.nv
-        names = [""] * size
-        for jid in range(1, self.model.njoints):
-            j = self.model.joints[jid]
-            start, width = (j.idx_q, j.nq) if space == "q" else (j.idx_v, j.nv)
-            for k in range(width):
-                names[start + k] = self.model.names[jid] + (f"[{k}]" if width > 1 else "")
-        return names
+        return entry_names(self.model, "q")
 
     @property
     def is_paper_arm(self) -> bool:
