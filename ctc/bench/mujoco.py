@@ -90,16 +90,16 @@ def mujoco_loop(model, trajectory: Trajectory, duration: float, dt: float, conti
 
     n = round(duration / dt)
     s = trajectory.sample(np.arange(2 * n + 1) * (dt / 2))
-    qd, vd, ad = s.q, s.v, s.a
+    q_des, v_des, a_des = s.q, s.v, s.a
     nv = model.nv
     kp, kd = PAPER_KP * np.eye(nv), PAPER_KD * np.eye(nv)
     d = mujoco.MjData(model)
-    d.qpos[:], d.qvel[:] = qd[0], vd[0]
+    d.qpos[:], d.qvel[:] = q_des[0], v_des[0]
     step, inverse = mujoco.mj_step, mujoco.mj_inverse
     if not continuous:
         for k in range(2 * n)[::2]:
             q, v = d.qpos, d.qvel
-            d.qacc[:] = ad[k] + kd @ (vd[k] - v) + kp @ (qd[k] - q)
+            d.qacc[:] = a_des[k] + kd @ (v_des[k] - v) + kp @ (q_des[k] - q)
             inverse(model, d)
             d.qfrc_applied[:] = d.qfrc_inverse
             step(model, d)
@@ -110,7 +110,7 @@ def mujoco_loop(model, trajectory: Trajectory, duration: float, dt: float, conti
         j = round(2 * stage.time / dt)
         q, v = stage.qpos, stage.qvel
         inv.qpos[:], inv.qvel[:] = q, v
-        inv.qacc[:] = ad[j] + kd @ (vd[j] - v) + kp @ (qd[j] - q)
+        inv.qacc[:] = a_des[j] + kd @ (v_des[j] - v) + kp @ (q_des[j] - q)
         inverse(m, inv)
         stage.qfrc_applied[:] = inv.qfrc_inverse
 

@@ -171,26 +171,26 @@ def reference_loop(robot: Robot, trajectory: Trajectory, duration: float, dt: fl
     model, data = robot.model, robot.model.createData()
     n = round(duration / dt)
     s = trajectory.sample(np.arange(2 * n + 1) * (dt / 2))
-    qd, vd, ad = s.q, s.v, s.a
+    q_des, v_des, a_des = s.q, s.v, s.a
     kp, kd = PAPER_KP * np.eye(robot.nv), PAPER_KD * np.eye(robot.nv)
     aba, rnea = pin.aba, pin.rnea
-    q, v = qd[0].copy(), vd[0].copy()
+    q, v = q_des[0].copy(), v_des[0].copy()
     h = dt / 2
     for k in range(n):
         j = 2 * k
-        tau = rnea(model, data, q, v, ad[j] + kd @ (vd[j] - v) + kp @ (qd[j] - q))
+        tau = rnea(model, data, q, v, a_des[j] + kd @ (v_des[j] - v) + kp @ (q_des[j] - q))
         a1 = aba(model, data, q, v, tau)
         q2, v2 = q + h * v, v + h * a1
         if continuous:
-            tau = rnea(model, data, q2, v2, ad[j + 1] + kd @ (vd[j + 1] - v2) + kp @ (qd[j + 1] - q2))
+            tau = rnea(model, data, q2, v2, a_des[j + 1] + kd @ (v_des[j + 1] - v2) + kp @ (q_des[j + 1] - q2))
         a2 = aba(model, data, q2, v2, tau)
         q3, v3 = q + h * v2, v + h * a2
         if continuous:
-            tau = rnea(model, data, q3, v3, ad[j + 1] + kd @ (vd[j + 1] - v3) + kp @ (qd[j + 1] - q3))
+            tau = rnea(model, data, q3, v3, a_des[j + 1] + kd @ (v_des[j + 1] - v3) + kp @ (q_des[j + 1] - q3))
         a3 = aba(model, data, q3, v3, tau)
         q4, v4 = q + dt * v3, v + dt * a3
         if continuous:
-            tau = rnea(model, data, q4, v4, ad[j + 2] + kd @ (vd[j + 2] - v4) + kp @ (qd[j + 2] - q4))
+            tau = rnea(model, data, q4, v4, a_des[j + 2] + kd @ (v_des[j + 2] - v4) + kp @ (q_des[j + 2] - q4))
         a4 = aba(model, data, q4, v4, tau)
         q = q + dt / 6 * (v + 2 * v2 + 2 * v3 + v4)
         v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
