@@ -264,6 +264,11 @@ def unhealthy(
 ) -> DivergenceCause | None:
     """The first failed health test of a row (None when healthy), in the kernel's order.
 
+    The tests: every entry of q, v and τ finite ("non_finite"), then max|τ| ≤ ``tau_bound``
+    ("tau_bound"), then max|v| ≤ ``v_bound`` ("v_bound"). A healthy row (every row but the last of a
+    diverged run) passes a filter on Python floats first, cheap for the loop: a sum is finite when
+    every entry is (one that overflows falls through to the full test).
+
     Args:
         q: configuration, shape (nq,).
         v: velocity [rad/s], shape (nv,).
@@ -271,6 +276,13 @@ def unhealthy(
         v_bound: bound on max|v| [rad/s].
         tau_bound: bound on max|τ| [N m].
     """
+    vs, taus = v.tolist(), tau.tolist()
+    if (
+        math.isfinite(sum(q.tolist()) + sum(vs) + sum(taus))
+        and max(map(abs, taus), default=0.0) <= tau_bound
+        and max(map(abs, vs), default=0.0) <= v_bound
+    ):
+        return None
     isfinite = np.isfinite
     if not (isfinite(q).all() and isfinite(v).all() and isfinite(tau).all()):
         return "non_finite"
