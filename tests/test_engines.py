@@ -160,3 +160,19 @@ def test_a_controller_subclass_runs_in_python_only():
     np.testing.assert_array_equal(out.tau[0], 0.5 * ComputedTorque.torque(mine, inp.q0, inp.v0, *desired))
     with pytest.raises(KernelUnavailable, match=r"built-in controllers only .* not Softer"):
         kernel.run_loop(inp)
+
+
+@pytest.mark.parametrize(("engine", "rows"), [("python", 1), ("kernel", 21)])
+def test_ctrl_c_keeps_the_rows_so_far(monkeypatch, engine, rows):
+    """Ctrl-C at the first progress report: status "interrupted" with the rows recorded so far (kernel: one chunk)."""
+    monkeypatch.setattr(kernel, "KERNEL_CHUNK_STEPS", 20)
+    inp = replace(_stiff_input(load_robot("two_link")), controller=_controller(load_robot("two_link"), "ctc"))
+
+    def press(k: int, n: int) -> None:
+        raise KeyboardInterrupt
+
+    out = (python_loop if engine == "python" else kernel).run_loop(inp, press)
+    assert out.status == "interrupted" and out.divergence is None and out.rows == rows
+    full = python_loop.run_loop(replace(inp, n_steps=rows - 1, grid=inp.grid.window(0, rows - 1)))
+    for key in RECORD_FIELDS:
+        np.testing.assert_allclose(getattr(out, key), getattr(full, key), rtol=0, atol=1e-12, err_msg=key)
