@@ -1,11 +1,11 @@
-# Two entry points: `make demo` (the paper run) and `make test` (the test suite).
-# Both create .venv with the system's python3 (3.11+) when it is missing.
+# Two entry points: `make demo` (the paper run) and `make test` (lint, format, types, tests).
+# Both create .venv with the system's python3 (3.11+) when it is missing; neither installs system packages.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: demo test bench lint urdf clean browser
+.PHONY: demo test test-fast bench lint types urdf clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -13,7 +13,7 @@ $(BIN)/python:
 
 # Installs are stamped so a second `make` does not reinstall; pyproject changes re-trigger them.
 $(VENV)/.demo-installed: pyproject.toml CMakeLists.txt ctc/engines/_kernel.cpp | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[viz,robots]'
+	$(BIN)/python -m pip install --quiet -e '.[plots,viz,robots]'
 	touch $@
 
 $(VENV)/.test-installed: pyproject.toml CMakeLists.txt ctc/engines/_kernel.cpp | $(BIN)/python
@@ -25,12 +25,19 @@ demo: $(VENV)/.demo-installed
 	$(BIN)/ctc check
 	$(BIN)/python scripts/reproduce_paper.py --out $(OUT)
 
-# The browser test renders the exported animation in headless Chromium: `browser` installs it if missing.
-test: $(VENV)/.test-installed browser
+# What CI runs: lint, format, types, then every test. The browser tests need Chromium (`sudo make browser`):
+# without it they skip with that hint, except under CI (CI=true), where they fail.
+test: $(VENV)/.test-installed
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
 
-# The speed and memory figures of issue 6 (full sizes: about a minute; run it alone).
+# The tests without the slow ones (browser renders, random robot families, whole scripts): about a minute.
+test-fast: $(VENV)/.test-installed
+	$(BIN)/python -m pytest -m "not slow"
+
+# The speed and memory figures (full sizes: about a minute; run it alone on the machine).
 bench: $(VENV)/.test-installed
 	$(BIN)/python scripts/benchmark.py --json bench.json
 
@@ -39,13 +46,17 @@ lint: $(VENV)/.test-installed
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 
-urdf: $(VENV)/.demo-installed
+types: $(VENV)/.test-installed
+	$(BIN)/mypy
+
+urdf: $(VENV)/.test-installed
 	$(BIN)/python scripts/make_two_link_urdf.py
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info
 
-# Headless Chromium for tests/test_viewer.py (it renders the exported animation); apt-get only if missing.
+# Debian's headless Chromium for the browser tests (tests/test_viewer.py renders the exported animation).
+# A system package: installed with apt-get, as root, only if missing. CI runs it before `make test`.
 browser:
 	@command -v chromium >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" -ne 0 ]; then echo "chromium is missing: run 'sudo make browser' (apt-get install chromium)" >&2; exit 1; fi; \

@@ -419,7 +419,7 @@ def load_robot(
     return Robot(
         model=model,
         name=name,
-        source=src if src == TWO_LINK or not looks_like_file else os.fspath(urdf),
+        source=src if src == TWO_LINK or urdf is None or not looks_like_file else os.fspath(urdf),
         urdf_path=urdf,
         package_dirs=dirs,
         q_ref=q_ref,

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque, Controller
 from ctc.engines import python_loop
-from ctc.engines.contract import ENGINES, DesiredGrid, Divergence, EngineName, LoopInput, LoopOutput, ProgressFn
+from ctc.engines.contract import DesiredGrid, Divergence, EngineName, LoopInput, LoopOutput, ProgressFn, engine_name
 from ctc.exceptions import InvalidSimulation, InvalidTrajectory, KernelUnavailable, SimulationDiverged
 from ctc.gains import Gains
 from ctc.result import SimulationResult
@@ -300,9 +300,8 @@ def _diverged(inp: LoopInput, failed: Divergence, result: SimulationResult) -> S
     )
 
 
-def _choose_engine(engine: str, controller: Controller) -> EngineName:
-    if engine not in ENGINES:
-        raise InvalidSimulation(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
+def _choose_engine(value: str, controller: Controller) -> EngineName:
+    engine = engine_name(value)
     if engine == "python":
         return "python"
     from ctc.engines import kernel

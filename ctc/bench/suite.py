@@ -27,6 +27,8 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import partial
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -221,7 +223,7 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None) -> dict:
     timed = {"wall_s": lambda: ours("kernel"), "reference_wall_s": plain}
     if mujoco_model is not None:
         timed["mujoco_wall_s"] = theirs
-    out = {"duration_s": duration, "dt_s": DT, "repeats": sizes.run_repeats, "mujoco_wall_s": None}
+    out: dict[str, Any] = {"duration_s": duration, "dt_s": DT, "repeats": sizes.run_repeats, "mujoco_wall_s": None}
     out.update(_interleaved(timed, sizes.run_repeats))
     out["python_wall_s"] = _median_time(lambda: ours("python"), sizes.python_run_repeats)
     end = ours("kernel")
@@ -305,7 +307,7 @@ def batch(robot: Robot, sizes: Sizes, threads: int = 2) -> dict:
         "repeats": sizes.batch_repeats,
     }
     for n in sorted({1, 2, threads}):
-        wall = _median_time(lambda n=n: _kernel_batch(robot, trajectory, cases, n), sizes.batch_repeats)
+        wall = _median_time(partial(_kernel_batch, robot, trajectory, cases, n), sizes.batch_repeats)
         key = "kernel_1thread_cases_per_s" if n == 1 else f"kernel_{n}threads_cases_per_s"
         out[key] = len(cases) / wall
     results = _kernel_batch(robot, trajectory, cases, 2)

@@ -32,6 +32,19 @@ from ctc.exceptions import InvalidGain, InvalidSimulation
 EngineName = Literal["auto", "python", "kernel"]
 ENGINES: tuple[EngineName, ...] = get_args(EngineName)
 
+
+def engine_name(value: object) -> EngineName:
+    """The engine called ``value``, checked against :data:`ENGINES`.
+
+    Raises:
+        InvalidSimulation: another value, the choices named.
+    """
+    for name in ENGINES:
+        if name == value:
+            return name
+    raise InvalidSimulation(f"engine: expected one of {', '.join(ENGINES)}, got {value!r}")
+
+
 #: Controllers with a compiled law: computed torque (eqs. 2, 4) and the two PD baselines.
 ControllerKind = Literal["ctc", "pd", "pd_gravity"]
 CONTROLLER_KINDS: tuple[ControllerKind, ...] = get_args(ControllerKind)

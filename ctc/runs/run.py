@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
+from ctc.engines.contract import engine_name
 from ctc.error_dynamics import ideal_error_response
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.gains import Gains
@@ -57,7 +58,7 @@ class Run:
             v0=c.v0,
             initial_error=c.initial_error,
             allow_limits=c.allow_limits,
-            engine=c.engine,
+            engine=engine_name(c.engine),
             progress=progress,
         )
 

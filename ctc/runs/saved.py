@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from ctc.engines.contract import RUN_STATUSES
+from ctc.engines.contract import RUN_STATUSES, RunStatus
 from ctc.exceptions import CtcError, OutputDirError, SimulationDiverged
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
@@ -265,10 +265,10 @@ def load_run(folder: str | os.PathLike[str]) -> SavedRun:
     return SavedRun(folder=path, config=cfg, robot=robot, result=result)
 
 
-def _saved_status(folder: Path) -> str:
+def _saved_status(folder: Path) -> RunStatus:
     """The run status in the folder's summary.json ("completed" when it cannot be read)."""
     try:
         status = json.loads((folder / SUMMARY_FILE).read_text()).get("status")
     except (OSError, ValueError, AttributeError):
         return "completed"
-    return status if status in RUN_STATUSES else "completed"
+    return next((s for s in RUN_STATUSES if s == status), "completed")
