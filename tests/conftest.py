@@ -16,6 +16,13 @@ if os.environ.get("CI"):
     settings.load_profile("ci")
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """A browser test is also a slow one (Chromium renders for seconds): ``-m "not slow"`` leaves it out."""
+    for item in items:
+        if item.get_closest_marker("browser") is not None:
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.fixture(scope="session")
 def two_link() -> Robot:
     """The paper's arm, loaded by name (robots/two_link.urdf, |g| = 9.8)."""

@@ -55,6 +55,7 @@ def test_exact_model_tracks_random_chains(tmp_path, text):
     assert np.all(result.max_abs_error() <= 1e-8)
 
 
+@pytest.mark.slow
 def test_cli_simulates_the_panda_with_fingers_locked(tmp_path):
     """`ctc simulate --robot panda --lock fingers --duration 2` writes the same outputs as the paper run."""
     out = tmp_path / "panda"

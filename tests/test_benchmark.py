@@ -113,6 +113,7 @@ def test_mujoco_model_has_pinocchios_dynamics(name, rng):
         assert np.max(np.abs(data.qacc - a)) <= 1e-9
 
 
+@pytest.mark.slow
 def test_cli_bench_quick_writes_the_json(tmp_path, capsys):
     """`ctc bench --quick --json F` prints the table and writes a complete report."""
     out = tmp_path / "bench.json"
@@ -122,6 +123,7 @@ def test_cli_bench_quick_writes_the_json(tmp_path, capsys):
     assert_complete(json.loads(out.read_text()))
 
 
+@pytest.mark.slow
 def test_script_quick_writes_the_json(tmp_path):
     """`python scripts/benchmark.py --quick --json F` writes a complete report."""
     out = tmp_path / "bench.json"

@@ -7,9 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.slow
 def test_reproduce_paper_writes_both_runs(tmp_path):
     """reproduce_paper.py (short) writes the continuous and the 1 ms sampled run and prints the comparison."""
     proc = subprocess.run(
@@ -36,6 +39,7 @@ def test_reproduce_paper_writes_both_runs(tmp_path):
     assert (tmp_path / "paper" / "errors.png").exists()
 
 
+@pytest.mark.slow
 def test_reproduce_paper_writes_the_animation_with_the_run(tmp_path):
     """With the animation, animation.html is part of the paper run's folder (its manifest lists it)."""
     subprocess.run(
@@ -56,6 +60,7 @@ def test_reproduce_paper_writes_the_animation_with_the_run(tmp_path):
     assert "animation.html" in manifest["files"] and (tmp_path / "paper" / "animation.html").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_make_two_link_urdf_script_writes_where_asked(tmp_path):
     """make_two_link_urdf.py --out FILE writes a URDF that Pinocchio loads with two joints."""
     import pinocchio as pin
