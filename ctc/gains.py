@@ -28,6 +28,12 @@ jumps (it is discontinuous in ζ for ζ < 1, wherever one more oscillation peak
 leaves the 2 % band, e.g. at ζ ≈ 0.78); this does not matter for the
 (overshoot, settling time) spec, where ζ comes from the overshoot and ω_n is then
 scaled to meet t_s exactly.
+
+Valid range: 1e-9 ≤ ζ ≤ 1e9 (:data:`~ctc.step_response.ZETA_MIN`, ``ZETA_MAX``: beyond it no spec has a
+correct digit in doubles, see :mod:`ctc.step_response`) and 1e-100 ≤ ω_n ≤ 1e100 rad/s
+(:data:`WN_MIN`, :data:`WN_MAX`: kp = ω_n², kd = 2ζω_n and every time and bandwidth then stay
+finite normal doubles). A spec that would need ζ or ω_n outside it raises :class:`~ctc.exceptions.InvalidGain`
+naming the valid range of that spec.
 """
 
 from __future__ import annotations
@@ -41,6 +47,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ctc.exceptions import InvalidGain
 from ctc.step_response import (
+    ZETA_MAX,
+    ZETA_MIN,
     normalized_bandwidth,
     normalized_rise_time,
     normalized_settling_time,
@@ -49,6 +57,9 @@ from ctc.step_response import (
 )
 
 FloatArray = NDArray[np.float64]
+
+#: The natural frequencies ω_n [rad/s] for which gains and specs are computed (see the module docstring).
+WN_MIN, WN_MAX = 1e-100, 1e100
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -87,6 +98,24 @@ def _zeta(value: ArrayLike) -> FloatArray:
             raise InvalidGain(
                 "zeta", float(x), f"joint {i}: expected a damping ratio > 0 (0 never settles, < 0 diverges)"
             )
+        if not ZETA_MIN <= x <= ZETA_MAX:
+            raise InvalidGain(
+                "zeta",
+                float(x),
+                f"joint {i}: expected {ZETA_MIN:g} <= zeta <= {ZETA_MAX:g} (where the specs are exact)",
+            )
+    return arr
+
+
+#: The reason shown with a range of a spec that scales with ω_n.
+_WN_WHY = f"{WN_MIN:g} <= wn <= {WN_MAX:g} rad/s, where gains and specs are finite doubles"
+
+
+def _in_range(name: str, arr: FloatArray, lo: ArrayLike, hi: ArrayLike, unit: str, why: str = _WN_WHY) -> FloatArray:
+    """``arr`` if lo ≤ arr ≤ hi entrywise (shape (n,), bounds broadcast); else InvalidGain naming the joint's range."""
+    for i, (x, a, b) in enumerate(zip(arr, *np.broadcast_arrays(lo, hi, arr)[:2], strict=True)):
+        if not a <= x <= b:
+            raise InvalidGain(name, float(x), f"joint {i}: expected {a:.6g} <= {name} <= {b:.6g} [{unit}] ({why})")
     return arr
 
 
@@ -132,11 +161,12 @@ def gains_from_wn_zeta(wn: ArrayLike, zeta: ArrayLike) -> DiagonalGains:
     """Gains of eq. (6): kp = ω_n², kd = 2ζω_n.
 
     Args:
-        wn: natural frequency ω_n [rad/s] (not Hz), scalar or shape (n,).
-        zeta: damping ratio ζ > 0, scalar or shape (n,).
+        wn: natural frequency ω_n [rad/s] (not Hz), 1e-100 ≤ ω_n ≤ 1e100 (WN_MIN, WN_MAX), scalar or shape (n,).
+        zeta: damping ratio ζ, 1e-9 ≤ ζ ≤ 1e9 (ZETA_MIN, ZETA_MAX), scalar or shape (n,).
     """
-    wn, zeta = _broadcast(wn=_positive("wn", wn, "rad/s"), zeta=_zeta(zeta))
-    return DiagonalGains(wn**2, 2.0 * zeta * wn)
+    wn_arr = _in_range("wn", _positive("wn", wn, "rad/s"), WN_MIN, WN_MAX, "rad/s", "where gains and specs are finite")
+    wn_arr, zeta_arr = _broadcast(wn=wn_arr, zeta=_zeta(zeta))
+    return DiagonalGains(wn_arr**2, 2.0 * zeta_arr * wn_arr)
 
 
 def gains_from_overshoot_settling(overshoot_percent: ArrayLike, settling_time_s: ArrayLike) -> DiagonalGains:
@@ -149,15 +179,23 @@ def gains_from_overshoot_settling(overshoot_percent: ArrayLike, settling_time_s:
         settling_time_s: 2 % settling time [s] > 0, scalar or shape (n,).
     """
     os_pct = _spec_array("overshoot_percent", overshoot_percent)
+    os_max = 100.0 * overshoot_from_zeta(ZETA_MIN)
     for i, x in enumerate(os_pct):
         if not 0.0 <= x < 100.0:
             raise InvalidGain("overshoot_percent", float(x), f"joint {i}: expected 0 <= overshoot < 100 [%]")
+        if x > os_max:
+            raise InvalidGain(
+                "overshoot_percent",
+                float(x),
+                f"joint {i}: expected 0 <= overshoot <= {os_max:.12g} [%] (zeta >= {ZETA_MIN:g})",
+            )
     os_pct, ts = _broadcast(
         overshoot_percent=os_pct, settling_time_s=_positive("settling_time_s", settling_time_s, "s")
     )
-    zeta = np.array([zeta_from_overshoot(x / 100.0) for x in os_pct])
-    wn = np.array([normalized_settling_time(z) for z in zeta]) / ts
-    return gains_from_wn_zeta(wn, zeta)
+    zeta = np.array([max(ZETA_MIN, zeta_from_overshoot(x / 100.0)) for x in os_pct])  # max: rounding at os_max
+    per_wn = np.array([normalized_settling_time(z) for z in zeta])  # wn t_s
+    ts = _in_range("settling_time_s", ts, per_wn / WN_MAX, per_wn / WN_MIN, "s")
+    return gains_from_wn_zeta(np.clip(per_wn / ts, WN_MIN, WN_MAX), zeta)  # clip: a rounding at the ends
 
 
 def gains_from_rise_time(rise_time_s: ArrayLike, zeta: ArrayLike) -> DiagonalGains:
@@ -165,11 +203,12 @@ def gains_from_rise_time(rise_time_s: ArrayLike, zeta: ArrayLike) -> DiagonalGai
 
     Args:
         rise_time_s: 10-90 % rise time [s] > 0, scalar or shape (n,).
-        zeta: damping ratio ζ > 0, scalar or shape (n,).
+        zeta: damping ratio ζ, 1e-9 ≤ ζ ≤ 1e9 (ZETA_MIN, ZETA_MAX), scalar or shape (n,).
     """
     tr, zeta = _broadcast(rise_time_s=_positive("rise_time_s", rise_time_s, "s"), zeta=_zeta(zeta))
-    wn = np.array([normalized_rise_time(z) for z in zeta]) / tr
-    return gains_from_wn_zeta(wn, zeta)
+    per_wn = np.array([normalized_rise_time(z) for z in zeta])  # wn t_r
+    tr = _in_range("rise_time_s", tr, per_wn / WN_MAX, per_wn / WN_MIN, "s")
+    return gains_from_wn_zeta(np.clip(per_wn / tr, WN_MIN, WN_MAX), zeta)
 
 
 def gains_from_bandwidth(bandwidth_rad_s: ArrayLike, zeta: ArrayLike) -> DiagonalGains:
@@ -177,11 +216,12 @@ def gains_from_bandwidth(bandwidth_rad_s: ArrayLike, zeta: ArrayLike) -> Diagona
 
     Args:
         bandwidth_rad_s: −3 dB (|H| = 1/√2) bandwidth [rad/s] (not Hz) > 0, scalar or shape (n,).
-        zeta: damping ratio ζ > 0, scalar or shape (n,).
+        zeta: damping ratio ζ, 1e-9 ≤ ζ ≤ 1e9 (ZETA_MIN, ZETA_MAX), scalar or shape (n,).
     """
     bw, zeta = _broadcast(bandwidth_rad_s=_positive("bandwidth_rad_s", bandwidth_rad_s, "rad/s"), zeta=_zeta(zeta))
-    wn = bw / np.array([normalized_bandwidth(z) for z in zeta])
-    return gains_from_wn_zeta(wn, zeta)
+    per_wn = np.array([normalized_bandwidth(z) for z in zeta])  # bw / wn
+    bw = _in_range("bandwidth_rad_s", bw, per_wn * WN_MIN, per_wn * WN_MAX, "rad/s")
+    return gains_from_wn_zeta(np.clip(bw / per_wn, WN_MIN, WN_MAX), zeta)
 
 
 @dataclass(frozen=True, eq=False)
@@ -229,12 +269,15 @@ def response_specs(kp: ArrayLike, kd: ArrayLike) -> ResponseSpecs:
     """The specs of (5) met by per-joint gains: ω_n = √kp, ζ = kd/(2√kp), then overshoot, rise, settling, bandwidth.
 
     Args:
-        kp: proportional gains [1/s²] > 0, scalar or shape (n,).
-        kd: derivative gains [1/s] > 0 (ζ > 0: under-, critically or over-damped), scalar or shape (n,).
+        kp: proportional gains [1/s²], WN_MIN² ≤ kp ≤ WN_MAX², scalar or shape (n,).
+        kd: derivative gains [1/s] with ZETA_MIN ≤ ζ ≤ ZETA_MAX (under-, critically or over-damped),
+            i.e. 2 ZETA_MIN √kp ≤ kd ≤ 2 ZETA_MAX √kp, scalar or shape (n,).
     """
     kp, kd = _broadcast(kp=_positive("kp", kp, "1/s²"), kd=_positive("kd", kd, "1/s"))
+    _in_range("kp", kp, WN_MIN**2, WN_MAX**2, "1/s²")
     wn = np.sqrt(kp)
-    zeta = kd / (2.0 * wn)
+    _in_range("kd", kd, 2.0 * ZETA_MIN * wn, 2.0 * ZETA_MAX * wn, "1/s", f"{ZETA_MIN:g} <= zeta <= {ZETA_MAX:g}")
+    zeta = np.clip(kd / (2.0 * wn), ZETA_MIN, ZETA_MAX)  # the clip only undoes a rounding at the range's ends
     return ResponseSpecs(
         kp=kp,
         kd=kd,

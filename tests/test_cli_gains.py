@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import subprocess
+import sys
 
 import pytest
 
@@ -97,3 +99,20 @@ def test_unparsable_number_is_argparse_exit_2(capsys):
         main(["gains", "--wn", "6,x", "--zeta", "1"])
     assert exc.value.code == 2
     assert "argument --wn" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--wn", "1", "--zeta", "1e-30"], "invalid zeta = 1e-30: joint 0: expected 1e-09 <= zeta <= 1e+09"),
+        (["--kp", "1e-300", "--kd", "1e-300"], "invalid kp = 1e-300: joint 0: expected 1e-200 <= kp <= 1e+200"),
+        (["--kp", "1", "--kd", "1e-300"], "invalid kd = 1e-300: joint 0: expected 2e-09 <= kd <= 2e+09"),
+    ],
+)
+def test_specs_that_looped_for_ever_exit_2_quickly_naming_the_range(args, words):
+    """Specs outside the exact range (they used to loop for ever) exit 2 within 60 s, one line naming the range."""
+    code = f"import sys; from ctc.cli import main; sys.exit(main({['gains', *args]!r}))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stdout == ""
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ctc gains: error: ") and words in lines[0], proc.stderr

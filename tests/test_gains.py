@@ -9,10 +9,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import ctc.step_response
 from ctc.exceptions import InvalidGain
 from ctc.gains import (
+    WN_MAX,
+    WN_MIN,
     DiagonalGains,
     Gains,
+    ResponseSpecs,
     gains_from_bandwidth,
     gains_from_overshoot_settling,
     gains_from_rise_time,
@@ -20,6 +24,7 @@ from ctc.gains import (
     normalized_settling_time,
     response_specs,
 )
+from ctc.step_response import ZETA_MAX, ZETA_MIN
 
 ROUND_TRIP = settings(max_examples=60, deadline=None, derandomize=True)
 zetas = st.floats(0.02, 20.0)
@@ -270,6 +275,78 @@ def test_impossible_specs_name_the_spec(call, name, value):
     else:
         assert exc.value.value == value
     assert isinstance(exc.value, ValueError)
+
+
+@pytest.mark.parametrize(
+    ("call", "name", "words"),
+    [
+        (lambda: gains_from_wn_zeta(1.0, 1e-30), "zeta", "expected 1e-09 <= zeta <= 1e+09"),
+        (lambda: gains_from_wn_zeta(1.0, 1e10), "zeta", "expected 1e-09 <= zeta <= 1e+09"),
+        (lambda: gains_from_rise_time(0.2, [0.7, 1e-12]), "zeta", "joint 1: expected 1e-09 <= zeta"),
+        (lambda: gains_from_bandwidth(5.0, 1e300), "zeta", "<= zeta <= 1e+09"),
+        (lambda: gains_from_wn_zeta(1e200, 1.0), "wn", "expected 1e-100 <= wn <= 1e+100 [rad/s]"),
+        (lambda: gains_from_wn_zeta(1e-300, 1.0), "wn", "expected 1e-100 <= wn <= 1e+100 [rad/s]"),
+        (lambda: response_specs(1e-300, 1e-300), "kp", "expected 1e-200 <= kp <= 1e+200 [1/s²]"),
+        (lambda: response_specs(1.0, 1e-300), "kd", "expected 2e-09 <= kd <= 2e+09 [1/s] (1e-09 <= zeta <= 1e+09)"),
+        (lambda: response_specs(4.0, 1e300), "kd", "expected 4e-09 <= kd <= 4e+09 [1/s]"),
+        (lambda: gains_from_overshoot_settling(99.99999999, 1.0), "overshoot_percent", "<= 99.9999996858 [%]"),
+        (lambda: gains_from_overshoot_settling(5.0, 1e-300), "settling_time_s", "<= settling_time_s <= "),
+        (lambda: gains_from_rise_time(1e300, 1.0), "rise_time_s", "3.35791e-100 <= rise_time_s <= 3.35791e+100"),
+        (lambda: gains_from_bandwidth(1e-300, 1.0), "bandwidth_rad_s", "6.43594e-101 <= bandwidth_rad_s <= "),
+    ],
+)
+def test_specs_outside_the_exact_range_are_refused_naming_it(call, name, words):
+    """A spec needing ζ outside [1e-9, 1e9] or ω_n outside [1e-100, 1e100] rad/s raises InvalidGain with its range."""
+    with pytest.raises(InvalidGain) as exc:
+        call()
+    assert exc.value.name == name and words in str(exc.value), str(exc.value)
+
+
+@pytest.mark.parametrize("zeta", [ZETA_MIN, ZETA_MAX])
+def test_specs_at_the_ends_of_the_range_are_right(zeta):
+    """At ζ = 1e-9 the settling time is ln(50)/ζ within half a period (2π); at ζ = 1e9 it is 2ζ ln 50 to 1e-12."""
+    specs = gains_from_wn_zeta(1.0, zeta).specs()
+    if zeta < 1:
+        assert abs(specs.settling_time_s[0] - math.log(50) / zeta) < 2 * math.pi
+    else:
+        assert specs.settling_time_s[0] == pytest.approx(2 * zeta * math.log(50), rel=1e-12)
+    assert all(math.isfinite(v[0]) and v[0] >= 0 for v in specs.as_dict().values())
+
+
+SPEC_FUNCTIONS = [gains_from_wn_zeta, gains_from_overshoot_settling, gains_from_rise_time, gains_from_bandwidth]
+SPEC_FUNCTIONS += [response_specs]
+#: Any double (NaN, ±inf, negative, subnormal), or one log-uniform over the doubles or over ζ's range and beyond.
+any_float = st.one_of(
+    st.floats(), st.floats(-330.0, 308.0).map(lambda e: 10.0**e), st.floats(-12.0, 12.0).map(lambda e: 10.0**e)
+)
+#: Evaluations of the step response for one joint's spec -> gains -> specs: up to two rise-time solves (measured
+#: ≤ 169 evaluations each over 1e-9 ≤ ζ ≤ 1e9) and two settling-time solves (≤ 87 each).
+MAX_EVALUATIONS = 520
+
+
+@settings(max_examples=400, deadline=None, derandomize=True)
+@given(which=st.sampled_from(SPEC_FUNCTIONS), a=any_float, b=any_float)
+def test_any_spec_returns_or_refuses_after_bounded_work(which, a, b):
+    """Any pair of floats gives specs or InvalidGain, after at most 520 evaluations of the step response."""
+    count = [0]
+    evaluate = ctc.step_response._one_minus_y
+
+    def counted(wn_t: float, zeta: float) -> float:
+        count[0] += 1
+        if count[0] > MAX_EVALUATIONS:
+            raise AssertionError(f"{which.__name__}({a!r}, {b!r}): over {MAX_EVALUATIONS} evaluations")
+        return evaluate(wn_t, zeta)
+
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(ctc.step_response, "_one_minus_y", counted)
+        try:
+            result = which(a, b)
+        except InvalidGain:
+            return
+        specs = result if isinstance(result, ResponseSpecs) else result.specs()
+    values = specs.as_dict()
+    assert all(math.isfinite(v[0]) for v in values.values()), values
+    assert WN_MIN <= values["wn"][0] <= WN_MAX and ZETA_MIN <= values["zeta"][0] <= ZETA_MAX
 
 
 # --------------------------------------------------------------------------------------------------------------
