@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import json
+import os
 import re
+import signal
 import socket
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
 from ctc.cli import main
+from ctc.viz.server import BRIDGE_SCRIPT
 
 
 @pytest.fixture(scope="module")
@@ -78,3 +83,51 @@ def test_simulate_view_plays_live_and_returns(tmp_path):
     for port in ports:
         with pytest.raises(ConnectionRefusedError), socket.create_connection(("127.0.0.1", int(port)), timeout=5):
             pass
+
+
+def _servers_of(parent_pid: int) -> list[int]:
+    """Pids of live meshcat servers started by ``parent_pid`` (their command line ends with bridge.py PARENT_PID)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        try:
+            args = (entry / "cmdline").read_bytes().split(b"\0")[:-1]
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if args[-2:] == [bytes(BRIDGE_SCRIPT), str(parent_pid).encode()] and state != "Z":
+            pids.append(int(entry.name))
+    return pids
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_killed_view_leaves_no_server(run_dir, sig):
+    """SIGKILL or SIGTERM of a live `ctc view` ends its meshcat server too: the port closes within 20 s."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ctc.cli", "view", str(run_dir)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+    )  # fmt: skip
+    try:
+        port = None
+        while port is None:  # the URL line comes once the scene is sent
+            line = proc.stdout.readline()
+            assert line, "ctc view ended without printing its URL"
+            found = re.search(r"http://127\.0\.0\.1:(\d+)", line)
+            port = int(found.group(1)) if found else None
+        assert _servers_of(proc.pid)
+        proc.send_signal(sig)
+        assert proc.wait(timeout=20) == -sig
+        deadline = time.monotonic() + 20.0
+        while _servers_of(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)  # polling, bounded by the deadline
+        assert _servers_of(proc.pid) == []
+        with pytest.raises(ConnectionRefusedError), socket.create_connection(("127.0.0.1", port), timeout=5):
+            pass
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid in _servers_of(proc.pid):  # servers this test started, left running by a failure
+            os.kill(pid, signal.SIGKILL)
+        proc.stdin.close()
+        proc.stdout.close()

@@ -23,7 +23,7 @@ from ctc.robot import Robot, load_robot
 from ctc.two_link.params import TABLE1
 from ctc.viz import viewer
 from ctc.viz.geometry import CAMERA_ASPECT, CAMERA_FOV_DEG, camera_for, tool_positions, visual_model
-from ctc.viz.server import LocalScene, import_meshcat
+from ctc.viz.server import BRIDGE_SCRIPT, LocalScene, import_meshcat
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 
@@ -221,7 +221,7 @@ def _server_children() -> list[int]:
             cmdline = (entry / "cmdline").read_bytes()
         except OSError:
             continue
-        if int(stat.rsplit(")", 1)[1].split()[1]) == os.getpid() and b"LoopbackBridge" in cmdline:
+        if int(stat.rsplit(")", 1)[1].split()[1]) == os.getpid() and bytes(BRIDGE_SCRIPT) in cmdline.split(b"\0"):
             pids.append(int(entry.name))
     return pids
 

@@ -2,19 +2,23 @@
 
 - :class:`LocalScene` runs meshcat's own server logic in this process, so ``static_html()``
   works without a process or a port (the exported file and notebooks use it).
-- :class:`LoopbackServer` runs meshcat's server in a child process whose web and zmq sockets
-  bind 127.0.0.1 only (meshcat's own web server binds every interface), and stops it on
-  :meth:`~LoopbackServer.stop`, on garbage collection and at exit.
+- :class:`LoopbackServer` runs meshcat's server in a child process (:mod:`ctc.viz.bridge`) whose web
+  and zmq sockets bind 127.0.0.1 only (meshcat's own web server binds every interface), which answers
+  only requests that name it by a loopback name (no DNS rebinding), and which stops on
+  :meth:`~LoopbackServer.stop`, on garbage collection, at exit, and when this process dies by any
+  signal, SIGKILL included (it watches a pipe from us).
 
 meshcat is imported inside the functions, never when this module is imported.
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import warnings
 import weakref
+from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
@@ -83,32 +87,13 @@ class LocalScene:
         return self._handle([b"get_scene"]).decode("utf-8")
 
 
-# meshcat's server with its web server bound to 127.0.0.1 (meshcat passes its host only to the zmq
-# socket and the printed URL). After printing its URLs it sends its output to /dev/null, so that no
-# pipe fills up and closing ours cannot break it.
-_SERVER_CODE = """
-import os
-from meshcat.servers import zmqserver
-class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
-    def make_app(self):
-        app = super().make_app()
-        listen = app.listen
-        app.listen = lambda port, **kw: listen(port, address="127.0.0.1", **kw)
-        return app
-bridge = LoopbackBridge(host="127.0.0.1")
-print("zmq_url=" + bridge.zmq_url, flush=True)
-print("web_url=" + bridge.web_url, flush=True)
-null = os.open(os.devnull, os.O_WRONLY)
-os.dup2(null, 1)
-os.dup2(null, 2)
-try:
-    bridge.run()
-except KeyboardInterrupt:
-    pass
-"""
+#: The server program, run as a script so that the child imports meshcat but not ctc.
+BRIDGE_SCRIPT = Path(__file__).with_name("bridge.py")
 
 
 def _stop(proc: subprocess.Popen[bytes]) -> None:
+    if proc.stdin is not None:
+        proc.stdin.close()  # the server's signal to end, if it still runs
     if proc.poll() is None:
         proc.terminate()
         try:
@@ -132,8 +117,8 @@ class LoopbackServer:
 
     def __init__(self) -> None:
         self._proc = subprocess.Popen(
-            [sys.executable, "-u", "-c", _SERVER_CODE],
-            stdin=subprocess.DEVNULL,
+            [sys.executable, "-u", "-P", str(BRIDGE_SCRIPT), str(os.getpid())],  # -P: no ctc/viz on sys.path
+            stdin=subprocess.PIPE,  # never written: the server ends when it reads end of file, i.e. when we die
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             start_new_session=True,  # Ctrl-C in a terminal reaches only us; we stop the server
