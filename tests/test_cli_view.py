@@ -131,3 +131,35 @@ def test_killed_view_leaves_no_server(run_dir, sig):
             os.kill(pid, signal.SIGKILL)
         proc.stdin.close()
         proc.stdout.close()
+
+
+def _tamper_time(folder: Path, row: int, value: str) -> None:
+    """Overwrite the time of data row ``row`` of the folder's record.csv."""
+    path = folder / "record.csv"
+    lines = path.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("t [s]")) + 1
+    cells = lines[first + row].split(",")
+    lines[first + row] = ",".join([value, *cells[1:]])
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize(
+    ("row", "value", "words"),
+    [
+        (10, "0.0085", "t[10] = 0.0085 s is not after t[9] = 0.009 s: expected increasing sample times"),
+        (5, "nan", "t[5] = nan: expected finite sample times [s]"),
+        (3, "inf", "t[3] = inf: expected finite sample times [s]"),
+    ],
+)
+@pytest.mark.parametrize("live", [False, True])
+def test_view_of_a_tampered_record_time_is_one_line(tmp_path, capsys, row, value, words, live):
+    """A record.csv whose t does not increase or is not finite: exit 2, one line naming t[k], no page, no server."""
+    out = tmp_path / "run"
+    assert main(["simulate", "--duration", "0.05", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    _tamper_time(out, row, value)
+    capsys.readouterr()
+    argv = ["view", str(out)] + ([] if live else ["--html", str(tmp_path / "x.html")])
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and not (tmp_path / "x.html").exists()  # no URL printed: no server started
+    assert captured.err.strip().splitlines() == [f"ctc view: error: {words}"]

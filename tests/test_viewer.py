@@ -6,7 +6,6 @@ import gc
 import html.parser
 import os
 import re
-import shutil
 import socket
 import subprocess
 import sys
@@ -16,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from browser import changed_fraction, color_pixels, screenshot
 from lxml import etree
 
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
@@ -23,6 +23,7 @@ from ctc.robot import Robot, load_robot
 from ctc.two_link.params import TABLE1
 from ctc.viz import viewer
 from ctc.viz.geometry import CAMERA_ASPECT, CAMERA_FOV_DEG, camera_for, tool_positions, visual_model
+from ctc.viz.record import frame_indices
 from ctc.viz.server import BRIDGE_SCRIPT, LocalScene, import_meshcat
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -36,65 +37,11 @@ def motion(duration: float = 4.0, dt: float = 1e-3) -> tuple[np.ndarray, np.ndar
     return t, q, q_des
 
 
-# ---------------------------------------------------------------- headless Chromium
-
-CHROMIUM_FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
-    "--use-angle=swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-    "--window-size=800,600",
-]
-
-
-def chromium() -> str:
-    """Debian's chromium; without it the browser tests skip, saying how to get it (under CI they fail)."""
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
-    if exe is None:
-        message = (
-            "chromium not found on PATH: the viewer's browser tests need Debian's chromium; "
-            "install it with `sudo make browser` (apt-get install -y chromium)"
-        )
-        if os.environ.get("CI"):
-            pytest.fail(message)
-        pytest.skip(message)
-    return exe
-
-
-def screenshot(url: str, tmp_path: Path, name: str, budget_ms: int, offline: bool = True) -> np.ndarray:
-    """Load ``url`` in headless Chromium for ``budget_ms`` of virtual time; the picture, shape (600, 800, 3)."""
-    from PIL import Image
-
-    out = tmp_path / f"{name}.png"
-    flags = [*CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / ('profile-' + name)}"]
-    if offline:  # any http(s) request goes to a closed port and fails
-        flags += ["--proxy-server=http://127.0.0.1:9", "--proxy-bypass-list=<-loopback>"]
-    cmd = [chromium(), *flags, f"--virtual-time-budget={budget_ms}", f"--screenshot={out}", url]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0 and out.is_file(), f"chromium failed ({proc.returncode}): {proc.stderr[-2000:]}"
-    return np.asarray(Image.open(out).convert("RGB"), dtype=int)
-
-
-def changed_fraction(a: np.ndarray, b: np.ndarray, threshold: int = 40) -> float:
-    """Fraction of pixels whose largest channel difference exceeds ``threshold`` (of 255)."""
-    return float(np.mean(np.abs(a - b).max(axis=2) > threshold))
-
-
-def color_pixels(img: np.ndarray, rgb, tol: int = 60) -> int:
-    """Number of pixels within ``tol`` (per channel) of ``rgb`` in [0, 1]."""
-    target = np.round(255 * np.asarray(rgb)).astype(int)
-    return int(np.sum(np.all(np.abs(img - target) <= tol, axis=2)))
-
-
 def empty_scene_html(path: Path, robot: Robot, q: np.ndarray, q_des: np.ndarray) -> Path:
     """The same camera and background as the robot's page, with nothing in it."""
     vis = import_meshcat().Visualizer(window=LocalScene())
     viewer._style(vis)
-    idx = viewer.frame_indices(np.arange(len(q)) * 1e-3, 30.0)
+    idx = frame_indices(np.arange(len(q)) * 1e-3, 30.0)
     viewer._set_camera(vis, camera_for(robot, q[idx], q_des[idx]))
     path.write_text(vis.static_html(), encoding="utf-8")
     return path
@@ -283,30 +230,58 @@ def test_without_desired_motion_there_is_no_ghost(two_link):
 def test_frame_indices_are_the_nearest_samples():
     """Frames sit on the grid t0 + k/fps; each takes the record sample nearest to its time."""
     t = np.arange(2001) * 1e-3
-    assert np.array_equal(viewer.frame_indices(t, 30.0), np.rint(np.arange(61) / 30 / 1e-3).astype(int))
+    assert np.array_equal(frame_indices(t, 30.0), np.rint(np.arange(61) / 30 / 1e-3).astype(int))
     rng = np.random.default_rng(7)
     t = np.cumsum(rng.uniform(0.001, 0.05, 300))
-    idx = viewer.frame_indices(t, 24.0)
+    idx = frame_indices(t, 24.0)
     grid = t[0] + np.arange(len(idx)) / 24.0
     assert grid[-1] <= t[-1] < grid[-1] + 1 / 24.0
     brute = np.abs(t[None, :] - grid[:, None]).argmin(axis=1)
     assert np.array_equal(idx, brute)
-    assert np.array_equal(viewer.frame_indices(np.array([3.0]), 30.0), [0])  # a one-sample record: one frame
+    assert np.array_equal(frame_indices(np.array([3.0]), 30.0), [0])  # a one-sample record: one frame
 
 
 def test_bad_records_are_refused(two_link):
-    """Wrong shapes, non-increasing times and a non-positive rate raise errors that name the thing."""
+    """Wrong shapes, non-finite values and a non-positive rate raise errors naming the array and first bad sample."""
     t, q, q_des = motion(1.0)
     with pytest.raises(InvalidTrajectory, match=r"q: expected shape \(1001, 2\).*got \(1001, 3\)"):
         viewer.scene_html(two_link, t, np.zeros((len(t), 3)))
     with pytest.raises(InvalidTrajectory, match=r"q_des: expected shape"):
         viewer.scene_html(two_link, t, q, q_des[:-1])
-    with pytest.raises(InvalidTrajectory, match=r"t: expected .*increasing"):
-        viewer.scene_html(two_link, t[::-1], q)
-    with pytest.raises(InvalidTrajectory, match="non-finite"):
+    with pytest.raises(
+        InvalidTrajectory, match=r"^q\[501, 0\] = nan at t = 0\.501 s: expected finite joint positions$"
+    ):
         viewer.scene_html(two_link, t, np.where(t[:, None] > 0.5, np.nan, q))
+    with pytest.raises(InvalidTrajectory, match=r"^q_des\[3, 1\] = inf at t = 0\.003 s"):
+        viewer.scene_html(two_link, t, q, np.where((t[:, None] == t[3]) & [False, True], np.inf, q_des))
     with pytest.raises(InvalidConfig, match=r"'rate'.*got 0.0"):
         viewer.scene_html(two_link, t, q, rate=0.0)
+    with pytest.raises(
+        InvalidTrajectory, match=r"^t: expected a 1-D array of at least one sample time \[s\], got shape \(0,\)$"
+    ):
+        viewer.scene_html(two_link, [], np.zeros((0, 2)))
+    with pytest.raises(InvalidTrajectory, match=r"^t: expected an array of numbers, got str$"):
+        viewer.scene_html(two_link, "soon", q)
+
+
+@pytest.mark.parametrize(
+    ("k", "value", "words"),
+    [
+        (10, 0.0085, r"^t\[10\] = 0\.0085 s is not after t\[9\] = 0\.009 s: expected increasing sample times$"),
+        (11, 0.010, r"^t\[11\] = 0\.01 s is not after t\[10\] = 0\.01 s"),  # a repeated time
+        (7, np.nan, r"^t\[7\] = nan: expected finite sample times \[s\]$"),
+        (0, -np.inf, r"^t\[0\] = -inf: expected finite sample times"),
+    ],
+)
+def test_tampered_times_name_the_first_bad_sample(two_link, k, value, words):
+    """A time that is non-finite or does not increase is refused before any page or server, naming t[k] (and t[k-1])."""
+    _, q, q_des = motion(0.1)
+    t = np.arange(len(q)) / 1000.0
+    t[k] = value
+    calls = []
+    with pytest.raises(InvalidTrajectory, match=words):
+        viewer.view_arrays(two_link, t, q, q_des, live=True, wait=lambda: calls.append(1))
+    assert calls == [] and _server_children() == []  # refused before the server started
 
 
 def test_notebook_cell_holds_the_page(two_link):

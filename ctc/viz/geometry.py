@@ -3,15 +3,24 @@
 No meshcat here: these are Pinocchio computations on a :class:`ctc.robot.Robot`.
 
 Visual geometry is built against the robot's own (possibly reduced) model with
-``pin.buildGeomFromUrdf``. A mesh that cannot be found is dropped with a warning
-naming it; the rest of the robot is kept. Meshes are handed to meshcat as the
-triangles Pinocchio loaded (compact binary, colorable for the ghost), so the
-``meshScale`` that those triangles already include is reset to 1.
+``pin.buildGeomFromUrdf``. A mesh that cannot be found or read is dropped, with a warning
+naming its link and file; the rest of the robot is kept. Meshes are handed to meshcat as the
+triangles Pinocchio loaded (compact binary, colorable for the ghost), so the ``meshScale``
+that those triangles already include is reset to 1. glTF meshes (``.gltf``, ``.glb``) are
++Y up (glTF 2.0 spec, "Coordinate System and Units") where URDF frames are +Z up: they are
+turned by +90° about x (:data:`GLTF_TO_URDF`), as Drake does, so that Drake's iiwa14 and Jaco
+stand up.
+
+Warnings go to a ``warn(message)`` callable when one is given (the CLI prints them in its
+format), else to Python's :func:`warnings.warn` as ``UserWarning``. A missing mesh that the
+robot's load-time check already named (in ``robot.warnings``) is reported with that same
+message, so a caller that prints each distinct message once prints it once.
 """
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -26,9 +35,46 @@ if TYPE_CHECKING:
 CAMERA_FOV_DEG = 75.0
 CAMERA_ASPECT = 4.0 / 3.0
 
+#: Where the viewer's warnings go: a callable taking one line of text.
+Warn = Callable[[str], None]
 
-def _urdf_without_missing_meshes(urdf: Path, dirs: list[Path]) -> str:
-    """The URDF text with mesh paths made absolute and visuals whose mesh is missing removed (warned)."""
+#: Mesh file suffixes in glTF's +Y-up convention.
+GLTF_SUFFIXES = (".gltf", ".glb")
+#: Placement of a glTF mesh's frame in the URDF's mesh frame: +90° about x, so glTF +Y is URDF +Z
+#: and glTF +Z is URDF −Y ((x, y, z)_glTF -> (x, −z, y)_URDF).
+GLTF_TO_URDF = pin.SE3(np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]), np.zeros(3))
+
+
+def python_warning(message: str) -> None:
+    """The default ``warn``: a ``UserWarning`` through Python's :mod:`warnings`."""
+    warnings.warn(message, UserWarning, stacklevel=3)
+
+
+def _loader_reason(err: Exception) -> str:
+    """The line of coal's (assimp's) error that says what is wrong with the file."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    for i, line in enumerate(lines):
+        if line.startswith("message:") and i + 1 < len(lines) and not lines[i + 1].startswith("Hint"):
+            return lines[i + 1]
+    return lines[-1] if lines else type(err).__name__
+
+
+def _mesh_problem(filename: str, found: Path | None, scale: str | None) -> str | None:
+    """Why the viewer cannot show this mesh ("not found", "cannot be read (...)"), or None when it loads."""
+    import coal
+
+    if found is None:
+        return "not found"
+    try:
+        factors = np.array([float(x) for x in scale.split()]) if scale else np.ones(3)
+        coal.MeshLoader().load(str(found), factors if factors.shape == (3,) else np.ones(3))
+    except (ValueError, RuntimeError, OSError) as err:
+        return f"cannot be read ({_loader_reason(err)})"
+    return None
+
+
+def _urdf_without_bad_meshes(robot: Robot, urdf: Path, dirs: list[Path], warn: Warn) -> str:
+    """The URDF text with mesh paths made absolute and the visuals whose mesh is missing or unreadable removed."""
     from lxml import etree
 
     from ctc.urdf.meshes import resolve_mesh
@@ -39,13 +85,13 @@ def _urdf_without_missing_meshes(urdf: Path, dirs: list[Path]) -> str:
             mesh = visual.find("geometry/mesh")
             if mesh is None:
                 continue
-            found = resolve_mesh(mesh.get("filename", ""), dirs)
-            if found is None:
-                warnings.warn(
-                    f"{urdf}: link {link.get('name')!r}: mesh {mesh.get('filename')!r} not found; "
-                    "the viewer shows that link without it",
-                    stacklevel=4,
-                )
+            filename = mesh.get("filename", "")
+            found = resolve_mesh(filename, dirs)
+            problem = _mesh_problem(filename, found, mesh.get("scale"))
+            if problem is not None:
+                fact = f"link {link.get('name')!r}: mesh {filename!r} {problem}"
+                known = next((w for w in robot.warnings if fact in w), None)  # the load-time check's words
+                warn(known or f"{urdf}: {fact}; the viewer shows that link without it")
                 link.remove(visual)
             else:
                 mesh.set("filename", str(found))
@@ -53,41 +99,48 @@ def _urdf_without_missing_meshes(urdf: Path, dirs: list[Path]) -> str:
 
 
 def _binary_meshes(geom: pin.GeometryModel) -> pin.GeometryModel:
-    """Copy with mesh files replaced by Pinocchio's loaded triangles (already scaled)."""
+    """Copy with mesh files replaced by Pinocchio's loaded triangles (already scaled), glTF turned Z up."""
     import coal
 
     out = pin.GeometryModel()
     for obj in geom.geometryObjects:
         obj = obj.copy()
         if obj.meshPath and isinstance(obj.geometry, coal.BVHModelBase):
+            if Path(obj.meshPath).suffix.lower() in GLTF_SUFFIXES:
+                obj.placement = obj.placement * GLTF_TO_URDF
             obj.meshPath = ""
             obj.meshScale = np.ones(3)
         out.addGeometryObject(obj)
     return out
 
 
-def visual_model(robot: Robot) -> pin.GeometryModel:
+def visual_model(robot: Robot, warn: Warn | None = None) -> pin.GeometryModel:
     """The robot's visual geometry for meshcat, attached to ``robot.model``'s joints.
 
-    Never raises for missing meshes or a missing URDF: it warns (``UserWarning``) and
-    returns what could be loaded (possibly nothing).
+    Never raises for missing or unreadable meshes or a missing URDF: it reports each problem
+    once to ``warn`` and returns what could be loaded (possibly nothing).
+
+    Args:
+        robot: the robot.
+        warn: where the warnings go, one line each (None: Python's ``warnings.warn``).
     """
     from ctc.exceptions import RobotFileError
 
+    warn = python_warning if warn is None else warn
     if robot.urdf_path is None:
-        warnings.warn(f"robot {robot.name!r} has no URDF file: the viewer shows no robot geometry", stacklevel=2)
+        warn(f"robot {robot.name!r} has no URDF file: the viewer shows no robot geometry")
         return pin.GeometryModel()
     try:
         geom = robot.geometry_model("visual")
     except RobotFileError:  # a mesh Pinocchio cannot find or read: drop it, keep the rest
         urdf, dirs = Path(robot.urdf_path), [Path(d) for d in robot.package_dirs]
         try:
-            text = _urdf_without_missing_meshes(urdf, dirs)
+            text = _urdf_without_bad_meshes(robot, urdf, dirs, warn)
             geom = pin.buildGeomFromUrdfString(
                 robot.model, text, pin.GeometryType.VISUAL, package_dirs=list(robot.package_dirs)
             )
         except (ValueError, RuntimeError, OSError) as err:
-            warnings.warn(f"{urdf}: cannot load the visual geometry ({err}); the viewer shows none", stacklevel=2)
+            warn(f"{urdf}: cannot load the visual geometry ({_loader_reason(err)}); the viewer shows none")
             return pin.GeometryModel()
     return _binary_meshes(geom)
 

@@ -13,6 +13,10 @@ which the browser plays at true speed times ``rate`` (its "Animations" panel can
       from ctc.viz.viewer import show_inline
       show_inline(robot, result.t, result.q, result.q_des)   # last line of the cell
 
+Every function that builds a scene takes ``warn``, a callable that receives each warning once, as one
+line (a mesh that cannot be found or read, geometry Pinocchio cannot show); without it they go to
+Python's :func:`warnings.warn`. Nothing here prints a warning itself.
+
 meshcat is imported only when a scene is built, never when this module is imported.
 """
 
@@ -20,7 +24,8 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -28,8 +33,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ctc.exceptions import InvalidConfig, InvalidTrajectory
-from ctc.viz.geometry import Camera, camera_for, tool_positions, visual_model
+from ctc.exceptions import InvalidConfig
+from ctc.viz.geometry import Camera, Warn, camera_for, python_warning, tool_positions, visual_model
+from ctc.viz.record import check_record, frame_indices
 from ctc.viz.server import LocalScene, LoopbackServer, import_meshcat
 
 if TYPE_CHECKING:
@@ -40,7 +46,16 @@ if TYPE_CHECKING:
 
     from ctc.robot import Robot
 
-__all__ = ["Camera", "LiveViewer", "export_html", "play", "scene_html", "show_inline", "view_arrays"]
+__all__ = [
+    "Camera",
+    "LiveViewer",
+    "Warn",
+    "export_html",
+    "play",
+    "scene_html",
+    "show_inline",
+    "view_arrays",
+]
 
 #: Colors (RGB in [0, 1]) and opacity of the desired-motion ghost, and of the two end-effector paths.
 GHOST_RGBA = (0.1, 0.75, 0.3, 0.35)
@@ -49,23 +64,30 @@ ACTUAL_PATH_RGB = (0.8, 0.1, 0.1)
 _BACKGROUND = ((0.98, 0.98, 0.98), (0.82, 0.82, 0.85))  # top, bottom
 
 
-def _check_record(
-    robot: Robot, t: ArrayLike, q: ArrayLike, q_des: ArrayLike | None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    times = np.asarray(t, dtype=float)
-    if times.ndim != 1 or times.size < 1 or not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
-        raise InvalidTrajectory(f"t: expected a 1-D array of increasing finite times [s], got shape {times.shape}")
-    shape = (times.size, robot.nq)
-    return times, _check_positions("q", q, shape), None if q_des is None else _check_positions("q_des", q_des, shape)
+def _once(warn: Warn | None) -> Warn:
+    """``warn`` (None: Python's warnings) passing each distinct message once."""
+    sink = python_warning if warn is None else warn
+    seen: set[str] = set()
+
+    def once(message: str) -> None:
+        if message not in seen:
+            seen.add(message)
+            sink(message)
+
+    return once
 
 
-def _check_positions(name: str, value: ArrayLike, shape: tuple[int, int]) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != shape:
-        raise InvalidTrajectory(f"{name}: expected shape {shape} (N, nq), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidTrajectory(f"{name}: expected finite joint positions, got non-finite values")
-    return arr
+@contextmanager
+def _warnings_to(warn: Warn) -> Iterator[None]:
+    """Send the ``UserWarning``s raised inside (Pinocchio's visualizer warns so) to ``warn``, one line each."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield
+    for w in caught:
+        if issubclass(w.category, UserWarning):
+            warn(" ".join(str(w.message).split()))
+        else:  # not ours to judge: let Python's filters decide, as if not caught
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -73,25 +95,6 @@ def _check_positive(name: str, value: float) -> float:
     if not (np.isfinite(value) and value > 0):
         raise InvalidConfig(name, f"expected a finite number > 0, got {value!r}")
     return value
-
-
-def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
-    """Indices of the record samples nearest to the times ``t[0] + k / fps``, k = 0, 1, ...
-
-    Args:
-        t: increasing sample times [s], shape (N,).
-        fps: animation frames per second of record time [1/s].
-
-    Returns:
-        sample indices, shape (K,), K = floor((t[-1] - t[0]) * fps) + 1.
-    """
-    if t.size == 1:
-        return np.zeros(1, dtype=int)
-    grid = t[0] + np.arange(int(np.floor((t[-1] - t[0]) * fps + 1e-9)) + 1) / fps
-    right = np.clip(np.searchsorted(t, grid), 1, t.size - 1)
-    left = right - 1
-    nearest = np.where(np.abs(t[right] - grid) < np.abs(grid - t[left]), right, left)
-    return np.clip(nearest, 0, t.size - 1)
 
 
 def _rgb_int(rgb: Sequence[float]) -> int:
@@ -180,7 +183,12 @@ def _ghost_visualizer_class(rgba: Sequence[float]) -> type[MeshcatVisualizer]:
 
 
 def _robot_visualizer(
-    vis: Visualizer, robot: Robot, geom: pin.GeometryModel, root: str, rgba: Sequence[float] | None = None
+    vis: Visualizer,
+    robot: Robot,
+    geom: pin.GeometryModel,
+    root: str,
+    warn: Warn,
+    rgba: Sequence[float] | None = None,
 ) -> MeshcatVisualizer:
     """Pinocchio's meshcat visualizer of ``robot`` under ``root``; with ``rgba``, a see-through ghost."""
     from pinocchio.visualize import MeshcatVisualizer
@@ -188,7 +196,8 @@ def _robot_visualizer(
     kind = MeshcatVisualizer if rgba is None else _ghost_visualizer_class(rgba)
     viz = kind(robot.model, None, geom)
     viz.initViewer(viewer=vis)
-    viz.loadViewerModel(rootNodeName=root)
+    with _warnings_to(warn):
+        viz.loadViewerModel(rootNodeName=root)
     return viz
 
 
@@ -201,6 +210,7 @@ def build_scene(
     *,
     fps: float = 30.0,
     rate: float = 1.0,
+    warn: Warn | None = None,
 ) -> None:
     """Fill a meshcat visualizer with the robot, the ghost, the paths, the camera and the animation.
 
@@ -212,21 +222,24 @@ def build_scene(
         q_des: desired joint positions, shape (N, nq), or None (no ghost, no desired path).
         fps: animation frames per second of record time [1/s].
         rate: playback speed relative to true time (0.5 = slow motion).
+        warn: receives each warning once, one line (None: Python's ``warnings.warn``).
 
     Raises:
-        InvalidTrajectory: the arrays have wrong shapes, non-finite values or decreasing times.
+        InvalidTrajectory: the arrays have wrong shapes, non-finite values or times that do not increase
+            (the message names the first bad sample, see :func:`ctc.viz.record.check_record`).
         InvalidConfig: fps or rate is not a finite number > 0.
     """
     import meshcat.animation
 
-    times, qs_actual, qs_des = _check_record(robot, t, q, q_des)
+    times, qs_actual, qs_des = check_record(robot, t, q, q_des)
     fps, rate = _check_positive("fps", fps), _check_positive("rate", rate)
+    warn = _once(warn)
     idx = frame_indices(times, fps)  # (K,)
-    geom = visual_model(robot)
+    geom = visual_model(robot, warn)
     _style(vis)
-    viz = {"robot": (_robot_visualizer(vis, robot, geom, "robot"), qs_actual)}
+    viz = {"robot": (_robot_visualizer(vis, robot, geom, "robot", warn), qs_actual)}
     if qs_des is not None:
-        viz["desired"] = (_robot_visualizer(vis, robot, geom.copy(), "desired", GHOST_RGBA), qs_des)
+        viz["desired"] = (_robot_visualizer(vis, robot, geom.copy(), "desired", warn, GHOST_RGBA), qs_des)
         _add_path(vis, "desired", tool_positions(robot, qs_des[idx]), DESIRED_PATH_RGB)
     _add_path(vis, "actual", tool_positions(robot, qs_actual[idx]), ACTUAL_PATH_RGB)
     _set_camera(vis, camera_for(robot, qs_actual[idx], None if qs_des is None else qs_des[idx]))
@@ -250,13 +263,14 @@ def scene_html(
     *,
     fps: float = 30.0,
     rate: float = 1.0,
+    warn: Warn | None = None,
 ) -> str:
     """The self-contained HTML page of the animated scene (meshcat's ``static_html()``), as text.
 
     Arguments as for :func:`build_scene`.
     """
     vis = import_meshcat().Visualizer(window=LocalScene())
-    build_scene(vis, robot, t, q, q_des, fps=fps, rate=rate)
+    build_scene(vis, robot, t, q, q_des, fps=fps, rate=rate, warn=warn)
     return vis.static_html()
 
 
@@ -269,6 +283,7 @@ def export_html(
     *,
     fps: float = 30.0,
     rate: float = 1.0,
+    warn: Warn | None = None,
 ) -> Path:
     """Write the animation as one HTML file that opens offline (no server, no network).
 
@@ -278,7 +293,7 @@ def export_html(
         the absolute path written.
     """
     out = Path(path).expanduser().resolve()
-    html = scene_html(robot, t, q, q_des, fps=fps, rate=rate)
+    html = scene_html(robot, t, q, q_des, fps=fps, rate=rate, warn=warn)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(html, encoding="utf-8")
     return out
@@ -293,6 +308,7 @@ def show_inline(
     fps: float = 30.0,
     rate: float = 1.0,
     height: int = 400,
+    warn: Warn | None = None,
 ) -> HTML:
     """The animation as an IPython HTML object for a notebook cell (no server needed).
 
@@ -301,7 +317,7 @@ def show_inline(
     from IPython.display import HTML
     from meshcat.visualizer import srcdoc_escape
 
-    page = srcdoc_escape(scene_html(robot, t, q, q_des, fps=fps, rate=rate))
+    page = srcdoc_escape(scene_html(robot, t, q, q_des, fps=fps, rate=rate, warn=warn))
     return HTML(
         f'<div style="height: {int(height)}px; width: 100%; overflow: hidden; resize: both">'
         f'<iframe srcdoc="{page}" style="width: 100%; height: 100%; border: none"></iframe></div>'
@@ -341,6 +357,7 @@ class LiveViewer:
         *,
         fps: float = 30.0,
         rate: float = 1.0,
+        warn: Warn | None = None,
     ) -> None:
         """Replace the scene with this run and start its animation (arguments as for :func:`build_scene`).
 
@@ -350,7 +367,7 @@ class LiveViewer:
         if self.vis is None:
             raise RuntimeError("LiveViewer.show: the viewer is closed")
         self.vis.delete()
-        build_scene(self.vis, robot, t, q, q_des, fps=fps, rate=rate)
+        build_scene(self.vis, robot, t, q, q_des, fps=fps, rate=rate, warn=warn)
 
     def close(self) -> None:
         """Stop the server process and close the connection (idempotent)."""
@@ -374,11 +391,12 @@ def play(
     *,
     fps: float = 30.0,
     rate: float = 1.0,
+    warn: Warn | None = None,
 ) -> LiveViewer:
     """Start a :class:`LiveViewer`, print its URL and show the run; the caller closes it."""
     viewer = LiveViewer()
     try:
-        viewer.show(robot, t, q, q_des, fps=fps, rate=rate)
+        viewer.show(robot, t, q, q_des, fps=fps, rate=rate, warn=warn)
     except BaseException:
         viewer.close()
         raise
@@ -400,6 +418,7 @@ def view_arrays(
     fps: float = 30.0,
     rate: float = 1.0,
     wait: Callable[[], Any] = _wait_for_enter,
+    warn: Warn | None = None,
 ) -> Path | None:
     """What the CLI calls: write ``html`` if given, and/or show the run live until ``wait()`` returns.
 
@@ -414,15 +433,22 @@ def view_arrays(
         fps: animation frames per second of record time [1/s].
         rate: playback speed relative to true time.
         wait: the blocking call of the live mode.
+        warn: receives each warning once, one line (None: Python's ``warnings.warn``).
 
     Returns:
         the HTML file written, or None.
+
+    Raises:
+        InvalidTrajectory: a bad record (see :func:`ctc.viz.record.check_record`), before any file or server.
+        InvalidConfig: fps or rate is not a finite number > 0.
     """
-    written = export_html(robot, t, q, q_des, html, fps=fps, rate=rate) if html is not None else None
+    t, q, q_des = check_record(robot, t, q, q_des)
+    fps, rate, warn = _check_positive("fps", fps), _check_positive("rate", rate), _once(warn)
+    written = export_html(robot, t, q, q_des, html, fps=fps, rate=rate, warn=warn) if html is not None else None
     if written is not None:
         print(f"animation written to {written}")
     if live:
-        with play(robot, t, q, q_des, fps=fps, rate=rate):
+        with play(robot, t, q, q_des, fps=fps, rate=rate, warn=warn):
             try:
                 wait()
             except (KeyboardInterrupt, EOFError):
