@@ -163,3 +163,37 @@ def test_view_of_a_tampered_record_time_is_one_line(tmp_path, capsys, row, value
     captured = capsys.readouterr()
     assert captured.out == "" and not (tmp_path / "x.html").exists()  # no URL printed: no server started
     assert captured.err.strip().splitlines() == [f"ctc view: error: {words}"]
+
+
+@pytest.fixture
+def arm_with_bad_meshes(tmp_path) -> Path:
+    """A two-link URDF whose second link has a missing mesh (gone.stl) and an unreadable one (broken.stl)."""
+    from test_viz_geometry import BAR_RGB, BOX_RGB, arm_urdf, visual
+
+    (tmp_path / "broken.stl").write_bytes(b"solid broken\x00\x01 not an STL file")
+    bad = visual('<mesh filename="gone.stl"/>', BAR_RGB) + visual('<mesh filename="broken.stl"/>', BAR_RGB)
+    return arm_urdf(tmp_path, visual('<box size="0.1 0.1 0.3"/>', BOX_RGB), bad)
+
+
+@pytest.mark.xfail(strict=True, reason="the CLI passes warn= to the viewer and honours --quiet (cli worktree)")
+@pytest.mark.parametrize("quiet", [False, True])
+def test_html_says_each_mesh_warning_once_in_ctc_format(arm_with_bad_meshes, tmp_path, quiet):
+    """`simulate --html` then `view --html`: each bad mesh named once per command as `ctc CMD: warning:`, none quiet."""
+    out = tmp_path / "run"
+    flags = ["--quiet"] if quiet else []
+    commands = {
+        "simulate": ["simulate", "--robot", str(arm_with_bad_meshes), "--duration", "0.1", "--no-figures"],
+        "view": ["view", str(out)],
+    }
+    commands["simulate"] += ["--out", str(out), "--html", str(out / "a.html"), *flags]
+    commands["view"] += ["--html", str(out / "b.html"), *flags]
+    for name, argv in commands.items():
+        proc = subprocess.run([sys.executable, "-m", "ctc.cli", *argv], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        assert "UserWarning" not in proc.stderr and "Traceback" not in proc.stderr
+        for mesh in ("gone.stl", "broken.stl"):
+            lines = [line for line in proc.stderr.splitlines() if mesh in line]
+            if quiet:
+                assert lines == [], proc.stderr
+            else:
+                assert len(lines) == 1 and lines[0].startswith(f"ctc {name}: warning: "), proc.stderr
