@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import json
+import os
 import re
+import signal
 import socket
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
 from ctc.cli import main
+from ctc.viz.server import BRIDGE_SCRIPT
 
 
 @pytest.fixture(scope="module")
@@ -78,3 +83,117 @@ def test_simulate_view_plays_live_and_returns(tmp_path):
     for port in ports:
         with pytest.raises(ConnectionRefusedError), socket.create_connection(("127.0.0.1", int(port)), timeout=5):
             pass
+
+
+def _servers_of(parent_pid: int) -> list[int]:
+    """Pids of live meshcat servers started by ``parent_pid`` (their command line ends with bridge.py PARENT_PID)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        try:
+            args = (entry / "cmdline").read_bytes().split(b"\0")[:-1]
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if args[-2:] == [bytes(BRIDGE_SCRIPT), str(parent_pid).encode()] and state != "Z":
+            pids.append(int(entry.name))
+    return pids
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_killed_view_leaves_no_server(run_dir, sig):
+    """SIGKILL or SIGTERM of a live `ctc view` ends its meshcat server too: the port closes within 20 s."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ctc.cli", "view", str(run_dir)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+    )  # fmt: skip
+    try:
+        port = None
+        while port is None:  # the URL line comes once the scene is sent
+            line = proc.stdout.readline()
+            assert line, "ctc view ended without printing its URL"
+            found = re.search(r"http://127\.0\.0\.1:(\d+)", line)
+            port = int(found.group(1)) if found else None
+        assert _servers_of(proc.pid)
+        proc.send_signal(sig)
+        assert proc.wait(timeout=20) == -sig
+        deadline = time.monotonic() + 20.0
+        while _servers_of(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)  # polling, bounded by the deadline
+        assert _servers_of(proc.pid) == []
+        with pytest.raises(ConnectionRefusedError), socket.create_connection(("127.0.0.1", port), timeout=5):
+            pass
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid in _servers_of(proc.pid):  # servers this test started, left running by a failure
+            os.kill(pid, signal.SIGKILL)
+        proc.stdin.close()
+        proc.stdout.close()
+
+
+def _tamper_time(folder: Path, row: int, value: str) -> None:
+    """Overwrite the time of data row ``row`` of the folder's record.csv."""
+    path = folder / "record.csv"
+    lines = path.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("t [s]")) + 1
+    cells = lines[first + row].split(",")
+    lines[first + row] = ",".join([value, *cells[1:]])
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize(
+    ("row", "value", "words"),
+    [
+        (10, "0.0085", "t[10] = 0.0085 s is not after t[9] = 0.009 s: expected increasing sample times"),
+        (5, "nan", "t[5] = nan: expected finite sample times [s]"),
+        (3, "inf", "t[3] = inf: expected finite sample times [s]"),
+    ],
+)
+@pytest.mark.parametrize("live", [False, True])
+def test_view_of_a_tampered_record_time_is_one_line(tmp_path, capsys, row, value, words, live):
+    """A record.csv whose t does not increase or is not finite: exit 2, one line naming t[k], no page, no server."""
+    out = tmp_path / "run"
+    assert main(["simulate", "--duration", "0.05", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    _tamper_time(out, row, value)
+    capsys.readouterr()
+    argv = ["view", str(out)] + ([] if live else ["--html", str(tmp_path / "x.html")])
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and not (tmp_path / "x.html").exists()  # no URL printed: no server started
+    assert captured.err.strip().splitlines() == [f"ctc view: error: {words}"]
+
+
+@pytest.fixture
+def arm_with_bad_meshes(tmp_path) -> Path:
+    """A two-link URDF whose second link has a missing mesh (gone.stl) and an unreadable one (broken.stl)."""
+    from test_viz_geometry import BAR_RGB, BOX_RGB, arm_urdf, visual
+
+    (tmp_path / "broken.stl").write_bytes(b"solid broken\x00\x01 not an STL file")
+    bad = visual('<mesh filename="gone.stl"/>', BAR_RGB) + visual('<mesh filename="broken.stl"/>', BAR_RGB)
+    return arm_urdf(tmp_path, visual('<box size="0.1 0.1 0.3"/>', BOX_RGB), bad)
+
+
+@pytest.mark.xfail(strict=True, reason="the CLI passes warn= to the viewer and honours --quiet (cli worktree)")
+@pytest.mark.parametrize("quiet", [False, True])
+def test_html_says_each_mesh_warning_once_in_ctc_format(arm_with_bad_meshes, tmp_path, quiet):
+    """`simulate --html` then `view --html`: each bad mesh named once per command as `ctc CMD: warning:`, none quiet."""
+    out = tmp_path / "run"
+    flags = ["--quiet"] if quiet else []
+    commands = {
+        "simulate": ["simulate", "--robot", str(arm_with_bad_meshes), "--duration", "0.1", "--no-figures"],
+        "view": ["view", str(out)],
+    }
+    commands["simulate"] += ["--out", str(out), "--html", str(out / "a.html"), *flags]
+    commands["view"] += ["--html", str(out / "b.html"), *flags]
+    for name, argv in commands.items():
+        proc = subprocess.run([sys.executable, "-m", "ctc.cli", *argv], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        assert "UserWarning" not in proc.stderr and "Traceback" not in proc.stderr
+        for mesh in ("gone.stl", "broken.stl"):
+            lines = [line for line in proc.stderr.splitlines() if mesh in line]
+            if quiet:
+                assert lines == [], proc.stderr
+            else:
+                assert len(lines) == 1 and lines[0].startswith(f"ctc {name}: warning: "), proc.stderr
