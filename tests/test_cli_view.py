@@ -9,10 +9,10 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from processes import wait_until_ended
 
 from ctc.cli import main
 from ctc.viz.server import BRIDGE_SCRIPT
@@ -114,13 +114,11 @@ def test_killed_view_leaves_no_server(run_dir, sig):
             assert line, "ctc view ended without printing its URL"
             found = re.search(r"http://127\.0\.0\.1:(\d+)", line)
             port = int(found.group(1)) if found else None
-        assert _servers_of(proc.pid)
+        servers = _servers_of(proc.pid)
+        assert servers
         proc.send_signal(sig)
         assert proc.wait(timeout=20) == -sig
-        deadline = time.monotonic() + 20.0
-        while _servers_of(proc.pid) and time.monotonic() < deadline:
-            time.sleep(0.05)  # polling, bounded by the deadline
-        assert _servers_of(proc.pid) == []
+        assert wait_until_ended(servers, timeout=20.0) == []
         with pytest.raises(ConnectionRefusedError), socket.create_connection(("127.0.0.1", port), timeout=5):
             pass
     finally:

@@ -9,10 +9,10 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from processes import wait_until_ended
 
 from ctc.viz.bridge import request_allowed
 from ctc.viz.server import LoopbackServer
@@ -129,10 +129,8 @@ def test_server_ends_when_its_parent_is_killed(sig):
         assert _accepts(port)
         parent.send_signal(sig)
         assert parent.wait(timeout=20) == -sig
-        deadline = time.monotonic() + 20.0
-        while (_accepts(port) or not _ended(server_pid)) and time.monotonic() < deadline:
-            time.sleep(0.05)  # polling, bounded by the deadline
-        assert not _accepts(port) and _ended(server_pid)
+        assert wait_until_ended([server_pid], timeout=20.0) == []
+        assert not _accepts(port)
     finally:
         if parent.poll() is None:
             parent.kill()
