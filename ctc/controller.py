@@ -24,9 +24,16 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ctc.engines.contract import CONTROLLER_KINDS, ControllerKind, KernelLaw
+from ctc.engines.contract import (
+    CONTROLLER_KINDS,
+    FRICTION_COMPENSATIONS,
+    ControllerKind,
+    FrictionCompensation,
+    KernelLaw,
+)
 from ctc.exceptions import InvalidConfig, InvalidGain
 from ctc.gains import Gains
+from ctc.plant.friction import DEFAULT_SMOOTHING, Friction, friction_of_model
 from ctc.robot import Robot
 
 #: A controller step: τ [N m] from (q, v, q_des, v_des, a_des), array-likes.
@@ -38,30 +45,65 @@ PAPER_KD = 12.6
 
 
 class Controller(ABC):
-    """Base of the built-in controllers: errors by ``pin.difference``, torque by :meth:`torque`.
+    r"""Base of the built-in controllers: errors by ``pin.difference``, torque by :meth:`torque`.
 
-    Attributes:
+    Every built-in law adds its model's friction :math:`\hat F` as ``friction_compensation`` says:
+    :math:`\hat F(\dot q)` at the measured velocity ("model"), :math:`\hat F(\dot q_{des})` ("desired"),
+    or nothing ("none", the paper's eq. (2) literally). :math:`\hat F` is the controller model's URDF
+    ``<dynamics damping friction>`` (F_v, F_c; dry friction smoothed as F_c tanh(q̇/ε)), or ``friction``.
+
+    Args:
         robot: the controller's own robot model (may differ from the plant's).
         gains: K_p [1/s²] and K_d [1/s], each (nv, nv).
-        kind: a short name ("ctc", "pd", "pd_gravity" for the built-in controllers, see
-            :data:`~ctc.engines.contract.CONTROLLER_KINDS`), used in summaries; "" for others.
+        friction_compensation: "model", "desired" or "none"; default "model" for computed torque
+            and its feed-forward variant, "none" for the PD baselines.
+        friction: the model's friction F̂ (default: the URDF's, with ε = 1e-3 rad/s).
+
+    Attributes:
+        kind: a short name ("ctc", "feedforward", "pd", "pd_gravity" for the built-in controllers,
+            see :data:`~ctc.engines.contract.CONTROLLER_KINDS`), used in summaries; "" for others.
     """
 
     kind: str = ""
+    #: The compensation when none is given.
+    default_compensation: FrictionCompensation = "model"
 
-    def __init__(self, robot: Robot, gains: Gains) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        gains: Gains,
+        *,
+        friction_compensation: FrictionCompensation | None = None,
+        friction: Friction | None = None,
+    ) -> None:
         if gains.kp.shape != (robot.nv, robot.nv):
             raise InvalidGain(
                 "kp",
                 gains.kp.tolist(),
                 f"gains are for nv = {gains.kp.shape[0]}, robot {robot.name!r} has nv = {robot.nv}",
             )
+        compensation = self.default_compensation if friction_compensation is None else friction_compensation
+        if compensation not in FRICTION_COMPENSATIONS:
+            raise InvalidConfig(
+                "controller.friction_compensation", f"unknown compensation {compensation!r}", FRICTION_COMPENSATIONS
+            )
         self.robot = robot
         self.gains = gains
+        self.friction_compensation: FrictionCompensation = compensation
+        self.friction = friction_of_model(robot.model, DEFAULT_SMOOTHING) if friction is None else friction
+        if self.friction.nv != robot.nv:
+            raise InvalidConfig("controller.friction", f"expected {robot.nv} joints, got {self.friction.nv}")
         self._model = robot.model
         self._kp = gains.kp
         self._kd = gains.kd
+        self._compensates = compensation != "none" and not self.friction.is_zero
         self._step: StepFn | None = None  # the one-call step, made at the first call
+
+    def compensation(self, v: np.ndarray, v_des: np.ndarray) -> np.ndarray | None:
+        """The friction this law adds [N m], shape (nv,): F̂(v), F̂(v_des), or None (nothing to add)."""
+        if not self._compensates:
+            return None
+        return self.friction.force(v if self.friction_compensation == "model" else v_des)
 
     @cached_property
     def _data(self) -> pin.Data:
@@ -109,7 +151,10 @@ class Controller(ABC):
         """
         if not is_builtin(self):
             return None
-        return KernelLaw(cast(ControllerKind, self.kind), self._model, self._kp, self._kd, self._kernel_m0())
+        return KernelLaw(
+            cast(ControllerKind, self.kind), self._model, self._kp, self._kd, self._kernel_m0(),
+            self.friction_compensation if self._compensates else "none", self.friction,
+        )  # fmt: skip
 
     def _kernel_m0(self) -> np.ndarray:
         """M_0 [kg m²] of the PD laws, shape (nv, nv) (zeros: computed torque has none)."""
@@ -129,9 +174,25 @@ class Controller(ABC):
         f = np.asarray
         return self.torque(f(q, float), f(v, float), f(q_des, float), f(v_des, float), f(a_des, float))
 
+    #: The terms of eq. (1) the law cancels with its model (friction is added by :meth:`terms`).
+    model_terms: tuple[str, ...] = ()
+
+    def terms(self) -> list[str]:
+        """What this controller's law compensates: terms of eq. (1) of its model, and its friction if any."""
+        return [*self.model_terms, *(["friction"] if self._compensates else [])]
+
     def describe(self) -> dict[str, object]:
-        """Plain facts for summaries: kind and gains."""
-        return {"kind": self.kind, **self.gains.as_dict()}
+        """Plain facts for summaries: kind, gains, friction compensation and the terms compensated."""
+        return {
+            "kind": self.kind,
+            **self.gains.as_dict(),
+            "friction_compensation": self.friction_compensation,
+            "terms": self.terms(),
+        }
+
+    def _with_compensation(self, tau: np.ndarray, v: np.ndarray, v_des: np.ndarray) -> np.ndarray:
+        comp = self.compensation(v, v_des)
+        return tau if comp is None else tau + comp
 
 
 class ComputedTorque(Controller):
@@ -143,12 +204,14 @@ class ComputedTorque(Controller):
 
         \tau = M(q)\, y + C(q, \dot q)\,\dot q + G(q) \qquad \text{(eq. 2)}
 
-    computed in one RNEA pass, ``rnea(q, q̇, y)``. With the exact model the error obeys
-    ë + K_d ė + K_p e = 0 (eq. 5). Friction, if the plant has any, is not compensated
-    (as in the paper's eq. 2).
+    computed in one RNEA pass, ``rnea(q, q̇, y)``, plus the model's friction at the measured velocity
+    (``friction_compensation="model"``, the default: F̂ is zero for a URDF without ``<dynamics>``),
+    at the desired one, or none (the paper's eq. 2 literally). With the exact model, exact friction
+    and no disturbance the error obeys ë + K_d ė + K_p e = 0 (eq. 5).
     """
 
     kind = "ctc"
+    model_terms: tuple[str, ...] = ("M", "C", "G")
 
     def outer_loop(self, e: np.ndarray, e_dot: np.ndarray, a_des: np.ndarray) -> np.ndarray:
         """The commanded acceleration y of eq. (4) [rad/s²], shape (nv,)."""
@@ -158,7 +221,9 @@ class ComputedTorque(Controller):
         self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
     ) -> np.ndarray:
         e, e_dot = self.errors(q, v, q_des, v_des)
-        return pin.rnea(self._model, self._data, q, v, self.outer_loop(e, e_dot, a_des))
+        return self._with_compensation(
+            pin.rnea(self._model, self._data, q, v, self.outer_loop(e, e_dot, a_des)), v, v_des
+        )
 
     def torque_explicit(
         self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
@@ -169,7 +234,7 @@ class ComputedTorque(Controller):
         m = pin.crba(self._model, self._data, q)  # (nv, nv)
         c = pin.computeCoriolisMatrix(self._model, self._data, q, v)  # (nv, nv)
         g = pin.computeGeneralizedGravity(self._model, self._data, q)  # (nv,)
-        return m @ y + c @ v + g
+        return self._with_compensation(m @ y + c @ v + g, v, v_des)
 
 
 class PD(Controller):
@@ -185,9 +250,18 @@ class PD(Controller):
     """
 
     kind = "pd"
+    default_compensation: FrictionCompensation = "none"
+    model_terms: tuple[str, ...] = ("M0",)
 
-    def __init__(self, robot: Robot, gains: Gains) -> None:
-        super().__init__(robot, gains)
+    def __init__(
+        self,
+        robot: Robot,
+        gains: Gains,
+        *,
+        friction_compensation: FrictionCompensation | None = None,
+        friction: Friction | None = None,
+    ) -> None:
+        super().__init__(robot, gains, friction_compensation=friction_compensation, friction=friction)
         self.m0 = pin.crba(self._model, self._data, robot.q_ref).copy()  # (nv, nv)
         self._m0kp = self.m0 @ self._kp
         self._m0kd = self.m0 @ self._kd
@@ -199,18 +273,45 @@ class PD(Controller):
         self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
     ) -> np.ndarray:
         e, e_dot = self.errors(q, v, q_des, v_des)
-        return self._m0kp @ e + self._m0kd @ e_dot
+        return self._with_compensation(self._m0kp @ e + self._m0kd @ e_dot, v, v_des)
 
 
 class PDGravity(PD):
     r"""PD baseline plus gravity compensation: :math:`\tau = M_0 (K_p e + K_d \dot e) + G(q)`."""
 
     kind = "pd_gravity"
+    model_terms: tuple[str, ...] = ("M0", "G")
 
     def torque(  # noqa: D102 - documented on the base
         self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
     ) -> np.ndarray:
-        return super().torque(q, v, q_des, v_des, a_des) + pin.computeGeneralizedGravity(self._model, self._data, q)
+        e, e_dot = self.errors(q, v, q_des, v_des)
+        tau = self._m0kp @ e + self._m0kd @ e_dot + pin.computeGeneralizedGravity(self._model, self._data, q)
+        return self._with_compensation(tau, v, v_des)
+
+
+class FeedForward(PD):
+    r"""Computed feed-forward: the inverse dynamics of the desired motion plus a PD correction.
+
+    .. math::
+
+        \tau = M(q_{des})\,\ddot q_{des} + C(q_{des}, \dot q_{des})\,\dot q_{des} + G(q_{des})
+              + M_0 (K_p e + K_d \dot e)
+
+    (one RNEA pass on the desired state, which can be computed ahead of time; M_0 = M(q_ref) as for
+    :class:`PD`), plus the friction compensation (default "model").
+    """
+
+    kind = "feedforward"
+    default_compensation: FrictionCompensation = "model"
+    model_terms: tuple[str, ...] = ("M(q_des)", "C(q_des)", "G(q_des)", "M0")
+
+    def torque(  # noqa: D102 - documented on the base
+        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
+    ) -> np.ndarray:
+        e, e_dot = self.errors(q, v, q_des, v_des)
+        tau = pin.rnea(self._model, self._data, q_des, v_des, a_des) + self.m0 @ (self._kp @ e + self._kd @ e_dot)
+        return self._with_compensation(tau, v, v_des)
 
 
 def _registry(*classes: type[Controller]) -> dict[str, type[Controller]]:
@@ -222,7 +323,7 @@ def _registry(*classes: type[Controller]) -> dict[str, type[Controller]]:
 
 
 #: The built-in controllers by kind (the kinds of :data:`~ctc.engines.contract.CONTROLLER_KINDS`, in order).
-CONTROLLERS: dict[str, type[Controller]] = _registry(ComputedTorque, PD, PDGravity)
+CONTROLLERS: dict[str, type[Controller]] = _registry(ComputedTorque, FeedForward, PD, PDGravity)
 
 
 def is_builtin(controller: object) -> bool:
@@ -230,8 +331,15 @@ def is_builtin(controller: object) -> bool:
     return any(type(controller) is cls for cls in CONTROLLERS.values())
 
 
-def make_controller(kind: str, robot: Robot, gains: Gains) -> Controller:
-    """Build a built-in controller by its kind ("ctc", "pd", "pd_gravity")."""
+def make_controller(
+    kind: str,
+    robot: Robot,
+    gains: Gains,
+    *,
+    friction_compensation: FrictionCompensation | None = None,
+    friction: Friction | None = None,
+) -> Controller:
+    """Build a built-in controller by its kind (one of :data:`CONTROLLERS`)."""
     if kind not in CONTROLLERS:
         raise InvalidConfig("controller.kind", f"unknown controller {kind!r}", valid=sorted(CONTROLLERS))
-    return CONTROLLERS[kind](robot, gains)
+    return CONTROLLERS[kind](robot, gains, friction_compensation=friction_compensation, friction=friction)

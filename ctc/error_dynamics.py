@@ -101,3 +101,63 @@ def valid_epsilon(kp: np.ndarray, kd: np.ndarray) -> float:
     while np.min(np.linalg.eigvalsh(kp + eps * kd - eps**2 * np.eye(n))) <= 0:
         eps /= 2
     return eps
+
+
+def unmodelled_acceleration(
+    e: np.ndarray, e_dot: np.ndarray, a_des: np.ndarray, a: np.ndarray, kp: np.ndarray, kd: np.ndarray
+) -> np.ndarray:
+    r"""W = ë + K_d ė + K_p e = (a_des + K_d ė + K_p e) − q̈ along a record, shape (N, nv).
+
+    The identity ë = q̈_des − q̈ makes w the residual of eq. (5): zero for computed torque with the
+    exact model, M̂⁻¹(F + τ_d) for a plant with friction F and disturbance τ_d that the controller
+    does not compensate, and whatever else the controller's model gets wrong.
+
+    Args:
+        e: position errors [rad], shape (N, nv).
+        e_dot: velocity errors [rad/s], shape (N, nv).
+        a_des: desired acceleration [rad/s²], shape (N, nv).
+        a: the plant's acceleration q̈ [rad/s²], shape (N, nv).
+        kp: K_p [1/s²], shape (nv, nv).
+        kd: K_d [1/s], shape (nv, nv).
+    """
+    return a_des + e_dot @ kd.T + e @ kp.T - a
+
+
+def error_bound(
+    e: np.ndarray, e_dot: np.ndarray, a_des: np.ndarray, a: np.ndarray, kp: np.ndarray, kd: np.ndarray, t: np.ndarray
+) -> np.ndarray | None:
+    r"""Per joint, a bound of max |e_i| from the unmodelled acceleration w (None where it does not apply).
+
+    For diagonal gains with ζ_i = K_d,i / (2 √K_p,i) ≥ 1 the impulse response of
+    1/(s² + K_d,i s + K_p,i) is non-negative with integral 1/K_p,i, so the error of
+    ë_i + K_d,i ė_i + K_p,i e_i = w_i obeys
+
+    .. math::
+
+        |e_i(t)| \le \max_s |e_{h,i}(s)| + \sup_s |w_i(s)| / K_{p,i}
+
+    with e_h the free response from (e(0), ė(0)) (eq. 5). The supremum is taken over the record's rows.
+
+    Args:
+        e: position errors [rad], shape (N, nv).
+        e_dot: velocity errors [rad/s], shape (N, nv).
+        a_des: desired acceleration [rad/s²], shape (N, nv).
+        a: the plant's acceleration q̈ [rad/s²], shape (N, nv).
+        kp: K_p [1/s²], shape (nv, nv).
+        kd: K_d [1/s], shape (nv, nv).
+        t: the rows' times [s], shape (N,).
+
+    Returns:
+        the bound [rad], shape (nv,), or None for gains that are not diagonal or with some ζ_i < 1.
+    """
+    if e.shape[0] == 0 or np.count_nonzero(kp - np.diag(np.diag(kp))) or np.count_nonzero(kd - np.diag(np.diag(kd))):
+        return None
+    kp_d, kd_d = np.diag(kp), np.diag(kd)
+    if np.any(kp_d <= 0) or np.any(kd_d < 2.0 * np.sqrt(kp_d) * (1.0 - 1e-12)):
+        return None
+    w = unmodelled_acceleration(e, e_dot, a_des, a, kp, kd)
+    free = np.zeros(kp_d.shape)
+    if np.any(e[0]) or np.any(e_dot[0]):
+        e_h, _ = ideal_error_response(kp, kd, e[0], e_dot[0], t - t[0])
+        free = np.max(np.abs(e_h), axis=0)
+    return free + np.max(np.abs(w), axis=0) / kp_d

@@ -32,6 +32,16 @@ FIELDS: tuple[tuple[str, str, str], ...] = (
     ("e_dot", "v", "rad/s"),
 )
 
+#: Fields a record holds when the run has them, after :data:`FIELDS` in the file: the plant's acceleration,
+#: the controller's command (when limits, a lag or a delay make it differ from the applied torque ``tau``)
+#: and the measured signals (with a sensor model).
+OPTIONAL_FIELDS: tuple[tuple[str, str, str], ...] = (
+    ("a", "v", "rad/s^2"),
+    ("tau_cmd", "v", "N m"),
+    ("q_meas", "q", "rad"),
+    ("v_meas", "v", "rad/s"),
+)
+
 
 @dataclass
 class SimulationResult:
@@ -44,14 +54,19 @@ class SimulationResult:
         q_des: desired configuration [rad], shape (N, nq).
         v_des: desired velocity [rad/s], shape (N, nv).
         a_des: desired acceleration [rad/s²], shape (N, nv).
-        tau: commanded joint torques [N m], shape (N, nv) (in sampled mode, the torque held
-            over the step that starts at that row).
+        tau: the joint torques applied to the plant [N m], shape (N, nv) (in sampled mode, the
+            torque held over the step that starts at that row; after the torque limit and the
+            actuator's lag).
         e: position error q_des ⊖ q [rad], shape (N, nv).
         e_dot: velocity error q̇_des − q̇ [rad/s], shape (N, nv).
         q_names: names of the configuration entries, length nq.
         v_names: names of the degrees of freedom, length nv.
         status: "completed", "diverged" or "interrupted".
         info: facts about the run (robot, dt, control mode, engine, wall time...).
+        a: the plant's acceleration q̈ [rad/s²], shape (N, nv), when recorded.
+        tau_cmd: the controller's newest command [N m], shape (N, nv), when it can differ from ``tau``.
+        q_meas: the measured configuration, shape (N, nq), with a sensor model.
+        v_meas: the measured velocity [rad/s], shape (N, nv), with a sensor model.
     """
 
     t: np.ndarray
@@ -67,6 +82,14 @@ class SimulationResult:
     v_names: list[str]
     status: RunStatus = "completed"
     info: dict = field(default_factory=dict)
+    a: np.ndarray | None = None
+    tau_cmd: np.ndarray | None = None
+    q_meas: np.ndarray | None = None
+    v_meas: np.ndarray | None = None
+
+    def present_fields(self) -> tuple[tuple[str, str, str], ...]:
+        """The fields of this record in file order: :data:`FIELDS`, then the optional ones it holds."""
+        return FIELDS + tuple(f for f in OPTIONAL_FIELDS if getattr(self, f[0]) is not None)
 
     @property
     def steps(self) -> int:
@@ -87,7 +110,7 @@ class SimulationResult:
 
     def truncated(self, rows: int, status: RunStatus) -> SimulationResult:
         """The first ``rows`` rows, with a new status (a run that stopped early)."""
-        arrays = {name: getattr(self, name)[:rows] for name in ("t", *(f[0] for f in FIELDS))}
+        arrays = {name: getattr(self, name)[:rows] for name in ("t", *(f[0] for f in self.present_fields()))}
         return SimulationResult(
             **arrays, q_names=self.q_names, v_names=self.v_names, status=status, info=dict(self.info)
         )
@@ -95,14 +118,14 @@ class SimulationResult:
     def columns(self) -> list[str]:
         """CSV column names with units."""
         cols = ["t [s]"]
-        for name, dim, unit in FIELDS:
+        for name, dim, unit in self.present_fields():
             names = self.q_names if dim == "q" else self.v_names
             cols += [f"{name}_{n} [{unit}]" for n in names]
         return cols
 
     def to_csv_text(self) -> str:
         """The record as CSV text (header of names with units, full float precision)."""
-        table = np.column_stack([self.t, *(getattr(self, f[0]) for f in FIELDS)])
+        table = np.column_stack([self.t, *(getattr(self, f[0]) for f in self.present_fields())])
         buf = io.StringIO()
         np.savetxt(buf, table, delimiter=",", header=",".join(self.columns()), comments="", fmt="%.17g")
         return buf.getvalue()
@@ -120,14 +143,19 @@ class SimulationResult:
             table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
         except (OSError, IndexError, ValueError) as err:
             raise CtcError(f"{path}: not a readable ctc record ({err})") from err
-        q_names = [c[len("q_") : -len(" [rad]")] for c in header if c.startswith("q_") and not c.startswith("q_des_")]
-        v_names = [c[len("v_") : -len(" [rad/s]")] for c in header if c.startswith("v_") and not c.startswith("v_des")]
-        nq, nv = len(q_names), len(v_names)
+        nq = next((i for i, c in enumerate(header[1:]) if c.startswith("v_")), len(header) - 1)
+        nv = next((i for i, c in enumerate(header[1 + nq :]) if c.startswith("q_des_")), len(header) - 1 - nq)
+        q_names = [c[len("q_") : c.rfind(" [")] for c in header[1 : 1 + nq]]
+        v_names = [c[len("v_") : c.rfind(" [")] for c in header[1 + nq : 1 + nq + nv]]
         widths = {"q": nq, "v": nv}
         arrays, col = {"t": table[:, 0]}, 1
         for name, dim, _ in FIELDS:
             arrays[name] = table[:, col : col + widths[dim]]
             col += widths[dim]
+        for name, dim, _ in OPTIONAL_FIELDS:
+            if col < len(header) and header[col].startswith(f"{name}_"):
+                arrays[name] = table[:, col : col + widths[dim]]
+                col += widths[dim]
         if col != table.shape[1]:
             raise CtcError(f"{path}: expected {col} columns for nq={nq}, nv={nv}, got {table.shape[1]}")
         return cls(**arrays, q_names=q_names, v_names=v_names, status=status, info=dict(info or {}))

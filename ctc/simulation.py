@@ -1,13 +1,16 @@
-r"""Closed-loop simulation: the plant (Pinocchio ABA, fixed-step RK4) under a controller.
+r"""Closed-loop simulation: the plant of eq. (1) (Pinocchio ABA, fixed-step RK4) under a controller.
 
-The plant integrates
+The plant integrates eq. (1),
 
 .. math::
 
-    \ddot q = \mathrm{ABA}(q, \dot q, \tau) = M(q)^{-1} (\tau - C(q, \dot q)\dot q - G(q))
+    \ddot q = \mathrm{ABA}(q, \dot q, \tau_a - F(\dot q) - \tau_d)
+            = M(q)^{-1} (\tau_a - C(q, \dot q)\dot q - F(\dot q) - G(q) - \tau_d)
 
-with the classical fixed-step Runge–Kutta scheme (``pin.integrate`` for positions,
-so continuous joints work). Two control modes:
+(:class:`~ctc.plant.plant.Plant`: friction, disturbance, torque limit and actuator lag τ_a; a
+:class:`~ctc.robot.Robot` alone is the plant with its URDF friction and nothing else) with the
+classical fixed-step Runge–Kutta scheme (``pin.integrate`` for positions, so continuous joints
+work; steps cut into sub-steps where dry friction is stiff). Two control modes:
 
 - **continuous** (default): the controller is evaluated at each of the four RK4
   stages, the ideal of eq. (5);
@@ -33,9 +36,24 @@ from numpy.typing import ArrayLike
 
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque, Controller
 from ctc.engines import python_loop
-from ctc.engines.contract import DesiredGrid, Divergence, EngineName, LoopInput, LoopOutput, ProgressFn, engine_name
+from ctc.engines.contract import (
+    DesiredGrid,
+    Divergence,
+    EngineName,
+    LoopInput,
+    LoopOutput,
+    PlantTerms,
+    ProgressFn,
+    RecordExtra,
+    SensorTerms,
+    engine_name,
+)
+from ctc.error_dynamics import error_bound
 from ctc.exceptions import InvalidSimulation, InvalidTrajectory, KernelUnavailable, SimulationDiverged
 from ctc.gains import Gains
+from ctc.plant.friction import Friction, friction_of_model
+from ctc.plant.plant import Plant
+from ctc.plant.sensor import Sensor
 from ctc.result import SimulationResult
 from ctc.robot import Robot
 from ctc.trajectories import Trajectory, limit_violations, paper_trajectory, velocity_coordinate_limits
@@ -158,9 +176,13 @@ def model_copy(robot: Robot) -> Robot:
     return dataclasses.replace(robot, model=robot.model.copy())
 
 
-def default_controller(robot: Robot) -> ComputedTorque:
-    """Computed torque with the paper's gains K_p = 40, K_d = 12.6 on every joint, on a copy of the model."""
-    return ComputedTorque(model_copy(robot), Gains.from_values(PAPER_KP, PAPER_KD, robot.nv))
+def default_controller(robot: Robot, smoothing: float | None = None) -> ComputedTorque:
+    """Computed torque with the paper's gains K_p = 40, K_d = 12.6 on every joint, on a copy of the model.
+
+    ``smoothing``: the ε [rad/s] of the model's dry friction it compensates (default 1e-3).
+    """
+    friction = None if smoothing is None else friction_of_model(robot.model, smoothing)
+    return ComputedTorque(model_copy(robot), Gains.from_values(PAPER_KP, PAPER_KD, robot.nv), friction=friction)
 
 
 def default_trajectory(robot: Robot) -> Trajectory:
@@ -209,7 +231,7 @@ def tracking_errors(
 
 
 def simulate(
-    robot: Robot,
+    robot: Robot | Plant,
     controller: Controller | None = None,
     trajectory: Trajectory | None = None,
     *,
@@ -223,12 +245,15 @@ def simulate(
     allow_limits: bool = False,
     engine: EngineName = "auto",
     progress: ProgressFn | None = None,
+    sensor: Sensor | None = None,
+    delay_periods: int = 0,
 ) -> SimulationResult:
     """Simulate the closed loop of ``robot`` (the plant) under ``controller``.
 
     Args:
-        robot: the plant.
-        controller: default computed torque with the paper's gains on a copy of the model.
+        robot: the plant: a :class:`~ctc.plant.plant.Plant` (friction, payloads, disturbance,
+            limits, lag: see :func:`ctc.plant.plant.build_plant`), or a robot (its URDF friction only).
+        controller: default computed torque with the paper's gains on a copy of the nominal model.
         trajectory: the desired motion (in joint coordinates, nv of them); default the
             paper's motion for the two-link arm, a seeded reach for other robots.
         duration: simulated time [s], a whole number of steps.
@@ -246,6 +271,9 @@ def simulate(
             kernel when it can run the controller, else Python). ``info["engine"]``
             says which ran.
         progress: called as progress(k, N) while running.
+        sensor: what the controller measures (None: the true state).
+        delay_periods: sampled control: the command of period p is applied from period p + d (the
+            first command is applied until then).
 
     Returns:
         the record; ``status`` is "completed", or "interrupted" after Ctrl-C (the rows so far).
@@ -258,12 +286,28 @@ def simulate(
     """
     n = steps_for(duration, dt)
     hold = hold_steps(control_period, dt)
-    controller = controller or default_controller(robot)
-    trajectory = trajectory or default_trajectory(robot)
+    plant = robot if isinstance(robot, Plant) else Plant.of(robot)
+    robot = plant.robot
+    controller = controller or default_controller(plant.nominal, plant.friction.smoothing)
+    trajectory = trajectory or default_trajectory(plant.nominal)
     grid = desired_grid(robot, trajectory, dt, n, allow_limits)
     q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
     engine_used = _choose_engine(engine, controller)
-    inp = LoopInput(robot.model, controller, grid, q_start, v_start, dt, n, hold, v_bound=max_speed)
+    sensor_terms = sensor_terms_of(sensor, robot, grid, hold, dt)
+    cancelled = None
+    if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
+        cancelled = getattr(controller, "friction", None)  # a built-in law adds F̂(v) back at every stage
+    terms, substeps = plant_terms(plant, grid, q_start, dt, cancelled)
+    delay = _delay(delay_periods, hold)
+    extras: tuple[RecordExtra, ...] = ("a",)
+    if (terms is not None and (terms.torque_limit is not None or terms.actuator_time_constant > 0)) or delay:
+        extras += ("tau_cmd",)
+    if sensor_terms is not None:
+        extras += ("q_meas", "v_meas")
+    inp = LoopInput(
+        robot.model, controller, grid, q_start, v_start, dt, n, hold, v_bound=max_speed,
+        terms=terms, sensor=sensor_terms, delay=delay, extras=extras,
+    )  # fmt: skip
     run_loop = python_loop.run_loop
     if engine_used == "kernel":
         from ctc.engines import kernel  # the extension loads when a run needs it, not at import ctc
@@ -280,6 +324,13 @@ def simulate(
         duration_s=duration,
         limit_warnings=list(grid.warnings),
         limits=limit_usage(robot, result),
+        plant=plant.describe(),
+        sensor=None if sensor is None or sensor.is_exact else sensor.to_dict(),
+        delay_periods=delay,
+        substeps=substeps,
+        saturated_share=_saturated_share(out, plant),
+        controller_terms=controller.describe().get("terms"),
+        error_bound_rad=_bound(controller, result),
     )
     if out.divergence is not None:
         raise _diverged(inp, out.divergence, result)
@@ -298,6 +349,76 @@ def _diverged(inp: LoopInput, failed: Divergence, result: SimulationResult) -> S
         result=result,
         joint=failed.joint,
     )
+
+
+def plant_terms(
+    plant: Plant, grid: DesiredGrid, q0: np.ndarray, dt: float, cancelled: Friction | None = None
+) -> tuple[PlantTerms | None, dict]:
+    """The plant's terms on the run's grid (None for the rigid body alone) and its sub-steps.
+
+    The sub-steps follow from M's smallest eigenvalue along the desired motion (50 samples and q0)
+    and from the friction not ``cancelled`` by the controller (see :meth:`Plant.substeps`).
+    """
+    if plant.is_rigid:
+        return None, {"every_step": 1, "near_stick": 1}
+    samples = np.vstack([q0, grid.q[:: max(1, len(grid.q) // 50)]])
+    every, stiff, lam = plant.substeps(samples, dt, cancelled)
+    terms = PlantTerms(
+        plant.friction, plant.disturbance_on(grid.t), plant.torque_limit, plant.actuator_time_constant, every, stiff
+    )
+    return terms, {"every_step": every, "near_stick": stiff, "stiffness_per_s": lam}
+
+
+def sensor_terms_of(sensor: Sensor | None, robot: Robot, grid: DesiredGrid, hold: int, dt: float) -> SensorTerms | None:
+    """The sensor's terms on the run's grid (None for the true state).
+
+    Raises:
+        InvalidSimulation: a velocity estimate by difference under continuous control.
+    """
+    if sensor is None or sensor.is_exact:
+        return None
+    if sensor.velocity == "difference" and not hold:
+        raise InvalidSimulation(
+            "sensor velocity 'difference' differences the positions over the control period: it needs sampled "
+            "control (give a control period)"
+        )
+    resolution = sensor.resolutions(robot.model)
+    return SensorTerms(
+        noise=sensor.noise_grid(len(grid.t)) if np.any(sensor.position_noise) else None,
+        resolution=resolution if np.any(resolution) else None,
+        velocity=sensor.velocity,
+        filter_gain=sensor.filter_gain(hold * dt) if hold else 1.0,
+    )
+
+
+def _delay(delay_periods: int, hold: int) -> int:
+    if isinstance(delay_periods, bool) or not isinstance(delay_periods, int) or delay_periods < 0:
+        raise InvalidSimulation(
+            f"delay_periods: expected a whole number of control periods >= 0, got {delay_periods!r}"
+        )
+    if delay_periods and not hold:
+        raise InvalidSimulation(
+            f"delay_periods = {delay_periods}: a delay counts control periods, it needs sampled control "
+            "(give a control period)"
+        )
+    return delay_periods
+
+
+def _saturated_share(out: LoopOutput, plant: Plant) -> list[float] | None:
+    """Per joint, the share of the rows whose applied command the torque limit clamped (None without a limit)."""
+    if plant.torque_limit is None or out.saturated is None or out.rows == 0:
+        return None
+    return (out.saturated / out.rows).tolist()
+
+
+def _bound(controller: Controller, result: SimulationResult) -> list[float] | None:
+    """The bound of max |e| from the unmodelled acceleration (:func:`ctc.error_dynamics.error_bound`), or None."""
+    gains = getattr(controller, "gains", None)
+    if result.a is None or not isinstance(gains, Gains) or len(result.t) == 0:
+        return None
+    rows = len(result.t)
+    bound = error_bound(result.e, result.e_dot, result.a_des, result.a[:rows], gains.kp, gains.kd, result.t)
+    return None if bound is None else bound.tolist()
 
 
 def _choose_engine(value: str, controller: Controller) -> EngineName:
@@ -340,4 +461,8 @@ def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOut
         v_names=robot.dof_names,
         status=out.status,
         info=info,
+        a=out.extras.get("a"),
+        tau_cmd=out.extras.get("tau_cmd"),
+        q_meas=out.extras.get("q_meas"),
+        v_meas=out.extras.get("v_meas"),
     )

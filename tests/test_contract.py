@@ -69,10 +69,9 @@ def test_entry_names_name_each_cos_sin_pair():
     assert robot.config_names == q_names and robot.dof_names == v_names
 
 
-def test_window_is_the_runs_piece(two_link):
-    """LoopInput.window(k0, steps, ...) holds the desired samples 2·k0..2·(k0+steps) as views of the grid."""
+def test_window_is_the_grids_piece(two_link):
+    """DesiredGrid.window(k0, steps) holds the desired samples 2·k0..2·(k0+steps) as views of the grid."""
     inp = _input(two_link)
-    part = inp.window(1, 2, inp.q0, inp.v0)
-    assert part.n_steps == 2 and part.grid.q.shape == (5, 2) and np.shares_memory(part.grid.q, inp.grid.q)
-    np.testing.assert_array_equal(part.grid.t, inp.grid.t[2:7])
-    assert (part.plant, part.controller, part.hold, part.v_bound) == (inp.plant, inp.controller, 0, 1e3)
+    part = inp.grid.window(1, 2)
+    assert part.q.shape == (5, 2) and np.shares_memory(part.q, inp.grid.q)
+    np.testing.assert_array_equal(part.t, inp.grid.t[2:7])

@@ -80,7 +80,7 @@ def test_pd_baselines_scale_by_the_reference_inertia(two_link, paper_gains, rng)
 
 def test_unknown_controller_kind_is_refused(two_link, paper_gains):
     """make_controller names the unknown kind and lists the valid ones."""
-    with pytest.raises(InvalidConfig, match="ctc, pd, pd_gravity"):
+    with pytest.raises(InvalidConfig, match="ctc, feedforward, pd, pd_gravity"):
         make_controller("lqr", two_link, paper_gains)
 
 

@@ -10,7 +10,7 @@ import pytest
 from ctc import simulation
 from ctc.controller import ComputedTorque, Controller, make_controller
 from ctc.engines import kernel, python_loop
-from ctc.engines.contract import CONTROLLER_KINDS, RECORD_FIELDS, LoopInput
+from ctc.engines.contract import CONTROLLER_KINDS, RECORD_FIELDS, LoopInput, empty_record
 from ctc.exceptions import KernelUnavailable
 from ctc.gains import Gains
 from ctc.robot import Robot, load_robot
@@ -47,13 +47,18 @@ def test_kernel_equals_python(robot, kind, period):
         assert np.max(np.abs(getattr(py, name) - getattr(kern, name))) <= 1e-12, name
 
 
-def test_kernel_chunks_give_the_single_call_record(monkeypatch):
-    """Cut into chunks of 7 control periods, the kernel's sampled record equals the one-call record."""
+def test_kernel_stops_at_once_when_the_stop_flag_is_set():
+    """A stop flag set before the run: the kernel ends at its first check with no rows, "interrupted"."""
     robot = load_robot("two_link")
-    whole = simulate(robot, duration=1.0, control_period=3e-3, engine="kernel")
-    monkeypatch.setattr(kernel, "KERNEL_CHUNK_STEPS", 20)
-    cut = simulate(robot, duration=1.0, control_period=3e-3, engine="kernel")
-    assert np.array_equal(whole.q, cut.q) and np.array_equal(whole.tau, cut.tau)
+    n = steps_for(1.0, 1e-3)
+    grid = desired_grid(robot, simulation.default_trajectory(robot), 1e-3, n)
+    q0, v0 = initial_state(robot, grid)
+    inp = LoopInput(robot.model, _controller(robot, "ctc"), grid, q0, v0, 1e-3, n)
+    law = inp.controller.kernel_law()
+    assert law is not None
+    flags = np.array([0, 1], dtype=np.int64)
+    [(rows, status, _)] = kernel._run([inp], [law], [empty_record(inp.plant, n)], 1, flags)
+    assert (rows, status) == (0, "interrupted")
 
 
 def test_auto_picks_the_kernel_for_builtins_and_python_otherwise():
@@ -162,17 +167,26 @@ def test_a_controller_subclass_runs_in_python_only():
         kernel.run_loop(inp)
 
 
-@pytest.mark.parametrize(("engine", "rows"), [("python", 1), ("kernel", 21)])
-def test_ctrl_c_keeps_the_rows_so_far(monkeypatch, engine, rows):
-    """Ctrl-C at the first progress report: status "interrupted" with the rows recorded so far (kernel: one chunk)."""
-    monkeypatch.setattr(kernel, "KERNEL_CHUNK_STEPS", 20)
-    inp = replace(_stiff_input(load_robot("two_link")), controller=_controller(load_robot("two_link"), "ctc"))
+@pytest.mark.parametrize("engine", ["python", "kernel"])
+def test_ctrl_c_keeps_the_rows_so_far(engine):
+    """Ctrl-C at the first progress report: status "interrupted" with the rows so far, which equal the reference's.
+
+    The kernel runs on a worker thread and stops at its next check (every 1024 steps) once the flag is set.
+    """
+    robot = load_robot("two_link")
+    n = steps_for(200.0 if engine == "kernel" else 2.0, 1e-3)  # the kernel: long enough to be interrupted
+    grid = desired_grid(robot, simulation.default_trajectory(robot), 1e-3, n)
+    q0, v0 = initial_state(robot, grid)
+    inp = LoopInput(robot.model, _controller(robot, "ctc"), grid, q0, v0, 1e-3, n, hold=1)
+    reports: list[int] = []
 
     def press(k: int, n: int) -> None:
+        reports.append(k)
         raise KeyboardInterrupt
 
     out = (python_loop if engine == "python" else kernel).run_loop(inp, press)
-    assert out.status == "interrupted" and out.divergence is None and out.rows == rows
-    full = python_loop.run_loop(replace(inp, n_steps=rows - 1, grid=inp.grid.window(0, rows - 1)))
+    assert out.status == "interrupted" and out.divergence is None and reports
+    assert 0 < out.rows < n + 1
+    full = python_loop.run_loop(replace(inp, n_steps=out.rows - 1, grid=inp.grid.window(0, out.rows - 1)))
     for key in RECORD_FIELDS:
         np.testing.assert_allclose(getattr(out, key), getattr(full, key), rtol=0, atol=1e-12, err_msg=key)

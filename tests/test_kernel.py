@@ -15,15 +15,19 @@ from ctc.engines import kernel
 from ctc.engines.contract import (
     CONTROL_MODES,
     CONTROLLER_KINDS,
+    FRICTION_COMPENSATIONS,
     KERNEL_STATUSES,
     RECORD_FIELDS,
+    VELOCITY_ESTIMATES,
     DesiredGrid,
     KernelLaw,
     LoopInput,
     LoopOutput,
+    PlantTerms,
 )
 from ctc.exceptions import InvalidGain, InvalidSimulation, InvalidTrajectory, KernelUnavailable
 from ctc.gains import Gains
+from ctc.plant.friction import friction_of_model
 from ctc.robot import Robot, load_robot
 
 TOL = 1e-12
@@ -55,18 +59,29 @@ def reference_loop(inp: LoopInput) -> dict[str, np.ndarray]:
     kp, kd, m0, dt = law.kp, law.kd, law.m0, inp.dt
     q_des, v_des, a_des = inp.grid.q, inp.grid.v, inp.grid.a
 
+    fv, fc, eps = law.friction_model.viscous, law.friction_model.coulomb, law.friction_model.smoothing
+
     def torque(q: np.ndarray, v: np.ndarray, j: int) -> np.ndarray:
         e = pin.difference(ctrl, q, q_des[j])
         e_dot = v_des[j] - v
         if law.kind == "ctc":
-            return pin.rnea(ctrl, cdata, q, v, a_des[j] + kd @ e_dot + kp @ e).copy()
-        tau = m0 @ (kp @ e + kd @ e_dot)
-        if law.kind == "pd_gravity":
-            tau = tau + pin.computeGeneralizedGravity(ctrl, cdata, q)
+            tau = pin.rnea(ctrl, cdata, q, v, a_des[j] + kd @ e_dot + kp @ e).copy()
+        elif law.kind == "feedforward":
+            tau = pin.rnea(ctrl, cdata, q_des[j], v_des[j], a_des[j]) + m0 @ (kp @ e + kd @ e_dot)
+        else:
+            tau = m0 @ (kp @ e + kd @ e_dot)
+            if law.kind == "pd_gravity":
+                tau = tau + pin.computeGeneralizedGravity(ctrl, cdata, q)
+        if law.compensation != "none":  # the model's friction at the measured or the desired velocity
+            u = v if law.compensation == "model" else v_des[j]
+            tau = tau + fv * u + fc * np.tanh(u / eps)
         return tau
 
+    friction = inp.plant_terms.friction  # the plant's F(v) = F_v v + F_c tanh(v / ε), if any
+
     def acc(q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        return pin.aba(plant, pdata, q, v, tau).copy()
+        f = friction.viscous * v + friction.coulomb * np.tanh(v / friction.smoothing)
+        return pin.aba(plant, pdata, q, v, tau - f).copy()
 
     sampled = inp.hold > 0
     q, v = inp.q0.copy(), inp.v0.copy()
@@ -122,10 +137,16 @@ def make_input(
     kd: float = 12.6,
     offset: float = 0.05,
 ) -> LoopInput:
-    """A run starting `offset` rad off the trajectory (at rest; at v_des(0) if offset = 0), PD's m0 = M(q_ref)."""
+    """A run starting `offset` rad off the trajectory (at rest; at v_des(0) if offset = 0), PD's m0 = M(q_ref).
+
+    The plant has the URDF's friction (the double pendulum's and the Panda's damping), which the controller
+    compensates by default.
+    """
     model, nv = robot.model, robot.nv
     grid = sine_grid(model, robot.q_ref, n_steps, DT)
+    friction = friction_of_model(model)
     return LoopInput(
+        terms=None if friction.is_zero else PlantTerms(friction),
         plant=model,
         controller=make_controller(controller, robot, Gains.from_values(kp, kd, nv)),
         grid=grid,
@@ -166,15 +187,19 @@ def test_kernel_is_built_against_the_installed_pin():
 
 
 def test_kernel_tables_equal_the_contract():
-    """The C++ module's controller kinds and status names are the contract's tables, in order."""
+    """The C++ module's controller kinds, compensations, velocity estimates and statuses are the contract's tables."""
     assert kernel._kernel is not None
-    assert kernel._kernel.CONTROLLER_KINDS == CONTROLLER_KINDS == ("ctc", "pd", "pd_gravity")
+    assert kernel._kernel.CONTROLLER_KINDS == CONTROLLER_KINDS == ("ctc", "feedforward", "pd", "pd_gravity")
+    assert kernel._kernel.FRICTION_COMPENSATIONS == FRICTION_COMPENSATIONS == ("model", "desired", "none")
+    assert kernel._kernel.VELOCITY_ESTIMATES == VELOCITY_ESTIMATES == ("exact", "difference")
     assert (
-        kernel._kernel.STATUS_NAMES == KERNEL_STATUSES == ("completed", "non_finite", "tau_bound", "v_bound", "error")
+        kernel._kernel.STATUS_NAMES
+        == KERNEL_STATUSES
+        == ("completed", "non_finite", "tau_bound", "v_bound", "error", "interrupted")
     )
 
 
-@pytest.mark.parametrize("table", ["CONTROLLER_KINDS", "STATUS_NAMES"])
+@pytest.mark.parametrize("table", ["CONTROLLER_KINDS", "FRICTION_COMPENSATIONS", "VELOCITY_ESTIMATES", "STATUS_NAMES"])
 def test_kernel_with_other_tables_is_unavailable(monkeypatch, table):
     """An extension whose table differs from the contract's is refused at import, the reason naming the table."""
     monkeypatch.setattr(kernel._kernel, table, ("ok",))
@@ -349,7 +374,7 @@ def test_bad_inputs_raise_errors_that_name_them(two_link):
 def test_kernel_law_refuses_bad_kinds_and_gains(two_link):
     """KernelLaw checks its kind, its model, its gains and M_0, naming them."""
     model, kp = two_link.model, np.eye(2)
-    with pytest.raises(InvalidSimulation, match=r"kind: expected one of ctc, pd, pd_gravity, got 'lqr'"):
+    with pytest.raises(InvalidSimulation, match=r"kind: expected one of ctc, feedforward, pd, pd_gravity, got 'lqr'"):
         KernelLaw("lqr", model, kp, kp, kp)  # type: ignore[arg-type]
     with pytest.raises(InvalidGain, match=r"m0.*expected finite numbers"):
         KernelLaw("pd", model, kp, kp, np.full((2, 2), np.nan))

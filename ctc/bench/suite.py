@@ -112,8 +112,16 @@ def _median_time(fn: Callable[[], object], repeats: int, warmup: bool = True) ->
 
 
 def load_robots() -> dict[str, Robot]:
-    """The benchmark's robots by key ("two_link", "panda7")."""
-    return {key: load_robot(name, lock=list(lock)) for key, (name, lock) in ROBOTS.items()}
+    """The benchmark's robots by key ("two_link", "panda7"), as rigid bodies.
+
+    The URDF's ``<dynamics damping friction>`` (the Panda's damping of 0.003 N m s/rad) is set to zero,
+    so ctc's plant, the plain reference loop and the MuJoCo model integrate the same rigid-body dynamics.
+    """
+    robots = {key: load_robot(name, lock=list(lock)) for key, (name, lock) in ROBOTS.items()}
+    for robot in robots.values():
+        robot.model.damping[:] = 0.0
+        robot.model.friction[:] = 0.0
+    return robots
 
 
 # --- 1. controller step ----------------------------------------------------------------------------

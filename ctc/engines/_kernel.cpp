@@ -8,14 +8,19 @@
 // the record arrays (allocated by ctc/engines/kernel.py) written in place, through the buffer protocol: cases
 // that share a desired grid share its memory, and each record row is written once.
 //
-// Loop (dt the step, N steps, desired arrays on the half-step grid t_j = j dt / 2, j = 0..2N):
-//   e = difference(Mc, q, q_des[j]), e_dot = v_des[j] - v
-//   ctc:        tau = rnea(Mc, q, v, a_des[j] + kd e_dot + kp e)      (paper eqs. 2, 4)
-//   pd:         tau = m0 (kp e + kd e_dot)
-//   pd_gravity: tau = m0 (kp e + kd e_dot) + g_Mc(q)
-//   plant:      (qdot, vdot) = (v, aba(P, q, v, tau))
+// Loop (dt the step, N steps, grid arrays on the half-step grid t_j = j dt / 2, j = 0..2N; see python_loop.py for the
+// full statement):
+//   measured q_m = Q(q + noise[j]) (encoder steps), v_m = v or the low-passed difference of q_m (sampled control)
+//   e = difference(Mc, q_m, q_des[j]), e_dot = v_des[j] - v_m
+//   ctc:         tau = rnea(Mc, q_m, v_m, a_des[j] + kd e_dot + kp e)             (paper eqs. 2, 4)
+//   feedforward: tau = rnea(Mc, q_des[j], v_des[j], a_des[j]) + m0 (kp e + kd e_dot)
+//   pd:          tau = m0 (kp e + kd e_dot);  pd_gravity: + g_Mc(q_m)
+//   + F_c(v_m) or F_c(v_des[j]) (friction compensation "model" / "desired"; "none": nothing)
+//   sampled control: the command of period p applied from period p + delay; clamped to the torque limit
+//   plant (eq. 1): qdot = v, vdot = aba(P, q, v, tau_a - F(v) - tau_d), tau_a the (lagged) applied torque
 //   continuous control: stage torques at (q_k, v_k, 2k), (q2, v2, 2k+1), (q3, v3, 2k+1), (q4, v4, 2k+2);
-//   sampled control (hold m): tau(q_k, v_k, 2k) when k % m == 0, held over every stage of the step.
+//   sampled control (hold m): tau(q_k, v_k, 2k) when k % m == 0, held over every stage of the step;
+//   a step is cut into sub-steps where stiff terms need them (dry friction near a velocity reversal).
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
@@ -51,59 +56,141 @@ using RowMap = Eigen::Map<const RowMat>;  // a numpy array read in place
 using RowMapOut = Eigen::Map<RowMat>;     // a numpy array written in place
 
 // The tables of names, exported to Python next to each other; ctc/engines/kernel.py checks at import that they
-// equal CONTROLLER_KINDS and KERNEL_STATUSES of ctc/engines/contract.py.
-enum Controller { CTC = 0, PD = 1, PD_GRAVITY = 2 };
-const char* const CONTROLLER_KINDS[] = {"ctc", "pd", "pd_gravity"};
-enum Status { COMPLETED = 0, NON_FINITE = 1, TAU_BOUND = 2, V_BOUND = 3, ERROR = 4 };
-const char* const STATUS_NAMES[] = {"completed", "non_finite", "tau_bound", "v_bound", "error"};
+// equal the tables of ctc/engines/contract.py (CONTROLLER_KINDS, FRICTION_COMPENSATIONS, VELOCITY_ESTIMATES,
+// KERNEL_STATUSES).
+enum Controller { CTC = 0, FEEDFORWARD = 1, PD = 2, PD_GRAVITY = 3 };
+const char* const CONTROLLER_KINDS[] = {"ctc", "feedforward", "pd", "pd_gravity"};
+enum Compensation { COMP_MODEL = 0, COMP_DESIRED = 1, COMP_NONE = 2 };
+const char* const FRICTION_COMPENSATIONS[] = {"model", "desired", "none"};
+enum Velocity { VEL_EXACT = 0, VEL_DIFFERENCE = 1 };
+const char* const VELOCITY_ESTIMATES[] = {"exact", "difference"};
+enum Status { COMPLETED = 0, NON_FINITE = 1, TAU_BOUND = 2, V_BOUND = 3, ERROR = 4, INTERRUPTED = 5 };
+const char* const STATUS_NAMES[] = {"completed", "non_finite", "tau_bound", "v_bound", "error", "interrupted"};
 
-// One closed-loop run; the Python wrapper has checked every shape and value.
-struct Case {
-  int controller;
-  Mat kp, kd, m0;              // (nv, nv) [1/s^2], [1/s], [kg m^2]
-  double dt;                   // [s]
-  long n_steps;                // N
-  long hold;                   // 0: continuous control; m >= 1: sampled, control period m dt
-  Vec q0, v0;                  // (nq,), (nv,)
-  RowMap q_des, v_des, a_des;  // (2N+1, nq), (2N+1, nv), (2N+1, nv): the numpy arrays, read in place
-  double tau_bound, v_bound;
-};
-
-// The record: N+1 rows in numpy arrays written in place; rows k = 0..n_valid-1 are valid (fewer on divergence,
-// and then row n_valid holds the unhealthy state).
-struct Record {
-  RowMapOut q, v, tau, e, e_dot;  // (N+1, nq), (N+1, nv) x 4
-  long n_valid = 0;
-  int status = COMPLETED;
-  std::string message;  // the C++ exception's, for status ERROR
-};
+// A step of a joint with dry friction counts as "near a velocity reversal" (and is sub-stepped) when
+// |v_i| <= dt |a_i| + STICK_BAND eps: its velocity may cross the band where tanh(v / eps) is steep.
+const double STICK_BAND = 4.0;
 
 using VecRef = Eigen::Ref<const Vec>;
 
-// The control law of the built-in controllers: torque from the state (q, v) and the desired (q_des, v_des, a_des).
-// Used by the loop below and by Python's one-call step (StepLaw, exposed as _kernel.ControlLaw).
+// Joint friction F(v) = viscous v + coulomb tanh(v / eps), per joint (eq. 1, property 2.4).
+struct Friction {
+  Vec viscous, coulomb;  // (nv,) [N m s/rad | N s/m], [N m | N]
+  double eps = 1.0;      // smoothing [rad/s | m/s]
+  bool active = false;   // any coefficient non-zero
+
+  // out_i = out_i + sign F_i(v), F_i = viscous_i v_i + coulomb_i tanh(v_i / eps) (the order of the Python loop)
+  void add_to(const VecRef& v, double sign, Vec& out) const {
+    for (long i = 0; i < v.size(); ++i) out[i] += sign * (viscous[i] * v[i] + coulomb[i] * std::tanh(v[i] / eps));
+  }
+};
+
+// A control law: the kind, its gains, and the friction compensation of its model.
+struct LawSpec {
+  int kind;
+  Mat kp, kd, m0;  // (nv, nv) [1/s^2], [1/s], [kg m^2]
+  int compensation;
+  Friction friction;  // the controller model's F (compensated at the measured or the desired velocity)
+};
+
+// One closed-loop run; the Python wrapper has checked every shape and value.
+struct Case {
+  LawSpec law;
+  double dt;                   // [s]
+  long n_steps;                // N
+  long hold;                   // 0: continuous control; m >= 1: sampled, control period m dt
+  long delay;                  // sampled: the command of period p is applied from period p + delay
+  Vec q0, v0;                  // (nq,), (nv,)
+  RowMap q_des, v_des, a_des;  // (2N+1, nq), (2N+1, nv), (2N+1, nv): the numpy arrays, read in place
+  double tau_bound, v_bound;
+  // The plant (eq. 1): friction, disturbance on the half-step grid, torque limit, actuator lag, sub-steps.
+  Friction friction;
+  RowMap disturbance;  // (2N+1, nv), or no rows: none
+  Vec torque_limit;    // (nv,), or size 0: none
+  double lag;          // first-order actuator time constant [s]; 0: none
+  long substeps, stiff_substeps;
+  // The sensor: position noise on the half-step grid, encoder steps per dof, velocity estimate.
+  RowMap noise;    // (2N+1, nv), or no rows: none
+  Vec resolution;  // (nv,), or size 0: none
+  int velocity;
+  double alpha;         // gain of the velocity estimate's low-pass
+  long* control;        // progress (written) and stop (read) flags, or null
+};
+
+// The record: N+1 rows in numpy arrays written in place; rows k = 0..n_valid-1 are valid (fewer on divergence,
+// and then row n_valid holds the unhealthy state). The optional arrays have no rows when not asked for.
+struct Record {
+  RowMapOut q, v, tau, e, e_dot;          // (N+1, nq), (N+1, nv) x 4
+  RowMapOut a, tau_cmd, q_meas, v_meas;   // (N+1, nv), (N+1, nv), (N+1, nq), (N+1, nv), optional
+  long n_valid = 0;
+  int status = COMPLETED;
+  std::string message;  // the C++ exception's, for status ERROR
+  std::vector<long> saturated;  // per joint: rows whose applied command exceeded the torque limit
+};
+
+// Relaxed atomic access to the progress/stop flags shared with Python (numpy int64 array of 2).
+inline void publish_progress(long* control, long k) {
+  if (control) __atomic_store_n(&control[0], k, __ATOMIC_RELAXED);
+}
+inline bool stop_requested(const long* control) { return control && __atomic_load_n(&control[1], __ATOMIC_RELAXED); }
+
+// A position on the half-step grid: row i plus a fraction w in [0, 1) of the way to row i + 1.
+struct GridPos {
+  long i;
+  double w;
+};
+
+// Stage c (0, 1 or 2 half sub-steps) of sub-step s of m in step k: 2k + (2s + c) / m half-steps.
+inline GridPos grid_pos(long k, long s, long m, long c) {
+  if (m == 1) return {2 * k + c, 0.0};
+  const double f = double(2 * s + c) / double(m);
+  const double fl = std::floor(f);
+  return {2 * k + static_cast<long>(fl), f - fl};
+}
+
+// Row p of a grid array, linearly interpolated between rows at a fractional position.
+inline void sample(const RowMap& a, GridPos p, Vec& out) {
+  if (p.w == 0.0)
+    out = a.row(p.i).transpose();
+  else
+    out = (a.row(p.i) + p.w * (a.row(p.i + 1) - a.row(p.i))).transpose();
+}
+
+// The control law of the built-in controllers: torque from the measured state (q, v) and the desired (q_des, v_des,
+// a_des). Used by the loop below and by Python's one-call step (StepLaw, exposed as _kernel.ControlLaw).
 class Law {
  public:
-  Law(const Model& model, int kind, const Mat& kp, const Mat& kd, const Mat& m0)
-      : model_(model), data_(model), kind_(kind), kp_(kp), kd_(kd), m0_(m0), e_(model.nv), e_dot_(model.nv),
-        y_(model.nv) {}
+  Law(const Model& model, const LawSpec& spec)
+      : model_(model), data_(model), spec_(spec), e_(model.nv), e_dot_(model.nv), y_(model.nv) {}
 
   void torque(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
               Vec& tau) {
     pinocchio::difference(model_, q, q_des, e_);  // (nv,) q_des - q
     e_dot_ = v_des - v;                            // (nv,)
     // Products accumulate in place (noalias: no temporaries in the loop), in the order written in the comments.
-    if (kind_ == CTC) {
-      y_ = a_des;  // y = (a_des + kd e_dot) + kp e, eq. (4)
-      y_.noalias() += kd_ * e_dot_;
-      y_.noalias() += kp_ * e_;
-      tau = pinocchio::rnea(model_, data_, q, v, y_);  // eq. (2): M y + C v + G
-    } else {
-      y_.noalias() = kp_ * e_;  // tau = m0 (kp e + kd e_dot) [+ g(q)]
-      y_.noalias() += kd_ * e_dot_;
-      tau.noalias() = m0_ * y_;
-      if (kind_ == PD_GRAVITY) tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
+    switch (spec_.kind) {
+      case CTC:
+        y_ = a_des;  // y = (a_des + kd e_dot) + kp e, eq. (4)
+        y_.noalias() += spec_.kd * e_dot_;
+        y_.noalias() += spec_.kp * e_;
+        tau = pinocchio::rnea(model_, data_, q, v, y_);  // eq. (2): M y + C v + G
+        break;
+      case FEEDFORWARD:
+        tau = pinocchio::rnea(model_, data_, q_des, v_des, a_des);  // M(q_des) a_des + C v_des + G(q_des)
+        y_.noalias() = spec_.kp * e_;                               // + m0 (kp e + kd e_dot)
+        y_.noalias() += spec_.kd * e_dot_;
+        tau.noalias() += spec_.m0 * y_;
+        break;
+      default:
+        y_.noalias() = spec_.kp * e_;  // tau = m0 (kp e + kd e_dot) [+ g(q)]
+        y_.noalias() += spec_.kd * e_dot_;
+        tau.noalias() = spec_.m0 * y_;
+        if (spec_.kind == PD_GRAVITY) tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
     }
+    if (spec_.compensation == COMP_MODEL)
+      spec_.friction.add_to(v, 1.0, tau);  // + F_c(v): the model's friction at the measured velocity
+    else if (spec_.compensation == COMP_DESIRED)
+      spec_.friction.add_to(v_des, 1.0, tau);  // + F_c(v_des)
   }
 
   const Model& model() const { return model_; }
@@ -111,90 +198,234 @@ class Law {
  private:
   const Model& model_;
   Data data_;
-  const int kind_;
-  const Mat kp_, kd_, m0_;
+  const LawSpec spec_;
   Vec e_, e_dot_, y_;
 };
 
-// The plant: forward dynamics of the (true) model. Friction and disturbances would enter here.
-class Plant {
- public:
-  explicit Plant(const Model& model) : model_(model), data_(model) {}
-
-  const Vec& acceleration(const Vec& q, const Vec& v, const Vec& tau) {
-    return pinocchio::aba(model_, data_, q, v, tau);
-  }
-
-  void integrate(const Vec& q, const Vec& dq, Vec& q_out) const { pinocchio::integrate(model_, q, dq, q_out); }
-
-  const Model& model() const { return model_; }
-
- private:
-  const Model& model_;
-  Data data_;
+// Encoder quantisation of a configuration: (idx_q, nq, step) per joint with a resolution.
+struct Encoder {
+  long idx_q;
+  long nq;  // 1, or 2 for a continuous joint's (cos, sin)
+  double step;
 };
 
 class Loop {
  public:
   Loop(const Model& plant, const Model& controller, const Case& c)
-      : c_(c), plant_(plant), law_(controller, c.controller, c.kp, c.kd, c.m0), nv_(plant.nv) {
+      : c_(c), model_(plant), data_(plant), law_(controller, c.law), nv_(plant.nv), lag_(c.lag > 0) {
     const long nq = plant.nq;
-    for (Vec* x : {&q2_, &q3_, &q4_, &q_next_}) x->resize(nq);
-    for (Vec* x : {&v2_, &v3_, &v4_, &a1_, &a2_, &a3_, &a4_, &tau2_, &tau3_, &tau4_, &dq_}) x->resize(nv_);
+    for (Vec* x : {&q2_, &q3_, &q4_, &qm_, &q_prev_, &qd_}) x->resize(nq);
+    for (Vec* x : {&v2_, &v3_, &v4_, &a1_, &a2_, &a3_, &a4_, &ta_, &ta2_, &ta3_, &ta4_, &dta1_, &dta2_, &dta3_,
+                   &dta4_, &tin_, &tin2_, &tin3_, &tin4_, &cmd_, &applied_cmd_, &dq_, &u_, &d_, &n_, &vm_, &est_,
+                   &vd_, &ad_, &raw_, &tin_stage_, &dqd_})
+      x->resize(nv_);
+    dta1_.setZero();
+    dta2_.setZero();
+    dta3_.setZero();
+    dta4_.setZero();
+    if (c.resolution.size())
+      for (long jid = 1; jid < plant.njoints; ++jid) {
+        const auto& j = plant.joints[jid];
+        if (j.nv() == 1 && c.resolution[j.idx_v()] > 0) encoders_.push_back({j.idx_q(), j.nq(), c.resolution[j.idx_v()]});
+      }
+    if (c.delay > 0) ring_.resize(c.delay + 1, nv_);
   }
 
   void run(Record& r) {
     const long N = c_.n_steps;
-    Vec q = c_.q0, v = c_.v0, tau(nv_), e(nv_);
+    Vec q = c_.q0, v = c_.v0, e(nv_), applied(nv_);
+    r.saturated.assign(nv_, 0);
     for (long k = 0; k <= N; ++k) {
-      // tau: the continuous law's first stage torque, or the torque held during step k.
-      if (c_.hold == 0 || k % c_.hold == 0) control(q, v, 2 * k, tau);
-      pinocchio::difference(plant_.model(), q, VecRef(c_.q_des.row(2 * k).transpose()), e);
+      if ((k & 1023) == 0) {
+        publish_progress(c_.control, k);
+        if (stop_requested(c_.control)) {
+          r.status = INTERRUPTED;
+          break;
+        }
+      }
+      const long j = 2 * k;
+      // tin_: the actuator's input (the saturated command) during step k; cmd_: the newest command.
+      if (c_.hold == 0 || k % c_.hold == 0) control(k, q, v);
+      if (k == 0 && lag_) ta_ = tin_;  // the actuator starts settled on the first command
+      applied = lag_ ? ta_ : tin_;
+      pinocchio::difference(model_, q, VecRef(c_.q_des.row(j).transpose()), e);
       r.q.row(k) = q.transpose();
       r.v.row(k) = v.transpose();
-      r.tau.row(k) = tau.transpose();
+      r.tau.row(k) = applied.transpose();
       r.e.row(k) = e.transpose();
-      r.e_dot.row(k) = (c_.v_des.row(2 * k).transpose() - v).transpose();
-      r.status = check(q, v, tau);
+      r.e_dot.row(k) = (c_.v_des.row(j).transpose() - v).transpose();
+      if (r.tau_cmd.rows()) r.tau_cmd.row(k) = cmd_.transpose();
+      if (r.q_meas.rows()) {
+        measure_q(q, {j, 0.0}, qm_);
+        r.q_meas.row(k) = qm_.transpose();
+      }
+      if (r.v_meas.rows()) r.v_meas.row(k) = (c_.hold && c_.velocity == VEL_DIFFERENCE ? vm_ : v).transpose();
+      if (c_.torque_limit.size())
+        for (long i = 0; i < nv_; ++i) r.saturated[i] += std::abs(applied_cmd_[i]) > c_.torque_limit[i];
+      r.status = check(q, v, applied);
       if (r.status != COMPLETED) break;  // row k stays in the record, past the valid rows
       r.n_valid = k + 1;
-      if (k < N) rk4_step(k, q, v, tau);
+      derivative(q, v, ta_, {j, 0.0}, tin_, a1_, dta1_);
+      if (r.a.rows()) r.a.row(k) = a1_.transpose();
+      if (k < N) rk4_step(k, q, v);
     }
   }
 
  private:
-  // The law at the state (q, v) and the desired sample j.
-  void control(const Vec& q, const Vec& v, long j, Vec& tau) {
-    law_.torque(q, v, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), tau);
+  // The control instant of row k: measure, run the law, delay, saturate.
+  void control(long k, const Vec& q, const Vec& v) {
+    const long j = 2 * k;
+    measure_q(q, {j, 0.0}, qm_);
+    if (c_.hold == 0) {
+      law_.torque(qm_, v, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), cmd_);
+      applied_cmd_ = cmd_;
+    } else {
+      const long period = k / c_.hold;
+      estimate_velocity(period, v);
+      law_.torque(qm_, vm_, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(),
+                  cmd_);
+      delayed(period);
+    }
+    saturate(applied_cmd_, tin_);
   }
 
-  // Stage torque of the continuous law, or the held torque of sampled control.
-  const Vec& stage_torque(const Vec& q, const Vec& v, long j, const Vec& held, Vec& out) {
-    if (c_.hold != 0) return held;
-    control(q, v, j, out);
+  // The measured configuration at grid position p: q + noise(p), quantised to the encoder steps.
+  void measure_q(const Vec& q, GridPos p, Vec& out) {
+    if (c_.noise.rows()) {
+      sample(c_.noise, p, n_);
+      pinocchio::integrate(model_, q, n_, out);
+    } else {
+      out = q;
+    }
+    for (const Encoder& enc : encoders_) {
+      if (enc.nq == 2) {
+        const double angle = std::nearbyint(std::atan2(out[enc.idx_q + 1], out[enc.idx_q]) / enc.step) * enc.step;
+        out[enc.idx_q] = std::cos(angle);
+        out[enc.idx_q + 1] = std::sin(angle);
+      } else {
+        out[enc.idx_q] = std::nearbyint(out[enc.idx_q] / enc.step) * enc.step;
+      }
+    }
+  }
+
+  // vm_: the true velocity, or the low-passed backward difference of the measured positions (qm_ just measured).
+  void estimate_velocity(long period, const Vec& v) {
+    if (c_.velocity == VEL_EXACT) {
+      vm_ = v;
+      return;
+    }
+    if (period == 0) {
+      est_ = v;  // the estimator starts on the true initial velocity
+    } else {
+      pinocchio::difference(model_, q_prev_, qm_, raw_);
+      raw_ /= c_.hold * c_.dt;
+      est_ += c_.alpha * (raw_ - est_);
+    }
+    q_prev_ = qm_;
+    vm_ = est_;
+  }
+
+  // applied_cmd_: the command of period (period - delay); the line starts full of the first command.
+  void delayed(long period) {
+    if (c_.delay == 0) {
+      applied_cmd_ = cmd_;
+      return;
+    }
+    const long size = c_.delay + 1;
+    if (period == 0)
+      for (long r = 0; r < size; ++r) ring_.row(r) = cmd_.transpose();
+    ring_.row(period % size) = cmd_.transpose();
+    applied_cmd_ = ring_.row((period + 1) % size).transpose();
+  }
+
+  void saturate(const Vec& cmd, Vec& out) const {
+    if (c_.torque_limit.size())
+      out = cmd.cwiseMax(-c_.torque_limit).cwiseMin(c_.torque_limit);
+    else
+      out = cmd;
+  }
+
+  // The actuator's input at a stage: the continuous law at the stage state and position, or the held input.
+  const Vec& stage_torque(const Vec& q, const Vec& v, GridPos p, Vec& out) {
+    if (c_.hold != 0) return tin_;
+    measure_q(q, p, qm_);
+    if (p.w == 0.0) {
+      law_.torque(qm_, v, c_.q_des.row(p.i).transpose(), c_.v_des.row(p.i).transpose(), c_.a_des.row(p.i).transpose(),
+                  raw_);
+    } else {
+      // Cubic Hermite between the grid rows: q_des from q_des, v_des (on the manifold), v_des from v_des, a_des.
+      const double w = p.w, w2 = w * w, w3 = w * w * w, hs = 0.5 * c_.dt;
+      const double h00 = 2.0 * w3 - 3.0 * w2 + 1.0, h10 = w3 - 2.0 * w2 + w, h01 = -2.0 * w3 + 3.0 * w2, h11 = w3 - w2;
+      const VecRef q0 = c_.q_des.row(p.i).transpose(), q1 = c_.q_des.row(p.i + 1).transpose();
+      const VecRef v0 = c_.v_des.row(p.i).transpose(), v1 = c_.v_des.row(p.i + 1).transpose();
+      const VecRef a0 = c_.a_des.row(p.i).transpose(), a1 = c_.a_des.row(p.i + 1).transpose();
+      pinocchio::difference(model_, q0, q1, vd_);
+      dqd_ = (h10 * hs) * v0 + h01 * vd_ + (h11 * hs) * v1;
+      pinocchio::integrate(model_, q0, dqd_, qd_);
+      vd_ = h00 * v0 + (h10 * hs) * a0 + h01 * v1 + (h11 * hs) * a1;
+      sample(c_.a_des, p, ad_);
+      law_.torque(qm_, v, qd_, vd_, ad_, raw_);
+    }
+    saturate(raw_, out);
     return out;
   }
 
-  // One classical RK4 step on the configuration manifold, in place on (q, v); tau1 is the first stage torque.
-  void rk4_step(long k, Vec& q, Vec& v, const Vec& tau1) {
-    const double dt = c_.dt, h = 0.5 * dt;
-    a1_ = plant_.acceleration(q, v, tau1);
-    dq_ = h * v;
-    plant_.integrate(q, dq_, q2_);
-    v2_ = v + h * a1_;
-    a2_ = plant_.acceleration(q2_, v2_, stage_torque(q2_, v2_, 2 * k + 1, tau1, tau2_));
-    dq_ = h * v2_;
-    plant_.integrate(q, dq_, q3_);
-    v3_ = v + h * a2_;
-    a3_ = plant_.acceleration(q3_, v3_, stage_torque(q3_, v3_, 2 * k + 1, tau1, tau3_));
-    dq_ = dt * v3_;
-    plant_.integrate(q, dq_, q4_);
-    v4_ = v + dt * a3_;
-    a4_ = plant_.acceleration(q4_, v4_, stage_torque(q4_, v4_, 2 * k + 2, tau1, tau4_));
-    dq_ = (dt / 6.0) * (v + 2.0 * v2_ + 2.0 * v3_ + v4_);
-    plant_.integrate(q, dq_, q_next_);
-    q = q_next_;
-    v = v + (dt / 6.0) * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_);
+  // The plant of eq. (1): acc = aba(q, v, applied - F(v) - tau_d(p)), and the actuator lag's rate.
+  void derivative(const Vec& q, const Vec& v, const Vec& ta, GridPos p, const Vec& tin, Vec& acc, Vec& dta) {
+    const Vec& applied = lag_ ? ta : tin;
+    if (!c_.friction.active && !c_.disturbance.rows()) {
+      acc = pinocchio::aba(model_, data_, q, v, applied);
+    } else {
+      u_ = applied;
+      if (c_.friction.active) c_.friction.add_to(v, -1.0, u_);
+      if (c_.disturbance.rows()) {
+        sample(c_.disturbance, p, d_);
+        u_ -= d_;
+      }
+      acc = pinocchio::aba(model_, data_, q, v, u_);
+    }
+    if (lag_) dta = (tin - ta) / c_.lag;
+  }
+
+  // Sub-steps of step k: more near a velocity reversal of a joint with dry friction (a1_ known).
+  long substeps_of(const Vec& v) const {
+    if (c_.stiff_substeps > c_.substeps)
+      for (long i = 0; i < nv_; ++i)
+        if (c_.friction.coulomb[i] > 0 &&
+            std::abs(v[i]) <= c_.dt * std::abs(a1_[i]) + STICK_BAND * c_.friction.eps)
+          return c_.stiff_substeps;
+    return c_.substeps;
+  }
+
+  // Classical RK4 over step k in m sub-steps, on the configuration manifold, in place on (q, v, ta_); the first
+  // stage (a1_, dta1_ with input tin_) is known.
+  void rk4_step(long k, Vec& q, Vec& v) {
+    const long m = substeps_of(v);
+    const double h = c_.dt / m, h2 = 0.5 * h, h6 = h / 6.0;
+    for (long s = 0; s < m; ++s) {
+      const GridPos p0 = grid_pos(k, s, m, 0), p1 = grid_pos(k, s, m, 1), p2 = grid_pos(k, s, m, 2);
+      if (s > 0) derivative(q, v, ta_, p0, stage_torque(q, v, p0, tin_stage_), a1_, dta1_);
+      dq_ = h2 * v;
+      pinocchio::integrate(model_, q, dq_, q2_);
+      v2_ = v + h2 * a1_;
+      if (lag_) ta2_ = ta_ + h2 * dta1_;
+      derivative(q2_, v2_, ta2_, p1, stage_torque(q2_, v2_, p1, tin2_), a2_, dta2_);
+      dq_ = h2 * v2_;
+      pinocchio::integrate(model_, q, dq_, q3_);
+      v3_ = v + h2 * a2_;
+      if (lag_) ta3_ = ta_ + h2 * dta2_;
+      derivative(q3_, v3_, ta3_, p1, stage_torque(q3_, v3_, p1, tin3_), a3_, dta3_);
+      dq_ = h * v3_;
+      pinocchio::integrate(model_, q, dq_, q4_);
+      v4_ = v + h * a3_;
+      if (lag_) ta4_ = ta_ + h * dta3_;
+      derivative(q4_, v4_, ta4_, p2, stage_torque(q4_, v4_, p2, tin4_), a4_, dta4_);
+      dq_ = h6 * (v + 2.0 * v2_ + 2.0 * v3_ + v4_);
+      pinocchio::integrate(model_, q, dq_, q2_);
+      q = q2_;
+      v = v + h6 * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_);
+      if (lag_) ta_ = ta_ + h6 * (dta1_ + 2.0 * dta2_ + 2.0 * dta3_ + dta4_);
+    }
   }
 
   int check(const Vec& q, const Vec& v, const Vec& tau) const {
@@ -205,10 +436,16 @@ class Loop {
   }
 
   const Case& c_;
-  Plant plant_;
+  const Model& model_;
+  Data data_;
   Law law_;
   const long nv_;
-  Vec q2_, q3_, q4_, q_next_, v2_, v3_, v4_, a1_, a2_, a3_, a4_, tau2_, tau3_, tau4_, dq_;
+  const bool lag_;
+  std::vector<Encoder> encoders_;
+  RowMat ring_;
+  Vec q2_, q3_, q4_, qm_, q_prev_, qd_;
+  Vec v2_, v3_, v4_, a1_, a2_, a3_, a4_, ta_, ta2_, ta3_, ta4_, dta1_, dta2_, dta3_, dta4_;
+  Vec dqd_, tin_, tin2_, tin3_, tin4_, tin_stage_, cmd_, applied_cmd_, dq_, u_, d_, n_, vm_, est_, vd_, ad_, raw_;
 };
 
 void run_case(const Model& plant, const Model& controller, const Case& c, Record& r) {
@@ -242,6 +479,19 @@ class Views {
     return RowMapOut(static_cast<double*>(take(array, rows, cols, name, true)), rows, cols);
   }
 
+  // A writable C-contiguous int64 array of 2 (progress, stop) shared with Python while the loop runs.
+  long* flags(const bp::object& array) {
+    Py_buffer& b = views_.emplace_back();
+    if (PyObject_GetBuffer(array.ptr(), &b, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) != 0) {
+      views_.pop_back();
+      bp::throw_error_already_set();
+    }
+    const bool is_int64 = b.itemsize == 8 && b.format && (std::strcmp(b.format, "l") == 0 || std::strcmp(b.format, "q") == 0);
+    if (!is_int64 || b.ndim != 1 || b.shape[0] != 2)
+      throw std::invalid_argument("control: expected a C-contiguous int64 array of shape (2,)");
+    return static_cast<long*>(b.buf);
+  }
+
  private:
   void* take(const bp::object& array, long rows, long cols, const char* name, bool writable) {
     const int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
@@ -260,28 +510,64 @@ class Views {
   std::deque<Py_buffer> views_;
 };
 
+// An optional grid array: the array itself, or an empty map for None.
+RowMap optional_read(Views& views, const bp::object& array, long rows, long cols, const char* name) {
+  if (array.is_none()) return RowMap(nullptr, 0, cols);
+  return views.read(array, rows, cols, name);
+}
+
+Friction friction_from(const bp::dict& d, const char* prefix) {
+  const std::string p(prefix);
+  Friction f{bp::extract<Vec>(d[p + "viscous"]), bp::extract<Vec>(d[p + "coulomb"]),
+             bp::extract<double>(d[p + "smoothing"])};
+  f.active = (f.viscous.array() != 0.0).any() || (f.coulomb.array() != 0.0).any();
+  return f;
+}
+
+LawSpec law_from_dict(const bp::dict& d) {
+  return LawSpec{bp::extract<int>(d["controller"]), bp::extract<Mat>(d["kp"]),   bp::extract<Mat>(d["kd"]),
+                 bp::extract<Mat>(d["m0"]),         bp::extract<int>(d["compensation"]), friction_from(d, "law_")};
+}
+
 Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
   const long rows = 2 * bp::extract<long>(d["n_steps"])() + 1;
-  return Case{bp::extract<int>(d["controller"]),
-              bp::extract<Mat>(d["kp"]),
-              bp::extract<Mat>(d["kd"]),
-              bp::extract<Mat>(d["m0"]),
+  const bp::object limit = d["torque_limit"], resolution = d["resolution"], control = d["control"];
+  return Case{law_from_dict(d),
               bp::extract<double>(d["dt"]),
               bp::extract<long>(d["n_steps"]),
               bp::extract<long>(d["hold"]),
+              bp::extract<long>(d["delay"]),
               bp::extract<Vec>(d["q0"]),
               bp::extract<Vec>(d["v0"]),
               views.read(d["q_des"], rows, nq, "q_des"),
               views.read(d["v_des"], rows, nv, "v_des"),
               views.read(d["a_des"], rows, nv, "a_des"),
               bp::extract<double>(d["tau_bound"]),
-              bp::extract<double>(d["v_bound"])};
+              bp::extract<double>(d["v_bound"]),
+              friction_from(d, "plant_"),
+              optional_read(views, d["disturbance"], rows, nv, "disturbance"),
+              limit.is_none() ? Vec() : Vec(bp::extract<Vec>(limit)()),
+              bp::extract<double>(d["lag"]),
+              bp::extract<long>(d["substeps"]),
+              bp::extract<long>(d["stiff_substeps"]),
+              optional_read(views, d["noise"], rows, nv, "noise"),
+              resolution.is_none() ? Vec() : Vec(bp::extract<Vec>(resolution)()),
+              bp::extract<int>(d["velocity"]),
+              bp::extract<double>(d["alpha"]),
+              control.is_none() ? nullptr : views.flags(control)};
+}
+
+RowMapOut optional_write(Views& views, const bp::dict& d, const char* key, long rows, long cols) {
+  if (!d.has_key(key)) return RowMapOut(nullptr, 0, cols);
+  return views.write(d[key], rows, cols, key);
 }
 
 Record record_from_dict(const bp::dict& d, long rows, long nq, long nv, Views& views) {
-  return Record{views.write(d["q"], rows, nq, "q"), views.write(d["v"], rows, nv, "v"),
-                views.write(d["tau"], rows, nv, "tau"), views.write(d["e"], rows, nv, "e"),
-                views.write(d["e_dot"], rows, nv, "e_dot")};
+  return Record{views.write(d["q"], rows, nq, "q"),          views.write(d["v"], rows, nv, "v"),
+                views.write(d["tau"], rows, nv, "tau"),      views.write(d["e"], rows, nv, "e"),
+                views.write(d["e_dot"], rows, nv, "e_dot"),  optional_write(views, d, "a", rows, nv),
+                optional_write(views, d, "tau_cmd", rows, nv), optional_write(views, d, "q_meas", rows, nq),
+                optional_write(views, d, "v_meas", rows, nv)};
 }
 
 // Releases the GIL for its lifetime (no Python object may be touched meanwhile).
@@ -297,7 +583,8 @@ class GilRelease {
 };
 
 // Runs every case (a list of dicts, see case_from_dict) on `threads` threads, writing its record into the arrays of
-// the matching dict of `records` (see record_from_dict); returns one (n_valid, status, message) tuple per case.
+// the matching dict of `records` (see record_from_dict); returns one (n_valid, status, message, saturated) tuple per
+// case (saturated: per joint, the rows whose applied command exceeded the torque limit).
 bp::list run_batch(const Model& plant, const Model& controller, const bp::list& cases, const bp::list& records,
                    int threads) {
   const long n = bp::len(cases);
@@ -325,15 +612,19 @@ bp::list run_batch(const Model& plant, const Model& controller, const bp::list& 
     for (std::thread& t : pool) t.join();
   }
   bp::list out;
-  for (const Record& r : outputs) out.append(bp::make_tuple(r.n_valid, r.status, r.message));
+  for (const Record& r : outputs) {
+    bp::list saturated;
+    for (long count : r.saturated) saturated.append(count);
+    out.append(bp::make_tuple(r.n_valid, r.status, r.message, saturated));
+  }
   return out;
 }
 
 // One controller step from Python: keeps the pin.Model object alive and owns its pin::Data.
 class StepLaw {
  public:
-  StepLaw(bp::object model, int kind, const Mat& kp, const Mat& kd, const Mat& m0)
-      : owner_(model), law_(bp::extract<const Model&>(model)(), kind, kp, kd, m0), tau_(law_.model().nv) {}
+  StepLaw(bp::object model, const bp::dict& spec)
+      : owner_(model), law_(bp::extract<const Model&>(model)(), law_from_dict(spec)), tau_(law_.model().nv) {}
 
   // Arguments must be float64 arrays (else boost.python raises ArgumentError, a TypeError); sizes are checked.
   Vec torque(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des) {
@@ -366,19 +657,23 @@ BOOST_PYTHON_MODULE(_kernel) {
   eigenpy::enableEigenPy();
   bp::scope().attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
   bp::scope().attr("EIGENPY_VERSION") = EIGENPY_VERSION;
-  bp::list kinds, statuses;
-  for (const char* name : ctc_kernel::CONTROLLER_KINDS) kinds.append(name);
-  for (const char* name : ctc_kernel::STATUS_NAMES) statuses.append(name);
-  bp::scope().attr("CONTROLLER_KINDS") = bp::tuple(kinds);
-  bp::scope().attr("STATUS_NAMES") = bp::tuple(statuses);
+  auto table = [](const auto& names) {
+    bp::list out;
+    for (const char* name : names) out.append(name);
+    return bp::tuple(out);
+  };
+  bp::scope().attr("CONTROLLER_KINDS") = table(ctc_kernel::CONTROLLER_KINDS);
+  bp::scope().attr("FRICTION_COMPENSATIONS") = table(ctc_kernel::FRICTION_COMPENSATIONS);
+  bp::scope().attr("VELOCITY_ESTIMATES") = table(ctc_kernel::VELOCITY_ESTIMATES);
+  bp::scope().attr("STATUS_NAMES") = table(ctc_kernel::STATUS_NAMES);
   bp::def("run_batch", &ctc_kernel::run_batch,
           (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"), bp::arg("records"), bp::arg("threads")),
           "Run closed-loop cases (dicts of arrays, checked by ctc.engines.kernel) on threads, writing each record into its "
-          "dict of arrays; one (n_valid, status, message) tuple per case.");
+          "dict of arrays; one (n_valid, status, message, saturated) tuple per case.");
   bp::class_<ctc_kernel::StepLaw, boost::noncopyable>(
-      "ControlLaw", "A built-in control law on a pin.Model (kind 0 ctc, 1 pd, 2 pd_gravity; checked by ctc.engines.kernel).",
-      bp::init<bp::object, int, const ctc_kernel::Mat&, const ctc_kernel::Mat&, const ctc_kernel::Mat&>(
-          (bp::arg("model"), bp::arg("kind"), bp::arg("kp"), bp::arg("kd"), bp::arg("m0"))))
+      "ControlLaw", "A built-in control law on a pin.Model (a dict of its kind, gains and friction compensation, "
+      "checked by ctc.engines.kernel).",
+      bp::init<bp::object, const bp::dict&>((bp::arg("model"), bp::arg("spec"))))
       .def("torque", &ctc_kernel::StepLaw::torque,
            (bp::arg("self"), bp::arg("q"), bp::arg("v"), bp::arg("q_des"), bp::arg("v_des"), bp::arg("a_des")),
            "Joint torques tau [N m], shape (nv,), from float64 arrays q (nq,), v (nv,), q_des (nq,), v_des, a_des.");

@@ -18,14 +18,15 @@ tables, checked at import) derives from it. This module imports nothing of ctc b
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import Literal, Protocol, get_args
 
 import numpy as np
 import pinocchio as pin
 
 from ctc.exceptions import InvalidGain, InvalidSimulation
+from ctc.plant.friction import Friction
 
 #: Engines of :func:`ctc.simulation.simulate`: the compiled kernel when it can run the controller
 #: ("auto"), the reference loop in Python, or the kernel.
@@ -45,9 +46,20 @@ def engine_name(value: object) -> EngineName:
     raise InvalidSimulation(f"engine: expected one of {', '.join(ENGINES)}, got {value!r}")
 
 
-#: Controllers with a compiled law: computed torque (eqs. 2, 4) and the two PD baselines.
-ControllerKind = Literal["ctc", "pd", "pd_gravity"]
+#: Controllers with a compiled law: computed torque (eqs. 2, 4), its feed-forward variant evaluated on the
+#: desired state, and the two PD baselines (in the order of the C++ enum).
+ControllerKind = Literal["ctc", "feedforward", "pd", "pd_gravity"]
 CONTROLLER_KINDS: tuple[ControllerKind, ...] = get_args(ControllerKind)
+
+#: What a controller adds of its model's friction F̂: F̂ at the measured velocity ("model"), at the desired
+#: velocity ("desired"), or nothing ("none": the paper's eq. (2) literally).
+FrictionCompensation = Literal["model", "desired", "none"]
+FRICTION_COMPENSATIONS: tuple[FrictionCompensation, ...] = get_args(FrictionCompensation)
+
+#: The velocity a controller measures: the true one, or the low-passed backward difference of the
+#: measured positions over the control period (sampled control).
+VelocityEstimate = Literal["exact", "difference"]
+VELOCITY_ESTIMATES: tuple[VelocityEstimate, ...] = get_args(VelocityEstimate)
 
 #: Control modes: the law at every RK4 stage, or a zero-order hold over whole steps.
 ControlMode = Literal["continuous", "sampled"]
@@ -62,9 +74,15 @@ RUN_STATUSES: tuple[RunStatus, ...] = get_args(RunStatus)
 DivergenceCause = Literal["non_finite", "tau_bound", "v_bound"]
 DIVERGENCE_CAUSES: tuple[DivergenceCause, ...] = get_args(DivergenceCause)
 
-#: How one run of the compiled kernel ended, in the order of its C++ enum (``error``: a C++ exception).
-KernelStatus = Literal["completed", DivergenceCause, "error"]
+#: How one run of the compiled kernel ended, in the order of its C++ enum (``error``: a C++ exception;
+#: ``interrupted``: stopped on request, Ctrl-C).
+KernelStatus = Literal["completed", DivergenceCause, "error", "interrupted"]
 KERNEL_STATUSES: tuple[KernelStatus, ...] = get_args(KernelStatus)
+
+#: The optional arrays of a record: the plant's acceleration [rad/s²] (nv), the controller's newest command
+#: [N m] (nv), the measured configuration (nq) and velocity [rad/s] (nv).
+RecordExtra = Literal["a", "tau_cmd", "q_meas", "v_meas"]
+RECORD_EXTRAS: tuple[RecordExtra, ...] = get_args(RecordExtra)
 
 #: Called as progress(k, N) now and then while a run goes on (k steps of N done).
 ProgressFn = Callable[[int, int], None]
@@ -101,15 +119,22 @@ class KernelLaw:
     .. math::
 
         \text{ctc: } \tau = \mathrm{RNEA}_c(q, v, a_{des} + K_d \dot e + K_p e) \qquad
+        \text{feedforward: } \tau = \mathrm{RNEA}_c(q_{des}, v_{des}, a_{des}) + M_0 (K_p e + K_d \dot e)
+
         \text{pd: } \tau = M_0 (K_p e + K_d \dot e) \qquad
         \text{pd\_gravity: } \tau = M_0 (K_p e + K_d \dot e) + G_c(q)
+
+    plus :math:`\hat F(v)` (compensation "model") or :math:`\hat F(v_{des})` ("desired"), the
+    controller model's friction.
 
     Attributes:
         kind: the law, one of :data:`CONTROLLER_KINDS`.
         model: the controller's model M_c (may differ from the plant's).
         kp: proportional gain K_p [1/s²], shape (nv, nv).
         kd: derivative gain K_d [1/s], shape (nv, nv).
-        m0: constant inertia M_0 [kg m²] of the PD baselines, shape (nv, nv) (unused by ``"ctc"``: zeros).
+        m0: constant inertia M_0 [kg m²] of the PD and feed-forward laws, shape (nv, nv) (zeros for ``"ctc"``).
+        compensation: one of :data:`FRICTION_COMPENSATIONS`.
+        friction: the controller model's friction F̂ (used unless compensation is "none").
 
     Raises:
         InvalidSimulation: an unknown kind, a model that is not a ``pin.Model``, gains that are not numbers.
@@ -121,6 +146,8 @@ class KernelLaw:
     kp: np.ndarray
     kd: np.ndarray
     m0: np.ndarray
+    compensation: FrictionCompensation = "none"
+    friction: Friction | None = None
 
     def __post_init__(self) -> None:
         """Check the kind, the model and the matrices; store them as float64 arrays."""
@@ -130,6 +157,20 @@ class KernelLaw:
             raise InvalidSimulation(f"model: expected a pin.Model, got {type(self.model).__name__}")
         for name in ("kp", "kd", "m0"):
             object.__setattr__(self, name, _gain(getattr(self, name), self.model.nv, name))
+        if self.compensation not in FRICTION_COMPENSATIONS:
+            raise InvalidSimulation(
+                f"compensation: expected one of {', '.join(FRICTION_COMPENSATIONS)}, got {self.compensation!r}"
+            )
+        if self.friction is None:
+            object.__setattr__(self, "friction", Friction.none(self.model.nv))
+        elif self.friction.nv != self.model.nv:
+            raise InvalidSimulation(f"friction: expected {self.model.nv} joints, got {self.friction.nv}")
+
+    @property
+    def friction_model(self) -> Friction:
+        """F̂, the controller model's friction (zero when none was given)."""
+        assert self.friction is not None  # set in __post_init__
+        return self.friction
 
 
 def _gain(value: object, nv: int, name: str) -> np.ndarray:
@@ -143,6 +184,63 @@ def _gain(value: object, nv: int, name: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InvalidGain(name, got, "expected finite numbers")
     return arr
+
+
+@dataclass(frozen=True, eq=False)
+class PlantTerms:
+    r"""What the plant has beyond the rigid body of its model: the rest of eq. (1), actuators, sub-steps.
+
+    .. math::
+
+        \ddot q = \mathrm{ABA}_P\big(q, \dot q,\ \tau_a - F(\dot q) - \tau_d(t)\big), \qquad
+        \dot\tau_a = (\operatorname{sat}(\tau_{cmd}) - \tau_a) / T_a
+
+    (without a lag, :math:`\tau_a = \operatorname{sat}(\tau_{cmd})`; sat clamps to ±``torque_limit``).
+
+    Attributes:
+        friction: F(q̇) of the plant.
+        disturbance: τ_d at t_j = j·dt/2 [N m | N], shape (2N+1, nv), or None; linearly interpolated
+            between grid points at the stages of sub-steps.
+        torque_limit: the clamp of the applied torque [N m | N], shape (nv,) (inf: none), or None.
+        actuator_time_constant: T_a [s] of a first-order lag (0: none); τ_a starts at the first command.
+        substeps: RK4 sub-steps of every step (≥ 1): more when a stiff term needs them everywhere.
+        stiff_substeps: sub-steps of a step near a velocity reversal of a joint with dry friction,
+            |v_i| ≤ dt |a_i| + 4 ε (≥ substeps).
+    """
+
+    friction: Friction
+    disturbance: np.ndarray | None = None
+    torque_limit: np.ndarray | None = None
+    actuator_time_constant: float = 0.0
+    substeps: int = 1
+    stiff_substeps: int = 1
+
+    @classmethod
+    def rigid(cls, nv: int) -> PlantTerms:
+        """The rigid body alone: no friction, disturbance, limit or lag."""
+        return cls(Friction.none(nv))
+
+
+@dataclass(frozen=True, eq=False)
+class SensorTerms:
+    """What the controller measures (see :mod:`ctc.plant.sensor`), precomputed for both engines.
+
+    Attributes:
+        noise: the position noise at t_j = j·dt/2 [rad | m], shape (2N+1, nv), or None.
+        resolution: encoder steps per degree of freedom [rad | m], shape (nv,) (0: none), or None.
+        velocity: one of :data:`VELOCITY_ESTIMATES` ("difference": sampled control only).
+        filter_gain: α of the velocity estimate's low-pass (1: none).
+    """
+
+    noise: np.ndarray | None = None
+    resolution: np.ndarray | None = None
+    velocity: VelocityEstimate = "exact"
+    filter_gain: float = 1.0
+
+    @property
+    def is_exact(self) -> bool:
+        """True when the controller measures the true state."""
+        return self.noise is None and self.resolution is None and self.velocity == "exact"
 
 
 class LoopController(Protocol):
@@ -174,6 +272,12 @@ class LoopInput:
         hold: steps per control period under sampled control (zero-order hold); 0: continuous control.
         v_bound: the run diverges when max|v| exceeds it [rad/s].
         tau_bound: the run diverges when max|τ| exceeds it [N m].
+        terms: the plant beyond its rigid body (friction, disturbance, limits, lag); None: the rigid body.
+        sensor: what the controller measures; None: the true state.
+        delay: sampled control: the command of period p is applied from period p + delay (periods before
+            the first delayed command apply the first command).
+        extras: the optional record arrays to fill: "a" (the plant's acceleration), "tau_cmd" (the
+            controller's newest command), "q_meas", "v_meas" (the measured state).
     """
 
     plant: pin.Model
@@ -186,18 +290,25 @@ class LoopInput:
     hold: int = 0
     v_bound: float = math.inf
     tau_bound: float = math.inf
+    terms: PlantTerms | None = None
+    sensor: SensorTerms | None = None
+    delay: int = 0
+    extras: tuple[RecordExtra, ...] = ()
 
     @property
     def control(self) -> ControlMode:
         """The control mode: "continuous" (hold 0) or "sampled"."""
         return "sampled" if self.hold else "continuous"
 
-    def window(self, k0: int, steps: int, q0: np.ndarray, v0: np.ndarray) -> LoopInput:
-        """The run of steps k0..k0+steps from (q0, v0): a piece of this one when k0 is a whole number of periods."""
-        return LoopInput(
-            self.plant, self.controller, self.grid.window(k0, steps), q0, v0, self.dt, steps,
-            self.hold, self.v_bound, self.tau_bound,
-        )  # fmt: skip
+    @property
+    def plant_terms(self) -> PlantTerms:
+        """The plant's terms (the rigid body alone when none were given)."""
+        return self.terms if self.terms is not None else PlantTerms.rigid(self.plant.nv)
+
+    @property
+    def sensor_terms(self) -> SensorTerms:
+        """The sensor's terms (the true state when none were given)."""
+        return self.sensor if self.sensor is not None else SensorTerms()
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,6 +350,9 @@ class LoopOutput:
         e_dot: velocity errors v_des − v [rad/s], shape (rows, nv).
         status: "completed" (rows = N + 1), "diverged" or "interrupted" (the rows so far).
         divergence: the unhealthy row (index ``rows``) when ``status`` is "diverged", else None.
+        extras: the optional arrays asked for (:data:`RECORD_EXTRAS`), shape (rows, nv) or (rows, nq).
+        saturated: per joint, the rows whose applied command exceeded the torque limit, shape (nv,) (zeros
+            without a limit).
     """
 
     q: np.ndarray
@@ -248,6 +362,8 @@ class LoopOutput:
     e_dot: np.ndarray
     status: RunStatus
     divergence: Divergence | None = None
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
+    saturated: np.ndarray | None = None
 
     @property
     def rows(self) -> int:
@@ -256,20 +372,27 @@ class LoopOutput:
 
     @classmethod
     def of_record(
-        cls, rec: dict[str, np.ndarray], rows: int, status: RunStatus, failed: Divergence | None = None
+        cls,
+        rec: dict[str, np.ndarray],
+        rows: int,
+        status: RunStatus,
+        failed: Divergence | None = None,
+        saturated: np.ndarray | None = None,
     ) -> LoopOutput:
-        """The output of the first ``rows`` rows of the record arrays ``rec`` (views), keys :data:`RECORD_FIELDS`."""
+        """The output of the first ``rows`` rows of the record arrays ``rec`` (views), extras included."""
         q, v, tau, e, e_dot = (rec[key][:rows] for key in RECORD_FIELDS)
-        return cls(q=q, v=v, tau=tau, e=e, e_dot=e_dot, status=status, divergence=failed)
+        extras: dict[str, np.ndarray] = {key: rec[key][:rows] for key in RECORD_EXTRAS if key in rec}
+        return cls(q, v, tau, e, e_dot, status, failed, extras, saturated)
 
 
 #: The arrays of a record, in the order of :class:`LoopOutput` (and of the kernel's record).
 RECORD_FIELDS = ("q", "v", "tau", "e", "e_dot")
 
 
-def empty_record(plant: pin.Model, n_steps: int) -> dict[str, np.ndarray]:
-    """Uninitialised record arrays of N + 1 rows: "q" (N+1, nq), "v", "tau", "e", "e_dot" (N+1, nv)."""
-    return {key: np.empty((n_steps + 1, plant.nq if key == "q" else plant.nv)) for key in RECORD_FIELDS}
+def empty_record(plant: pin.Model, n_steps: int, extras: Sequence[str] = ()) -> dict[str, np.ndarray]:
+    """Uninitialised record arrays of N + 1 rows: "q" (N+1, nq), "v", "tau", "e", "e_dot" (N+1, nv), and the extras."""
+    keys = (*RECORD_FIELDS, *(x for x in RECORD_EXTRAS if x in extras))
+    return {key: np.empty((n_steps + 1, plant.nq if key in ("q", "q_meas") else plant.nv)) for key in keys}
 
 
 def unhealthy(

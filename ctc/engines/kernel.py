@@ -40,6 +40,7 @@ from __future__ import annotations
 import importlib
 import math
 import os
+import threading
 from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import Any, cast
@@ -51,31 +52,32 @@ from numpy.typing import ArrayLike
 
 from ctc.engines.contract import (
     CONTROLLER_KINDS,
+    FRICTION_COMPENSATIONS,
     KERNEL_STATUSES,
+    VELOCITY_ESTIMATES,
     DivergenceCause,
     KernelLaw,
     KernelStatus,
     LoopController,
     LoopInput,
     LoopOutput,
+    PlantTerms,
     ProgressFn,
+    SensorTerms,
     divergence,
     empty_record,
 )
 from ctc.exceptions import CtcError, InvalidSimulation, InvalidTrajectory, KernelUnavailable
 
 __all__ = [
-    "KERNEL_CHUNK_STEPS",
     "ControlLaw",
     "available",
+    "law_dict",
     "run_batch",
     "run_loop",
     "unavailable_reason",
     "usable_cores",
 ]
-
-#: Steps per kernel call of :func:`run_loop`: a long run goes in chunks, to show progress and stop on Ctrl-C.
-KERNEL_CHUNK_STEPS = 20_000
 
 
 def _load_extension() -> tuple[ModuleType | None, str | None]:
@@ -90,7 +92,13 @@ def _load_extension() -> tuple[ModuleType | None, str | None]:
             f"ctc.engines._kernel was built against pin {built[0]} / eigenpy {built[1]} but pin {running[0]} / eigenpy "
             f"{running[1]} is installed (C++ ABI): rebuild it with pip install -e ."
         )
-    for name, ours in (("CONTROLLER_KINDS", CONTROLLER_KINDS), ("STATUS_NAMES", KERNEL_STATUSES)):
+    tables = (
+        ("CONTROLLER_KINDS", CONTROLLER_KINDS),
+        ("FRICTION_COMPENSATIONS", FRICTION_COMPENSATIONS),
+        ("VELOCITY_ESTIMATES", VELOCITY_ESTIMATES),
+        ("STATUS_NAMES", KERNEL_STATUSES),
+    )
+    for name, ours in tables:
         theirs = getattr(_kernel, name, None)
         if theirs != ours:
             return None, (
@@ -126,36 +134,51 @@ def usable_cores() -> int:
 def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     """The closed loop of :func:`ctc.engines.python_loop.run_loop`, in the compiled kernel.
 
-    The run is cut into chunks of whole control periods (about ``KERNEL_CHUNK_STEPS`` steps
-    each), each starting from the last state of the previous one and writing its rows straight
-    into the record: the record is the same as one call's, and between chunks progress is
-    reported (progress(k, N)) and Ctrl-C honoured (status "interrupted", the rows so far).
+    The kernel runs the whole loop in one call, on a worker thread with the GIL released, and
+    publishes its step in a flag array that this thread reads to report progress (progress(k, N),
+    about ten times a second); Ctrl-C (or SIGTERM turned into it by the CLI, or a progress callback
+    raising KeyboardInterrupt) sets the stop flag, and the kernel ends at its next check (every 1024
+    steps) with the rows so far ("interrupted"; a run that ends first is "interrupted" too).
 
     Raises:
         KernelUnavailable: the kernel is not built, or the controller has no compiled law.
         InvalidSimulation, InvalidGain, InvalidTrajectory: an input of the wrong shape or value.
     """
     law = _law(inp)
-    n, period = inp.n_steps, max(inp.hold, 1)
-    chunk = period * max(1, round(KERNEL_CHUNK_STEPS / period))
-    rec = empty_record(inp.plant, n)
-    k0, rows, q, v = 0, 0, inp.q0, inp.v0
-    try:
-        while True:
-            steps = min(chunk, n - k0)
-            part = {key: x[k0 : k0 + steps + 1] for key, x in rec.items()}  # the kernel writes rows k0..k0+steps
-            got, status = _run([inp.window(k0, steps, q, v)], [law], [part], 1)[0]
-            rows = k0 + got
-            if status != "completed":
-                return _diverged(inp, rec, rows, status)
-            k0 += steps
-            if progress is not None:
-                progress(k0, n)
-            if k0 >= n:
-                return LoopOutput.of_record(rec, n + 1, "completed")
-            q, v = rec["q"][k0].copy(), rec["v"][k0].copy()
-    except KeyboardInterrupt:
-        return LoopOutput.of_record(rec, rows, "interrupted")
+    rec = empty_record(inp.plant, inp.n_steps, inp.extras)
+    flags = np.zeros(2, dtype=np.int64)  # [step reached, stop requested]
+    outcome: list[tuple[int, KernelStatus, np.ndarray]] = []
+    failure: list[BaseException] = []
+    done = threading.Event()  # set by the worker: Event.wait stays right when Ctrl-C interrupts it
+
+    def work() -> None:
+        try:
+            outcome.extend(_run([inp], [law], [rec], 1, flags))
+        except BaseException as err:  # handed to the caller's thread
+            failure.append(err)
+        finally:
+            done.set()
+
+    worker = threading.Thread(target=work, name="ctc-kernel", daemon=True)
+    worker.start()
+    interrupted = False
+    while not done.is_set():
+        try:
+            if not done.wait(0.1) and progress is not None and not interrupted:
+                progress(int(flags[0]), inp.n_steps)
+        except KeyboardInterrupt:  # Ctrl-C (or a progress callback that stops the run): the kernel ends soon
+            flags[1], interrupted = 1, True
+    worker.join()
+    if failure:
+        raise failure[0]
+    rows, status, saturated = outcome[0]
+    if status == "interrupted" or (interrupted and status == "completed"):
+        return LoopOutput.of_record({k: x[:rows].copy() for k, x in rec.items()}, rows, "interrupted", None, saturated)
+    if status != "completed":
+        return _diverged(inp, rec, rows, status, saturated)
+    if progress is not None:
+        progress(inp.n_steps, inp.n_steps)
+    return LoopOutput.of_record(rec, rows, "completed", None, saturated)
 
 
 def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[LoopOutput]:
@@ -183,11 +206,13 @@ def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[L
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise InvalidSimulation(f"threads: expected an integer >= 1, got {threads!r}")
     laws = [_law(inp, f"case {i}: ") for i, inp in enumerate(inputs)]
-    records = [empty_record(inp.plant, inp.n_steps) for inp in inputs]  # the kernel writes into them
+    records = [empty_record(inp.plant, inp.n_steps, inp.extras) for inp in inputs]  # the kernel writes into them
     outcomes = _run(inputs, laws, records, threads)
     return [
-        LoopOutput.of_record(rec, rows, "completed") if status == "completed" else _diverged(inp, rec, rows, status)
-        for inp, rec, (rows, status) in zip(inputs, records, outcomes, strict=True)
+        LoopOutput.of_record(rec, rows, "completed", None, sat)
+        if status == "completed"
+        else _diverged(inp, rec, rows, status, sat)
+        for inp, rec, (rows, status, sat) in zip(inputs, records, outcomes, strict=True)
     ]
 
 
@@ -202,28 +227,36 @@ def _law(inp: LoopInput, where: str = "") -> KernelLaw:
 
 
 def _run(
-    inputs: Sequence[LoopInput], laws: Sequence[KernelLaw], records: Sequence[dict[str, np.ndarray]], threads: int
-) -> list[tuple[int, KernelStatus]]:
-    """Check and run the inputs, writing into ``records``; per input: (valid rows, kernel status)."""
+    inputs: Sequence[LoopInput],
+    laws: Sequence[KernelLaw],
+    records: Sequence[dict[str, np.ndarray]],
+    threads: int,
+    flags: np.ndarray | None = None,
+) -> list[tuple[int, KernelStatus, np.ndarray]]:
+    """Check and run the inputs, writing into ``records``; per input: (valid rows, kernel status, saturated rows)."""
     if not inputs:
         return []
     plant, ctrl = _shared_models(inputs, laws)
     packed = [_pack(inp, law, i) for i, (inp, law) in enumerate(zip(inputs, laws, strict=True))]
+    if flags is not None:
+        packed[0]["control"] = flags
     raw = cast(ModuleType, _kernel).run_batch(plant, ctrl, packed, list(records), threads)
-    outcomes: list[tuple[int, KernelStatus]] = []
-    for i, (rows, code, message) in enumerate(raw):
+    outcomes: list[tuple[int, KernelStatus, np.ndarray]] = []
+    for i, (rows, code, message, saturated) in enumerate(raw):
         status = KERNEL_STATUSES[code]
         if status == "error":  # a C++ exception: an input the checks here let through
             raise InvalidSimulation(f"case {i}: the kernel failed: {message}")
-        outcomes.append((rows, status))
+        outcomes.append((rows, status, np.array(saturated, dtype=np.int64)))
     return outcomes
 
 
-def _diverged(inp: LoopInput, rec: dict[str, np.ndarray], rows: int, status: KernelStatus) -> LoopOutput:
+def _diverged(
+    inp: LoopInput, rec: dict[str, np.ndarray], rows: int, status: KernelStatus, saturated: np.ndarray
+) -> LoopOutput:
     """The output of a run the kernel stopped at row ``rows`` (written, unhealthy) for ``status``."""
     cause = cast(DivergenceCause, status)  # not "completed" (the caller's test) nor "error" (raised by _run)
     failed = divergence(inp, rows, {key: x[rows] for key, x in rec.items()}, cause)
-    return LoopOutput.of_record({key: x[:rows].copy() for key, x in rec.items()}, rows, "diverged", failed)
+    return LoopOutput.of_record({key: x[:rows].copy() for key, x in rec.items()}, rows, "diverged", failed, saturated)
 
 
 def _shared_models(inputs: Sequence[LoopInput], laws: Sequence[KernelLaw]) -> tuple[pin.Model, pin.Model]:
@@ -286,11 +319,10 @@ def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
     q_des = _array(inp.grid.q, (rows, nq), f"{where}q_des (2 n_steps + 1 rows)", InvalidTrajectory)
     _check_unit_pairs(inp.plant, q0, f"{where}q0")
     _check_unit_pairs(inp.plant, q_des, f"{where}q_des")
+    terms, sensor = inp.plant_terms, inp.sensor_terms
+    _check_terms(inp, terms, sensor, where)
     return {
-        "controller": CONTROLLER_KINDS.index(law.kind),
-        "kp": law.kp,
-        "kd": law.kd,
-        "m0": law.m0,
+        **law_dict(law),
         "dt": float(inp.dt),
         "n_steps": int(inp.n_steps),
         "hold": int(inp.hold),
@@ -301,7 +333,56 @@ def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
         "a_des": _array(inp.grid.a, (rows, nv), f"{where}a_des (2 n_steps + 1 rows)", InvalidTrajectory),
         "tau_bound": float(inp.tau_bound),
         "v_bound": float(inp.v_bound),
+        "delay": int(inp.delay),
+        "plant_viscous": terms.friction.viscous,
+        "plant_coulomb": terms.friction.coulomb,
+        "plant_smoothing": terms.friction.smoothing,
+        "disturbance": terms.disturbance,
+        "torque_limit": terms.torque_limit,
+        "lag": float(terms.actuator_time_constant),
+        "substeps": int(terms.substeps),
+        "stiff_substeps": int(terms.stiff_substeps),
+        "noise": sensor.noise,
+        "resolution": sensor.resolution,
+        "velocity": VELOCITY_ESTIMATES.index(sensor.velocity),
+        "alpha": float(sensor.filter_gain),
+        "control": None,
     }
+
+
+def law_dict(law: KernelLaw) -> dict[str, Any]:
+    """The kernel's dict of a control law: kind, gains, friction compensation and the model's friction."""
+    friction = law.friction_model
+    return {
+        "controller": CONTROLLER_KINDS.index(law.kind),
+        "kp": law.kp,
+        "kd": law.kd,
+        "m0": law.m0,
+        "compensation": FRICTION_COMPENSATIONS.index(law.compensation),
+        "law_viscous": friction.viscous,
+        "law_coulomb": friction.coulomb,
+        "law_smoothing": friction.smoothing,
+    }
+
+
+def _check_terms(inp: LoopInput, terms: PlantTerms, sensor: SensorTerms, where: str) -> None:
+    """Shapes and values of the plant's and the sensor's terms (the arrays made contiguous float64 by their owners)."""
+    nv, rows = inp.plant.nv, 2 * int(inp.n_steps) + 1
+    if terms.friction.nv != nv:
+        raise InvalidSimulation(f"{where}plant friction: expected {nv} joints, got {terms.friction.nv}")
+    for name, grid in (("disturbance", terms.disturbance), ("noise", sensor.noise)):
+        if grid is not None:
+            _array(grid, (rows, nv), f"{where}{name} (2 n_steps + 1 rows)", InvalidSimulation)
+    for name, vec in (("torque_limit", terms.torque_limit), ("resolution", sensor.resolution)):
+        if vec is not None and np.shape(vec) != (nv,):
+            raise InvalidSimulation(f"{where}{name}: expected shape ({nv},), got {np.shape(vec)}")
+    for name, count in (("substeps", terms.substeps), ("stiff_substeps", terms.stiff_substeps)):
+        if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 1:
+            raise InvalidSimulation(f"{where}{name}: expected an integer >= 1, got {count!r}")
+    if inp.delay and not inp.hold:
+        raise InvalidSimulation(f"{where}delay: a delay of {inp.delay} periods needs sampled control (hold > 0)")
+    if sensor.velocity == "difference" and not inp.hold:
+        raise InvalidSimulation(f"{where}sensor velocity 'difference' needs sampled control (hold > 0)")
 
 
 def _check_settings(inp: LoopInput, where: str) -> None:
@@ -336,7 +417,7 @@ class ControlLaw:
         if _kernel is None:
             raise KernelUnavailable(_UNAVAILABLE)
         self.law = law
-        self._law = _kernel.ControlLaw(law.model, CONTROLLER_KINDS.index(law.kind), law.kp, law.kd, law.m0)
+        self._law = _kernel.ControlLaw(law.model, law_dict(law))
         self._torque = self._law.torque
 
     def __call__(self, q: ArrayLike, v: ArrayLike, q_des: ArrayLike, v_des: ArrayLike, a_des: ArrayLike) -> np.ndarray:

@@ -1,26 +1,32 @@
 r"""The reference closed loop in plain Python: any controller, the oracle of the compiled kernel.
 
-Written in the shape of the C++ loop (``_kernel.cpp``: ``Loop::run``, ``rk4_step``,
-``stage_torque``) so the two read side by side. For k = 0..N: the controller runs when
-``hold == 0 or k % hold == 0`` (continuous control, or the first step of a control period),
-row k is recorded (q, v, τ, e = q_des ⊖ q, ė = v_des − v against the desired sample 2k),
-the row's health is checked (:func:`~ctc.engines.contract.unhealthy`), and for k < N one
-classical RK4 step on the configuration manifold follows:
+Written in the shape of the C++ loop (``_kernel.cpp``: ``Loop::run``, ``control``, ``measure_q``,
+``stage_torque``, ``derivative``, ``rk4_step``) so the two read side by side. For k = 0..N:
+
+1. at a control instant (every row under continuous control, ``k % hold == 0`` under sampled
+   control) the controller measures (q_m = Q(q ⊕ n_j), n the sensor noise at j = 2k and Q the
+   encoder; q̇_m = q̇, or under sampled control the low-passed difference of q_m), computes its
+   command, which a delay line holds back ``delay`` periods, and the torque limit clamps;
+2. row k is recorded (q, q̇, the applied torque τ, e = q_des ⊖ q, ė = v_des − q̇ against the
+   desired sample 2k — the true errors — and the extras asked for) and its health checked;
+3. for k < N one step of classical RK4 on the configuration manifold of the plant of eq. (1),
 
 .. math::
 
-    a_1 = \mathrm{ABA}(q, v, \tau_1),\quad
-    (q_2, v_2) = (q \oplus \tfrac{dt}{2} v,\ v + \tfrac{dt}{2} a_1),\quad
-    a_2 = \mathrm{ABA}(q_2, v_2, \tau_2),\ \dots
+    \ddot q = \mathrm{ABA}_P(q, \dot q,\ \tau_a - F(\dot q) - \tau_d(t)),\qquad
+    \dot\tau_a = (\tau_{in} - \tau_a) / T_a
 
-    q^+ = q \oplus \tfrac{dt}{6}(v + 2 v_2 + 2 v_3 + v_4),\quad
-    v^+ = v + \tfrac{dt}{6}(a_1 + 2 a_2 + 2 a_3 + a_4)
-
-with the stage torques τ_2, τ_3, τ_4 of the continuous law at the desired samples 2k+1,
-2k+1, 2k+2, or τ_1 held (sampled control).
+(τ_a = τ_in without an actuator lag; τ_in the clamped command, held over the step under sampled
+control, the continuous law's at each stage under continuous control), cut into ``substeps``
+(or, near a velocity reversal of a joint with dry friction, ``stiff_substeps``) RK4 sub-steps.
+A stage at a fractional position of the half-step grid reads the desired motion by cubic Hermite
+interpolation (q_des from q_des and v_des at both ends, on the configuration manifold; v_des from
+v_des and a_des), a_des, the disturbance and the noise linearly.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -33,8 +39,32 @@ from ctc.engines.contract import (
     empty_record,
     unhealthy,
 )
+from ctc.plant.sensor import quantize
 
-__all__ = ["run_loop"]
+__all__ = ["STICK_BAND", "grid_pos", "run_loop"]
+
+#: A step of a joint with dry friction is sub-stepped when |v_i| ≤ dt |a_i| + STICK_BAND ε (as the kernel).
+STICK_BAND = 4.0
+
+
+def grid_pos(k: int, s: int, m: int, c: int) -> tuple[int, float]:
+    """Stage c (0, 1, 2 half sub-steps) of sub-step s of m in step k: (row i, fraction w) of 2k + (2s + c)/m."""
+    if m == 1:
+        return 2 * k + c, 0.0
+    f = (2 * s + c) / m
+    fl = math.floor(f)
+    return 2 * k + fl, f - fl
+
+
+def _sample(x: np.ndarray, i: int, w: float) -> np.ndarray:
+    """Row i of a grid array, or the linear interpolation a fraction w towards row i + 1."""
+    return x[i] if w == 0.0 else x[i] + w * (x[i + 1] - x[i])
+
+
+def hermite(w: float) -> tuple[float, float, float, float]:
+    """The cubic Hermite basis (h00, h10, h01, h11) at w in [0, 1]."""
+    w2, w3 = w * w, w * w * w
+    return 2.0 * w3 - 3.0 * w2 + 1.0, w3 - 2.0 * w2 + w, -2.0 * w3 + 3.0 * w2, w3 - w2
 
 
 def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
@@ -52,49 +82,152 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     aba, integrate, difference, torque = pin.aba, pin.integrate, pin.difference, inp.controller.torque
     q_des, v_des, a_des = inp.grid.q, inp.grid.v, inp.grid.a
     n, hold, dt, v_bound, tau_bound = inp.n_steps, inp.hold, inp.dt, inp.v_bound, inp.tau_bound
-    h2, h6 = dt / 2, dt / 6
-    rec = empty_record(model, n)
+    terms, sensor = inp.plant_terms, inp.sensor_terms
+    friction, disturbance, limit = terms.friction, terms.disturbance, terms.torque_limit
+    has_friction = not friction.is_zero
+    lag, lag_t = terms.actuator_time_constant > 0, terms.actuator_time_constant
+    noise, resolution = sensor.noise, sensor.resolution
+    difference_estimate = bool(hold) and sensor.velocity == "difference"
+    period_s = hold * dt
+    rec = empty_record(model, n, inp.extras)
     rec_q, rec_v, rec_tau, rec_e, rec_e_dot = (rec[key] for key in ("q", "v", "tau", "e", "e_dot"))
+    rec_a, rec_cmd, rec_qm, rec_vm = (rec.get(key) for key in ("a", "tau_cmd", "q_meas", "v_meas"))
+    saturated = np.zeros(model.nv, dtype=np.int64)
+    ring = np.zeros((inp.delay + 1, model.nv)) if inp.delay else None
 
-    def stage_torque(q: np.ndarray, v: np.ndarray, j: int, held: np.ndarray) -> np.ndarray:
-        """The continuous law's torque at the state (q, v) and the desired sample j, or the held torque."""
-        return held if hold else torque(q, v, q_des[j], v_des[j], a_des[j])
+    def measure_q(q: np.ndarray, i: int, w: float) -> np.ndarray:
+        """The measured configuration at grid position (i, w): q ⊕ noise, quantised to the encoder steps."""
+        qm = q if noise is None else integrate(model, q, _sample(noise, i, w))
+        return qm if resolution is None else quantize(model, qm, resolution)
 
-    def rk4_step(k: int, q: np.ndarray, v: np.ndarray, tau1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One classical RK4 step from t_k; tau1 is the first stage's torque."""
-        j = 2 * k
-        a1 = aba(model, data, q, v, tau1)
-        q2, v2 = integrate(model, q, h2 * v), v + h2 * a1
-        a2 = aba(model, data, q2, v2, stage_torque(q2, v2, j + 1, tau1))
-        q3, v3 = integrate(model, q, h2 * v2), v + h2 * a2
-        a3 = aba(model, data, q3, v3, stage_torque(q3, v3, j + 1, tau1))
-        q4, v4 = integrate(model, q, dt * v3), v + dt * a3
-        a4 = aba(model, data, q4, v4, stage_torque(q4, v4, j + 2, tau1))
-        return integrate(model, q, h6 * (v + 2 * v2 + 2 * v3 + v4)), v + h6 * (a1 + 2 * a2 + 2 * a3 + a4)
+    def saturate(cmd: np.ndarray) -> np.ndarray:
+        return cmd if limit is None else np.clip(cmd, -limit, limit)
+
+    hs = 0.5 * dt  # the grid's spacing
+
+    def stage_torque(q: np.ndarray, v: np.ndarray, i: int, w: float, held: np.ndarray) -> np.ndarray:
+        """The actuator's input at a stage: the continuous law at (q, v) and grid position (i, w), or the held one."""
+        if hold:
+            return held
+        qm = measure_q(q, i, w)
+        if w == 0.0:
+            return saturate(torque(qm, v, q_des[i], v_des[i], a_des[i]))
+        h00, h10, h01, h11 = hermite(w)
+        d = difference(model, q_des[i], q_des[i + 1])
+        qd = integrate(model, q_des[i], (h10 * hs) * v_des[i] + h01 * d + (h11 * hs) * v_des[i + 1])
+        vd = h00 * v_des[i] + (h10 * hs) * a_des[i] + h01 * v_des[i + 1] + (h11 * hs) * a_des[i + 1]
+        return saturate(torque(qm, v, qd, vd, _sample(a_des, i, w)))
+
+    def derivative(
+        q: np.ndarray, v: np.ndarray, ta: np.ndarray, i: int, w: float, tin: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(q̈, τ̇_a) of the plant of eq. (1) at a stage; ``tin`` the actuator's input."""
+        applied = ta if lag else tin
+        if not has_friction and disturbance is None:
+            acc = aba(model, data, q, v, applied)
+        else:
+            u = applied
+            if has_friction:
+                u = u - friction.force(v)
+            if disturbance is not None:
+                u = u - _sample(disturbance, i, w)
+            acc = aba(model, data, q, v, u)
+        return acc, ((tin - ta) / lag_t if lag else ta)
+
+    def substeps_of(v: np.ndarray, a1: np.ndarray) -> int:
+        if terms.stiff_substeps > terms.substeps:
+            near = (friction.coulomb > 0) & (np.abs(v) <= dt * np.abs(a1) + STICK_BAND * friction.smoothing)
+            if np.any(near):
+                return terms.stiff_substeps
+        return terms.substeps
+
+    def rk4_step(
+        k: int, q: np.ndarray, v: np.ndarray, ta: np.ndarray, tin1: np.ndarray, a1: np.ndarray, dta1: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Classical RK4 over step k in m sub-steps from (q, v, τ_a); the first stage (a1, dta1, tin1) is known."""
+        m = substeps_of(v, a1)
+        h = dt / m
+        h2, h6 = 0.5 * h, h / 6.0
+        for s in range(m):
+            i0, w0 = grid_pos(k, s, m, 0)
+            i1, w1 = grid_pos(k, s, m, 1)
+            i2, w2 = grid_pos(k, s, m, 2)
+            if s > 0:
+                a1, dta1 = derivative(q, v, ta, i0, w0, stage_torque(q, v, i0, w0, tin1))
+            q2, v2 = integrate(model, q, h2 * v), v + h2 * a1
+            ta2 = ta + h2 * dta1 if lag else ta
+            a2, dta2 = derivative(q2, v2, ta2, i1, w1, stage_torque(q2, v2, i1, w1, tin1))
+            q3, v3 = integrate(model, q, h2 * v2), v + h2 * a2
+            ta3 = ta + h2 * dta2 if lag else ta
+            a3, dta3 = derivative(q3, v3, ta3, i1, w1, stage_torque(q3, v3, i1, w1, tin1))
+            q4, v4 = integrate(model, q, h * v3), v + h * a3
+            ta4 = ta + h * dta3 if lag else ta
+            a4, dta4 = derivative(q4, v4, ta4, i2, w2, stage_torque(q4, v4, i2, w2, tin1))
+            q = integrate(model, q, h6 * (v + 2.0 * v2 + 2.0 * v3 + v4))
+            v = v + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            if lag:
+                ta = ta + h6 * (dta1 + 2.0 * dta2 + 2.0 * dta3 + dta4)
+        return q, v, ta
 
     q, v = inp.q0, inp.v0
-    tau: np.ndarray  # set at k = 0
+    cmd = applied_cmd = tin = ta = vm = est = q_prev = np.zeros(model.nv)  # set at k = 0
     every = max(n // 100, 1)
     rows = 0
     try:
         for k in range(n + 1):
             j = 2 * k
-            # tau: the continuous law's first stage torque, or the torque held during step k.
-            if hold == 0 or k % hold == 0:
-                tau = torque(q, v, q_des[j], v_des[j], a_des[j])
-            rec_q[k], rec_v[k], rec_tau[k] = q, v, tau
+            if hold == 0 or k % hold == 0:  # the control instant: measure, command, delay, clamp
+                qm = measure_q(q, j, 0.0)
+                if hold == 0:
+                    cmd = torque(qm, v, q_des[j], v_des[j], a_des[j])
+                    applied_cmd = cmd
+                else:
+                    period = k // hold
+                    if sensor.velocity == "exact":
+                        vm = v
+                    else:
+                        if period == 0:
+                            est = v  # the estimator starts on the true initial velocity
+                        else:
+                            est = est + sensor.filter_gain * (difference(model, q_prev, qm) / period_s - est)
+                        q_prev = qm
+                        vm = est
+                    cmd = torque(qm, vm, q_des[j], v_des[j], a_des[j])
+                    if ring is None:
+                        applied_cmd = cmd
+                    else:
+                        if period == 0:
+                            ring[:] = cmd
+                        ring[period % len(ring)] = cmd
+                        applied_cmd = ring[(period + 1) % len(ring)].copy()
+                tin = saturate(applied_cmd)
+            if k == 0 and lag:
+                ta = tin  # the actuator starts settled on the first command
+            applied = ta if lag else tin
+            rec_q[k], rec_v[k], rec_tau[k] = q, v, applied
             rec_e[k], rec_e_dot[k] = difference(model, q, q_des[j]), v_des[j] - v
-            cause = unhealthy(q, v, tau, v_bound, tau_bound)
+            if rec_cmd is not None:
+                rec_cmd[k] = cmd
+            if rec_qm is not None:
+                rec_qm[k] = measure_q(q, j, 0.0)
+            if rec_vm is not None:
+                rec_vm[k] = vm if difference_estimate else v
+            if limit is not None:
+                saturated += np.abs(applied_cmd) > limit
+            cause = unhealthy(q, v, applied, v_bound, tau_bound)
             if cause is not None:
                 failed = divergence(inp, k, {key: x[k] for key, x in rec.items()}, cause)
-                return LoopOutput.of_record(rec, k, "diverged", failed)
+                return LoopOutput.of_record(rec, k, "diverged", failed, saturated)
             rows = k + 1
+            a1, dta1 = derivative(q, v, ta, j, 0.0, tin)
+            if rec_a is not None:
+                rec_a[k] = a1
             if k < n:
-                q, v = rk4_step(k, q, v, tau)
+                q, v, ta = rk4_step(k, q, v, ta, tin, a1, dta1)
                 if progress is not None and k % every == 0:
                     progress(k, n)
     except KeyboardInterrupt:
-        return LoopOutput.of_record(rec, rows, "interrupted")
+        return LoopOutput.of_record(rec, rows, "interrupted", None, saturated)
     if progress is not None:
         progress(n, n)
-    return LoopOutput.of_record(rec, n + 1, "completed")
+    return LoopOutput.of_record(rec, n + 1, "completed", None, saturated)

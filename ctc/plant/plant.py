@@ -1,0 +1,240 @@
+r"""The plant of a run: the robot it really is, and every term of eq. (1) it adds to its rigid body.
+
+.. math::
+
+    M(q)\,\ddot q + C(q, \dot q)\,\dot q + F(\dot q) + G(q) + \tau_d = \tau_a \qquad (1)
+
+with τ_a the applied torque: the command clamped to the torque limit, through the actuator's
+first-order lag (time constant T_a) when there is one. :func:`build_plant` makes one from a
+loaded robot and the ``[plant]`` settings; the robot as loaded stays the controller's nominal model
+(payloads and perturbations act on a copy).
+
+Dry friction is stiff: F_c tanh(q̇/ε) has slope F_c/ε at rest, so q̈ = M⁻¹(… − F(q̇)) has an
+eigenvalue up to λ = max(F_v + F_c/ε)/μ1 (μ1 the smallest eigenvalue of M, property 2.1), far past
+classical RK4's stability |λ h| ≲ 2.8 at dt = 1 ms on a light link. :meth:`Plant.substeps` cuts the
+steps where it matters — those near a velocity reversal of a joint with dry friction — into
+sub-steps with |λ h| ≤ 2 (and every step, when a term is that stiff everywhere: viscous friction
+on a light link, a fast actuator), so a run at the default smoothing is accurate; beyond
+:data:`MAX_SUBSTEPS` the step is refused as too coarse, naming the numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from ctc.exceptions import InvalidConfig, InvalidSimulation
+from ctc.plant.disturbance import Disturbance, disturbance_grid
+from ctc.plant.friction import DEFAULT_SMOOTHING, FloatArray, Friction, friction_of_model, joint_vector
+from ctc.plant.payload import Payload, with_payloads
+from ctc.plant.perturb import perturbed
+from ctc.robot import Robot
+
+#: The most RK4 sub-steps a step may be cut into for a stiff term.
+MAX_SUBSTEPS = 256
+#: The bound of |λ h| that sub-steps keep to (classical RK4 is stable on the real axis up to ≈ 2.785).
+STIFF_LAMBDA_H = 2.0
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """The true robot of a run.
+
+    Attributes:
+        robot: the robot as simulated (its model carries the payloads and perturbations).
+        nominal: the robot as loaded (the controller's nominal model).
+        friction: F(q̇) of eq. (1).
+        disturbances: the terms of τ_d(t), summed.
+        torque_limit: the clamp of the applied torque [N m | N], shape (nv,) (inf: none), or None.
+        actuator_time_constant: T_a [s] (0: none).
+        payloads: the payloads added (for the summary).
+        perturbation: (percent, seed) of the inertia perturbation, or None.
+        friction_source: where F_v and F_c come from: "urdf" (the URDF's ``<dynamics>``) or "given".
+    """
+
+    robot: Robot
+    nominal: Robot
+    friction: Friction
+    disturbances: tuple[Disturbance, ...] = ()
+    torque_limit: FloatArray | None = None
+    actuator_time_constant: float = 0.0
+    payloads: tuple[Payload, ...] = ()
+    perturbation: tuple[float, int] | None = None
+    friction_source: dict[str, str] = field(default_factory=lambda: {"viscous": "urdf", "coulomb": "urdf"})
+
+    @classmethod
+    def of(cls, robot: Robot) -> Plant:
+        """The robot as loaded, with its URDF friction and nothing else."""
+        return cls(robot, robot, friction_of_model(robot.model))
+
+    @property
+    def model(self) -> pin.Model:
+        """The simulated model."""
+        return self.robot.model
+
+    @property
+    def is_rigid(self) -> bool:
+        """True when the plant is its model's rigid body alone (no friction, disturbance, limit or lag)."""
+        return (
+            self.friction.is_zero
+            and not self.disturbances
+            and self.torque_limit is None
+            and self.actuator_time_constant == 0
+        )
+
+    def disturbance_on(self, t: ArrayLike) -> FloatArray | None:
+        """τ_d at the times ``t`` [s], shape (J, nv), or None without a disturbance."""
+        return disturbance_grid(self.disturbances, t, self.robot.nv) if self.disturbances else None
+
+    def substeps(self, q_samples: np.ndarray, dt: float, cancelled: Friction | None = None) -> tuple[int, int, float]:
+        """RK4 sub-steps of every step and of a step near a dry-friction velocity reversal, and λ [1/s].
+
+        Args:
+            q_samples: configurations along the motion (nq each), where μ1 = min eig M(q) is taken.
+            dt: the step [s].
+            cancelled: friction that a continuous controller adds back at the true velocity in every
+                stage (its model's, compensated at the measured = true velocity): only what is left of
+                the plant's friction is stiff (nothing, when the model's friction is the plant's).
+
+        Raises:
+            InvalidSimulation: a term so stiff that even :data:`MAX_SUBSTEPS` sub-steps cannot resolve it.
+        """
+        lam_all = 1.0 / self.actuator_time_constant if self.actuator_time_constant > 0 else 0.0
+        lam_stiff = lam_all
+        net = self.friction
+        if cancelled is not None and cancelled.smoothing == net.smoothing:
+            net = Friction(
+                np.abs(net.viscous - cancelled.viscous), np.abs(net.coulomb - cancelled.coulomb), net.smoothing
+            )
+        if not net.is_zero:
+            mu1 = smallest_inertia(self.robot.model, q_samples)
+            lam_all = max(lam_all, float(np.max(net.viscous)) / mu1)
+            lam_stiff = max(lam_all, float(np.max(net.slope_at_rest())) / mu1)
+        every, stiff = _count(lam_all * dt), _count(lam_stiff * dt)
+        if stiff > MAX_SUBSTEPS:
+            eps = self.friction.smoothing
+            raise InvalidSimulation(
+                f"dt = {dt:g} s cannot resolve the plant's stiffest term: λ = {lam_stiff:.3g} 1/s (dry friction "
+                f"F_c/ε with ε = {eps:g} rad/s, viscous friction over μ1, or 1/T_a) needs |λ h| <= {STIFF_LAMBDA_H:g}, "
+                f"{stiff} RK4 sub-steps per step (at most {MAX_SUBSTEPS}): use dt <= "
+                f"{MAX_SUBSTEPS * STIFF_LAMBDA_H / lam_stiff:.3g} s, a larger plant.coulomb_smoothing or a slower "
+                "actuator"
+            )
+        return every, stiff, lam_stiff
+
+    def describe(self) -> dict[str, Any]:
+        """What the plant contains, for summaries."""
+        return {
+            "rigid_body": ["M", "C", "G"],
+            "friction": None
+            if self.friction.is_zero
+            else {**self.friction.describe(), "source": dict(self.friction_source)},
+            "payloads": [p.to_dict() for p in self.payloads],
+            "perturbation": None
+            if self.perturbation is None
+            else {"percent": self.perturbation[0], "seed": self.perturbation[1]},
+            "disturbance": [d.to_dict() for d in self.disturbances],
+            "torque_limit": None if self.torque_limit is None else self.torque_limit.tolist(),
+            "actuator_time_constant_s": self.actuator_time_constant,
+        }
+
+
+def _count(lam_h: float) -> int:
+    return max(1, math.ceil(lam_h / STIFF_LAMBDA_H)) if math.isfinite(lam_h) else MAX_SUBSTEPS + 1
+
+
+def smallest_inertia(model: pin.Model, q_samples: np.ndarray) -> float:
+    """μ1: the smallest eigenvalue of M(q) over the sampled configurations [kg m² | kg] (property 2.1)."""
+    data = model.createData()
+    least = math.inf
+    for q in q_samples:
+        m = pin.crba(model, data, q)
+        least = min(least, float(np.linalg.eigvalsh(np.triu(m) + np.triu(m, 1).T)[0]))
+    return least
+
+
+def build_plant(
+    robot: Robot,
+    *,
+    viscous: ArrayLike | None = None,
+    coulomb: ArrayLike | None = None,
+    coulomb_smoothing: float = DEFAULT_SMOOTHING,
+    payloads: Sequence[Payload] = (),
+    perturb: tuple[float, int] | None = None,
+    disturbances: Sequence[Disturbance] = (),
+    torque_limit: str | ArrayLike | None = None,
+    actuator_time_constant: float = 0.0,
+) -> Plant:
+    """The plant of ``robot``: its URDF friction (or the given), payloads, perturbation, disturbance, limits, lag.
+
+    Args:
+        robot: the robot as loaded (stays the nominal model).
+        viscous: F_v per joint [N m s/rad | N s/m] in place of the URDF's damping (None: the URDF's).
+        coulomb: F_c per joint [N m | N] in place of the URDF's friction (None: the URDF's).
+        coulomb_smoothing: ε [rad/s | m/s].
+        payloads: rigid bodies added to links.
+        perturb: (percent, seed) of a consistent random perturbation of every link's inertia.
+        disturbances: the terms of τ_d.
+        torque_limit: "urdf" (the URDF's effort limits; joints without one are not clamped), a list
+            per joint [N m | N] (inf: none), or None (no clamp).
+        actuator_time_constant: T_a [s] ≥ 0.
+
+    Raises:
+        InvalidConfig: values of the wrong length or sign, a payload on a missing link (the key named).
+    """
+    nv = robot.nv
+    urdf = friction_of_model(robot.model, coulomb_smoothing)
+    fv = urdf.viscous if viscous is None else joint_vector(viscous, nv, "plant.viscous")
+    fc = urdf.coulomb if coulomb is None else joint_vector(coulomb, nv, "plant.coulomb")
+    source = {
+        name: "urdf" if given is None else "given" for name, given in (("viscous", viscous), ("coulomb", coulomb))
+    }
+    model = with_payloads(robot.model, payloads) if payloads else robot.model
+    if perturb is not None:
+        model = perturbed(model, *perturb)
+    simulated = robot if model is robot.model else _with_model(robot, model)
+    limit = _torque_limit(robot, torque_limit)
+    tc = actuator_time_constant
+    if isinstance(tc, bool) or not isinstance(tc, int | float) or not math.isfinite(tc) or tc < 0:
+        raise InvalidConfig("plant.actuator_time_constant", f"expected a time >= 0 [s], got {tc!r}")
+    return Plant(
+        robot=simulated,
+        nominal=robot,
+        friction=Friction(fv, fc, coulomb_smoothing),
+        disturbances=tuple(disturbances),
+        torque_limit=limit,
+        actuator_time_constant=float(tc),
+        payloads=tuple(payloads),
+        perturbation=None if perturb is None else (float(perturb[0]), int(perturb[1])),
+        friction_source=source,
+    )
+
+
+def _with_model(robot: Robot, model: pin.Model) -> Robot:
+    import dataclasses
+
+    return dataclasses.replace(robot, model=model)
+
+
+def _torque_limit(robot: Robot, value: str | ArrayLike | None) -> FloatArray | None:
+    if value is None:
+        return None
+    if isinstance(value, str):
+        if value != "urdf":
+            raise InvalidConfig("plant.torque_limit", f'expected "urdf" or a list of limits, got {value!r}')
+        return robot.effort_limits()
+    try:
+        limit = np.array(np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)))
+    except (TypeError, ValueError):
+        raise InvalidConfig(
+            "plant.torque_limit", f'expected "urdf" or a number or list of {robot.nv} limits [N m | N], got {value!r}'
+        ) from None
+    if np.any(np.isnan(limit)) or np.any(limit <= 0):
+        raise InvalidConfig("plant.torque_limit", f"expected limits > 0 [N m | N] (inf: none), got {limit.tolist()}")
+    return limit

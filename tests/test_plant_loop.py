@@ -1,0 +1,336 @@
+"""The plant of eq. (1) in the closed loop: each term does what eq. (1) says, in both engines alike."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ctc.controller import make_controller
+from ctc.engines import kernel
+from ctc.error_dynamics import expm, state_matrix
+from ctc.exceptions import InvalidSimulation
+from ctc.gains import Gains
+from ctc.plant.disturbance import disturbances_from_config
+from ctc.plant.payload import parse_payload_flag
+from ctc.plant.plant import build_plant
+from ctc.plant.sensor import sensor_from_dict
+from ctc.robot import Robot, load_robot, two_link_urdf_path
+from ctc.simulation import model_copy, simulate
+from ctc.trajectories import Waypoints
+
+needs_kernel = pytest.mark.skipif(not kernel.available(), reason=f"kernel: {kernel.unavailable_reason()}")
+FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
+RECORD = ("q", "v", "tau", "e", "e_dot", "a", "tau_cmd", "q_meas", "v_meas")
+
+
+def ctc_of(robot: Robot, kind: str = "ctc", compensation: str | None = None, kp: float = 40.0, kd: float = 12.6):
+    return make_controller(
+        kind, model_copy(robot), Gains.from_values(kp, kd, robot.nv), friction_compensation=compensation
+    )
+
+
+@pytest.fixture(scope="module")
+def two_link_with_friction(tmp_path_factory) -> Robot:
+    """The paper's arm with <dynamics damping="0.8" friction="0.4"/> on both joints (plant and model know it)."""
+    text = two_link_urdf_path().read_text()
+    joint_end = "</joint>"
+    text = text.replace(joint_end, '  <dynamics damping="0.8" friction="0.4"/>\n  ' + joint_end)
+    path = tmp_path_factory.mktemp("friction") / "two_link_friction.urdf"
+    path.write_text(text)
+    robot = load_robot(path, gravity=9.8)
+    assert np.all(robot.model.damping == 0.8) and np.all(robot.model.friction == 0.4)
+    return robot
+
+
+def full_plant(robot: Robot, payload_link: str):
+    """Every plant term at once: friction, payload, perturbation, three disturbances, limits, a lag."""
+    nv = robot.nv
+    dist = disturbances_from_config(
+        [
+            {"kind": "constant", "value": 0.2},
+            {"kind": "sine", "amplitude": 0.1, "frequency_hz": 2.0, "phase": 0.3},
+            {"kind": "noise", "std": 0.05, "bandwidth_hz": 20.0, "seed": 3},
+        ],
+        nv,
+    )
+    limit = np.where(np.isfinite(robot.effort_limits()), 0.8 * robot.effort_limits(), 5.0)
+    return build_plant(robot, viscous=[0.3] * nv, coulomb=[0.2] * nv, coulomb_smoothing=2e-3,
+                       payloads=[parse_payload_flag(f"0.3@{payload_link}")], perturb=(5.0, 7), disturbances=dist,
+                       torque_limit=limit, actuator_time_constant=3e-3)  # fmt: skip
+
+
+def assert_same_record(a, b, tol: float = 1e-12) -> None:
+    """Two records agree field by field within ``tol`` relative to each field's scale."""
+    assert len(a.t) == len(b.t)
+    for name in RECORD:
+        x, y = getattr(a, name), getattr(b, name)
+        assert (x is None) == (y is None), name
+        if x is not None:
+            scale = max(1.0, float(np.max(np.abs(x))))
+            assert float(np.max(np.abs(x - y))) <= tol * scale, name
+
+
+# ---------------------------------------------------------------- both engines
+
+
+@needs_kernel
+@pytest.mark.parametrize("kind", ["ctc", "feedforward", "pd", "pd_gravity"])
+@pytest.mark.parametrize("compensation", ["model", "desired", "none"])
+@pytest.mark.parametrize("period", [None, 2e-3])
+def test_kernel_equals_python_with_every_plant_term(two_link_with_friction, kind, compensation, period):
+    """Every plant term (and sensor and delay when sampled): kernel = Python loop to 1e-12, every controller.
+
+    Friction, payload, perturbation, disturbances, limits, lag; noise, encoder, a delay and a filtered
+    difference velocity under sampled control; each controller kind and compensation.
+    """
+    robot = two_link_with_friction
+    plant = full_plant(robot, "link2")
+    sensor = delay = None
+    if period is not None:
+        sensor = sensor_from_dict({"position_noise": 1e-4, "encoder_counts": 4096, "velocity": "difference",
+                                   "velocity_filter_hz": 100.0, "seed": 1}, 2)  # fmt: skip
+        delay = 2
+    runs = [
+        simulate(
+            plant,
+            ctc_of(robot, kind, compensation),
+            duration=0.6,
+            control_period=period,
+            engine=engine,
+            sensor=sensor,
+            delay_periods=delay or 0,
+        )
+        for engine in ("python", "kernel")
+    ]
+    assert runs[0].info["engine"] == "python" and runs[1].info["engine"] == "kernel"
+    assert_same_record(*runs)
+    assert runs[0].info["saturated_share"] == runs[1].info["saturated_share"]
+
+
+@needs_kernel
+@pytest.mark.parametrize(("name", "link"), [("panda", "panda_link7"), ("double_pendulum_continuous", "link2")])
+@pytest.mark.parametrize("period", [None, 1e-3])
+def test_kernel_equals_python_on_other_robots(name, link, period):
+    """The same on the Panda and a robot with continuous joints (noise and encoder on their angles)."""
+    robot = load_robot(name, lock=FINGERS if name == "panda" else ())
+    plant = full_plant(robot, link)
+    sensor = sensor_from_dict({"position_noise": 1e-4, "encoder_counts": 4096, "seed": 2}, robot.nv)
+    runs = [
+        simulate(plant, ctc_of(robot), duration=0.3, control_period=period, engine=engine, sensor=sensor)
+        for engine in ("python", "kernel")
+    ]
+    assert_same_record(*runs)
+
+
+# ---------------------------------------------------------------- the terms, against independent formulas
+
+
+def test_exact_friction_compensation_tracks_the_paper_run(two_link_with_friction):
+    """URDF friction in plant and model, compensated at the measured velocity: the paper run tracks to 1e-9."""
+    result = simulate(two_link_with_friction, duration=10.0)
+    assert result.info["plant"]["friction"]["viscous"] == [0.8, 0.8]
+    assert result.info["controller_terms"] == ["M", "C", "G", "friction"]
+    assert np.max(result.max_abs_error()) <= 1e-9
+
+
+def test_uncompensated_friction_and_disturbance_give_the_error_ode(two_link_with_friction):
+    """With compensation "none" the error is the solution of ë + K_d ė + K_p e = M⁻¹(F(q̇) + τ_d).
+
+    The ODE, driven by w computed from the record with Pinocchio's M and integrated exactly
+    (first-order hold of w), matches e to 1e-6 of its size.
+    """
+    robot = two_link_with_friction
+    dist = disturbances_from_config({"kind": "sine", "amplitude": [0.3, 0.1], "frequency_hz": 1.0}, 2)
+    plant = build_plant(robot, coulomb=[0.0, 0.0], disturbances=dist)  # smooth: viscous friction + a sine
+    result = simulate(plant, ctc_of(robot, compensation="none"), duration=3.0, dt=1e-3)
+    model, data = robot.model, robot.model.createData()
+    friction = plant.friction
+    d = plant.disturbance_on(result.t)
+    w = np.array([np.linalg.solve(pin.crba(model, data, q), friction.force(v) + dk)
+                  for q, v, dk in zip(result.q, result.v, d, strict=True)])  # fmt: skip
+    kp, kd = 40.0 * np.eye(2), 12.6 * np.eye(2)
+    a = state_matrix(kp, kd)
+    dt = 1e-3
+    phi = expm(a * dt)
+    # first-order hold: x' = A x + B w(t), w linear over the step
+    a_inv = np.linalg.inv(a)
+    g0 = a_inv @ (phi - np.eye(4))  # ∫ e^{A s} ds
+    g1 = g0 - a_inv @ (phi - g0 / dt)  # ∫ e^{A (dt − s)} s/dt ds (the ramp of w)
+    x = np.zeros(4)
+    e_ode = [x[:2].copy()]
+    b = np.vstack([np.zeros((2, 2)), np.eye(2)])
+    for k in range(len(result.t) - 1):
+        w0, w1 = b @ w[k], b @ w[k + 1]
+        x = phi @ x + g0 @ w0 + g1 @ (w1 - w0)
+        e_ode.append(x[:2].copy())
+    e_ode = np.array(e_ode)
+    assert np.max(np.abs(result.e)) > 1e-3  # the terms matter
+    np.testing.assert_allclose(result.e, e_ode, rtol=0, atol=1e-6 * np.max(np.abs(result.e)))
+
+
+def _newton(residual, n: int) -> np.ndarray:
+    """The root of ``residual`` (R^n → R^n) by Newton's method with a central-difference Jacobian, from 0."""
+    x = np.zeros(n)
+    for _ in range(50):
+        jac = np.array([(residual(x + h) - residual(x - h)) / 2e-7 for h in np.eye(n) * 1e-7]).T
+        step = np.linalg.solve(jac, residual(x))
+        x = x - step
+        if np.max(np.abs(step)) < 1e-15:
+            break
+    return x
+
+
+def _steady_error(robot: Robot, plant_model: pin.Model, q_des: np.ndarray, kp: float, d: np.ndarray) -> np.ndarray:
+    """E with K_p e = M̂(q)⁻¹ (G_plant(q) − Ĝ(q) + d) at q = q_des − e (the steady state of CTC regulation)."""
+    model, data, pdata = robot.model, robot.model.createData(), plant_model.createData()
+
+    def residual(e: np.ndarray) -> np.ndarray:
+        q = q_des - e
+        g_p = pin.computeGeneralizedGravity(plant_model, pdata, q)
+        g_c = pin.computeGeneralizedGravity(model, data, q)
+        return kp * e - np.linalg.solve(pin.crba(model, data, q), g_p - g_c + d)
+
+    return _newton(residual, robot.nv)
+
+
+def test_regulation_under_an_unknown_payload_settles_at_the_predicted_error(two_link):
+    """Regulation with a 0.5 kg payload unknown to CTC settles at e_ss = K_p⁻¹ M̂⁻¹ (G_p − Ĝ).
+
+    At q = q_des − e_ss, solved independently by Newton's method, within 1e-6 rad after settling.
+    """
+    q_goal = np.array([0.6, -0.4])
+    hold_still = Waypoints(times=[0.0, 8.0], positions=[q_goal, q_goal])
+    plant = build_plant(two_link, payloads=[parse_payload_flag("0.5@link2:0,0,-0.2")])
+    result = simulate(plant, ctc_of(two_link), hold_still, duration=8.0, q0=q_goal, v0=np.zeros(2))
+    expected = _steady_error(two_link, plant.model, q_goal, 40.0, np.zeros(2))
+    assert np.max(np.abs(expected)) > 1e-3
+    np.testing.assert_allclose(result.e[-1], expected, rtol=0, atol=1e-6)
+
+
+def test_regulation_under_a_constant_disturbance_settles_at_kp_inverse_m_inverse_d(two_link):
+    """A constant τ_d = d on the left of eq. (1): e_ss = K_p⁻¹ M̂(q)⁻¹ d at q = q_des − e_ss (Newton), to 1e-6 rad."""
+    q_goal = np.array([0.6, -0.4])
+    d = np.array([0.3, -0.1])
+    hold_still = Waypoints(times=[0.0, 8.0], positions=[q_goal, q_goal])
+    plant = build_plant(two_link, disturbances=disturbances_from_config({"kind": "constant", "value": d.tolist()}, 2))
+    result = simulate(plant, ctc_of(two_link), hold_still, duration=8.0, q0=q_goal, v0=np.zeros(2))
+    e = _steady_error(two_link, two_link.model, q_goal, 40.0, d)
+    assert np.max(np.abs(e)) > 1e-3
+    np.testing.assert_allclose(result.e[-1], e, rtol=0, atol=1e-6)
+
+
+def test_energy_balance_with_friction_and_disturbance(two_link):
+    """ΔE = ∫ q̇ᵀ(τ − F − τ_d) dt along a run with friction and a disturbance (Simpson's rule), to 1e-6."""
+    dist = disturbances_from_config({"kind": "sine", "amplitude": [0.2, 0.1], "frequency_hz": 1.5}, 2)
+    plant = build_plant(two_link, viscous=[0.5, 0.2], disturbances=dist)
+    result = simulate(plant, ctc_of(two_link), duration=2.0, dt=1e-3)
+    model, data = two_link.model, two_link.model.createData()
+    energy = np.array([pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q)
+                       for q, v in zip(result.q, result.v, strict=True)])  # fmt: skip
+    power = np.einsum(
+        "ij,ij->i", result.v, result.tau - plant.friction.force(result.v) - plant.disturbance_on(result.t)
+    )
+    dt = 1e-3
+    work = dt / 3 * (power[0] + power[-1] + 4 * power[1:-1:2].sum() + 2 * power[2:-1:2].sum())  # 2000 intervals
+    assert abs((energy[-1] - energy[0]) - work) <= 1e-6 * np.sum(np.abs(power)) * dt
+
+
+def test_applied_torque_never_exceeds_the_limit_and_the_share_is_counted(two_link):
+    """Under a tight limit |τ| ≤ limit on every row, and the saturated share equals the rows where |τ_cmd| > limit."""
+    limit = np.array([6.0, 0.3])
+    plant = build_plant(two_link, torque_limit=limit.tolist())
+    result = simulate(plant, ctc_of(two_link), duration=3.0)
+    assert np.all(np.abs(result.tau) <= limit)
+    share = np.mean(np.abs(result.tau_cmd) > limit, axis=0)
+    assert np.all(share > 0)
+    np.testing.assert_allclose(result.info["saturated_share"], share, rtol=0, atol=1e-15)
+
+
+def test_delay_applies_the_command_of_d_periods_before(two_link):
+    """With a 3-period delay the torque of period p is the command of period p − 3 (the first one before)."""
+    result = simulate(two_link, ctc_of(two_link), duration=0.5, control_period=2e-3, delay_periods=3)
+    hold = 2
+    cmd, tau = result.tau_cmd[::hold], result.tau[::hold]
+    np.testing.assert_array_equal(tau[3:], cmd[:-3])
+    np.testing.assert_array_equal(tau[:3], np.repeat(cmd[:1], 3, axis=0))
+
+
+def test_actuator_lag_follows_the_first_order_response_within_a_period(two_link):
+    """Between control instants the applied torque relaxes to the held command c as τ̇ = (c − τ)/T says.
+
+    RK4 solves this linear equation exactly as c + (τ₀ − c) R(−h/T)^k, R(z) = 1 + z + z²/2 + z³/6 + z⁴/24
+    (to round-off), which is e^{−kh/T} to 1e-5 of (τ₀ − c) per step.
+    """
+    plant = build_plant(two_link, actuator_time_constant=4e-3)
+    result = simulate(plant, ctc_of(two_link), duration=0.2, control_period=5e-3)
+    z = -1e-3 / 4e-3
+    r = 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
+    for start in range(5, 150, 5):
+        c, tau0 = result.tau_cmd[start], result.tau[start]
+        for k in range(1, 5):
+            np.testing.assert_allclose(result.tau[start + k], c + (tau0 - c) * r**k, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(result.tau[start + k], c + (tau0 - c) * np.exp(k * z), rtol=0,
+                                       atol=1e-5 * k * np.max(np.abs(tau0 - c)))  # fmt: skip
+
+
+def test_sensor_noise_is_seeded_and_of_its_size(two_link):
+    """Same seed → identical record; another seed → another; std(q_meas − q) within 5 % of σ over 10 s."""
+
+    def run(seed: int):
+        sensor = sensor_from_dict({"position_noise": [1e-4, 2e-4], "seed": seed}, 2)
+        return simulate(two_link, ctc_of(two_link), duration=10.0, control_period=1e-3, sensor=sensor)
+
+    a, b, c = run(1), run(1), run(2)
+    for name in ("q", "tau", "q_meas"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert not np.array_equal(a.q_meas, c.q_meas)
+    np.testing.assert_allclose(np.std(a.q_meas - a.q, axis=0), [1e-4, 2e-4], rtol=0.05)
+    assert a.info["sensor"]["position_noise"] == [1e-4, 2e-4]
+
+
+def test_dry_friction_converges_when_the_step_is_halved(two_link):
+    """Uncompensated dry friction at the default smoothing converges as dt is halved (1, 0.5, 0.25 ms).
+
+    The runs agree on the 1 ms grid and their differences shrink: sub-steps resolve the stiff steps.
+    """
+    plant = build_plant(two_link, coulomb=[0.6, 0.4])
+    e = {}
+    for dt in (1e-3, 5e-4, 2.5e-4):
+        result = simulate(plant, ctc_of(two_link, compensation="none"), duration=2.0, dt=dt)
+        e[dt] = result.e[:: round(1e-3 / dt)]
+    d1, d2 = np.max(np.abs(e[1e-3] - e[5e-4])), np.max(np.abs(e[5e-4] - e[2.5e-4]))
+    assert np.max(np.abs(e[1e-3])) > 0.1  # friction matters
+    assert d1 < 1e-6 and d2 < d1 / 2
+
+
+def test_a_step_too_coarse_for_the_smoothing_is_refused_with_the_numbers(two_link):
+    """ε = 1e-9 rad/s at dt = 1 ms needs millions of sub-steps: refused naming λ, dt and the step that would do."""
+    plant = build_plant(two_link, coulomb=[0.6, 0.4], coulomb_smoothing=1e-9)
+    with pytest.raises(InvalidSimulation, match=r"dt = 0\.001 s cannot resolve.*λ = .*1/s.*use dt <="):
+        simulate(plant, ctc_of(two_link), duration=0.1)
+
+
+def test_error_stays_under_the_unmodelled_acceleration_bound(two_link, two_link_with_friction):
+    """For ζ ≥ 1, max |e_i| ≤ sup|w_i| / K_p,i (w the unmodelled acceleration), on several plants."""
+    plants = [
+        build_plant(two_link, payloads=[parse_payload_flag("0.5@link2:0,0,-0.2")]),
+        build_plant(two_link, viscous=[0.5, 0.3], disturbances=disturbances_from_config(
+            {"kind": "sine", "amplitude": [0.3, 0.1], "frequency_hz": 2.0}, 2)),
+        build_plant(two_link_with_friction, coulomb=[0.0, 0.0]),
+    ]  # fmt: skip
+    for plant in plants:
+        result = simulate(plant, ctc_of(plant.nominal, compensation="none", kp=40.0, kd=2 * np.sqrt(40.0)),
+                          duration=4.0)  # fmt: skip
+        bound = np.array(result.info["error_bound_rad"])
+        assert np.all(result.max_abs_error() <= bound * (1 + 1e-9))
+        assert np.all(result.max_abs_error() > 0.05 * bound)  # and not loose beyond use
+
+
+def test_delay_and_difference_velocity_need_sampled_control(two_link):
+    """A delay or a differenced velocity under continuous control is refused, saying why."""
+    with pytest.raises(InvalidSimulation, match="needs sampled control"):
+        simulate(two_link, duration=0.1, delay_periods=1)
+    sensor = sensor_from_dict({"velocity": "difference"}, 2)
+    with pytest.raises(InvalidSimulation, match="needs sampled"):
+        simulate(two_link, duration=0.1, sensor=sensor)
