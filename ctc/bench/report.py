@@ -53,6 +53,18 @@ GOALS = (
     (("controller_step", "two_link", "ratio"), "<=", 4.0, "two-link step <= 4x bare rnea"),
     (("batch", "threads_speedup"), ">=", 1.7, "batch: 2 threads >= 1.7x 1 thread"),
     (("batch", "kernel_2threads_vs_python"), ">=", 10.0, "batch: 2 threads >= 10x one by one in Python"),
+    (
+        ("paper_run", "two_link", "sampled_full_plant", "ratio_vs_plain_kernel"),
+        "<=",
+        1.3,
+        "full plant (friction, disturbance, payload, noise) <= 1.3x the plain run",
+    ),
+    (
+        ("paper_run", "two_link", "sampled_full_plant", "kernel_speedup_vs_python"),
+        ">=",
+        5.0,
+        "full plant: kernel >= 5x the Python loop",
+    ),
 )
 
 

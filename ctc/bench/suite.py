@@ -39,6 +39,10 @@ from ctc.bench.report import GOALS, format_table, goals, machine_info
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque
 from ctc.engines.contract import EngineName, LoopInput, LoopOutput
 from ctc.gains import Gains
+from ctc.plant.disturbance import disturbances_from_config
+from ctc.plant.payload import parse_payload_flag
+from ctc.plant.plant import Plant, build_plant
+from ctc.plant.sensor import Sensor, sensor_from_dict
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.simulation import default_controller, default_trajectory, desired_grid, initial_state, simulate, steps_for
@@ -253,6 +257,58 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None) -> dict:
     return out
 
 
+def full_plant(robot: Robot) -> tuple[Plant, Sensor]:
+    """The paper run's plant with every term the issue names: friction, disturbance, a payload, sensor noise.
+
+    Viscous 0.8/0.5 N m s/rad and dry friction 0.6/0.4 N m (ε = 1e-3 rad/s, sub-stepped near velocity
+    reversals), τ_d = 0.3 N m + a 2 Hz sine + 20 Hz filtered noise, 0.5 kg on the forearm, 1e-4 rad noise.
+    """
+    nv = robot.nv
+    dist = disturbances_from_config(
+        [
+            {"kind": "constant", "value": [0.3] + [0.0] * (nv - 1)},
+            {"kind": "sine", "amplitude": 0.1, "frequency_hz": 2.0},
+            {"kind": "noise", "std": 0.05, "bandwidth_hz": 20.0, "seed": 3},
+        ],
+        nv,
+    )
+    viscous, coulomb = [0.8, 0.5][:nv] + [0.5] * max(0, nv - 2), [0.6, 0.4][:nv] + [0.4] * max(0, nv - 2)
+    plant = build_plant(robot, viscous=viscous, coulomb=coulomb, payloads=[parse_payload_flag("0.5@link2:0,0,-0.2")],
+                        disturbances=dist)  # fmt: skip
+    return plant, sensor_from_dict({"position_noise": 1e-4, "seed": 1}, nv)
+
+
+def full_plant_run(robot: Robot, sizes: Sizes) -> dict:
+    """The sampled paper run on the full plant (:func:`full_plant`) against the plain (rigid) paper run.
+
+    Returns:
+        dict with wall_s (kernel, full plant), plain_kernel_wall_s (kernel, rigid plant), ratio_vs_plain_kernel,
+        python_wall_s (the Python loop on the full plant) and kernel_speedup_vs_python, duration_s, dt_s.
+    """
+    plant, sensor = full_plant(robot)
+    duration, trajectory = sizes.run_duration, default_trajectory(robot)
+
+    def run(target: Robot | Plant, engine: EngineName, noisy: bool) -> SimulationResult:
+        return simulate(target, default_controller(robot), trajectory, duration=duration, dt=DT, control_period=DT,
+                        engine=engine, sensor=sensor if noisy else None)  # fmt: skip
+
+    timed = _interleaved(
+        {"wall_s": lambda: run(plant, "kernel", True), "plain_kernel_wall_s": lambda: run(robot, "kernel", False)},
+        sizes.run_repeats,
+    )
+    python = _median_time(lambda: run(plant, "python", True), sizes.python_run_repeats)
+    return {
+        **timed,
+        "ratio_vs_plain_kernel": timed["wall_s"] / timed["plain_kernel_wall_s"],
+        "python_wall_s": python,
+        "kernel_speedup_vs_python": python / timed["wall_s"],
+        "duration_s": duration,
+        "dt_s": DT,
+        "terms": "viscous + dry friction (sub-stepped), constant + sine + noise disturbance, 0.5 kg payload, "
+        "1e-4 rad position noise",
+    }
+
+
 def _end_check(theirs: tuple[np.ndarray, np.ndarray], q_end: np.ndarray, v_end: np.ndarray, tol: float) -> dict:
     dq, dv = float(np.max(np.abs(theirs[0] - q_end))), float(np.max(np.abs(theirs[1] - v_end)))
     return {"max_abs_q_diff_rad": dq, "max_abs_v_diff_rad_s": dv, "tolerance": tol, "passed": max(dq, dv) <= tol}
@@ -369,6 +425,8 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
         for mode in MODES:
             say(f"paper run: {key}, {mode}")
             report["paper_run"].setdefault(key, {})[mode] = paper_run(robot, mode, sizes, model)
+    say("paper run: two_link, sampled, full plant")
+    report["paper_run"]["two_link"]["sampled_full_plant"] = full_plant_run(robots["two_link"], sizes)
     say("batch")
     b = report["batch"] = batch(robots["two_link"], sizes, threads)
     b["threads_speedup"] = b["kernel_2threads_cases_per_s"] / b["kernel_1thread_cases_per_s"]
