@@ -104,12 +104,21 @@ def format_table(report: dict[str, Any]) -> str:
     ]
     for key, modes in report["paper_run"].items():
         for mode, r in modes.items():
+            if mode == "sampled_full_plant":
+                continue  # its own line below
             same = r["reference_check"]["passed"] and (r["mujoco_check"] or {"passed": True})["passed"]
             lines.append(
                 f"{key + ' ' + mode:<24} {r['wall_s']:>10.4f} {r['rtf']:>7.0f} {r['python_wall_s']:>10.4f} "
                 f"{r['reference_wall_s']:>10.4f} {r['ratio_vs_reference']:>10.3f} {fmt(r['mujoco_wall_s'], '.4f'):>10} "
                 f"{fmt(r['ratio_vs_mujoco'], '.3f'):>11} {'yes' if same else 'NO':>9}"
             )
+    full = report["paper_run"].get("two_link", {}).get("sampled_full_plant")
+    if full is not None:
+        lines.append(
+            f"{'two_link full plant':<24} {full['wall_s']:>10.4f} {'':>7} {full['python_wall_s']:>10.4f} "
+            f"{'':>10} {'':>10}  kernel / plain kernel {full['ratio_vs_plain_kernel']:.2f}, "
+            f"Python / kernel {full['kernel_speedup_vs_python']:.1f}"
+        )
     b = report["batch"]
     lines += ["", f"batch: {b['cases']} two-link cases of {b['case_duration_s']:g} s ({b['control']} control)"]
     for key, value in b.items():
