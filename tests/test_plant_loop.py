@@ -334,3 +334,20 @@ def test_delay_and_difference_velocity_need_sampled_control(two_link):
     sensor = sensor_from_dict({"velocity": "difference"}, 2)
     with pytest.raises(InvalidSimulation, match="needs sampled"):
         simulate(two_link, duration=0.1, sensor=sensor)
+
+
+def test_check_reports_the_bounds_of_friction_and_disturbance(two_link):
+    """`check_robot(plant=...)` adds (2.4) f_B = max F_v, k_B ≤ ‖F_c‖ (estimated, holding) and (2.6) d_B."""
+    from ctc.checks.suite import check_robot
+
+    dist = disturbances_from_config(
+        [{"kind": "constant", "value": [0.3, 0.0]}, {"kind": "sine", "amplitude": [0.0, 0.4], "frequency_hz": 1.0}], 2
+    )
+    plant = build_plant(two_link, viscous=[0.8, 0.5], coulomb=[0.6, 0.4], disturbances=dist)
+    report = check_robot(two_link, samples=200, plant=plant)
+    rows = {r.name: r for r in report.rows if r.section in ("2.4", "2.6")}
+    assert rows["friction: f_B = max F_v"].value == 0.8
+    k_b = rows["friction: k_B = max(‖F‖ − f_B ‖q̇‖)"]
+    assert k_b.passed and 0 < k_b.value <= np.hypot(0.6, 0.4) + 1e-12
+    assert rows["disturbance: d_B = max ‖τ_d(t)‖"].value == pytest.approx(np.hypot(0.3, 0.4), rel=1e-6)
+    assert report.passed

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ctc.checks.closed_form import closed_form_rows
-from ctc.checks.properties import property_rows
+from ctc.checks.plant_bounds import plant_rows
+from ctc.checks.properties import property_rows, sample_states
 from ctc.checks.report import CheckReport
 from ctc.exceptions import InvalidConfig
+from ctc.plant.plant import Plant
 from ctc.robot import Robot
 
 #: Default number of sampled states of the Sec. 2 property checks.
@@ -20,6 +24,8 @@ def check_robot(
     samples: int | None = None,
     seed: int = 0,
     paper_params: bool | None = None,
+    plant: Plant | None = None,
+    times: np.ndarray | None = None,
 ) -> CheckReport:
     """Run the cross-checks on a robot: the Sec. 2 properties, then the closed form if asked.
 
@@ -30,6 +36,8 @@ def check_robot(
         seed: random seed.
         paper_params: compare with the paper's closed form and Table 1; default: only
             for the paper's arm loaded by name.
+        plant: a plant of that robot: adds the rows of (2.4) friction and (2.6) disturbance.
+        times: the time grid [s] of the disturbance's bound (default: 10 s at 0.5 ms).
 
     Raises:
         InvalidConfig: ``paper_params`` for a robot that is not a two-joint arm.
@@ -47,6 +55,10 @@ def check_robot(
         robot=robot.name, samples=n_props, seed=seed, closed_form_samples=n_closed if paper_params else None
     )
     report.rows.extend(property_rows(robot, samples=n_props, seed=seed))
+    if plant is not None:
+        states = sample_states(plant.robot, n_props, seed)
+        grid = np.arange(20_001) * 5e-4 if times is None else np.asarray(times, dtype=float)
+        report.rows.extend(plant_rows(plant, states, grid))
     if paper_params:
         report.rows.extend(closed_form_rows(robot, samples=n_closed, seed=seed))
     return report
