@@ -24,6 +24,7 @@
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
@@ -64,6 +65,8 @@ enum Compensation { COMP_MODEL = 0, COMP_DESIRED = 1, COMP_NONE = 2 };
 const char* const FRICTION_COMPENSATIONS[] = {"model", "desired", "none"};
 enum Velocity { VEL_EXACT = 0, VEL_DIFFERENCE = 1 };
 const char* const VELOCITY_ESTIMATES[] = {"exact", "difference"};
+enum ForwardDynamics { FD_ABA = 0, FD_CRBA = 1 };  // crba: M = crba, M a = u - nle by a dense Cholesky
+const char* const FORWARD_DYNAMICS[] = {"aba", "crba"};
 enum Status { COMPLETED = 0, NON_FINITE = 1, TAU_BOUND = 2, V_BOUND = 3, ERROR = 4, INTERRUPTED = 5 };
 const char* const STATUS_NAMES[] = {"completed", "non_finite", "tau_bound", "v_bound", "error", "interrupted"};
 
@@ -115,6 +118,7 @@ struct Case {
   int velocity;
   double alpha;         // gain of the velocity estimate's low-pass
   long* control;        // progress (written) and stop (read) flags, or null
+  int forward_dynamics;  // FD_ABA, or FD_CRBA: M = crba, then M a = u - nle by Cholesky (faster for small nv)
 };
 
 // The record: N+1 rows in numpy arrays written in place; rows k = 0..n_valid-1 are valid (fewer on divergence,
@@ -370,11 +374,11 @@ class Loop {
     return out;
   }
 
-  // The plant of eq. (1): acc = aba(q, v, applied - F(v) - tau_d(p)), and the actuator lag's rate.
+  // The plant of eq. (1): acc = M^-1 (applied - F(v) - tau_d(p) - C v - G), and the actuator lag's rate.
   void derivative(const Vec& q, const Vec& v, const Vec& ta, GridPos p, const Vec& tin, Vec& acc, Vec& dta) {
     const Vec& applied = lag_ ? ta : tin;
     if (!c_.friction.active && !c_.disturbance.rows()) {
-      acc = pinocchio::aba(model_, data_, q, v, applied);
+      forward(q, v, applied, acc);
     } else {
       u_ = applied;
       if (c_.friction.active) c_.friction.add_to(v, -1.0, u_);
@@ -382,9 +386,22 @@ class Loop {
         sample(c_.disturbance, p, d_);
         u_ -= d_;
       }
-      acc = pinocchio::aba(model_, data_, q, v, u_);
+      forward(q, v, u_, acc);
     }
     if (lag_) dta = (tin - ta) / c_.lag;
+  }
+
+  // Forward dynamics a = M(q)^-1 (u - nle(q, v)): ABA, or CRBA + a dense Cholesky solve (the same to ~1e-14; the
+  // one that works on models with mimic joints, which Pinocchio's aba and cholesky refuse).
+  void forward(const Vec& q, const Vec& v, const Vec& u, Vec& acc) {
+    if (c_.forward_dynamics == FD_ABA) {
+      acc = pinocchio::aba(model_, data_, q, v, u);
+      return;
+    }
+    pinocchio::crba(model_, data_, q);  // fills the upper triangle of data.M
+    acc = u - pinocchio::nonLinearEffects(model_, data_, q, v);
+    llt_.compute(data_.M.selfadjointView<Eigen::Upper>());
+    llt_.solveInPlace(acc);
   }
 
   // Sub-steps of step k: more near a velocity reversal of a joint with dry friction (a1_ known).
@@ -442,6 +459,7 @@ class Loop {
   const long nv_;
   const bool lag_;
   std::vector<Encoder> encoders_;
+  Eigen::LLT<Mat> llt_;
   RowMat ring_;
   Vec q2_, q3_, q4_, qm_, q_prev_, qd_;
   Vec v2_, v3_, v4_, a1_, a2_, a3_, a4_, ta_, ta2_, ta3_, ta4_, dta1_, dta2_, dta3_, dta4_;
@@ -554,7 +572,8 @@ Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
               resolution.is_none() ? Vec() : Vec(bp::extract<Vec>(resolution)()),
               bp::extract<int>(d["velocity"]),
               bp::extract<double>(d["alpha"]),
-              control.is_none() ? nullptr : views.flags(control)};
+              control.is_none() ? nullptr : views.flags(control),
+              bp::extract<int>(d["forward_dynamics"])};
 }
 
 RowMapOut optional_write(Views& views, const bp::dict& d, const char* key, long rows, long cols) {
@@ -665,6 +684,7 @@ BOOST_PYTHON_MODULE(_kernel) {
   bp::scope().attr("CONTROLLER_KINDS") = table(ctc_kernel::CONTROLLER_KINDS);
   bp::scope().attr("FRICTION_COMPENSATIONS") = table(ctc_kernel::FRICTION_COMPENSATIONS);
   bp::scope().attr("VELOCITY_ESTIMATES") = table(ctc_kernel::VELOCITY_ESTIMATES);
+  bp::scope().attr("FORWARD_DYNAMICS") = table(ctc_kernel::FORWARD_DYNAMICS);
   bp::scope().attr("STATUS_NAMES") = table(ctc_kernel::STATUS_NAMES);
   bp::def("run_batch", &ctc_kernel::run_batch,
           (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"), bp::arg("records"), bp::arg("threads")),

@@ -65,6 +65,17 @@ VELOCITY_ESTIMATES: tuple[VelocityEstimate, ...] = get_args(VelocityEstimate)
 ControlMode = Literal["continuous", "sampled"]
 CONTROL_MODES: tuple[ControlMode, ...] = get_args(ControlMode)
 
+#: How the engines compute the plant's acceleration: the articulated-body algorithm, or M = CRBA and
+#: M a = τ − nle by a dense Cholesky solve (the same to ~1e-14; faster for small nv, see
+#: :data:`CRBA_MAX_NV`, and the one for models with mimic joints, which ABA refuses). The Python
+#: reference loop uses ABA except on models with mimic joints.
+ForwardDynamics = Literal["aba", "crba"]
+FORWARD_DYNAMICS: tuple[ForwardDynamics, ...] = get_args(ForwardDynamics)
+
+#: The largest nv for which the kernel takes CRBA + Cholesky over ABA (measured on chains of 2 to 30
+#: revolute joints with ``ctc bench``'s "forward_dynamics" part: CRBA + Cholesky is faster up to here).
+CRBA_MAX_NV = 6
+
 #: How a closed-loop run ended.
 RunStatus = Literal["completed", "diverged", "interrupted"]
 RUN_STATUSES: tuple[RunStatus, ...] = get_args(RunStatus)
@@ -278,6 +289,8 @@ class LoopInput:
             the first delayed command apply the first command).
         extras: the optional record arrays to fill: "a" (the plant's acceleration), "tau_cmd" (the
             controller's newest command), "q_meas", "v_meas" (the measured state).
+        forward_dynamics: the kernel's algorithm for the plant's acceleration; None: CRBA + Cholesky for
+            nv ≤ :data:`CRBA_MAX_NV`, else ABA.
     """
 
     plant: pin.Model
@@ -294,11 +307,21 @@ class LoopInput:
     sensor: SensorTerms | None = None
     delay: int = 0
     extras: tuple[RecordExtra, ...] = ()
+    forward_dynamics: ForwardDynamics | None = None
 
     @property
     def control(self) -> ControlMode:
         """The control mode: "continuous" (hold 0) or "sampled"."""
         return "sampled" if self.hold else "continuous"
+
+    @property
+    def forward_algorithm(self) -> ForwardDynamics:
+        """The kernel's forward-dynamics algorithm for this run (see ``forward_dynamics``; "crba" with mimic joints)."""
+        if has_mimic_joints(self.plant):
+            return "crba"
+        if self.forward_dynamics is not None:
+            return self.forward_dynamics
+        return "crba" if self.plant.nv <= CRBA_MAX_NV else "aba"
 
     @property
     def plant_terms(self) -> PlantTerms:
@@ -427,6 +450,11 @@ def unhealthy(
     if v.size and np.abs(v).max() > v_bound:
         return "v_bound"
     return None
+
+
+def has_mimic_joints(model: pin.Model) -> bool:
+    """True when some joint of the model mimics another (Pinocchio's ``JointModelMimic``)."""
+    return any("Mimic" in model.joints[j].shortname() for j in range(1, model.njoints))
 
 
 def entry_names(model: pin.Model, space: Literal["q", "v"]) -> list[str]:

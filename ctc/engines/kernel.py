@@ -52,6 +52,7 @@ from numpy.typing import ArrayLike
 
 from ctc.engines.contract import (
     CONTROLLER_KINDS,
+    FORWARD_DYNAMICS,
     FRICTION_COMPENSATIONS,
     KERNEL_STATUSES,
     VELOCITY_ESTIMATES,
@@ -96,6 +97,7 @@ def _load_extension() -> tuple[ModuleType | None, str | None]:
         ("CONTROLLER_KINDS", CONTROLLER_KINDS),
         ("FRICTION_COMPENSATIONS", FRICTION_COMPENSATIONS),
         ("VELOCITY_ESTIMATES", VELOCITY_ESTIMATES),
+        ("FORWARD_DYNAMICS", FORWARD_DYNAMICS),
         ("STATUS_NAMES", KERNEL_STATUSES),
     )
     for name, ours in tables:
@@ -347,6 +349,7 @@ def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
         "velocity": VELOCITY_ESTIMATES.index(sensor.velocity),
         "alpha": float(sensor.filter_gain),
         "control": None,
+        "forward_dynamics": FORWARD_DYNAMICS.index(inp.forward_algorithm),
     }
 
 

@@ -37,6 +37,7 @@ from ctc.engines.contract import (
     ProgressFn,
     divergence,
     empty_record,
+    has_mimic_joints,
     unhealthy,
 )
 from ctc.plant.sensor import quantize
@@ -67,6 +68,12 @@ def hermite(w: float) -> tuple[float, float, float, float]:
     return 2.0 * w3 - 3.0 * w2 + 1.0, w3 - 2.0 * w2 + w, -2.0 * w3 + 3.0 * w2, w3 - w2
 
 
+def _crba_forward(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """q̈ = M(q)⁻¹ (τ − nle(q, q̇)) by CRBA and a dense solve: for models with mimic joints (ABA refuses them)."""
+    m = pin.crba(model, data, q)
+    return np.linalg.solve(np.triu(m) + np.triu(m, 1).T, tau - pin.nonLinearEffects(model, data, q, v))
+
+
 def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     """Run the closed loop of ``inp`` in Python (``inp.controller.torque`` at every control instant).
 
@@ -79,7 +86,8 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
         one (kept in ``divergence``), or "interrupted" (Ctrl-C) with the rows so far.
     """
     model, data = inp.plant, inp.plant.createData()
-    aba, integrate, difference, torque = pin.aba, pin.integrate, pin.difference, inp.controller.torque
+    integrate, difference, torque = pin.integrate, pin.difference, inp.controller.torque
+    aba = _crba_forward if has_mimic_joints(model) else pin.aba
     q_des, v_des, a_des = inp.grid.q, inp.grid.v, inp.grid.a
     n, hold, dt, v_bound, tau_bound = inp.n_steps, inp.hold, inp.dt, inp.v_bound, inp.tau_bound
     terms, sensor = inp.plant_terms, inp.sensor_terms

@@ -1,0 +1,157 @@
+r"""``ctc compare``: several controllers on the same plant, trajectory and sensor, side by side.
+
+Each controller runs the same closed loop (the plant of eq. (1) with its friction, payloads,
+disturbance, limits; the same sensor and delay); the comparison reports per controller, per joint,
+
+- max |e| and RMS e [rad | m], peak |τ| [N m | N],
+- the control effort :math:`\int_0^T \tau^T \tau\, dt` [N² m² s] (trapezoid over the record),
+- the share of steps whose command the torque limit clamped (None without a limit),
+
+as a table, a JSON file and two figures with the controllers overlaid (errors, torques).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ctc.controller import CONTROLLERS, Controller
+from ctc.engines.contract import RunStatus
+from ctc.exceptions import InvalidConfig, SimulationDiverged
+from ctc.result import SimulationResult
+
+#: The figures of a comparison, by file name: (record field, y label).
+COMPARE_FIGURES = {"compare_errors.png": ("e", "position error e [rad]"), "compare_torques.png": ("tau", "τ [N m]")}
+
+
+@dataclass
+class Comparison:
+    """The runs of a comparison, by controller, in the order asked for.
+
+    Attributes:
+        results: the record of each controller (a diverged run's partial record).
+        statuses: "completed", "diverged" or "interrupted" per controller.
+    """
+
+    results: dict[str, SimulationResult]
+    statuses: dict[str, RunStatus] = field(default_factory=dict)
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One row per controller: max |e|, RMS e, peak |τ|, ∫τᵀτ dt and the saturated share per joint."""
+        out = []
+        for name, r in self.results.items():
+            empty = len(r.t) == 0
+            effort = float(np.trapezoid(np.einsum("ij,ij->i", r.tau, r.tau), r.t)) if len(r.t) > 1 else 0.0
+            out.append(
+                {
+                    "controller": name,
+                    "status": self.statuses.get(name, r.status),
+                    "max_abs_error": None if empty else r.max_abs_error().tolist(),
+                    "rms_error": None if empty else r.rms_error().tolist(),
+                    "max_abs_torque": None if empty else r.max_abs_torque().tolist(),
+                    "effort_integral": effort,
+                    "saturated_share": r.info.get("saturated_share"),
+                }
+            )
+        return out
+
+    def table(self) -> str:
+        """The rows as a plain-text table (the worst joint of each figure)."""
+        lines = [
+            f"{'controller':<14} {'status':<11} {'max |e|':>11} {'rms e':>11} {'peak |tau|':>11} "
+            f"{'int tau^T tau dt':>17} {'saturated':>10}"
+        ]
+        for row in self.rows():
+
+            def worst(key: str, row: dict[str, Any] = row) -> str:
+                value = row[key]
+                return "—" if not value else f"{max(value):.4g}"
+
+            sat = row["saturated_share"]
+            lines.append(
+                f"{row['controller']:<14} {row['status']:<11} {worst('max_abs_error'):>11} {worst('rms_error'):>11} "
+                f"{worst('max_abs_torque'):>11} {row['effort_integral']:>17.4g} "
+                f"{'—' if sat is None else f'{100 * max(sat):.1f} %':>10}"
+            )
+        return "\n".join(lines)
+
+    def to_json(self) -> str:
+        """compare.json: the rows and each run's settings (strict JSON: non-finite numbers as null)."""
+        doc = {"controllers": list(self.results), "rows": self.rows()}
+        return json.dumps(_finite(doc), indent=2, allow_nan=False) + "\n"
+
+    def save_figures(self, path_for: Callable[[str], Path]) -> list[str]:
+        """Write the two overlay figures (matplotlib, Agg) to ``path_for(name)``; return their names."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        first = next(iter(self.results.values()))
+        nv = first.e.shape[1]
+        for name, (key, label) in COMPARE_FIGURES.items():
+            fig, axes = plt.subplots(nv, 1, figsize=(8, 1.4 + 2.0 * nv), squeeze=False, sharex=True)
+            for i, ax in enumerate(axes[:, 0]):
+                for c, (kind, r) in enumerate(self.results.items()):
+                    ax.plot(r.t, getattr(r, key)[:, i], label=kind, color=f"C{c}", lw=1.0)
+                ax.set_title(first.v_names[i], fontsize=9, usetex=False)
+                ax.set_ylabel(label, fontsize=8)
+                ax.grid(True, alpha=0.3)
+                ax.legend(fontsize=7)
+            axes[-1, 0].set_xlabel("time t [s]")
+            fig.suptitle(f"{first.info.get('robot', '')}: {Path(name).stem.replace('_', ' ')}", fontsize=10)
+            fig.tight_layout()
+            fig.savefig(path_for(name), dpi=110)
+            plt.close(fig)
+        return list(COMPARE_FIGURES)
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
+def parse_controllers(text: str | Sequence[str]) -> list[str]:
+    """The controller kinds of ``--controllers ctc,pd`` (each known, none twice).
+
+    Raises:
+        InvalidConfig: an unknown or repeated kind, or none.
+    """
+    kinds = [k.strip() for k in text.split(",")] if isinstance(text, str) else [str(k) for k in text]
+    kinds = [k for k in kinds if k]
+    if not kinds:
+        raise InvalidConfig("controllers", "expected at least one controller", sorted(CONTROLLERS))
+    for kind in kinds:
+        if kind not in CONTROLLERS:
+            raise InvalidConfig("controllers", f"unknown controller {kind!r}", sorted(CONTROLLERS))
+    if len(set(kinds)) != len(kinds):
+        raise InvalidConfig("controllers", f"a controller is named twice: {', '.join(kinds)}")
+    return kinds
+
+
+def compare(controllers: dict[str, Controller], simulate_one: Callable[[Controller], SimulationResult]) -> Comparison:
+    """Run ``simulate_one(controller)`` for each controller (the same plant, trajectory, sensor for all).
+
+    A diverged run keeps its partial record, with status "diverged".
+    """
+    results: dict[str, SimulationResult] = {}
+    statuses: dict[str, RunStatus] = {}
+    for name, controller in controllers.items():
+        try:
+            result = simulate_one(controller)
+        except SimulationDiverged as err:
+            result = err.result
+        results[name] = result
+        statuses[name] = result.status
+    return Comparison(results, statuses)
