@@ -51,7 +51,8 @@ class Robot:
         urdf_path: the URDF file behind the model, for loading visuals.
         package_dirs: folders searched for ``package://`` mesh paths.
         q_ref: reference configuration [rad or m], shape (nq,).
-        locked_joints: names of joints locked at their reference value.
+        locked_joints: names of joints locked at their reference value (with the mimic
+            joints of those locked, which Pinocchio has to lock too).
         tool_frame: name of an end-effector frame, if one is known.
         unlocked: the model and its reference configuration before locking joints
             (``None`` when nothing is locked); :meth:`geometry_model` reduces the
@@ -123,8 +124,14 @@ class Robot:
 
     @property
     def joint_names(self) -> list[str]:
-        """Names of the movable joints, in model order (universe excluded)."""
+        """Names of the movable joints, in model order (universe excluded), mimic joints included."""
         return list(self.model.names)[1:]
+
+    @property
+    def mimic_joints(self) -> dict[str, str]:
+        """Mimic joint -> the joint it follows (no DoF and no configuration entry of its own)."""
+        pairs = zip(self.model.mimicking_joints, self.model.mimicked_joints, strict=True)
+        return {self.model.names[m]: self.model.names[p] for m, p in pairs}
 
     @property
     def dof_names(self) -> list[str]:
@@ -260,18 +267,28 @@ def _check_fixed_base(model: pin.Model, source: str) -> None:
         raise RobotFileError("the robot has no movable joint", path=source)
 
 
-def _build_from_urdf(path: Path, dirs: Sequence[str], lock: Sequence[str]) -> tuple[pin.Model, list[str]]:
-    """Check the file (ctc.urdf.validation: Pinocchio's parser lets some errors through), then parse it.
+def _build_from_urdf(
+    path: Path, dirs: Sequence[str], lock: Sequence[str], *, mimic: bool, balance_inertia: bool
+) -> tuple[pin.Model, list[str]]:
+    """Check the file (:mod:`ctc.urdf.validation`: Pinocchio's parser lets some errors through), then build it.
 
-    ``dirs`` are the mesh folders of :func:`ctc.urdf.meshes.mesh_package_dirs`.
+    ``dirs`` are the mesh folders of :func:`ctc.urdf.meshes.mesh_package_dirs`. The model
+    is compared with what the check read (:func:`ctc.urdf.build.build_model`).
     """
-    from ctc.urdf import validation as urdf_validation
+    from ctc.urdf.build import build_model
+    from ctc.urdf.validation import check_urdf_text, read_urdf_file
 
-    warnings = urdf_validation.validate_urdf_file(path, package_dirs=dirs, lock=lock)
-    try:
-        return pin.buildModelFromUrdf(str(path)), warnings
-    except (ValueError, RuntimeError) as err:  # Pinocchio's parser errors
-        raise RobotFileError(f"Pinocchio cannot load it: {err}", path=str(path)) from err
+    check = check_urdf_text(
+        read_urdf_file(path),
+        source=str(path),
+        base_dir=path.parent,
+        package_dirs=dirs,
+        lock=lock,
+        mimic=mimic,
+        balance_inertia=balance_inertia,
+    )
+    model, messages = build_model(check.urdf, path, mimic=mimic)
+    return model, [*check.warnings, *messages]
 
 
 def reference_configuration(model: pin.Model, q: ArrayLike | None = None) -> tuple[np.ndarray, list[str]]:
@@ -307,19 +324,36 @@ def _tool_frame(model: pin.Model) -> str | None:
     return names[-1] if names else None
 
 
-def _lock(model: pin.Model, q_ref: np.ndarray, lock: Sequence[str], source: str) -> tuple[pin.Model, np.ndarray]:
+def _lock(
+    model: pin.Model, q_ref: np.ndarray, lock: Sequence[str], source: str
+) -> tuple[pin.Model, np.ndarray, tuple[str, ...]]:
+    """The reduced model with ``lock`` locked at ``q_ref``, its reference configuration, and the joints locked.
+
+    Locking a joint that mimic joints follow locks them too (Pinocchio cannot keep a
+    mimic of a locked joint): they are added after the joints given.
+    """
     if not lock:
-        return model, q_ref
+        return model, q_ref, ()
     known = list(model.names)[1:]
+    fixed = [f.name for f in model.frames if f.type == pin.FrameType.FIXED_JOINT]
     ids = []
     for name in lock:
         if name not in known:
+            if name in fixed:
+                raise RobotFileError(
+                    f"cannot lock joint {name!r}: it is fixed in the URDF (already rigid, nothing to lock)",
+                    path=source,
+                    joint=name,
+                )
             close = difflib.get_close_matches(name, known, n=5, cutoff=0.3) or known
             raise RobotFileError(
                 f"cannot lock joint {name!r}: no such joint (joints: {', '.join(close)})", path=source, joint=name
             )
         ids.append(model.getJointId(name))
-    reduced = pin.buildReducedModel(model, list(dict.fromkeys(ids)), q_ref)
+    for primary, mimic in zip(model.mimicked_joints, model.mimicking_joints, strict=True):
+        if primary in ids and mimic not in ids:
+            ids.append(mimic)
+    reduced = pin.buildReducedModel(model, sorted(set(ids)), q_ref)
     if reduced.nv == 0:
         raise RobotFileError(f"locking {', '.join(lock)} leaves no movable joint", path=source)
     # The reference configuration of the joints that remain, in their order.
@@ -328,7 +362,7 @@ def _lock(model: pin.Model, q_ref: np.ndarray, lock: Sequence[str], source: str)
         j = model.joints[model.getJointId(name)]
         slices.append(q_ref[j.idx_q : j.idx_q + j.nq])
     q_red = np.concatenate(slices)
-    return reduced, q_red
+    return reduced, q_red, tuple(model.names[i] for i in dict.fromkeys(ids))
 
 
 def robot_names() -> list[str]:
@@ -372,24 +406,72 @@ def _load_example_robot(name: str) -> tuple[pin.Model, np.ndarray, Path | None]:
     return wrapper.model, q_ref, urdf
 
 
+def _from_erd_model(model: pin.Model, erd_model: pin.Model, erd_q: np.ndarray) -> np.ndarray:
+    """Copy example-robot-data's reference posture and rotor parameters onto our build of the same URDF, by joint name.
+
+    Returns:
+        the reference configuration for ``model``, shape (model.nq,).
+    """
+    q_ref = pin.neutral(model)
+    armature, rotor, gear = (
+        np.array(getattr(model, k), dtype=float) for k in ("armature", "rotorInertia", "rotorGearRatio")
+    )
+    for jid in range(1, model.njoints):
+        j, name = model.joints[jid], model.names[jid]
+        if j.nq == 0 or not erd_model.existJointName(name):
+            continue  # a mimic joint follows its joint
+        e = erd_model.joints[erd_model.getJointId(name)]
+        q_ref[j.idx_q : j.idx_q + j.nq] = erd_q[e.idx_q : e.idx_q + e.nq]
+        for ours, theirs in (
+            (armature, erd_model.armature),
+            (rotor, erd_model.rotorInertia),
+            (gear, erd_model.rotorGearRatio),
+        ):
+            ours[j.idx_v : j.idx_v + j.nv] = np.asarray(theirs)[e.idx_v : e.idx_v + e.nv]
+    model.armature, model.rotorInertia, model.rotorGearRatio = armature, rotor, gear
+    return q_ref
+
+
+def _check_package_dirs(dirs: Sequence[str]) -> None:
+    for d in dirs:
+        if not Path(d).expanduser().is_dir():
+            what = "is a file, expected a folder" if Path(d).expanduser().exists() else "no such folder"
+            raise RobotFileError(f"package dir (--package-dir): {what}", path=d)
+
+
 def load_robot(
     source: str | os.PathLike[str] = TWO_LINK,
     *,
     gravity: float | Sequence[float] | None = None,
     lock: Sequence[str] = (),
     package_dirs: Sequence[str | os.PathLike[str]] = (),
+    mimic: bool = True,
+    balance_inertia: bool = False,
 ) -> Robot:
     """Load a fixed-base robot into Pinocchio.
+
+    A URDF (a file, or the one behind an example-robot-data name) is checked first
+    (:mod:`ctc.urdf.validation`), and Pinocchio's model of it compared with what the
+    check read (:mod:`ctc.urdf.agreement`).
 
     Args:
         source: ``"two_link"`` (the paper's arm, ``robots/two_link.urdf``), a URDF file
             path, or an example-robot-data name (``"panda"``, ``"ur5"``...).
         gravity: magnitude [m/s²] along −z, or a 3-vector [m/s²]. Default 9.8 for the
             paper's arm (as in the paper's listing), 9.81 for any other robot.
-        lock: joint names to lock at their reference value (Pinocchio's reduced model).
+        lock: joint names to lock at their reference value (Pinocchio's reduced model);
+            locking a joint that mimic joints follow locks them too.
         package_dirs: folders searched first for the meshes (``package://`` and relative
             paths); the URDF's folder and the ancestors holding its packages follow
-            (see :func:`ctc.urdf.meshes.mesh_package_dirs`).
+            (see :func:`ctc.urdf.meshes.mesh_package_dirs`). Each must exist.
+        mimic: build ``<mimic>`` joints as Pinocchio mimic joints (q = multiplier · q_joint
+            + offset, no DoF of their own; e.g. the Panda's second finger); False: as
+            independent joints. Pinocchio 4.1's ``aba``, ``computeMinverse``, Cholesky and
+            regressor refuse models with mimic joints; ``rnea``, ``crba``,
+            ``nonLinearEffects`` and ``computeCoriolisMatrix`` handle them.
+        balance_inertia: nudge principal moments that miss the triangle inequality by at
+            most 1 % (:data:`ctc.urdf.inertia.BALANCE_RTOL`; CAD round-off) to the nearest
+            valid ones, a warning per link, instead of refusing the file.
 
     Returns:
         the :class:`Robot`.
@@ -397,24 +479,30 @@ def load_robot(
     Raises:
         RobotNotFound: the name is not known (close matches listed).
         RobotFileError: the file is missing or invalid, has a floating base (also when
-            example-robot-data adds one) or no movable joint, or a joint to lock does
-            not exist.
+            example-robot-data adds one) or no movable joint, a package dir does not
+            exist, or a joint to lock does not exist or is fixed.
         InvalidConfig: a gravity that is not a magnitude ≥ 0 or a finite 3-vector.
     """
     src = os.fspath(source)
     dirs = tuple(os.fspath(d) for d in package_dirs)
-    looks_like_file = src.endswith((".urdf", ".xml")) or os.sep in src or Path(src).is_file()
+    _check_package_dirs(dirs)
+    looks_like_file = src.endswith((".urdf", ".xml", ".xacro")) or os.sep in src or Path(src).is_file()
     q_ref: np.ndarray | None = None
     urdf: Path | None
     warnings: list[str] = []
     if src == TWO_LINK or looks_like_file:
         urdf = two_link_urdf_path() if src == TWO_LINK else Path(src).expanduser().resolve()
         dirs = mesh_package_dirs(urdf, dirs)
-        model, warnings = _build_from_urdf(urdf, dirs, lock)
+        model, warnings = _build_from_urdf(urdf, dirs, lock, mimic=mimic, balance_inertia=balance_inertia)
         name = TWO_LINK if src == TWO_LINK else model.name or urdf.stem
     else:
-        model, q_ref, urdf = _load_example_robot(src)
+        erd_model, q_ref, urdf = _load_example_robot(src)
         dirs = mesh_package_dirs(urdf, dirs) if urdf is not None else dirs
+        if urdf is not None:
+            model, warnings = _build_from_urdf(urdf, dirs, lock, mimic=mimic, balance_inertia=balance_inertia)
+            q_ref = _from_erd_model(model, erd_model, q_ref)
+        else:
+            model = erd_model
         name = src
     _check_fixed_base(model, src)
     default_g = PAPER_GRAVITY if src == TWO_LINK else DEFAULT_GRAVITY
@@ -422,7 +510,7 @@ def load_robot(
     q_ref, moved = reference_configuration(model, q_ref)
     warnings = [*warnings, *moved]
     unlocked = (model, q_ref) if lock else None
-    model, q_ref = _lock(model, q_ref, lock, src)
+    model, q_ref, locked = _lock(model, q_ref, lock, src)
     model.gravity = pin.Motion(np.concatenate([g, np.zeros(3)]))
     return Robot(
         model=model,
@@ -431,7 +519,7 @@ def load_robot(
         urdf_path=urdf,
         package_dirs=dirs,
         q_ref=q_ref,
-        locked_joints=tuple(lock),
+        locked_joints=locked,
         tool_frame=_tool_frame(model),
         unlocked=unlocked,
         warnings=tuple(warnings),

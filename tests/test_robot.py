@@ -31,10 +31,11 @@ def _urdf(mesh: str = "", joint_type: str = "revolute") -> str:
 
 
 def test_panda_by_name_and_its_fingers_locked():
-    """'panda' loads 9 DoF; locking both fingers leaves the 7 arm joints at the SRDF reference posture."""
+    """'panda' loads 8 DoF (finger 2 mimics finger 1); locking both fingers leaves the 7 arm joints, SRDF posture."""
     full = load_robot("panda")
     arm = load_robot("panda", lock=FINGERS)
-    assert (full.nq, full.nv, arm.nq, arm.nv) == (9, 9, 7, 7)
+    assert (full.nq, full.nv, arm.nq, arm.nv) == (8, 8, 7, 7)
+    assert full.mimic_joints == {"panda_finger_joint2": "panda_finger_joint1"}
     assert arm.joint_names == [f"panda_joint{i}" for i in range(1, 8)]
     assert np.allclose(arm.q_ref, full.q_ref[:7])
     assert not np.allclose(full.q_ref, 0.0)  # the SRDF's "default" posture, not the neutral one
@@ -202,3 +203,26 @@ def test_two_link_falls_back_to_the_installed_copy(tmp_path, monkeypatch):
     monkeypatch.setattr(robot_module, "_PACKAGED_ROBOTS", packaged)
     assert robot_module.two_link_urdf_path() == packaged / "two_link.urdf"
     assert robot_module.load_robot("two_link").nv == 2
+
+
+def test_a_package_dir_that_does_not_exist_is_refused(tmp_path):
+    """package_dirs naming a missing folder (or a file) is refused, naming it."""
+    with pytest.raises(RobotFileError, match="no such folder") as err:
+        load_robot("two_link", package_dirs=[tmp_path / "nope"])
+    assert str(tmp_path / "nope") in str(err.value)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(RobotFileError, match="is a file, expected a folder"):
+        load_robot("two_link", package_dirs=[tmp_path / "file"])
+
+
+def test_locking_a_fixed_joint_says_it_is_fixed(tmp_path):
+    """--lock on a joint that is fixed in the URDF: 'is fixed in the URDF', naming it."""
+    with pytest.raises(RobotFileError, match="'tool_joint': it is fixed in the URDF") as err:
+        load_robot("two_link", lock=["tool_joint"])
+    assert err.value.joint == "tool_joint"
+
+
+def test_a_missing_xacro_file_is_a_missing_file(tmp_path):
+    """A path ending in .xacro that does not exist is 'no such file', not an unknown robot name."""
+    with pytest.raises(RobotFileError, match="no such file"):
+        load_robot("arm.urdf.xacro")

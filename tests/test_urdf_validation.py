@@ -10,6 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from lxml import etree
+from urdf_text import arm, joint, link, robot, rotated
 
 from ctc.exceptions import CtcError, RobotFileError
 from ctc.robot import load_robot, two_link_urdf_path
@@ -17,45 +18,6 @@ from ctc.urdf.mass_matrix import configurations, mass_matrix
 from ctc.urdf.parse import movable_joints, parse_urdf
 from ctc.urdf.tree import check_tree
 from ctc.urdf.validation import validate_urdf_file, validate_urdf_text
-
-# ------------------------------------------------------------ tiny URDF builders
-
-ROD = (0.1, 0.0, 0.0, 0.1, 0.0, 0.01)  # ixx ixy ixz iyy iyz izz [kg m²], a valid rod
-
-
-def link(name: str, mass: object = 1.0, inertia: tuple = ROD, com: str = "0 0 -0.1", inertial: bool = True) -> str:
-    if not inertial:
-        return f'<link name="{name}"/>'
-    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    attrs = " ".join(f'{k}="{v}"' for k, v in zip(keys, inertia, strict=True))
-    return (
-        f'<link name="{name}"><inertial><origin xyz="{com}"/><mass value="{mass}"/><inertia {attrs}/></inertial></link>'
-    )
-
-
-def joint(
-    name: str, parent: str, child: str, kind: str = "revolute", axis: str = "0 1 0", xyz: str = "0 0 -0.3"
-) -> str:
-    limit = '<limit lower="-3" upper="3" effort="10" velocity="5"/>' if kind in ("revolute", "prismatic") else ""
-    return (
-        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-        f'<origin xyz="{xyz}"/><axis xyz="{axis}"/>{limit}</joint>'
-    )
-
-
-def robot(*items: str) -> str:
-    return '<robot name="r">' + "".join(items) + "</robot>"
-
-
-def arm(**link2: object) -> str:
-    """Base, two links, two revolute joints; ``link2`` overrides the second link's inertial."""
-    return robot(
-        link("base", inertial=False),
-        link("l1"),
-        link("l2", **link2),
-        joint("j1", "base", "l1"),
-        joint("j2", "l1", "l2"),
-    )
 
 
 def refused(text: str, **kwargs: object) -> RobotFileError:
@@ -102,18 +64,23 @@ def test_mesh_resolution_agrees_with_pinocchio():
         pin.buildGeomFromUrdf(model, loader.df_path, pin.GeometryType.VISUAL, package_dirs=[bad])
 
 
-def test_mass_matrix_equals_pinocchio_crba():
-    """The M(q) behind the singularity check equals pin.crba on ur5 and panda (rel. 1e-12)."""
+@pytest.mark.parametrize("mimic", [True, False])
+def test_mass_matrix_equals_pinocchio_crba(mimic):
+    """The M(q) behind the singularity check equals pin.crba on ur5 and panda, mimic fingers or not (rel. 1e-12)."""
     from example_robot_data.robots_loader import ROBOTS
 
     for name in ("ur5", "panda"):
         path = ROBOTS[name]().df_path
-        urdf = parse_urdf(Path(path).read_bytes(), path)
+        urdf = parse_urdf(Path(path).read_bytes(), path, mimic=mimic)
         check_tree(urdf)
-        model = pin.buildModelFromUrdf(path)
+        model = pin.buildModelFromUrdf(path, mimic=mimic)
         order = [model.joints[model.getJointId(j.name)].idx_v for j in movable_joints(urdf)]
+        assert sorted(order) == list(range(model.nv))
         for q in configurations(urdf):
-            q_pin = np.array([q[model.names[i]] for i in range(1, model.njoints)])  # all nq = 1 here
+            q_pin = np.zeros(model.nq)  # all nq = 1 here; a mimic joint has none
+            for i in range(1, model.njoints):
+                if model.joints[i].nq:
+                    q_pin[model.joints[i].idx_q] = q[model.names[i]]
             m_pin = pin.crba(model, model.createData(), q_pin)
             m_pin = np.triu(m_pin) + np.triu(m_pin, 1).T
             mine = mass_matrix(urdf, q)
@@ -274,13 +241,6 @@ def test_point_mass_and_massless_links_are_fine():
     assert validate_urdf_text(arm(inertia=(0, 0, 0, 0, 0, 0))) == []
 
 
-def rotated(moments: tuple[float, float, float]) -> tuple:
-    """Inertia with the given principal moments, seen in a frame rotated by a fixed rotation."""
-    r = pin.rpy.rpyToMatrix(0.3, -0.7, 1.1)
-    i = r @ np.diag(moments) @ r.T
-    return (i[0, 0], i[0, 1], i[0, 2], i[1, 1], i[1, 2], i[2, 2])
-
-
 @pytest.mark.parametrize(
     ("moments", "ok"),
     [
@@ -411,11 +371,25 @@ def with_mesh(filename: str) -> str:
 
 
 def test_missing_mesh_is_a_warning_naming_link_and_file(tmp_path):
-    """An unresolvable mesh gives one warning naming the link and the file, not an error."""
+    """An unresolvable mesh gives one warning naming the link, the file and the folders searched, not an error."""
     path = tmp_path / "r.urdf"
     path.write_text(with_mesh("meshes/gone.stl"))
     (warning,) = validate_urdf_file(path)
     assert "'l1'" in warning and "meshes/gone.stl" in warning and "visuals will be skipped" in warning
+    assert f"(searched {tmp_path})" in warning
+
+
+def test_a_package_dir_that_is_the_package_itself_gets_a_hint(tmp_path):
+    """--package-dir .../mypkg for package://mypkg/...: the warning says to give its parent, which holds mypkg."""
+    (tmp_path / "mypkg" / "meshes").mkdir(parents=True)
+    (tmp_path / "mypkg" / "meshes" / "a.stl").write_bytes(b"solid a\nendsolid a\n")
+    path = tmp_path / "elsewhere" / "r.urdf"
+    path.parent.mkdir()
+    path.write_text(with_mesh("package://mypkg/meshes/a.stl"))
+    (warning,) = validate_urdf_file(path, package_dirs=[str(tmp_path / "mypkg")])
+    assert f"{tmp_path / 'mypkg'} is the package 'mypkg' itself (the mesh is there)" in warning
+    assert f"give its parent folder, {tmp_path}" in warning
+    assert validate_urdf_file(path, package_dirs=[str(tmp_path)]) == []
 
 
 def test_relative_and_package_meshes_resolve(tmp_path):
@@ -504,3 +478,45 @@ def test_huge_values_are_refused_not_overflowed():
     """A mass of 1e308 kg at 100 m overflows M(q) (m d² = 1e312): refused, with no RuntimeWarning."""
     err = refused(arm(mass="1e308", inertia=(1e307, 0, 0, 1e307, 0, 1e306), com="0 0 -100"))
     assert "too large" in str(err) or "overflow" in str(err)
+
+
+# ------------------------------------------------------------ limits
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "needles"),
+    [
+        ('effort="10"', 'effort="-10"', ["'j1' <limit> effort must be ≥ 0", "-10.0"]),
+        ('velocity="5"', 'velocity="-5"', ["'j1' <limit> velocity must be ≥ 0"]),
+        ('upper="3"', 'upper="1e300"', ["'j1' <limit> upper 1e+300 is beyond ±1e+06"]),
+        ('lower="-3"', 'lower="-1e300"', ["'j1' <limit> lower -1e+300 is beyond ±1e+06"]),
+        ('velocity="5"', 'velocity="1e-300"', ["'j1' <limit> velocity 1e-300 is below 1e-06"]),
+    ],
+)
+def test_negative_and_extreme_limits_name_the_joint(old, new, needles):
+    """Negative efforts and speeds (Pinocchio: 'min_effort greater than max_effort'), ±1e300, 1e-300: named."""
+    err = refused(arm().replace(old, new, 1))
+    assert all(n in str(err) for n in needles) and err.joint == "j1"
+
+
+def test_a_limit_needs_effort_and_velocity_on_any_joint():
+    """A continuous joint's <limit effort> without velocity is refused by name (urdfdom refuses the file)."""
+    text = robot(
+        link("base", inertial=False),
+        link("l1"),
+        joint("j1", "base", "l1", kind="continuous", limit='<limit effort="1"/>'),
+    )
+    assert "joint 'j1' <limit> velocity: missing" in str(refused(text))
+
+
+def test_a_tiny_placeholder_mass_gets_the_true_reason():
+    """A 1e-12 kg link with a tiny inertia: 'numerically singular', its mass and share of M(q) given."""
+    err = refused(arm(mass="1e-12", inertia=(1e-13, 0, 0, 1e-13, 0, 1e-14)))
+    assert err.joint == "j2" and "1e-12 kg in all" in str(err) and "numerically singular" in str(err)
+    assert "no inertia about its axis" not in str(err)
+
+
+def test_dynamics_numbers_are_checked():
+    """<dynamics damping> must be a number ≥ 0, named by joint."""
+    err = refused(arm().replace("</joint>", '<dynamics damping="-0.1"/></joint>', 1))
+    assert err.joint == "j1" and "damping must be ≥ 0" in str(err)

@@ -15,14 +15,15 @@ from pathlib import Path
 
 def _mesh_packages(urdf: Path) -> list[str]:
     """Names NAME of the ``package://NAME/...`` mesh paths of a URDF file, in order of appearance."""
-    import xml.etree.ElementTree as ET
+    from lxml import etree
 
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
     try:
-        root = ET.parse(urdf).getroot()
-    except (ET.ParseError, OSError):
+        root = etree.parse(str(urdf), parser).getroot()
+    except (etree.XMLSyntaxError, OSError):
         return []  # the URDF check (ctc.urdf.validation) accepts or refuses the file
     names: list[str] = []
-    for mesh in root.iter("mesh"):
+    for mesh in root.iter("{*}mesh"):
         filename = mesh.get("filename", "")
         if filename.startswith("package://"):
             name = filename.removeprefix("package://").split("/", 1)[0]
@@ -65,3 +66,23 @@ def resolve_mesh(filename: str, dirs: Sequence[Path]) -> Path | None:
     else:
         candidates = [d / filename for d in dirs]
     return next((c for c in candidates if c.is_file()), None)
+
+
+def missing_mesh_warning(link: str, filename: str, dirs: Sequence[Path]) -> str:
+    """The warning for a mesh not found: the link, the file, the folders searched, and a hint if one is the package.
+
+    A folder named like the package of a ``package://NAME/rest`` path is the package
+    itself; the folder to give is its parent (which holds ``NAME/``).
+    """
+    searched = ", ".join(str(d) for d in dirs) or "no folder"
+    hint = ""
+    if filename.startswith("package://"):
+        name, _, rest = filename.removeprefix("package://").lstrip("/").partition("/")
+        inside = next((d for d in dirs if d.name == name and not (d / name).is_dir()), None)
+        if inside is not None:
+            found = " (the mesh is there)" if (inside / rest).is_file() else ""
+            hint = (
+                f"; {inside} is the package {name!r} itself{found}: give its parent folder, {inside.parent}, "
+                "which holds the package"
+            )
+    return f"link {link!r}: mesh {filename!r} not found (searched {searched}){hint}; its visuals will be skipped"

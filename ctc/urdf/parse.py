@@ -1,34 +1,35 @@
 """A URDF document read into a small tree of our own, with lxml, independent of Pinocchio.
 
 :func:`parse_urdf` refuses with a :class:`~ctc.exceptions.RobotFileError` naming the
-file and the item what cannot be read item by item: XML syntax, the root element,
-names, joint types and ends, numbers, vectors, joint axes and limits, and each
-link's ``<inertial>`` (mass ≥ 0, a physically valid inertia). The checks on the
-whole tree (:mod:`ctc.urdf.validation`) and on M(q) (:mod:`ctc.urdf.mass_matrix`)
-work on its result.
+file and the item what cannot be read item by item: the document itself
+(:mod:`ctc.urdf.document`), the root element, names, joint types and ends, numbers
+(as urdfdom reads them), vectors, joint axes, limits and mimics, and each link's
+``<inertial>``. Whether an inertial is one a rigid body can have is recorded, not
+refused, here (:attr:`Urdf.problems`): a link welded to the root never moves, and
+:mod:`ctc.urdf.validation` only warns about it. The checks on the whole tree
+(:mod:`ctc.urdf.tree`) and on M(q) (:mod:`ctc.urdf.mass_matrix`) work on its result.
 """
 
 from __future__ import annotations
 
 import math
-import re
-from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from lxml import etree
 
 from ctc.exceptions import RobotFileError
-
-#: Relative tolerance of the inertia checks (PSD and triangle inequality).
-INERTIA_RTOL = 1e-9
-#: Absolute floor of that tolerance [kg m²]: rounding noise such as 1e-20 in a zero matrix (1 g at 1 µm is 1e-15).
-INERTIA_ATOL = 1e-15
+from ctc.urdf.document import read_document
+from ctc.urdf.inertia import BALANCE_RTOL, balanced_moments, inertia_problem
+from ctc.urdf.numbers import check_vector_separators, number, rpy_matrix, vector
 
 _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 MOVABLE = ("revolute", "continuous", "prismatic")
-_NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+#: Joint limits beyond this magnitude [rad or m] are refused: no motion can be planned with them.
+POSITION_LIMIT_MAX = 1e6
+#: Positive speed limits below this [rad/s or m/s] are refused (0 means "none given").
+VELOCITY_LIMIT_MIN = 1e-6
 
 
 @dataclass(frozen=True)
@@ -42,8 +43,27 @@ class Inertial:
 
 
 @dataclass(frozen=True)
+class Limit:
+    """A ``<limit>`` as urdfdom fills it: lower and upper default to 0 [rad or m]; effort [N m or N], velocity."""
+
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+
+
+@dataclass(frozen=True)
+class Mimic:
+    """A ``<mimic>``: q = multiplier · q_joint + offset."""
+
+    joint: str
+    multiplier: float
+    offset: float
+
+
+@dataclass(frozen=True)
 class Joint:
-    """A ``<joint>``: its type, the links it joins, its origin and axis."""
+    """A ``<joint>``: its type, the links it joins, its origin, axis, limit and mimic."""
 
     name: str
     kind: str
@@ -52,18 +72,39 @@ class Joint:
     xyz: np.ndarray  # (3,) [m]
     rot: np.ndarray  # (3, 3)
     axis: np.ndarray  # (3,) unit vector in the joint frame
+    limit: Limit | None = None
+    mimic: Mimic | None = None
+    damping: float = 0.0  # <dynamics damping> [N m s/rad or N s/m]
+    friction: float = 0.0  # <dynamics friction> [N m or N]
 
 
 @dataclass
 class Urdf:
-    """The document as ctc read it: links (with their inertial, if any), mesh files, joints, locked joints, root."""
+    """The document as ctc read it.
+
+    Attributes:
+        source: how messages name it.
+        links: link name -> its inertial (None without one), in file order.
+        meshes: (link, filename) of the visual meshes.
+        joints: the joints, in file order.
+        lock: joints that will be locked (treated as fixed by the M(q) checks).
+        root: the root link (set by :func:`ctc.urdf.tree.check_tree`).
+        children: link -> the joints whose parent it is, in file order.
+        problems: link -> why its inertial is no rigid body's (see the module docstring).
+        notes: what reading changed, one line each (inertias balanced).
+        element: the ``<robot>`` element (with balanced inertias written in), for Pinocchio.
+    """
 
     source: str
     links: dict[str, Inertial | None]
-    meshes: list[tuple[str, str]]  # (link, filename)
+    meshes: list[tuple[str, str]]
     joints: list[Joint]
     lock: frozenset[str]
     root: str = ""
+    children: dict[str, list[Joint]] = field(default_factory=dict)
+    problems: dict[str, str] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    element: etree._Element | None = field(default=None, repr=False)
 
 
 def file_error(
@@ -74,27 +115,29 @@ def file_error(
     return RobotFileError(message, path=source, link=link, joint=joint)
 
 
-def parse_urdf(text: str | bytes, source: str, lock: frozenset[str] = frozenset()) -> Urdf:
-    """Read a URDF document and check each item (names, numbers, inertials, joints, limits).
+def parse_urdf(
+    text: str | bytes,
+    source: str,
+    lock: frozenset[str] = frozenset(),
+    *,
+    mimic: bool = True,
+    balance_inertia: bool = False,
+) -> Urdf:
+    """Read a URDF document and check each item (names, numbers, inertials, joints, limits, mimics).
 
     Args:
         text: the document.
         source: how messages name it (a file path).
         lock: joints that will be locked (treated as fixed by the M(q) checks).
+        mimic: read ``<mimic>`` elements (as ``load_robot(mimic=True)`` builds them); else ignore them.
+        balance_inertia: nudge principal moments that miss the triangle inequality by at
+            most :data:`~ctc.urdf.inertia.BALANCE_RTOL` (see :mod:`ctc.urdf.inertia`), with a note.
 
     Raises:
         RobotFileError: the first item that is invalid, named.
     """
     data = text.encode("utf-8") if isinstance(text, str) else text
-    parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
-    try:
-        root = etree.fromstring(data, parser)
-    except etree.XMLSyntaxError as err:
-        line, col = err.position
-        msg = re.sub(r", line \d+, column \d+$", "", err.msg)  # libxml2 ends it with the place: say it once
-        raise file_error(source, f"not XML: {msg} (line {line}, column {col})") from err
-    except ValueError as err:  # e.g. bytes in no known encoding
-        raise file_error(source, f"not XML: {err}") from err
+    root, restored = read_document(data, source)
     default_ns = root.nsmap.get(None)
     if default_ns:  # urdfdom ignores a default namespace; prefixed elements (xacro:...) stay foreign
         for el in root.iter(f"{{{default_ns}}}*"):
@@ -103,26 +146,32 @@ def parse_urdf(text: str | bytes, source: str, lock: frozenset[str] = frozenset(
         raise file_error(source, f"expected a <robot> root element, got <{root.tag!s}>")
     if not root.get("name"):
         raise file_error(source, "the <robot> element needs a name attribute")
-    urdf = Urdf(source, {}, [], [], lock)
+    urdf = Urdf(source, {}, [], [], lock, element=root)
+    check_vector_separators(source, restored)
     for el in root.iterchildren("link"):
-        name = _name(urdf, el, "link")
-        if name in urdf.links:
-            raise file_error(urdf, f"link {name!r} is defined twice", link=name)
-        inertial = el.find("inertial")
-        urdf.links[name] = None if inertial is None else _inertial(urdf, inertial, name)
-        for mesh in el.iterfind("visual/geometry/mesh"):
-            filename = mesh.get("filename")
-            if not filename:
-                raise file_error(urdf, f"link {name!r}: <mesh> without a filename attribute", link=name)
-            urdf.meshes.append((name, filename))
+        _link(urdf, el, balance_inertia)
     names: set[str] = set()
     for el in root.iterchildren("joint"):
-        joint = _joint(urdf, el)
+        joint = _joint(urdf, el, mimic)
         if joint.name in names:
             raise file_error(urdf, f"joint {joint.name!r} is defined twice", joint=joint.name)
         names.add(joint.name)
         urdf.joints.append(joint)
+        urdf.children.setdefault(joint.parent, []).append(joint)
     return urdf
+
+
+def _link(urdf: Urdf, el: etree._Element, balance_inertia: bool) -> None:
+    name = _name(urdf, el, "link")
+    if name in urdf.links:
+        raise file_error(urdf, f"link {name!r} is defined twice", link=name)
+    inertial = el.find("inertial")
+    urdf.links[name] = None if inertial is None else _inertial(urdf, inertial, name, balance_inertia)
+    for mesh in el.iterfind("visual/geometry/mesh"):
+        filename = mesh.get("filename")
+        if not filename:
+            raise file_error(urdf, f"link {name!r}: <mesh> without a filename attribute", link=name)
+        urdf.meshes.append((name, filename))
 
 
 def _name(urdf: Urdf, el: etree._Element, what: str) -> str:
@@ -132,88 +181,55 @@ def _name(urdf: Urdf, el: etree._Element, what: str) -> str:
     return name
 
 
-def _number(urdf: Urdf, text: str | None, what: str, **item: str) -> float:
-    if text is None:
-        raise file_error(urdf, f"{what}: missing", **item)
-    if not _NUMBER.fullmatch(text.strip()) or not math.isfinite(float(text)):
-        raise file_error(urdf, f"{what}: expected a finite number, got {text!r}", **item)
-    return float(text)
-
-
-def _vector(urdf: Urdf, el: etree._Element | None, attr: str, default: str, what: str, **item: str) -> np.ndarray:
-    text = default if el is None else el.get(attr, default)
-    parts = text.split()
-    if len(parts) != 3:
-        raise file_error(urdf, f"{what} {attr}: expected 3 numbers, got {text!r}", **item)
-    return np.array([_number(urdf, p, f"{what} {attr}", **item) for p in parts])
-
-
-def _rpy(rpy: np.ndarray) -> np.ndarray:
-    """URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll), shape (3, 3)."""
-    return rotation([0.0, 0.0, 1.0], rpy[2]) @ rotation([0.0, 1.0, 0.0], rpy[1]) @ rotation([1.0, 0.0, 0.0], rpy[0])
-
-
-def rotation(axis: Sequence[float] | np.ndarray, angle: float) -> np.ndarray:
-    """Rotation about a unit axis (Rodrigues), shape (3, 3)."""
-    x, y, z = axis
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
-
-
 def _origin(urdf: Urdf, el: etree._Element, what: str, **item: str) -> tuple[np.ndarray, np.ndarray]:
     origin = el.find("origin")
-    xyz = _vector(urdf, origin, "xyz", "0 0 0", f"{what} <origin>", **item)
-    rpy = _vector(urdf, origin, "rpy", "0 0 0", f"{what} <origin>", **item)
-    return xyz, _rpy(rpy)
+    xyz = vector(urdf.source, origin, "xyz", "0 0 0", f"{what} <origin>", **item)
+    rpy = vector(urdf.source, origin, "rpy", "0 0 0", f"{what} <origin>", **item)
+    return xyz, rpy_matrix(rpy)
 
 
-def _inertial(urdf: Urdf, el: etree._Element, link: str) -> Inertial:
+def _inertial(urdf: Urdf, el: etree._Element, link: str, balance_inertia: bool) -> Inertial:
     what = f"link {link!r}"
     mass_el, inertia_el = el.find("mass"), el.find("inertia")
     if mass_el is None or mass_el.get("value") is None:
         raise file_error(urdf, f"{what}: <inertial> needs <mass value=...>", link=link)
     if inertia_el is None:
         raise file_error(urdf, f"{what}: <inertial> needs <inertia {' '.join(_INERTIA_KEYS)}>", link=link)
-    mass = _number(urdf, mass_el.get("value"), f"{what} mass", link=link)
+    mass = number(urdf.source, mass_el.get("value"), f"{what} mass", link=link)
     missing = [k for k in _INERTIA_KEYS if inertia_el.get(k) is None]
     if missing:
         raise file_error(urdf, f"{what}: <inertia> misses {', '.join(missing)}", link=link)
-    ixx, ixy, ixz, iyy, iyz, izz = (_number(urdf, inertia_el.get(k), f"{what} {k}", link=link) for k in _INERTIA_KEYS)
+    ixx, ixy, ixz, iyy, iyz, izz = (
+        number(urdf.source, inertia_el.get(k), f"{what} {k}", link=link) for k in _INERTIA_KEYS
+    )
     inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])  # (3, 3) about the COM
-    _check_inertia(urdf, link, mass, inertia)
     com, rot = _origin(urdf, el, f"{what} <inertial>", link=link)
+    problem = inertia_problem(mass, inertia)
+    if problem is not None and balance_inertia and mass > 0 and "triangle" in problem:
+        balanced = balanced_moments(inertia)
+        if balanced is not None:
+            inertia = _write_balanced(urdf, inertia_el, link, inertia, *balanced)
+            problem = inertia_problem(mass, inertia)
+    if problem is not None:
+        urdf.problems[link] = problem
     return Inertial(mass, com, rot, inertia)
 
 
-def _check_inertia(urdf: Urdf, link: str, mass: float, inertia: np.ndarray) -> None:
-    what = f"link {link!r}"
-    if mass < 0:
-        raise file_error(urdf, f"{what}: mass must be ≥ 0 kg, got {mass!r}", link=link)
-    with np.errstate(all="ignore"):
-        moments = np.linalg.eigvalsh(inertia)  # ascending
-    if not np.all(np.isfinite(moments)):
-        raise file_error(urdf, f"{what}: inertia too large to handle: {inertia.tolist()}", link=link)
-    scale = float(np.max(np.abs(moments)))
-    tol = INERTIA_RTOL * scale + INERTIA_ATOL
-    if mass == 0 and scale > INERTIA_ATOL:
-        raise file_error(
-            urdf, f"{what}: mass is 0 kg but the inertia is not zero (principal moments {moments})", link=link
-        )
-    if moments[0] < -tol:
-        raise file_error(
-            urdf, f"{what}: inertia is not positive semi-definite (principal moments {moments} kg m²)", link=link
-        )
-    a, b, c = moments  # ascending, so a + b ≥ c is the only triangle inequality that can fail
-    if a + b < c - tol:
-        raise file_error(
-            urdf,
-            f"{what}: principal moments {moments} kg m² break the triangle inequality "
-            f"({a:.6g} + {b:.6g} < {c:.6g}); no rigid body has this inertia",
-            link=link,
-        )
+def _write_balanced(
+    urdf: Urdf, el: etree._Element, link: str, old: np.ndarray, new: np.ndarray, miss: float
+) -> np.ndarray:
+    """Write a balanced inertia into the ``<inertia>`` element (Pinocchio reads that text) and note it."""
+    for key, (i, j) in zip(_INERTIA_KEYS, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), strict=True):
+        el.set(key, repr(float(new[i, j])))
+    before, after = np.linalg.eigvalsh(old), np.linalg.eigvalsh(new)
+    urdf.notes.append(
+        f"{urdf.source}: link {link!r}: principal moments {before} kg m² missed the triangle inequality by "
+        f"{miss:.2%} (≤ {BALANCE_RTOL:.0%}): balanced to {after} kg m² (--balance-inertia)"
+    )
+    return new
 
 
-def _joint(urdf: Urdf, el: etree._Element) -> Joint:
+def _joint(urdf: Urdf, el: etree._Element, mimic: bool) -> Joint:
     name = _name(urdf, el, "joint")
     what = f"joint {name!r}"
     kind = el.get("type")
@@ -233,40 +249,92 @@ def _joint(urdf: Urdf, el: etree._Element) -> Joint:
             raise file_error(urdf, f"{what}: needs <{end} link=...>", joint=name)
         ends[end] = link
     xyz, rot = _origin(urdf, el, what, joint=name)
-    axis = _vector(urdf, el.find("axis"), "xyz", "1 0 0", f"{what} <axis>", joint=name)
-    norm = float(np.linalg.norm(axis))
+    axis = vector(urdf.source, el.find("axis"), "xyz", "1 0 0", f"{what} <axis>", joint=name)
+    norm = math.hypot(*axis)
     if kind in MOVABLE and not norm > 0:
         raise file_error(urdf, f"{what}: <axis xyz> must not be zero, got {axis.tolist()}", joint=name)
-    _check_limits(urdf, el.find("limit"), kind, name)
-    return Joint(name, kind, ends["parent"], ends["child"], xyz, rot, axis / (norm or 1.0))
+    limit = _limit(urdf, el.find("limit"), kind, name)
+    mimic_of = _mimic(urdf, el.find("mimic"), name) if mimic and kind in MOVABLE else None
+    damping, friction = _dynamics(urdf, el.find("dynamics"), name)
+    unit_axis = axis / (norm or 1.0)
+    return Joint(name, kind, ends["parent"], ends["child"], xyz, rot, unit_axis, limit, mimic_of, damping, friction)
 
 
-def _check_limits(urdf: Urdf, el: etree._Element | None, kind: str, joint: str) -> None:
-    """Revolute and prismatic joints need ``<limit effort velocity>``; every given limit must be a finite number."""
-    needed = ("effort", "velocity") if kind in ("revolute", "prismatic") else ()
+def _dynamics(urdf: Urdf, el: etree._Element | None, joint: str) -> tuple[float, float]:
+    """``<dynamics damping friction>``, each ≥ 0 (default 0)."""
     if el is None:
-        if needed:
+        return 0.0, 0.0
+    values = []
+    for key in ("damping", "friction"):
+        value = number(urdf.source, el.get(key, "0"), f"joint {joint!r} <dynamics> {key}", joint=joint)
+        if value < 0:
+            raise file_error(urdf, f"joint {joint!r} <dynamics> {key} must be ≥ 0, got {value!r}", joint=joint)
+        values.append(value)
+    return values[0], values[1]
+
+
+def _limit(urdf: Urdf, el: etree._Element | None, kind: str, joint: str) -> Limit | None:
+    """A ``<limit>``: revolute and prismatic joints need one; any has effort and velocity (urdfdom needs both).
+
+    Limits must be finite, effort and velocity ≥ 0, positions within ±:data:`POSITION_LIMIT_MAX`,
+    and a positive velocity at least :data:`VELOCITY_LIMIT_MIN`.
+    """
+    if el is None:
+        if kind in ("revolute", "prismatic"):
             raise file_error(
                 urdf, f"joint {joint!r}: a {kind} joint needs <limit effort=... velocity=...>", joint=joint
             )
-        return
+        return None
+    what = f"joint {joint!r} <limit>"
+    values = {}
     for key in ("effort", "velocity", "lower", "upper"):
         text = el.get(key)
-        if text is not None or key in needed:
-            _number(urdf, text, f"joint {joint!r} <limit> {key}", joint=joint)
+        if text is not None or key in ("effort", "velocity"):
+            values[key] = number(urdf.source, text, f"{what} {key}", joint=joint)
+    for key in ("effort", "velocity"):
+        if values[key] < 0:
+            raise file_error(urdf, f"{what} {key} must be ≥ 0 (0: none given), got {values[key]!r}", joint=joint)
+    if 0 < values["velocity"] < VELOCITY_LIMIT_MIN:
+        raise file_error(
+            urdf,
+            f"{what} velocity {values['velocity']!r} is below {VELOCITY_LIMIT_MIN:g}: no motion could be planned "
+            "within it (give the joint's real speed limit, or 0 for none)",
+            joint=joint,
+        )
+    for key in ("lower", "upper"):
+        if abs(values.get(key, 0.0)) > POSITION_LIMIT_MAX:
+            raise file_error(
+                urdf,
+                f"{what} {key} {values[key]!r} is beyond ±{POSITION_LIMIT_MAX:g}: no motion could be planned "
+                "with it (leave lower and upper out, or make the joint continuous, for no position limit)",
+                joint=joint,
+            )
+    return Limit(values.get("lower", 0.0), values.get("upper", 0.0), values["effort"], values["velocity"])
+
+
+def _mimic(urdf: Urdf, el: etree._Element | None, joint: str) -> Mimic | None:
+    if el is None:
+        return None
+    target = el.get("joint")
+    if not target:
+        raise file_error(urdf, f"joint {joint!r}: <mimic> needs a joint attribute", joint=joint)
+    what = f"joint {joint!r} <mimic>"
+    multiplier = number(urdf.source, el.get("multiplier", "1"), f"{what} multiplier", joint=joint)
+    offset = number(urdf.source, el.get("offset", "0"), f"{what} offset", joint=joint)
+    return Mimic(target, multiplier, offset)
 
 
 # ---------------------------------------------------------------- queries on the tree
 
 
 def movable_joints(urdf: Urdf) -> list[Joint]:
-    """The joints that M(q) has a row for: movable and not locked, in file order."""
-    return [j for j in urdf.joints if j.kind in MOVABLE and j.name not in urdf.lock]
+    """The joints that M(q) has a row for: movable, not locked and no mimic, in file order."""
+    return [j for j in urdf.joints if j.kind in MOVABLE and j.name not in urdf.lock and j.mimic is None]
 
 
 def child_joints(urdf: Urdf, link: str) -> list[Joint]:
     """The joints whose parent is ``link``, in file order."""
-    return [j for j in urdf.joints if j.parent == link]
+    return urdf.children.get(link, [])
 
 
 def links_below(urdf: Urdf, link: str) -> list[str]:

@@ -1,0 +1,65 @@
+"""Tiny URDF documents as text, for the URDF tests: links, joints, a two-link arm, rotated inertias.
+
+``from urdf_text import arm`` works from any test module (pytest puts ``tests/`` on ``sys.path``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+ROD = (0.1, 0.0, 0.0, 0.1, 0.0, 0.01)  # ixx ixy ixz iyy iyz izz [kg m²], a valid rod
+
+
+def link(name: str, mass: object = 1.0, inertia: tuple = ROD, com: str = "0 0 -0.1", inertial: bool = True) -> str:
+    if not inertial:
+        return f'<link name="{name}"/>'
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    attrs = " ".join(f'{k}="{v}"' for k, v in zip(keys, inertia, strict=True))
+    return (
+        f'<link name="{name}"><inertial><origin xyz="{com}"/><mass value="{mass}"/><inertia {attrs}/></inertial></link>'
+    )
+
+
+LIMIT = '<limit lower="-3" upper="3" effort="10" velocity="5"/>'
+
+
+def joint(
+    name: str,
+    parent: str,
+    child: str,
+    kind: str = "revolute",
+    axis: str = "0 1 0",
+    xyz: str = "0 0 -0.3",
+    extra: str = "",
+    limit: str | None = None,
+) -> str:
+    """A joint; ``extra`` is appended inside it (a <mimic>), ``limit`` replaces the default <limit>."""
+    if limit is None:
+        limit = LIMIT if kind in ("revolute", "prismatic") else ""
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz}"/><axis xyz="{axis}"/>{limit}{extra}</joint>'
+    )
+
+
+def robot(*items: str) -> str:
+    return '<robot name="r">' + "".join(items) + "</robot>"
+
+
+def arm(**link2: object) -> str:
+    """Base, two links, two revolute joints; ``link2`` overrides the second link's inertial."""
+    return robot(
+        link("base", inertial=False),
+        link("l1"),
+        link("l2", **link2),
+        joint("j1", "base", "l1"),
+        joint("j2", "l1", "l2"),
+    )
+
+
+def rotated(moments: tuple[float, float, float]) -> tuple:
+    """Inertia with the given principal moments, seen in a frame rotated by a fixed rotation."""
+    r = pin.rpy.rpyToMatrix(0.3, -0.7, 1.1)
+    i = r @ np.diag(moments) @ r.T
+    return (i[0, 0], i[0, 1], i[0, 2], i[1, 1], i[1, 2], i[2, 2])
