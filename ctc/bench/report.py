@@ -108,6 +108,14 @@ def format_table(report: dict[str, Any]) -> str:
         f"  2 threads / 1 thread {b['threads_speedup']:.2f}, 2 threads / python {b['kernel_2threads_vs_python']:.0f}, "
         f"same as single runs: {same}"
     )
+    if "urdf_check" in report:  # ctc.bench.urdf_check
+        u = report["urdf_check"]
+        lines += [
+            "",
+            f"URDF check of {u['links']} links ({u['movable_joints']} movable): {u['check_s']:.3f} s "
+            f"({u['check_cpu_s']:.3f} s CPU), Pinocchio's load {u['pinocchio_load_s']:.3f} s, "
+            f"ratio {u['ratio_vs_pinocchio']:.2f}",
+        ]
     m = report["memory"]
     if report["quick"]:
         lines += ["", "quick mode: sizes too small for the figures to mean anything (a check of the keys only)"]
