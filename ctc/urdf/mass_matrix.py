@@ -143,7 +143,11 @@ def _is_singular(m_q: np.ndarray) -> bool:
 
 
 def check_mass_matrix(urdf: Urdf) -> list[str]:
-    """Refuse a singular M(q) (see :mod:`ctc.urdf.validation`); warn when singular at q = 0 only."""
+    """Refuse a singular M(q) (see :mod:`ctc.urdf.validation`); warn when singular at q = 0 only.
+
+    The samples are tried in order and the first regular one after q = 0 ends the search
+    (usually two eigenvalue problems, four only for an M(q) singular everywhere).
+    """
     singular = []
     with np.errstate(all="ignore"):  # overflow is refused below
         bodies = fold(urdf, urdf.lock)
@@ -153,6 +157,8 @@ def check_mass_matrix(urdf: Urdf) -> list[str]:
             if not np.all(np.isfinite(m_q)):
                 raise file_error(urdf, "masses, inertias or lengths too large: M(q) overflows")
             singular.append(_is_singular(m_q))
+            if len(singular) > 1 and not singular[-1]:
+                break  # not singular everywhere: the other samples cannot change the verdict
     if all(singular):
         raise _singular_everywhere(urdf, bodies, q)
     if singular[0]:
