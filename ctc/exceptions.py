@@ -125,3 +125,41 @@ class KernelUnavailable(CtcError, ImportError):
 
 class OutputDirError(CtcError, FileExistsError):
     """An output folder that holds files ctc did not write (use ``--force``)."""
+
+
+class InvalidData(CtcError, ValueError):
+    """Identification data that cannot be used: a file that is not a table, a missing column, bad values.
+
+    Attributes:
+        path: the file concerned, if any.
+        column: the column concerned, if any.
+        joint: the joint concerned, if any.
+    """
+
+    def __init__(self, message: str, *, path: str | None = None, column: str | None = None, joint: str | None = None):
+        prefix = f"{path}: " if path else ""
+        super().__init__(prefix + message)
+        self.path = path
+        self.column = column
+        self.joint = joint
+
+
+class NotIdentifiable(CtcError, ValueError):
+    """A motion that does not determine every base parameter (the stacked regressor is rank-deficient).
+
+    Attributes:
+        rank: the numeric rank of the data's base regressor.
+        expected: the number of base parameters.
+        parameters: the base parameters the data determine worst (may be empty).
+        cond: cond(W) of the data's base regressor.
+    """
+
+    def __init__(self, *, rank: int, expected: int, parameters: Sequence[str] = (), cond: float = float("inf")):
+        message = f"the data determine {rank} of the {expected} base parameters (cond(W) = {cond:.3g})"
+        if parameters:
+            message += f"; weakest: {', '.join(parameters)}"
+        super().__init__(message + ": use a more exciting motion (ctc excite) or more samples")
+        self.rank = rank
+        self.expected = expected
+        self.parameters = tuple(parameters)
+        self.cond = cond
