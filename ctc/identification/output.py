@@ -1,0 +1,146 @@
+"""The output folder of ``ctc identify``: identified.json, identified.urdf, figures; and its text summary.
+
+Files (written through :class:`~ctc.runs.folder.RunDir`: staged, then committed as a whole):
+
+- ``identified.json``: :meth:`Identification.to_dict` (names, expressions, values, standard errors,
+  intervals, nominal values and relative errors, rank, cond(W), the consistent bodies) plus the
+  robot's gravity and, with a validation run, its torque-prediction RMS;
+- ``identified.urdf``: the physically consistent fit written into a copy of the robot's URDF
+  (when there is one); load it with the same gravity as the identification;
+- ``torque_fit.png``, ``residuals.png``, ``parameters.png`` (and ``torque_validation.png``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from ctc.identification.identify import Identification, Validation
+from ctc.runs.folder import RunDir
+
+#: File names of the output folder.
+JSON_FILE = "identified.json"
+URDF_FILE = "identified.urdf"
+
+
+def identification_document(ident: Identification, validation: Validation | None = None) -> dict[str, Any]:
+    """The content of identified.json."""
+    doc = ident.to_dict()
+    doc["gravity_m_s2"] = ident.robot.gravity.tolist()
+    doc["validation"] = None if validation is None else validation.to_dict()
+    return doc
+
+
+def write_identification(
+    ident: Identification,
+    out: str | os.PathLike | RunDir,
+    *,
+    validation: Validation | None = None,
+    figures: bool = True,
+    force: bool = False,
+) -> Path:
+    """Write identified.json, identified.urdf (with a consistent fit) and the figures into a folder.
+
+    Args:
+        ident: the identification.
+        out: the output folder, or an open RunDir (the caller commits it).
+        validation: a held-out prediction to report and plot.
+        figures: also write the PNG figures (needs matplotlib, the ``plots`` extra).
+        force: write into a folder that holds files ctc did not write.
+
+    Returns:
+        the output folder.
+
+    Raises:
+        OutputDirError: the folder holds foreign files and ``force`` is False.
+    """
+    folder = out if isinstance(out, RunDir) else RunDir(out, force=force)
+    folder.write_text(JSON_FILE, json.dumps(identification_document(ident, validation), indent=2) + "\n")
+    if ident.consistent is not None:
+        ident.to_urdf(folder.path_for(URDF_FILE))
+    if figures:
+        from ctc.identification.figures import save_figures
+
+        save_figures(ident, folder.path_for, validation)
+    if not isinstance(out, RunDir):
+        folder.commit("complete")
+    return folder.path
+
+
+def summary_text(ident: Identification, validation: Validation | None = None) -> str:
+    """A table of the base parameters and the fit's figures, for the terminal."""
+    lo_hi = ident.intervals
+    width = max(len(e) for e in ident.expressions)
+    lines = [
+        f"ctc identify: {ident.robot.name}, {ident.data.n} samples ({ident.data.derivatives}), "
+        f"{ident.fit.method.upper()}, friction: {', '.join(ident.regressor.friction.kinds) or 'none'}",
+        f"base parameters: {ident.base.size} of {len(ident.regressor.names)} standard; "
+        f"rank {ident.rank}, cond(W) = {ident.cond:.4g}",
+        f"{'base parameter':<{width}}  {'value':>12}  {'std error':>10}  {f'{ident.level:.0%} interval':>27}  "
+        f"{'nominal':>12}  {'rel. error':>10}",
+    ]
+    for b, expr in enumerate(ident.expressions):
+        rel = ident.relative_errors[b]
+        lines.append(
+            f"{expr:<{width}}  {ident.values[b]:>12.6g}  {ident.std_errors[b]:>10.3g}  "
+            f"[{lo_hi[b, 0]:>12.6g}, {lo_hi[b, 1]:>12.6g}]  {ident.nominal[b]:>12.6g}  "
+            f"{'—' if rel != rel else f'{rel:.3g}':>10}"
+        )
+    rms = ", ".join(f"{x:.3g}" for x in ident.fit.rms_residual())
+    lines.append(f"torque residual RMS per joint [N m]: {rms}")
+    if ident.consistent is not None:
+        lines.append(
+            f"physically consistent fit: misfit {ident.consistent.misfit:.3g} standard errors "
+            f"({'converged' if ident.consistent.success else 'not converged: ' + ident.consistent.message})"
+        )
+    if validation is not None:
+        per = ", ".join(f"{x:.3g}" for x in validation.rms)
+        lines.append(
+            f"validation on {validation.source}: torque RMS {validation.rms_total:.4g} N m "
+            f"(per joint {per}; relative {validation.relative_rms:.3g})"
+        )
+    return "\n".join(lines)
+
+
+def identify_to_folder(
+    source: Any,
+    robot: Any,
+    out: str | os.PathLike,
+    *,
+    validate: Any = None,
+    figures: bool = True,
+    force: bool = False,
+    **options: Any,
+) -> tuple[Identification, Validation | None]:
+    """``ctc identify`` in one call: identify, validate on another run if given, write the folder.
+
+    Args:
+        source: the motion to fit (run folder, CSV, record, arrays).
+        robot: the robot.
+        out: the output folder.
+        validate: a motion not used for fitting (same kinds of source), or None.
+        figures: write the figures.
+        force: write into a folder with foreign files.
+        **options: passed to :func:`~ctc.identification.identify.identify` (friction, method,
+            coulomb_smoothing, consistent, columns, cutoff_hz, level, regularization, seed).
+
+    Returns:
+        the identification and the validation (None without ``validate``).
+    """
+    from ctc.identification.identify import as_data, identify
+
+    folder = RunDir(out, force=force)  # refuse a foreign folder before the work
+    try:
+        ident = identify(source, robot, **options)
+        validation = None
+        if validate is not None:
+            held_out = as_data(validate, robot, columns=options.get("columns"), cutoff_hz=options.get("cutoff_hz"))
+            validation = ident.validate(held_out)
+        write_identification(ident, folder, validation=validation, figures=figures)
+    except BaseException:
+        folder.abort()
+        raise
+    folder.commit("complete")
+    return ident, validation
