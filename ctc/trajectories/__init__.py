@@ -1,7 +1,8 @@
 """Desired joint trajectories q_des(t) with analytical v_des(t) and a_des(t) (issue 3).
 
 One module per kind: :mod:`~ctc.trajectories.quintic`, :mod:`~ctc.trajectories.trapezoid`,
-:mod:`~ctc.trajectories.sinusoid` (and the paper's default), :mod:`~ctc.trajectories.waypoints`;
+:mod:`~ctc.trajectories.sinusoid` (and the paper's default), :mod:`~ctc.trajectories.waypoints`,
+:mod:`~ctc.trajectories.fourier` (excitation motions for identification);
 the base in :mod:`~ctc.trajectories.base`; the default motion of any robot in
 :mod:`~ctc.trajectories.reach`; configs in :mod:`~ctc.trajectories.config`; limit checks in
 :mod:`~ctc.trajectories.limits`. All values are in the robot's velocity coordinates (n = nv).
@@ -9,6 +10,7 @@ the base in :mod:`~ctc.trajectories.base`; the default motion of any robot in
 
 from ctc.trajectories.base import Trajectory, TrajectorySample
 from ctc.trajectories.config import TRAJECTORY_KINDS, trajectory_from_dict
+from ctc.trajectories.fourier import Fourier
 from ctc.trajectories.limits import limit_violations
 from ctc.trajectories.quintic import Quintic
 from ctc.trajectories.reach import random_reach, velocity_coordinate_limits, velocity_coordinates
@@ -18,6 +20,7 @@ from ctc.trajectories.waypoints import Waypoints
 
 __all__ = [
     "TRAJECTORY_KINDS",
+    "Fourier",
     "Quintic",
     "Sinusoid",
     "Trajectory",

@@ -8,6 +8,7 @@ from typing import Any
 
 from ctc.exceptions import InvalidConfig
 from ctc.trajectories.base import Trajectory
+from ctc.trajectories.fourier import Fourier
 from ctc.trajectories.quintic import Quintic
 from ctc.trajectories.sinusoid import Sinusoid, paper_trajectory
 from ctc.trajectories.trapezoid import Trapezoid
@@ -20,6 +21,7 @@ _SCHEMAS: dict[str, dict[str, str]] = {
     "trapezoid": {"q_start": "joint", "q_end": "joint", "v_max": "joint", "a_max": "joint", "t_start?": "number"},
     "sinusoid": {"amplitude": "joint", "frequency_hz": "joint", "phase?": "joint", "offset?": "joint"},
     "waypoints": {"times": "times", "positions": "rows", "velocities?": "rows"},
+    "fourier": {"period": "number", "sine": "rows", "cosine": "rows", "offset?": "joint"},
     "paper": {},
 }
 _BUILDERS: dict[str, Callable[..., Trajectory]] = {
@@ -27,6 +29,7 @@ _BUILDERS: dict[str, Callable[..., Trajectory]] = {
     "trapezoid": Trapezoid,
     "sinusoid": Sinusoid,
     "waypoints": Waypoints,
+    "fourier": Fourier,
 }
 
 #: The accepted values of the "kind" key.
@@ -78,10 +81,11 @@ def _read(key: str, kind: str, x: Any, n: int) -> Any:
 def trajectory_from_dict(d: Mapping[str, Any], n: int, key: str = "trajectory") -> Trajectory:
     """Build a trajectory from plain parameters, as written by ``Trajectory.to_dict`` or in a TOML table.
 
-    ``d["kind"]`` is one of ``quintic``, ``trapezoid``, ``sinusoid``, ``waypoints`` (the
+    ``d["kind"]`` is one of ``quintic``, ``trapezoid``, ``sinusoid``, ``waypoints``, ``fourier`` (the
     keys are the constructor's arguments) or ``paper`` (:func:`paper_trajectory`, no other key,
     n = 2). A per-joint value is a number (broadcast to the n joints) or a list of n numbers;
-    waypoint ``positions`` and ``velocities`` are lists of such rows.
+    waypoint ``positions`` and ``velocities``, and Fourier ``sine`` and ``cosine`` (one row per
+    harmonic), are lists of such rows.
 
     Args:
         d: the parameters.
