@@ -6,9 +6,11 @@ from ctc.controller import PD, ComputedTorque, Controller, PDGravity, make_contr
 from ctc.exceptions import (
     CtcError,
     InvalidConfig,
+    InvalidData,
     InvalidGain,
     InvalidSimulation,
     InvalidTrajectory,
+    NotIdentifiable,
     OutputDirError,
     RobotFileError,
     RobotNotFound,
@@ -24,11 +26,15 @@ from ctc.gains import (
     gains_from_wn_zeta,
     response_specs,
 )
+from ctc.identification import Excitation, Identification, IdentificationData
+from ctc.identification.excitation import excitation
+from ctc.identification.identify import identify
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot, robot_names
 from ctc.runs.config import RunConfig, load_config
 from ctc.simulation import simulate
 from ctc.trajectories import (
+    Fourier,
     Quintic,
     Sinusoid,
     Trajectory,
@@ -52,11 +58,17 @@ __all__ = [
     "Controller",
     "CtcError",
     "DiagonalGains",
+    "Excitation",
+    "Fourier",
     "Gains",
+    "Identification",
+    "IdentificationData",
     "InvalidConfig",
+    "InvalidData",
     "InvalidGain",
     "InvalidSimulation",
     "InvalidTrajectory",
+    "NotIdentifiable",
     "OutputDirError",
     "PDGravity",
     "Quintic",
@@ -75,10 +87,12 @@ __all__ = [
     "Waypoints",
     "__version__",
     "check_robot",
+    "excitation",
     "gains_from_bandwidth",
     "gains_from_overshoot_settling",
     "gains_from_rise_time",
     "gains_from_wn_zeta",
+    "identify",
     "load_config",
     "load_robot",
     "make_controller",

@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -63,6 +64,9 @@ MAX_CUTOFF_FRACTION = 0.4
 #: Cut-off periods of odd padding before filtering, and dropped at each end after it (edge transients).
 EDGE_PERIODS = 4.0
 _UNIT = re.compile(r"\s*[\[(].*[\])]\s*$")
+
+#: What :func:`as_data` accepts: a path, IdentificationData, a mapping of arrays, a SimulationResult.
+DataSource = str | os.PathLike | Any
 
 
 @dataclass(frozen=True, eq=False)
@@ -421,3 +425,48 @@ def _assemble(
     q = to_configurations(robot, x)
     data = IdentificationData.from_arrays(robot, q, v, a, tau, t=t, source=where)
     return replace(data, derivatives=how, cutoff_hz=cutoff)
+
+
+def as_data(
+    source: DataSource,
+    robot: Robot,
+    *,
+    columns: Mapping[str, str] | None = None,
+    cutoff_hz: float | None = None,
+) -> IdentificationData:
+    """Any accepted data source as :class:`IdentificationData`.
+
+    Args:
+        source: IdentificationData; a path (run folder or CSV); a ``SimulationResult``; or a mapping
+            with arrays ``q``, ``v``, ``a``, ``tau`` (and optionally ``t``).
+        robot: the robot.
+        columns: CSV column mapping (:func:`~ctc.identification.data.read_data`).
+        cutoff_hz: low-pass cut-off for estimated derivatives [Hz].
+    """
+    if isinstance(source, IdentificationData):
+        return source
+    if isinstance(source, str | os.PathLike):
+        return read_data(source, robot, columns=columns, cutoff_hz=cutoff_hz)
+    if isinstance(source, Mapping):
+        missing = [k for k in ("q", "v", "a", "tau") if k not in source]
+        if missing:
+            raise InvalidData(f"arrays {', '.join(missing)} missing (expected q, v, a, tau and optionally t)")
+        return IdentificationData.from_arrays(
+            robot, source["q"], source["v"], source["a"], source["tau"], t=source.get("t")
+        )
+    if hasattr(source, "tau") and hasattr(source, "q"):
+        return data_from_result(robot, source, cutoff_hz)
+    raise InvalidData(f"expected a path, a SimulationResult, arrays or IdentificationData, got {type(source).__name__}")
+
+
+def recorded_smoothing(source: DataSource) -> float | None:
+    """The plant's Coulomb smoothing ε of a ctc run (``config.toml`` ``[plant] coulomb_smoothing``), if any."""
+    if not isinstance(source, str | os.PathLike):
+        return None
+    try:
+        folder = record_path(source).parent
+        doc = tomllib.loads((folder / "config.toml").read_text())
+    except (OSError, ValueError, tomllib.TOMLDecodeError):
+        return None
+    value = doc.get("plant", {}).get("coulomb_smoothing") if isinstance(doc.get("plant"), dict) else None
+    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None

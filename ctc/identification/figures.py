@@ -1,4 +1,4 @@
-"""Figures of an identification: measured vs predicted torques, residual histogram, parameter bars.
+"""Figures: of an identification (measured vs predicted torques, residuals, parameter bars), of an excitation.
 
 Imports matplotlib (Agg backend) only when called.
 """
@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from ctc.identification.excitation import Excitation
     from ctc.identification.identify import Identification, Validation
 
 #: The figure files, by name.
@@ -130,3 +131,31 @@ def save_figures(
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def excitation_figure(exc: Excitation):
+    """Positions and velocities over one period, and cond of the random series against the optimum."""
+    plt = _pyplot()
+    t = np.linspace(0.0, exc.trajectory.period, 1001)
+    s = exc.trajectory.sample(t)
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8))
+    for i, name in enumerate(exc.robot.dof_names):
+        axes[0].plot(t, s.q[:, i], label=name)
+        axes[1].plot(t, s.v[:, i], label=name)
+    axes[0].set_ylabel("q_des [rad]")
+    axes[1].set_ylabel("v_des [rad/s]")
+    axes[1].set_xlabel("time t [s]")
+    axes[2].hist(np.log10(exc.random_conds), bins=20, color="C7", label=f"{len(exc.random_conds)} random series")
+    axes[2].axvline(np.log10(exc.cond), color="C3", lw=2, label=f"optimised: cond = {exc.cond:.3g}")
+    axes[2].axvline(np.log10(exc.random_median_cond), color="k", ls="--", label="random median")
+    axes[2].set_xlabel("log10 cond(W_b)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(
+        f"{exc.robot.name}: {exc.trajectory.harmonics} harmonics, period {exc.trajectory.period:g} s; "
+        f"{exc.improvement:.1f}× lower cond than the random median",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig

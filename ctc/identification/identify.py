@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,13 +30,10 @@ from numpy.typing import ArrayLike
 from ctc.exceptions import InvalidConfig
 from ctc.identification.base_parameters import BaseParameters, base_parameters, numeric_rank
 from ctc.identification.consistent import DEFAULT_REGULARIZATION, ConsistentFit, fit_consistent
-from ctc.identification.data import IdentificationData, data_from_result, read_data, record_path
+from ctc.identification.data import DataSource, IdentificationData, as_data, recorded_smoothing
 from ctc.identification.least_squares import METHODS, LeastSquaresFit, fit
 from ctc.identification.regressor import DEFAULT_COULOMB_SMOOTHING, FloatArray, FrictionColumns, Regressor
 from ctc.robot import Robot
-
-#: What :func:`identify` accepts as data.
-DataSource = str | os.PathLike | IdentificationData | Mapping[str, Any] | Any
 
 
 @dataclass(frozen=True, eq=False)
@@ -292,51 +288,6 @@ class Identification:
             "coulomb": coulomb.tolist(),
             "offset": offset.tolist(),
         }
-
-
-def as_data(
-    source: DataSource,
-    robot: Robot,
-    *,
-    columns: Mapping[str, str] | None = None,
-    cutoff_hz: float | None = None,
-) -> IdentificationData:
-    """Any accepted data source as :class:`IdentificationData`.
-
-    Args:
-        source: IdentificationData; a path (run folder or CSV); a ``SimulationResult``; or a mapping
-            with arrays ``q``, ``v``, ``a``, ``tau`` (and optionally ``t``).
-        robot: the robot.
-        columns: CSV column mapping (:func:`~ctc.identification.data.read_data`).
-        cutoff_hz: low-pass cut-off for estimated derivatives [Hz].
-    """
-    if isinstance(source, IdentificationData):
-        return source
-    if isinstance(source, str | os.PathLike):
-        return read_data(source, robot, columns=columns, cutoff_hz=cutoff_hz)
-    if isinstance(source, Mapping):
-        missing = [k for k in ("q", "v", "a", "tau") if k not in source]
-        if missing:
-            raise InvalidConfig("data", f"arrays {', '.join(missing)} missing", valid=("t", "q", "v", "a", "tau"))
-        return IdentificationData.from_arrays(
-            robot, source["q"], source["v"], source["a"], source["tau"], t=source.get("t")
-        )
-    if hasattr(source, "tau") and hasattr(source, "q"):
-        return data_from_result(robot, source, cutoff_hz)
-    raise InvalidConfig("data", f"expected a path, a SimulationResult, arrays or IdentificationData, got {source!r}")
-
-
-def recorded_smoothing(source: DataSource) -> float | None:
-    """The plant's Coulomb smoothing ε of a ctc run (``config.toml`` ``[plant] coulomb_smoothing``), if any."""
-    if not isinstance(source, str | os.PathLike):
-        return None
-    try:
-        folder = record_path(source).parent
-        doc = tomllib.loads((folder / "config.toml").read_text())
-    except (OSError, ValueError, tomllib.TOMLDecodeError):
-        return None
-    value = doc.get("plant", {}).get("coulomb_smoothing") if isinstance(doc.get("plant"), dict) else None
-    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
 
 
 def identify(

@@ -1,4 +1,6 @@
-"""The output folder of ``ctc identify``: identified.json, identified.urdf, figures; and its text summary.
+"""The output folders of ``ctc identify`` and ``ctc excite``, and the text summary of an identification.
+
+``ctc identify``:
 
 Files (written through :class:`~ctc.runs.folder.RunDir`: staged, then committed as a whole):
 
@@ -8,6 +10,10 @@ Files (written through :class:`~ctc.runs.folder.RunDir`: staged, then committed 
 - ``identified.urdf``: the physically consistent fit written into a copy of the robot's URDF
   (when there is one); load it with the same gravity as the identification;
 - ``torque_fit.png``, ``residuals.png``, ``parameters.png`` (and ``torque_validation.png``).
+
+``ctc excite``: ``excitation.toml`` (a run configuration: ``ctc simulate --config`` runs it),
+``excitation.json`` (cond, the random baseline, limit usage predicted and in closed loop, the
+coefficients), ``record.csv`` (the closed-loop check run) and ``excitation.png``.
 """
 
 from __future__ import annotations
@@ -17,7 +23,12 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from ctc.identification.excitation import Excitation
 from ctc.identification.identify import Identification, Validation
+from ctc.robot import Robot
+from ctc.runs.config import RunConfig
 from ctc.runs.folder import RunDir
 
 #: File names of the output folder.
@@ -144,3 +155,97 @@ def identify_to_folder(
         raise
     folder.commit("complete")
     return ident, validation
+
+
+#: Files of the ``ctc excite`` output folder.
+EXCITE_CONFIG_FILE, EXCITE_SUMMARY_FILE, EXCITE_RECORD_FILE, EXCITE_FIGURE_FILE = (
+    "excitation.toml",
+    "excitation.json",
+    "record.csv",
+    "excitation.png",
+)
+
+
+def run_config(exc: Excitation, *, kp: float = 40.0, kd: float = 12.6, dt: float = 1e-3, periods: int = 1) -> RunConfig:
+    """The run configuration that simulates the excitation.
+
+    ``ctc simulate --config excitation.toml`` runs it: the robot as loaded (source, gravity, locked
+    joints), computed torque with K_p = kp, K_d = kd, the Fourier trajectory, ``periods`` periods.
+    """
+    robot = exc.robot
+    g = robot.gravity
+    gravity = float(-g[2]) if np.allclose(g[:2], 0.0) and g[2] <= 0 else None
+    return RunConfig(
+        source=str(robot.source),
+        gravity=gravity,
+        lock=list(robot.locked_joints),
+        package_dirs=[],
+        kind="ctc",
+        kp=kp,
+        kd=kd,
+        trajectory=exc.trajectory.to_dict(),
+        duration=round(periods * exc.trajectory.period / dt) * dt,
+        dt=dt,
+    )
+
+
+def write_excitation(
+    exc: Excitation, out: str | os.PathLike | RunDir, *, figures: bool = True, force: bool = False, **config: Any
+) -> Path:
+    """Write excitation.toml (a run config), excitation.json, record.csv (the check run) and excitation.png.
+
+    Args:
+        exc: the excitation.
+        out: the output folder, or an open :class:`~ctc.runs.folder.RunDir` (the caller commits).
+        figures: write excitation.png (needs matplotlib).
+        force: write into a folder with files ctc did not write.
+        **config: kp, kd, dt, periods of :func:`run_config`.
+
+    Returns:
+        the output folder's path.
+    """
+    from ctc.runs.config import config_to_toml
+
+    folder = out if isinstance(out, RunDir) else RunDir(out, force=force)
+    folder.write_text(EXCITE_CONFIG_FILE, config_to_toml(run_config(exc, **config)))
+    folder.write_text(EXCITE_SUMMARY_FILE, json.dumps(exc.to_dict(), indent=2) + "\n")
+    if exc.closed_loop is not None:
+        folder.write_text(EXCITE_RECORD_FILE, exc.closed_loop.to_csv_text())
+    if figures:
+        import matplotlib.pyplot as plt
+
+        from ctc.identification.figures import excitation_figure
+
+        fig = excitation_figure(exc)
+        fig.savefig(folder.path_for(EXCITE_FIGURE_FILE), dpi=110)
+        plt.close(fig)
+    if not isinstance(out, RunDir):
+        folder.commit("complete")
+    return folder.path
+
+
+def excite_to_folder(
+    robot: Robot, out: str | os.PathLike, *, figures: bool = True, force: bool = False, **options: Any
+) -> Excitation:
+    """``ctc excite`` in one call: optimise, verify in closed loop, write the folder.
+
+    Args:
+        robot: the robot.
+        out: the output folder.
+        figures: write excitation.png.
+        force: write into a folder with files ctc did not write.
+        **options: passed to :func:`excitation` (harmonics, period, friction, margin, random_trials,
+            starts, maxiter, kp, kd, dt, seed); kp, kd and dt also go into excitation.toml.
+    """
+    folder = RunDir(out, force=force)  # refuse a foreign folder before the optimisation
+    try:
+        from ctc.identification.excitation import excitation
+
+        exc = excitation(robot, **options)
+        keys = {k: options[k] for k in ("kp", "kd", "dt") if k in options}
+        write_excitation(exc, folder, figures=figures, **keys)
+    except BaseException:
+        folder.abort()
+        raise
+    folder.commit("complete")
+    return exc

@@ -26,7 +26,7 @@ import pinocchio as pin
 
 from ctc.exceptions import InvalidConfig
 from ctc.identification.base_parameters import BaseParameters, base_from_regressor
-from ctc.identification.identify import DataSource, as_data
+from ctc.identification.data import DataSource, as_data
 from ctc.identification.least_squares import LeastSquaresFit, fit
 from ctc.identification.regressor import (
     FloatArray,

@@ -1,0 +1,49 @@
+"""Dynamic parameter identification (eq. 1.a, τ = Y(q, q̇, q̈) Φ) and excitation motions.
+
+One concept per module:
+
+- :mod:`~ctc.identification.regressor`: Y from Pinocchio, friction columns, the Slotine–Li regressor;
+- :mod:`~ctc.identification.base_parameters`: the identifiable combinations Φ_b = K Φ, by name;
+- :mod:`~ctc.identification.least_squares`: OLS / WLS, standard errors, intervals;
+- :mod:`~ctc.identification.consistent`: the physically consistent fit (log-Cholesky);
+- :mod:`~ctc.identification.data`: run folders, any CSV, filtered derivatives;
+- :mod:`~ctc.identification.identify`: :func:`identify` → :class:`Identification`;
+- :mod:`~ctc.identification.payload`: a payload's mass and centre of mass;
+- :mod:`~ctc.identification.urdf_export`: the identified URDF;
+- :mod:`~ctc.identification.output`, :mod:`~ctc.identification.figures`: what ``ctc identify`` writes;
+- :mod:`~ctc.identification.excitation`: Fourier excitation optimised for cond(W).
+
+The entry functions are ``ctc.identify`` (:func:`ctc.identification.identify.identify`) and
+``ctc.excitation`` (:func:`ctc.identification.excitation.excitation`); they are not re-exported
+here, where their names are the modules'. scipy (the ``identify`` extra) is imported only when a
+function needs it.
+"""
+
+from ctc.identification.base_parameters import BaseParameters, base_parameters
+from ctc.identification.consistent import ConsistentFit
+from ctc.identification.data import IdentificationData, read_data
+from ctc.identification.excitation import Excitation
+from ctc.identification.identify import Identification, Validation
+from ctc.identification.least_squares import LeastSquaresFit
+from ctc.identification.output import identify_to_folder, summary_text, write_identification
+from ctc.identification.payload import PayloadEstimate, identify_payload
+from ctc.identification.regressor import FrictionColumns, Regressor
+
+__all__ = [
+    "BaseParameters",
+    "ConsistentFit",
+    "Excitation",
+    "FrictionColumns",
+    "Identification",
+    "IdentificationData",
+    "LeastSquaresFit",
+    "PayloadEstimate",
+    "Regressor",
+    "Validation",
+    "base_parameters",
+    "identify_payload",
+    "identify_to_folder",
+    "read_data",
+    "summary_text",
+    "write_identification",
+]
