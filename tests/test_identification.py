@@ -315,6 +315,20 @@ def test_identified_urdf_of_friction_writes_dynamics(two_link, tmp_path):
     np.testing.assert_allclose(robot.model.friction, fric.coulomb, rtol=1e-6)
 
 
+def test_locked_links_stay_in_the_urdf_and_the_dynamics_match(tmp_path):
+    """joint2 locked (nv = 1): identified.urdf keeps link2 as the fixed part; reloaded locked, same torques (1e-9)."""
+    robot = load_robot("two_link", lock=("joint2",))
+    ident = identify(exact_data(robot, 1, noise=0.01, noise_seed=2), robot)
+    back = load_robot(ident.to_urdf(tmp_path / "locked.urdf"), gravity=9.8, lock=("joint2",))
+    assert back.model.inertias[1].mass == pytest.approx(ident.consistent.standard[0], rel=1e-12)
+    unlocked = load_robot(tmp_path / "locked.urdf", gravity=9.8)
+    assert unlocked.model.inertias[2].mass == pytest.approx(2.0458)  # link2's URDF inertial, untouched
+    q, v, a = random_states(robot, 10, np.random.default_rng(0))
+    ref = ident.predict(q, v, a, consistent=True)
+    got = np.array([pin.rnea(back.model, back.data(), *x) for x in zip(q, v, a, strict=True)])
+    assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
+
+
 @pytest.mark.parametrize("noise", [0.0, 1e-3])
 def test_computed_torque_with_the_identified_model_tracks_as_well_as_with_the_true_one(two_link, noise):
     """CTC with a model identified from a run (torque noise 0 or 1 mN m) tracks within 1.1× of the true model's max |e|.

@@ -20,9 +20,11 @@ with I the inertia about the frame's origin. The log-Cholesky parametrisation (R
     \qquad \theta = (\alpha, d_1, d_2, d_3, s_{12}, s_{23}, s_{13}, t_1, t_2, t_3) \in \mathbb R^{10},
 
 so every θ is a consistent body (J ≻ 0, m = e^{2α} > 0) and every strictly consistent body has
-one θ. Friction coefficients f_v, f_c are kept ≥ 0 by bounds; offsets are free.
+one θ. Friction coefficients f_v, f_c are kept ≥ 0 as squares, f = ξ²; offsets are free.
 
-The fit (``scipy.optimize.least_squares``, trust-region reflective) minimises
+The fit (``scipy.optimize.least_squares``, Levenberg–Marquardt with the analytic Jacobian
+∂J/∂θ = E Uᵀ + U Eᵀ) starts from the nominal parameters moved the least, in each body's own units
+(m̄, m̄ℓ̄, m̄ℓ̄²), to give the least-squares base values (clipped into the consistent set), and minimises
 
 .. math::
 
@@ -56,6 +58,8 @@ DEFAULT_REGULARIZATION = 1e-4
 NOISE_FLOOR = 1e-6
 #: A nominal body whose pseudo-inertia is not positive definite is moved in by this fraction of its scale.
 NOMINAL_MARGIN = 1e-6
+#: Evaluation budget of the optimiser (a fit that ends on it reports success = False; its misfit says how close).
+MAX_EVALUATIONS = 5000
 
 
 def pseudo_inertia(params: FloatArray) -> FloatArray:
@@ -84,18 +88,53 @@ def is_consistent(params: FloatArray, rtol: float = 1e-9) -> bool:
     return bool(eig[0] >= -rtol * max(float(np.max(np.abs(eig))), 1e-300))
 
 
+#: The linear map φ = J_TO_PARAMETERS @ vec(J) of :func:`parameters_of` (J row-major), shape (10, 16).
+J_TO_PARAMETERS = np.column_stack([parameters_of(e.reshape(4, 4)) for e in np.eye(16)])
+_DIAGONAL = ((0, 0), (1, 1), (2, 2))  # d1, d2, d3
+_OFF_DIAGONAL = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))  # s12, s23, s13, t1, t2, t3
+
+
+def cholesky_factors(theta: FloatArray) -> FloatArray:
+    """U (nb, 4, 4) of θ (nb, 10), one factor per body (module docstring)."""
+    nb = len(theta)
+    u = np.zeros((nb, 4, 4))
+    for i, (r, c) in enumerate(_DIAGONAL):
+        u[:, r, c] = np.exp(theta[:, 1 + i])
+    for i, (r, c) in enumerate(_OFF_DIAGONAL):
+        u[:, r, c] = theta[:, 4 + i]
+    u[:, 3, 3] = 1.0
+    return np.exp(theta[:, 0])[:, None, None] * u
+
+
 def cholesky_factor(theta: FloatArray) -> FloatArray:
-    """U (4, 4) of θ (10,) (module docstring)."""
-    alpha, d1, d2, d3, s12, s23, s13, t1, t2, t3 = theta
-    u = np.array(
-        [
-            [np.exp(d1), s12, s13, t1],
-            [0.0, np.exp(d2), s23, t2],
-            [0.0, 0.0, np.exp(d3), t3],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
-    return np.exp(alpha) * u
+    """U (4, 4) of one body's θ (10,)."""
+    return cholesky_factors(np.asarray(theta, dtype=float)[None, :])[0]
+
+
+def bodies_of(theta: FloatArray) -> FloatArray:
+    """The ten parameters (nb, 10) of θ (nb, 10): φ = P vec(U Uᵀ)."""
+    u = cholesky_factors(theta)
+    return (u @ u.transpose(0, 2, 1)).reshape(len(theta), 16) @ J_TO_PARAMETERS.T
+
+
+def body_jacobians(theta: FloatArray) -> FloatArray:
+    """∂φ/∂θ (nb, 10, 10) per body: ∂J/∂θ_k = E_k Uᵀ + U E_kᵀ with E_k = ∂U/∂θ_k, and φ linear in J."""
+    nb = len(theta)
+    u = cholesky_factors(theta)
+    scale = np.exp(theta[:, 0])
+    e = np.zeros((nb, 10, 4, 4))
+    e[:, 0] = u  # α scales all of U
+    for i, (r, c) in enumerate(_DIAGONAL):
+        e[:, 1 + i, r, c] = u[:, r, c]
+    for i, (r, c) in enumerate(_OFF_DIAGONAL):
+        e[:, 4 + i, r, c] = scale
+    d_j = e @ u[:, None].transpose(0, 1, 3, 2) + u[:, None] @ e.transpose(0, 1, 3, 2)  # (nb, 10, 4, 4)
+    return (d_j.reshape(nb, 10, 16) @ J_TO_PARAMETERS.T).transpose(0, 2, 1)
+
+
+def body_jacobian(theta: FloatArray) -> FloatArray:
+    """∂φ/∂θ (10, 10) of one body's θ (10,)."""
+    return body_jacobians(np.asarray(theta, dtype=float)[None, :])[0]
 
 
 def theta_of(j: FloatArray) -> FloatArray:
@@ -110,11 +149,28 @@ def theta_of(j: FloatArray) -> FloatArray:
 
 
 def _positive_definite(j: FloatArray) -> FloatArray:
-    """J moved just inside the positive definite cone (a nominal massless or degenerate body)."""
-    eig = np.linalg.eigvalsh(j)
-    scale = max(float(np.max(np.abs(eig))), 1e-6)
-    floor = NOMINAL_MARGIN * scale
-    return j if eig[0] > floor else j + (floor - eig[0]) * np.eye(4)
+    """The nearest J with eigenvalues ≥ 10⁻⁶ of its scale (clipped): a start inside the consistent set."""
+    eig, vec = np.linalg.eigh(j)
+    floor = NOMINAL_MARGIN * max(float(np.max(np.abs(eig))), 1e-6)
+    return j if eig[0] > floor else (vec * np.maximum(eig, floor)) @ vec.T
+
+
+def parameter_scales(nominal: FloatArray, nb: int) -> FloatArray:
+    """A size for each standard parameter (p,): m̄, m̄ ℓ̄, m̄ ℓ̄² per body (ℓ̄ its radius of gyration), 1 for friction."""
+    scales = np.ones_like(nominal)
+    masses = nominal[0 : 10 * nb : 10]
+    floor = 1e-3 * max(float(np.max(np.abs(masses), initial=0.0)), 1e-6)
+    for b in range(nb):
+        p = nominal[10 * b : 10 * b + 10]
+        m = max(abs(float(p[0])), floor)
+        length = max(np.sqrt(abs(p[4] + p[6] + p[9]) / m), 1e-2)  # √(tr I / m) [m]
+        scales[10 * b : 10 * b + 10] = [m, *(3 * [m * length]), *(6 * [m * length**2])]
+    return scales
+
+
+def linear_start(k: FloatArray, target: FloatArray, nominal: FloatArray, scales: FloatArray) -> FloatArray:
+    """Φ₀ + S (K S)⁺ (Φ̂_b − K Φ₀): the nominal moved the least (in scaled units) to give the fitted base values."""
+    return nominal + scales * (np.linalg.pinv(k * scales) @ (target - k @ nominal))
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,27 +233,43 @@ def fit_consistent(
     nb = regressor.n_inertial // 10
     nominal = regressor.nominal() if nominal is None else np.asarray(nominal, dtype=float)
     fixed_params = np.zeros((nb, 10)) if fixed is None else np.array(fixed, dtype=float).reshape(nb, 10)
-    nominal_free = nominal[: 10 * nb].reshape(nb, 10) - fixed_params
-    theta0 = np.concatenate([theta_of(_positive_definite(pseudo_inertia(p))) for p in nominal_free])
-    friction0 = nominal[10 * nb :]
-    lower, upper = _friction_bounds(regressor)
-    x0 = np.concatenate([theta0, np.clip(np.maximum(friction0, lower + 1e-12), lower, upper)])
-    lo = np.concatenate([np.full(10 * nb, -np.inf), lower])
-    hi = np.concatenate([np.full(10 * nb, np.inf), upper])
-    chol = _information(fit, y_rms)
-    k, target = base.combination, fit.values
-    weight = np.sqrt(regularization)
-    prior = np.concatenate([theta0, friction0])
+    squared = _squared_friction(regressor)  # f_v, f_c = ξ² ≥ 0; offsets free
+
+    def encode(phi: FloatArray) -> FloatArray:
+        bodies = [
+            theta_of(_positive_definite(pseudo_inertia(p))) for p in phi[: 10 * nb].reshape(nb, 10) - fixed_params
+        ]
+        friction = phi[10 * nb :]
+        return np.concatenate([*bodies, np.where(squared, np.sqrt(np.maximum(friction, 0.0)), friction)])
 
     def standard_of(x: FloatArray) -> tuple[FloatArray, FloatArray]:
-        free = np.array([parameters_of(_j(x[10 * b : 10 * b + 10])) for b in range(nb)])  # (nb, 10)
-        return np.concatenate([(free + fixed_params).ravel(), x[10 * nb :]]), free
+        free = bodies_of(x[: 10 * nb].reshape(nb, 10))  # (nb, 10)
+        xi = x[10 * nb :]
+        return np.concatenate([(free + fixed_params).ravel(), np.where(squared, xi**2, xi)]), free
+
+    prior = encode(nominal)
+    x0 = encode(linear_start(base.combination, fit.values, nominal, parameter_scales(nominal, nb)))
+    chol = _information(fit, y_rms)
+    k, target = base.combination, fit.values
+    ck = chol.T @ k  # (r, p)
+    weight = np.sqrt(regularization)
 
     def residual(x: FloatArray) -> FloatArray:
         phi, _ = standard_of(x)
-        return np.concatenate([chol.T @ (k @ phi - target), weight * (x - prior)])
+        return np.concatenate([ck @ phi - chol.T @ target, weight * (x - prior)])
 
-    sol = least_squares(residual, x0, bounds=(lo, hi), method="trf", x_scale="jac", ftol=1e-14, xtol=1e-14, gtol=1e-14)
+    def jacobian(x: FloatArray) -> FloatArray:
+        dphi = np.zeros((k.shape[1], len(x)))  # ∂Φ/∂x, block diagonal
+        blocks = body_jacobians(x[: 10 * nb].reshape(nb, 10))
+        for b in range(nb):
+            dphi[10 * b : 10 * b + 10, 10 * b : 10 * b + 10] = blocks[b]
+        xi = x[10 * nb :]
+        dphi[10 * nb :, 10 * nb :] = np.diag(np.where(squared, 2 * xi, 1.0))
+        return np.vstack([ck @ dphi, weight * np.eye(len(x))])
+
+    sol = least_squares(
+        residual, x0, jac=jacobian, method="lm", ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=MAX_EVALUATIONS
+    )
     phi, free = standard_of(sol.x)
     misfit = float(np.linalg.norm(chol.T @ (k @ phi - target)))
     return ConsistentFit(
@@ -205,14 +277,8 @@ def fit_consistent(
     )
 
 
-def _j(theta: FloatArray) -> FloatArray:
-    u = cholesky_factor(theta)
-    return u @ u.T
-
-
-def _friction_bounds(regressor: Regressor) -> tuple[FloatArray, FloatArray]:
-    """Bounds of the friction coefficients: f_v, f_c ≥ 0, f_0 free."""
+def _squared_friction(regressor: Regressor) -> FloatArray:
+    """True for the friction coefficients kept ≥ 0 by f = ξ² (viscous, Coulomb), False for offsets, shape (k·nv,)."""
     nv = regressor.nv
-    lower = [np.zeros(nv) if kind != "offset" else np.full(nv, -np.inf) for kind in regressor.friction.kinds]
-    n = regressor.friction.count(nv)
-    return (np.concatenate(lower) if lower else np.zeros(0)), np.full(n, np.inf)
+    flags = [np.full(nv, kind != "offset") for kind in regressor.friction.kinds]
+    return np.concatenate(flags) if flags else np.zeros(0, dtype=bool)
