@@ -29,6 +29,7 @@ from ctc.gains import (
 from ctc.identification import Excitation, Identification, IdentificationData
 from ctc.identification.excitation import excitation
 from ctc.identification.identify import identify
+from ctc.identification.payload import PayloadEstimate, identify_payload
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot, robot_names
 from ctc.runs.config import RunConfig, load_config
@@ -71,6 +72,7 @@ __all__ = [
     "NotIdentifiable",
     "OutputDirError",
     "PDGravity",
+    "PayloadEstimate",
     "Quintic",
     "ResponseSpecs",
     "Robot",
@@ -93,6 +95,7 @@ __all__ = [
     "gains_from_rise_time",
     "gains_from_wn_zeta",
     "identify",
+    "identify_payload",
     "load_config",
     "load_robot",
     "make_controller",

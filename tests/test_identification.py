@@ -449,3 +449,11 @@ def test_import_ctc_does_not_load_scipy():
     code = "import sys, ctc; print('scipy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False"]
+
+
+def test_tuple_of_arrays_and_base_map(two_link):
+    """Identify accepts (q, v, a, tau); base_map K maps the URDF's standard parameters to the nominal base values."""
+    data = exact_data(two_link, 1)
+    ident = identify((data.q, data.v, data.a, data.tau), two_link, consistent=False)
+    np.testing.assert_allclose(ident.base_map @ ident.regressor.nominal(), ident.nominal, rtol=1e-15, atol=0)
+    assert ident.base_map.shape == (6, 20)

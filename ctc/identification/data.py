@@ -437,8 +437,9 @@ def as_data(
     """Any accepted data source as :class:`IdentificationData`.
 
     Args:
-        source: IdentificationData; a path (run folder or CSV); a ``SimulationResult``; or a mapping
-            with arrays ``q``, ``v``, ``a``, ``tau`` (and optionally ``t``).
+        source: IdentificationData; a path (run folder or CSV); a ``SimulationResult``; a mapping
+            with arrays ``q``, ``v``, ``a``, ``tau`` (and optionally ``t``); or a tuple
+            ``(q, v, a, tau)`` or ``(t, q, v, a, tau)``.
         robot: the robot.
         columns: CSV column mapping (:func:`~ctc.identification.data.read_data`).
         cutoff_hz: low-pass cut-off for estimated derivatives [Hz].
@@ -447,6 +448,9 @@ def as_data(
         return source
     if isinstance(source, str | os.PathLike):
         return read_data(source, robot, columns=columns, cutoff_hz=cutoff_hz)
+    if isinstance(source, tuple | list) and len(source) in (4, 5):  # (q, v, a, tau) or (t, q, v, a, tau)
+        t, *arrays = source if len(source) == 5 else (None, *source)
+        return IdentificationData.from_arrays(robot, *arrays, t=t)
     if isinstance(source, Mapping):
         missing = [k for k in ("q", "v", "a", "tau") if k not in source]
         if missing:

@@ -73,10 +73,15 @@ def residual_figure(ident: Identification):
 
 
 def parameter_figure(ident: Identification):
-    """The base parameters with their intervals and nominal values, each scaled by max(|value|, |nominal|)."""
+    """The base parameters with their intervals and nominal values, each scaled to fit in [−1, 1].
+
+    The scale of a parameter is max(|nominal|, |value| + half its interval), so a parameter whose
+    nominal value is 0 shows whether its interval holds 0.
+    """
     plt = _pyplot()
     values, nominal, lo_hi = ident.values, ident.nominal, ident.intervals
-    scale = np.maximum(np.maximum(np.abs(values), np.abs(nominal)), 1e-300)
+    half = 0.5 * (lo_hi[:, 1] - lo_hi[:, 0])
+    scale = np.maximum(np.maximum(np.abs(values) + half, np.abs(nominal)), 1e-300)
     y = np.arange(len(values))
     fig, ax = plt.subplots(figsize=(8, 1.2 + 0.32 * len(values)))
     err = np.abs(lo_hi - values[:, None]).T / scale
@@ -87,9 +92,9 @@ def parameter_figure(ident: Identification):
     ax.set_yticks(y, [f"{n}  ({e})" if e != n else n for n, e in zip(ident.names, ident.expressions, strict=True)])
     ax.tick_params(axis="y", labelsize=6)
     ax.invert_yaxis()
-    ax.set_xlabel("value / max(|value|, |nominal|)")
+    ax.set_xlabel("value / max(|nominal|, |value| + interval half-width)")
     ax.grid(True, axis="x", alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="best")
     ax.set_title(f"{ident.robot.name}: {len(values)} base parameters", fontsize=10)
     fig.tight_layout()
     return fig

@@ -100,6 +100,11 @@ class Identification:
         return self.base.names
 
     @property
+    def base_map(self) -> FloatArray:
+        """K, shape (r, p): Φ_b = K Φ for the standard parameters Φ in ``regressor.names`` order."""
+        return self.base.combination
+
+    @property
     def expressions(self) -> list[str]:
         """Each base parameter as its combination of standard parameters."""
         return self.base.expressions
@@ -308,7 +313,7 @@ def identify(
 
     Args:
         source: the motion: a run folder or CSV path, a ``SimulationResult``, arrays
-            ``{"q", "v", "a", "tau"[, "t"]}`` or :class:`IdentificationData`.
+            ``{"q", "v", "a", "tau"[, "t"]}`` or ``([t,] q, v, a, tau)``, or :class:`IdentificationData`.
         robot: the robot (kinematics, gravity; its inertias are the nominal values).
         friction: friction columns, any of "viscous", "coulomb", "offset" (or "viscous,coulomb").
         coulomb_smoothing: ε [rad/s] of the Coulomb column tanh(q̇/ε), 0 for sign(q̇); default

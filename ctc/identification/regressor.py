@@ -156,6 +156,21 @@ def joint_torque_regressor(model: pin.Model, data: pin.Data, q: FloatArray, v: F
     return np.array(y, dtype=float).reshape(model.nv, 10 * (model.njoints - 1))
 
 
+def mixed_regressor(
+    model: pin.Model, data: pin.Data, q: FloatArray, v: FloatArray, v_r: FloatArray, a_r: FloatArray
+) -> FloatArray:
+    """The Slotine–Li regressor of the inertial parameters, shape (nv, 10·(njoints − 1)), by polarisation.
+
+    Y(q, q̇, q̇_r, q̈_r) Φ = M(q) q̈_r + C(q, q̇) q̇_r + G(q) (module docstring): three calls of
+    Pinocchio's regressor, for a controller that holds a ``pin.Model`` (no friction columns).
+    """
+    zero = np.zeros(model.nv)
+    y_acc = joint_torque_regressor(model, data, q, zero, a_r)  # M q̈_r + G
+    y_plus = joint_torque_regressor(model, data, q, v + v_r, zero)  # h(v + v_r) + G
+    y_minus = joint_torque_regressor(model, data, q, v - v_r, zero)  # h(v − v_r) + G
+    return y_acc + 0.25 * (y_plus - y_minus)
+
+
 def _as_rows(name: str, x: ArrayLike, width: int) -> FloatArray:
     arr = np.asarray(x, dtype=float)
     if arr.ndim == 1:
@@ -256,12 +271,8 @@ class Regressor:
             a_r: reference acceleration q̈_r [rad/s²], shape (nv,).
         """
         q_, v_, vr, ar = (np.asarray(x, dtype=float) for x in (q, v, v_r, a_r))
-        m, d, zero = self._model, self._data, np.zeros(self.nv)
         out = np.empty((self.nv, self.size))
-        y_acc = joint_torque_regressor(m, d, q_, zero, ar)  # M q̈_r + G
-        y_plus = joint_torque_regressor(m, d, q_, v_ + vr, zero)  # h(v + v_r) + G
-        y_minus = joint_torque_regressor(m, d, q_, v_ - vr, zero)  # h(v − v_r) + G
-        out[:, : self.n_inertial] = y_acc + 0.25 * (y_plus - y_minus)
+        out[:, : self.n_inertial] = mixed_regressor(self._model, self._data, q_, v_, vr, ar)
         if self.friction.kinds:
             out[:, self.n_inertial :] = self.friction.columns(v_[None, :])[0]
         return out
