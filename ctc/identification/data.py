@@ -449,8 +449,8 @@ def as_data(
     if isinstance(source, str | os.PathLike):
         return read_data(source, robot, columns=columns, cutoff_hz=cutoff_hz)
     if isinstance(source, tuple | list) and len(source) in (4, 5):  # (q, v, a, tau) or (t, q, v, a, tau)
-        t, *arrays = source if len(source) == 5 else (None, *source)
-        return IdentificationData.from_arrays(robot, *arrays, t=t)
+        t, q, v, a, tau = source if len(source) == 5 else (None, *source)
+        return IdentificationData.from_arrays(robot, q, v, a, tau, t=t)
     if isinstance(source, Mapping):
         missing = [k for k in ("q", "v", "a", "tau") if k not in source]
         if missing:
