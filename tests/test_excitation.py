@@ -14,7 +14,7 @@ from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.identification.data import IdentificationData
 from ctc.identification.excitation import FourierBasis, excitation
 from ctc.identification.identify import identify
-from ctc.identification.output import excite_to_folder
+from ctc.identification.output import excitation_summary_text, excite_to_folder
 from ctc.runs.config import load_config
 from ctc.runs.run import build_run
 from ctc.trajectories import Fourier, trajectory_from_dict
@@ -123,3 +123,5 @@ def test_excite_folder_config_runs_with_ctc_simulate(two_link, tmp_path):
     result = run.simulate()
     assert result.status == "completed" and result.t[-1] == pytest.approx(exc.trajectory.period)
     assert (tmp_path / "exc" / "record.csv").stat().st_size > 0
+    text = excitation_summary_text(exc)
+    assert "random series" in text and "limit usage (closed loop)" in text

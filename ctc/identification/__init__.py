@@ -25,7 +25,14 @@ from ctc.identification.data import IdentificationData, read_data
 from ctc.identification.excitation import Excitation
 from ctc.identification.identify import Identification, Validation
 from ctc.identification.least_squares import LeastSquaresFit
-from ctc.identification.output import identify_to_folder, summary_text, write_identification
+from ctc.identification.output import (
+    excitation_summary_text,
+    excite_to_folder,
+    identify_to_folder,
+    summary_text,
+    write_excitation,
+    write_identification,
+)
 from ctc.identification.payload import PayloadEstimate, identify_payload
 from ctc.identification.regressor import FrictionColumns, Regressor
 
@@ -41,9 +48,12 @@ __all__ = [
     "Regressor",
     "Validation",
     "base_parameters",
+    "excitation_summary_text",
+    "excite_to_folder",
     "identify_payload",
     "identify_to_folder",
     "read_data",
     "summary_text",
+    "write_excitation",
     "write_identification",
 ]

@@ -249,3 +249,25 @@ def excite_to_folder(
         raise
     folder.commit("complete")
     return exc
+
+
+def excitation_summary_text(exc: Excitation) -> str:
+    """cond(W_b) against the random baseline and the limit usage (predicted, closed loop), for the terminal."""
+
+    def usage(table: dict[str, Any], key: str) -> str:
+        values = table.get(key) or []
+        return ", ".join("—" if x is None else f"{x:.0%}" for x in values)
+
+    lines = [
+        f"ctc excite: {exc.robot.name}, {exc.trajectory.harmonics} harmonics, period {exc.trajectory.period:g} s "
+        f"({exc.trajectory.bandwidth_hz:g} Hz), {exc.base.size} base parameters",
+        f"cond(W_b) = {exc.cond:.4g}; median of {len(exc.random_conds)} random series {exc.random_median_cond:.4g} "
+        f"({exc.improvement:.1f}× lower); {exc.optimiser}",
+    ]
+    for label, table in (("predicted", exc.predicted), ("closed loop", exc.closed_loop_limits)):
+        if table:
+            lines.append(
+                f"limit usage ({label}) per joint: position {usage(table, 'position_range_fraction')}; "
+                f"speed {usage(table, 'max_speed_fraction')}; effort {usage(table, 'max_effort_fraction')}"
+            )
+    return "\n".join(lines)
