@@ -155,9 +155,11 @@ def error_bound(
     kp_d, kd_d = np.diag(kp), np.diag(kd)
     if np.any(kp_d <= 0) or np.any(kd_d < 2.0 * np.sqrt(kp_d) * (1.0 - 1e-12)):
         return None
-    w = unmodelled_acceleration(e, e_dot, a_des, a, kp, kd)
-    free = np.zeros(kp_d.shape)
-    if np.any(e[0]) or np.any(e_dot[0]):
-        e_h, _ = ideal_error_response(kp, kd, e[0], e_dot[0], t - t[0])
-        free = np.max(np.abs(e_h), axis=0)
-    return free + np.max(np.abs(w), axis=0) / kp_d
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # extreme gains: no bound, not a warning
+        w = unmodelled_acceleration(e, e_dot, a_des, a, kp, kd)
+        free = np.zeros(kp_d.shape)
+        if np.any(e[0]) or np.any(e_dot[0]):
+            e_h, _ = ideal_error_response(kp, kd, e[0], e_dot[0], t - t[0])
+            free = np.max(np.abs(e_h), axis=0)
+        bound = free + np.max(np.abs(w), axis=0) / kp_d
+    return bound if np.all(np.isfinite(bound)) else None

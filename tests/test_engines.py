@@ -90,10 +90,14 @@ def stiff_divergence() -> dict[str, simulation.SimulationDiverged]:
 
 
 def test_kernel_divergence_keeps_the_partial_record(stiff_divergence):
-    """The stiff sampled run diverges in the kernel at the same step as in Python, with the same rows."""
+    """The stiff sampled run diverges in the kernel at the same step as in Python, with the same rows (1e-9).
+
+    (The kernel computes the two-link plant's acceleration by CRBA + Cholesky, Python by ABA: equal to
+    ~1e-14 per step, which the diverging run amplifies.)
+    """
     errors = stiff_divergence
     assert errors["python"].step == errors["kernel"].step
-    assert np.array_equal(errors["python"].result.q, errors["kernel"].result.q)
+    np.testing.assert_allclose(errors["python"].result.q, errors["kernel"].result.q, rtol=1e-9, atol=1e-12)
 
 
 def test_unknown_engine_is_refused():

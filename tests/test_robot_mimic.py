@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from ctc.exceptions import RobotFileError
 from ctc.robot import load_robot
+from ctc.simulation import simulate
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 
@@ -81,20 +79,19 @@ def test_the_fingers_stay_equal_under_crba_forward_dynamics(panda, independent):
         np.testing.assert_allclose(mine.homogeneous, theirs.homogeneous, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("engine", ["python", "kernel"])
-@pytest.mark.xfail(
-    strict=True,
-    reason="Pinocchio 4.1's aba refuses mimic joints (RuntimeError) and the kernel's C++ aba crashes (signal 11); "
-    "the engines need crba + nonLinearEffects + a dense solve for models with mimic joints",
-)
-def test_ctc_simulates_the_panda_with_its_mimic_fingers(engine):
-    """ctc.simulate(load_robot('panda')) runs (in a child process: the kernel may crash) and keeps q finite."""
-    code = (
-        "import numpy as np, ctc\n"
-        f"r = ctc.simulate(ctc.load_robot('panda'), duration=0.05, engine={engine!r})\n"
-        "assert np.all(np.isfinite(r.q))\n"
-    )
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True).returncode == 0
+def test_ctc_simulates_the_panda_with_its_mimic_fingers():
+    """The 8-DoF Panda with its mimic finger simulates in both engines alike (1e-12), and CTC tracks it.
+
+    Forward dynamics by CRBA and a dense solve: Pinocchio's ABA refuses mimic joints.
+    """
+    robot = load_robot("panda")
+    assert robot.nv == 8 and robot.mimic_joints
+    runs = [simulate(robot, duration=0.3, engine=engine) for engine in ("python", "kernel")]
+    assert [r.info["engine"] for r in runs] == ["python", "kernel"]
+    for name in ("q", "v", "tau", "e"):
+        a, b = getattr(runs[0], name), getattr(runs[1], name)
+        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(a))), name
+    assert np.all(np.isfinite(runs[1].q)) and np.max(runs[1].max_abs_error()) < 1e-8
 
 
 def test_locking_the_first_finger_locks_its_mimic_too():

@@ -76,7 +76,7 @@ def write_identification(
 
         save_figures(ident, folder.path_for, validation)
     if not isinstance(out, RunDir):
-        folder.commit("complete")
+        folder.commit("completed")
     return folder.path
 
 
@@ -153,7 +153,7 @@ def identify_to_folder(
     except BaseException:
         folder.abort()
         raise
-    folder.commit("complete")
+    folder.commit("completed")
     return ident, validation
 
 
@@ -220,7 +220,7 @@ def write_excitation(
         fig.savefig(folder.path_for(EXCITE_FIGURE_FILE), dpi=110)
         plt.close(fig)
     if not isinstance(out, RunDir):
-        folder.commit("complete")
+        folder.commit("completed")
     return folder.path
 
 
@@ -247,7 +247,7 @@ def excite_to_folder(
     except BaseException:
         folder.abort()
         raise
-    folder.commit("complete")
+    folder.commit("completed")
     return exc
 
 

@@ -145,24 +145,25 @@ def write_urdf(
     for b in range(model.njoints - 1):
         name = model.names[b + 1]
         joint = joints.get(name)
-        if joint is None or joint.find("child") is None:
+        child_el = None if joint is None else joint.find("child")
+        child = None if child_el is None else child_el.get("link")
+        if joint is None or child is None:
             raise RobotFileError(f"joint {name!r} of the model is not in the URDF", path=str(src), joint=name)
-        child = joint.find("child").get("link")
         _set_inertial(links[child], free[b])
         stack = [child]
         while stack:  # links fixed to the child: their mass is in the body now
             for sub in children.get(stack.pop(), []):
-                if sub.get("type") == "fixed":
-                    link = links[sub.find("child").get("link")]
+                sub_child = sub.find("child")
+                if sub.get("type") == "fixed" and sub_child is not None:
+                    link = links[str(sub_child.get("link", ""))]
                     inertial = link.find("inertial")
                     if inertial is not None:
                         link.remove(inertial)
-                    stack.append(link.get("name"))
+                    stack.append(str(link.get("name", "")))
         idx = model.joints[b + 1].idx_v
         if viscous is not None or coulomb is not None:
-            dyn = joint.find("dynamics")
-            if dyn is None:
-                dyn = etree.SubElement(joint, "dynamics")
+            found = joint.find("dynamics")
+            dyn = etree.SubElement(joint, "dynamics") if found is None else found
             if viscous is not None:
                 dyn.set("damping", _fmt(viscous[idx]))
             if coulomb is not None:
