@@ -53,6 +53,7 @@ GOALS = (
     (("controller_step", "two_link", "ratio"), "<=", 4.0, "two-link step <= 4x bare rnea"),
     (("batch", "threads_speedup"), ">=", 1.7, "batch: 2 threads >= 1.7x 1 thread"),
     (("batch", "kernel_2threads_vs_python"), ">=", 10.0, "batch: 2 threads >= 10x one by one in Python"),
+    (("urdf_check", "check_s"), "<=", 2.0, "10 000-link URDF checked in <= 2 s"),
     (
         ("paper_run", "two_link", "sampled_full_plant", "ratio_vs_plain_kernel"),
         "<=",
@@ -118,6 +119,13 @@ def format_table(report: dict[str, Any]) -> str:
             f"{'two_link full plant':<24} {full['wall_s']:>10.4f} {'':>7} {full['python_wall_s']:>10.4f} "
             f"{'':>10} {'':>10}  kernel / plain kernel {full['ratio_vs_plain_kernel']:.2f}, "
             f"Python / kernel {full['kernel_speedup_vs_python']:.1f}"
+        )
+    fd = report.get("forward_dynamics")
+    if fd is not None:
+        ratios = ", ".join(f"{r['nv']}: {r['crba_over_aba']:.2f}" for r in fd["chains"])
+        lines.append(
+            f"forward dynamics, CRBA + Cholesky / ABA by nv: {ratios}; crossover nv = {fd['crossover_nv']} "
+            f"(CRBA_MAX_NV in the code: {fd['crba_max_nv_in_code']})"
         )
     b = report["batch"]
     lines += ["", f"batch: {b['cases']} two-link cases of {b['case_duration_s']:g} s ({b['control']} control)"]

@@ -33,9 +33,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ctc.bench.forward_dynamics import forward_dynamics
 from ctc.bench.memory import memory, peak_rss_mb
 from ctc.bench.mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
 from ctc.bench.report import GOALS, format_table, goals, machine_info
+from ctc.bench.urdf_check import urdf_check
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque
 from ctc.engines.contract import EngineName, LoopInput, LoopOutput
 from ctc.gains import Gains
@@ -431,6 +433,10 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
     b = report["batch"] = batch(robots["two_link"], sizes, threads)
     b["threads_speedup"] = b["kernel_2threads_cases_per_s"] / b["kernel_1thread_cases_per_s"]
     b["kernel_2threads_vs_python"] = b["kernel_2threads_cases_per_s"] / b["python_cases_per_s"]
+    say("URDF check of a 10 000-link file")
+    report["urdf_check"] = urdf_check(links=1000, movable=10, repeats=1) if quick else urdf_check()
+    say("forward dynamics: ABA vs CRBA + Cholesky on chains")
+    report["forward_dynamics"] = forward_dynamics(repeats=1, steps=50, dofs=(2, 7)) if quick else forward_dynamics()
     say("memory")
     report["memory"] = memory(quick, threads)
     report["goals"] = goals(report)
