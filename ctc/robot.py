@@ -155,6 +155,40 @@ class Robot:
         """True when the configuration space differs from the velocity space (nq ≠ nv)."""
         return self.nq != self.nv
 
+    def is_prismatic(self, dof: int) -> bool:
+        """True when degree of freedom ``dof`` (a velocity index) is a prismatic joint's (m, m/s, N)."""
+        for jid in range(1, self.model.njoints):
+            j = self.model.joints[jid]
+            if j.idx_v <= dof < j.idx_v + j.nv:
+                return j.shortname().startswith("JointModelP") and not j.shortname().startswith("JointModelPlanar")
+        return False
+
+    def dof_units(self, quantity: str) -> list[str]:
+        """The unit of each degree of freedom, length nv, for a quantity.
+
+        Args:
+            quantity: "position" (rad | m, also of an error e), "velocity", "acceleration" or "effort" (N m | N).
+        """
+        table = {
+            "position": ("rad", "m"),
+            "velocity": ("rad/s", "m/s"),
+            "acceleration": ("rad/s^2", "m/s^2"),
+            "effort": ("N m", "N"),
+        }
+        revolute, prismatic = table[quantity]
+        return [prismatic if self.is_prismatic(i) else revolute for i in range(self.nv)]
+
+    def config_units(self) -> list[str]:
+        """The unit of each configuration entry, length nq: rad, m, or "" for a continuous joint's cos and sin."""
+        units = [""] * self.nq
+        for jid in range(1, self.model.njoints):
+            j = self.model.joints[jid]
+            if j.nq == 2 and j.nv == 1:
+                continue  # (cos θ, sin θ): unitless
+            for k in range(j.nq):
+                units[j.idx_q + k] = "m" if self.is_prismatic(j.idx_v + min(k, j.nv - 1)) else "rad"
+        return units
+
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper joint position limits, shapes (nq,), (nq,); ±inf where none.
 

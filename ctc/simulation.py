@@ -171,6 +171,41 @@ def limit_usage(robot: Robot, result: SimulationResult, near: float = 0.9) -> di
     }
 
 
+def limit_exceedances(robot: Robot, result: SimulationResult, plant: Plant) -> list[str]:
+    """One line per joint whose applied torque or speed went past its URDF limit, with the peak ratio.
+
+    Where the plant enforces a torque limit the applied torque cannot exceed it: the line gives the
+    share of steps the limit clamped instead.
+    """
+    if len(result.t) == 0:
+        return []
+    unit = {True: ("N", "m/s"), False: ("N m", "rad/s")}
+    lines = []
+    effort, speed = robot.effort_limits(), robot.velocity_limits()
+    peak_tau, peak_v = result.max_abs_torque(), np.max(np.abs(result.v), axis=0)
+    shares = result.info.get("saturated_share")
+    for i, name in enumerate(robot.dof_names):
+        prismatic = robot.is_prismatic(i)
+        torque_unit, speed_unit = unit[prismatic]
+        if plant.torque_limit is not None and shares is not None and shares[i] > 0:
+            lines.append(
+                f"joint {name!r}: the torque limit {plant.torque_limit[i]:.4g} {torque_unit} clamped the command on "
+                f"{100 * shares[i]:.1f} % of the steps"
+            )
+        elif np.isfinite(effort[i]) and peak_tau[i] > effort[i]:
+            lines.append(
+                f"joint {name!r}: the applied torque reached {peak_tau[i]:.4g} {torque_unit}, "
+                f"{peak_tau[i] / effort[i]:.2f}× its URDF effort limit {effort[i]:.4g} {torque_unit} (not enforced: "
+                "plant.torque_limit = \"urdf\" clamps it)"
+            )
+        if np.isfinite(speed[i]) and peak_v[i] > speed[i]:
+            lines.append(
+                f"joint {name!r}: the speed reached {peak_v[i]:.4g} {speed_unit}, {peak_v[i] / speed[i]:.2f}× its URDF "
+                f"velocity limit {speed[i]:.4g} {speed_unit}"
+            )
+    return lines
+
+
 def model_copy(robot: Robot) -> Robot:
     """The robot on its own copy of the Pinocchio model: the controller's, apart from the plant's."""
     return dataclasses.replace(robot, model=robot.model.copy())
@@ -332,6 +367,7 @@ def simulate(
         controller_terms=controller.describe().get("terms"),
         error_bound_rad=_bound(controller, result),
     )
+    result.info["limit_exceedances"] = limit_exceedances(robot, result, plant)
     if out.divergence is not None:
         raise _diverged(inp, out.divergence, result)
     return result

@@ -351,3 +351,38 @@ def test_check_reports_the_bounds_of_friction_and_disturbance(two_link):
     assert k_b.passed and 0 < k_b.value <= np.hypot(0.6, 0.4) + 1e-12
     assert rows["disturbance: d_B = max ‖τ_d(t)‖"].value == pytest.approx(np.hypot(0.3, 0.4), rel=1e-6)
     assert report.passed
+
+
+def test_units_of_prismatic_and_continuous_joints(tmp_path):
+    """A prismatic joint's units are m, m/s, N; a continuous joint's cos and sin entries are unitless."""
+    path = tmp_path / "mixed.urdf"
+    path.write_text(
+        """<robot name="mixed"><link name="base"/>
+<link name="l1"><inertial><origin xyz="0 0 -0.1"/><mass value="1"/>
+  <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.01"/></inertial></link>
+<link name="l2"><inertial><origin xyz="0 0 -0.1"/><mass value="1"/>
+  <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.01"/></inertial></link>
+<joint name="spin" type="continuous"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/></joint>
+<joint name="slide" type="prismatic"><parent link="l1"/><child link="l2"/><axis xyz="0 0 1"/>
+  <limit effort="10" velocity="1" lower="-0.1" upper="0.1"/></joint></robot>"""
+    )
+    robot = load_robot(path)
+    assert robot.config_units() == ["", "", "m"]
+    assert robot.dof_units("position") == ["rad", "m"] and robot.dof_units("effort") == ["N m", "N"]
+    assert robot.dof_units("velocity") == ["rad/s", "m/s"]
+
+
+def test_a_run_past_the_effort_limit_says_so_per_joint(two_link):
+    """Applied torque above the URDF effort limit gives one line naming the joint and the peak ratio; with the
+    limit enforced, the share of clamped steps instead.
+    """
+    weak = load_robot(two_link_urdf_path(), gravity=9.8)  # the same arm, loaded as a file
+    weak.model.effortLimit[:] = [5.0, 50.0]
+    result = simulate(weak, ctc_of(weak), duration=2.0)
+    lines = result.info["limit_exceedances"]
+    assert len(lines) == 1 and "'joint1'" in lines[0] and "× its URDF effort limit 5 N m" in lines[0]
+    ratio = float(lines[0].split("× its")[0].split(", ")[-1])
+    assert ratio == pytest.approx(result.max_abs_torque()[0] / 5.0, rel=1e-3)
+    clamped = simulate(build_plant(weak, torque_limit="urdf"), ctc_of(weak), duration=2.0)
+    assert np.all(np.abs(clamped.tau[:, 0]) <= 5.0)
+    assert "clamped the command on" in clamped.info["limit_exceedances"][0]
