@@ -373,8 +373,9 @@ def test_units_of_prismatic_and_continuous_joints(tmp_path):
 
 
 def test_a_run_past_the_effort_limit_says_so_per_joint(two_link):
-    """Applied torque above the URDF effort limit gives one line naming the joint and the peak ratio; with the
-    limit enforced, the share of clamped steps instead.
+    """Torque past the URDF effort limit gives one line naming the joint and the peak ratio.
+
+    With the limit enforced (plant.torque_limit = "urdf") the line gives the share of clamped steps instead.
     """
     weak = load_robot(two_link_urdf_path(), gravity=9.8)  # the same arm, loaded as a file
     weak.model.effortLimit[:] = [5.0, 50.0]
