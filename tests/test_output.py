@@ -224,7 +224,7 @@ def test_target_that_is_a_file_is_refused(tmp_path):
 def test_second_run_replaces_first_completely(tmp_path, monkeypatch, exchange):
     """A file only the first run wrote is gone after the second; no staging or old folder remains."""
     if not exchange:
-        monkeypatch.setattr(output, "_exchange", lambda a, b: False)
+        monkeypatch.setattr(output, "exchange", lambda a, b: False)
     target = tmp_path / "out"
     with RunDir(target) as run:
         run.write_text("only_first.txt", "1")
@@ -239,13 +239,15 @@ def test_second_run_replaces_first_completely(tmp_path, monkeypatch, exchange):
 
 
 def test_renameat2_exchange_is_used_on_linux(tmp_path):
-    """_exchange swaps two folders' contents in one call where the kernel allows it."""
+    """The atomic exchange swaps two folders' contents in one call where the kernel allows it."""
+    from ctc.runs import atomic
+
     a, b = tmp_path / "a", tmp_path / "b"
     a.mkdir()
     b.mkdir()
     (a / "x").write_text("a")
     (b / "y").write_text("b")
-    if not output._exchange(a, b):
+    if not atomic.exchange(a, b):
         pytest.fail("renameat2(RENAME_EXCHANGE) unavailable here: the fallback path is then the only one")
     assert listing(a) == {"y"} and listing(b) == {"x"}
 
@@ -273,7 +275,7 @@ def test_crash_during_commit_keeps_previous_run(tmp_path, monkeypatch):
 
 def test_crash_between_the_two_renames_leaves_no_mix(tmp_path, monkeypatch):
     """Without renameat2, a failure of the second rename puts the old run back whole."""
-    monkeypatch.setattr(output, "_exchange", lambda a, b: False)
+    monkeypatch.setattr(output, "exchange", lambda a, b: False)
     target = tmp_path / "out"
     with RunDir(target) as run:
         run.write_text("a.txt", "first")
@@ -308,3 +310,205 @@ def test_written_files_and_folders_follow_the_umask(tmp_path):
         os.umask(old)
     assert stat.S_IMODE((tmp_path / "perm").stat().st_mode) == 0o755
     assert stat.S_IMODE((tmp_path / "perm" / "summary.json").stat().st_mode) == 0o644
+
+
+# ------------------------------------------------------------ hostile folders (hardening issue, items 1, 4, 9)
+
+
+def tree(folder: Path) -> dict[str, str | bytes]:
+    """Every file (its bytes) and symbolic link ("-> target") under ``folder``, by relative path."""
+    found: dict[str, str | bytes] = {}
+    for root, dirs, files in os.walk(folder):
+        for name in dirs + files:
+            path = Path(root) / name
+            rel = path.relative_to(folder).as_posix()
+            if path.is_symlink():
+                found[rel] = "-> " + os.readlink(path)
+            elif path.is_file():
+                found[rel] = path.read_bytes()
+    return found
+
+
+@pytest.mark.parametrize(
+    "bad",
+    ["../victim.txt", "/etc/passwd", "a/../../victim.txt", "a\\..\\victim.txt", "", ".", "./a", "a//b", "a/", "a\0b"],
+)
+def test_a_manifest_naming_a_path_outside_the_folder_is_not_valid(tmp_path, bad):
+    """A manifest that lists anything but a plain relative name inside the folder is no manifest."""
+    (tmp_path / MANIFEST).write_text(json.dumps({"ctc_run": 1, "files": ["record.csv", bad]}))
+    assert read_manifest(tmp_path) is None
+    assert MANIFEST in foreign_files(tmp_path)
+
+
+def test_force_with_a_tampered_manifest_deletes_nothing_outside_the_folder(tmp_path):
+    """--force over a manifest naming ../victim, an absolute victim and link/victim: all three survive."""
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    victims = [tmp_path / "victim.txt", outside / "absolute.txt", outside / "linked.txt"]
+    for v in victims:
+        v.write_text("precious")
+    target = tmp_path / "out"
+    target.mkdir()
+    (target / "link").symlink_to(outside)
+    (target / "notes.txt").write_text("mine")
+    names = ["../victim.txt", str(victims[1]), "link/linked.txt", "notes.txt"]
+    (target / MANIFEST).write_text(json.dumps({"ctc_run": 1, "status": "completed", "files": names}))
+    with RunDir(target, force=True) as run:
+        run.write_text("record.csv", "t\n")
+    assert all(v.read_text() == "precious" for v in victims)
+    assert (target / "notes.txt").read_text() == "mine" and os.readlink(target / "link") == str(outside)
+    assert manifest(target)["files"] == ["record.csv"]
+
+
+def test_a_folder_holding_only_a_link_to_a_full_folder_is_not_empty(tmp_path):
+    """A symbolic link is a foreign entry (never followed): refused without force, kept as a link with it."""
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "data.txt").write_text("precious")
+    target = tmp_path / "out"
+    target.mkdir()
+    (target / "data").symlink_to(elsewhere)
+    assert foreign_files(target) == ["data"]
+    with pytest.raises(OutputDirError, match=r"holds files ctc did not write: data;"):
+        RunDir(target)
+    with RunDir(target, force=True) as run:
+        run.write_text("a.txt", "run")
+    assert tree(target) == {"data": f"-> {elsewhere}", "a.txt": b"run", MANIFEST: (target / MANIFEST).read_bytes()}
+    assert tree(elsewhere) == {"data.txt": b"precious"}
+
+
+class Faults:
+    """Fail the k-th filesystem call (os.replace, rename, link, symlink, unlink, rmdir, mkdir, chmod, exchange)."""
+
+    CALLS = ("replace", "rename", "link", "symlink", "unlink", "rmdir", "mkdir", "chmod")
+
+    def __init__(self, monkeypatch, k: int) -> None:
+        self.k, self.count, self.fired = k, 0, False
+        for name in self.CALLS:
+            monkeypatch.setattr(os, name, self._wrap(getattr(os, name)))
+        monkeypatch.setattr(output, "exchange", self._wrap(output.exchange))
+
+    def _wrap(self, real):
+        def call(*args, **kwargs):
+            self.count += 1
+            if self.count == self.k:
+                self.fired = True
+                raise OSError(5, f"fault injected at call {self.k}")
+            return real(*args, **kwargs)
+
+        return call
+
+
+@pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
+def test_a_fault_anywhere_in_a_forced_commit_leaves_one_whole_state(tmp_path, monkeypatch, exchange):
+    """An OSError at any filesystem call of a forced commit: the target is the old state or the new one, whole."""
+    for k in range(1, 200):
+        base = tmp_path / str(k)
+        target = base / "out"
+        target.mkdir(parents=True)
+        (target / "notes.txt").write_text("mine")
+        (target / "keep").mkdir()
+        (target / "keep" / "deep.txt").write_text("mine too")
+        with RunDir(target, force=True) as run:
+            run.write_text("record.csv", "old")
+            run.write_text("plots/old.png", "old")
+        old = tree(target)
+        run = RunDir(target, force=True)
+        run.write_text("record.csv", "new")
+        run.write_text("summary.json", "{}")
+        with monkeypatch.context() as m:
+            if not exchange:
+                m.setattr(output, "exchange", lambda a, b: False)
+            faults = Faults(m, k)
+            try:
+                run.commit()
+            except OSError:
+                pass
+        now = tree(target)
+        if now != old:
+            assert {f: now[f] for f in now if f != MANIFEST} == {
+                "notes.txt": b"mine",
+                "keep/deep.txt": b"mine too",
+                "record.csv": b"new",
+                "summary.json": b"{}",
+            }, f"fault at call {k}: {sorted(now)}"
+            assert manifest(target)["files"] == ["record.csv", "summary.json"]
+        if not faults.fired:
+            assert now != old
+            return
+    pytest.fail("the commit never completed")
+
+
+def test_failing_to_delete_the_old_run_is_a_warning_not_an_error(tmp_path, monkeypatch):
+    """Deleting the swapped-out run fails: the new run is in place and a warning names where the old one is."""
+    target = tmp_path / "out"
+    with RunDir(target) as run:
+        run.write_text("a.txt", "first")
+
+    def fails(path, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    run = RunDir(target)
+    run.write_text("a.txt", "second")
+    monkeypatch.setattr(output.shutil, "rmtree", fails)
+    run.commit()
+    assert (target / "a.txt").read_text() == "second" and run.committed
+    (warning,) = run.warnings
+    assert "the previous run could not be deleted (Permission denied); it is left in" in warning
+    left = Path(warning.rsplit(" ", 1)[-1])
+    assert left.parent == tmp_path and (left / "a.txt").read_text() == "first"
+
+
+def test_a_file_that_appears_during_the_swap_is_not_deleted(tmp_path, monkeypatch):
+    """A file written into the target between the last check and the swap is kept (with the old run), not deleted."""
+    target = tmp_path / "out"
+    with RunDir(target) as run:
+        run.write_text("a.txt", "first")
+    real = output.exchange
+
+    def late_writer(a, b):
+        (target / "late.txt").write_text("late")
+        return real(a, b)
+
+    monkeypatch.setattr(output, "exchange", late_writer)
+    run = RunDir(target)
+    run.write_text("a.txt", "second")
+    run.commit()
+    (warning,) = run.warnings
+    assert "late.txt appeared in" in warning
+    left = Path(warning.rsplit(" ", 1)[-1])
+    assert (left / "late.txt").read_text() == "late" and (target / "a.txt").read_text() == "second"
+
+
+def test_an_unreadable_subfolder_is_a_foreign_entry(tmp_path, monkeypatch):
+    """A subfolder that cannot be listed: refused naming it (no traceback), and refused with force too."""
+    target = tmp_path / "out"
+    (target / "secret").mkdir(parents=True)
+    (target / "secret" / "x").write_text("x")
+    real = os.scandir
+
+    def scandir(path="."):
+        if Path(path).name == "secret":
+            raise PermissionError(13, "Permission denied", str(path))
+        return real(path)
+
+    monkeypatch.setattr(os, "scandir", scandir)
+    with pytest.raises(OutputDirError, match=r"secret/ \(cannot be read\)"):
+        RunDir(target)
+    run = RunDir(target, force=True)
+    run.write_text("a.txt", "run")
+    with pytest.raises(OutputDirError, match=r"cannot keep .*secret: the folder cannot be read \(this run is kept in"):
+        run.commit()
+    monkeypatch.undo()
+    assert tree(target) == {"secret/x": b"x"}
+
+
+def test_the_filesystem_root_is_refused_without_looking_inside(monkeypatch):
+    """RunDir("/") is refused at once (it never walks the whole filesystem)."""
+
+    def walk(*args, **kwargs):
+        raise AssertionError("walked the filesystem root")
+
+    monkeypatch.setattr(os, "walk", walk)
+    with pytest.raises(OutputDirError, match="is the filesystem root"):
+        RunDir("/")

@@ -1,15 +1,10 @@
-"""Writing a run's results safely: atomic files and an output folder replaced as a whole.
-
-:func:`write_atomic` writes one file so that a crash never leaves it half-written:
-the data go to a temporary file in the same folder, are flushed to disk
-(``fsync``), and the temporary file is renamed over the target (``os.replace``,
-atomic on POSIX and Windows).
+"""The output folder of a ctc run, replaced as a whole.
 
 :class:`RunDir` is the output folder of one ctc run. Its design:
 
-- **Staging.** Files are written into a private sibling folder
-  ``.<name>.ctc-staging-XXXX`` next to the target (same filesystem, so renames
-  are atomic). Nothing appears in the target before :meth:`RunDir.commit`.
+- **Staging.** Files are written (atomically, :mod:`ctc.runs.atomic`) into a private
+  sibling folder ``.<name>.ctc-staging-XXXX`` next to the target (same filesystem, so
+  renames are atomic). Nothing appears in the target before :meth:`RunDir.commit`.
   Libraries that write files themselves (``fig.savefig``) get a staging path
   from :meth:`RunDir.path_for`; a file they leave half-written is in staging,
   never in the target, and a name asked for but never written is recorded as
@@ -18,10 +13,13 @@ atomic on POSIX and Windows).
   ctc's version, the status (:data:`FolderStatus`: how the run ended, ``"completed"``,
   ``"diverged"`` or ``"interrupted"``, or ``"failed"``), the UTC time, the sorted list of the run's files
   (relative POSIX paths, the manifest excluded), the missing names and any extra
-  facts given to ``commit``. A file in the target that the manifest does not list
-  is *foreign*.
-- **Refusal.** A target that holds foreign files is refused with
-  :class:`~ctc.exceptions.OutputDirError` (naming the folder and a few of the
+  facts given to ``commit``, as strict JSON. A manifest is valid only when every name it
+  lists is a plain relative path inside the folder (no ``..``, no absolute path, no
+  backslash): a tampered one makes the whole folder foreign. A file in the target that a
+  valid manifest does not list is *foreign*; so is a symbolic link (never followed) and a
+  folder that cannot be read.
+- **Refusal.** The filesystem root is refused; a target that holds foreign files is refused
+  with :class:`~ctc.exceptions.OutputDirError` (naming the folder and a few of the
   files), when the ``RunDir`` is made (before a long run) and again at commit,
   unless ``force=True``.
 - **Commit.** The manifest is written into staging last, every staged file is
@@ -33,11 +31,16 @@ atomic on POSIX and Windows).
   target but both complete runs as hidden siblings, never a mix of two runs.
   Because the folder itself is replaced, a shell whose working directory is
   inside it keeps seeing the old (deleted) folder until it ``cd``-s again.
-- **Force.** With ``force=True`` foreign files are kept, not deleted: the old
-  manifest is removed first, then the old run's files, then the new files are
-  moved in one by one and the manifest comes last. A crash in between leaves a
-  folder without a manifest (so it does not claim to be a complete run); a
-  foreign file with the name of a new file is overwritten.
+  Deleting the old run is the last step: if it fails, or if a file that is not
+  the old run's appeared in the target during the commit, the old folder is
+  left as a hidden sibling and :attr:`RunDir.warnings` says where; the new run
+  is in place all the same.
+- **Force.** With ``force=True`` foreign files are kept, not deleted: they are
+  hard-linked (copied where links are not possible; symbolic links re-made) into
+  staging, which is then swapped in as above. The target is not touched before
+  the swap, so an error at any point leaves the old run and the foreign files as
+  they were; a foreign file with the name of a new file is replaced by the new
+  one, and a foreign folder with the name of a new file (or the reverse) is refused.
 - **Partial results.** ``commit(status="diverged", time=1.2)`` commits whatever
   was written so far. Used as a context manager, a ``RunDir`` commits with
   status ``"completed"`` on normal exit, and on an exception commits what it has
@@ -46,25 +49,43 @@ atomic on POSIX and Windows).
   folder instead and leaves the target untouched.
 
 Stale staging folders of a crashed process are left for the user to inspect; ctc
-never deletes a folder it did not make in this process. Two processes writing
-the same target at once are not coordinated: the last commit wins.
+never deletes a folder it did not make in this process, nor anything outside the
+target. Two processes writing the same target at once are not coordinated: the
+last commit wins.
 """
 
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import datetime as dt
+import errno
 import json
 import os
 import shutil
-import sys
+import stat
 import tempfile
 from pathlib import Path, PurePosixPath
 from typing import Any, Literal, get_args
 
 from ctc.engines.contract import RunStatus
 from ctc.exceptions import OutputDirError
+from ctc.runs import strict_json
+from ctc.runs.atomic import current_umask, exchange, fsync_dir, fsync_file, write_atomic
+
+__all__ = [
+    "FOLDER_STATUSES",
+    "MANIFEST",
+    "MANIFEST_FORMAT",
+    "FolderStatus",
+    "RunDir",
+    "adopt_file",
+    "folder_status",
+    "foreign_files",
+    "read_manifest",
+    "run_files",
+    "valid_name",
+    "write_atomic",
+]
 
 #: The manifest file that marks a folder as a ctc run.
 MANIFEST = ".ctc-run.json"
@@ -90,92 +111,76 @@ def folder_status(status: str) -> FolderStatus:
     raise OutputDirError(f"invalid run folder status {status!r}: expected one of {', '.join(FOLDER_STATUSES)}")
 
 
-def write_atomic(path: str | os.PathLike, data: bytes | str, *, encoding: str = "utf-8") -> Path:
-    """Write ``data`` to ``path`` so that the file is either the old one or the complete new one.
+def valid_name(name: object) -> bool:
+    """Whether ``name`` is a plain relative POSIX path inside a run folder (not the manifest itself).
 
-    Args:
-        path: the file to write; its folder must exist.
-        data: the content; ``str`` is encoded with ``encoding``.
-        encoding: text encoding for ``str`` data.
-
-    Returns:
-        the path written.
-
-    Raises:
-        OSError: the folder is missing or not writable (no temporary file is left).
+    Refused: empty names, absolute paths, ``..`` parts, backslashes, NUL, and names that are not
+    in their normal form (``./a``, ``a//b``, ``a/``), so that a name means one file inside the folder.
     """
-    path = Path(path)
-    raw = data.encode(encoding) if isinstance(data, str) else bytes(data)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a result file is as readable as any other
-        with os.fdopen(fd, "wb") as f:
-            f.write(raw)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
-    return path
-
-
-def _umask() -> int:
-    """The process's file-creation mask (read by setting and restoring it)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def _fsync_dir(folder: Path) -> None:
-    """Make a rename in ``folder`` durable (POSIX; a no-op where folders cannot be opened)."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); False where unsupported."""
-    if not sys.platform.startswith("linux"):
+    if not isinstance(name, str) or not name or "\\" in name or "\0" in name:
         return False
-    try:
-        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
-    except (OSError, AttributeError):
-        return False
-    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
-    at_fdcwd, rename_exchange = -100, 2
-    return renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0
+    rel = PurePosixPath(name)
+    return not rel.is_absolute() and ".." not in rel.parts and rel.as_posix() == name and name not in (".", MANIFEST)
 
 
-def _files_under(folder: Path) -> set[str]:
-    """Relative POSIX paths of all files and empty folders under ``folder``."""
-    found: set[str] = set()
-    for root, dirs, files in os.walk(folder):
-        rel = Path(root).relative_to(folder)
-        found.update((rel / f).as_posix() for f in files)
-        found.update((rel / d).as_posix() + "/" for d in dirs if not any(os.scandir(Path(root) / d)))
-    return found
+def _check_name(name: str) -> str:
+    if not valid_name(name):
+        raise OutputDirError(f"invalid output file name {name!r}: expected a relative path inside the run folder")
+    return name
+
+
+class _Scan:
+    """What is under a folder: files, symbolic links and empty folders (relative POSIX paths).
+
+    Empty folders get a trailing ``/``; so do folders that cannot be read (also in ``unreadable``).
+    Symbolic links are entries of their own, never followed.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.entries: set[str] = set()
+        self.unreadable: list[str] = []
+        errors: list[OSError] = []
+        for root, dirs, files in os.walk(folder, onerror=errors.append):
+            rel = Path(root).relative_to(folder)
+            self.entries.update((rel / f).as_posix() for f in files)
+            for d in dirs:
+                path, name = Path(root) / d, (rel / d).as_posix()
+                if path.is_symlink():
+                    self.entries.add(name)
+                    continue
+                try:
+                    with os.scandir(path) as it:
+                        empty = next(it, None) is None
+                except OSError:
+                    self.entries.add(name + "/")
+                    self.unreadable.append(name + "/")
+                    continue
+                if empty:
+                    self.entries.add(name + "/")
+        top = [e for e in errors if e.filename is not None and Path(e.filename) == folder]
+        if top:
+            raise OutputDirError(f"cannot read output folder {folder}: {top[0].strerror}")
 
 
 def read_manifest(folder: str | os.PathLike) -> dict[str, Any] | None:
-    """The manifest of a ctc run folder, or None if there is none or it is not a valid one."""
+    """The manifest of a ctc run folder, or None if there is none or it is not a valid one.
+
+    Valid: a JSON object whose ``files`` is a list of names that :func:`valid_name` accepts.
+    """
     try:
         manifest = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
     files = manifest.get("files") if isinstance(manifest, dict) else None
-    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+    if not isinstance(files, list) or not all(valid_name(f) for f in files):
         return None
     return manifest
+
+
+def run_files(folder: str | os.PathLike) -> set[str]:
+    """The names of a ctc run folder's own files, the manifest included (empty: not a ctc run folder)."""
+    manifest = read_manifest(folder)
+    return {MANIFEST, *manifest["files"]} if manifest else set()
 
 
 def adopt_file(folder: str | os.PathLike, name: str) -> None:
@@ -185,31 +190,25 @@ def adopt_file(folder: str | os.PathLike, name: str) -> None:
     the folder stays a ctc run and the next run there replaces that file too.
 
     Raises:
-        OutputDirError: ``folder`` is not a ctc run folder.
+        OutputDirError: ``folder`` is not a ctc run folder, or ``name`` is not a plain name inside it.
     """
+    rel = _check_name(name)
     manifest = read_manifest(folder)
     if manifest is None:
         raise OutputDirError(f"{folder} is not a ctc run folder (no valid {MANIFEST})")
-    rel = _check_name(name)
     manifest["files"] = sorted({*manifest["files"], rel})
-    write_atomic(Path(folder) / MANIFEST, json.dumps(manifest, indent=2, default=str) + "\n")
+    write_atomic(Path(folder) / MANIFEST, strict_json.dumps(manifest, indent=2, default=str) + "\n")
 
 
 def foreign_files(folder: str | os.PathLike) -> list[str]:
-    """Files (and empty folders, with a trailing ``/``) in ``folder`` that no ctc manifest lists, sorted."""
+    """Entries in ``folder`` that no valid ctc manifest lists, sorted (see :class:`RunDir`).
+
+    Files and symbolic links by their relative path; empty or unreadable folders with a trailing ``/``.
+    """
     folder = Path(folder)
     if not folder.is_dir():
         return []
-    manifest = read_manifest(folder)
-    ours = {MANIFEST, *manifest["files"]} if manifest else set()
-    return sorted(_files_under(folder) - ours)
-
-
-def _check_name(name: str) -> str:
-    rel = PurePosixPath(name)
-    if not name or rel.is_absolute() or ".." in rel.parts or "\\" in name or rel.as_posix() in (".", MANIFEST):
-        raise OutputDirError(f"invalid output file name {name!r}: expected a relative path inside the run folder")
-    return rel.as_posix()
+    return sorted(_Scan(folder).entries - run_files(folder))
 
 
 class RunDir:
@@ -219,16 +218,25 @@ class RunDir:
         path: the output folder; made (with its parents) if missing.
         force: accept a folder that holds files ctc did not write (they are kept).
 
+    Attributes:
+        path: the output folder (absolute, links resolved).
+        staging: the private folder the files are written into before the commit.
+        warnings: what the commit could not finish but did not need (the old run left where it could
+            not be deleted), one sentence each.
+
     Raises:
-        OutputDirError: ``path`` is a file, cannot be made, or holds foreign files
-            and ``force`` is False.
+        OutputDirError: ``path`` is the filesystem root or a file, cannot be made or read, or holds
+            foreign files and ``force`` is False.
     """
 
     def __init__(self, path: str | os.PathLike, *, force: bool = False) -> None:
         self.path = Path(path).expanduser().resolve()
         self.force = force
         self.committed = False
+        self.warnings: list[str] = []
         self._wanted: set[str] = set()
+        if self.path.parent == self.path:
+            raise OutputDirError(f"output folder {self.path} is the filesystem root: choose a folder inside it")
         if self.path.exists() and not self.path.is_dir():
             raise OutputDirError(f"output folder {self.path} is a file, not a folder")
         self._refuse_foreign()
@@ -236,19 +244,26 @@ class RunDir:
         try:
             self.path.mkdir(parents=True, exist_ok=True)
             self.staging = Path(tempfile.mkdtemp(dir=self.path.parent, prefix=f".{self.path.name}.ctc-staging-"))
-            self.staging.chmod(0o777 & ~_umask())  # it becomes the run folder: not mkdtemp's 0700
+            self.staging.chmod(0o777 & ~current_umask())  # it becomes the run folder: not mkdtemp's 0700
         except OSError as err:
             raise OutputDirError(f"cannot make output folder {self.path}: {err.strerror}") from err
 
-    def _refuse_foreign(self, staging_note: str = "") -> list[str]:
-        foreign = foreign_files(self.path)
-        if foreign and not self.force:
-            shown = ", ".join(foreign[:_SHOW]) + (f" (and {len(foreign) - _SHOW} more)" if len(foreign) > _SHOW else "")
+    def _refuse_foreign(self, staging_note: str = "") -> _Scan | None:
+        """The scan of the target when it holds foreign files (None when it holds none or is missing)."""
+        if not self.path.is_dir():
+            return None
+        scan = _Scan(self.path)
+        foreign = sorted(scan.entries - run_files(self.path))
+        if not foreign:
+            return None
+        if not self.force:
+            shown = ", ".join(f + (" (cannot be read)" if f in scan.unreadable else "") for f in foreign[:_SHOW])
+            more = f" (and {len(foreign) - _SHOW} more)" if len(foreign) > _SHOW else ""
             raise OutputDirError(
-                f"output folder {self.path} holds files ctc did not write: {shown}; "
+                f"output folder {self.path} holds files ctc did not write: {shown}{more}; "
                 f"choose another folder or use force (--force) to write beside them{staging_note}"
             )
-        return foreign
+        return scan
 
     # ------------------------------------------------------------ adding files
 
@@ -285,14 +300,17 @@ class RunDir:
         Args:
             status: how the run ended: ``"completed"``, ``"diverged"``, ``"interrupted"`` or ``"failed"``.
             **info: extra facts recorded in the manifest (values that JSON cannot hold are
-                written as ``str(value)``); the manifest's own keys are refused.
+                written as ``str(value)``, non-finite numbers as null); the manifest's own keys are refused.
 
         Returns:
             the run folder.
 
         Raises:
-            OutputDirError: an unknown status, or foreign files appeared in the target meanwhile
-                (without force); the staged run is kept and its folder named in the message.
+            OutputDirError: an unknown status, foreign files appeared in the target meanwhile
+                (without force), or with force a foreign entry that cannot be kept (a folder where
+                the run has a file, an unreadable folder); the staged run is kept and its folder
+                named in the message.
+            OSError: the filesystem failed before the swap; the target is as it was.
         """
         self._open()
         status = folder_status(status)
@@ -302,7 +320,7 @@ class RunDir:
         if clash:
             raise OutputDirError(f"commit(): {', '.join(clash)} are manifest keys, not extra facts")
         _remove_empty_dirs(self.staging)
-        files = sorted(f for f in _files_under(self.staging) if not f.endswith("/"))
+        files = sorted(f for f in _Scan(self.staging).entries if not f.endswith("/"))
         manifest = {
             "ctc_run": MANIFEST_FORMAT,
             "ctc_version": __version__,
@@ -313,54 +331,73 @@ class RunDir:
             **info,
         }
         for f in files:
-            _fsync_file(self.staging / f)
-        write_atomic(self.staging / MANIFEST, json.dumps(manifest, indent=2, default=str) + "\n")
-        _fsync_dir(self.staging)
-        foreign = self._refuse_foreign(f" (this run is kept in {self.staging})")
-        if foreign:
-            self._merge(files)
-        else:
-            self._swap()
-        _fsync_dir(self.path.parent)
+            fsync_file(self.staging / f)
+        note = f" (this run is kept in {self.staging})"
+        scan = self._refuse_foreign(note)
+        old_files = run_files(self.path)
+        carried: set[str] = set()
+        if scan is not None:
+            carried = self._carry_foreign(scan, old_files, set(files), note)
+        write_atomic(self.staging / MANIFEST, strict_json.dumps(manifest, indent=2, default=str) + "\n")
+        fsync_dir(self.staging)
+        self._swap(old_files | carried)
+        fsync_dir(self.path.parent)
         self.committed = True
         return self.path
 
-    def _swap(self) -> None:
-        """Replace the target folder by staging (see the module docstring)."""
+    def _carry_foreign(self, scan: _Scan, old_files: set[str], new_files: set[str], note: str) -> set[str]:
+        """Forced commit: put the target's foreign entries into staging (hard links); return their names."""
+        foreign = sorted(scan.entries - old_files - {MANIFEST})
+        new_dirs = {str(p) for f in new_files for p in PurePosixPath(f).parents if str(p) != "."}
+        for entry in foreign:
+            name = entry.rstrip("/")
+            if entry in scan.unreadable:
+                raise OutputDirError(f"cannot keep {self.path / name}: the folder cannot be read{note}")
+            parents = {str(p) for p in PurePosixPath(name).parents if str(p) != "."}
+            if name in new_dirs or parents & new_files or (entry.endswith("/") and name in new_files):
+                raise OutputDirError(f"cannot keep {self.path / name} beside the run's files of the same name{note}")
+        carried = set()
+        for entry in foreign:
+            name = entry.rstrip("/")
+            if name in new_files:
+                continue  # a foreign file with the name of a new one: the new one wins
+            _copy_entry(self.path, self.staging, name, is_dir=entry.endswith("/"))
+            carried.add(entry)
+        shutil.copymode(self.path, self.staging)  # the user's folder keeps its permissions
+        return carried
+
+    def _swap(self, expected_old: set[str]) -> None:
+        """Replace the target folder by staging (see the module docstring), then delete the old run."""
         if not self.path.exists() or not any(self.path.iterdir()):
             os.rename(self.staging, self.path)  # POSIX rename replaces an empty folder atomically
             return
-        if _exchange(self.staging, self.path):
-            shutil.rmtree(self.staging)
-            return
-        old = Path(tempfile.mkdtemp(dir=self.path.parent, prefix=f".{self.path.name}.ctc-old-"))
-        os.rmdir(old)
-        os.rename(self.path, old)
-        try:
-            os.rename(self.staging, self.path)
-        except BaseException:
-            os.rename(old, self.path)
-            raise
-        shutil.rmtree(old)
+        if exchange(self.staging, self.path):
+            old = self.staging
+        else:
+            old = Path(tempfile.mkdtemp(dir=self.path.parent, prefix=f".{self.path.name}.ctc-old-"))
+            os.rmdir(old)
+            os.rename(self.path, old)
+            try:
+                os.rename(self.staging, self.path)
+            except BaseException:
+                os.rename(old, self.path)
+                raise
+        self._delete_old_run(old, expected_old)
 
-    def _merge(self, files: list[str]) -> None:
-        """Forced commit beside foreign files: old manifest, old files, new files, new manifest."""
-        old = read_manifest(self.path)
-        with contextlib.suppress(FileNotFoundError):
-            (self.path / MANIFEST).unlink()
-        for f in old["files"] if old else []:
-            with contextlib.suppress(FileNotFoundError, IsADirectoryError):
-                (self.path / f).unlink()
-            for parent in (self.path / f).parents:  # folders the old run made, once empty
-                if parent == self.path:
-                    break
-                with contextlib.suppress(OSError):
-                    parent.rmdir()
-        for f in files:
-            (self.path / f).parent.mkdir(parents=True, exist_ok=True)
-            os.replace(self.staging / f, self.path / f)
-        os.replace(self.staging / MANIFEST, self.path / MANIFEST)
-        shutil.rmtree(self.staging)
+    def _delete_old_run(self, old: Path, expected: set[str]) -> None:
+        """Delete the swapped-out folder; keep it (with a warning) if it holds more than ``expected``."""
+        try:
+            extra = sorted(_Scan(old).entries - expected - {MANIFEST})
+            extra = [e for e in extra if not e.endswith("/") or not _holds_any(expected, e)]
+            if extra:
+                self.warnings.append(
+                    f"{', '.join(extra[:_SHOW])} appeared in {self.path} while the run was committed; "
+                    f"the previous content is kept in {old}"
+                )
+                return
+            shutil.rmtree(old)
+        except OSError as err:
+            self.warnings.append(f"the previous run could not be deleted ({err.strerror or err}); it is left in {old}")
 
     def abort(self) -> None:
         """Drop the staged files; the target folder stays as it was (not there, if this ``RunDir`` made it)."""
@@ -384,14 +421,37 @@ class RunDir:
             self.commit(status, error=f"{type(err).__name__}: {err}")
 
 
+def _holds_any(names: set[str], folder: str) -> bool:
+    """Whether ``folder`` (with its trailing ``/``) is a parent of one of ``names``."""
+    return any(n.startswith(folder) for n in names)
+
+
+def _copy_entry(src_root: Path, dst_root: Path, name: str, *, is_dir: bool) -> None:
+    """Re-make ``src_root/name`` at ``dst_root/name``: a hard link, else a copy; links and folders re-made."""
+    src, dst = src_root / name, dst_root / name
+    for parent in reversed(PurePosixPath(name).parents):
+        if str(parent) != "." and not (dst_root / parent).exists():
+            (dst_root / parent).mkdir()
+            shutil.copymode(src_root / parent, dst_root / parent)
+    if src.is_symlink():
+        os.symlink(os.readlink(src), dst)
+    elif is_dir:
+        dst.mkdir()
+        shutil.copymode(src, dst)
+    else:
+        try:
+            os.link(src, dst, follow_symlinks=False)
+        except OSError as err:
+            if err.errno not in (errno.EPERM, errno.EMLINK, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV):
+                raise
+            if not stat.S_ISREG(os.lstat(src).st_mode):
+                raise OutputDirError(f"cannot keep {src}: not a regular file, and it cannot be linked") from err
+            shutil.copy2(src, dst)
+
+
 def _remove_empty_dirs(folder: Path) -> None:
     """Remove empty folders under ``folder`` (left by ``path_for`` names never written)."""
     for root, _dirs, _files in os.walk(folder, topdown=False):
         if Path(root) != folder:
             with contextlib.suppress(OSError):
                 os.rmdir(root)
-
-
-def _fsync_file(path: Path) -> None:
-    with open(path, "rb") as f:
-        os.fsync(f.fileno())
