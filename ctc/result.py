@@ -7,13 +7,24 @@ entries); ``v_*``, then ``q_des_*`` (nq), ``v_des_*``, ``a_des_*``, ``tau_*``,
 ``e_*``, ``e_dot_*`` (nv each). Continuous joints have two configuration entries
 (``cos``, ``sin``: ``q_name[0]``, ``q_name[1]``). Any spreadsheet or
 ``numpy.loadtxt(path, delimiter=",", skiprows=1)`` reads it.
+
+The header follows RFC 4180: a name holding a comma, a double quote or a line break is
+quoted (``"q_a,b [rad]"``, quotes doubled), other names are written as they are. A name with a
+line break makes the header span lines (read it with :mod:`csv`, as :meth:`SimulationResult.from_csv`
+does). The reader takes the joint names from the header's ``q_*`` and ``v_*`` blocks and then
+requires every column to be exactly the one the writer makes, so a joint named ``des_k`` or
+``a,b`` reads back as it was written.
 """
 
 from __future__ import annotations
 
+import csv
 import io
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
@@ -30,6 +41,45 @@ FIELDS: tuple[tuple[str, str, str], ...] = (
     ("e", "v", "rad"),
     ("e_dot", "v", "rad/s"),
 )
+#: Rows formatted per call when the record is written (bounds the text held in memory).
+CSV_CHUNK_ROWS = 4096
+
+
+def record_columns(q_names: Sequence[str], v_names: Sequence[str]) -> list[str]:
+    """The CSV column names with units, in file order, for these configuration and velocity names."""
+    cols = ["t [s]"]
+    for name, dim, unit in FIELDS:
+        names = q_names if dim == "q" else v_names
+        cols += [f"{name}_{n} [{unit}]" for n in names]
+    return cols
+
+
+def names_from_header(header: Sequence[str]) -> tuple[list[str], list[str]]:
+    """The configuration and velocity names of a record's header (the inverse of :func:`record_columns`).
+
+    The ``q_* [rad]`` block right after ``t [s]`` gives nq and the names; its length fixes
+    where the ``v_* [rad/s]`` block ends (1 + 2 nq + 6 nv columns in all). The header must
+    then be exactly ``record_columns(q_names, v_names)``.
+
+    Raises:
+        ValueError: the header is not one :func:`record_columns` makes (the first column that
+            differs is named).
+    """
+    if not header or header[0] != "t [s]":
+        raise ValueError(f"expected the first column 't [s]', got {header[0] if header else 'none'!r}")
+    nq = 0
+    while 1 + nq < len(header) and header[1 + nq].startswith("q_") and header[1 + nq].endswith(" [rad]"):
+        nq += 1
+    nv, rest = divmod(len(header) - 1 - 2 * nq, 6)
+    if nq == 0 or nv <= 0 or rest:
+        raise ValueError(f"{len(header)} columns with nq = {nq} leading 'q_* [rad]' columns is no ctc record")
+    q_names = [c[len("q_") : -len(" [rad]")] for c in header[1 : 1 + nq]]
+    v_names = [c[len("v_") : -len(" [rad/s]")] for c in header[1 + nq : 1 + nq + nv]]
+    expected = record_columns(q_names, v_names)
+    for k, (got, want) in enumerate(zip(header, expected, strict=True)):
+        if got != want:
+            raise ValueError(f"column {k + 1} is {got!r}, expected {want!r}")
+    return q_names, v_names
 
 
 @dataclass
@@ -92,18 +142,28 @@ class SimulationResult:
         )
 
     def columns(self) -> list[str]:
-        """CSV column names with units."""
-        cols = ["t [s]"]
-        for name, dim, unit in FIELDS:
-            names = self.q_names if dim == "q" else self.v_names
-            cols += [f"{name}_{n} [{unit}]" for n in names]
-        return cols
+        """CSV column names with units (:func:`record_columns`)."""
+        return record_columns(self.q_names, self.v_names)
+
+    def write_csv(self, stream: TextIO) -> None:
+        """Write the record as CSV to a text stream, a chunk of rows at a time.
+
+        The header is one RFC 4180 record (names quoted where needed); the numbers keep full
+        float precision (``%.17g``). At most :data:`CSV_CHUNK_ROWS` rows are formatted at once,
+        so a long record is not held twice in memory as text.
+        """
+        header = io.StringIO()
+        csv.writer(header, lineterminator="\r\n").writerow(self.columns())  # CR or LF in a name: quoted
+        stream.write(header.getvalue()[: -len("\r\n")] + "\n")
+        arrays = [self.t[:, None], *(getattr(self, f[0]) for f in FIELDS)]
+        for start in range(0, len(self.t), CSV_CHUNK_ROWS):
+            chunk = np.hstack([a[start : start + CSV_CHUNK_ROWS] for a in arrays])  # (rows, columns)
+            np.savetxt(stream, chunk, delimiter=",", fmt="%.17g")
 
     def to_csv_text(self) -> str:
-        """The record as CSV text (header of names with units, full float precision)."""
-        table = np.column_stack([self.t, *(getattr(self, f[0]) for f in FIELDS)])
+        """The record as CSV text (see :meth:`write_csv`)."""
         buf = io.StringIO()
-        np.savetxt(buf, table, delimiter=",", header=",".join(self.columns()), comments="", fmt="%.17g")
+        self.write_csv(buf)
         return buf.getvalue()
 
     @classmethod
@@ -115,13 +175,16 @@ class SimulationResult:
         """
         path = Path(path)
         try:
-            header = path.read_text().splitlines()[0].split(",")
-            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-        except (OSError, IndexError, ValueError) as err:
+            with open(path, newline="", encoding="utf-8") as f:
+                q_names, v_names = names_from_header(next(csv.reader(f), []))
+                with warnings.catch_warnings():
+                    warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
+                    table = np.loadtxt(f, delimiter=",", ndmin=2)
+        except (OSError, UnicodeDecodeError, csv.Error, ValueError) as err:
             raise CtcError(f"{path}: not a readable ctc record ({err})") from err
-        q_names = [c[len("q_") : -len(" [rad]")] for c in header if c.startswith("q_") and not c.startswith("q_des_")]
-        v_names = [c[len("v_") : -len(" [rad/s]")] for c in header if c.startswith("v_") and not c.startswith("v_des")]
         nq, nv = len(q_names), len(v_names)
+        if table.size == 0:
+            table = np.empty((0, 1 + 2 * nq + 6 * nv))
         widths = {"q": nq, "v": nv}
         arrays, col = {"t": table[:, 0]}, 1
         for name, dim, _ in FIELDS:

@@ -78,3 +78,20 @@ def test_simulate_view_plays_live_and_returns(tmp_path):
     for port in ports:
         with pytest.raises(ConnectionRefusedError), socket.create_connection(("127.0.0.1", int(port)), timeout=5):
             pass
+
+
+def test_view_reads_a_run_whose_joints_are_named_des_and_hold_commas(tmp_path):
+    """A robot with joints 'desk_joint' and 'a,b': `ctc view` reads ctc's own record back and writes the animation."""
+    from strategies import chain_urdf
+
+    from ctc.runs.saved import load_run
+
+    urdf = tmp_path / "desk.urdf"
+    text = chain_urdf(2).replace('joint name="joint1"', 'joint name="desk_joint"')
+    urdf.write_text(text.replace('joint name="joint2"', 'joint name="a,b"'))
+    out = tmp_path / "run"
+    argv = ["simulate", "--robot", str(urdf), "--duration", "0.1", "--out", str(out), "--quiet", "--no-figures"]
+    assert main(argv) == 0
+    assert main(["view", str(out), "--html", str(out / "replay.html")]) == 0
+    assert (out / "replay.html").stat().st_size > 10_000
+    assert load_run(out).result.v_names == ["desk_joint", "a,b"]
