@@ -481,26 +481,24 @@ def test_a_file_that_appears_during_the_swap_is_not_deleted(tmp_path, monkeypatc
 
 
 def test_an_unreadable_subfolder_is_a_foreign_entry(tmp_path, monkeypatch):
-    """A subfolder that cannot be listed: refused naming it (no traceback), and refused with force too."""
+    """A subfolder that cannot be listed: refused naming it (no traceback); with force it stays as it is."""
     target = tmp_path / "out"
     (target / "secret").mkdir(parents=True)
     (target / "secret" / "x").write_text("x")
     real = os.scandir
 
     def scandir(path="."):
-        if Path(path).name == "secret":
+        if not isinstance(path, int) and Path(path).name == "secret":
             raise PermissionError(13, "Permission denied", str(path))
         return real(path)
 
     monkeypatch.setattr(os, "scandir", scandir)
     with pytest.raises(OutputDirError, match=r"secret/ \(cannot be read\)"):
         RunDir(target)
-    run = RunDir(target, force=True)
-    run.write_text("a.txt", "run")
-    with pytest.raises(OutputDirError, match=r"cannot keep .*secret: the folder cannot be read \(this run is kept in"):
-        run.commit()
+    with RunDir(target, force=True) as run:
+        run.write_text("a.txt", "run")
     monkeypatch.undo()
-    assert tree(target) == {"secret/x": b"x"}
+    assert tree(target) == {"secret/x": b"x", "a.txt": b"run", MANIFEST: (target / MANIFEST).read_bytes()}
 
 
 def test_the_filesystem_root_is_refused_without_looking_inside(monkeypatch):
@@ -512,3 +510,22 @@ def test_the_filesystem_root_is_refused_without_looking_inside(monkeypatch):
     monkeypatch.setattr(os, "walk", walk)
     with pytest.raises(OutputDirError, match="is the filesystem root"):
         RunDir("/")
+
+
+def test_a_forced_commit_keeps_the_folder_itself(tmp_path):
+    """With force the folder is not replaced (same inode): a shell or process inside it stays inside it."""
+    target = tmp_path / "mine"
+    target.mkdir()
+    (target / "notes.txt").write_text("mine")
+    inode = target.stat().st_ino
+    for k in range(2):
+        with RunDir(target, force=True) as run:
+            run.write_text("a.txt", str(k))
+    assert target.stat().st_ino == inode and (target / "a.txt").read_text() == "1"
+    assert siblings(target) == {"mine"}
+
+
+def test_an_empty_path_is_refused():
+    """RunDir("") is refused (it is not the working folder)."""
+    with pytest.raises(OutputDirError, match="the path is empty"):
+        RunDir("")

@@ -35,12 +35,16 @@
   the old run's appeared in the target during the commit, the old folder is
   left as a hidden sibling and :attr:`RunDir.warnings` says where; the new run
   is in place all the same.
-- **Force.** With ``force=True`` foreign files are kept, not deleted: they are
-  hard-linked (copied where links are not possible; symbolic links re-made) into
-  staging, which is then swapped in as above. The target is not touched before
-  the swap, so an error at any point leaves the old run and the foreign files as
-  they were; a foreign file with the name of a new file is replaced by the new
-  one, and a foreign folder with the name of a new file (or the reverse) is refused.
+- **Force.** With ``force=True`` foreign files are kept, not deleted, and the
+  folder itself stays (a shell inside it stays inside it): the old manifest, the
+  old run's files and any foreign file with the name of a new file are moved
+  (renamed) into a hidden sibling ``.<name>.ctc-old-XXXX``, the new files are
+  moved in, the new manifest comes last, and the sibling is deleted. An error at
+  any step moves everything back, so the folder holds the old run or the new one,
+  never a mix; a crash midway leaves a folder without a manifest (it does not
+  claim to be a run) and the old files in the sibling. Names are only followed
+  through real folders, never through a symbolic link; a foreign folder or link
+  where the run has a file (or the reverse) is refused before anything moves.
 - **Partial results.** ``commit(status="diverged", time=1.2)`` commits whatever
   was written so far. Used as a context manager, a ``RunDir`` commits with
   status ``"completed"`` on normal exit, and on an exception commits what it has
@@ -58,11 +62,9 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
-import errno
 import json
 import os
 import shutil
-import stat
 import tempfile
 from pathlib import Path, PurePosixPath
 from typing import Any, Literal, get_args
@@ -225,11 +227,13 @@ class RunDir:
             not be deleted), one sentence each.
 
     Raises:
-        OutputDirError: ``path`` is the filesystem root or a file, cannot be made or read, or holds
-            foreign files and ``force`` is False.
+        OutputDirError: ``path`` is empty, the filesystem root or a file, cannot be made or read, or
+            holds foreign files and ``force`` is False.
     """
 
     def __init__(self, path: str | os.PathLike, *, force: bool = False) -> None:
+        if not os.fspath(path):
+            raise OutputDirError("output folder: the path is empty (give a folder, e.g. results)")
         self.path = Path(path).expanduser().resolve()
         self.force = force
         self.committed = False
@@ -335,36 +339,62 @@ class RunDir:
         note = f" (this run is kept in {self.staging})"
         scan = self._refuse_foreign(note)
         old_files = run_files(self.path)
-        carried: set[str] = set()
-        if scan is not None:
-            carried = self._carry_foreign(scan, old_files, set(files), note)
         write_atomic(self.staging / MANIFEST, strict_json.dumps(manifest, indent=2, default=str) + "\n")
         fsync_dir(self.staging)
-        self._swap(old_files | carried)
+        if scan is None:
+            self._swap(old_files)
+        else:
+            self._merge(scan, old_files, files, note)
+            fsync_dir(self.path)
         fsync_dir(self.path.parent)
         self.committed = True
         return self.path
 
-    def _carry_foreign(self, scan: _Scan, old_files: set[str], new_files: set[str], note: str) -> set[str]:
-        """Forced commit: put the target's foreign entries into staging (hard links); return their names."""
-        foreign = sorted(scan.entries - old_files - {MANIFEST})
-        new_dirs = {str(p) for f in new_files for p in PurePosixPath(f).parents if str(p) != "."}
-        for entry in foreign:
+    def _merge(self, scan: _Scan, old_files: set[str], files: list[str], note: str) -> None:
+        """Forced commit beside foreign files: moves that are undone on any error (see the module docstring)."""
+        target, new = self.path, set(files)
+        ours = {f for f in old_files if _reachable(target, f)}  # never through a link: a tampered name moves nothing
+        self._refuse_clashes(scan.entries - old_files, new, note)
+        backup = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.ctc-old-"))
+        moves = _Moves()
+        try:
+            out_first = [MANIFEST] if MANIFEST in ours else []  # the folder stops claiming a whole run first
+            out_first += sorted(ours - {MANIFEST}) + sorted(new - ours)
+            for f in out_first:
+                if os.path.lexists(target / f) and not (target / f).is_dir():
+                    moves.move(target / f, backup / f)
+            for f in [*files, MANIFEST]:
+                moves.move(self.staging / f, target / f)
+        except BaseException:
+            moves.undo()
+            shutil.rmtree(backup, ignore_errors=True)
+            raise
+        for f in ours - {MANIFEST}:  # folders the old run made, once empty
+            for parent in (target / f).parents:
+                if parent == target:
+                    break
+                with contextlib.suppress(OSError):
+                    parent.rmdir()
+        shutil.rmtree(self.staging, ignore_errors=True)
+        try:
+            shutil.rmtree(backup)
+        except OSError as err:
+            self.warnings.append(
+                f"the previous run could not be deleted ({err.strerror or err}); it is left in {backup}"
+            )
+
+    def _refuse_clashes(self, foreign: set[str], new: set[str], note: str) -> None:
+        """Refuse a forced commit whose files cannot go beside the foreign entries (before anything moves)."""
+        new_dirs = {str(d) for f in new for d in PurePosixPath(f).parents if str(d) != "."}
+        for entry in sorted(foreign):
             name = entry.rstrip("/")
-            if entry in scan.unreadable:
-                raise OutputDirError(f"cannot keep {self.path / name}: the folder cannot be read{note}")
-            parents = {str(p) for p in PurePosixPath(name).parents if str(p) != "."}
-            if name in new_dirs or parents & new_files or (entry.endswith("/") and name in new_files):
+            as_folder = name in new_dirs and not entry.endswith("/")  # a file or link where the run needs a folder
+            under_file = any(str(d) in new for d in PurePosixPath(name).parents)
+            if as_folder or under_file or (name in new and entry.endswith("/")):
                 raise OutputDirError(f"cannot keep {self.path / name} beside the run's files of the same name{note}")
-        carried = set()
-        for entry in foreign:
-            name = entry.rstrip("/")
-            if name in new_files:
-                continue  # a foreign file with the name of a new one: the new one wins
-            _copy_entry(self.path, self.staging, name, is_dir=entry.endswith("/"))
-            carried.add(entry)
-        shutil.copymode(self.path, self.staging)  # the user's folder keeps its permissions
-        return carried
+        for f in sorted(new):
+            if not _reachable(self.path, f):
+                raise OutputDirError(f"cannot write {self.path / f}: a folder on its way is a link or a file{note}")
 
     def _swap(self, expected_old: set[str]) -> None:
         """Replace the target folder by staging (see the module docstring), then delete the old run."""
@@ -426,27 +456,39 @@ def _holds_any(names: set[str], folder: str) -> bool:
     return any(n.startswith(folder) for n in names)
 
 
-def _copy_entry(src_root: Path, dst_root: Path, name: str, *, is_dir: bool) -> None:
-    """Re-make ``src_root/name`` at ``dst_root/name``: a hard link, else a copy; links and folders re-made."""
-    src, dst = src_root / name, dst_root / name
-    for parent in reversed(PurePosixPath(name).parents):
-        if str(parent) != "." and not (dst_root / parent).exists():
-            (dst_root / parent).mkdir()
-            shutil.copymode(src_root / parent, dst_root / parent)
-    if src.is_symlink():
-        os.symlink(os.readlink(src), dst)
-    elif is_dir:
-        dst.mkdir()
-        shutil.copymode(src, dst)
-    else:
-        try:
-            os.link(src, dst, follow_symlinks=False)
-        except OSError as err:
-            if err.errno not in (errno.EPERM, errno.EMLINK, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV):
-                raise
-            if not stat.S_ISREG(os.lstat(src).st_mode):
-                raise OutputDirError(f"cannot keep {src}: not a regular file, and it cannot be linked") from err
-            shutil.copy2(src, dst)
+def _reachable(folder: Path, name: str) -> bool:
+    """Whether ``folder/name`` is reached through real folders only (no link or file on the way)."""
+    for parent in (folder / name).parents:
+        if parent == folder:
+            return True
+        if parent.is_symlink() or (os.path.lexists(parent) and not parent.is_dir()):
+            return False
+    return True
+
+
+class _Moves:
+    """Renames done so far, undone in reverse order on an error, with the folders they made."""
+
+    def __init__(self) -> None:
+        self.done: list[tuple[Path, Path]] = []
+        self.made: list[Path] = []
+
+    def move(self, src: Path, dst: Path) -> None:
+        """Rename ``src`` to ``dst``, making ``dst``'s missing folders first."""
+        for folder in [p for p in reversed(dst.parents) if not p.exists()]:
+            folder.mkdir()
+            self.made.append(folder)
+        os.rename(src, dst)
+        self.done.append((src, dst))
+
+    def undo(self) -> None:
+        """Move everything back and remove the folders made (each step tried, errors ignored)."""
+        for src, dst in reversed(self.done):
+            with contextlib.suppress(OSError):
+                os.rename(dst, src)
+        for folder in reversed(self.made):
+            with contextlib.suppress(OSError):
+                folder.rmdir()
 
 
 def _remove_empty_dirs(folder: Path) -> None:
