@@ -347,6 +347,21 @@ BAD_CONFIGS = [
     ),
     ("kp and wn both", "[controller]\nkp = 40.0\nwn = 6.0\nzeta = 1.0\n", ["'controller'", "not both"]),
     ("lock not a list", '[robot]\nlock = "joint1"\n', ["'robot.lock'", "list of joint names"]),
+    # wrong types inside lists and tables (hardening issue, item 9): tracebacks before
+    ("a string in q0", '[simulation]\nq0 = ["a", 1.0]\n', ["'simulation.q0[0]'", "expected a number", "str 'a'"]),
+    ("a list in v0", "[simulation]\nv0 = [[1.0], 2.0]\n", ["'simulation.v0[0]'", "expected a number", "[1.0]"]),
+    ("a bool in q0", "[simulation]\nq0 = [true, 0.0]\n", ["'simulation.q0[0]'", "bool True"]),
+    ("numbers in lock", "[robot]\nlock = [1, 2]\n", ["'robot.lock[0]'", "expected a string", "int 1"]),
+    ("a number in package_dirs", "[robot]\npackage_dirs = [1]\n", ["'robot.package_dirs[0]'", "expected a string"]),
+    ("a list as trajectory kind", '[trajectory]\nkind = ["a"]\n', ["'trajectory.kind'", "trajectory name", "['a']"]),
+    ("a table in a gain row", "[controller]\nkp = [[1.0, {a = 1}]]\n", ["'controller.kp[0]'", "list of numbers"]),
+    ("a table for q0", "[simulation.q0]\na = 1\n", ["'simulation.q0'", "expected a list of numbers", "dict"]),
+    ("an integer beyond floats", "[simulation]\nduration = 1" + "0" * 400 + "\n", ["'simulation.duration'", "401"]),
+    (
+        "an integer beyond floats in the trajectory",
+        '[trajectory]\nkind = "quintic"\nq_start = 0.0\nq_end = 1' + "0" * 400 + "\nduration = 1.0\n",
+        ["'trajectory.q_end'", "float range"],
+    ),
 ]
 
 

@@ -46,6 +46,17 @@ from typing import Any
 from ctc.exceptions import InvalidConfig
 
 _NUMBER = (int, float)
+#: What the values inside a list may be: "str", "number", "numbers" (a number or a list of numbers).
+_ITEMS = {
+    "lock": "str",
+    "package_dirs": "str",
+    "q0": "number",
+    "v0": "number",
+    "kp": "numbers",
+    "kd": "numbers",
+    "wn": "number",
+    "zeta": "number",
+}
 _SCHEMA: dict[str, dict[str, tuple[type | tuple[type, ...], str]]] = {
     "robot": {
         "source": (str, "a URDF path or robot name"),
@@ -148,11 +159,62 @@ class RunConfig:
         return RunConfig(**merged)
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, _NUMBER) and not isinstance(value, bool)
+
+
+def check_finite_numbers(path: str, value: Any, *, floats: bool = True) -> None:
+    """Refuse a number anywhere in ``value`` (nested lists and tables) that is not a finite float.
+
+    Integers beyond the float range (TOML allows them) count as not finite.
+
+    Args:
+        path: the dotted key path of ``value``.
+        value: the parsed value.
+        floats: also refuse NaN and infinite floats (False: only integers too large for a float,
+            where the next layer names non-finite floats itself).
+
+    Raises:
+        InvalidConfig: the dotted key path (with list indices) of the first such number.
+    """
+    if isinstance(value, dict):
+        for key, item in value.items():
+            check_finite_numbers(f"{path}.{key}", item, floats=floats)
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            check_finite_numbers(f"{path}[{i}]", item, floats=floats)
+    elif isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            digits = len(str(abs(value)))
+            raise InvalidConfig(
+                path, f"expected a number within the float range, got an integer of {digits} digits"
+            ) from None
+    elif floats and isinstance(value, float) and not math.isfinite(value):
+        raise InvalidConfig(path, f"expected a finite number, got {value!r}")
+
+
+def _check_items(path: str, value: list, items: str) -> None:
+    """The values inside a list: all strings, all numbers, or numbers and lists of numbers (matrix rows)."""
+    for i, item in enumerate(value):
+        ok = (
+            isinstance(item, str)
+            if items == "str"
+            else _is_number(item) or (items == "numbers" and isinstance(item, list) and all(map(_is_number, item)))
+        )
+        if not ok:
+            what = {"str": "a string", "number": "a number", "numbers": "a number or a list of numbers"}[items]
+            raise InvalidConfig(f"{path}[{i}]", f"expected {what}, got {type(item).__name__} {item!r}")
+
+
 def _check_type(path: str, value: Any, types, what: str) -> None:
     if (isinstance(value, bool) and types is not bool) or not isinstance(value, types):
         raise InvalidConfig(path, f"expected {what}, got {type(value).__name__} {value!r}")
-    if isinstance(value, float) and not math.isfinite(value):
-        raise InvalidConfig(path, f"expected a finite number, got {value!r}")
+    key = path.rsplit(".", 1)[-1]
+    if isinstance(value, list) and key in _ITEMS:
+        _check_items(path, value, _ITEMS[key])
+    check_finite_numbers(path, value)
 
 
 def config_from_dict(data: dict) -> RunConfig:
@@ -169,6 +231,12 @@ def config_from_dict(data: dict) -> RunConfig:
         if not isinstance(content, dict):
             raise InvalidConfig(section, f"expected a table [{section}], got {content!r}")
         if section == "trajectory":
+            if "kind" in content and not isinstance(content["kind"], str):
+                kind = content["kind"]
+                raise InvalidConfig(
+                    "trajectory.kind", f"expected a trajectory name, got {type(kind).__name__} {kind!r}"
+                )
+            check_finite_numbers("trajectory", content, floats=False)
             values["trajectory"] = dict(content)
             continue
         for key, value in content.items():
