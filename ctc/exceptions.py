@@ -125,3 +125,19 @@ class KernelUnavailable(CtcError, ImportError):
 
 class OutputDirError(CtcError, FileExistsError):
     """An output folder that holds files ctc did not write (use ``--force``)."""
+
+
+class RunTooLarge(InvalidSimulation):
+    """A run whose record would not fit in the memory budget (refused before it starts).
+
+    Attributes:
+        steps: the number of steps asked for (duration / dt; may be inf).
+        bytes_needed: the estimated memory of the record and the desired motion [bytes].
+        budget: the memory budget [bytes].
+    """
+
+    def __init__(self, message: str, *, steps: float, bytes_needed: float, budget: int) -> None:
+        super().__init__(message)
+        self.steps = steps
+        self.bytes_needed = bytes_needed
+        self.budget = budget

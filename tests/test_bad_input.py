@@ -440,6 +440,11 @@ BAD_SETTINGS = [
     ("NaN control period", ["--control-period", "nan"], ["control_period", "got nan"]),
     ("NaN initial error", ["--initial-error", "nan"], ["initial_error", "got nan"]),
     ("NaN gravity", ["--gravity", "nan"], ["'gravity'", "got nan"]),
+    # inputs whose results are not finite, and runs too large for the memory (hardening issue, items 9, 12)
+    ("gravity whose magnitude overflows", ["--gravity", "1e200"], ["'robot.gravity'", "|g| = inf", "finite"]),
+    ("a step of 1e-300 s", ["--dt", "1e-300"], ["1e+298 steps", "memory budget", "--duration", "--dt"]),
+    ("a duration of 1e9 s", ["--duration", "1e9"], ["1e+12 steps", "255 TiB", "memory budget", "--duration"]),
+    ("steps beyond a float", ["--duration", "1e200", "--dt", "1e-200"], ["inf steps", "memory budget"]),
 ]
 
 

@@ -153,3 +153,35 @@ def test_summary_table_and_line(tmp_path):
     line = summary_line(info)
     assert line.startswith("two_link: 10 steps of 0.001 s, sampled (0.002 s) control, ")
     assert line.endswith(f"engine {info['engine']}, status completed")
+
+
+# ------------------------------------------------------------ the memory budget (hardening issue, item 9)
+
+
+def test_a_run_over_the_memory_budget_is_refused_before_it_starts(monkeypatch):
+    """build_run refuses a run whose estimate exceeds the budget: RunTooLarge with steps, bytes and budget."""
+    import ctc.runs.budget
+    from ctc.exceptions import RunTooLarge
+
+    monkeypatch.setattr(ctc.runs.budget, "memory_budget", lambda: 2**20)
+    with pytest.raises(RunTooLarge) as info:
+        build_run(RunConfig(duration=10.0))
+    err = info.value
+    assert err.steps == pytest.approx(10_000) and err.budget == 2**20
+    assert err.bytes_needed == ctc.runs.budget.run_bytes(10_000, 2, 2) > 2**20
+    assert "10000 steps" in str(err) and "1 MiB" in str(err) and "--duration" in str(err) and "--dt" in str(err)
+    build_run(RunConfig(duration=1.0))  # 1000 steps fit
+
+
+def test_the_estimate_covers_the_arrays_of_a_run(chain3):
+    """run_bytes is at least what the record and the desired grid of a real run hold, and not 3 times more."""
+    from ctc.runs.budget import run_bytes
+    from ctc.simulation import desired_grid, steps_for
+
+    run = build_run(RunConfig(source=str(chain3), duration=0.2))
+    result = run.simulate()
+    n = steps_for(0.2, 1e-3)
+    grid = desired_grid(run.robot, run.trajectory, 1e-3, n)
+    held = sum(getattr(result, f).nbytes for f in ("t", "q", "v", "q_des", "v_des", "a_des", "tau", "e", "e_dot"))
+    held += grid.q.nbytes + grid.v.nbytes + grid.a.nbytes + grid.t.nbytes
+    assert held <= run_bytes(n, run.robot.nq, run.robot.nv) <= 3 * held

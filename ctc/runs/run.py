@@ -9,6 +9,7 @@ This is what ``ctc simulate`` does, as library calls::
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,7 +23,8 @@ from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.gains import Gains
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
-from ctc.runs.config import RunConfig, check_one_gain_kind
+from ctc.runs.budget import check_run_size
+from ctc.runs.config import RunConfig, check_finite_numbers, check_one_gain_kind
 from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
 from ctc.trajectories import Trajectory, trajectory_from_dict
 
@@ -81,8 +83,15 @@ def build_run(cfg: RunConfig) -> Run:
     the gravity, K_p and K_d (eq. (6) applied to wn/zeta), the trajectory with all its
     parameters, a URDF source and the package folders as absolute paths (a robot name stays
     a name).
+
+    Raises:
+        RunTooLarge: the record would exceed the memory budget (:mod:`ctc.runs.budget`).
+        InvalidConfig: an input whose resolved value is not finite (``gravity = 1e300`` gives
+            |g| = inf), named by its key.
     """
     robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
+    check_run_size(cfg.duration, cfg.dt, robot.nq, robot.nv)
+    check_gravity(robot, cfg.gravity)
     gains = resolve_gains(cfg, robot.nv)
     controller = make_controller(cfg.kind, model_copy(robot), gains)
     trajectory = default_trajectory(robot) if cfg.trajectory is None else _config_trajectory(cfg.trajectory, robot.nv)
@@ -93,7 +102,25 @@ def build_run(cfg: RunConfig) -> Run:
         trajectory=trajectory.to_dict(),
         **gains.as_dict(),
     )
+    for key, value in (
+        ("controller.kp", resolved.kp),
+        ("controller.kd", resolved.kd),
+        ("trajectory", resolved.trajectory),
+    ):
+        check_finite_numbers(key, value)
     return Run(config=resolved, robot=robot, controller=controller, trajectory=trajectory)
+
+
+def check_gravity(robot: Robot, given: float | None) -> None:
+    """Refuse a gravity whose magnitude is not finite (``gravity = 1e300`` gives |g| = inf).
+
+    Raises:
+        InvalidConfig: key ``robot.gravity``, with the value given and the magnitude.
+    """
+    with np.errstate(over="ignore"):
+        magnitude = robot.gravity_magnitude
+    if not math.isfinite(magnitude):
+        raise InvalidConfig("robot.gravity", f"{given!r} gives |g| = {magnitude}: expected a finite magnitude")
 
 
 def _absolute_paths(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
