@@ -24,7 +24,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TextIO
+from typing import IO
 
 import numpy as np
 
@@ -127,8 +127,11 @@ class SimulationResult:
         return np.max(np.abs(self.e), axis=0)
 
     def rms_error(self) -> np.ndarray:
-        """Root-mean-square e per joint [rad], shape (nv,)."""
-        return np.sqrt(np.mean(self.e**2, axis=0))
+        """Root-mean-square e per joint [rad], shape (nv,); scaled by max |e|, so huge errors do not overflow."""
+        scale = self.max_abs_error()  # (nv,)
+        unit = np.where(np.isfinite(scale) & (scale > 0), scale, 1.0)
+        rms = unit * np.sqrt(np.mean((self.e / unit) ** 2, axis=0))
+        return np.where(np.isfinite(scale), rms, scale)
 
     def max_abs_torque(self) -> np.ndarray:
         """Largest |τ| per joint [N m], shape (nv,)."""
@@ -145,7 +148,7 @@ class SimulationResult:
         """CSV column names with units (:func:`record_columns`)."""
         return record_columns(self.q_names, self.v_names)
 
-    def write_csv(self, stream: TextIO) -> None:
+    def write_csv(self, stream: IO[str]) -> None:
         """Write the record as CSV to a text stream, a chunk of rows at a time.
 
         The header is one RFC 4180 record (names quoted where needed); the numbers keep full

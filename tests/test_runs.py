@@ -185,3 +185,22 @@ def test_the_estimate_covers_the_arrays_of_a_run(chain3):
     held = sum(getattr(result, f).nbytes for f in ("t", "q", "v", "q_des", "v_des", "a_des", "tau", "e", "e_dot"))
     held += grid.q.nbytes + grid.v.nbytes + grid.a.nbytes + grid.t.nbytes
     assert held <= run_bytes(n, run.robot.nq, run.robot.nv) <= 3 * held
+
+
+# ------------------------------------------------------------ strict JSON (hardening issue, item 12)
+
+
+def test_summary_json_writes_non_finite_figures_as_null_and_names_them(tmp_path):
+    """An infinite error in the record: summary.json is strict JSON, the figure null and listed in non_finite."""
+
+    def refuse(constant: str):
+        raise ValueError(f"not JSON: {constant}")
+
+    run = build_run(RunConfig(duration=0.01))
+    result = run.simulate()
+    result.e[3, 0] = np.inf
+    write_run(tmp_path / "r", run, result, figures=False)
+    info = json.loads((tmp_path / "r" / SUMMARY_FILE).read_text(), parse_constant=refuse)
+    assert info["max_abs_error_rad"][0] is None and info["rms_error_rad"][0] is None
+    assert info["max_abs_error_rad"][1] == pytest.approx(float(np.max(np.abs(result.e[:, 1]))))
+    assert info["non_finite"] == ["max_abs_error_rad[0] = inf", "rms_error_rad[0] = inf"]

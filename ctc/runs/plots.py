@@ -46,7 +46,7 @@ def _figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None)
             ax.plot(result.t, getattr(result, des_key)[:, i], "--", label="desired", color="C1")
         if ideal_error is not None and key == "e":
             ax.plot(result.t, ideal_error[:, i], ":", label="ideal, eq. (5)", color="C3")
-        ax.set_title(labels[i], fontsize=9)
+        ax.set_title(labels[i], fontsize=9, parse_math=False)  # a joint named "$\\frac{$" is text, not TeX
         ax.set_ylabel(ylabel, fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="best")
@@ -55,7 +55,7 @@ def _figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None)
         axes[lowest, col].set_xlabel("time t [s]")
         axes[lowest, col].tick_params(labelbottom=True)
     mode = result.info.get("control_mode", "")
-    fig.suptitle(f"{result.info.get('robot', '')}: {Path(name).stem} ({mode} control)", fontsize=10)
+    fig.suptitle(f"{result.info.get('robot', '')}: {Path(name).stem} ({mode} control)", fontsize=10, parse_math=False)
     fig.tight_layout()
     return fig
 
@@ -80,8 +80,10 @@ def save_figures(
     paths = []
     for name in FIGURES:
         fig = _figure(result, name, ideal_error)
-        path = path_for(name)
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        try:
+            path = path_for(name)
+            fig.savefig(path, dpi=110)
+        finally:
+            plt.close(fig)
         paths.append(path)
     return paths

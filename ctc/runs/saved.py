@@ -1,6 +1,7 @@
 """A run saved as a folder: what ``ctc simulate`` writes and ``ctc view`` reads.
 
-A run folder holds ``record.csv`` (:meth:`~ctc.result.SimulationResult.to_csv_text`),
+A run folder holds ``record.csv`` (:meth:`~ctc.result.SimulationResult.write_csv`; ``record.npz``
+if memory ran out while writing it, :mod:`ctc.runs.record_file`),
 ``config.toml`` (the resolved :class:`~ctc.runs.config.RunConfig`, which repeats the run),
 ``summary.json`` (:func:`~ctc.runs.summary.summary`), optionally the four figures of
 :mod:`ctc.runs.plots` and the HTML animation, and the manifest of :mod:`ctc.runs.folder`::
@@ -9,16 +10,16 @@ A run folder holds ``record.csv`` (:meth:`~ctc.result.SimulationResult.to_csv_te
     written = write_run("results", run, result)  # a result simulated before
     saved = load_run("results")  # config -> robot -> record, from any working folder
     saved.view(html="replay.html")
+
+The output options are checked before anything is simulated or written (:mod:`ctc.runs.targets`).
+A memory error while drawing the figures or the animation leaves them out with a warning; the
+record, config and summary are still written. ``summary.json`` is strict JSON: a figure that is
+not finite is written as null and named in its ``non_finite`` list.
 """
 
 from __future__ import annotations
 
-import contextlib
-import json
 import os
-import signal
-import threading
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -27,14 +28,29 @@ from ctc.engines.contract import RUN_STATUSES
 from ctc.exceptions import CtcError, OutputDirError, SimulationDiverged
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
+from ctc.runs import strict_json
+from ctc.runs.atomic import write_atomic
 from ctc.runs.config import RunConfig, config_to_toml, load_config
-from ctc.runs.folder import RunDir, adopt_file, folder_status
+from ctc.runs.folder import RunDir, adopt_file, folder_status, run_files
+from ctc.runs.interrupts import holding_interrupts
+from ctc.runs.record_file import read_record, write_record
 from ctc.runs.run import Run, ideal_error
 from ctc.runs.summary import summary
+from ctc.runs.targets import CONFIG_FILE, RECORD_FILE, RECORD_NPZ, SUMMARY_FILE, check_rate, html_target, require
 from ctc.simulation import ProgressFn
 
-#: Files a run writes besides the figures and the animation.
-RECORD_FILE, CONFIG_FILE, SUMMARY_FILE = "record.csv", "config.toml", "summary.json"
+__all__ = [
+    "CONFIG_FILE",
+    "RECORD_FILE",
+    "RECORD_NPZ",
+    "SUMMARY_FILE",
+    "FolderRun",
+    "SavedRun",
+    "WrittenRun",
+    "load_run",
+    "simulate_to_folder",
+    "write_run",
+]
 
 
 class WrittenRun(NamedTuple):
@@ -44,13 +60,17 @@ class WrittenRun(NamedTuple):
         folder: the run folder (absolute).
         files: the final paths of the files written, the animation's last (wherever it is).
         summary: the facts written to summary.json.
-        ctrl_c_held: Ctrl-C was pressed while writing; it was held until the folder was in place.
+        ctrl_c_held: Ctrl-C (or SIGTERM, see :mod:`ctc.runs.interrupts`) came while writing; it was
+            held until the folder was in place.
+        warnings: what was left out or left behind, one sentence each (the figures after a memory
+            error, the old run where it could not be deleted ...).
     """
 
     folder: Path
     files: list[Path]
     summary: dict[str, Any]
     ctrl_c_held: bool
+    warnings: tuple[str, ...] = ()
 
 
 class FolderRun(NamedTuple):
@@ -79,9 +99,10 @@ def simulate_to_folder(
 ) -> FolderRun:
     """Simulate ``run`` and write its folder with :func:`write_run`: what ``ctc simulate`` does.
 
-    The folder is checked first, so a folder of foreign files is refused before a long run.
-    A run that diverges or is interrupted (Ctrl-C) is written too, with its partial record;
-    the divergence is returned, not raised.
+    The folder and the output options are checked first, so a folder of foreign files, an
+    ``html`` that is a folder or one of the run's files, or a bad ``rate`` is refused before a
+    long run. A run that diverges or is interrupted (Ctrl-C) is written too, with its partial
+    record; the divergence is returned, not raised.
 
     Args:
         run: the run.
@@ -89,15 +110,23 @@ def simulate_to_folder(
         progress: called as ``progress(k, n)`` while simulating (see :func:`ctc.simulation.simulate`).
         figures: also write the four figures.
         html: also write the animation to this file (see :func:`write_run`).
-        rate: playback speed of the animation.
+        rate: playback speed of the animation (a finite number > 0, checked even without ``html``).
         force: write into a folder that holds files ctc did not write.
 
     Raises:
-        OutputDirError: as for :func:`write_run` (a foreign folder: before the run).
+        OutputDirError: as for :func:`write_run` (a foreign folder, a bad ``html``: before the run).
+        InvalidConfig: a bad ``rate`` (before the run).
+        CtcError: matplotlib (figures) or meshcat (``html``) is not installed (before the run).
     """
     out = RunDir(target, force=force)
     diverged = None
     try:
+        rate = check_rate(rate)
+        html = None if html is None else html_target(out.path, html)
+        if figures:
+            require("figures", "leave them out (--no-figures)")
+        if html is not None:
+            require("animation", "leave out --html")
         result = run.simulate(progress=progress)
     except SimulationDiverged as err:
         result, diverged = err.result, err
@@ -122,7 +151,8 @@ def write_run(
 
     The files are staged and the folder is committed with the result's status (see
     :mod:`ctc.runs.folder`); Ctrl-C (in the main thread) is held until then, so an
-    interrupted write never leaves half a run.
+    interrupted write never leaves half a run. An animation outside the folder is written
+    after the commit, atomically (never truncated).
 
     Args:
         target: the output folder, or a :class:`~ctc.runs.folder.RunDir` opened before the run
@@ -136,17 +166,25 @@ def write_run(
         force: write into a folder that holds files ctc did not write (when ``target`` is a path).
 
     Returns:
-        the folder, the files, the summary, and whether Ctrl-C was held.
+        the folder, the files, the summary, whether Ctrl-C was held, and the warnings.
 
     Raises:
         OutputDirError: the folder holds foreign files (without force; a foreign file that
-            appears during the writing leaves the staged run in place, named), or a file cannot
-            be written (the previous run there is kept).
+            appears during the writing leaves the staged run in place, named), ``html`` is a
+            folder or a file of the run, or a file cannot be written (named; the previous run
+            there is kept; for an animation outside the folder, the new run is in place).
+        InvalidConfig: a bad ``rate``.
     """
     out = target if isinstance(target, RunDir) else RunDir(target, force=force)
-    with _holding_ctrl_c() as pressed:
+    try:
+        rate = check_rate(rate)
+        final_html = None if html is None or not len(result.t) else html_target(out.path, html)
+    except BaseException:
+        out.abort()
+        raise
+    with holding_interrupts() as pressed:
         try:
-            files, info = _write_files(out, run, result, figures, html, rate)
+            files, info, notes, outside_html = _write_files(out, run, result, figures, final_html, rate)
         except BaseException as err:
             out.abort()
             if isinstance(err, OSError) and not isinstance(err, CtcError):  # disk full, permission denied
@@ -159,7 +197,26 @@ def write_run(
         except OSError as err:
             out.abort()
             raise OutputDirError(f"cannot write the results in {out.path}: {err}") from err
-    return WrittenRun(folder=out.path, files=files, summary=info, ctrl_c_held=bool(pressed))
+        if outside_html is not None:
+            _write_outside(*outside_html, out.path)
+    warnings = (*notes, *out.warnings)
+    return WrittenRun(folder=out.path, files=files, summary=info, ctrl_c_held=bool(pressed), warnings=warnings)
+
+
+def _write_outside(path: Path, page: str, folder: Path) -> None:
+    """The animation outside the run folder, written atomically after the commit."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, page)
+    except OSError as err:
+        raise OutputDirError(
+            f"cannot write the animation {path}: {err.strerror or err}; the run is in {folder}"
+        ) from err
+
+
+def _staging(out: RunDir, name: str, err: OSError) -> OutputDirError:
+    """The error of a file that could not be staged, naming it (the previous run is kept)."""
+    return OutputDirError(f"cannot write the results in {out.path}: {out.path / name}: {err.strerror or err}")
 
 
 def _write_files(
@@ -167,44 +224,69 @@ def _write_files(
     run: Run,
     result: SimulationResult,
     figures: bool,
-    html: str | os.PathLike[str] | None,
+    html: Path | None,
     rate: float,
-) -> tuple[list[Path], dict[str, Any]]:
-    """Stage the run's files in ``out``; return their final paths and the summary."""
-    info = summary(run, result)
-    names = [RECORD_FILE, CONFIG_FILE, SUMMARY_FILE]
-    out.write_text(RECORD_FILE, result.to_csv_text())
-    out.write_text(CONFIG_FILE, config_to_toml(run.config))
-    out.write_text(SUMMARY_FILE, json.dumps(info, indent=2) + "\n")
-    if figures and len(result.t) > 1:
-        from ctc.runs.plots import FIGURES, save_figures
-
-        save_figures(result, out.path_for, ideal_error(run, result))
-        names += list(FIGURES)
-    files = [out.path / name for name in names]
-    if html is not None and len(result.t):
-        from ctc.viz.viewer import export_html
-
-        final = Path(html).expanduser().resolve()
-        inside = final.is_relative_to(out.path)
-        staged = out.path_for(final.relative_to(out.path).as_posix()) if inside else final
-        export_html(run.robot, result.t, result.q, result.q_des, staged, rate=rate)
-        files.append(final)
-    return files, info
-
-
-@contextlib.contextmanager
-def _holding_ctrl_c() -> Iterator[list[int]]:
-    """Hold Ctrl-C (SIGINT) inside the block; the yielded list records each press (main thread only)."""
-    pressed: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield pressed
-        return
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
+) -> tuple[list[Path], dict[str, Any], list[str], tuple[Path, str] | None]:
+    """Stage the run's files in ``out``; return their final paths, the summary, the notes and the outside page."""
     try:
-        yield pressed
-    finally:
-        signal.signal(signal.SIGINT, previous)
+        record, notes = write_record(out, result)
+    except OSError as err:
+        raise _staging(out, RECORD_FILE, err) from err
+    info = summary(run, result)
+    if record != RECORD_FILE:
+        info["record_file"] = record
+    info, non_finite = strict_json.finite_or_none(info)
+    if non_finite:
+        info["non_finite"] = non_finite
+    names = [record, CONFIG_FILE, SUMMARY_FILE]
+    for name, text in ((CONFIG_FILE, config_to_toml(run.config)), (SUMMARY_FILE, strict_json.dumps(info, indent=2))):
+        try:
+            out.write_text(name, text if name == CONFIG_FILE else text + "\n")
+        except OSError as err:
+            raise _staging(out, name, err) from err
+    if figures and len(result.t) > 1:
+        names += _stage_figures(out, run, result, notes)
+    files = [out.path / name for name in names]
+    outside = None
+    if html is not None:
+        page = _animation(run, result, rate, notes)
+        if page is not None and html.is_relative_to(out.path):
+            rel = html.relative_to(out.path).as_posix()
+            try:
+                out.write_text(rel, page)
+            except OSError as err:
+                raise _staging(out, rel, err) from err
+            files.append(html)
+        elif page is not None:
+            outside = (html, page)
+            files.append(html)
+    return files, info, notes, outside
+
+
+def _stage_figures(out: RunDir, run: Run, result: SimulationResult, notes: list[str]) -> list[str]:
+    """Draw the figures into staging; none (and a note) after a memory error."""
+    from ctc.runs.plots import FIGURES, save_figures
+
+    try:
+        save_figures(result, out.path_for, ideal_error(run, result))
+    except MemoryError:
+        for name in FIGURES:
+            with_path = out.staging / name
+            with_path.unlink(missing_ok=True)
+        notes.append("not enough memory to draw the figures: none written")
+        return []
+    return list(FIGURES)
+
+
+def _animation(run: Run, result: SimulationResult, rate: float, notes: list[str]) -> str | None:
+    """The animation page, or None (and a note) after a memory error."""
+    from ctc.viz.viewer import scene_html
+
+    try:
+        return scene_html(run.robot, result.t, result.q, result.q_des, rate=rate)
+    except MemoryError:
+        notes.append("not enough memory to build the animation: none written")
+        return None
 
 
 @dataclass(frozen=True)
@@ -223,22 +305,55 @@ class SavedRun:
     robot: Robot
     result: SimulationResult
 
-    def view(self, *, html: str | os.PathLike[str] | None = None, live: bool = False, rate: float = 1.0) -> Path | None:
-        """Write the animation to ``html`` and/or show it live (see :func:`ctc.viz.viewer.view_arrays`).
+    def write_html(self, html: str | os.PathLike[str], *, rate: float = 1.0) -> Path:
+        """Write the animation to ``html``, atomically; a file inside the run folder joins its manifest.
 
-        Without ``html`` the run is shown live. An ``html`` file inside the run folder joins the
-        run's manifest, so the folder stays a ctc run (the next run there replaces it too).
+        Checked before anything is written: ``html`` may not be a folder or one of the run's files
+        (``record.csv``, the manifest ...), and ``rate`` must be a finite number > 0.
+
+        Returns:
+            the file written (absolute).
+
+        Raises:
+            OutputDirError: a bad ``html``, a run folder without a manifest for a file inside it, or
+                the file cannot be written (named; no partial file is left).
+            InvalidConfig: a bad ``rate``.
+        """
+        from ctc.viz.viewer import scene_html
+
+        rate = check_rate(rate)
+        path = html_target(self.folder, html)
+        inside = path.is_relative_to(self.folder)
+        if inside and not run_files(self.folder):
+            raise OutputDirError(
+                f"{self.folder} is not a ctc run folder (no valid manifest): write {path.name} elsewhere"
+            )
+        r = self.result
+        page = scene_html(self.robot, r.t, r.q, r.q_des, rate=rate)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_atomic(path, page)
+        except OSError as err:
+            raise OutputDirError(f"cannot write the animation {path}: {err.strerror or err}") from err
+        if inside:
+            adopt_file(self.folder, path.relative_to(self.folder).as_posix())
+        return path
+
+    def view(self, *, html: str | os.PathLike[str] | None = None, live: bool = False, rate: float = 1.0) -> Path | None:
+        """Write the animation to ``html`` (:meth:`write_html`) and/or show it live.
+
+        Without ``html`` the run is shown live (:func:`ctc.viz.viewer.view_arrays`).
 
         Returns:
             the HTML file written, or None.
         """
         from ctc.viz.viewer import view_arrays
 
-        path = Path(html).expanduser().resolve() if html is not None else None
-        r = self.result
-        written = view_arrays(self.robot, r.t, r.q, r.q_des, html=path, live=path is None or live, rate=rate)
-        if path is not None and path.is_relative_to(self.folder):
-            adopt_file(self.folder, path.relative_to(self.folder).as_posix())
+        rate = check_rate(rate)
+        written = None if html is None else self.write_html(html, rate=rate)
+        if written is None or live:
+            r = self.result
+            view_arrays(self.robot, r.t, r.q, r.q_des, live=True, rate=rate)
         return written
 
 
@@ -246,17 +361,17 @@ def load_run(folder: str | os.PathLike[str]) -> SavedRun:
     """Read a run folder written by :func:`write_run`: its config, then the robot, then the record.
 
     Raises:
-        CtcError: the folder holds no ``record.csv``, or the record does not fit the robot
-            (a different number of positions or velocities).
+        CtcError: the folder holds no ``record.csv`` (nor ``record.npz``), or the record does not
+            fit the robot (a different number of positions or velocities).
         InvalidConfig: ``config.toml`` is missing or invalid.
         RobotNotFound, RobotFileError: the robot of the config does not load.
     """
     path = Path(folder).expanduser().resolve()
-    if not (path / RECORD_FILE).is_file():
+    if not ((path / RECORD_FILE).is_file() or (path / RECORD_NPZ).is_file()):
         raise CtcError(f"{path}: not a ctc result folder (no {RECORD_FILE})")
     cfg = load_config(path / CONFIG_FILE)
     robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
-    result = SimulationResult.from_csv(path / RECORD_FILE, status=_saved_status(path))
+    result = read_record(path, status=_saved_status(path))
     for what, got, size in (("positions", result.q.shape[1], "nq"), ("velocities", result.v.shape[1], "nv")):
         if got != getattr(robot, size):
             raise CtcError(
@@ -267,6 +382,8 @@ def load_run(folder: str | os.PathLike[str]) -> SavedRun:
 
 def _saved_status(folder: Path) -> str:
     """The run status in the folder's summary.json ("completed" when it cannot be read)."""
+    import json
+
     try:
         status = json.loads((folder / SUMMARY_FILE).read_text()).get("status")
     except (OSError, ValueError, AttributeError):

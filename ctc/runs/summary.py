@@ -41,11 +41,20 @@ def summary_table(info: dict[str, Any], names: Sequence[str]) -> str:
     """
     lines = [f"{'joint':<24} {'max |e| [rad]':>14} {'rms e [rad]':>12} {'max |tau| [N m]':>16}"]
     for i, name in enumerate(names):
-        lines.append(
-            f"{name:<24} {info['max_abs_error_rad'][i]:>14.3e} {info['rms_error_rad'][i]:>12.3e} "
-            f"{info['max_abs_torque_nm'][i]:>16.3f}"
-        )
+        e_max, e_rms, tau = (info[k][i] for k in ("max_abs_error_rad", "rms_error_rad", "max_abs_torque_nm"))
+        shown = repr(name)[1:-1] if not name.isprintable() else name  # a line break in a name stays on its line
+        lines.append(f"{shown:<24} {_number(e_max, '.3e'):>14} {_number(e_rms, '.3e'):>12} {_torque(tau):>16}")
     return "\n".join(lines)
+
+
+def _number(x: float | None, fmt: str) -> str:
+    """A figure of the table; a non-finite one (null in summary.json) as "n/a"."""
+    return "n/a" if x is None else format(x, fmt)
+
+
+def _torque(x: float | None) -> str:
+    """A torque with 3 decimals, in exponent form from 1e6 on (no 300-digit columns)."""
+    return _number(x, ".3f" if x is not None and abs(x) < 1e6 else ".3e")
 
 
 def summary_line(info: dict[str, Any]) -> str:
