@@ -2,16 +2,23 @@
 
 Exit codes: 0 success, 1 a check or run that failed on its own terms (a diverged
 run: its partial record is written), 2 bad input (any :class:`ctc.exceptions.CtcError`,
-printed as one line, no traceback), 130 interrupted by Ctrl-C (what was done is written).
+printed as one line, no traceback), 130 interrupted by Ctrl-C or SIGTERM (what was done is written).
+
+Warnings (the robot's, the run's, and Python warnings raised meanwhile) are printed once each
+as ``ctc COMMAND: warning: ...`` on stderr, none with ``--quiet``. ``ctc check --json`` puts
+them in the JSON's ``warnings`` list instead, and on exit 2 prints ``{"error": ..., "exit_code": 2,
+"warnings": [...]}`` on stdout besides the one error line on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
-from collections.abc import Callable, Iterable, Sequence
+import warnings
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from ctc.exceptions import CtcError
 
@@ -36,21 +43,65 @@ def _add_robot_args(p: argparse.ArgumentParser) -> None:
     add("--package-dir", action="append", metavar="DIR", help="folder searched for package:// mesh paths (repeatable)")
 
 
-def _warn(command: str, warnings: Iterable[str]) -> None:
-    for w in warnings:
-        print(f"ctc {command}: warning: {w}", file=sys.stderr)
+class Warnings:
+    """The warnings of one command: each printed once, in ctc's format, or collected, or dropped.
+
+    Two warnings are the same when their first clause (the text before the first ``"; "``) is:
+    the loader's "mesh 'x' not found; its visuals will be skipped" and the viewer's "mesh 'x' not
+    found; the viewer shows that link without it" are one warning, printed once.
+
+    Args:
+        command: the command's name, in every line (``ctc simulate: warning: ...``).
+        quiet: drop them (``--quiet``).
+        collect: keep them in :attr:`collected` instead of printing (``ctc check --json``).
+    """
+
+    def __init__(self, command: str, *, quiet: bool = False, collect: bool = False) -> None:
+        self.command, self.quiet, self.collect = command, quiet, collect
+        self.collected: list[str] = []
+        self._seen: set[str] = set()
+
+    def __call__(self, messages: Iterable[str]) -> None:
+        """Report these warnings (those already reported are skipped)."""
+        for text in messages:
+            key = text.split("; ", 1)[0]
+            if key in self._seen:
+                continue
+            self._seen.add(key)
+            if self.collect:
+                self.collected.append(text)
+            elif not self.quiet:
+                print(f"ctc {self.command}: warning: {text}", file=sys.stderr)
+
+    @contextlib.contextmanager
+    def capturing(self) -> Iterator[None]:
+        """Inside the block, Python warnings that the filters let through are reported here."""
+
+        def show(message: Warning | str, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+            kind = "" if issubclass(category, UserWarning) else f" ({category.__name__})"
+            self([f"{message}{kind}"])
+
+        with warnings.catch_warnings():
+            warnings.showwarning = show
+            yield
 
 
-def _cmd_check(args: argparse.Namespace) -> int:
+def _cmd_check(args: argparse.Namespace, warn: Warnings) -> int:
     from ctc.checks.suite import check_robot
     from ctc.robot import TWO_LINK, load_robot
+    from ctc.runs import strict_json
+    from ctc.runs.run import check_gravity
 
     robot = load_robot(
         args.robot or TWO_LINK, gravity=args.gravity, lock=args.lock or (), package_dirs=args.package_dir or ()
     )
-    _warn(args.command, robot.warnings)
+    warn(robot.warnings)
+    check_gravity(robot, args.gravity)
     report = check_robot(robot, samples=args.samples, seed=args.seed, paper_params=args.paper_params or None)
-    print(report.to_json() if args.json else report.table())
+    if args.json:
+        print(strict_json.dumps({"warnings": warn.collected, **report.to_dict()}, indent=2))
+    else:
+        print(report.table())
     return EXIT_OK if report.passed else EXIT_FAIL
 
 
@@ -102,20 +153,25 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
     )
 
 
-def _cmd_simulate(args: argparse.Namespace) -> int:
+def _cmd_simulate(args: argparse.Namespace, warn: Warnings) -> int:
     from ctc.runs.run import build_run
     from ctc.runs.saved import simulate_to_folder
     from ctc.runs.summary import summary_line, summary_table
 
+    if args.view:
+        from ctc.runs.targets import require
+
+        require("animation", "leave out --view")
     run = build_run(_run_config(args))
-    _warn(args.command, run.robot.warnings)
+    warn(run.robot.warnings)
     bar = _ProgressBar(not args.quiet, args.progress)
     done = simulate_to_folder(
         run, args.out, progress=bar, figures=not args.no_figures, html=args.html, rate=args.rate, force=args.force
     )
     result, written = done.result, done.written
     limits = result.info.get("limit_warnings", ())
-    _warn(args.command, (f"desired motion outside the limits (--allow-limits): {w}" for w in limits))
+    warn(f"desired motion outside the limits (--allow-limits): {w}" for w in limits)
+    warn(written.warnings)
     status = EXIT_OK if done.diverged is None else EXIT_FAIL
     if written.ctrl_c_held and result.status != "interrupted":
         _say(f"interrupted while writing the results; finished writing them first, in {written.folder}")
@@ -143,21 +199,25 @@ def _say(text: str) -> None:
     print(f"ctc simulate: {text}", file=sys.stderr)
 
 
-def _cmd_view(args: argparse.Namespace) -> int:
+def _cmd_view(args: argparse.Namespace, warn: Warnings) -> int:
     from ctc.runs.saved import load_run
 
-    load_run(args.result_dir).view(html=args.html, live=args.live, rate=args.rate)
+    saved = load_run(args.result_dir)
+    warn(saved.robot.warnings)
+    if args.html is not None:
+        print(f"animation written to {saved.write_html(args.html, rate=args.rate)}")
+    if args.html is None or args.live:
+        saved.view(live=True, rate=args.rate)
     return EXIT_OK
 
 
-def _cmd_robots(args: argparse.Namespace) -> int:
-    import json
-
+def _cmd_robots(args: argparse.Namespace, warn: Warnings) -> int:
     from ctc.robot import available_robots
+    from ctc.runs import strict_json
 
     robots = available_robots()
     if args.json:
-        print(json.dumps(robots, indent=2))
+        print(strict_json.dumps(robots, indent=2))
         return EXIT_OK
     print(f"{'name':<28} {'nq':>4} {'nv':>4}  source")
     for r in robots:
@@ -166,17 +226,16 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_bench(args: argparse.Namespace) -> int:
-    import json
-
+def _cmd_bench(args: argparse.Namespace, warn: Warnings) -> int:
     from ctc.bench.suite import format_table, run_benchmark
+    from ctc.runs import strict_json
 
     progress = None if args.quiet else (lambda text: print(f"ctc bench: {text}", file=sys.stderr))
     report = run_benchmark(quick=args.quick, threads=args.threads, progress=progress)
     print(format_table(report))
     if args.json:
         try:
-            Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+            Path(args.json).write_text(strict_json.dumps(report, indent=2) + "\n")
         except OSError as err:
             raise CtcError(f"cannot write {args.json}: {err}") from err
         print(f"wrote {args.json}")
@@ -190,6 +249,17 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {value}")
+    return value
+
+
+def _seed(text: str) -> int:
+    """A random seed: a whole number >= 0 (NumPy refuses negative ones)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
     return value
 
 
@@ -216,11 +286,10 @@ _GAIN_SPECS = {
 }
 
 
-def _cmd_gains(args: argparse.Namespace) -> int:
-    import json
-
+def _cmd_gains(args: argparse.Namespace, warn: Warnings) -> int:
     import ctc.gains as gains
     from ctc.exceptions import InvalidGain
+    from ctc.runs import strict_json
 
     given = tuple(
         d
@@ -235,7 +304,7 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     func = getattr(gains, _GAIN_SPECS[pair])
     result = func(*(getattr(args, d) for d in pair))
     specs = result if isinstance(result, gains.ResponseSpecs) else result.specs()
-    print(json.dumps(specs.as_dict()) if args.json else specs.table())
+    print(strict_json.dumps(specs.as_dict()) if args.json else specs.table())
     return EXIT_OK
 
 
@@ -287,7 +356,7 @@ def _add_simulate_parser(sub: argparse._SubParsersAction) -> None:
     add("--force", action="store_true", help="write into a folder that holds files ctc did not write")
     limits_help = "run a desired motion outside the joint limits (warn, not refuse)"
     add("--allow-limits", action="store_true", default=None, help=limits_help)
-    add("--quiet", action="store_true", help="no progress bar, no summary")
+    add("--quiet", action="store_true", help="no progress bar, no summary, no warnings")
     add("--progress", action="store_true", help="draw the progress bar even when stderr is not a terminal")
     p.set_defaults(func=_cmd_simulate)
 
@@ -296,7 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ctc`` command."""
     from ctc.version import __version__
 
-    parser = argparse.ArgumentParser(prog="ctc", description="Computed-torque control of robot manipulators.")
+    parser = _Parser(prog="ctc", description="Computed-torque control of robot manipulators.")
     parser.add_argument("--version", action="version", version=f"ctc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -305,10 +374,11 @@ def build_parser() -> argparse.ArgumentParser:
     add = p.add_argument
     samples_help = "number of sampled states (default 500 for the properties, 1000 for the closed form)"
     add("--samples", type=_positive_int, help=samples_help)
-    add("--seed", type=int, default=0, help="random seed (default 0)")
+    add("--seed", type=_seed, default=0, help="random seed, a whole number >= 0 (default 0)")
     paper_help = "also compare with the paper's closed form and Table 1 (default for 'two_link')"
     add("--paper-params", action="store_true", help=paper_help)
-    add("--json", action="store_true", help="print JSON instead of a table")
+    add("--json", action="store_true", help="print JSON instead of a table (warnings in its 'warnings' list)")
+    add("--quiet", action="store_true", help="no warnings on stderr")
     p.set_defaults(func=_cmd_check)
     _add_gains_parser(sub)
 
@@ -319,10 +389,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", metavar="FILE", help="write the animation as one self-contained HTML file (no server)")
     p.add_argument("--live", action="store_true", help="with --html, also show it live")
     p.add_argument("--rate", type=float, default=1.0, help="playback speed (default 1: true speed)")
+    p.add_argument("--quiet", action="store_true", help="no warnings on stderr")
     p.set_defaults(func=_cmd_view)
 
     p = sub.add_parser("robots", help="list the robot names that load here (slow: loads each one)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--quiet", action="store_true", help="no warnings on stderr")
     p.set_defaults(func=_cmd_robots)
 
     p = sub.add_parser("bench", help="benchmark: controller step, paper run vs a plain loop and MuJoCo, batch, memory")
@@ -334,18 +406,69 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _UsageError(Exception):
+    """An argparse error, raised instead of exiting so that ``main`` can also answer in JSON."""
+
+    def __init__(self, parser: argparse.ArgumentParser, message: str) -> None:
+        super().__init__(message)
+        self.parser, self.message = parser, message
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors reach :func:`main` (its sub-parsers are of this class too)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Raise the usage error (``main`` prints it as argparse does and exits with 2)."""
+        raise _UsageError(self, message)
+
+
+def _json_errors(argv: Sequence[str]) -> bool:
+    """Whether errors are also printed as JSON: ``ctc check --json``."""
+    return bool(argv) and argv[0] == "check" and "--json" in argv
+
+
+def _json_error(message: str, code: int, warn: Warnings | None = None) -> None:
+    from ctc.runs import strict_json
+
+    print(strict_json.dumps({"error": message, "exit_code": code, "warnings": warn.collected if warn else []}))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``ctc`` command; return its exit code."""
+    """Run the ``ctc`` command; return its exit code.
+
+    SIGTERM is taken as Ctrl-C while the command runs (exit 130, what was done is written).
+
+    Raises:
+        SystemExit: 2 for a command line that argparse refuses (usage and one error line on stderr;
+            with ``ctc check --json`` also the JSON error on stdout), 0 after ``--help``/``--version``.
+    """
+    from ctc.runs.interrupts import sigterm_as_ctrl_c
+
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(argv)
-    func: Callable[[argparse.Namespace], int] = args.func
     try:
-        return func(args)
+        args = parser.parse_args(argv)
+    except _UsageError as err:
+        err.parser.print_usage(sys.stderr)
+        print(f"{err.parser.prog}: error: {err.message}", file=sys.stderr)
+        if _json_errors(argv):
+            _json_error(f"{err.parser.prog}: {err.message}", EXIT_USAGE)
+        raise SystemExit(EXIT_USAGE) from None
+    func: Callable[[argparse.Namespace, Warnings], int] = args.func
+    as_json = args.command == "check" and args.json
+    warn = Warnings(args.command, quiet=getattr(args, "quiet", False), collect=as_json)
+    try:
+        with sigterm_as_ctrl_c(), warn.capturing():
+            return func(args, warn)
     except CtcError as err:
         print(f"ctc {args.command}: error: {err}", file=sys.stderr)
+        if as_json:
+            _json_error(str(err), EXIT_USAGE, warn)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"ctc {args.command}: interrupted", file=sys.stderr)
+        if as_json:
+            _json_error("interrupted", EXIT_INTERRUPTED, warn)
         return EXIT_INTERRUPTED
 
 

@@ -177,15 +177,17 @@ def test_massless_frame_link_carrying_nothing_is_fine(tmp_path, capsys):
 
 @pytest.mark.parametrize("command", ["check", "simulate"])
 def test_missing_mesh_warns_and_continues(tmp_path, capsys, command):
-    """A mesh file that is not there is a warning (one line naming link and file), not an error: exit 0."""
+    """A missing mesh file is a warning (one line naming link and file), not an error: exit 0; --quiet drops it."""
     path = tmp_path / "mesh.urdf"
     path.write_text(arm(visual=MESH))
-    extra = ["--samples", "20"] if command == "check" else short_run(tmp_path)
+    extra = ["--samples", "20"] if command == "check" else [a for a in short_run(tmp_path) if a != "--quiet"]
     code, _, err = cli(capsys, command, "--robot", str(path), *extra)
     assert code == 0 and "Traceback" not in err
     (line,) = err.splitlines()
     assert line.startswith(f"ctc {command}: warning: ") and str(path) in line
     assert "'l2'" in line and "meshes/gone.stl" in line and "visuals will be skipped" in line
+    again = ["--quiet"] + (["--force"] if command == "simulate" else [])
+    assert cli(capsys, command, "--robot", str(path), *extra, *again)[::2] == (0, "")
 
 
 # ------------------------------------------------------------ robot names
@@ -300,7 +302,7 @@ def test_allow_limits_runs_and_warns(tmp_path, capsys):
     """The same motion with --allow-limits runs (exit 0) and prints the violation as a warning on stderr."""
     cfg = toml(tmp_path, QUINTIC_OUT + "[simulation]\nduration = 1.0\n")
     out = tmp_path / "out"
-    argv = ["--config", cfg, "--out", str(out), "--quiet", "--no-figures", "--allow-limits"]
+    argv = ["--config", cfg, "--out", str(out), "--no-figures", "--allow-limits"]
     code, _, err = cli(capsys, "simulate", *argv)
     assert code == 0 and "Traceback" not in err
     (line,) = err.splitlines()
