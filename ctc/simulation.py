@@ -196,7 +196,7 @@ def limit_exceedances(robot: Robot, result: SimulationResult, plant: Plant) -> l
             lines.append(
                 f"joint {name!r}: the applied torque reached {peak_tau[i]:.4g} {torque_unit}, "
                 f"{peak_tau[i] / effort[i]:.2f}× its URDF effort limit {effort[i]:.4g} {torque_unit} (not enforced: "
-                "plant.torque_limit = \"urdf\" clamps it)"
+                'plant.torque_limit = "urdf" clamps it)'
             )
         if np.isfinite(speed[i]) and peak_v[i] > speed[i]:
             lines.append(
@@ -501,4 +501,6 @@ def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOut
         tau_cmd=out.extras.get("tau_cmd"),
         q_meas=out.extras.get("q_meas"),
         v_meas=out.extras.get("v_meas"),
+        q_units=["1" if u == "" else u for u in robot.config_units()],
+        prismatic=[robot.is_prismatic(i) for i in range(robot.nv)],
     )

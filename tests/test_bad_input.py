@@ -177,15 +177,17 @@ def test_massless_frame_link_carrying_nothing_is_fine(tmp_path, capsys):
 
 @pytest.mark.parametrize("command", ["check", "simulate"])
 def test_missing_mesh_warns_and_continues(tmp_path, capsys, command):
-    """A mesh file that is not there is a warning (one line naming link and file), not an error: exit 0."""
+    """A missing mesh file is a warning (one line naming link and file), not an error: exit 0; --quiet drops it."""
     path = tmp_path / "mesh.urdf"
     path.write_text(arm(visual=MESH))
-    extra = ["--samples", "20"] if command == "check" else short_run(tmp_path)
+    extra = ["--samples", "20"] if command == "check" else [a for a in short_run(tmp_path) if a != "--quiet"]
     code, _, err = cli(capsys, command, "--robot", str(path), *extra)
     assert code == 0 and "Traceback" not in err
     (line,) = err.splitlines()
     assert line.startswith(f"ctc {command}: warning: ") and str(path) in line
     assert "'l2'" in line and "meshes/gone.stl" in line and "visuals will be skipped" in line
+    again = ["--quiet"] + (["--force"] if command == "simulate" else [])
+    assert cli(capsys, command, "--robot", str(path), *extra, *again)[::2] == (0, "")
 
 
 # ------------------------------------------------------------ robot names
@@ -300,7 +302,7 @@ def test_allow_limits_runs_and_warns(tmp_path, capsys):
     """The same motion with --allow-limits runs (exit 0) and prints the violation as a warning on stderr."""
     cfg = toml(tmp_path, QUINTIC_OUT + "[simulation]\nduration = 1.0\n")
     out = tmp_path / "out"
-    argv = ["--config", cfg, "--out", str(out), "--quiet", "--no-figures", "--allow-limits"]
+    argv = ["--config", cfg, "--out", str(out), "--no-figures", "--allow-limits"]
     code, _, err = cli(capsys, "simulate", *argv)
     assert code == 0 and "Traceback" not in err
     (line,) = err.splitlines()
@@ -347,6 +349,21 @@ BAD_CONFIGS = [
     ),
     ("kp and wn both", "[controller]\nkp = 40.0\nwn = 6.0\nzeta = 1.0\n", ["'controller'", "not both"]),
     ("lock not a list", '[robot]\nlock = "joint1"\n', ["'robot.lock'", "list of joint names"]),
+    # wrong types inside lists and tables (hardening issue, item 9): tracebacks before
+    ("a string in q0", '[simulation]\nq0 = ["a", 1.0]\n', ["'simulation.q0[0]'", "expected a number", "str 'a'"]),
+    ("a list in v0", "[simulation]\nv0 = [[1.0], 2.0]\n", ["'simulation.v0[0]'", "expected a number", "[1.0]"]),
+    ("a bool in q0", "[simulation]\nq0 = [true, 0.0]\n", ["'simulation.q0[0]'", "bool True"]),
+    ("numbers in lock", "[robot]\nlock = [1, 2]\n", ["'robot.lock[0]'", "expected a string", "int 1"]),
+    ("a number in package_dirs", "[robot]\npackage_dirs = [1]\n", ["'robot.package_dirs[0]'", "expected a string"]),
+    ("a list as trajectory kind", '[trajectory]\nkind = ["a"]\n', ["'trajectory.kind'", "trajectory name", "['a']"]),
+    ("a table in a gain row", "[controller]\nkp = [[1.0, {a = 1}]]\n", ["'controller.kp[0]'", "list of numbers"]),
+    ("a table for q0", "[simulation.q0]\na = 1\n", ["'simulation.q0'", "expected a list of numbers", "dict"]),
+    ("an integer beyond floats", "[simulation]\nduration = 1" + "0" * 400 + "\n", ["'simulation.duration'", "401"]),
+    (
+        "an integer beyond floats in the trajectory",
+        '[trajectory]\nkind = "quintic"\nq_start = 0.0\nq_end = 1' + "0" * 400 + "\nduration = 1.0\n",
+        ["'trajectory.q_end'", "float range"],
+    ),
 ]
 
 
@@ -425,6 +442,11 @@ BAD_SETTINGS = [
     ("NaN control period", ["--control-period", "nan"], ["control_period", "got nan"]),
     ("NaN initial error", ["--initial-error", "nan"], ["initial_error", "got nan"]),
     ("NaN gravity", ["--gravity", "nan"], ["'gravity'", "got nan"]),
+    # inputs whose results are not finite, and runs too large for the memory (hardening issue, items 9, 12)
+    ("gravity whose magnitude overflows", ["--gravity", "1e200"], ["'robot.gravity'", "|g| = inf", "finite"]),
+    ("a step of 1e-300 s", ["--dt", "1e-300"], ["1e+298 steps", "memory budget", "--duration", "--dt"]),
+    ("a duration of 1e9 s", ["--duration", "1e9"], ["1e+12 steps", "255 TiB", "memory budget", "--duration"]),
+    ("steps beyond a float", ["--duration", "1e200", "--dt", "1e-200"], ["inf steps", "memory budget"]),
 ]
 
 

@@ -173,7 +173,6 @@ def arm_with_bad_meshes(tmp_path) -> Path:
     return arm_urdf(tmp_path, visual('<box size="0.1 0.1 0.3"/>', BOX_RGB), bad)
 
 
-@pytest.mark.xfail(strict=True, reason="the CLI passes warn= to the viewer and honours --quiet (cli worktree)")
 @pytest.mark.parametrize("quiet", [False, True])
 def test_html_says_each_mesh_warning_once_in_ctc_format(arm_with_bad_meshes, tmp_path, quiet):
     """`simulate --html` then `view --html`: each bad mesh named once per command as `ctc CMD: warning:`, none quiet."""
@@ -195,3 +194,20 @@ def test_html_says_each_mesh_warning_once_in_ctc_format(arm_with_bad_meshes, tmp
                 assert lines == [], proc.stderr
             else:
                 assert len(lines) == 1 and lines[0].startswith(f"ctc {name}: warning: "), proc.stderr
+
+
+def test_view_reads_a_run_whose_joints_are_named_des_and_hold_commas(tmp_path):
+    """A robot with joints 'desk_joint' and 'a,b': `ctc view` reads ctc's own record back and writes the animation."""
+    from strategies import chain_urdf
+
+    from ctc.runs.saved import load_run
+
+    urdf = tmp_path / "desk.urdf"
+    text = chain_urdf(2).replace('joint name="joint1"', 'joint name="desk_joint"')
+    urdf.write_text(text.replace('joint name="joint2"', 'joint name="a,b"'))
+    out = tmp_path / "run"
+    argv = ["simulate", "--robot", str(urdf), "--duration", "0.1", "--out", str(out), "--quiet", "--no-figures"]
+    assert main(argv) == 0
+    assert main(["view", str(out), "--html", str(out / "replay.html")]) == 0
+    assert (out / "replay.html").stat().st_size > 10_000
+    assert load_run(out).result.v_names == ["desk_joint", "a,b"]

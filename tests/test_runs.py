@@ -153,3 +153,57 @@ def test_summary_table_and_line(tmp_path):
     line = summary_line(info)
     assert line.startswith("two_link: 10 steps of 0.001 s, sampled (0.002 s) control, ")
     assert line.endswith(f"engine {info['engine']}, status completed")
+
+
+# ------------------------------------------------------------ the memory budget (hardening issue, item 9)
+
+
+def test_a_run_over_the_memory_budget_is_refused_before_it_starts(monkeypatch):
+    """build_run refuses a run whose estimate exceeds the budget: RunTooLarge with steps, bytes and budget."""
+    import ctc.runs.budget
+    from ctc.exceptions import RunTooLarge
+
+    monkeypatch.setattr(ctc.runs.budget, "memory_budget", lambda: 2**20)
+    with pytest.raises(RunTooLarge) as info:
+        build_run(RunConfig(duration=10.0))
+    err = info.value
+    assert err.steps == pytest.approx(10_000) and err.budget == 2**20
+    assert err.bytes_needed == ctc.runs.budget.run_bytes(10_000, 2, 2) > 2**20
+    assert "10000 steps" in str(err) and "1 MiB" in str(err) and "--duration" in str(err) and "--dt" in str(err)
+    build_run(RunConfig(duration=1.0))  # 1000 steps fit
+
+
+def test_the_estimate_covers_the_arrays_of_a_run(chain3):
+    """run_bytes is at least what the record and the desired grid of a real run hold, and not 3 times more."""
+    from ctc.runs.budget import run_bytes
+    from ctc.simulation import desired_grid, steps_for
+
+    run = build_run(RunConfig(source=str(chain3), duration=0.2))
+    result = run.simulate()
+    n = steps_for(0.2, 1e-3)
+    grid = desired_grid(run.robot, run.trajectory, 1e-3, n)
+    held = sum(getattr(result, f).nbytes for f in ("t", "q", "v", "q_des", "v_des", "a_des", "tau", "e", "e_dot"))
+    held += grid.q.nbytes + grid.v.nbytes + grid.a.nbytes + grid.t.nbytes
+    assert held <= run_bytes(n, run.robot.nq, run.robot.nv) <= 3 * held
+
+
+# ------------------------------------------------------------ strict JSON (hardening issue, item 12)
+
+
+def test_summary_json_writes_non_finite_figures_as_null_and_names_them(tmp_path):
+    """An infinite error in the record: summary.json is strict JSON, the figure null and listed in non_finite."""
+
+    def refuse(constant: str):
+        raise ValueError(f"not JSON: {constant}")
+
+    run = build_run(RunConfig(duration=0.01))
+    result = run.simulate()
+    result.e[3, 0] = np.inf
+    write_run(tmp_path / "r", run, result, figures=False)
+    info = json.loads((tmp_path / "r" / SUMMARY_FILE).read_text(), parse_constant=refuse)
+    assert info["max_abs_error_rad"][0] is None and info["rms_error_rad"][0] is None
+    assert info["max_abs_error_rad"][1] == pytest.approx(float(np.max(np.abs(result.e[:, 1]))))
+    assert info["max_abs_error"][0] is None and info["units"]["error"] == ["rad", "rad"]
+    assert sorted(info["non_finite"]) == sorted(
+        f"{key}[0] = inf" for key in ("max_abs_error", "rms_error", "max_abs_error_rad", "rms_error_rad")
+    )
