@@ -321,6 +321,11 @@ def simulate(
     """
     n = steps_for(duration, dt)
     hold = hold_steps(control_period, dt)
+    if hold > n:
+        raise InvalidSimulation(
+            f"control_period {control_period:g} s is longer than the run ({duration:g} s): the controller would "
+            "run once; give a period of at most the duration"
+        )
     plant = robot if isinstance(robot, Plant) else Plant.of(robot)
     robot = plant.robot
     controller = controller or default_controller(plant.nominal, plant.friction.smoothing)

@@ -102,22 +102,27 @@ def _servers_of(parent_pid: int) -> list[int]:
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_killed_view_leaves_no_server(run_dir, sig):
-    """SIGKILL or SIGTERM of a live `ctc view` ends its meshcat server too: the port closes within 20 s."""
+    """SIGKILL or SIGTERM of a live `ctc view` ends its meshcat server too: the port closes within 20 s.
+
+    (SIGTERM is handled as Ctrl-C: at the prompt it stops the viewer, exit 0, else 130; SIGKILL kills it.)
+    """
     proc = subprocess.Popen(
         [sys.executable, "-m", "ctc.cli", "view", str(run_dir)],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
     )  # fmt: skip
     try:
-        port = None
-        while port is None:  # the URL line comes once the scene is sent
-            line = proc.stdout.readline()
-            assert line, "ctc view ended without printing its URL"
-            found = re.search(r"http://127\.0\.0\.1:(\d+)", line)
-            port = int(found.group(1)) if found else None
+        seen = ""
+        while "press Enter" not in seen:  # the URL comes once the scene is sent, then the prompt (no newline)
+            chunk = os.read(proc.stdout.fileno(), 256).decode()
+            assert chunk, "ctc view ended without its prompt"
+            seen += chunk
+        found = re.search(r"http://127\.0\.0\.1:(\d+)", seen)
+        assert found, seen
+        port = int(found.group(1))
         servers = _servers_of(proc.pid)
         assert servers
         proc.send_signal(sig)
-        assert proc.wait(timeout=20) == -sig
+        assert proc.wait(timeout=20) in ((-sig,) if sig == signal.SIGKILL else (0, 130))  # Ctrl-C at the prompt: 0
         assert wait_until_ended(servers, timeout=20.0) == []
         with pytest.raises(ConnectionRefusedError), socket.create_connection(("127.0.0.1", port), timeout=5):
             pass

@@ -18,11 +18,11 @@ import contextlib
 import datetime as dt
 import itertools
 import json
-import math
 import os
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -256,20 +256,7 @@ def _as_float(text: str) -> float | None:
 
 #: Inputs that hit bugs outside ctc.cli and ctc.runs, reported to their owners; each has an xfail test below.
 #: The fuzzer skips them so that it keeps finding new ones; delete an entry when its test passes.
-KNOWN_BUGS = {
-    "control period of more than 2**63 steps (OverflowError in ctc.engines.kernel)": lambda flags: (
-        abs(_as_float(flags.get("--control-period", "")) or 0) >= 1e6
-    ),
-}
-
-
-def _extreme(text: str) -> bool:
-    """A number or list with an entry of magnitude in (0, 1e-6) or (1e6, inf): ζ = kd / (2 √kp) stays above 1e-10."""
-    values = [_as_float(x) for x in text.split(",")]
-    return any(v is not None and (0 < abs(v) < 1e-6 or 1e6 < abs(v) < math.inf) for v in values)
-
-
-GAINS_KNOWN_BUG = "extreme gains or specs: ctc gains hangs (zeta < 1e-17) or overflows (zeta = 5e-324)"
+KNOWN_BUGS: dict[str, Callable[[dict[str, str]], bool]] = {}
 
 
 def known_bug(argv: list[str]) -> str | None:
@@ -322,7 +309,6 @@ def test_random_gains_command_lines_end_in_a_known_exit_code(capsys, data):
     for flag in flags:
         argv += [flag, data.draw(_number_texts())]
     argv += data.draw(st.lists(st.just("--json"), max_size=1))
-    assume(not any(_extreme(v) for v in argv[2::2]))  # GAINS_KNOWN_BUG
     code, out, err = run_ctc(capsys, argv)
     check_outcome(code, err)
     if code == 0 and "--json" in argv:
@@ -371,18 +357,17 @@ def test_random_view_and_check_command_lines_end_in_a_known_exit_code(capsys, sa
     assert {"config.toml", "record.csv", "summary.json"} <= set(read_manifest(saved_run)["files"])
 
 
-@pytest.mark.xfail(strict=True, reason="ctc.engines.kernel: OverflowError for a hold of more than 2**63 steps")
-def test_known_bug_a_huge_control_period(tmp_path, capsys):
-    """--control-period 9.2e15 (far longer than the run): exit 2 or 0, not an OverflowError traceback."""
+def test_a_control_period_longer_than_the_run_is_refused(tmp_path, capsys):
+    """--control-period 9.2e15 (far longer than the run): exit 2 naming the period, not an OverflowError."""
     argv = ["simulate", "--out", str(tmp_path / "out"), "--duration", "0.01", "--no-figures", "--quiet"]
-    assert run_ctc(capsys, [*argv, "--control-period", "9223372036854776.0"])[0] in (0, 2)
+    code, _, err = run_ctc(capsys, [*argv, "--control-period", "9223372036854776.0"])
+    assert code == 2 and "longer than the run" in err and "Traceback" not in err
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="ctc.gains: " + GAINS_KNOWN_BUG)
 @pytest.mark.parametrize("zeta", ["1e-300", "5e-324"])
-def test_known_bug_gains_of_a_vanishing_damping_ratio(zeta):
-    """`ctc gains --wn 6 --zeta 1e-300` ends within 20 s with exit 0 or 2 (it hangs, or overflows at 5e-324)."""
+def test_gains_of_a_vanishing_damping_ratio_end_at_once(zeta):
+    """`ctc gains --wn 6 --zeta 1e-300` (or 5e-324) ends within 20 s with exit 0 or 2, no traceback."""
     try:
         proc = subprocess.run(
             [sys.executable, "-m", "ctc.cli", "gains", "--wn", "6", "--zeta", zeta],
