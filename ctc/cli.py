@@ -150,7 +150,35 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
         initial_error=args.initial_error,
         allow_limits=args.allow_limits,
         engine=args.engine,
+        **_plant_flags(cfg, args),
     )
+
+
+def _plant_flags(cfg: RunConfig, args: argparse.Namespace) -> dict[str, object]:
+    """The [plant], [sensor] and controller settings of the plant flags given, over the config's tables."""
+    plant, sensor = dict(cfg.plant or {}), dict(cfg.sensor or {})
+    for flag, key in (("viscous", "viscous"), ("coulomb", "coulomb")):
+        if getattr(args, flag) is not None:
+            plant[key] = _one_or_list(getattr(args, flag))
+    if args.payload:
+        from ctc.plant.payload import parse_payload_flag
+
+        plant["payload"] = [parse_payload_flag(text).to_dict() for text in args.payload]
+    if args.disturbance is not None:
+        plant["disturbance"] = {"kind": "constant", "value": _one_or_list(args.disturbance)}
+    if args.torque_limit is not None:
+        plant["torque_limit"] = (
+            "urdf" if args.torque_limit == "urdf" else _one_or_list(_parse_floats(args.torque_limit))
+        )
+    if args.position_noise is not None:
+        sensor["position_noise"] = _one_or_list(args.position_noise)
+    return {
+        "plant": plant or None,
+        "sensor": sensor or None,
+        "delay_periods": args.delay_periods,
+        "friction_compensation": args.friction_compensation,
+        "seed": args.seed,
+    }
 
 
 def _cmd_simulate(args: argparse.Namespace, warn: Warnings) -> int:
@@ -329,6 +357,22 @@ def _add_gains_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_gains)
 
 
+def _add_plant_args(p: argparse.ArgumentParser) -> None:
+    """The flags of the plant of eq. (1), the sensor and the controller's friction compensation and delay."""
+    from ctc.engines.contract import FRICTION_COMPENSATIONS
+
+    add = p.add_argument
+    add("--payload", action="append", metavar="MASS@LINK[:x,y,z]", help="a point mass [kg] on a link (repeatable)")
+    add("--viscous", type=_parse_floats, help="plant viscous friction F_v [N m s/rad]: one number or one per joint")
+    add("--coulomb", type=_parse_floats, help="plant dry friction F_c [N m] (F_c tanh(v/eps)): one or per joint")
+    add("--disturbance", type=_parse_floats, metavar="VALUE", help="a constant disturbance tau_d [N m] (eq. 1)")
+    add("--torque-limit", metavar="urdf|N", help="clamp the applied torque: 'urdf' (effort limits) or values [N m]")
+    add("--position-noise", type=_parse_floats, metavar="STD", help="sensor position noise std [rad]")
+    add("--delay-periods", type=int, help="apply each command this many control periods later")
+    add("--friction-compensation", choices=FRICTION_COMPENSATIONS, help="what the controller adds of its friction")
+    add("--seed", type=int, help="seed of the plant's and the sensor's random terms (default 0)")
+
+
 def _add_simulate_parser(sub: argparse._SubParsersAction) -> None:
     from ctc.controller import CONTROLLERS
     from ctc.engines.contract import ENGINES
@@ -349,6 +393,7 @@ def _add_simulate_parser(sub: argparse._SubParsersAction) -> None:
     add("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
     engine_help = "closed loop in the compiled kernel or in Python (default auto: the kernel for built-in controllers)"
     add("--engine", choices=ENGINES, help=engine_help)
+    _add_plant_args(p)
     add("--no-figures", action="store_true", help="write data only (scripted use)")
     add("--html", metavar="FILE", help="also write the meshcat animation as one self-contained HTML file")
     add("--view", action="store_true", help="then show the run in a local meshcat viewer (Enter to stop)")

@@ -70,8 +70,13 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple[type, ...], str]]] = {
         "kd": ((*_NUMBER, list), "a number, a list per joint or a matrix [1/s]"),
         "wn": ((*_NUMBER, list), "a number or a list per joint [rad/s]"),
         "zeta": ((*_NUMBER, list), "a number or a list per joint"),
+        "model": (str, '"nominal", a URDF path or a robot name'),
+        "friction_compensation": (str, '"model", "desired" or "none"'),
+        "delay_periods": (int, "a whole number of control periods"),
     },
     "trajectory": {},  # validated by ctc.trajectories.trajectory_from_dict
+    "plant": {},  # validated by ctc.runs.plant_config.check_plant_table
+    "sensor": {},  # validated by ctc.runs.plant_config.check_sensor_table
     "simulation": {
         "duration": (_NUMBER, "a number of seconds"),
         "dt": (_NUMBER, "a number of seconds"),
@@ -81,8 +86,12 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple[type, ...], str]]] = {
         "engine": (str, '"auto", "python" or "kernel"'),
         "q0": (list, "a list of numbers"),
         "v0": (list, "a list of numbers"),
+        "seed": (int, "an integer >= 0"),
     },
 }
+
+#: The sections that hold a whole table (checked by their own code), and the RunConfig field of each.
+_TABLES = ("trajectory", "plant", "sensor")
 
 
 #: The two ways to give the PD gains: K_p, K_d themselves, or eq. (6)'s natural frequency and damping.
@@ -126,10 +135,19 @@ class RunConfig:
     engine: str = "auto"
     q0: list[float] | None = None
     v0: list[float] | None = None
+    plant: dict | None = None
+    sensor: dict | None = None
+    model: str | None = None
+    friction_compensation: str | None = None
+    delay_periods: int = 0
+    seed: int = 0
 
     def __post_init__(self) -> None:
-        """Refuse both kinds of gains at once."""
+        """Refuse both kinds of gains at once, a negative seed or delay."""
         check_one_gain_kind(vars(self))
+        for key, value in (("simulation.seed", self.seed), ("controller.delay_periods", self.delay_periods)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise InvalidConfig(key, f"expected a whole number >= 0, got {value!r}")
 
     def override(self, **values: Any) -> RunConfig:
         """A copy with the values given (not None) over this configuration: CLI flags over a file.
@@ -239,6 +257,12 @@ def config_from_dict(data: dict) -> RunConfig:
             check_finite_numbers("trajectory", content, floats=False)
             values["trajectory"] = dict(content)
             continue
+        if section in ("plant", "sensor"):
+            from ctc.runs.plant_config import check_plant_table, check_sensor_table
+
+            check_finite_numbers(section, content)
+            values[section] = (check_plant_table if section == "plant" else check_sensor_table)(content)
+            continue
         for key, value in content.items():
             path = f"{section}.{key}"
             if key not in _SCHEMA[section]:
@@ -273,9 +297,10 @@ def config_to_toml(cfg: RunConfig) -> str:
 
     doc: dict[str, dict] = {}
     for section, keys in _SCHEMA.items():
-        if section == "trajectory":
-            if cfg.trajectory is not None:
-                doc["trajectory"] = cfg.trajectory
+        if section in _TABLES:
+            table = getattr(cfg, section)
+            if table:
+                doc[section] = table
             continue
         table = {k: getattr(cfg, k) for k in keys if getattr(cfg, k) is not None}
         if table:

@@ -18,14 +18,18 @@ from pathlib import Path
 import numpy as np
 
 from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
-from ctc.engines.contract import engine_name
+from ctc.engines.contract import FRICTION_COMPENSATIONS, engine_name
 from ctc.error_dynamics import ideal_error_response
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.gains import Gains
+from ctc.plant.friction import friction_of_model
+from ctc.plant.plant import Plant
+from ctc.plant.sensor import Sensor
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.runs.budget import check_run_size
 from ctc.runs.config import RunConfig, check_finite_numbers, check_one_gain_kind
+from ctc.runs.plant_config import controller_robot, plant_from_table, sensor_from_table
 from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
 from ctc.trajectories import Trajectory, trajectory_from_dict
 
@@ -36,23 +40,30 @@ class Run:
 
     Attributes:
         config: the resolved configuration (all defaults filled in, paths absolute).
-        robot: the plant.
-        controller: the controller (on its own copy of the model).
+        robot: the robot as loaded (the nominal model; the plant's model when it has no payload or
+            perturbation).
+        controller: the controller (on its own copy of its model).
         trajectory: the desired motion.
+        plant: the true robot of eq. (1) (``[plant]``).
+        sensor: what the controller measures (``[sensor]``), or None for the exact state.
     """
 
     config: RunConfig
     robot: Robot
     controller: Controller
     trajectory: Trajectory
+    plant: Plant | None = None
+    sensor: Sensor | None = None
 
-    def simulate(self, progress: ProgressFn | None = None) -> SimulationResult:
-        """Simulate this run (see :func:`ctc.simulation.simulate`)."""
+    def simulate(self, progress: ProgressFn | None = None, controller: Controller | None = None) -> SimulationResult:
+        """Simulate this run (see :func:`ctc.simulation.simulate`); ``controller`` in place of the run's own."""
         c = self.config
         return simulate(
-            self.robot,
-            self.controller,
+            self.plant if self.plant is not None else self.robot,
+            controller or self.controller,
             self.trajectory,
+            sensor=self.sensor,
+            delay_periods=c.delay_periods,
             duration=c.duration,
             dt=c.dt,
             control_period=c.control_period,
@@ -94,7 +105,9 @@ def build_run(cfg: RunConfig) -> Run:
     check_run_size(cfg.duration, cfg.dt, robot.nq, robot.nv)
     check_gravity(robot, cfg.gravity)
     gains = resolve_gains(cfg, robot.nv)
-    controller = make_controller(cfg.kind, model_copy(robot), gains)
+    plant = plant_from_table(robot, cfg.plant, cfg.seed)
+    sensor = sensor_from_table(cfg.sensor, robot.nv, cfg.seed)
+    controller = build_controller(cfg, robot, gains, plant.friction.smoothing)
     trajectory = default_trajectory(robot) if cfg.trajectory is None else _config_trajectory(cfg.trajectory, robot.nv)
     resolved = cfg.override(
         source=robot.source,
@@ -109,7 +122,29 @@ def build_run(cfg: RunConfig) -> Run:
         ("trajectory", resolved.trajectory),
     ):
         check_finite_numbers(key, value)
-    return Run(config=resolved, robot=robot, controller=controller, trajectory=trajectory)
+    return Run(config=resolved, robot=robot, controller=controller, trajectory=trajectory, plant=plant, sensor=sensor)
+
+
+def build_controller(
+    cfg: RunConfig, robot: Robot, gains: Gains, smoothing: float, kind: str | None = None
+) -> Controller:
+    """The run's controller of ``kind`` (default the config's), on its own copy of its model (``controller.model``).
+
+    Its friction F̂ is its model's URDF ``<dynamics>`` with the plant's dry-friction smoothing ε.
+    """
+    model = controller_robot(robot, cfg.model, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
+    own = model_copy(model)
+    given = cfg.friction_compensation
+    compensation = next((c for c in FRICTION_COMPENSATIONS if c == given), None)
+    if given is not None and compensation is None:
+        raise InvalidConfig(
+            "controller.friction_compensation", f"unknown compensation {given!r}", FRICTION_COMPENSATIONS
+        )
+    return make_controller(
+        kind or cfg.kind, own, gains,
+        friction_compensation=compensation,
+        friction=friction_of_model(own.model, smoothing),
+    )  # fmt: skip
 
 
 def check_gravity(robot: Robot, given: float | None) -> None:
