@@ -125,3 +125,24 @@ class KernelUnavailable(CtcError, ImportError):
 
 class OutputDirError(CtcError, FileExistsError):
     """An output folder that holds files ctc did not write (use ``--force``)."""
+
+
+class DerivationTimeout(CtcError, TimeoutError):
+    """A symbolic derivation (``ctc derive``) that did not finish within its time limit.
+
+    Attributes:
+        dof: degrees of freedom of the robot derived.
+        timeout: the limit [s].
+        stage: what was being computed when it was stopped ("" if unknown).
+    """
+
+    def __init__(self, *, dof: int, timeout: float, stage: str = "") -> None:
+        where = f"; stopped while computing {stage}" if stage else ""
+        super().__init__(
+            f"the derivation of a {dof}-DOF chain did not finish in {timeout:g} s{where} (the expressions grow "
+            "about 5x per joint with generic axes: chains of up to 4 joints take seconds; give more time "
+            "with --timeout)"
+        )
+        self.dof = dof
+        self.timeout = timeout
+        self.stage = stage
