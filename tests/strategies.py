@@ -99,3 +99,66 @@ def random_chain_urdf(
         parts.append("  </joint>")
     parts.append("</robot>")
     return "\n".join(parts) + "\n"
+
+
+@st.composite
+def random_mixed_chain_urdf(
+    draw,
+    min_joints: int = 1,
+    max_joints: int = 4,
+    joint_types: tuple[str, ...] = ("revolute", "prismatic", "continuous", "fixed"),
+) -> str:
+    """URDF text of a serial chain mixing revolute, prismatic, continuous and fixed joints.
+
+    Like :func:`random_chain_urdf` (random unit axes, origins with offsets in ±0.5 m and
+    roll-pitch-yaw in ±π, masses in [0.1, 10] kg, centres of mass in ±0.3 m, valid
+    inertias), with prismatic joints (limits in ±0.5 m) and fixed joints, whose child links
+    carry mass too (they fold into the body before them). ``min_joints`` … ``max_joints``
+    count the movable joints; the first joint is always movable.
+
+    Args:
+        draw: hypothesis' draw function (supplied by ``st.composite``).
+        min_joints: fewest movable joints.
+        max_joints: most movable joints.
+        joint_types: URDF joint types to draw from.
+    """
+    movable_types = tuple(t for t in joint_types if t != "fixed") or ("revolute",)
+    n = draw(st.integers(min_joints, max_joints))
+    kinds: list[str] = []
+    while sum(k != "fixed" for k in kinds) < n:
+        kinds.append(draw(st.sampled_from(movable_types if not kinds else joint_types)))
+    parts = ['<?xml version="1.0"?>', '<robot name="random_mixed_chain">', '  <link name="base"/>']
+    for i, kind in enumerate(kinds, start=1):
+        mass = draw(st.floats(0.1, 10.0, **_BOUNDED))
+        com = np.array([draw(st.floats(-0.3, 0.3, **_BOUNDED)) for _ in range(3)])
+        inertia = _inertia(draw, mass)
+        offset = np.array([draw(st.floats(-0.5, 0.5, **_BOUNDED)) for _ in range(3)])
+        rpy = np.array([draw(st.floats(-np.pi, np.pi, **_BOUNDED)) for _ in range(3)])
+        axis = _unit_vector(draw)
+        (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = inertia.tolist()
+        parts += [
+            f'  <link name="link{i}">',
+            "    <inertial>",
+            f'      <origin xyz="{_vec(com)}" rpy="0 0 0"/>',
+            f'      <mass value="{mass!r}"/>',
+            f'      <inertia ixx="{ixx!r}" ixy="{ixy!r}" ixz="{ixz!r}" iyy="{iyy!r}" iyz="{iyz!r}" izz="{izz!r}"/>',
+            "    </inertial>",
+            "  </link>",
+            f'  <joint name="joint{i}" type="{kind}">',
+            f'    <parent link="{"base" if i == 1 else f"link{i - 1}"}"/>',
+            f'    <child link="link{i}"/>',
+            f'    <origin xyz="{_vec(offset)}" rpy="{_vec(rpy)}"/>',
+        ]
+        if kind != "fixed":
+            parts.append(f'    <axis xyz="{_vec(axis)}"/>')
+        if kind == "revolute":
+            lower = draw(st.floats(-3.0, -0.1, **_BOUNDED))
+            upper = draw(st.floats(0.1, 3.0, **_BOUNDED))
+            parts.append(f'    <limit lower="{lower!r}" upper="{upper!r}" effort="100.0" velocity="5.0"/>')
+        elif kind == "prismatic":
+            parts.append('    <limit lower="-0.5" upper="0.5" effort="100.0" velocity="1.0"/>')
+        elif kind == "continuous":
+            parts.append('    <limit effort="100.0" velocity="5.0"/>')
+        parts.append("  </joint>")
+    parts.append("</robot>")
+    return "\n".join(parts) + "\n"

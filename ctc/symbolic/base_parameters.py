@@ -32,6 +32,7 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
+from ctc.symbolic import deadline
 from ctc.symbolic.trigpoly import TrigPoly
 
 #: A column counts as dependent when the part of it (scaled to unit norm) outside the earlier ones is below this.
@@ -87,6 +88,7 @@ def coefficient_matrix(y: Sequence[Sequence[TrigPoly]], state: Sequence[int]) ->
     rows: Entries = {}
     wanted = set(state)
     for i, row in enumerate(y):
+        deadline.check()
         for col, entry in enumerate(row):
             for mode, c in entry:
                 for monom, coeff in c.items():

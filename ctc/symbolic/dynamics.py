@@ -27,7 +27,8 @@ derivatives of τ with respect to the parameters, in Pinocchio's order
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 
 import sympy as sp
 from sympy.polys.domains import QQ
@@ -82,6 +83,7 @@ class TreeDynamics:
     """The derived model as trigonometric polynomials (see the module docstring).
 
     Attributes:
+        tree: the bodies derived.
         ring: the coefficient ring: Φ, the extra symbols, g, prismatic positions, v, a.
         symbols: the symbols behind the ring and the angles.
         kinetic: T [J].
@@ -93,6 +95,7 @@ class TreeDynamics:
         Y: regressor, n × 10 n, with τ = Y Φ.
     """
 
+    tree: KinematicTree
     ring: PolyRing
     symbols: Symbols
     kinetic: TrigPoly
@@ -198,4 +201,43 @@ def derive_tree(tree: KinematicTree, s: Symbols, gravity_dir: Vec3) -> TreeDynam
         tau.append(total)
     columns = [index(ring, p) for p in s.phi]
     y = [[parts[i] for i in columns] for parts in (t.split_linear(columns) for t in tau)]
-    return TreeDynamics(ring, s, kinetic, potential, m, c, g, tau, y)
+    return TreeDynamics(tree, ring, s, kinetic, potential, m, c, g, tau, y)
+
+
+def map_dynamics(dyn: TreeDynamics, f: Callable[[TrigPoly], TrigPoly]) -> TreeDynamics:
+    """The same dynamics with ``f`` applied to every entry (numbers or other symbols for the parameters)."""
+    return replace(
+        dyn,
+        kinetic=f(dyn.kinetic),
+        potential=f(dyn.potential),
+        M=[[f(x) for x in row] for row in dyn.M],
+        C=[[f(x) for x in row] for row in dyn.C],
+        G=[f(x) for x in dyn.G],
+        tau=[f(x) for x in dyn.tau],
+        Y=[[f(x) for x in row] for row in dyn.Y],
+    )
+
+
+def skew_defect(dyn: TreeDynamics) -> int:
+    """Entries (j ≤ k) of N + Nᵀ, N = Ṁ − 2C, Ṁ = Σ_l ∂M/∂q_l q̇_l, that are not identically 0 (property 2.3).
+
+    Exact: the canonical form of :class:`~ctc.symbolic.trigpoly.TrigPoly` is zero only for the zero function.
+    """
+    n, ring, s = dyn.tree.n, dyn.ring, dyn.symbols
+    v = [ring(x) for x in s.v]
+
+    def n_entry(j: int, k: int) -> TrigPoly:
+        m_dot = TrigPoly(ring, n)
+        for i in range(n):
+            m_dot = m_dot + position_derivative(dyn.M[j][k], dyn.tree, ring, s, i) * v[i]
+        return m_dot - dyn.C[j][k] * 2
+
+    return sum(1 for j in range(n) for k in range(j, n) if n_entry(j, k) + n_entry(k, j))
+
+
+def christoffel_defect(dyn: TreeDynamics) -> int:
+    """Triples (i, j < k) with Γ_ijk ≠ Γ_ikj, Γ_ijk = ∂C_ij/∂q̇_k: then C(q, q̇) w ≠ C(q, w) q̇ for some w."""
+    n, ring = dyn.tree.n, dyn.ring
+    v = [index(ring, x) for x in dyn.symbols.v]
+    gamma = [[dyn.C[i][j].split_linear(v) for j in range(n)] for i in range(n)]  # Γ_ij[k]
+    return sum(1 for i in range(n) for j in range(n) for k in range(j + 1, n) if gamma[i][j][v[k]] - gamma[i][k][v[j]])

@@ -1,4 +1,4 @@
-r"""A :class:`~ctc.symbolic.derive.Derivation` for reading: Markdown (with LaTeX math) and LaTeX.
+r"""A :class:`~ctc.symbolic.model.DerivedModel` for reading: Markdown (with LaTeX math) and LaTeX.
 
 Both show the symbols with their URDF values, M, C, G entry by entry (the upper triangle of
 the symmetric M), the base parameters as combinations of the standard ones, and the
@@ -10,12 +10,10 @@ significant digits (the Python and C outputs keep full precision); q̇, q̈ prin
 from __future__ import annotations
 
 import re
-from typing import TYPE_CHECKING
 
 import sympy as sp
 
-if TYPE_CHECKING:
-    from ctc.symbolic.derive import Derivation
+from ctc.symbolic.model import DerivedModel
 
 #: Significant digits of the numbers shown.
 DIGITS = 6
@@ -39,7 +37,7 @@ _MEANING = {
 }
 
 
-def latex_names(d: Derivation) -> dict[sp.Symbol, str]:
+def latex_names(d: DerivedModel) -> dict[sp.Symbol, str]:
     """The LaTeX name of every symbol of the derivation."""
     names: dict[sp.Symbol, str] = {}
     for k, (q, v, a) in enumerate(zip(d.q, d.v, d.a, strict=True), start=1):
@@ -72,7 +70,7 @@ def _tex(expr: sp.Expr, names: dict[sp.Symbol, str]) -> str:
     return sp.latex(shown(expr), symbol_names=names)
 
 
-def _symbol_rows(d: Derivation) -> list[tuple[str, str, str, str]]:
+def _symbol_rows(d: DerivedModel) -> list[tuple[str, str, str, str]]:
     """(LaTeX name, meaning, value, unit) of each parameter."""
     names = latex_names(d)
     symbols = d.parameters if not d.numeric else ()
@@ -86,7 +84,7 @@ def _symbol_rows(d: Derivation) -> list[tuple[str, str, str, str]]:
     return rows
 
 
-def _entries(d: Derivation) -> list[tuple[str, list[tuple[str, sp.Expr]]]]:
+def _entries(d: DerivedModel) -> list[tuple[str, list[tuple[str, sp.Expr]]]]:
     """(section title, [(LaTeX left side, expression)]) for M, C, G and the base regressor."""
     n = d.n
     m = [(f"M_{{{j + 1}{k + 1}}}", d.M[j, k]) for j in range(n) for k in range(j, n)]
@@ -106,17 +104,22 @@ def _entries(d: Derivation) -> list[tuple[str, list[tuple[str, sp.Expr]]]]:
     ]
 
 
-def _base_rows(d: Derivation) -> list[tuple[str, str]]:
+def _base_rows(d: DerivedModel) -> list[tuple[str, str]]:
+    """(β_r, its expression in the standard parameters, and in Table 1's symbols when those differ)."""
     names = latex_names(d)
-    return [(f"\\beta_{{{r + 1}}}", _tex(x, names)) for r, x in enumerate(d.base_expressions)]
+    rows = []
+    for r, (std, own) in enumerate(zip(d.base.expressions, d.base_expressions, strict=True)):
+        text = _tex(std, names) if std == own else f"{_tex(std, names)} = {_tex(own, names)}"
+        rows.append((f"\\beta_{{{r + 1}}}", text))
+    return rows
 
 
-def _title(d: Derivation) -> str:
-    kind = "numbers from the URDF" if d.numeric else f"{d.symbols} symbols"
+def _title(d: DerivedModel) -> str:
+    kind = "numbers from the URDF" if d.numeric else f"{d.symbol_set} symbols"
     return f"Dynamics of {d.robot}: {d.n} DOF ({', '.join(d.joint_kinds)}), {kind}"
 
 
-def _preamble(d: Derivation) -> list[str]:
+def _preamble(d: DerivedModel) -> list[str]:
     joints = ", ".join(f"q_{i + 1}: {name}" for i, name in enumerate(d.dof_names))
     return [
         "τ = M(q) q̈ + C(q, q̇) q̇ + G(q) = Y(q, q̇, q̈) Φ (eq. 1, 1.a), derived by `ctc derive` from the URDF "
@@ -127,7 +130,7 @@ def _preamble(d: Derivation) -> list[str]:
     ]
 
 
-def to_markdown(d: Derivation) -> str:
+def to_markdown(d: DerivedModel) -> str:
     """The derivation as Markdown; math in ``$$ … $$`` blocks (GitHub, Jupyter, pandoc render them)."""
     names = latex_names(d)
     lines = [f"# {_title(d)}", "", *_preamble(d), ""]
@@ -147,7 +150,7 @@ def to_markdown(d: Derivation) -> str:
     return "\n".join(lines)
 
 
-def to_latex(d: Derivation) -> str:
+def to_latex(d: DerivedModel) -> str:
     """The derivation as a LaTeX document body (needs ``amsmath``), one ``align*`` per section."""
     names = latex_names(d)
     out = [f"% {_title(d)}", *(f"% {line}" for line in _preamble(d)), f"\\section*{{{_latex_text(_title(d))}}}"]
@@ -170,7 +173,8 @@ def to_latex(d: Derivation) -> str:
 
 
 def _latex_text(text: str) -> str:
-    """Plain text for LaTeX: the few Unicode symbols of the titles as math."""
+    """Plain text for LaTeX: underscores escaped, the few Unicode symbols of the titles as math."""
+    text = text.replace("Y_B", "\x00").replace("_", "\\_").replace("\x00", "$Y_B$")
     table = {
         "q̇": "$\\dot q$",
         "q̈": "$\\ddot q$",
@@ -178,9 +182,8 @@ def _latex_text(text: str) -> str:
         "−": "$-$",
         "∂": "$\\partial$",
         "²": "$^2$",
-        "[": "[",
-        "_B": "$_B$",
         "β": "$\\beta$",
+        "τ": "$\\tau$",
     }
     for key, value in table.items():
         text = text.replace(key, value)

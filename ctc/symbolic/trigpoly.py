@@ -159,6 +159,7 @@ class TrigPoly:
         wanted = set(indices)
         parts: dict[int, dict[Mode, dict[tuple[int, ...], Any]]] = {i: {} for i in indices}
         for mode, c in self.terms.items():
+            deadline.check()
             for monom, coeff in c.items():
                 for i in wanted.intersection(j for j, e in enumerate(monom) if e):
                     if monom[i] != 1:
