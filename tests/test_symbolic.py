@@ -394,3 +394,16 @@ def test_a_bad_timeout_is_refused(paper):
     """A timeout must be > 0 s or None: 0 raises InvalidConfig naming it."""
     with pytest.raises(InvalidConfig, match="timeout"):
         derive(load_robot("two_link"), timeout=0)
+
+
+@pytest.mark.slow
+def test_snap_takes_the_ur5s_short_pi_over_2_as_exact():
+    """snap=1e-9 reads the UR5's rpy 1.57079632679 as π/2: fewer terms, exact base parameters, Pinocchio to 1e-9."""
+    robot = load_robot("ur5")
+    faithful, snapped = derive(robot, numeric=True), derive(robot, numeric=True, snap=1e-9)
+    size = lambda d: sum(len(x) for row in d.model.Y for x in row)  # noqa: E731
+    assert size(snapped) < 0.9 * size(faithful)
+    assert snapped.base.count == 36
+    assert all(not x.atoms(sp.Float) for x in snapped.base.expressions)
+    errors = _errors(robot, snapped, samples=10)
+    assert max(errors.values()) <= 1e-9, errors

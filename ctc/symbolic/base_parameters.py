@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
+from sympy.polys.domains import QQ
 from sympy.polys.matrices import DomainMatrix
 
 from ctc.symbolic import deadline
@@ -102,7 +103,8 @@ def base_parameters(
     y: Sequence[Sequence[TrigPoly]],
     standard: Sequence[sp.Symbol],
     state: Sequence[int],
-    constants: dict[int, float] | None = None,
+    constants: dict[int, object] | None = None,
+    exact: bool = False,
 ) -> BaseParameters:
     """Group the standard parameters (module docstring).
 
@@ -110,9 +112,12 @@ def base_parameters(
         y: the regressor, n × p, columns in the order of ``standard``.
         standard: the p standard parameters.
         state: ring indices of the state generators (see :func:`coefficient_matrix`).
-        constants: values of the other generators of the ring by index (g ...): the grouping
-            is then numeric with these values; ``None`` keeps them as symbols (exact row
-            reduction).
+        constants: values (domain numbers) of the other generators of the ring by index
+            (g ...): the independent columns are then found numerically; ``None`` keeps them
+            as symbols (exact row reduction).
+        exact: with ``constants``, the entries of A are exact (rotations of 0 and ±1): K is
+            then solved exactly on rows where the independent columns are independent, and
+            kept if it reproduces A; otherwise K is the least-squares solution.
     """
     rows = coefficient_matrix(y, state)
     p = len(standard)
@@ -125,11 +130,13 @@ def base_parameters(
         ]
         independent, k = _exact_grouping(entries, p)
     else:
+        exact_a = [[_value(rows[key].get(c, {}), constants) for c in range(p)] for key in labels]
         a = np.zeros((len(labels), p))  # (rows, p)
-        for r, key in enumerate(labels):
-            for c, poly in rows[key].items():
-                a[r, c] = sum(float(coeff) * _monomial(monom, constants) for monom, coeff in poly.items())  # type: ignore[arg-type, misc]
+        for r, row in enumerate(exact_a):
+            a[r] = [float(x) for x in row]  # type: ignore[arg-type]
         independent, k = _numeric_grouping(a)
+        if exact and independent:
+            k = _exact_coefficients(exact_a, a, independent) or k
     used = {c for key in labels for c in rows[key]}
     zero = tuple(c for c in range(p) if c not in used)
     phi = sp.Matrix(standard)
@@ -137,12 +144,49 @@ def base_parameters(
     return BaseParameters(tuple(standard), tuple(independent), zero, sp.ImmutableMatrix(k), expressions)
 
 
-def _monomial(monom: tuple[int, ...], constants: dict[int, float]) -> float:
-    value = 1.0
-    for k, e in enumerate(monom):
-        if e:
-            value *= constants[k] ** e
-    return value
+def _value(poly: dict[tuple[int, ...], object], constants: dict[int, object]) -> object:
+    """An entry of A with the constants substituted, exactly (domain arithmetic)."""
+    total: object = 0
+    for monom, coeff in poly.items():
+        term = coeff
+        for k, e in enumerate(monom):
+            if e:
+                term = term * constants[k] ** e  # type: ignore[operator]
+        total = total + term  # type: ignore[operator]
+    return total
+
+
+def _exact_coefficients(exact_a: list[list[object]], a: np.ndarray, independent: list[int]) -> sp.Matrix | None:
+    """K solved exactly on nb rows where A_B is regular; None unless it reproduces all of A to 1e-12."""
+    rows = _independent_rows(a[:, independent])
+    nb, p = len(independent), a.shape[1]
+    if len(rows) < nb:
+        return None
+    lhs = DomainMatrix([[QQ.convert(exact_a[r][c]) for c in independent] for r in rows], (nb, nb), QQ)
+    rhs = DomainMatrix([[QQ.convert(exact_a[r][c]) for c in range(p)] for r in rows], (nb, p), QQ)
+    k = lhs.lu_solve(rhs).to_Matrix()  # (nb, p)
+    k_float = np.array(k.tolist(), dtype=float)
+    misfit = np.max(np.abs(a[:, independent] @ k_float - a), initial=0.0)
+    return k if misfit <= 1e-12 * max(float(np.max(np.abs(a))), 1e-300) else None
+
+
+def _independent_rows(a_b: np.ndarray) -> list[int]:
+    """Rows of A_B (rows, nb) that are linearly independent, greedily (Gram–Schmidt on unit rows)."""
+    basis: list[np.ndarray] = []
+    chosen: list[int] = []
+    norms = np.linalg.norm(a_b, axis=1)
+    for r in np.argsort(-norms):
+        if norms[r] == 0 or len(chosen) == a_b.shape[1]:
+            break
+        x = a_b[r] / norms[r]
+        for _ in range(2):
+            for b in basis:
+                x = x - (b @ x) * b
+        left = float(np.linalg.norm(x))
+        if left > 1e-6:
+            basis.append(x / left)
+            chosen.append(int(r))
+    return chosen
 
 
 def _exact_grouping(entries: list[list[sp.Expr]], p: int) -> tuple[list[int], sp.Matrix]:
@@ -176,7 +220,10 @@ def _numeric_grouping(a: np.ndarray) -> tuple[list[int], sp.Matrix]:
             independent.append(c)
     if not independent:
         return [], sp.zeros(0, p)
-    coef, *_ = np.linalg.lstsq(a[:, independent], a, rcond=None)  # (nb, p): A ≈ A_B coef
+    scale = np.where(norms > 0, norms, 1.0)  # (p,)
+    unit = a / scale  # (rows, p), unit columns: least squares on them is well conditioned
+    coef, *_ = np.linalg.lstsq(unit[:, independent], unit, rcond=None)  # (nb, p): A ≈ A_B coef
+    coef = coef * scale[None, :] / scale[independent][:, None]
     coef[:, independent] = np.eye(len(independent))
     coef[np.abs(coef) < 1e-14 * max(1.0, float(np.max(np.abs(coef))))] = 0.0
     return independent, sp.Matrix([[_number(x) for x in row] for row in coef])

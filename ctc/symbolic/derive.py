@@ -59,7 +59,7 @@ from ctc.symbolic.base_parameters import base_parameters
 from ctc.symbolic.codegen import to_c, to_python
 from ctc.symbolic.dynamics import Symbols, derive_tree, index, map_dynamics
 from ctc.symbolic.expressions import compose, substitute
-from ctc.symbolic.kinematics import KinematicTree, exact, kinematic_tree
+from ctc.symbolic.kinematics import SNAP, KinematicTree, exact, kinematic_tree
 from ctc.symbolic.model import DerivedModel
 from ctc.symbolic.paper import PAPER_INERTIAL, PAPER_SYMBOLS, paper_standard_parameters, paper_tree, paper_values
 from ctc.symbolic.render import to_latex, to_markdown
@@ -119,6 +119,7 @@ def derive(
     numeric: bool = False,
     symbols: SymbolSet | None = None,
     timeout: float | None = DEFAULT_TIMEOUT,
+    snap: float = SNAP,
 ) -> Derivation:
     """Derive the robot's M, C, G and Y from its URDF, symbolically.
 
@@ -132,13 +133,19 @@ def derive(
             paper's arm only); default "paper" for ``load_robot("two_link")``, else
             "standard". Ignored when ``numeric``.
         timeout: time limit [s]; None for none.
+        snap: rotation entries and axis components of the joint frames within ``snap`` of 0
+            or ±1 are taken as exactly that. The default (1e-15) only absorbs the rounding
+            of π/2; 1e-9 also takes the UR5's 1.57079632679 as π/2, which shortens its
+            expressions by half but moves it ~1e-11 (relative) away from its file and from
+            Pinocchio.
 
     Returns:
         the :class:`Derivation`.
 
     Raises:
         RobotFileError: the robot has no URDF file, or it does not match the model.
-        InvalidConfig: an unknown ``symbols``, "paper" for another robot, or a timeout ≤ 0.
+        InvalidConfig: an unknown ``symbols``, "paper" for another robot, a timeout ≤ 0 or a
+            snap outside [0, 0.01].
         DerivationTimeout: the derivation took longer than ``timeout``; it names the DOF count.
     """
     kind = symbols if symbols is not None else ("paper" if robot.is_paper_arm else "standard")
@@ -146,7 +153,9 @@ def derive(
         raise InvalidConfig("symbols", f"expected one of {', '.join(SYMBOL_SETS)}, got {kind!r}", valid=SYMBOL_SETS)
     if timeout is not None and not (isinstance(timeout, (int, float)) and timeout > 0):
         raise InvalidConfig("timeout", f"expected a time limit > 0 s or None, got {timeout!r}")
-    tree = kinematic_tree(robot)
+    if not (isinstance(snap, (int, float)) and 0 <= snap <= 0.01):
+        raise InvalidConfig("snap", f"expected a tolerance in [0, 0.01], got {snap!r}")
+    tree = kinematic_tree(robot, snap)
     paper = kind == "paper" and not numeric
     if paper:
         tree = paper_tree(tree)
@@ -175,7 +184,8 @@ def derive_tree_expressions(tree: KinematicTree, *, numeric: bool, paper: bool) 
     with deadline.stage("the base parameters"):
         state = [index(ring, x) for x in (*s.v, *s.a)]
         state += [index(ring, q) for q, j in zip(s.q, tree.joints, strict=True) if j.kind == "prismatic"]
-        base = base_parameters(dyn.Y, s.phi, state, None if paper else {g_index: g})
+        constants = None if paper else {g_index: QQ.from_sympy(exact(g))}
+        base = base_parameters(dyn.Y, s.phi, state, constants, exact=tree.is_exact)
     parameters: tuple[sp.Symbol, ...]
     values: tuple[float, ...]
     with deadline.stage("the substitution of the parameters"):

@@ -60,21 +60,23 @@ def compose(f: TrigPoly, polys: Mapping[int, PolyElement]) -> TrigPoly:
     return f.map(replaced)
 
 
-def shaped(f: TrigPoly, angles: Sequence[sp.Symbol], inertial: Sequence[int]) -> sp.Expr:
+def shaped(f: TrigPoly, angles: Sequence[sp.Symbol], inertial: Sequence[int], digits: int | None = None) -> sp.Expr:
     """The shorter of the two groupings of the module docstring.
 
     Args:
         f: the entry.
         angles: the symbols of q, one per angle of ``f``.
         inertial: ring indices of the parameters to group by (each term holds at most one).
+        digits: write non-integer numbers as floats of this many significant digits
+            (15: double precision); None keeps them exact (rationals).
     """
     if not inertial or not f:
-        return _by_mode(f.terms, angles)
+        return _by_mode(f.terms, angles, digits)
     groups = _groups(f, inertial)
     by_parameter = sum(1 + _size(modes) for modes in groups.values())
     if by_parameter < _size({m: dict(c.items()) for m, c in f.terms.items()}):
-        return _by_parameter(f.ring, groups, angles)
-    return _by_mode(f.terms, angles)
+        return _by_parameter(f.ring, groups, angles, digits)
+    return _by_mode(f.terms, angles, digits)
 
 
 def _size(modes: Mapping[Mode, Mapping[tuple[int, ...], object]]) -> int:
@@ -88,10 +90,22 @@ def _size(modes: Mapping[Mode, Mapping[tuple[int, ...], object]]) -> int:
     return total
 
 
-def _coefficient(c: PolyElement) -> sp.Expr:
+def as_expr(c: PolyElement, digits: int | None = None) -> sp.Expr:
+    """A ring element as a sympy expression; non-integer numbers as floats of ``digits`` digits if given."""
+    if digits is None:
+        return c.as_expr()
+    symbols = c.ring.symbols
+    terms = []
+    for monom, coeff in c.items():
+        number = sp.Integer(int(coeff)) if coeff.denominator == 1 else sp.Float(float(coeff), digits)
+        terms.append(sp.Mul(number, *(x**e for x, e in zip(symbols, monom, strict=True) if e)))
+    return sp.Add(*terms)
+
+
+def _coefficient(c: PolyElement, digits: int | None) -> sp.Expr:
     """The coefficient with its common monomial and a common minus sign taken out: g (l1 m2 + lc1 m1)."""
     if len(c) <= 1:
-        return c.as_expr()
+        return as_expr(c, digits)
     monoms = list(c.keys())
     common = tuple(min(m[i] for m in monoms) for i in range(len(monoms[0])))
     sign = -1 if all(coeff < 0 for coeff in c.values()) else 1
@@ -100,12 +114,12 @@ def _coefficient(c: PolyElement) -> sp.Expr:
     )
     factor = sp.Mul(*(x**k for x, k in zip(c.ring.symbols, common, strict=True) if k))
     if factor == 1:
-        return c.as_expr()
-    return sp.Mul(sign, factor, rest.as_expr(), evaluate=True)
+        return as_expr(c, digits)
+    return sp.Mul(sign, factor, as_expr(rest, digits), evaluate=True)
 
 
-def _by_mode(terms: Mapping[Mode, PolyElement], angles: Sequence[sp.Symbol]) -> sp.Expr:
-    return sp.Add(*(_coefficient(c) * trig(mode, angles) for mode, c in sorted(terms.items())))
+def _by_mode(terms: Mapping[Mode, PolyElement], angles: Sequence[sp.Symbol], digits: int | None) -> sp.Expr:
+    return sp.Add(*(_coefficient(c, digits) * trig(mode, angles) for mode, c in sorted(terms.items())))
 
 
 def _groups(f: TrigPoly, inertial: Sequence[int]) -> dict[int, dict[Mode, dict[tuple[int, ...], object]]]:
@@ -122,10 +136,13 @@ def _groups(f: TrigPoly, inertial: Sequence[int]) -> dict[int, dict[Mode, dict[t
 
 
 def _by_parameter(
-    ring: PolyRing, groups: Mapping[int, Mapping[Mode, dict[tuple[int, ...], object]]], angles: Sequence[sp.Symbol]
+    ring: PolyRing,
+    groups: Mapping[int, Mapping[Mode, dict[tuple[int, ...], object]]],
+    angles: Sequence[sp.Symbol],
+    digits: int | None,
 ) -> sp.Expr:
     parts = []
     for key in sorted(groups):
-        inner = _by_mode({m: ring.from_dict(d) for m, d in groups[key].items()}, angles)
+        inner = _by_mode({m: ring.from_dict(d) for m, d in groups[key].items()}, angles, digits)
         parts.append(inner if key < 0 else ring.symbols[key] * inner)
     return sp.Add(*parts)

@@ -8,7 +8,7 @@ reference value, are folded into it: their inertia is moved into the body frame 
 joint's frame, the frame of its child link), and the joints they carry get their origin
 composed with the fixed transforms. Numbers become exact rationals (the decimal the file
 holds); rotation entries within :data:`SNAP` of 0 or ±1 (the rounding of π/2 in an ``rpy``)
-become exactly 0 or ±1.
+become exactly 0 or ±1 (a larger ``snap`` also cleans a π/2 written with few digits).
 
 :func:`body_motions` then propagates, from the fixed base outwards, for body i with parent λ,
 rotation :math:`{}^{i}R_{\lambda}(q_i)` and joint origin :math:`p_i` in the parent frame:
@@ -96,6 +96,11 @@ class KinematicTree:
         """Number of bodies (= degrees of freedom)."""
         return len(self.joints)
 
+    @property
+    def is_exact(self) -> bool:
+        """True when every joint rotation and axis is made of 0 and ±1: the kinematics are then exact."""
+        return all(x.is_Integer for j in self.joints for x in (*j.rot, *j.axis))
+
     def with_origin(self, joint: str, xyz: Vec3) -> KinematicTree:
         """The same tree with the origin of ``joint`` replaced (e.g. by a symbolic length)."""
         joints = tuple(replace(j, xyz=tuple(xyz)) if j.name == joint else j for j in self.joints)
@@ -129,20 +134,26 @@ def exact(x: float) -> sp.Rational:
     return sp.Rational(repr(float(x)))
 
 
-def exact_rotation(r: np.ndarray) -> sp.ImmutableMatrix:
-    """A rotation matrix with exact entries, those within :data:`SNAP` of 0 or ±1 snapped."""
+def exact_rotation(r: np.ndarray, snap: float = SNAP) -> sp.ImmutableMatrix:
+    """A rotation matrix with exact entries, those within ``snap`` of 0 or ±1 snapped to them."""
     entries = []
     for x in np.asarray(r, dtype=float).ravel():
         nearest = round(float(x))
-        entries.append(sp.Integer(nearest) if abs(x - nearest) <= SNAP else exact(x))
+        entries.append(sp.Integer(nearest) if abs(x - nearest) <= snap else exact(x))
     return sp.ImmutableMatrix(3, 3, entries)
 
 
 # ---------------------------------------------------------------- the tree from the URDF
 
 
-def kinematic_tree(robot: Robot) -> KinematicTree:
+def kinematic_tree(robot: Robot, snap: float = SNAP) -> KinematicTree:
     """The robot's URDF as a :class:`KinematicTree`, bodies in the order of ``robot.model``.
+
+    Args:
+        robot: the robot.
+        snap: joint-frame rotation entries and axis components within ``snap`` of 0 or ±1
+            become exactly that (default :data:`SNAP`, the rounding of π/2 in double precision;
+            1e-9 also takes a π/2 written as 1.57079632679 as exact).
 
     Raises:
         RobotFileError: the robot has no URDF file, or its moving joints are not those of the model.
@@ -168,8 +179,8 @@ def kinematic_tree(robot: Robot) -> KinematicTree:
                 i = order[j.name]
                 kind = "prismatic" if j.kind == "prismatic" else "revolute"
                 xyz = tuple(exact(x) for x in p_j)
-                axis = tuple(exact(x) for x in _snap(j.axis))
-                joints[i] = TreeJoint(j.name, kind, j.kind, body, xyz, exact_rotation(r_j), axis)  # type: ignore[arg-type]
+                axis = tuple(exact(x) for x in _snap(j.axis, snap))
+                joints[i] = TreeJoint(j.name, kind, j.kind, body, xyz, exact_rotation(r_j, snap), axis)  # type: ignore[arg-type]
                 stack.append((j.child, i, np.eye(3), np.zeros(3)))
             elif j.kind == "prismatic":
                 stack.append((j.child, body, r_j, p_j + r_j @ j.axis * locked.get(j.name, 0.0)))
@@ -182,8 +193,8 @@ def kinematic_tree(robot: Robot) -> KinematicTree:
     return KinematicTree(robot.name, tuple(joints[i] for i in range(len(order))), inertias, gravity)
 
 
-def _snap(axis: np.ndarray) -> np.ndarray:
-    return np.array([round(float(x)) if abs(x - round(float(x))) <= SNAP else float(x) for x in axis])
+def _snap(axis: np.ndarray, snap: float) -> np.ndarray:
+    return np.array([round(float(x)) if abs(x - round(float(x))) <= snap else float(x) for x in axis])
 
 
 def _locked_values(robot: Robot) -> dict[str, float]:

@@ -87,10 +87,7 @@ class DerivedModel:
 
     def expression(self, f: TrigPoly) -> sp.Expr:
         """One entry of :attr:`model` as a sympy expression in the paper's shape (numbers as doubles if numeric)."""
-        expr = shaped(f, self.q, self.inertial)
-        if not self.numeric:
-            return expr
-        return expr.xreplace({r: sp.Float(r) for r in expr.atoms(sp.Rational) if not r.is_Integer})
+        return shaped(f, self.q, self.inertial, digits=15 if self.numeric else None)
 
     def _matrix(self, rows: list[list[TrigPoly]]) -> sp.ImmutableMatrix:
         return sp.ImmutableMatrix([[self.expression(f) for f in row] for row in rows])

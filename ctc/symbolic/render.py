@@ -13,7 +13,9 @@ import re
 
 import sympy as sp
 
+from ctc.symbolic.expressions import shaped
 from ctc.symbolic.model import DerivedModel
+from ctc.symbolic.trigpoly import TrigPoly
 
 #: Significant digits of the numbers shown.
 DIGITS = 6
@@ -70,6 +72,11 @@ def _tex(expr: sp.Expr, names: dict[sp.Symbol, str]) -> str:
     return sp.latex(shown(expr), symbol_names=names)
 
 
+def _entry(d: DerivedModel, f: TrigPoly, names: dict[sp.Symbol, str]) -> str:
+    """One entry of the model in LaTeX, numbers with :data:`DIGITS` digits (built directly, not rounded after)."""
+    return sp.latex(shaped(f, d.q, d.inertial, digits=DIGITS), symbol_names=names)
+
+
 def _symbol_rows(d: DerivedModel) -> list[tuple[str, str, str, str]]:
     """(LaTeX name, meaning, value, unit) of each parameter."""
     names = latex_names(d)
@@ -84,17 +91,17 @@ def _symbol_rows(d: DerivedModel) -> list[tuple[str, str, str, str]]:
     return rows
 
 
-def _entries(d: DerivedModel) -> list[tuple[str, list[tuple[str, sp.Expr]]]]:
-    """(section title, [(LaTeX left side, expression)]) for M, C, G and the base regressor."""
-    n = d.n
-    m = [(f"M_{{{j + 1}{k + 1}}}", d.M[j, k]) for j in range(n) for k in range(j, n)]
-    c = [(f"C_{{{j + 1}{k + 1}}}", d.C[j, k]) for j in range(n) for k in range(n)]
-    g = [(f"G_{{{j + 1}}}", d.G[j]) for j in range(n)]
+def _entries(d: DerivedModel) -> list[tuple[str, list[tuple[str, TrigPoly]]]]:
+    """(section title, [(LaTeX left side, entry)]) for M, C, G and the base regressor."""
+    n, model = d.n, d.model
+    m = [(f"M_{{{j + 1}{k + 1}}}", model.M[j][k]) for j in range(n) for k in range(j, n)]
+    c = [(f"C_{{{j + 1}{k + 1}}}", model.C[j][k]) for j in range(n) for k in range(n)]
+    g = [(f"G_{{{j + 1}}}", model.G[j]) for j in range(n)]
     y = [
-        (f"Y_{{{j + 1},{r + 1}}}", d.Y[j, col])
+        (f"Y_{{{j + 1},{r + 1}}}", model.Y[j][col])
         for r, col in enumerate(d.base.independent)
         for j in range(n)
-        if d.Y[j, col] != 0
+        if model.Y[j][col]
     ]
     return [
         ("M(q), the inertia matrix (symmetric: upper triangle) [kg m²]", m),
@@ -141,7 +148,7 @@ def to_markdown(d: DerivedModel) -> str:
         lines.append("")
     for title, entries in _entries(d):
         lines += [f"## {title}", ""]
-        lines += [f"$$ {lhs} = {_tex(expr, names)} $$" for lhs, expr in entries if title[0] != "Y" or expr != 0]
+        lines += [f"$$ {lhs} = {_entry(d, f, names)} $$" for lhs, f in entries]
         lines.append("")
         if title.startswith("G"):
             lines += [f"## Base parameters ({d.base.count} of {len(d.standard)})", ""]
@@ -164,7 +171,7 @@ def to_latex(d: DerivedModel) -> str:
         out.append("\\end{tabular}")
     for title, entries in _entries(d):
         out += [f"\\subsection*{{{_latex_text(title)}}}", "\\begin{align*}"]
-        body = [f"{lhs} &= {_tex(expr, names)}" for lhs, expr in entries]
+        body = [f"{lhs} &= {_entry(d, f, names)}" for lhs, f in entries]
         out += [" \\\\\n".join(body), "\\end{align*}"]
         if title.startswith("G"):
             out += [f"\\subsection*{{Base parameters ({d.base.count} of {len(d.standard)})}}", "\\begin{align*}"]
