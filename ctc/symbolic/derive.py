@@ -176,8 +176,7 @@ def derive_tree_expressions(tree: KinematicTree, *, numeric: bool, paper: bool) 
     """The :class:`Derivation` of a tree (:func:`derive` without the checks and the time limit)."""
     s = Symbols.for_tree(tree, extra=PAPER_SYMBOLS[:-1] if paper else ())
     g_dir, g = gravity_direction(tree)
-    with deadline.stage("T, U, M, C, G and Y"):
-        dyn = derive_tree(tree, s, g_dir)
+    dyn = derive_tree(tree, s, g_dir)
     ring = dyn.ring
     phi_values = tree.inertias.ravel()
     g_index = index(ring, s.g)

@@ -34,6 +34,7 @@ import sympy as sp
 from sympy.polys.domains import QQ
 from sympy.polys.rings import PolyRing
 
+from ctc.symbolic import deadline
 from ctc.symbolic.kinematics import PARAMETER_NAMES, BodyMotion, KinematicTree, Vec3, body_motions
 from ctc.symbolic.trigpoly import TrigPoly, dot
 
@@ -176,6 +177,18 @@ def gravity_torques(potential: TrigPoly, tree: KinematicTree, ring: PolyRing, s:
     return [position_derivative(potential, tree, ring, s, j) for j in range(tree.n)]
 
 
+def inverse_dynamics(m: Matrix, c: Matrix, g: list[TrigPoly], ring: PolyRing, s: Symbols) -> list[TrigPoly]:
+    """τ_j = Σ_k M_jk q̈_k + C_jk q̇_k + G_j, eq. (1) without friction."""
+    v, a = [ring(x) for x in s.v], [ring(x) for x in s.a]
+    tau = []
+    for j in range(len(g)):
+        total = g[j]
+        for k in range(len(g)):
+            total = total + m[j][k] * a[k] + c[j][k] * v[k]
+        tau.append(total)
+    return tau
+
+
 def derive_tree(tree: KinematicTree, s: Symbols, gravity_dir: Vec3) -> TreeDynamics:
     """T, U, M, C, G, τ and Y of a tree with the symbols ``s``.
 
@@ -186,21 +199,20 @@ def derive_tree(tree: KinematicTree, s: Symbols, gravity_dir: Vec3) -> TreeDynam
     """
     ring = coefficient_ring(tree, s)
     q_gen = tuple(ring(q) if j.kind == "prismatic" else None for q, j in zip(s.q, tree.joints, strict=True))
-    motions = body_motions(tree, ring, q_gen, tuple(ring(x) for x in s.v), gravity_dir)
-    kinetic, potential = energies(motions, ring, s)
-    m = mass_matrix(kinetic, ring, s)
-    c = christoffel(m, tree, ring, s)
-    g = gravity_torques(potential, tree, ring, s)
-    v, a = [ring(x) for x in s.v], [ring(x) for x in s.a]
-    n = tree.n
-    tau = []
-    for j in range(n):
-        total = g[j]
-        for k in range(n):
-            total = total + m[j][k] * a[k] + c[j][k] * v[k]
-        tau.append(total)
-    columns = [index(ring, p) for p in s.phi]
-    y = [[parts[i] for i in columns] for parts in (t.split_linear(columns) for t in tau)]
+    with deadline.stage("the body velocities"):
+        motions = body_motions(tree, ring, q_gen, tuple(ring(x) for x in s.v), gravity_dir)
+    with deadline.stage("the kinetic and potential energies"):
+        kinetic, potential = energies(motions, ring, s)
+    with deadline.stage("M = ∂²T/∂q̇²"):
+        m = mass_matrix(kinetic, ring, s)
+    with deadline.stage("C from the Christoffel symbols of M"):
+        c = christoffel(m, tree, ring, s)
+    with deadline.stage("G = ∂U/∂q"):
+        g = gravity_torques(potential, tree, ring, s)
+    with deadline.stage("τ and the regressor Y"):
+        tau = inverse_dynamics(m, c, g, ring, s)
+        columns = [index(ring, p) for p in s.phi]
+        y = [[parts[i] for i in columns] for parts in (t.split_linear(columns) for t in tau)]
     return TreeDynamics(tree, ring, s, kinetic, potential, m, c, g, tau, y)
 
 
