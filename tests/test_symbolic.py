@@ -407,3 +407,20 @@ def test_snap_takes_the_ur5s_short_pi_over_2_as_exact():
     assert all(not x.atoms(sp.Float) for x in snapped.base.expressions)
     errors = _errors(robot, snapped, samples=10)
     assert max(errors.values()) <= 1e-9, errors
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_the_outputs_write_files_and_print_as_one_text(paper, tmp_path):
+    """write("c", x.c) writes x.c and x.h that compile; text("c") is one translation unit; a bad format is refused."""
+    written = paper.write("c", tmp_path / "arm.c")
+    assert [p.name for p in written] == ["arm.c", "arm.h"]
+    single = tmp_path / "single.c"
+    single.write_text(paper.text("c"))
+    for source in ("arm.c", "single.c"):
+        cmd = ["gcc", "-std=c99", "-Wall", "-Werror", "-c", source, "-o", source + ".o"]
+        subprocess.run(cmd, cwd=tmp_path, check=True, capture_output=True)
+    for fmt, suffix in [("markdown", ".md"), ("latex", ".tex"), ("python", ".py")]:
+        (path,) = paper.write(fmt, tmp_path / f"arm{suffix}")
+        assert path.read_text() == paper.text(fmt)
+    with pytest.raises(InvalidConfig, match="format"):
+        paper.text("pdf")

@@ -42,10 +42,13 @@ names the DOF count.
 
 from __future__ import annotations
 
+import os
+import re
 import time
 import types
 from dataclasses import dataclass, replace
 from functools import cached_property
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -68,6 +71,8 @@ from ctc.symbolic.render import to_latex, to_markdown
 SYMBOL_SETS = ("standard", "paper")
 #: Default time limit of :func:`derive` [s].
 DEFAULT_TIMEOUT = 60.0
+#: The output formats of ``ctc derive`` and the suffix of their files.
+FORMATS = {"markdown": ".md", "latex": ".tex", "python": ".py", "c": ".c"}
 
 SymbolSet = Literal["standard", "paper"]
 
@@ -111,6 +116,54 @@ class Derivation(DerivedModel):
     def module(self) -> types.ModuleType:
         """The module of :meth:`to_python`, executed (once) and returned."""
         return self._module
+
+    def text(self, fmt: str) -> str:
+        """One output as one text (for printing): the C is its header then its source, one translation unit.
+
+        Args:
+            fmt: one of :data:`FORMATS` ("markdown", "latex", "python", "c").
+
+        Raises:
+            InvalidConfig: an unknown format (the valid ones named).
+        """
+        check_format(fmt)
+        if fmt == "c":
+            header, source = self.to_c()
+            kept = [line for line in source.splitlines() if not line.startswith('#include "')]
+            return header + "\n" + "\n".join(kept) + "\n"
+        return {"markdown": self.to_markdown, "latex": self.to_latex, "python": self.to_python}[fmt]()
+
+    def write(self, fmt: str, out: str | os.PathLike) -> list[Path]:
+        """Write one output to ``out``; "c" writes ``out`` (the source, ``.c``) and the header beside it (``.h``).
+
+        For "c" the functions' prefix is the file's stem (so ``#include "<stem>.h"`` finds the header).
+
+        Returns:
+            the files written.
+
+        Raises:
+            InvalidConfig: an unknown format, or a C file name that is not a C identifier.
+        """
+        check_format(fmt)
+        path = Path(out)
+        if fmt != "c":
+            path.write_text(self.text(fmt), encoding="utf-8")
+            return [path]
+        if not re.fullmatch(r"[A-Za-z_]\w*", path.stem):
+            raise InvalidConfig(
+                "out", f"the C file's stem becomes the functions' prefix: expected a C identifier, got {path.stem!r}"
+            )
+        header, source = self.to_c(prefix=path.stem)
+        written = [path.with_suffix(".c"), path.with_suffix(".h")]
+        written[0].write_text(source, encoding="utf-8")
+        written[1].write_text(header, encoding="utf-8")
+        return written
+
+
+def check_format(fmt: str) -> None:
+    """Refuse a format that is not one of :data:`FORMATS` (InvalidConfig naming the valid ones)."""
+    if fmt not in FORMATS:
+        raise InvalidConfig("format", f"expected one of {', '.join(FORMATS)}, got {fmt!r}", valid=tuple(FORMATS))
 
 
 def derive(
