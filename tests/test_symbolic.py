@@ -5,6 +5,7 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import importlib.util
+import re
 import shutil
 import subprocess
 import time
@@ -318,16 +319,63 @@ def test_the_python_module_imports_from_a_file_and_is_batched(paper, tmp_path):
 
 
 def test_markdown_and_latex_show_the_papers_equations(paper):
-    """Markdown and LaTeX hold M11 with m2 (l1² + 2 l1 lc2 cos q2 + lc2²), C12, and the base parameters."""
+    """Markdown and LaTeX write M11, C12 and G1 as the paper prints them, and the base parameters."""
     md, tex = paper.to_markdown(), paper.to_latex()
-    c12 = r"C_{12} = - l_{1} l_{c2} m_{2} \left(\dot{q}_{1} + \dot{q}_{2}\right) \sin{\left(q_{2} \right)}"
-    m11 = r"m_{2} \left(l_{1}^{2} + 2 l_{1} l_{c2} \cos{\left(q_{2} \right)} + l_{c2}^{2}\right)"
+    m11 = (
+        r"m_{1} l_{c1}^{2} + m_{2} \left(l_{1}^{2} + l_{c2}^{2} + 2 l_{1} l_{c2} \cos{\left(q_{2} \right)}\right)"
+        r" + I_{1} + I_{2}"
+    )
+    c12 = r"- m_{2} l_{1} l_{c2} \left(\dot{q}_{1} + \dot{q}_{2}\right) \sin{\left(q_{2} \right)}"
+    g1 = (
+        r"g \left(m_{1} l_{c1} + m_{2} l_{1}\right) \sin{\left(q_{1} \right)}"
+        r" + m_{2} l_{c2} g \sin{\left(q_{1} + q_{2} \right)}"
+    )
     for text in (md, tex):
-        assert m11 in text
-        assert c12 in text.replace("&=", "=")
+        flat = text.replace("&=", "=")
+        assert f"M_{{11}} = {m11}" in flat and f"C_{{12}} = {c12}" in flat and f"G_{{1}} = {g1}" in flat
         assert "Base parameters (6 of 20)" in text
     assert md.startswith("# Dynamics of two_link") and "| $l_{c1}$ |" in md
     assert "\\begin{align*}" in tex and "two\\_link" in tex
+
+
+def _from_latex(text: str) -> sp.Expr:
+    """Our LaTeX back to sympy (for the test only): names, powers, functions, implicit products."""
+    from sympy.parsing.sympy_parser import implicit_multiplication, parse_expr, standard_transformations
+
+    rules = [
+        (r"\\ddot\{q\}_\{(\d+)\}", r"a\1"),
+        (r"\\dot\{q\}_\{(\d+)\}", r"v\1"),
+        (r"h_\{([xyz])(\d+)\}", r"m\1\2"),
+        (r"I_\{([xyz]{2})(\d+)\}", r"I\1\2"),
+        (r"([A-Za-z])_\{([^}]*)\}", r"\1\2"),
+        (r" \\cdot 10\^\{(-?\d+)\}", r"e\1"),
+        (r"\^\{(\d+)\}", r"**\1"),
+        (r"\\(sin|cos)\{\\left\((.*?) \\right\)\}", r" \1(\2) "),
+        (r"\\left\(", "("),
+        (r"\\right\)", ")"),
+    ]
+    for pattern, repl in rules:
+        text = re.sub(pattern, repl, text)
+    return parse_expr(text, transformations=(*standard_transformations, implicit_multiplication))
+
+
+@pytest.mark.parametrize("numeric", [False, True])
+def test_the_latex_of_a_generic_chain_is_its_model(numeric, tmp_path_factory):
+    """Every M, C, G entry written in the Markdown of a seeded 3-joint chain reads back to its value (6 digits)."""
+    d = derive(_chain(tmp_path_factory, generic_chain_urdf("rpr", seed=9)), numeric=numeric)
+    md = d.to_markdown()
+    point = {s: 0.3 + 0.1 * i for i, s in enumerate(sorted(d.symbols.values(), key=str))}
+    point |= dict(zip(d.parameters, d.values, strict=True))
+    for name, matrix in [("M", d.M), ("C", d.C), ("G", d.G)]:
+        for (j, k), expr in np.ndenumerate(np.array(matrix.tolist(), dtype=object)):
+            index = f"{j + 1}{k + 1}" if name != "G" else f"{j + 1}"
+            if name == "M" and k < j:
+                continue
+            found = re.search(re.escape(f"$$ {name}_{{{index}}} = ") + r"(.*) \$\$", md)
+            assert found, (name, index)
+            got = float(_from_latex(found.group(1)).subs({sp.Symbol(s.name): x for s, x in point.items()}))
+            ref = float(expr.subs(point))
+            assert abs(got - ref) <= 1e-5 * max(1.0, abs(ref)), (name, index, found.group(1))
 
 
 def _compile(tmp_path, d: Derivation, name: str) -> ctypes.CDLL:

@@ -60,8 +60,26 @@ def compose(f: TrigPoly, polys: Mapping[int, PolyElement]) -> TrigPoly:
     return f.map(replaced)
 
 
+#: Terms by the inertial parameter they hold (ring index, −1 for none): {group: {mode: {monomial: coefficient}}}.
+Groups = dict[int, dict[Mode, dict[tuple[int, ...], object]]]
+
+
+def grouping(f: TrigPoly, inertial: Sequence[int]) -> Groups:
+    """The shorter of the two groupings of the module docstring, as terms by group.
+
+    By mode is ``{-1: every mode}``; by parameter puts each term under the inertial parameter
+    it holds (with that parameter's exponent removed), ``-1`` for terms that hold none.
+    """
+    by_mode: Groups = {-1: {m: dict(c.items()) for m, c in f.terms.items()}} if f else {}
+    if not inertial or not f:
+        return by_mode
+    groups = _groups(f, inertial)
+    by_parameter = sum(1 + _size(modes) for modes in groups.values())
+    return groups if by_parameter < _size(by_mode[-1]) else by_mode
+
+
 def shaped(f: TrigPoly, angles: Sequence[sp.Symbol], inertial: Sequence[int], digits: int | None = None) -> sp.Expr:
-    """The shorter of the two groupings of the module docstring.
+    """The entry as a sympy expression in the grouping of :func:`grouping`.
 
     Args:
         f: the entry.
@@ -70,13 +88,10 @@ def shaped(f: TrigPoly, angles: Sequence[sp.Symbol], inertial: Sequence[int], di
         digits: write non-integer numbers as floats of this many significant digits
             (15: double precision); None keeps them exact (rationals).
     """
-    if not inertial or not f:
+    groups = grouping(f, inertial)
+    if set(groups) <= {-1}:
         return _by_mode(f.terms, angles, digits)
-    groups = _groups(f, inertial)
-    by_parameter = sum(1 + _size(modes) for modes in groups.values())
-    if by_parameter < _size({m: dict(c.items()) for m, c in f.terms.items()}):
-        return _by_parameter(f.ring, groups, angles, digits)
-    return _by_mode(f.terms, angles, digits)
+    return _by_parameter(f.ring, groups, angles, digits)
 
 
 def _size(modes: Mapping[Mode, Mapping[tuple[int, ...], object]]) -> int:
@@ -122,10 +137,10 @@ def _by_mode(terms: Mapping[Mode, PolyElement], angles: Sequence[sp.Symbol], dig
     return sp.Add(*(_coefficient(c, digits) * trig(mode, angles) for mode, c in sorted(terms.items())))
 
 
-def _groups(f: TrigPoly, inertial: Sequence[int]) -> dict[int, dict[Mode, dict[tuple[int, ...], object]]]:
+def _groups(f: TrigPoly, inertial: Sequence[int]) -> Groups:
     """Terms by the inertial parameter they hold (its exponent removed), −1 for the others."""
     wanted = set(inertial)
-    groups: dict[int, dict[Mode, dict[tuple[int, ...], object]]] = {}
+    groups: Groups = {}
     for mode, c in f.terms.items():
         for monom, coeff in c.items():
             found = [i for i in wanted if monom[i]]
@@ -137,7 +152,7 @@ def _groups(f: TrigPoly, inertial: Sequence[int]) -> dict[int, dict[Mode, dict[t
 
 def _by_parameter(
     ring: PolyRing,
-    groups: Mapping[int, Mapping[Mode, dict[tuple[int, ...], object]]],
+    groups: Groups,
     angles: Sequence[sp.Symbol],
     digits: int | None,
 ) -> sp.Expr:

@@ -3,7 +3,8 @@ r"""A :class:`~ctc.symbolic.model.DerivedModel` for reading: Markdown (with LaTe
 Both show the symbols with their URDF values, M, C, G entry by entry (the upper triangle of
 the symmetric M), the base parameters as combinations of the standard ones, and the
 non-zero entries of the regressor's base columns. Numbers print with :data:`DIGITS`
-significant digits (the Python and C outputs keep full precision); q̇, q̈ print as
+significant digits, and terms below :data:`SHOWN_RTOL` of their entry's largest are left out (the
+Python and C outputs keep everything, at full precision); q̇, q̈ print as
 :math:`\dot q_i, \ddot q_i`, the first moments :math:`m_i c_i` as :math:`h_{xi}, h_{yi}, h_{zi}`.
 """
 
@@ -13,12 +14,14 @@ import re
 
 import sympy as sp
 
-from ctc.symbolic.expressions import shaped
+from ctc.symbolic.expressions import grouping
 from ctc.symbolic.model import DerivedModel
-from ctc.symbolic.trigpoly import TrigPoly
+from ctc.symbolic.trigpoly import Mode, TrigPoly
 
 #: Significant digits of the numbers shown.
 DIGITS = 6
+#: Terms smaller than this times the largest coefficient of their entry are not shown.
+SHOWN_RTOL = 1e-12
 
 _UNITS = {"m": "kg", "mx": "kg m", "my": "kg m", "mz": "kg m", "l": "m", "lc": "m", "I": "kg m²", "g": "m/s²"}
 _MEANING = {
@@ -73,8 +76,108 @@ def _tex(expr: sp.Expr, names: dict[sp.Symbol, str]) -> str:
 
 
 def _entry(d: DerivedModel, f: TrigPoly, names: dict[sp.Symbol, str]) -> str:
-    """One entry of the model in LaTeX, numbers with :data:`DIGITS` digits (built directly, not rounded after)."""
-    return sp.latex(shaped(f, d.q, d.inertial, digits=DIGITS), symbol_names=names)
+    """One entry of the model in LaTeX, in the grouping of :func:`~ctc.symbolic.expressions.grouping`.
+
+    Written straight from the trigonometric polynomial (sympy's printer takes minutes on a
+    5-joint chain). Terms below :data:`SHOWN_RTOL` of the entry's largest coefficient are
+    left out (the rounding of the URDF's rotations, far below the digits shown).
+    """
+    if not f:
+        return "0"
+    largest = max(abs(float(c)) for _, poly in f for c in poly.values())
+    f = f.map(
+        lambda poly: poly.ring.from_dict({m: c for m, c in poly.items() if abs(float(c)) >= SHOWN_RTOL * largest})
+    )
+    symbols = [names.get(x, sp.latex(x)) for x in f.ring.symbols]
+    angles = [names.get(q, sp.latex(q)) for q in d.q]
+    groups = grouping(f, d.inertial)
+    terms: list[tuple[bool, str]] = []
+    for key in sorted(groups):
+        inner = _modes_tex(groups[key], symbols, angles)
+        if key < 0:
+            terms += [(negative, text) for negative, text, _ in inner]
+        elif len(inner) == 1 and not inner[0][2]:
+            negative, text, _ = inner[0]
+            terms.append((negative, _product(symbols[key], "" if text == "1" else text)))
+        else:
+            body = _sum([(negative, text) for negative, text, _ in inner])
+            terms.append((False, f"{symbols[key]} \\left({body}\\right)"))
+    return _sum(terms)
+
+
+def _modes_tex(
+    modes: dict[Mode, dict[tuple[int, ...], object]], symbols: list[str], angles: list[str]
+) -> list[tuple[bool, str, bool]]:
+    """(negative, text, is a sum) of each mode's coefficient × cos/sin, common monomial and sign taken out."""
+    out = []
+    for mode in sorted(modes):
+        terms = {m: float(c) for m, c in modes[mode].items()}  # type: ignore[arg-type]
+        trig = _trig_tex(mode, angles)
+        monoms = list(terms)
+        common = tuple(min(m[i] for m in monoms) for i in range(len(monoms[0])))
+        rest = [(c, tuple(e - k for e, k in zip(m, common, strict=True))) for m, c in terms.items()]
+        common_tex = _monomial_tex(common, symbols)
+        if len(rest) == 1:
+            c, m = rest[0]
+            factor = _factor_tex(abs(c), bool(common_tex or trig or any(m)))
+            out.append((c < 0, _product(factor, common_tex, _monomial_tex(m, symbols), trig), False))
+            continue
+        size = abs(rest[0][0])
+        shared = size if size != 1.0 and all(abs(c) == size for c, _ in rest) else 1.0  # 0.012 (v1 + v2)
+        if not (common_tex or trig or shared != 1.0):  # a plain sum: no factor to take the sign with
+            out.append((False, _sum([_term_tex(c, m, symbols) for c, m in rest]), True))
+            continue
+        negative = all(c < 0 for c, _ in rest)
+        inner = _sum([_term_tex((-c if negative else c) / shared, m, symbols) for c, m in rest])
+        text = _product(_factor_tex(shared, True), common_tex, f"\\left({inner}\\right)", trig)
+        out.append((negative, text, False))
+    return out
+
+
+def _factor_tex(x: float, more: bool) -> str:
+    """A positive number as a factor: omitted if it is 1 and other factors follow."""
+    return "" if x == 1.0 and more else _number_tex(x)
+
+
+def _term_tex(c: float, monom: tuple[int, ...], symbols: list[str]) -> tuple[bool, str]:
+    mono = _monomial_tex(monom, symbols)
+    return c < 0, _product(_factor_tex(abs(c), bool(mono)), mono)
+
+
+def _number_tex(x: float) -> str:
+    if x == int(x) and abs(x) < 1e15:
+        return str(int(x))
+    text = f"{x:.{DIGITS}g}"
+    if "e" in text:
+        mantissa, exponent = text.split("e")
+        return f"{mantissa} \\cdot 10^{{{int(exponent)}}}"
+    return text
+
+
+def _monomial_tex(monom: tuple[int, ...], symbols: list[str]) -> str:
+    return " ".join(symbols[i] + (f"^{{{e}}}" if e > 1 else "") for i, e in enumerate(monom) if e)
+
+
+def _trig_tex(mode: Mode, angles: list[str]) -> str:
+    k, sine = mode
+    if not any(k):
+        return ""
+    parts = [(kj < 0, ("" if abs(kj) == 1 else f"{abs(kj)} ") + name) for kj, name in zip(k, angles, strict=True) if kj]
+    return f"\\{'sin' if sine else 'cos'}{{\\left({_sum(parts)} \\right)}}"
+
+
+def _product(*factors: str) -> str:
+    return " ".join(x for x in factors if x)
+
+
+def _sum(terms: list[tuple[bool, str]]) -> str:
+    """The terms (negative, text) joined with + and −; a text that starts with "- " (a plain sum) keeps its sign."""
+    text = ("- " if terms[0][0] else "") + terms[0][1]
+    for negative, t in terms[1:]:
+        if not negative and t.startswith("- "):
+            negative, t = True, t[2:]
+        text += (" - " if negative else " + ") + t
+    return text
 
 
 def _symbol_rows(d: DerivedModel) -> list[tuple[str, str, str, str]]:
