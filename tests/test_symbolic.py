@@ -398,7 +398,10 @@ def _call(lib: ctypes.CDLL, name: str, args: list[np.ndarray], size: int) -> np.
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 @pytest.mark.parametrize("which", ["paper", "chain"])
 def test_the_c_code_compiles_cleanly_and_equals_the_python(paper, which, tmp_path, tmp_path_factory):
-    """The C builds with gcc -Wall -Werror; its M, C, G, Y, τ, T, U equal the generated Python's to 1e-13 relative."""
+    """The C builds with gcc -Wall -Werror; its M, C, G, Y, τ, T, U equal the generated Python's to 1e-13 relative.
+
+    A symbolic derivation's functions take the parameters (``_p``) or use the URDF's values.
+    """
     if which == "paper":
         d = paper
     else:
@@ -406,7 +409,7 @@ def test_the_c_code_compiles_cleanly_and_equals_the_python(paper, which, tmp_pat
     lib = _compile(tmp_path, d, f"ctc_{which}")
     mod = d.module()
     n, p = d.n, np.asarray(d.values)
-    extra = [p] if d.parameters else []
+    suffix, extra = ("_p", [p]) if d.parameters else ("", [])
     rng = np.random.default_rng(4)
     for _ in range(10):
         q, v, a = (rng.uniform(-2, 2, n) for _ in range(3))
@@ -420,8 +423,9 @@ def test_the_c_code_compiles_cleanly_and_equals_the_python(paper, which, tmp_pat
             "potential": ([q], mod.potential(q)),
         }
         for name, (args, ref) in cases.items():
-            got = _call(lib, f"ctc_{which}_{name}", [*args, *extra], ref.size)
+            got = _call(lib, f"ctc_{which}_{name}{suffix}", [*args, *extra], ref.size)
             assert relative_error(got, ref.ravel()) <= C_TOL, name
+            assert np.array_equal(_call(lib, f"ctc_{which}_{name}", args, ref.size), got)  # the URDF's values
 
 
 # ---------------------------------------------------------------- limits

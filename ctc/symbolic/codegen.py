@@ -18,15 +18,17 @@ Python (:func:`to_python`), every function batched over leading axes (NumPy broa
 q, v, a: shape (..., n) [rad or m, /s, /s²]; a symbolic derivation takes its parameters as a
 last argument ``p`` of shape (..., len(PARAMETERS)), default ``P``, the URDF's values.
 
-C (:func:`to_c`), row-major outputs, the argument ``p`` only for a symbolic derivation::
+C (:func:`to_c`), row-major outputs; a symbolic derivation has each function twice, with its
+parameters (``_p``, ``p`` of length ``<PREFIX>_NPARAM``) and with the URDF's (``<prefix>_P``)::
 
-    void <prefix>_M(const double *q, const double *p, double *out);                 /* n*n */
-    void <prefix>_C(const double *q, const double *v, const double *p, double *out); /* n*n */
-    void <prefix>_G(const double *q, const double *p, double *out);                 /* n */
-    void <prefix>_Y(const double *q, const double *v, const double *a, const double *p, double *out);
-    void <prefix>_tau(const double *q, const double *v, const double *a, const double *p, double *out);
-    void <prefix>_kinetic(const double *q, const double *v, const double *p, double *out);  /* 1 */
-    void <prefix>_potential(const double *q, const double *p, double *out);         /* 1 */
+    void <prefix>_M(const double *q, double *out);                             /* n*n */
+    void <prefix>_C(const double *q, const double *v, double *out);            /* n*n */
+    void <prefix>_G(const double *q, double *out);                             /* n */
+    void <prefix>_Y(const double *q, const double *v, const double *a, double *out);  /* n*10n */
+    void <prefix>_tau(const double *q, const double *v, const double *a, double *out); /* n */
+    void <prefix>_kinetic(const double *q, const double *v, double *out);      /* 1 */
+    void <prefix>_potential(const double *q, double *out);                     /* 1 */
+    void <prefix>_M_p(const double *q, const double *p, double *out);          /* ... and so on */
 """
 
 from __future__ import annotations
@@ -308,12 +310,15 @@ def c_prefix(d: DerivedModel) -> str:
 def to_c(d: DerivedModel, prefix: str | None = None) -> tuple[str, str]:
     """The C header and source (see the module docstring), C99, ``gcc -Wall -Werror`` clean.
 
+    The source stands alone (it includes only ``<math.h>``), so it compiles whatever the
+    header's file is called; the header declares what it defines.
+
     Args:
         d: the derivation.
         prefix: the functions' prefix; default :func:`c_prefix`.
 
     Returns:
-        (header text, source text); the source includes ``"<prefix>.h"``.
+        (header text, source text).
 
     Raises:
         ValueError: a prefix that is not a C identifier.
@@ -331,7 +336,7 @@ def to_c(d: DerivedModel, prefix: str | None = None) -> tuple[str, str]:
         f"#define {upper}_NSTANDARD {len(d.standard)}",
         f"#define {upper}_NBASE {d.base.count}",
     ]
-    source = [comment, "#include <math.h>", "", f'#include "{prefix}.h"', ""]
+    source = [comment, "#include <math.h>", ""]
     if symbolic:
         head += [f"#define {upper}_NPARAM {len(d.parameters)}", ""]
         head.append(f"/* parameters p: {' '.join(s.name for s in d.parameters)} */")
@@ -343,16 +348,25 @@ def to_c(d: DerivedModel, prefix: str | None = None) -> tuple[str, str]:
     source += [f"const int {prefix}_base_columns[{nb}] = {{{columns}}};", ""]
     head.append("")
     for f in functions(d):
-        signature = _c_signature(prefix, f, symbolic)
-        head += [f"/* {f.doc}; out: {max(f.size, 1)} doubles, row-major */", signature + ";"]
-        source += _c_function(d, f, signature)
+        doc = f"/* {f.doc}; out: {max(f.size, 1)} doubles, row-major */"
+        if symbolic:  # <prefix>_M_p(q, p, out) with parameters, <prefix>_M(q, out) with the URDF's
+            explicit, default = _c_signature(prefix, f, True), _c_signature(prefix, f, False)
+            head += [doc, explicit + ";", default + "; /* p = " + prefix + "_P */"]
+            source += _c_function(d, f, explicit)
+            call = ", ".join([*f.args, f"{prefix}_P", "out"])
+            source += [default, "{", f"    {prefix}_{f.name}_p({call});", "}", ""]
+        else:
+            signature = _c_signature(prefix, f, False)
+            head += [doc, signature + ";"]
+            source += _c_function(d, f, signature)
     head += ["", f"#endif /* {upper}_H */"]
     return "\n".join(head) + "\n", "\n".join(source) + "\n"
 
 
-def _c_signature(prefix: str, f: Function, symbolic: bool) -> str:
-    args = [f"const double *{name}" for name in f.args] + (["const double *p"] if symbolic else []) + ["double *out"]
-    return f"void {prefix}_{f.name}({', '.join(args)})"
+def _c_signature(prefix: str, f: Function, with_parameters: bool) -> str:
+    args = [f"const double *{name}" for name in f.args] + (["const double *p"] if with_parameters else [])
+    name = f"{prefix}_{f.name}" + ("_p" if with_parameters else "")
+    return f"void {name}({', '.join([*args, 'double *out'])})"
 
 
 def _c_function(d: DerivedModel, f: Function, signature: str) -> list[str]:

@@ -129,14 +129,13 @@ class Derivation(DerivedModel):
         check_format(fmt)
         if fmt == "c":
             header, source = self.to_c()
-            kept = [line for line in source.splitlines() if not line.startswith('#include "')]
-            return header + "\n" + "\n".join(kept) + "\n"
+            return header + "\n" + source
         return {"markdown": self.to_markdown, "latex": self.to_latex, "python": self.to_python}[fmt]()
 
     def write(self, fmt: str, out: str | os.PathLike) -> list[Path]:
         """Write one output to ``out``; "c" writes ``out`` (the source, ``.c``) and the header beside it (``.h``).
 
-        For "c" the functions' prefix is the file's stem (so ``#include "<stem>.h"`` finds the header).
+        For "c" the functions' prefix is the file's stem (``arm.c`` defines ``arm_M`` …).
 
         Returns:
             the files written.
