@@ -359,7 +359,7 @@ def _from_latex(text: str) -> sp.Expr:
     return parse_expr(text, transformations=(*standard_transformations, implicit_multiplication))
 
 
-@pytest.mark.parametrize("numeric", [False, True])
+@pytest.mark.parametrize("numeric", [pytest.param(False, marks=pytest.mark.slow), True])
 def test_the_latex_of_a_generic_chain_is_its_model(numeric, tmp_path_factory):
     """Every M, C, G entry written in the Markdown of a seeded 3-joint chain reads back to its value (6 digits)."""
     d = derive(_chain(tmp_path_factory, generic_chain_urdf("rpr", seed=9)), numeric=numeric)
