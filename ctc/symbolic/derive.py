@@ -18,26 +18,31 @@ G = ∂U/∂q, Y = ∂τ/∂Φ), :mod:`~ctc.symbolic.base_parameters` (grouping,
 (formats). All arithmetic is exact, in the canonical form of
 :mod:`~ctc.symbolic.trigpoly`: no ``simplify``.
 
-Limits, measured (one core of a shared 2-core machine, sympy 1.14 without gmpy2, seconds for
-``derive`` with the symbolic parameters; ``--numeric`` costs the same, it substitutes at the end):
+Limits, measured on a shared 2-core machine under load (sympy 1.14 without gmpy2; seconds; a
+quiet machine takes about half): ``derive`` with symbolic parameters (``--numeric`` costs the
+same, it substitutes at the end), then each output.
 
-=====================================================  ======  =========
-robot                                                  DOF     derive
-=====================================================  ======  =========
-the paper's arm, Table 1's symbols                     2       0.1
-random chain, generic axes and ``rpy``                 3       0.4
-random chain, generic axes and ``rpy``                 4       4
-random chain, revolute and prismatic mixed             4       1
-random chain, generic axes and ``rpy``                 5       60–90
-UR5 (``load_robot("ur5")``)                            6       15
-random chain, generic axes and ``rpy``                 6       > 600
-Panda, fingers locked                                  7       > 600
-=====================================================  ======  =========
+======================================  ===  ======  ======  =====  ========
+robot                                   DOF  derive  Python  C      Markdown
+======================================  ===  ======  ======  =====  ========
+the paper's arm, Table 1's symbols      2    0.06    0.01    0.01   0.02
+generic chain (random axes and rpy)     3    0.2     0.2     0.1    0.3
+generic chain                           4    2–4     1–2     1      3
+generic chain, revolute/prismatic       4    0.3     0.2     0.05   0.3
+generic chain                           5    12–48   5–8     4–8    9
+UR5 (``load_robot("ur5")``)             6    1.5–3   1       1      5
+generic chain                           6    330     55      47     104
+Panda, fingers locked                   7    96      35      33     —
+======================================  ===  ======  ======  =====  ========
 
-A generic chain multiplies the number of Fourier modes by about 5 per joint; industrial arms
-(parallel and perpendicular axes, exact rotations) stay far smaller. ``timeout`` (default
-60 s) stops a derivation that swells with :class:`~ctc.exceptions.DerivationTimeout`, which
-names the DOF count.
+So: chains of up to 4 joints take seconds whatever their geometry; industrial 6-DOF arms
+(axes parallel or perpendicular, exact rotations) a few seconds; a generic 6-joint chain and
+the 7-DOF Panda need ``timeout`` of 600 s. A generic chain multiplies the number of Fourier
+modes by about 5 per joint. ``timeout`` (default 60 s) stops a derivation that swells with
+:class:`~ctc.exceptions.DerivationTimeout`, which names the DOF count and the stage reached.
+The outputs are written from the exact form in time linear in its size (no ``sympy.cse``, no
+sympy printing); only :attr:`Derivation.M` & co., the sympy matrices, cost more on large
+models (they are built on first use).
 """
 
 from __future__ import annotations

@@ -237,6 +237,8 @@ def _preamble(d: DerivedModel) -> list[str]:
         f"Joints: {joints}.",
         f"Φ: the {len(d.standard)} standard parameters (per body m, h = m c, I about the joint frame, "
         f"Pinocchio's order); {d.base.count} base parameters β.",
+        f"Numbers shown with {DIGITS} significant digits; terms below {SHOWN_RTOL:g} of their entry's largest "
+        "are left out (the Python and C outputs keep all of them, at full precision).",
     ]
 
 
