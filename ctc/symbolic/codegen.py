@@ -348,7 +348,8 @@ def to_c(d: DerivedModel, prefix: str | None = None) -> tuple[str, str]:
     source += [f"const int {prefix}_base_columns[{nb}] = {{{columns}}};", ""]
     head.append("")
     for f in functions(d):
-        doc = f"/* {f.doc}; out: {max(f.size, 1)} doubles, row-major */"
+        count = max(f.size, 1)
+        doc = f"/* {f.doc}; out: {count} double{'s' if count > 1 else ''}, row-major */"
         if symbolic:  # <prefix>_M_p(q, p, out) with parameters, <prefix>_M(q, out) with the URDF's
             explicit, default = _c_signature(prefix, f, True), _c_signature(prefix, f, False)
             head += [doc, explicit + ";", default + "; /* p = " + prefix + "_P */"]

@@ -22,18 +22,19 @@ Limits, measured on a shared 2-core machine under load (sympy 1.14 without gmpy2
 quiet machine takes about half): ``derive`` with symbolic parameters (``--numeric`` costs the
 same, it substitutes at the end), then each output.
 
-======================================  ===  ======  ======  =====  ========
-robot                                   DOF  derive  Python  C      Markdown
-======================================  ===  ======  ======  =====  ========
-the paper's arm, Table 1's symbols      2    0.06    0.01    0.01   0.02
-generic chain (random axes and rpy)     3    0.2     0.2     0.1    0.3
-generic chain                           4    2–4     1–2     1      3
-generic chain, revolute/prismatic       4    0.3     0.2     0.05   0.3
-generic chain                           5    12–48   5–8     4–8    9
-UR5 (``load_robot("ur5")``)             6    1.5–3   1       1      5
-generic chain                           6    330     55      47     104
-Panda, fingers locked                   7    96      35      33     —
-======================================  ===  ======  ======  =====  ========
+=========================================  ===  ======  ======  =====  ========
+robot                                      DOF  derive  Python  C      Markdown
+=========================================  ===  ======  ======  =====  ========
+the paper's arm, Table 1's symbols         2    0.06    0.01    0.01   0.02
+generic chain (random axes and rpy)        3    0.2     0.2     0.1    0.2
+generic chain                              4    2–4     1–2     1      2–3
+generic chain, revolute/prismatic          4    0.3     0.2     0.05   0.3
+generic chain                              5    36–48   8–13    8–12   13
+generic chain, 4 revolute + 1 prismatic    5    12      5       4      9
+UR5 (``load_robot("ur5")``)                6    1.5–3   1       1      5
+generic chain                              6    330     55      47     104
+Panda, fingers locked                      7    96      25–35   25–33  99
+=========================================  ===  ======  ======  =====  ========
 
 So: chains of up to 4 joints take seconds whatever their geometry; industrial 6-DOF arms
 (axes parallel or perpendicular, exact rotations) a few seconds; a generic 6-joint chain and
