@@ -41,6 +41,10 @@ def _add_robot_args(p: argparse.ArgumentParser) -> None:
     lock_help = "comma-separated joints to lock at their reference value (e.g. the Panda's fingers)"
     add("--lock", type=_parse_lock, help=lock_help)
     add("--package-dir", action="append", metavar="DIR", help="folder searched for package:// mesh paths (repeatable)")
+    balance_help = (
+        "nudge principal moments that miss the triangle inequality by <= 1 %% (CAD round-off), with a warning"
+    )
+    add("--balance-inertia", action="store_true", help=balance_help)
 
 
 class Warnings:
@@ -92,12 +96,31 @@ def _cmd_check(args: argparse.Namespace, warn: Warnings) -> int:
     from ctc.runs import strict_json
     from ctc.runs.run import check_gravity
 
-    robot = load_robot(
-        args.robot or TWO_LINK, gravity=args.gravity, lock=args.lock or (), package_dirs=args.package_dir or ()
-    )
+    plant = None
+    if args.config:
+        from ctc.runs.config import load_config
+        from ctc.runs.run import build_run
+
+        cfg = load_config(args.config).override(
+            source=args.robot, gravity=args.gravity, lock=args.lock, package_dirs=args.package_dir,
+            balance_inertia=args.balance_inertia or None,
+        )  # fmt: skip
+        run = build_run(cfg)
+        robot, plant = run.robot, run.plant
+    else:
+        robot = load_robot(
+            args.robot or TWO_LINK, gravity=args.gravity, lock=args.lock or (), package_dirs=args.package_dir or (),
+            balance_inertia=args.balance_inertia,
+        )  # fmt: skip
     warn(robot.warnings)
     check_gravity(robot, args.gravity)
-    report = check_robot(robot, samples=args.samples, seed=args.seed, paper_params=args.paper_params or None)
+    report = check_robot(
+        robot, samples=args.samples, seed=args.seed, paper_params=args.paper_params or None, plant=plant
+    )
+    if args.symbolic:
+        from ctc.symbolic.check import symbolic_rows
+
+        report.rows.extend(symbolic_rows(robot, samples=args.samples or 500, seed=args.seed, timeout=args.timeout))
     if args.json:
         print(strict_json.dumps({"warnings": warn.collected, **report.to_dict()}, indent=2))
     else:
@@ -139,6 +162,7 @@ def _run_config(args: argparse.Namespace) -> RunConfig:
         gravity=args.gravity,
         lock=args.lock,
         package_dirs=args.package_dir,
+        balance_inertia=args.balance_inertia or None,
         kind=args.controller,
         kp=_one_or_list(args.kp),
         kd=_one_or_list(args.kd),
@@ -220,6 +244,141 @@ def _cmd_simulate(args: argparse.Namespace, warn: Warnings) -> int:
 
         view_arrays(run.robot, result.t, result.q, result.q_des, live=True, rate=args.rate)
     return status
+
+
+def _cmd_compare(args: argparse.Namespace, warn: Warnings) -> int:
+    from ctc.compare import compare_run, parse_controllers, write_comparison
+    from ctc.runs.run import build_run
+
+    kinds = parse_controllers(args.controllers)
+    run = build_run(_run_config(args))
+    warn(run.robot.warnings)
+    comparison = compare_run(run, kinds)
+    written = write_comparison(args.out, comparison, figures=not args.no_figures, force=args.force)
+    print(comparison.table())
+    print("wrote " + ", ".join(str(p) for p in written))
+    return EXIT_OK if all(s == "completed" for s in comparison.statuses.values()) else EXIT_FAIL
+
+
+def _robot_of(args: argparse.Namespace):
+    from ctc.robot import TWO_LINK, load_robot
+
+    return load_robot(
+        args.robot or TWO_LINK, gravity=args.gravity, lock=args.lock or (), package_dirs=args.package_dir or (),
+        balance_inertia=args.balance_inertia,
+    )  # fmt: skip
+
+
+def _cmd_derive(args: argparse.Namespace, warn: Warnings) -> int:
+    from ctc.symbolic.derive import derive
+
+    robot = _robot_of(args)
+    warn(robot.warnings)
+    derivation = derive(robot, numeric=args.numeric, timeout=args.timeout)
+    if args.out:
+        for path in derivation.write(args.format, args.out):
+            print(f"wrote {path}")
+    else:
+        print(derivation.text(args.format))
+    return EXIT_OK
+
+
+def _cmd_identify(args: argparse.Namespace, warn: Warnings) -> int:
+    from ctc.identification.data import parse_columns
+    from ctc.identification.output import identify_to_folder, summary_text
+
+    robot = _robot_of(args)
+    warn(robot.warnings)
+    options: dict[str, object] = {"method": args.method, "consistent": not args.no_consistent}
+    for key, value in (
+        ("friction", args.friction),
+        ("cutoff_hz", args.cutoff),
+        ("coulomb_smoothing", args.coulomb_smoothing),
+    ):
+        if value is not None:
+            options[key] = value
+    if args.columns:
+        options["columns"] = parse_columns(args.columns)
+    ident, validation = identify_to_folder(
+        args.source, robot, args.out, validate=args.validate, figures=not args.no_figures, force=args.force, **options
+    )
+    print(summary_text(ident, validation))
+    return EXIT_OK
+
+
+def _cmd_excite(args: argparse.Namespace, warn: Warnings) -> int:
+    from ctc.identification.output import excitation_summary_text, excite_to_folder
+
+    robot = _robot_of(args)
+    warn(robot.warnings)
+    exc = excite_to_folder(
+        robot, args.out, harmonics=args.harmonics, period=args.period, seed=args.seed, figures=not args.no_figures,
+        force=args.force,
+    )  # fmt: skip
+    print(excitation_summary_text(exc))
+    return EXIT_OK
+
+
+def _add_analysis_parsers(sub: argparse._SubParsersAction) -> None:
+    """Ctc compare, derive, identify, excite."""
+    from ctc.controller import CONTROLLERS
+
+    p = sub.add_parser("compare", help="several controllers on the same plant, trajectory and sensor, side by side")
+    _add_robot_args(p)
+    add = p.add_argument
+    add("--controllers", default="ctc,feedforward,pd_gravity,pd", help=f"comma-separated, of {', '.join(CONTROLLERS)}")
+    add("--config", metavar="FILE", help="TOML run configuration (flags override it)")
+    add("--out", default="compare", metavar="DIR", help="output folder (default compare/)")
+    for flag in ("--kp", "--kd", "--wn", "--zeta"):
+        add(flag, type=_parse_floats, help="gains as for ctc simulate")
+    add("--duration", type=float, help="simulated time [s]")
+    add("--dt", type=float, help="RK4 step [s]")
+    add("--control-period", type=float, metavar="S", help="sampled control with this period [s]")
+    add("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
+    _add_plant_args(p)
+    add("--no-figures", action="store_true", help="write compare.json only")
+    add("--force", action="store_true", help="write into a folder that holds files ctc did not write")
+    add("--quiet", action="store_true", help="no warnings on stderr")
+    p.set_defaults(func=_cmd_compare, controller=None, engine=None, allow_limits=None)
+
+    p = sub.add_parser("derive", help="M, C, G and the regressor of a URDF, derived symbolically (sympy)")
+    _add_robot_args(p)
+    add = p.add_argument
+    add("--numeric", action="store_true", help="the URDF's numbers in place of the parameter symbols")
+    add("--format", choices=("markdown", "latex", "python", "c"), default="markdown", help="output (default markdown)")
+    add("--out", metavar="FILE", help="write to FILE (c: FILE.c and FILE.h) instead of printing")
+    add("--timeout", type=float, default=60.0, help="stop a derivation that runs longer [s] (default 60)")
+    add("--quiet", action="store_true", help="no warnings on stderr")
+    p.set_defaults(func=_cmd_derive)
+
+    p = sub.add_parser("identify", help="identify the robot's base parameters (and friction) from a run or a CSV")
+    p.add_argument("source", metavar="RUN_DIR_OR_CSV", help="a ctc run folder, or a CSV of time, positions, torques")
+    _add_robot_args(p)
+    add = p.add_argument
+    add("--out", required=True, metavar="DIR", help="output folder")
+    add("--friction", help="friction columns: comma-separated of viscous, coulomb, offset")
+    add("--method", choices=("ols", "wls"), default="ols", help="least squares (default ols)")
+    add("--validate", metavar="OTHER_RUN", help="torque prediction on a run not used for fitting")
+    add("--columns", help="CSV column mapping, e.g. q=enc_{},tau=cur_{},t=stamp")
+    add("--cutoff", type=float, metavar="HZ", help="low-pass cut-off of the differentiation filter")
+    add("--coulomb-smoothing", type=float, metavar="EPS", help="ε of the Coulomb column tanh(v/ε) (0: sign)")
+    add("--no-consistent", action="store_true", help="skip the physically consistent fit")
+    add("--no-figures", action="store_true", help="write identified.json and identified.urdf only")
+    add("--force", action="store_true", help="write into a folder that holds files ctc did not write")
+    add("--quiet", action="store_true", help="no warnings on stderr")
+    p.set_defaults(func=_cmd_identify)
+
+    p = sub.add_parser("excite", help="an excitation trajectory (Fourier series) optimised for identification")
+    _add_robot_args(p)
+    add = p.add_argument
+    add("--out", required=True, metavar="DIR", help="output folder")
+    add("--harmonics", type=_positive_int, default=5, help="harmonics of the series (default 5)")
+    add("--period", type=float, default=10.0, help="period of the series [s] (default 10)")
+    add("--seed", type=_seed, default=0, help="seed of the optimiser's starts (default 0)")
+    add("--no-figures", action="store_true", help="write excitation.toml and excitation.json only")
+    add("--force", action="store_true", help="write into a folder that holds files ctc did not write")
+    add("--quiet", action="store_true", help="no warnings on stderr")
+    p.set_defaults(func=_cmd_excite)
 
 
 def _say(text: str) -> None:
@@ -424,10 +583,14 @@ def build_parser() -> argparse.ArgumentParser:
     add("--paper-params", action="store_true", help=paper_help)
     add("--json", action="store_true", help="print JSON instead of a table (warnings in its 'warnings' list)")
     add("--quiet", action="store_true", help="no warnings on stderr")
+    add("--config", metavar="FILE", help="a run config: its robot, and the (2.4), (2.6) rows of its [plant]")
+    add("--symbolic", action="store_true", help="also derive M, C, G, Y symbolically (sympy) and compare")
+    add("--timeout", type=float, default=60.0, help="of the symbolic derivation [s] (default 60)")
     p.set_defaults(func=_cmd_check)
     _add_gains_parser(sub)
 
     _add_simulate_parser(sub)
+    _add_analysis_parsers(sub)
 
     p = sub.add_parser("view", help="replay a saved run in meshcat (live), or write it as an HTML animation")
     p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by ctc simulate")

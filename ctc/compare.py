@@ -24,7 +24,9 @@ import numpy as np
 from ctc.controller import CONTROLLERS, Controller
 from ctc.engines.contract import RunStatus
 from ctc.exceptions import InvalidConfig, SimulationDiverged
+from ctc.plant.friction import DEFAULT_SMOOTHING
 from ctc.result import SimulationResult
+from ctc.runs.run import Run
 
 #: The figures of a comparison, by file name: (record field, y label).
 COMPARE_FIGURES = {"compare_errors.png": ("e", "position error e [rad]"), "compare_torques.png": ("tau", "τ [N m]")}
@@ -138,6 +140,36 @@ def parse_controllers(text: str | Sequence[str]) -> list[str]:
     if len(set(kinds)) != len(kinds):
         raise InvalidConfig("controllers", f"a controller is named twice: {', '.join(kinds)}")
     return kinds
+
+
+def compare_run(run: Run, kinds: Sequence[str]) -> Comparison:
+    """The run's plant, trajectory, sensor and settings under each controller kind (its gains, its model)."""
+    from ctc.runs.run import build_controller
+
+    smoothing = run.plant.friction.smoothing if run.plant is not None else DEFAULT_SMOOTHING
+    controllers = {
+        kind: build_controller(run.config, run.robot, run.controller.gains, smoothing, kind) for kind in kinds
+    }
+    return compare(controllers, lambda c: run.simulate(controller=c))
+
+
+def write_comparison(
+    out: str | Path, comparison: Comparison, *, figures: bool = True, force: bool = False
+) -> list[Path]:
+    """Write compare.json and the two figures into the folder ``out`` (as a whole, see :mod:`ctc.runs.folder`)."""
+    from ctc.runs.folder import RunDir
+
+    folder = RunDir(out, force=force)
+    try:
+        folder.write_text("compare.json", comparison.to_json())
+        names = ["compare.json"]
+        if figures:
+            names += comparison.save_figures(folder.path_for)
+        folder.commit()
+    except BaseException:
+        folder.abort()
+        raise
+    return [folder.path / name for name in names]
 
 
 def compare(controllers: dict[str, Controller], simulate_one: Callable[[Controller], SimulationResult]) -> Comparison:

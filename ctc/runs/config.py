@@ -63,6 +63,7 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple[type, ...], str]]] = {
         "gravity": (_NUMBER, "a number [m/s^2]"),
         "lock": (list, "a list of joint names"),
         "package_dirs": (list, "a list of folders"),
+        "balance_inertia": (bool, "true or false"),
     },
     "controller": {
         "kind": (str, "a controller name"),
@@ -121,6 +122,7 @@ class RunConfig:
     gravity: float | None = None
     lock: list[str] = field(default_factory=list)
     package_dirs: list[str] = field(default_factory=list)
+    balance_inertia: bool = False
     kind: str = "ctc"
     kp: Any = None
     kd: Any = None

@@ -101,7 +101,13 @@ def build_run(cfg: RunConfig) -> Run:
         InvalidConfig: an input whose resolved value is not finite (``gravity = 1e300`` gives
             |g| = inf), named by its key.
     """
-    robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
+    robot = load_robot(
+        cfg.source,
+        gravity=cfg.gravity,
+        lock=cfg.lock,
+        package_dirs=cfg.package_dirs,
+        balance_inertia=cfg.balance_inertia,
+    )
     check_run_size(cfg.duration, cfg.dt, robot.nq, robot.nv)
     check_gravity(robot, cfg.gravity)
     gains = resolve_gains(cfg, robot.nv)
