@@ -118,6 +118,8 @@ def chain_urdf(n: int, name: str = "chain") -> str:
             f'<origin xyz="0 0 {0 if i == 1 else -0.3}"/><axis xyz="0 1 0"/>'
             '<limit lower="-3" upper="3" effort="100" velocity="5"/></joint>',
         ]
+    parts.append("</robot>")
+    return "\n".join(parts) + "\n"
 
 
 @st.composite

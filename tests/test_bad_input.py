@@ -315,7 +315,7 @@ def test_allow_limits_runs_and_warns(tmp_path, capsys):
 # ------------------------------------------------------------ config files
 
 BAD_CONFIGS = [
-    ("unknown section", "[simulaton]\ndt = 0.001\n", ["'simulaton'", "unknown section", "valid: controller, robot"]),
+    ("unknown section", "[simulaton]\ndt = 0.001\n", ["'simulaton'", "unknown section", "valid: controller, plant, robot, sensor"]),
     (
         "unknown key",
         "[simulation]\nduraton = 1.0\n",
@@ -386,11 +386,11 @@ def test_missing_config_file(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("data", "key", "valid"),
     [
-        ({"simulaton": {}}, "simulaton", ("controller", "robot", "simulation", "trajectory")),
+        ({"simulaton": {}}, "simulaton", ("controller", "plant", "robot", "sensor", "simulation", "trajectory")),
         (
             {"robot": {"sorce": "x"}},
             "robot.sorce",
-            ("robot.source", "robot.gravity", "robot.lock", "robot.package_dirs"),
+            ("robot.source", "robot.gravity", "robot.lock", "robot.package_dirs", "robot.balance_inertia"),
         ),
         ({"simulation": {"dt": "fast"}}, "simulation.dt", ()),
         ({"simulation": {"dt": math.inf}}, "simulation.dt", ()),
