@@ -1,4 +1,4 @@
-r"""Controllers: computed torque (the paper's eqs. 2 and 4) and two baselines.
+r"""The base of the controllers: errors by ``pin.difference``, friction compensation, the compiled law.
 
 Every controller maps the measured state and the desired motion to joint torques:
 
@@ -24,17 +24,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ctc.engines.contract import (
-    CONTROLLER_KINDS,
-    FRICTION_COMPENSATIONS,
-    ControllerKind,
-    FrictionCompensation,
-    KernelLaw,
-)
+from ctc.engines.contract import FRICTION_COMPENSATIONS, ControllerKind, FrictionCompensation, KernelLaw
 from ctc.exceptions import InvalidConfig, InvalidGain
 from ctc.gains import Gains
 from ctc.plant.friction import DEFAULT_SMOOTHING, Friction, friction_of_model
 from ctc.robot import Robot
+
+__all__ = ["PAPER_KD", "PAPER_KP", "Controller", "StepFn", "is_builtin"]
 
 #: A controller step: τ [N m] from (q, v, q_des, v_des, a_des), array-likes.
 StepFn = Callable[[ArrayLike, ArrayLike, ArrayLike, ArrayLike, ArrayLike], np.ndarray]
@@ -42,6 +38,12 @@ StepFn = Callable[[ArrayLike, ArrayLike, ArrayLike, ArrayLike, ArrayLike], np.nd
 #: The gains printed in the paper (Sec. 5): K_p = diag(40, 40), K_d = diag(12.6, 12.6).
 PAPER_KP = 40.0
 PAPER_KD = 12.6
+
+
+def is_builtin(controller: object) -> bool:
+    """True for a built-in controller class itself (declared ``builtin=True``), not a subclass: its law is compiled."""
+    cls = type(controller)
+    return isinstance(controller, Controller) and cls.__dict__.get("builtin_class") is cls
 
 
 class Controller(ABC):
@@ -67,6 +69,15 @@ class Controller(ABC):
     kind: str = ""
     #: The compensation when none is given.
     default_compensation: FrictionCompensation = "model"
+    #: The built-in class itself (a class declared with ``builtin=True``); subclasses inherit it, so
+    #: :func:`is_builtin` tells a built-in from a user's variant, whose law may differ.
+    builtin_class: type[Controller] | None = None
+
+    def __init_subclass__(cls, builtin: bool = False, **kwargs: object) -> None:
+        """Mark the built-in controllers (``class ComputedTorque(Controller, builtin=True)``)."""
+        super().__init_subclass__(**kwargs)
+        if builtin:
+            cls.builtin_class = cls
 
     def __init__(
         self,
@@ -133,7 +144,7 @@ class Controller(ABC):
     def __call__(self, q: ArrayLike, v: ArrayLike, q_des: ArrayLike, v_des: ArrayLike, a_des: ArrayLike) -> np.ndarray:
         """One controller step: τ [N m], shape (nv,), from array-likes (arguments as :meth:`torque`).
 
-        ComputedTorque, PD and PDGravity themselves (not subclasses) run their law in the
+        The built-in controllers themselves (not subclasses) run their law in the
         compiled kernel (:class:`ctc.engines.kernel.ControlLaw`, equal to :meth:`torque` to round-off)
         when it is built; any other controller calls its own :meth:`torque`. The simulator's
         Python loop calls ``torque`` directly.
@@ -146,8 +157,8 @@ class Controller(ABC):
     def kernel_law(self) -> KernelLaw | None:
         """The law the compiled kernel runs for this controller: its kind, model and gains.
 
-        None for a subclass or any other controller: only ComputedTorque, PD and PDGravity
-        themselves are compiled (a subclass may change :meth:`torque`).
+        None for a subclass or any other controller: only the built-in classes themselves are
+        compiled (:func:`is_builtin`; a subclass may change :meth:`torque`).
         """
         if not is_builtin(self):
             return None
@@ -193,153 +204,3 @@ class Controller(ABC):
     def _with_compensation(self, tau: np.ndarray, v: np.ndarray, v_des: np.ndarray) -> np.ndarray:
         comp = self.compensation(v, v_des)
         return tau if comp is None else tau + comp
-
-
-class ComputedTorque(Controller):
-    r"""Computed-torque control: inverse dynamics inner loop, PD + feed-forward outer loop.
-
-    .. math::
-
-        y = \ddot q_{des} + K_d \dot e + K_p e \qquad \text{(eq. 4)}
-
-        \tau = M(q)\, y + C(q, \dot q)\,\dot q + G(q) \qquad \text{(eq. 2)}
-
-    computed in one RNEA pass, ``rnea(q, q̇, y)``, plus the model's friction at the measured velocity
-    (``friction_compensation="model"``, the default: F̂ is zero for a URDF without ``<dynamics>``),
-    at the desired one, or none (the paper's eq. 2 literally). With the exact model, exact friction
-    and no disturbance the error obeys ë + K_d ė + K_p e = 0 (eq. 5).
-    """
-
-    kind = "ctc"
-    model_terms: tuple[str, ...] = ("M", "C", "G")
-
-    def outer_loop(self, e: np.ndarray, e_dot: np.ndarray, a_des: np.ndarray) -> np.ndarray:
-        """The commanded acceleration y of eq. (4) [rad/s²], shape (nv,)."""
-        return a_des + self._kd @ e_dot + self._kp @ e  # (nv,)
-
-    def torque(  # noqa: D102 - documented on the base
-        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
-    ) -> np.ndarray:
-        e, e_dot = self.errors(q, v, q_des, v_des)
-        return self._with_compensation(
-            pin.rnea(self._model, self._data, q, v, self.outer_loop(e, e_dot, a_des)), v, v_des
-        )
-
-    def torque_explicit(
-        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
-    ) -> np.ndarray:
-        """The same τ from CRBA M, the Coriolis matrix C and the gravity G, term by term (eq. 2)."""
-        e, e_dot = self.errors(q, v, q_des, v_des)
-        y = self.outer_loop(e, e_dot, a_des)
-        m = pin.crba(self._model, self._data, q)  # (nv, nv)
-        c = pin.computeCoriolisMatrix(self._model, self._data, q, v)  # (nv, nv)
-        g = pin.computeGeneralizedGravity(self._model, self._data, q)  # (nv,)
-        return self._with_compensation(m @ y + c @ v + g, v, v_des)
-
-
-class PD(Controller):
-    r"""Joint-space PD baseline, scaled by a constant inertia so the gains keep their units.
-
-    .. math::
-
-        \tau = M_0\,(K_p e + K_d \dot e), \qquad M_0 = M(q_{ref})
-
-    M_0 [kg m²] is the inertia matrix at the robot's reference configuration, computed
-    once: with it K_p [1/s²] and K_d [1/s] mean the same as in eq. (4) for a robot
-    near q_ref with no gravity — and nothing else is compensated.
-    """
-
-    kind = "pd"
-    default_compensation: FrictionCompensation = "none"
-    model_terms: tuple[str, ...] = ("M0",)
-
-    def __init__(
-        self,
-        robot: Robot,
-        gains: Gains,
-        *,
-        friction_compensation: FrictionCompensation | None = None,
-        friction: Friction | None = None,
-    ) -> None:
-        super().__init__(robot, gains, friction_compensation=friction_compensation, friction=friction)
-        self.m0 = pin.crba(self._model, self._data, robot.q_ref).copy()  # (nv, nv)
-        self._m0kp = self.m0 @ self._kp
-        self._m0kd = self.m0 @ self._kd
-
-    def _kernel_m0(self) -> np.ndarray:
-        return self.m0
-
-    def torque(  # noqa: D102 - documented on the base
-        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
-    ) -> np.ndarray:
-        e, e_dot = self.errors(q, v, q_des, v_des)
-        return self._with_compensation(self._m0kp @ e + self._m0kd @ e_dot, v, v_des)
-
-
-class PDGravity(PD):
-    r"""PD baseline plus gravity compensation: :math:`\tau = M_0 (K_p e + K_d \dot e) + G(q)`."""
-
-    kind = "pd_gravity"
-    model_terms: tuple[str, ...] = ("M0", "G")
-
-    def torque(  # noqa: D102 - documented on the base
-        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
-    ) -> np.ndarray:
-        e, e_dot = self.errors(q, v, q_des, v_des)
-        tau = self._m0kp @ e + self._m0kd @ e_dot + pin.computeGeneralizedGravity(self._model, self._data, q)
-        return self._with_compensation(tau, v, v_des)
-
-
-class FeedForward(PD):
-    r"""Computed feed-forward: the inverse dynamics of the desired motion plus a PD correction.
-
-    .. math::
-
-        \tau = M(q_{des})\,\ddot q_{des} + C(q_{des}, \dot q_{des})\,\dot q_{des} + G(q_{des})
-              + M_0 (K_p e + K_d \dot e)
-
-    (one RNEA pass on the desired state, which can be computed ahead of time; M_0 = M(q_ref) as for
-    :class:`PD`), plus the friction compensation (default "model").
-    """
-
-    kind = "feedforward"
-    default_compensation: FrictionCompensation = "model"
-    model_terms: tuple[str, ...] = ("M(q_des)", "C(q_des)", "G(q_des)", "M0")
-
-    def torque(  # noqa: D102 - documented on the base
-        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray
-    ) -> np.ndarray:
-        e, e_dot = self.errors(q, v, q_des, v_des)
-        tau = pin.rnea(self._model, self._data, q_des, v_des, a_des) + self.m0 @ (self._kp @ e + self._kd @ e_dot)
-        return self._with_compensation(tau, v, v_des)
-
-
-def _registry(*classes: type[Controller]) -> dict[str, type[Controller]]:
-    """The classes by kind, in the order of CONTROLLER_KINDS: one class for each kind, or an error at import."""
-    by_kind = {c.kind: c for c in classes}
-    if sorted(by_kind) != sorted(CONTROLLER_KINDS) or len(classes) != len(CONTROLLER_KINDS):
-        raise ImportError(f"ctc.controller: expected one class per kind of {CONTROLLER_KINDS}, got {sorted(by_kind)}")
-    return {kind: by_kind[kind] for kind in CONTROLLER_KINDS}
-
-
-#: The built-in controllers by kind (the kinds of :data:`~ctc.engines.contract.CONTROLLER_KINDS`, in order).
-CONTROLLERS: dict[str, type[Controller]] = _registry(ComputedTorque, FeedForward, PD, PDGravity)
-
-
-def is_builtin(controller: object) -> bool:
-    """True for ComputedTorque, PD and PDGravity themselves (not subclasses): their law is also compiled."""
-    return any(type(controller) is cls for cls in CONTROLLERS.values())
-
-
-def make_controller(
-    kind: str,
-    robot: Robot,
-    gains: Gains,
-    *,
-    friction_compensation: FrictionCompensation | None = None,
-    friction: Friction | None = None,
-) -> Controller:
-    """Build a built-in controller by its kind (one of :data:`CONTROLLERS`)."""
-    if kind not in CONTROLLERS:
-        raise InvalidConfig("controller.kind", f"unknown controller {kind!r}", valid=sorted(CONTROLLERS))
-    return CONTROLLERS[kind](robot, gains, friction_compensation=friction_compensation, friction=friction)

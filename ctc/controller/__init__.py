@@ -1,0 +1,69 @@
+r"""Controllers, one module per kind, and the registry by kind.
+
+Computed torque (the paper's eqs. 2 and 4), its feed-forward variant and two PD baselines.
+
+Every controller maps the measured state and the desired motion to joint torques (:mod:`.base`):
+
+.. math::
+
+    \tau = \kappa(q, \dot q, q_{des}, \dot q_{des}, \ddot q_{des})
+
+with the tracking errors :math:`e = q_{des} \ominus q` (``pin.difference``, so continuous joints work)
+and :math:`\dot e = \dot q_{des} - \dot q`. The kinds: :mod:`.computed_torque` ("ctc"),
+:mod:`.feedforward` and :mod:`.pd` ("pd", "pd_gravity").
+
+The controller owns its model: pass a :class:`~ctc.robot.Robot` whose model may differ from the
+plant's (model mismatch) — the simulator never shares one.
+"""
+
+from __future__ import annotations
+
+from ctc.controller.base import PAPER_KD, PAPER_KP, Controller, StepFn, is_builtin
+from ctc.controller.computed_torque import ComputedTorque
+from ctc.controller.feedforward import FeedForward
+from ctc.controller.pd import PD, PDGravity
+from ctc.engines.contract import CONTROLLER_KINDS, FrictionCompensation
+from ctc.exceptions import InvalidConfig
+from ctc.gains import Gains
+from ctc.plant.friction import Friction
+from ctc.robot import Robot
+
+__all__ = [
+    "CONTROLLERS",
+    "PAPER_KD",
+    "PAPER_KP",
+    "PD",
+    "ComputedTorque",
+    "Controller",
+    "FeedForward",
+    "PDGravity",
+    "StepFn",
+    "is_builtin",
+    "make_controller",
+]
+
+
+def _registry(*classes: type[Controller]) -> dict[str, type[Controller]]:
+    """The classes by kind, in the order of CONTROLLER_KINDS: one built-in class per kind, or an error at import."""
+    by_kind = {c.kind: c for c in classes if c.builtin_class is c}
+    if sorted(by_kind) != sorted(CONTROLLER_KINDS) or len(classes) != len(CONTROLLER_KINDS):
+        raise ImportError(f"ctc.controller: expected one class per kind of {CONTROLLER_KINDS}, got {sorted(by_kind)}")
+    return {kind: by_kind[kind] for kind in CONTROLLER_KINDS}
+
+
+#: The built-in controllers by kind (the kinds of :data:`~ctc.engines.contract.CONTROLLER_KINDS`, in order).
+CONTROLLERS: dict[str, type[Controller]] = _registry(ComputedTorque, FeedForward, PD, PDGravity)
+
+
+def make_controller(
+    kind: str,
+    robot: Robot,
+    gains: Gains,
+    *,
+    friction_compensation: FrictionCompensation | None = None,
+    friction: Friction | None = None,
+) -> Controller:
+    """Build a built-in controller by its kind (one of :data:`CONTROLLERS`), with its defaults otherwise."""
+    if kind not in CONTROLLERS:
+        raise InvalidConfig("controller.kind", f"unknown controller {kind!r}", valid=sorted(CONTROLLERS))
+    return CONTROLLERS[kind](robot, gains, friction_compensation=friction_compensation, friction=friction)
