@@ -2,7 +2,7 @@
 
 from ctc.checks.report import CheckReport, CheckRow
 from ctc.checks.suite import check_robot
-from ctc.controller import PD, ComputedTorque, Controller, PDGravity, make_controller
+from ctc.controller import PD, AdaptiveComputedTorque, ComputedTorque, Controller, PDGravity, make_controller
 from ctc.exceptions import (
     CtcError,
     InvalidConfig,
@@ -53,6 +53,7 @@ __all__ = [
     "PAPER_GRAVITY",
     "PD",
     "TABLE1",
+    "AdaptiveComputedTorque",
     "CheckReport",
     "CheckRow",
     "ComputedTorque",

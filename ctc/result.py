@@ -67,6 +67,8 @@ class SimulationResult:
         tau_cmd: the controller's newest command [N m], shape (N, nv), when it can differ from ``tau``.
         q_meas: the measured configuration, shape (N, nq), with a sensor model.
         v_meas: the measured velocity [rad/s], shape (N, nv), with a sensor model.
+        phi: an adaptive controller's parameter estimates Φ̂ (the ones its newest command used), shape (N, p),
+            in the order of its ``parameter_names`` (not written to the CSV file).
     """
 
     t: np.ndarray
@@ -86,6 +88,7 @@ class SimulationResult:
     tau_cmd: np.ndarray | None = None
     q_meas: np.ndarray | None = None
     v_meas: np.ndarray | None = None
+    phi: np.ndarray | None = None
 
     def present_fields(self) -> tuple[tuple[str, str, str], ...]:
         """The fields of this record in file order: :data:`FIELDS`, then the optional ones it holds."""
@@ -112,7 +115,12 @@ class SimulationResult:
         """The first ``rows`` rows, with a new status (a run that stopped early)."""
         arrays = {name: getattr(self, name)[:rows] for name in ("t", *(f[0] for f in self.present_fields()))}
         return SimulationResult(
-            **arrays, q_names=self.q_names, v_names=self.v_names, status=status, info=dict(self.info)
+            **arrays,
+            q_names=self.q_names,
+            v_names=self.v_names,
+            status=status,
+            info=dict(self.info),
+            phi=None if self.phi is None else self.phi[:rows],
         )
 
     def columns(self) -> list[str]:

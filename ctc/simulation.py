@@ -46,6 +46,7 @@ from ctc.engines.contract import (
     ProgressFn,
     RecordExtra,
     SensorTerms,
+    adaptation_of,
     engine_name,
 )
 from ctc.error_dynamics import error_bound
@@ -304,6 +305,8 @@ def simulate(
         extras += ("tau_cmd",)
     if sensor_terms is not None:
         extras += ("q_meas", "v_meas")
+    if adaptation_of(controller) is not None:
+        extras += ("phi",)
     inp = LoopInput(
         robot.model, controller, grid, q_start, v_start, dt, n, hold, v_bound=max_speed,
         terms=terms, sensor=sensor_terms, delay=delay, extras=extras,
@@ -465,4 +468,5 @@ def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOut
         tau_cmd=out.extras.get("tau_cmd"),
         q_meas=out.extras.get("q_meas"),
         v_meas=out.extras.get("v_meas"),
+        phi=out.extras.get("phi"),
     )

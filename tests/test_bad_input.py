@@ -343,7 +343,7 @@ BAD_CONFIGS = [
     (
         "unknown controller",
         '[controller]\nkind = "lqr"\n',
-        ["'controller.kind'", "'lqr'", "valid: ctc, feedforward, pd, pd_gravity"],
+        ["'controller.kind'", "'lqr'", "valid: adaptive, ctc, feedforward, pd, pd_gravity"],
     ),
     ("kp and wn both", "[controller]\nkp = 40.0\nwn = 6.0\nzeta = 1.0\n", ["'controller'", "not both"]),
     ("lock not a list", '[robot]\nlock = "joint1"\n', ["'robot.lock'", "list of joint names"]),

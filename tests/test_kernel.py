@@ -51,7 +51,11 @@ def robot(request: pytest.FixtureRequest) -> Robot:
 
 
 def reference_loop(inp: LoopInput) -> dict[str, np.ndarray]:
-    """Straightforward RK4 loop with pin.rnea/aba/integrate/difference, full record (no divergence stop)."""
+    """Straightforward RK4 loop with pin.rnea/aba/integrate/difference, full record (no divergence stop).
+
+    An adaptive law's estimates Φ̂ ride along: RK4 with (q, v) under continuous control, forward Euler over
+    the period under sampled control; its regressor by polarisation of pin.computeJointTorqueRegressor.
+    """
     law = inp.controller.kernel_law()
     assert law is not None
     plant, ctrl = inp.plant, law.model
@@ -60,11 +64,22 @@ def reference_loop(inp: LoopInput) -> dict[str, np.ndarray]:
     q_des, v_des, a_des = inp.grid.q, inp.grid.v, inp.grid.a
 
     fv, fc, eps = law.friction_model.viscous, law.friction_model.coulomb, law.friction_model.smoothing
+    rate = np.zeros(0)  # Φ̂̇ of the last torque call (adaptive law only)
 
-    def torque(q: np.ndarray, v: np.ndarray, j: int) -> np.ndarray:
+    def regressor(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        return np.reshape(pin.computeJointTorqueRegressor(ctrl, cdata, q, v, a), (ctrl.nv, -1))
+
+    def torque(q: np.ndarray, v: np.ndarray, j: int, phi: np.ndarray = rate) -> np.ndarray:
+        nonlocal rate
         e = pin.difference(ctrl, q, q_des[j])
         e_dot = v_des[j] - v
-        if law.kind == "ctc":
+        if law.adaptation is not None:  # Slotine-Li: s = ė + Λe, v_r = v_des + Λe, a_r = a_des + Λė
+            lam, zero = law.adaptation.lambda_, np.zeros(ctrl.nv)
+            s, v_r, a_r = e_dot + lam @ e, v_des[j] + lam @ e, a_des[j] + lam @ e_dot
+            y = regressor(q, zero, a_r) + 0.25 * (regressor(q, v + v_r, zero) - regressor(q, v - v_r, zero))
+            tau = y @ phi + ctrl.armature * a_r + law.adaptation.damping @ s
+            rate = law.adaptation.gamma @ (y.T @ s)
+        elif law.kind == "ctc":
             tau = pin.rnea(ctrl, cdata, q, v, a_des[j] + kd @ e_dot + kp @ e).copy()
         elif law.kind == "feedforward":
             tau = pin.rnea(ctrl, cdata, q_des[j], v_des[j], a_des[j]) + m0 @ (kp @ e + kd @ e_dot)
@@ -85,14 +100,17 @@ def reference_loop(inp: LoopInput) -> dict[str, np.ndarray]:
 
     sampled = inp.hold > 0
     q, v = inp.q0.copy(), inp.v0.copy()
+    phi = np.zeros(0) if law.adaptation is None else law.adaptation.phi0
     rec: dict[str, list[np.ndarray]] = {k: [] for k in RECORD_FIELDS}
     held = np.zeros(plant.nv)
     for k in range(inp.n_steps + 1):
         if not sampled:
-            tau1 = torque(q, v, 2 * k)
+            tau1 = torque(q, v, 2 * k, phi)
+            r1 = rate
         else:
             if k % inp.hold == 0:
-                held = torque(q, v, 2 * k)
+                held = torque(q, v, 2 * k, phi)
+                phi = phi + inp.hold * dt * rate
             tau1 = held
         rec["q"].append(q)
         rec["v"].append(v)
@@ -103,13 +121,23 @@ def reference_loop(inp: LoopInput) -> dict[str, np.ndarray]:
             break
         a1 = acc(q, v, tau1)
         q2, v2 = pin.integrate(plant, q, dt / 2 * v), v + dt / 2 * a1
-        a2 = acc(q2, v2, held if sampled else torque(q2, v2, 2 * k + 1))
+        if not sampled:
+            phi2 = phi + dt / 2 * r1
+        a2 = acc(q2, v2, held if sampled else torque(q2, v2, 2 * k + 1, phi2))
+        r2 = rate
         q3, v3 = pin.integrate(plant, q, dt / 2 * v2), v + dt / 2 * a2
-        a3 = acc(q3, v3, held if sampled else torque(q3, v3, 2 * k + 1))
+        if not sampled:
+            phi3 = phi + dt / 2 * r2
+        a3 = acc(q3, v3, held if sampled else torque(q3, v3, 2 * k + 1, phi3))
+        r3 = rate
         q4, v4 = pin.integrate(plant, q, dt * v3), v + dt * a3
-        a4 = acc(q4, v4, held if sampled else torque(q4, v4, 2 * k + 2))
+        if not sampled:
+            phi4 = phi + dt * r3
+        a4 = acc(q4, v4, held if sampled else torque(q4, v4, 2 * k + 2, phi4))
         q = pin.integrate(plant, q, dt / 6 * (v + 2 * v2 + 2 * v3 + v4))
         v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        if not sampled:
+            phi = phi + dt / 6 * (r1 + 2 * r2 + 2 * r3 + rate)
     return {key: np.array(rows) for key, rows in rec.items()}
 
 
@@ -189,7 +217,7 @@ def test_kernel_is_built_against_the_installed_pin():
 def test_kernel_tables_equal_the_contract():
     """The C++ module's controller kinds, compensations, velocity estimates and statuses are the contract's tables."""
     assert kernel._kernel is not None
-    assert kernel._kernel.CONTROLLER_KINDS == CONTROLLER_KINDS == ("ctc", "feedforward", "pd", "pd_gravity")
+    assert kernel._kernel.CONTROLLER_KINDS == CONTROLLER_KINDS == ("ctc", "feedforward", "pd", "pd_gravity", "adaptive")
     assert kernel._kernel.FRICTION_COMPENSATIONS == FRICTION_COMPENSATIONS == ("model", "desired", "none")
     assert kernel._kernel.VELOCITY_ESTIMATES == VELOCITY_ESTIMATES == ("exact", "difference")
     assert (
@@ -374,7 +402,9 @@ def test_bad_inputs_raise_errors_that_name_them(two_link):
 def test_kernel_law_refuses_bad_kinds_and_gains(two_link):
     """KernelLaw checks its kind, its model, its gains and M_0, naming them."""
     model, kp = two_link.model, np.eye(2)
-    with pytest.raises(InvalidSimulation, match=r"kind: expected one of ctc, feedforward, pd, pd_gravity, got 'lqr'"):
+    with pytest.raises(
+        InvalidSimulation, match=r"kind: expected one of ctc, feedforward, pd, pd_gravity, adaptive, got 'lqr'"
+    ):
         KernelLaw("lqr", model, kp, kp, kp)  # type: ignore[arg-type]
     with pytest.raises(InvalidGain, match=r"m0.*expected finite numbers"):
         KernelLaw("pd", model, kp, kp, np.full((2, 2), np.nan))

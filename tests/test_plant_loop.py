@@ -8,6 +8,7 @@ import pytest
 
 from ctc.controller import make_controller
 from ctc.engines import kernel
+from ctc.engines.contract import CONTROLLER_KINDS
 from ctc.error_dynamics import expm, state_matrix
 from ctc.exceptions import InvalidSimulation
 from ctc.gains import Gains
@@ -75,7 +76,7 @@ def assert_same_record(a, b, tol: float = 1e-12) -> None:
 
 
 @needs_kernel
-@pytest.mark.parametrize("kind", ["ctc", "feedforward", "pd", "pd_gravity"])
+@pytest.mark.parametrize("kind", CONTROLLER_KINDS)
 @pytest.mark.parametrize("compensation", ["model", "desired", "none"])
 @pytest.mark.parametrize("period", [None, 2e-3])
 def test_kernel_equals_python_with_every_plant_term(two_link_with_friction, kind, compensation, period):

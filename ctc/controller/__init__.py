@@ -1,6 +1,7 @@
 r"""Controllers, one module per kind, and the registry by kind.
 
-Computed torque (the paper's eqs. 2 and 4), its feed-forward variant and two PD baselines.
+Computed torque (the paper's eqs. 2 and 4), its feed-forward variant, two PD baselines, and adaptive
+computed torque (Slotine & Li 1987).
 
 Every controller maps the measured state and the desired motion to joint torques (:mod:`.base`):
 
@@ -10,7 +11,8 @@ Every controller maps the measured state and the desired motion to joint torques
 
 with the tracking errors :math:`e = q_{des} \ominus q` (``pin.difference``, so continuous joints work)
 and :math:`\dot e = \dot q_{des} - \dot q`. The kinds: :mod:`.computed_torque` ("ctc"),
-:mod:`.feedforward` and :mod:`.pd` ("pd", "pd_gravity").
+:mod:`.feedforward`, :mod:`.pd` ("pd", "pd_gravity") and :mod:`.adaptive` (a controller with a state,
+its parameter estimates, which both engines carry).
 
 The controller owns its model: pass a :class:`~ctc.robot.Robot` whose model may differ from the
 plant's (model mismatch) — the simulator never shares one.
@@ -18,6 +20,7 @@ plant's (model mismatch) — the simulator never shares one.
 
 from __future__ import annotations
 
+from ctc.controller.adaptive import AdaptiveComputedTorque
 from ctc.controller.base import PAPER_KD, PAPER_KP, Controller, StepFn, is_builtin
 from ctc.controller.computed_torque import ComputedTorque
 from ctc.controller.feedforward import FeedForward
@@ -33,6 +36,7 @@ __all__ = [
     "PAPER_KD",
     "PAPER_KP",
     "PD",
+    "AdaptiveComputedTorque",
     "ComputedTorque",
     "Controller",
     "FeedForward",
@@ -52,7 +56,7 @@ def _registry(*classes: type[Controller]) -> dict[str, type[Controller]]:
 
 
 #: The built-in controllers by kind (the kinds of :data:`~ctc.engines.contract.CONTROLLER_KINDS`, in order).
-CONTROLLERS: dict[str, type[Controller]] = _registry(ComputedTorque, FeedForward, PD, PDGravity)
+CONTROLLERS: dict[str, type[Controller]] = _registry(ComputedTorque, FeedForward, PD, PDGravity, AdaptiveComputedTorque)
 
 
 def make_controller(

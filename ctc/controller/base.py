@@ -62,8 +62,8 @@ class Controller(ABC):
         friction: the model's friction F̂ (default: the URDF's, with ε = 1e-3 rad/s).
 
     Attributes:
-        kind: a short name ("ctc", "feedforward", "pd", "pd_gravity" for the built-in controllers,
-            see :data:`~ctc.engines.contract.CONTROLLER_KINDS`), used in summaries; "" for others.
+        kind: a short name ("ctc", "feedforward", "pd", "pd_gravity", "adaptive" for the built-in
+            controllers, see :data:`~ctc.engines.contract.CONTROLLER_KINDS`), used in summaries; "" for others.
     """
 
     kind: str = ""

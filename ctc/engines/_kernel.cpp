@@ -15,6 +15,9 @@
 //   ctc:         tau = rnea(Mc, q_m, v_m, a_des[j] + kd e_dot + kp e)             (paper eqs. 2, 4)
 //   feedforward: tau = rnea(Mc, q_des[j], v_des[j], a_des[j]) + m0 (kp e + kd e_dot)
 //   pd:          tau = m0 (kp e + kd e_dot);  pd_gravity: + g_Mc(q_m)
+//   adaptive:    s = e_dot + L e, v_r = v_des[j] + L e, a_r = a_des[j] + L e_dot (Slotine & Li 1987),
+//                tau = Y(q_m, v_m, v_r, a_r) phi + armature a_r + K_D s, phi_dot = Gamma Y^T s; phi a state:
+//                RK4 with (q, v) under continuous control, forward Euler over the period under sampled control
 //   + F_c(v_m) or F_c(v_des[j]) (friction compensation "model" / "desired"; "none": nothing)
 //   sampled control: the command of period p applied from period p + delay; clamped to the torque limit
 //   plant (eq. 1): qdot = v, vdot = aba(P, q, v, tau_a - F(v) - tau_d), tau_a the (lagged) applied torque
@@ -26,7 +29,10 @@
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
+
+#include <Eigen/Eigenvalues>
 
 #include <eigenpy/eigenpy.hpp>
 
@@ -59,8 +65,8 @@ using RowMapOut = Eigen::Map<RowMat>;     // a numpy array written in place
 // The tables of names, exported to Python next to each other; ctc/engines/kernel.py checks at import that they
 // equal the tables of ctc/engines/contract.py (CONTROLLER_KINDS, FRICTION_COMPENSATIONS, VELOCITY_ESTIMATES,
 // KERNEL_STATUSES).
-enum Controller { CTC = 0, FEEDFORWARD = 1, PD = 2, PD_GRAVITY = 3 };
-const char* const CONTROLLER_KINDS[] = {"ctc", "feedforward", "pd", "pd_gravity"};
+enum Controller { CTC = 0, FEEDFORWARD = 1, PD = 2, PD_GRAVITY = 3, ADAPTIVE = 4 };
+const char* const CONTROLLER_KINDS[] = {"ctc", "feedforward", "pd", "pd_gravity", "adaptive"};
 enum Compensation { COMP_MODEL = 0, COMP_DESIRED = 1, COMP_NONE = 2 };
 const char* const FRICTION_COMPENSATIONS[] = {"model", "desired", "none"};
 enum Velocity { VEL_EXACT = 0, VEL_DIFFERENCE = 1 };
@@ -94,7 +100,40 @@ struct LawSpec {
   Mat kp, kd, m0;  // (nv, nv) [1/s^2], [1/s], [kg m^2]
   int compensation;
   Friction friction;  // the controller model's F (compensated at the measured or the desired velocity)
+  // The adaptation (kind ADAPTIVE; empty otherwise): Lambda [1/s], K_D [N m s/rad] (nv, nv), Gamma (p, p), phi(0) (p,).
+  Mat lambda, damping, gamma;
+  Vec phi0;
+  bool project = false;  // project each body's pseudo-inertia onto the PSD cone at every control instant
 };
+
+// Each body's pseudo-inertia J = [[tr(I)/2 1 - I, h], [h^T, m]] of phi (10 per body: m, h, Ixx, Ixy, Iyy, Ixz,
+// Iyz, Izz) projected onto the PSD cone (negative eigenvalues set to 0); bodies with J >= 0 are left untouched.
+// The arithmetic of ctc/controller/adaptive.py's project_consistent.
+inline void project_consistent(Vec& phi) {
+  for (long b = 0; b + 10 <= phi.size(); b += 10) {
+    Eigen::Matrix3d inertia;
+    inertia << phi[b + 4], phi[b + 5], phi[b + 7], phi[b + 5], phi[b + 6], phi[b + 8], phi[b + 7], phi[b + 8], phi[b + 9];
+    Eigen::Matrix4d j;
+    j.topLeftCorner<3, 3>() = 0.5 * inertia.trace() * Eigen::Matrix3d::Identity() - inertia;
+    j.topRightCorner<3, 1>() = phi.segment<3>(b + 1);
+    j.bottomLeftCorner<1, 3>() = phi.segment<3>(b + 1).transpose();
+    j(3, 3) = phi[b];
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(j);
+    if (!(eig.eigenvalues()[0] < 0.0)) continue;
+    const Eigen::Matrix4d vec = eig.eigenvectors();
+    j = (vec * eig.eigenvalues().cwiseMax(0.0).asDiagonal()) * vec.transpose();
+    const Eigen::Matrix3d sigma = j.topLeftCorner<3, 3>();
+    inertia = sigma.trace() * Eigen::Matrix3d::Identity() - sigma;
+    phi[b] = j(3, 3);
+    phi.segment<3>(b + 1) = j.topRightCorner<3, 1>();
+    phi[b + 4] = inertia(0, 0);
+    phi[b + 5] = inertia(0, 1);
+    phi[b + 6] = inertia(1, 1);
+    phi[b + 7] = inertia(0, 2);
+    phi[b + 8] = inertia(1, 2);
+    phi[b + 9] = inertia(2, 2);
+  }
+}
 
 // One closed-loop run; the Python wrapper has checked every shape and value.
 struct Case {
@@ -126,6 +165,7 @@ struct Case {
 struct Record {
   RowMapOut q, v, tau, e, e_dot;          // (N+1, nq), (N+1, nv) x 4
   RowMapOut a, tau_cmd, q_meas, v_meas;   // (N+1, nv), (N+1, nv), (N+1, nq), (N+1, nv), optional
+  RowMapOut phi;                          // (N+1, p): the estimates the newest command used, optional
   long n_valid = 0;
   int status = COMPLETED;
   std::string message;  // the C++ exception's, for status ERROR
@@ -165,10 +205,20 @@ inline void sample(const RowMap& a, GridPos p, Vec& out) {
 class Law {
  public:
   Law(const Model& model, const LawSpec& spec)
-      : model_(model), data_(model), spec_(spec), e_(model.nv), e_dot_(model.nv), y_(model.nv) {}
+      : model_(model), data_(model), spec_(spec), e_(model.nv), e_dot_(model.nv), y_(model.nv), s_(model.nv),
+        vr_(model.nv), ar_(model.nv), vpm_(model.nv), zero_(Vec::Zero(model.nv)), armature_(model.armature),
+        ys_(spec.phi0.size()), rate_(spec.phi0.size()) {}
 
+  bool adaptive() const { return spec_.kind == ADAPTIVE; }
+  const LawSpec& spec() const { return spec_; }
+
+  // The torque of a law without a state; an adaptive law's at its initial estimates phi(0) (the one-call step).
   void torque(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
               Vec& tau) {
+    if (spec_.kind == ADAPTIVE) {
+      adaptive(q, v, q_des, v_des, a_des, spec_.phi0, tau, rate_);
+      return;
+    }
     pinocchio::difference(model_, q, q_des, e_);  // (nv,) q_des - q
     e_dot_ = v_des - v;                            // (nv,)
     // Products accumulate in place (noalias: no temporaries in the loop), in the order written in the comments.
@@ -191,19 +241,53 @@ class Law {
         tau.noalias() = spec_.m0 * y_;
         if (spec_.kind == PD_GRAVITY) tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
     }
+    compensate(v, v_des, tau);
+  }
+
+  // The Slotine-Li law at the estimates phi (p,): tau (nv,) and the estimates' rate phi_dot (p,), in the order of
+  // ctc/controller/adaptive.py's adaptive_torque. Y by polarisation of Pinocchio's regressor (Christoffel-symmetric C):
+  // Y(q, v, v_r, a_r) = Y(q, 0, a_r) + (Y(q, v + v_r, 0) - Y(q, v - v_r, 0)) / 4  (the gravity cancels in the
+  // difference), as ctc/identification/regressor.py's mixed_regressor.
+  void adaptive(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
+                const Vec& phi, Vec& tau, Vec& phi_dot) {
+    pinocchio::difference(model_, q, q_des, e_);  // (nv,) q_des - q
+    e_dot_ = v_des - v;
+    y_.noalias() = spec_.lambda * e_;  // L e
+    s_ = e_dot_ + y_;                  // s = e_dot + L e
+    vr_ = v_des + y_;                  // v_r = v_des + L e
+    ar_ = a_des;                       // a_r = a_des + L e_dot
+    ar_.noalias() += spec_.lambda * e_dot_;
+    y_acc_ = pinocchio::computeJointTorqueRegressor(model_, data_, q, zero_, ar_);  // (nv, p) M a_r + G
+    vpm_ = v + vr_;
+    y_plus_ = pinocchio::computeJointTorqueRegressor(model_, data_, q, vpm_, zero_);  // h(v + v_r) + G
+    vpm_ = v - vr_;
+    const Mat& y_minus = pinocchio::computeJointTorqueRegressor(model_, data_, q, vpm_, zero_);  // h(v - v_r) + G
+    y_reg_ = y_acc_ + 0.25 * (y_plus_ - y_minus);
+    tau.noalias() = y_reg_ * phi;  // Y phi + armature a_r + K_D s
+    tau += armature_.cwiseProduct(ar_);
+    tau.noalias() += spec_.damping * s_;
+    compensate(v, v_des, tau);
+    ys_.noalias() = y_reg_.transpose() * s_;  // (p,)
+    phi_dot.noalias() = spec_.gamma * ys_;   // Gamma Y^T s
+  }
+
+  const Model& model() const { return model_; }
+
+ private:
+  void compensate(const VecRef& v, const VecRef& v_des, Vec& tau) const {
     if (spec_.compensation == COMP_MODEL)
       spec_.friction.add_to(v, 1.0, tau);  // + F_c(v): the model's friction at the measured velocity
     else if (spec_.compensation == COMP_DESIRED)
       spec_.friction.add_to(v_des, 1.0, tau);  // + F_c(v_des)
   }
 
-  const Model& model() const { return model_; }
-
- private:
   const Model& model_;
   Data data_;
   const LawSpec spec_;
-  Vec e_, e_dot_, y_;
+  Vec e_, e_dot_, y_, s_, vr_, ar_, vpm_;
+  const Vec zero_, armature_;
+  Vec ys_, rate_;
+  Mat y_acc_, y_plus_, y_reg_;
 };
 
 // Encoder quantisation of a configuration: (idx_q, nq, step) per joint with a resolution.
@@ -216,7 +300,10 @@ struct Encoder {
 class Loop {
  public:
   Loop(const Model& plant, const Model& controller, const Case& c)
-      : c_(c), model_(plant), data_(plant), law_(controller, c.law), nv_(plant.nv), lag_(c.lag > 0) {
+      : c_(c), model_(plant), data_(plant), law_(controller, c.law), nv_(plant.nv), lag_(c.lag > 0),
+        adaptive_(law_.adaptive()), integrate_phi_(adaptive_ && c.hold == 0), project_(adaptive_ && c.law.project) {
+    const long np = c.law.phi0.size();
+    for (Vec* x : {&phi_, &phi2_, &phi3_, &phi4_, &phi_cmd_, &dphi1_, &dphi2_, &dphi3_, &dphi4_}) x->setZero(np);
     const long nq = plant.nq;
     for (Vec* x : {&q2_, &q3_, &q4_, &qm_, &q_prev_, &qd_}) x->resize(nq);
     for (Vec* x : {&v2_, &v3_, &v4_, &a1_, &a2_, &a3_, &a4_, &ta_, &ta2_, &ta3_, &ta4_, &dta1_, &dta2_, &dta3_,
@@ -238,6 +325,7 @@ class Loop {
   void run(Record& r) {
     const long N = c_.n_steps;
     Vec q = c_.q0, v = c_.v0, e(nv_), applied(nv_);
+    phi_ = c_.law.phi0;  // the estimates, a state of the loop (empty without adaptation)
     r.saturated.assign(nv_, 0);
     for (long k = 0; k <= N; ++k) {
       if ((k & 1023) == 0) {
@@ -264,6 +352,7 @@ class Loop {
         r.q_meas.row(k) = qm_.transpose();
       }
       if (r.v_meas.rows()) r.v_meas.row(k) = (c_.hold && c_.velocity == VEL_DIFFERENCE ? vm_ : v).transpose();
+      if (r.phi.rows()) r.phi.row(k) = phi_cmd_.transpose();
       if (c_.torque_limit.size())
         for (long i = 0; i < nv_; ++i) r.saturated[i] += std::abs(applied_cmd_[i]) > c_.torque_limit[i];
       r.status = check(q, v, applied);
@@ -276,21 +365,35 @@ class Loop {
   }
 
  private:
-  // The control instant of row k: measure, run the law, delay, saturate.
+  // The control instant of row k: measure, (project the estimates,) run the law, (update the estimates,) delay,
+  // saturate. dphi1_: the estimates' rate at the instant (the first RK4 stage's under continuous control).
   void control(long k, const Vec& q, const Vec& v) {
     const long j = 2 * k;
     measure_q(q, {j, 0.0}, qm_);
+    if (project_) project_consistent(phi_);
+    phi_cmd_ = phi_;
     if (c_.hold == 0) {
-      law_.torque(qm_, v, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), cmd_);
+      law(qm_, v, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), phi_, cmd_,
+          dphi1_);
       applied_cmd_ = cmd_;
     } else {
       const long period = k / c_.hold;
       estimate_velocity(period, v);
-      law_.torque(qm_, vm_, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(),
-                  cmd_);
+      law(qm_, vm_, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), phi_, cmd_,
+          dphi1_);
+      if (adaptive_) phi_ += (c_.hold * c_.dt) * dphi1_;  // forward Euler over the period
       delayed(period);
     }
     saturate(applied_cmd_, tin_);
+  }
+
+  // The law at a measured state and desired sample: tau, and an adaptive law's estimates' rate at phi.
+  void law(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
+           const Vec& phi, Vec& tau, Vec& dphi) {
+    if (adaptive_)
+      law_.adaptive(q, v, q_des, v_des, a_des, phi, tau, dphi);
+    else
+      law_.torque(q, v, q_des, v_des, a_des, tau);
   }
 
   // The measured configuration at grid position p: q + noise(p), quantised to the encoder steps.
@@ -349,13 +452,14 @@ class Loop {
       out = cmd;
   }
 
-  // The actuator's input at a stage: the continuous law at the stage state and position, or the held input.
-  const Vec& stage_torque(const Vec& q, const Vec& v, GridPos p, Vec& out) {
+  // The actuator's input at a stage: the continuous law at the stage state, estimates and position (dphi: the
+  // estimates' rate), or the held input.
+  const Vec& stage_torque(const Vec& q, const Vec& v, const Vec& phi, GridPos p, Vec& out, Vec& dphi) {
     if (c_.hold != 0) return tin_;
     measure_q(q, p, qm_);
     if (p.w == 0.0) {
-      law_.torque(qm_, v, c_.q_des.row(p.i).transpose(), c_.v_des.row(p.i).transpose(), c_.a_des.row(p.i).transpose(),
-                  raw_);
+      law(qm_, v, c_.q_des.row(p.i).transpose(), c_.v_des.row(p.i).transpose(), c_.a_des.row(p.i).transpose(), phi,
+          raw_, dphi);
     } else {
       // Cubic Hermite between the grid rows: q_des from q_des, v_des (on the manifold), v_des from v_des, a_des.
       const double w = p.w, w2 = w * w, w3 = w * w * w, hs = 0.5 * c_.dt;
@@ -368,7 +472,7 @@ class Loop {
       pinocchio::integrate(model_, q0, dqd_, qd_);
       vd_ = h00 * v0 + (h10 * hs) * a0 + h01 * v1 + (h11 * hs) * a1;
       sample(c_.a_des, p, ad_);
-      law_.torque(qm_, v, qd_, vd_, ad_, raw_);
+      law(qm_, v, qd_, vd_, ad_, phi, raw_, dphi);
     }
     saturate(raw_, out);
     return out;
@@ -414,34 +518,41 @@ class Loop {
     return c_.substeps;
   }
 
-  // Classical RK4 over step k in m sub-steps, on the configuration manifold, in place on (q, v, ta_); the first
-  // stage (a1_, dta1_ with input tin_) is known.
+  // Classical RK4 over step k in m sub-steps, on the configuration manifold, in place on (q, v, ta_, phi_); the
+  // first stage (a1_, dta1_, dphi1_ with input tin_) is known. Under sampled control phi_ is held (phi2_.. unused).
   void rk4_step(long k, Vec& q, Vec& v) {
     const long m = substeps_of(v);
     const double h = c_.dt / m, h2 = 0.5 * h, h6 = h / 6.0;
+    const Vec& phi2 = integrate_phi_ ? phi2_ : phi_;
+    const Vec& phi3 = integrate_phi_ ? phi3_ : phi_;
+    const Vec& phi4 = integrate_phi_ ? phi4_ : phi_;
     for (long s = 0; s < m; ++s) {
       const GridPos p0 = grid_pos(k, s, m, 0), p1 = grid_pos(k, s, m, 1), p2 = grid_pos(k, s, m, 2);
-      if (s > 0) derivative(q, v, ta_, p0, stage_torque(q, v, p0, tin_stage_), a1_, dta1_);
+      if (s > 0) derivative(q, v, ta_, p0, stage_torque(q, v, phi_, p0, tin_stage_, dphi1_), a1_, dta1_);
       dq_ = h2 * v;
       pinocchio::integrate(model_, q, dq_, q2_);
       v2_ = v + h2 * a1_;
       if (lag_) ta2_ = ta_ + h2 * dta1_;
-      derivative(q2_, v2_, ta2_, p1, stage_torque(q2_, v2_, p1, tin2_), a2_, dta2_);
+      if (integrate_phi_) phi2_ = phi_ + h2 * dphi1_;
+      derivative(q2_, v2_, ta2_, p1, stage_torque(q2_, v2_, phi2, p1, tin2_, dphi2_), a2_, dta2_);
       dq_ = h2 * v2_;
       pinocchio::integrate(model_, q, dq_, q3_);
       v3_ = v + h2 * a2_;
       if (lag_) ta3_ = ta_ + h2 * dta2_;
-      derivative(q3_, v3_, ta3_, p1, stage_torque(q3_, v3_, p1, tin3_), a3_, dta3_);
+      if (integrate_phi_) phi3_ = phi_ + h2 * dphi2_;
+      derivative(q3_, v3_, ta3_, p1, stage_torque(q3_, v3_, phi3, p1, tin3_, dphi3_), a3_, dta3_);
       dq_ = h * v3_;
       pinocchio::integrate(model_, q, dq_, q4_);
       v4_ = v + h * a3_;
       if (lag_) ta4_ = ta_ + h * dta3_;
-      derivative(q4_, v4_, ta4_, p2, stage_torque(q4_, v4_, p2, tin4_), a4_, dta4_);
+      if (integrate_phi_) phi4_ = phi_ + h * dphi3_;
+      derivative(q4_, v4_, ta4_, p2, stage_torque(q4_, v4_, phi4, p2, tin4_, dphi4_), a4_, dta4_);
       dq_ = h6 * (v + 2.0 * v2_ + 2.0 * v3_ + v4_);
       pinocchio::integrate(model_, q, dq_, q2_);
       q = q2_;
       v = v + h6 * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_);
       if (lag_) ta_ = ta_ + h6 * (dta1_ + 2.0 * dta2_ + 2.0 * dta3_ + dta4_);
+      if (integrate_phi_) phi_ = phi_ + h6 * (dphi1_ + 2.0 * dphi2_ + 2.0 * dphi3_ + dphi4_);
     }
   }
 
@@ -458,12 +569,14 @@ class Loop {
   Law law_;
   const long nv_;
   const bool lag_;
+  const bool adaptive_, integrate_phi_, project_;  // the law has estimates; RK4 on them; project them
   std::vector<Encoder> encoders_;
   Eigen::LLT<Mat> llt_;
   RowMat ring_;
   Vec q2_, q3_, q4_, qm_, q_prev_, qd_;
   Vec v2_, v3_, v4_, a1_, a2_, a3_, a4_, ta_, ta2_, ta3_, ta4_, dta1_, dta2_, dta3_, dta4_;
   Vec dqd_, tin_, tin2_, tin3_, tin4_, tin_stage_, cmd_, applied_cmd_, dq_, u_, d_, n_, vm_, est_, vd_, ad_, raw_;
+  Vec phi_, phi2_, phi3_, phi4_, phi_cmd_, dphi1_, dphi2_, dphi3_, dphi4_;  // (p,) estimates and their rates
 };
 
 void run_case(const Model& plant, const Model& controller, const Case& c, Record& r) {
@@ -543,8 +656,16 @@ Friction friction_from(const bp::dict& d, const char* prefix) {
 }
 
 LawSpec law_from_dict(const bp::dict& d) {
-  return LawSpec{bp::extract<int>(d["controller"]), bp::extract<Mat>(d["kp"]),   bp::extract<Mat>(d["kd"]),
-                 bp::extract<Mat>(d["m0"]),         bp::extract<int>(d["compensation"]), friction_from(d, "law_")};
+  LawSpec spec{bp::extract<int>(d["controller"]), bp::extract<Mat>(d["kp"]),   bp::extract<Mat>(d["kd"]),
+               bp::extract<Mat>(d["m0"]),         bp::extract<int>(d["compensation"]), friction_from(d, "law_")};
+  if (spec.kind == ADAPTIVE) {  // the adaptation, checked by ctc/engines/kernel.py (sizes nv and p of the model)
+    spec.lambda = bp::extract<Mat>(d["lambda"]);
+    spec.damping = bp::extract<Mat>(d["damping"]);
+    spec.gamma = bp::extract<Mat>(d["gamma"]);
+    spec.phi0 = bp::extract<Vec>(d["phi0"]);
+    spec.project = bp::extract<bool>(d["project"]);
+  }
+  return spec;
 }
 
 Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
@@ -581,12 +702,12 @@ RowMapOut optional_write(Views& views, const bp::dict& d, const char* key, long 
   return views.write(d[key], rows, cols, key);
 }
 
-Record record_from_dict(const bp::dict& d, long rows, long nq, long nv, Views& views) {
+Record record_from_dict(const bp::dict& d, long rows, long nq, long nv, long np, Views& views) {
   return Record{views.write(d["q"], rows, nq, "q"),          views.write(d["v"], rows, nv, "v"),
                 views.write(d["tau"], rows, nv, "tau"),      views.write(d["e"], rows, nv, "e"),
                 views.write(d["e_dot"], rows, nv, "e_dot"),  optional_write(views, d, "a", rows, nv),
                 optional_write(views, d, "tau_cmd", rows, nv), optional_write(views, d, "q_meas", rows, nq),
-                optional_write(views, d, "v_meas", rows, nv)};
+                optional_write(views, d, "v_meas", rows, nv), optional_write(views, d, "phi", rows, np)};
 }
 
 // Releases the GIL for its lifetime (no Python object may be touched meanwhile).
@@ -616,7 +737,7 @@ bp::list run_batch(const Model& plant, const Model& controller, const bp::list& 
   for (long i = 0; i < n; ++i) {
     inputs.push_back(case_from_dict(bp::extract<bp::dict>(cases[i]), plant.nq, plant.nv, views));
     outputs.push_back(record_from_dict(bp::extract<bp::dict>(records[i]), inputs[i].n_steps + 1, plant.nq,
-                                       plant.nv, views));
+                                       plant.nv, inputs[i].law.phi0.size(), views));
   }
   {
     GilRelease no_gil;

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal, Protocol, get_args
+from typing import Literal, Protocol, get_args, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
@@ -47,8 +47,9 @@ def engine_name(value: object) -> EngineName:
 
 
 #: Controllers with a compiled law: computed torque (eqs. 2, 4), its feed-forward variant evaluated on the
-#: desired state, and the two PD baselines (in the order of the C++ enum).
-ControllerKind = Literal["ctc", "feedforward", "pd", "pd_gravity"]
+#: desired state, the two PD baselines and adaptive computed torque (Slotine & Li 1987), in the order of the
+#: C++ enum.
+ControllerKind = Literal["ctc", "feedforward", "pd", "pd_gravity", "adaptive"]
 CONTROLLER_KINDS: tuple[ControllerKind, ...] = get_args(ControllerKind)
 
 #: What a controller adds of its model's friction F̂: F̂ at the measured velocity ("model"), at the desired
@@ -91,8 +92,9 @@ KernelStatus = Literal["completed", DivergenceCause, "error", "interrupted"]
 KERNEL_STATUSES: tuple[KernelStatus, ...] = get_args(KernelStatus)
 
 #: The optional arrays of a record: the plant's acceleration [rad/s²] (nv), the controller's newest command
-#: [N m] (nv), the measured configuration (nq) and velocity [rad/s] (nv).
-RecordExtra = Literal["a", "tau_cmd", "q_meas", "v_meas"]
+#: [N m] (nv), the measured configuration (nq) and velocity [rad/s] (nv), and an adaptive controller's parameter
+#: estimates Φ̂ (p, see :class:`Adaptation`).
+RecordExtra = Literal["a", "tau_cmd", "q_meas", "v_meas", "phi"]
 RECORD_EXTRAS: tuple[RecordExtra, ...] = get_args(RecordExtra)
 
 #: Called as progress(k, N) now and then while a run goes on (k steps of N done).
@@ -124,6 +126,68 @@ class DesiredGrid:
 
 
 @dataclass(frozen=True, eq=False)
+class Adaptation:
+    r"""The adaptation part of an adaptive law (Slotine & Li 1987): its gains and the initial estimates.
+
+    With :math:`e = q_{des} \ominus q`, :math:`\dot e = \dot q_{des} - \dot q` (measured q, q̇):
+
+    .. math::
+
+        s = \dot e + \Lambda e, \qquad \dot q_r = \dot q_{des} + \Lambda e, \qquad
+        \ddot q_r = \ddot q_{des} + \Lambda \dot e
+
+        \tau = Y(q, \dot q, \dot q_r, \ddot q_r)\,\hat\Phi + \operatorname{diag}(a_m)\,\ddot q_r + K_D s
+               \ (+ \hat F), \qquad
+        \dot{\hat\Phi} = \Gamma\, Y(q, \dot q, \dot q_r, \ddot q_r)^\top s
+
+    (Y the Slotine–Li regressor of the controller model's inertial parameters, :math:`a_m` its armature).
+    Φ̂ is a state of the loop: both engines integrate it with (q, q̇) by RK4 under continuous control, and
+    update it by forward Euler over the control period under sampled control (see
+    :mod:`ctc.engines.python_loop`).
+
+    Attributes:
+        lambda_: Λ [1/s], shape (nv, nv).
+        damping: K_D [N m s/rad], shape (nv, nv).
+        gamma: Γ, the adaptation gain [(unit of Φ_i)(unit of Φ_j)/(N m rad)], shape (p, p).
+        phi0: Φ̂(0), the initial estimates (Pinocchio's order, ten per body), shape (p,).
+        project: keep Φ̂ physically consistent: at every control instant, each body's pseudo-inertia is
+            projected onto the positive semi-definite matrices (negative eigenvalues set to zero).
+
+    Raises:
+        InvalidGain: a matrix of the wrong shape or not finite.
+    """
+
+    lambda_: np.ndarray
+    damping: np.ndarray
+    gamma: np.ndarray
+    phi0: np.ndarray
+    project: bool = False
+
+    def __post_init__(self) -> None:
+        """Store the arrays as float64, check their shapes against Λ's nv and Φ̂0's p."""
+        phi0 = np.ascontiguousarray(self.phi0, dtype=float)
+        if phi0.ndim != 1 or not np.all(np.isfinite(phi0)):
+            raise InvalidGain("phi0", f"array of shape {phi0.shape}", "expected a finite vector (p,)")
+        object.__setattr__(self, "phi0", phi0)
+        if np.ndim(self.lambda_) != 2:
+            raise InvalidGain("lambda_", f"array of shape {np.shape(self.lambda_)}", "expected a matrix (nv, nv)")
+        nv = np.shape(self.lambda_)[0]
+        for name, size in (("lambda_", nv), ("damping", nv), ("gamma", phi0.size)):
+            object.__setattr__(self, name, _gain(getattr(self, name), size, name))
+        object.__setattr__(self, "project", bool(self.project))
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        return self.lambda_.shape[0]
+
+    @property
+    def size(self) -> int:
+        """Number of estimated parameters p."""
+        return self.phi0.size
+
+
+@dataclass(frozen=True, eq=False)
 class KernelLaw:
     r"""A built-in control law as the compiled kernel runs it (what a built-in controller hands it).
 
@@ -134,6 +198,8 @@ class KernelLaw:
 
         \text{pd: } \tau = M_0 (K_p e + K_d \dot e) \qquad
         \text{pd\_gravity: } \tau = M_0 (K_p e + K_d \dot e) + G_c(q)
+
+        \text{adaptive: } \tau = Y_c(q, v, \dot q_r, \ddot q_r)\,\hat\Phi + K_D s \quad \text{(see :class:`Adaptation`)}
 
     plus :math:`\hat F(v)` (compensation "model") or :math:`\hat F(v_{des})` ("desired"), the
     controller model's friction.
@@ -146,9 +212,12 @@ class KernelLaw:
         m0: constant inertia M_0 [kg m²] of the PD and feed-forward laws, shape (nv, nv) (zeros for ``"ctc"``).
         compensation: one of :data:`FRICTION_COMPENSATIONS`.
         friction: the controller model's friction F̂ (used unless compensation is "none").
+        adaptation: the adaptation of kind "adaptive" (None for every other kind).
 
     Raises:
-        InvalidSimulation: an unknown kind, a model that is not a ``pin.Model``, gains that are not numbers.
+        InvalidSimulation: an unknown kind, a model that is not a ``pin.Model``, gains that are not numbers,
+            an adaptation missing (kind "adaptive"), given to another kind, of the wrong size for the model,
+            or on a model with mimic joints (Pinocchio's regressor refuses them).
         InvalidGain: a gain or M_0 of the wrong shape or not finite.
     """
 
@@ -159,6 +228,7 @@ class KernelLaw:
     m0: np.ndarray
     compensation: FrictionCompensation = "none"
     friction: Friction | None = None
+    adaptation: Adaptation | None = None
 
     def __post_init__(self) -> None:
         """Check the kind, the model and the matrices; store them as float64 arrays."""
@@ -176,6 +246,26 @@ class KernelLaw:
             object.__setattr__(self, "friction", Friction.none(self.model.nv))
         elif self.friction.nv != self.model.nv:
             raise InvalidSimulation(f"friction: expected {self.model.nv} joints, got {self.friction.nv}")
+        self._check_adaptation()
+
+    def _check_adaptation(self) -> None:
+        """An adaptation exactly for kind "adaptive", sized for the model (nv joints, 10 parameters per body)."""
+        adaptive, given = self.kind == "adaptive", self.adaptation is not None
+        if adaptive != given:
+            raise InvalidSimulation(
+                f"adaptation: kind {self.kind!r} {'needs' if adaptive else 'takes no'} adaptation, got "
+                f"{'none' if not given else 'one'}"
+            )
+        if self.adaptation is None:
+            return
+        p = 10 * (self.model.njoints - 1)
+        if (self.adaptation.nv, self.adaptation.size) != (self.model.nv, p):
+            raise InvalidSimulation(
+                f"adaptation: expected nv = {self.model.nv} and p = {p} parameters, got nv = "
+                f"{self.adaptation.nv}, p = {self.adaptation.size}"
+            )
+        if has_mimic_joints(self.model):
+            raise InvalidSimulation("adaptation: the model has mimic joints, which Pinocchio's regressor refuses")
 
     @property
     def friction_model(self) -> Friction:
@@ -268,6 +358,36 @@ class LoopController(Protocol):
         ...
 
 
+@runtime_checkable
+class AdaptiveLoopController(LoopController, Protocol):
+    """A controller with a state Φ̂ that the engines carry (the loops call :meth:`adaptive_torque`, not ``torque``)."""
+
+    def adaptation(self) -> Adaptation:
+        """Its adaptation law: Λ, K_D, Γ, Φ̂(0) and whether Φ̂ is projected."""
+        ...
+
+    def adaptive_torque(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_des: np.ndarray,
+        v_des: np.ndarray,
+        a_des: np.ndarray,
+        phi: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(τ [N m] (nv,), Φ̂̇ (p,)) at the measured state, the desired motion and the estimates Φ̂ (p,)."""
+        ...
+
+    def project(self, phi: np.ndarray) -> np.ndarray:
+        """Φ̂ (p,) made physically consistent (see :attr:`Adaptation.project`)."""
+        ...
+
+
+def adaptation_of(controller: object) -> Adaptation | None:
+    """The adaptation of an adaptive controller (:class:`AdaptiveLoopController`), None for any other."""
+    return controller.adaptation() if isinstance(controller, AdaptiveLoopController) else None
+
+
 @dataclass(frozen=True, eq=False)
 class LoopInput:
     """One closed-loop run: the plant under a controller along a desired grid, N steps of RK4.
@@ -288,7 +408,8 @@ class LoopInput:
         delay: sampled control: the command of period p is applied from period p + delay (periods before
             the first delayed command apply the first command).
         extras: the optional record arrays to fill: "a" (the plant's acceleration), "tau_cmd" (the
-            controller's newest command), "q_meas", "v_meas" (the measured state).
+            controller's newest command), "q_meas", "v_meas" (the measured state), "phi" (an adaptive
+            controller's estimates).
         forward_dynamics: the kernel's algorithm for the plant's acceleration; None: CRBA + Cholesky for
             nv ≤ :data:`CRBA_MAX_NV`, else ABA.
     """
@@ -322,6 +443,17 @@ class LoopInput:
         if self.forward_dynamics is not None:
             return self.forward_dynamics
         return "crba" if self.plant.nv <= CRBA_MAX_NV else "aba"
+
+    @property
+    def adaptation(self) -> Adaptation | None:
+        """The controller's adaptation (None unless it is an :class:`AdaptiveLoopController`)."""
+        return adaptation_of(self.controller)
+
+    @property
+    def parameters(self) -> int:
+        """Number of estimated parameters p the loop carries (0 for a controller without a state)."""
+        adaptation = self.adaptation
+        return 0 if adaptation is None else adaptation.size
 
     @property
     def plant_terms(self) -> PlantTerms:
@@ -373,7 +505,8 @@ class LoopOutput:
         e_dot: velocity errors v_des − v [rad/s], shape (rows, nv).
         status: "completed" (rows = N + 1), "diverged" or "interrupted" (the rows so far).
         divergence: the unhealthy row (index ``rows``) when ``status`` is "diverged", else None.
-        extras: the optional arrays asked for (:data:`RECORD_EXTRAS`), shape (rows, nv) or (rows, nq).
+        extras: the optional arrays asked for (:data:`RECORD_EXTRAS`), shape (rows, nv) or (rows, nq); "phi":
+            the estimates Φ̂ the newest command used, shape (rows, p) (see :mod:`ctc.engines.python_loop`).
         saturated: per joint, the rows whose applied command exceeded the torque limit, shape (nv,) (zeros
             without a limit).
     """
@@ -412,10 +545,16 @@ class LoopOutput:
 RECORD_FIELDS = ("q", "v", "tau", "e", "e_dot")
 
 
-def empty_record(plant: pin.Model, n_steps: int, extras: Sequence[str] = ()) -> dict[str, np.ndarray]:
-    """Uninitialised record arrays of N + 1 rows: "q" (N+1, nq), "v", "tau", "e", "e_dot" (N+1, nv), and the extras."""
+def empty_record(
+    plant: pin.Model, n_steps: int, extras: Sequence[str] = (), parameters: int = 0
+) -> dict[str, np.ndarray]:
+    """Uninitialised record arrays of N + 1 rows: "q" (N+1, nq), "v", "tau", "e", "e_dot" (N+1, nv), and the extras.
+
+    The extra "phi" has ``parameters`` columns (the p estimates of an adaptive controller).
+    """
     keys = (*RECORD_FIELDS, *(x for x in RECORD_EXTRAS if x in extras))
-    return {key: np.empty((n_steps + 1, plant.nq if key in ("q", "q_meas") else plant.nv)) for key in keys}
+    width = {"q": plant.nq, "q_meas": plant.nq, "phi": parameters}
+    return {key: np.empty((n_steps + 1, width.get(key, plant.nv))) for key in keys}
 
 
 def unhealthy(

@@ -19,10 +19,15 @@ Control laws (:class:`~ctc.engines.contract.KernelLaw`), with :math:`e = q_{des}
     \text{pd:}\quad \tau = M_0 (K_p e + K_d \dot e) \qquad
     \text{pd\_gravity:}\quad \tau = M_0 (K_p e + K_d \dot e) + G_c(q)
 
+    \text{adaptive:}\quad \tau = Y_c(q, v, \dot q_r, \ddot q_r)\,\hat\Phi + K_D s,\quad
+        \dot{\hat\Phi} = \Gamma Y_c^\top s \qquad \text{(Slotine \& Li 1987, see :mod:`ctc.controller.adaptive`)}
+
 Plant: :math:`\dot q = v`, :math:`\dot v = \mathrm{ABA}_P(q, v, \tau)`, classical RK4
 on the configuration manifold (``pin.integrate``). In continuous control (``hold`` 0) each RK4
 stage evaluates the controller; in sampled control the torque computed at step
-``k`` with ``k % hold == 0`` is held (zero-order hold) over ``hold`` steps.
+``k`` with ``k % hold == 0`` is held (zero-order hold) over ``hold`` steps. An adaptive law's
+estimates Φ̂ are a state: RK4 with (q, v) under continuous control, forward Euler over the period
+under sampled control, recorded in the extra "phi" (see :mod:`ctc.engines.python_loop`).
 
 Record, ``N + 1`` rows ``k = 0..N``: ``q_k``, ``v_k``, ``tau_k`` (the first-stage torque,
 or the torque held during step ``k``), ``e_k``, ``e_dot_k`` (against the desired sample
@@ -147,7 +152,7 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
         InvalidSimulation, InvalidGain, InvalidTrajectory: an input of the wrong shape or value.
     """
     law = _law(inp)
-    rec = empty_record(inp.plant, inp.n_steps, inp.extras)
+    rec = empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law))
     flags = np.zeros(2, dtype=np.int64)  # [step reached, stop requested]
     outcome: list[tuple[int, KernelStatus, np.ndarray]] = []
     failure: list[BaseException] = []
@@ -208,7 +213,10 @@ def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[L
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise InvalidSimulation(f"threads: expected an integer >= 1, got {threads!r}")
     laws = [_law(inp, f"case {i}: ") for i, inp in enumerate(inputs)]
-    records = [empty_record(inp.plant, inp.n_steps, inp.extras) for inp in inputs]  # the kernel writes into them
+    records = [  # the kernel writes into them
+        empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law))
+        for inp, law in zip(inputs, laws, strict=True)
+    ]
     outcomes = _run(inputs, laws, records, threads)
     return [
         LoopOutput.of_record(rec, rows, "completed", None, sat)
@@ -226,6 +234,11 @@ def _law(inp: LoopInput, where: str = "") -> KernelLaw:
     if law is None:
         raise KernelUnavailable(f"{where}{unavailable_reason(inp.controller)}")
     return law
+
+
+def _parameters(law: KernelLaw) -> int:
+    """The number of estimates p an adaptive law carries (0 for the others)."""
+    return 0 if law.adaptation is None else law.adaptation.size
 
 
 def _run(
@@ -323,6 +336,8 @@ def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
     _check_unit_pairs(inp.plant, q_des, f"{where}q_des")
     terms, sensor = inp.plant_terms, inp.sensor_terms
     _check_terms(inp, terms, sensor, where)
+    if "phi" in inp.extras and law.adaptation is None:
+        raise InvalidSimulation(f"{where}extras: 'phi' records an adaptive law's estimates, the law is {law.kind!r}")
     return {
         **law_dict(law),
         "dt": float(inp.dt),
@@ -354,9 +369,9 @@ def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
 
 
 def law_dict(law: KernelLaw) -> dict[str, Any]:
-    """The kernel's dict of a control law: kind, gains, friction compensation and the model's friction."""
+    """The kernel's dict of a control law: kind, gains, friction compensation, the model's friction, adaptation."""
     friction = law.friction_model
-    return {
+    out: dict[str, Any] = {
         "controller": CONTROLLER_KINDS.index(law.kind),
         "kp": law.kp,
         "kd": law.kd,
@@ -366,6 +381,10 @@ def law_dict(law: KernelLaw) -> dict[str, Any]:
         "law_coulomb": friction.coulomb,
         "law_smoothing": friction.smoothing,
     }
+    if law.adaptation is not None:  # sizes checked by KernelLaw against its model
+        a = law.adaptation
+        out.update({"lambda": a.lambda_, "damping": a.damping, "gamma": a.gamma, "phi0": a.phi0, "project": a.project})
+    return out
 
 
 def _check_terms(inp: LoopInput, terms: PlantTerms, sensor: SensorTerms, where: str) -> None:

@@ -22,16 +22,32 @@ control, the continuous law's at each stage under continuous control), cut into 
 A stage at a fractional position of the half-step grid reads the desired motion by cubic Hermite
 interpolation (q_des from q_des and v_des at both ends, on the configuration manifold; v_des from
 v_des and a_des), a_des, the disturbance and the noise linearly.
+
+An adaptive controller (:class:`~ctc.engines.contract.AdaptiveLoopController`) adds its estimates Φ̂
+to the state, with the rate :math:`\dot{\hat\Phi} = \Gamma Y^\top s` its law returns with τ:
+
+- continuous control: RK4 on (q, q̇, τ_a, Φ̂), τ and Φ̂̇ evaluated at every stage (of every
+  sub-step) at the stage's state and estimates;
+- sampled control: at a control instant of period p the command uses Φ̂_p, then
+  :math:`\hat\Phi_{p+1} = \hat\Phi_p + T\,\dot{\hat\Phi}_p` (forward Euler over the period T =
+  ``hold``·dt, from the measured state of the instant, as a digital controller computes it); Φ̂ is
+  held in between;
+- with projection (:attr:`~ctc.engines.contract.Adaptation.project`), Φ̂ is made physically consistent
+  at every control instant (every row under continuous control), before the law uses it.
+
+The record's "phi" row k is the Φ̂ the newest command used (continuous: Φ̂(t_k)).
 """
 
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
 
 from ctc.engines.contract import (
+    AdaptiveLoopController,
     LoopInput,
     LoopOutput,
     ProgressFn,
@@ -97,9 +113,10 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     noise, resolution = sensor.noise, sensor.resolution
     difference_estimate = bool(hold) and sensor.velocity == "difference"
     period_s = hold * dt
-    rec = empty_record(model, n, inp.extras)
+    adaptation = inp.adaptation
+    rec = empty_record(model, n, inp.extras, inp.parameters)
     rec_q, rec_v, rec_tau, rec_e, rec_e_dot = (rec[key] for key in ("q", "v", "tau", "e", "e_dot"))
-    rec_a, rec_cmd, rec_qm, rec_vm = (rec.get(key) for key in ("a", "tau_cmd", "q_meas", "v_meas"))
+    rec_a, rec_cmd, rec_qm, rec_vm, rec_phi = (rec.get(key) for key in ("a", "tau_cmd", "q_meas", "v_meas", "phi"))
     saturated = np.zeros(model.nv, dtype=np.int64)
     ring = np.zeros((inp.delay + 1, model.nv)) if inp.delay else None
 
@@ -111,20 +128,37 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     def saturate(cmd: np.ndarray) -> np.ndarray:
         return cmd if limit is None else np.clip(cmd, -limit, limit)
 
+    no_rate = np.zeros(0)  # Φ̂ and its rate of a controller without a state
+    adaptive = adaptation is not None
+    project = adaptation is not None and adaptation.project
+    integrate_phi = adaptive and hold == 0  # RK4 on Φ̂ (continuous control); else held between instants
+    adaptive_ctrl = cast(AdaptiveLoopController, inp.controller)  # used only when adaptive
+
+    def stateless(
+        q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray, phi: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        return torque(q, v, q_des, v_des, a_des), no_rate
+
+    law = adaptive_ctrl.adaptive_torque if adaptive else stateless  # (τ, Φ̂̇) at a measured state
+
     hs = 0.5 * dt  # the grid's spacing
 
-    def stage_torque(q: np.ndarray, v: np.ndarray, i: int, w: float, held: np.ndarray) -> np.ndarray:
-        """The actuator's input at a stage: the continuous law at (q, v) and grid position (i, w), or the held one."""
+    def stage_torque(
+        q: np.ndarray, v: np.ndarray, phi: np.ndarray, i: int, w: float, held: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(actuator input, Φ̂̇) at a stage: the continuous law at (q, v, Φ̂) and grid position (i, w), or the held."""
         if hold:
-            return held
+            return held, no_rate
         qm = measure_q(q, i, w)
         if w == 0.0:
-            return saturate(torque(qm, v, q_des[i], v_des[i], a_des[i]))
+            tau, rate = law(qm, v, q_des[i], v_des[i], a_des[i], phi)
+            return saturate(tau), rate
         h00, h10, h01, h11 = hermite(w)
         d = difference(model, q_des[i], q_des[i + 1])
         qd = integrate(model, q_des[i], (h10 * hs) * v_des[i] + h01 * d + (h11 * hs) * v_des[i + 1])
         vd = h00 * v_des[i] + (h10 * hs) * a_des[i] + h01 * v_des[i + 1] + (h11 * hs) * a_des[i + 1]
-        return saturate(torque(qm, v, qd, vd, _sample(a_des, i, w)))
+        tau, rate = law(qm, v, qd, vd, _sample(a_des, i, w), phi)
+        return saturate(tau), rate
 
     def derivative(
         q: np.ndarray, v: np.ndarray, ta: np.ndarray, i: int, w: float, tin: np.ndarray
@@ -150,9 +184,17 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
         return terms.substeps
 
     def rk4_step(
-        k: int, q: np.ndarray, v: np.ndarray, ta: np.ndarray, tin1: np.ndarray, a1: np.ndarray, dta1: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Classical RK4 over step k in m sub-steps from (q, v, τ_a); the first stage (a1, dta1, tin1) is known."""
+        k: int,
+        q: np.ndarray,
+        v: np.ndarray,
+        ta: np.ndarray,
+        phi: np.ndarray,
+        tin1: np.ndarray,
+        a1: np.ndarray,
+        dta1: np.ndarray,
+        dphi1: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Classical RK4 over step k in m sub-steps from (q, v, τ_a, Φ̂); the first stage (a1, dta1, dphi1) is known."""
         m = substeps_of(v, a1)
         h = dt / m
         h2, h6 = 0.5 * h, h / 6.0
@@ -161,24 +203,35 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
             i1, w1 = grid_pos(k, s, m, 1)
             i2, w2 = grid_pos(k, s, m, 2)
             if s > 0:
-                a1, dta1 = derivative(q, v, ta, i0, w0, stage_torque(q, v, i0, w0, tin1))
+                tin_s, dphi1 = stage_torque(q, v, phi, i0, w0, tin1)
+                a1, dta1 = derivative(q, v, ta, i0, w0, tin_s)
             q2, v2 = integrate(model, q, h2 * v), v + h2 * a1
             ta2 = ta + h2 * dta1 if lag else ta
-            a2, dta2 = derivative(q2, v2, ta2, i1, w1, stage_torque(q2, v2, i1, w1, tin1))
+            phi2 = phi + h2 * dphi1 if integrate_phi else phi
+            tin2, dphi2 = stage_torque(q2, v2, phi2, i1, w1, tin1)
+            a2, dta2 = derivative(q2, v2, ta2, i1, w1, tin2)
             q3, v3 = integrate(model, q, h2 * v2), v + h2 * a2
             ta3 = ta + h2 * dta2 if lag else ta
-            a3, dta3 = derivative(q3, v3, ta3, i1, w1, stage_torque(q3, v3, i1, w1, tin1))
+            phi3 = phi + h2 * dphi2 if integrate_phi else phi
+            tin3, dphi3 = stage_torque(q3, v3, phi3, i1, w1, tin1)
+            a3, dta3 = derivative(q3, v3, ta3, i1, w1, tin3)
             q4, v4 = integrate(model, q, h * v3), v + h * a3
             ta4 = ta + h * dta3 if lag else ta
-            a4, dta4 = derivative(q4, v4, ta4, i2, w2, stage_torque(q4, v4, i2, w2, tin1))
+            phi4 = phi + h * dphi3 if integrate_phi else phi
+            tin4, dphi4 = stage_torque(q4, v4, phi4, i2, w2, tin1)
+            a4, dta4 = derivative(q4, v4, ta4, i2, w2, tin4)
             q = integrate(model, q, h6 * (v + 2.0 * v2 + 2.0 * v3 + v4))
             v = v + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             if lag:
                 ta = ta + h6 * (dta1 + 2.0 * dta2 + 2.0 * dta3 + dta4)
-        return q, v, ta
+            if integrate_phi:
+                phi = phi + h6 * (dphi1 + 2.0 * dphi2 + 2.0 * dphi3 + dphi4)
+        return q, v, ta, phi
 
     q, v = inp.q0, inp.v0
+    phi = no_rate if adaptation is None else adaptation.phi0  # the estimates Φ̂, a state of the loop
     cmd = applied_cmd = tin = ta = vm = est = q_prev = np.zeros(model.nv)  # set at k = 0
+    dphi = phi_cmd = no_rate
     every = max(n // 100, 1)
     rows = 0
     try:
@@ -186,8 +239,11 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
             j = 2 * k
             if hold == 0 or k % hold == 0:  # the control instant: measure, command, delay, clamp
                 qm = measure_q(q, j, 0.0)
+                if project:
+                    phi = adaptive_ctrl.project(phi)
+                phi_cmd = phi
                 if hold == 0:
-                    cmd = torque(qm, v, q_des[j], v_des[j], a_des[j])
+                    cmd, dphi = law(qm, v, q_des[j], v_des[j], a_des[j], phi)
                     applied_cmd = cmd
                 else:
                     period = k // hold
@@ -200,7 +256,9 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
                             est = est + sensor.filter_gain * (difference(model, q_prev, qm) / period_s - est)
                         q_prev = qm
                         vm = est
-                    cmd = torque(qm, vm, q_des[j], v_des[j], a_des[j])
+                    cmd, dphi = law(qm, vm, q_des[j], v_des[j], a_des[j], phi)
+                    if adaptive:
+                        phi = phi + period_s * dphi  # forward Euler over the period
                     if ring is None:
                         applied_cmd = cmd
                     else:
@@ -220,6 +278,8 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
                 rec_qm[k] = measure_q(q, j, 0.0)
             if rec_vm is not None:
                 rec_vm[k] = vm if difference_estimate else v
+            if rec_phi is not None:
+                rec_phi[k] = phi_cmd
             if limit is not None:
                 saturated += np.abs(applied_cmd) > limit
             cause = unhealthy(q, v, applied, v_bound, tau_bound)
@@ -231,7 +291,7 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
             if rec_a is not None:
                 rec_a[k] = a1
             if k < n:
-                q, v, ta = rk4_step(k, q, v, ta, tin, a1, dta1)
+                q, v, ta, phi = rk4_step(k, q, v, ta, phi, tin, a1, dta1, dphi)
                 if progress is not None and k % every == 0:
                     progress(k, n)
     except KeyboardInterrupt:
