@@ -190,6 +190,8 @@ class SimulationResult:
         v_meas: the measured velocity [rad/s], shape (N, nv), with a sensor model.
         q_units: the unit of each configuration entry ("rad", "m", "1"), or None (all rad).
         prismatic: per degree of freedom, True for a prismatic joint (m, m/s, N), or None (none).
+        phi: an adaptive controller's parameter estimates Φ̂ (the ones its newest command used), shape (N, p),
+            in the order of its ``parameter_names`` (not written to the CSV file).
 
     Units are those of revolute joints; a prismatic joint's are m, m/s, m/s², N.
     """
@@ -213,6 +215,7 @@ class SimulationResult:
     v_meas: np.ndarray | None = None
     q_units: list[str] | None = None
     prismatic: list[bool] | None = None
+    phi: np.ndarray | None = None
 
     def present_fields(self) -> tuple[tuple[str, str, str], ...]:
         """The fields of this record in file order: :data:`FIELDS`, then the optional ones it holds."""
@@ -248,7 +251,7 @@ class SimulationResult:
         arrays = {name: getattr(self, name)[:rows] for name in ("t", *(f[0] for f in self.present_fields()))}
         return SimulationResult(
             **arrays, q_names=self.q_names, v_names=self.v_names, status=status, info=dict(self.info),
-            q_units=self.q_units, prismatic=self.prismatic,
+            q_units=self.q_units, prismatic=self.prismatic, phi=None if self.phi is None else self.phi[:rows],
         )  # fmt: skip
 
     def columns(self) -> list[str]:

@@ -315,7 +315,11 @@ def test_allow_limits_runs_and_warns(tmp_path, capsys):
 # ------------------------------------------------------------ config files
 
 BAD_CONFIGS = [
-    ("unknown section", "[simulaton]\ndt = 0.001\n", ["'simulaton'", "unknown section", "valid: controller, plant, robot, sensor"]),
+    (
+        "unknown section",
+        "[simulaton]\ndt = 0.001\n",
+        ["'simulaton'", "unknown section", "valid: controller, plant, robot, sensor"],
+    ),
     (
         "unknown key",
         "[simulation]\nduraton = 1.0\n",
@@ -345,7 +349,7 @@ BAD_CONFIGS = [
     (
         "unknown controller",
         '[controller]\nkind = "lqr"\n',
-        ["'controller.kind'", "'lqr'", "valid: ctc, feedforward, pd, pd_gravity"],
+        ["'controller.kind'", "'lqr'", "valid: adaptive, ctc, feedforward, pd, pd_gravity"],
     ),
     ("kp and wn both", "[controller]\nkp = 40.0\nwn = 6.0\nzeta = 1.0\n", ["'controller'", "not both"]),
     ("lock not a list", '[robot]\nlock = "joint1"\n', ["'robot.lock'", "list of joint names"]),

@@ -250,9 +250,20 @@ def consistency_rows(dyn: Dynamics, s: StateSamples) -> list[CheckRow]:
     ]
 
 
-def energy_rows(dyn: Dynamics, q_ref: Vec, duration: float = 1.0, dt: float = 2.5e-4) -> list[CheckRow]:
-    """Energy balance d/dt (T + U) = q̇ᵀτ along an RK4 run from rest at q_ref under :func:`probe_torque`."""
-    run = simulate_energy(dyn, q_ref, np.zeros(dyn.model.nv), probe_torque(dyn, q_ref), duration, dt)
+def energy_rows(
+    dyn: Dynamics, q_ref: Vec, duration: float = 1.0, dt: float = 2.5e-4, refinements: int = 2
+) -> list[CheckRow]:
+    """Energy balance d/dt (T + U) = q̇ᵀτ along an RK4 run from rest at q_ref under :func:`probe_torque`.
+
+    A fast robot (a heavy tip on light links) may need a finer step than ``dt`` for RK4's O(dt⁴) error to
+    fall below the tolerance: the step is halved up to ``refinements`` times while the balance misses it
+    (broken dynamics do not converge, they fail at every step).
+    """
+    for attempt in range(refinements + 1):
+        run = simulate_energy(dyn, q_ref, np.zeros(dyn.model.nv), probe_torque(dyn, q_ref), duration, dt)
+        if run.balance_error() <= ENERGY_TOL or attempt == refinements:
+            break
+        dt /= 2
     return [
         _within(
             "energy",
