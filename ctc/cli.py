@@ -216,6 +216,7 @@ def _cmd_simulate(args: argparse.Namespace, warn: Warnings) -> int:
         require("animation", "leave out --view")
     run = build_run(_run_config(args))
     warn(run.robot.warnings)
+    warn(run.stability_warnings())
     bar = _ProgressBar(not args.quiet, args.progress)
     done = simulate_to_folder(
         run, args.out, progress=bar, figures=not args.no_figures, html=args.html, rate=args.rate, force=args.force
@@ -223,6 +224,7 @@ def _cmd_simulate(args: argparse.Namespace, warn: Warnings) -> int:
     result, written = done.result, done.written
     limits = result.info.get("limit_warnings", ())
     warn(f"desired motion outside the limits (--allow-limits): {w}" for w in limits)
+    warn(result.info.get("limit_exceedances", ()))
     warn(written.warnings)
     status = EXIT_OK if done.diverged is None else EXIT_FAIL
     if written.ctrl_c_held and result.status != "interrupted":

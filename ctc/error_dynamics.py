@@ -20,6 +20,8 @@ the 2n×2n state matrix, so full gain matrices and ζ = 1 work alike). Stability
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -163,3 +165,50 @@ def error_bound(
             free = np.max(np.abs(e_h), axis=0)
         bound = free + np.max(np.abs(w), axis=0) / kp_d
     return bound if np.all(np.isfinite(bound)) else None
+
+
+def rk4_amplification(z: complex) -> float:
+    """|R(z)| of classical RK4, R(z) = 1 + z + z²/2 + z³/6 + z⁴/24: a mode e^{λt} is stable when ≤ 1 (z = λ dt)."""
+    return abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+
+
+def stability_warnings(
+    kp: np.ndarray, kd: np.ndarray, dt: float, hold: int = 0, names: Sequence[str] | None = None
+) -> list[str]:
+    """Why the error system of eq. (5) would be unstable in the simulation, one line per joint (none: stable).
+
+    Continuous control: the modes λ of ë + K_d ė + K_p e = 0 (per joint, diagonal gains) must lie in RK4's
+    stability region, |R(λ dt)| ≤ 1. Sampled control with period T = hold·dt: the error of the double
+    integrator under the held command u = −(K_p e_k + K_d ė_k) evolves by x_{k+1} = (A − B K) x_k,
+    A = [[1, T], [0, 1]], B = [T²/2, T]: its spectral radius must be ≤ 1.
+
+    Args:
+        kp: K_p [1/s²], shape (nv, nv) (its diagonal is used).
+        kd: K_d [1/s], shape (nv, nv).
+        dt: the integration step [s].
+        hold: steps per control period (0: continuous control).
+        names: the joints' names for the messages (default their indices).
+    """
+    out = []
+    for i, (p, d) in enumerate(zip(np.diag(kp), np.diag(kd), strict=True)):
+        joint = repr(names[i]) if names is not None else str(i)
+        if hold:
+            t = hold * dt
+            m = np.array([[1 - p * t * t / 2, t - d * t * t / 2], [-p * t, 1 - d * t]])
+            rho = float(np.max(np.abs(np.linalg.eigvals(m))))
+            if rho > 1 + 1e-12:
+                out.append(
+                    f"joint {joint}: K_p = {p:.4g}, K_d = {d:.4g} with a control period of {t:g} s make the sampled "
+                    f"loop unstable (spectral radius {rho:.4g} > 1): lower the gains or the period"
+                )
+        else:
+            lam = np.roots([1.0, d, p])  # ë + K_d ė + K_p e = 0
+            worst = max(rk4_amplification(complex(x) * dt) for x in lam)
+            if worst > 1 + 1e-12:
+                wn = float(np.sqrt(max(p, 0.0)))
+                out.append(
+                    f"joint {joint}: K_p = {p:.4g}, K_d = {d:.4g} (ω_n = {wn:.4g} rad/s, ω_n·dt = {wn * dt:.3g}) are "
+                    f"too fast for RK4 at dt = {dt:g} s (|R(λ dt)| = {worst:.4g} > 1): the run would not resolve them; "
+                    "lower the gains or dt"
+                )
+    return out

@@ -388,3 +388,22 @@ def test_a_run_past_the_effort_limit_says_so_per_joint(two_link):
     clamped = simulate(build_plant(weak, torque_limit="urdf"), ctc_of(weak), duration=2.0)
     assert np.all(np.abs(clamped.tau[:, 0]) <= 5.0)
     assert "clamped the command on" in clamped.info["limit_exceedances"][0]
+
+
+def test_gains_too_fast_for_rk4_or_the_sampled_loop_are_warned_up_front(tmp_path, capsys):
+    """`--kp 1e7 --kd 100` at dt = 1 ms (|R(λ dt)| > 1 for RK4) and K_p = 1e6 held 10 ms (spectral radius > 1)
+    are warned before the run with the numbers; the paper's gains are not.
+    """
+    from ctc.cli import main
+    from ctc.error_dynamics import rk4_amplification, stability_warnings
+
+    assert rk4_amplification(-2.785) == pytest.approx(1.0, abs=2e-3)  # RK4's real-axis limit
+    assert stability_warnings(np.eye(2) * 40, np.eye(2) * 12.6, 1e-3) == []
+    assert stability_warnings(np.eye(2) * 40, np.eye(2) * 12.6, 1e-3, hold=10) == []
+    sampled = stability_warnings(np.eye(2) * 1e6, np.eye(2) * 2e3, 1e-3, hold=10, names=["a", "b"])
+    assert len(sampled) == 2 and "spectral radius" in sampled[0] and "'a'" in sampled[0]
+    argv = ["simulate", "--kp", "1e7", "--kd", "100", "--duration", "0.017", "--out", str(tmp_path / "o"),
+            "--no-figures"]  # fmt: skip
+    main(argv)
+    err = capsys.readouterr().err
+    assert "too fast for RK4 at dt = 0.001 s" in err and "ω_n·dt = 3.16" in err

@@ -55,6 +55,15 @@ class Run:
     plant: Plant | None = None
     sensor: Sensor | None = None
 
+    def stability_warnings(self) -> list[str]:
+        """Gains too fast for RK4 at this step, or a sampled loop they make unstable (one line per joint)."""
+        from ctc.error_dynamics import stability_warnings
+
+        c = self.config
+        hold = round(c.control_period / c.dt) if c.control_period else 0
+        gains = self.controller.gains
+        return stability_warnings(gains.kp, gains.kd, c.dt, hold, self.robot.dof_names)
+
     def simulate(self, progress: ProgressFn | None = None, controller: Controller | None = None) -> SimulationResult:
         """Simulate this run (see :func:`ctc.simulation.simulate`); ``controller`` in place of the run's own."""
         c = self.config
