@@ -391,8 +391,10 @@ def test_a_run_past_the_effort_limit_says_so_per_joint(two_link):
 
 
 def test_gains_too_fast_for_rk4_or_the_sampled_loop_are_warned_up_front(tmp_path, capsys):
-    """`--kp 1e7 --kd 100` at dt = 1 ms (|R(λ dt)| > 1 for RK4) and K_p = 1e6 held 10 ms (spectral radius > 1)
-    are warned before the run with the numbers; the paper's gains are not.
+    """Gains too fast for RK4 or for the sampled loop are warned before the run, with the numbers.
+
+    `--kp 1e7 --kd 100` at dt = 1 ms has |R(λ dt)| > 1; K_p = 1e6 held 10 ms a spectral radius > 1;
+    the paper's gains neither.
     """
     from ctc.cli import main
     from ctc.error_dynamics import rk4_amplification, stability_warnings
