@@ -20,7 +20,7 @@ from ctc.controller import ComputedTorque
 from ctc.exceptions import InvalidConfig, InvalidData, NotIdentifiable
 from ctc.gains import Gains
 from ctc.identification.base_parameters import base_parameters, numeric_rank
-from ctc.identification.consistent import is_consistent, parameters_of, pseudo_inertia, theta_of
+from ctc.identification.consistent import is_consistent, theta_of
 from ctc.identification.data import IdentificationData, parse_columns, read_data
 from ctc.identification.identify import identify
 from ctc.identification.least_squares import fit
@@ -29,6 +29,8 @@ from ctc.identification.payload import identify_payload
 from ctc.identification.regressor import FrictionColumns, Regressor, random_states
 from ctc.plant.friction import Friction
 from ctc.plant.payload import payload_from_dict, with_payloads
+from ctc.plant.perturb import dynamic_parameters as parameters_of
+from ctc.plant.perturb import pseudo_inertia
 from ctc.robot import load_robot
 from ctc.simulation import model_copy, simulate
 

@@ -75,7 +75,6 @@ from ctc.controller.base import Controller, is_builtin
 from ctc.engines.contract import Adaptation, FrictionCompensation, KernelLaw, has_mimic_joints
 from ctc.exceptions import InvalidConfig, InvalidGain
 from ctc.gains import Gains
-from ctc.identification.consistent import parameters_of, pseudo_inertia
 from ctc.identification.regressor import (
     FloatArray,
     inertial_names,
@@ -85,6 +84,8 @@ from ctc.identification.regressor import (
     random_states,
 )
 from ctc.plant.friction import Friction
+from ctc.plant.perturb import dynamic_parameters as parameters_of
+from ctc.plant.perturb import pseudo_inertia
 from ctc.robot import Robot
 
 if TYPE_CHECKING:

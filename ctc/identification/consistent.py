@@ -51,6 +51,8 @@ import pinocchio as pin
 from ctc.identification.base_parameters import BaseParameters
 from ctc.identification.least_squares import LeastSquaresFit
 from ctc.identification.regressor import FloatArray, Regressor
+from ctc.plant.perturb import dynamic_parameters as parameters_of
+from ctc.plant.perturb import pseudo_inertia
 
 #: Default weight λ of the pull towards the nominal parameters.
 DEFAULT_REGULARIZATION = 1e-4
@@ -60,26 +62,6 @@ NOISE_FLOOR = 1e-6
 NOMINAL_MARGIN = 1e-6
 #: Evaluation budget of the optimiser (a fit that ends on it reports success = False; its misfit says how close).
 MAX_EVALUATIONS = 5000
-
-
-def pseudo_inertia(params: FloatArray) -> FloatArray:
-    """J (4, 4) of a body's ten parameters [m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz] (about the frame origin)."""
-    m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = params
-    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    j = np.empty((4, 4))
-    j[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
-    j[:3, 3] = j[3, :3] = (hx, hy, hz)
-    j[3, 3] = m
-    return j
-
-
-def parameters_of(j: FloatArray) -> FloatArray:
-    """The ten parameters of a pseudo-inertia J (4, 4): inverse of :func:`pseudo_inertia`."""
-    sigma = j[:3, :3]
-    inertia = np.trace(sigma) * np.eye(3) - sigma
-    return np.array(
-        [j[3, 3], *j[:3, 3], inertia[0, 0], inertia[0, 1], inertia[1, 1], inertia[0, 2], inertia[1, 2], inertia[2, 2]]
-    )
 
 
 def is_consistent(params: FloatArray, rtol: float = 1e-9) -> bool:
