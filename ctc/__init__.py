@@ -34,6 +34,7 @@ from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot, robot_names
 from ctc.runs.config import RunConfig, load_config
 from ctc.simulation import simulate
+from ctc.sweep import SweepResult, sweep
 from ctc.trajectories import (
     Fourier,
     Quintic,
@@ -83,6 +84,7 @@ __all__ = [
     "SimulationDiverged",
     "SimulationResult",
     "Sinusoid",
+    "SweepResult",
     "Trajectory",
     "TrajectorySample",
     "Trapezoid",
@@ -105,5 +107,6 @@ __all__ = [
     "response_specs",
     "robot_names",
     "simulate",
+    "sweep",
     "trajectory_from_dict",
 ]

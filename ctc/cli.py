@@ -429,6 +429,51 @@ def _cmd_bench(args: argparse.Namespace, warn: Warnings) -> int:
     return EXIT_OK
 
 
+def _cmd_sweep(args: argparse.Namespace, warn: Warnings) -> int:
+    from ctc.sweep import replay, sweep
+
+    if args.replay is not None:
+        done = replay(args.spec, args.replay, args.out, figures=not args.no_figures, force=args.force)
+        if not args.quiet:
+            print(f"case {done.case.id} (index {done.case.index}): {done.case.values}, status {done.result.status}")
+            if done.written is not None:
+                print("wrote " + ", ".join(str(p) for p in done.written.files))
+        return EXIT_OK if done.diverged is None else EXIT_FAIL
+    try:
+        result = sweep(
+            args.spec, args.out, args.executor, workers=args.workers, scheduler=args.scheduler, force=args.force,
+            progress=not args.quiet, figures=not args.no_figures,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        print(f"ctc sweep: interrupted; the cases done are in {args.out}: the same command resumes", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if not args.quiet:
+        counts, best = result.counts, result.best
+        print(f"{result.summary['cases']} cases: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
+        if best is not None:
+            values = ", ".join(f"{k} = {best[k]!r}" for k in result.spec.keys)
+            print(f"best ({result.summary['criterion']['meaning']}): {best['id']}, {values}: {best['value']:.4g}")
+        print("wrote " + ", ".join(str(p) for p in result.files))
+    return EXIT_OK
+
+
+def _add_sweep_parser(sub: argparse._SubParsersAction) -> None:
+    from ctc.sweep.executors import EXECUTORS
+
+    p = sub.add_parser("sweep", help="many runs of a config: a grid, random or Latin-hypercube sweep of its settings")
+    add = p.add_argument
+    add("spec", metavar="SPEC.toml", help="the sweep spec: base config, overrides, [sweep] kind and axes")
+    add("--out", default="sweep", metavar="DIR", help="the sweep's folder (default sweep/); with --replay, the run's")
+    add("--executor", choices=EXECUTORS, default="threads", help="where the cases run (default threads)")
+    add("--scheduler", metavar="tcp://HOST:PORT", help="an existing dask cluster (--executor dask)")
+    add("--workers", type=_positive_int, help="threads, processes or LocalCluster workers (default: all cores)")
+    add("--replay", metavar="CASE", help="run one case (id, unique id prefix or index) and write its run folder")
+    add("--force", action="store_true", help="start anew a folder of another spec (or of foreign files)")
+    add("--no-figures", action="store_true", help="no heat map / CDF / scatter figures")
+    add("--quiet", action="store_true", help="no progress, no summary, no warnings")
+    p.set_defaults(func=_cmd_sweep)
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -591,6 +636,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_simulate_parser(sub)
     _add_analysis_parsers(sub)
+    _add_sweep_parser(sub)
 
     p = sub.add_parser("view", help="replay a saved run in meshcat (live), or write it as an HTML animation")
     p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by ctc simulate")

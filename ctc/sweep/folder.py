@@ -1,0 +1,141 @@
+"""The folder of a sweep: its spec, its finished chunks, and the final results; resumable.
+
+::
+
+    DIR/spec.json          the canonical spec the folder was started with (and ctc's version)
+    DIR/parts/*.parquet    one file per finished chunk, each written atomically
+    DIR/results.parquet    every case, sorted by id (written when all are done)
+    DIR/summary.json       counts, quantiles, the best case (:mod:`ctc.sweep.summary`)
+    DIR/*.png              the figures (:mod:`ctc.sweep.figures`)
+
+A chunk's file appears whole or not at all (written to a temporary file, flushed and renamed), so
+a sweep killed at any moment (``kill -9`` included) loses only the chunks in flight: the same
+command skips the cases of the files there and runs the rest, and the final table is the one an
+uninterrupted sweep writes. A folder started by another spec is refused with the keys that differ
+(:func:`~ctc.sweep.spec.spec_diff`), unless ``force``, which starts it anew; a folder of files
+that no sweep wrote is refused too, unless ``force`` (its files are left alone).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ctc.exceptions import OutputDirError
+from ctc.runs import strict_json
+from ctc.runs.atomic import write_atomic
+from ctc.sweep.spec import spec_diff
+from ctc.sweep.table import pyarrow_module, sorted_by_id, write_parquet
+from ctc.version import __version__
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+
+__all__ = ["PARTS", "RESULTS", "SPEC_FILE", "SUMMARY", "SweepFolder"]
+
+SPEC_FILE, PARTS, RESULTS, SUMMARY = "spec.json", "parts", "results.parquet", "summary.json"
+FIGURE_SUFFIX = ".png"
+
+
+class SweepFolder:
+    """The output folder of one sweep, opened for writing (resumed when started by the same spec).
+
+    Args:
+        path: the folder (made if missing).
+        spec: the canonical spec (:meth:`~ctc.sweep.spec.SweepSpec.canonical`).
+        force: start anew a folder of another spec; write into a folder that holds other files.
+
+    Raises:
+        OutputDirError: the folder was started by another spec (the differing keys named), or holds
+            files that no sweep wrote, or cannot be written.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], spec: dict[str, Any], *, force: bool = False) -> None:
+        self.path = Path(path).expanduser().resolve()
+        self.parts = self.path / PARTS
+        if self.path.exists() and not self.path.is_dir():
+            raise OutputDirError(f"{self.path} is a file, not a folder")
+        recorded = self._recorded_spec()
+        if recorded is None:
+            foreign = sorted(p.name for p in self.path.iterdir()) if self.path.is_dir() else []
+            if foreign and not force:
+                raise OutputDirError(
+                    f"{self.path} holds files that no sweep wrote ({', '.join(foreign[:5])}): give another "
+                    "folder, or --force to write beside them"
+                )
+        elif recorded != spec:
+            differ = spec_diff(recorded, spec)
+            if not force:
+                raise OutputDirError(
+                    f"{self.path} was started by another spec; it differs in {', '.join(differ) or 'its layout'}: "
+                    "give another folder, or --force to start it anew"
+                )
+            self._clear()
+        try:
+            self.parts.mkdir(parents=True, exist_ok=True)
+            if recorded != spec:
+                text = strict_json.dumps({"ctc_version": __version__, "spec": spec}, indent=2)
+                write_atomic(self.path / SPEC_FILE, text + "\n")
+        except OSError as err:
+            raise OutputDirError(f"cannot write the sweep in {self.path}: {err}") from err
+        for stale in self.parts.glob(".*.tmp"):  # a chunk being written when the last run was killed
+            stale.unlink(missing_ok=True)
+
+    def _recorded_spec(self) -> dict[str, Any] | None:
+        try:
+            return json.loads((self.path / SPEC_FILE).read_text())["spec"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+
+    def _clear(self) -> None:
+        """Remove what the previous sweep wrote (its parts, results, summary and figures)."""
+        shutil.rmtree(self.parts, ignore_errors=True)
+        for name in (RESULTS, SUMMARY, SPEC_FILE):
+            (self.path / name).unlink(missing_ok=True)
+        for figure in self.path.glob(f"*{FIGURE_SUFFIX}"):
+            figure.unlink(missing_ok=True)
+
+    def part_files(self) -> list[Path]:
+        """The finished chunks' files, by name."""
+        return sorted(self.parts.glob("part-*.parquet"))
+
+    def done_ids(self) -> set[str]:
+        """The ids of the cases already finished."""
+        pq = pyarrow_module().parquet
+        done: set[str] = set()
+        for part in self.part_files():
+            done.update(pq.read_table(part, columns=["id"]).column("id").to_pylist())
+        return done
+
+    def write_part(self, table: pa.Table) -> Path:
+        """Write one chunk's rows (named by its first case id and size; atomic)."""
+        first = min(table.column("id").to_pylist())
+        path = self.parts / f"part-{first}-{table.num_rows}.parquet"
+        write_parquet(table, path)
+        return path
+
+    def results(self, schema: pa.Schema) -> pa.Table:
+        """Every finished case, sorted by id."""
+        pa = pyarrow_module()
+        tables = [pa.parquet.read_table(p, schema=schema) for p in self.part_files()]
+        return sorted_by_id(pa.concat_tables(tables) if tables else schema.empty_table())
+
+    def write_results(self, table: pa.Table) -> Path:
+        """Write ``results.parquet`` (atomic)."""
+        path = self.path / RESULTS
+        write_parquet(table, path)
+        return path
+
+    def write_text(self, name: str, text: str) -> Path:
+        """Write a file of the folder atomically."""
+        path = self.path / name
+        write_atomic(path, text)
+        return path
+
+    def files(self, names: Iterable[str]) -> list[Path]:
+        """The paths of the folder's files of these names."""
+        return [self.path / n for n in names]
