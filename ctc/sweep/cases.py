@@ -71,9 +71,9 @@ class Case:
         """What the case sets over the base: its axis values and its seed."""
         return {**self.values, SEED_KEY: self.seed}
 
-    def config(self, base: RunConfig) -> RunConfig:
-        """The case's run configuration: the base with its overrides."""
-        return apply_overrides(base, self.overrides)
+    def config(self, base: RunConfig, *, check: bool = True) -> RunConfig:
+        """The case's run configuration: the base with its overrides (``check``: see :func:`apply_overrides`)."""
+        return apply_overrides(base, self.overrides, check=check)
 
 
 class CaseSet(Sequence[Case]):
@@ -91,6 +91,7 @@ class CaseSet(Sequence[Case]):
             self._columns = [axis.at(u[:, k]) for k, axis in enumerate(spec.axes)]
         self._shape = tuple(len(a.values) for a in spec.axes)
         self._ids: list[str] | None = None
+        self._seeds: list[int] | None = None
 
     def __len__(self) -> int:
         """The number of cases."""
@@ -100,12 +101,19 @@ class CaseSet(Sequence[Case]):
         """The axis values of case ``index``."""
         if self._columns is not None:
             return {a.key: col[index] for a, col in zip(self.spec.axes, self._columns, strict=True)}
-        where = np.unravel_index(index, self._shape)
-        return {a.key: a.values[int(k)] for a, k in zip(self.spec.axes, where, strict=True)}
+        values: dict[str, Any] = {}
+        for axis, size in zip(reversed(self.spec.axes), reversed(self._shape), strict=True):  # C order
+            index, k = divmod(index, size)
+            values[axis.key] = axis.values[k]
+        return {a.key: values[a.key] for a in self.spec.axes}
 
     def seed_of(self, index: int) -> int:
         """The seed of case ``index``."""
-        return self.spec.seed if self.spec.seeds == "same" else case_seed(self.spec.seed, index)
+        if self.spec.seeds == "same":
+            return self.spec.seed
+        if self._seeds is not None:
+            return self._seeds[index]
+        return case_seed(self.spec.seed, index)
 
     def __getitem__(self, index: int) -> Case:  # type: ignore[override]
         """Case ``index`` (negative indices count from the end)."""
@@ -113,7 +121,8 @@ class CaseSet(Sequence[Case]):
             raise IndexError(f"case {index} of {len(self)}")
         index %= len(self)
         values, seed = self.values_of(index), self.seed_of(index)
-        return Case(index, case_id({**values, SEED_KEY: seed}), seed, values)
+        cid = self._ids[index] if self._ids is not None else case_id({**values, SEED_KEY: seed})
+        return Case(index, cid, seed, values)
 
     def __iter__(self) -> Iterator[Case]:
         """The cases in index order."""
@@ -123,6 +132,8 @@ class CaseSet(Sequence[Case]):
     def ids(self) -> list[str]:
         """Every case's id, by index (computed once)."""
         if self._ids is None:
+            if self.spec.seeds == "per_case":
+                self._seeds = [case_seed(self.spec.seed, i) for i in range(len(self))]
             self._ids = [c.id for c in self]
         return self._ids
 

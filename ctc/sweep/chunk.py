@@ -95,10 +95,8 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     batches: dict[tuple[int, int, str], list[tuple[int, PreparedCase]]] = {}
     for i, case in enumerate(task.cases):
         try:
-            prepared = builder.prepare(case.config(base))
-            law = prepared.inp.controller.kernel_law() if prepared.engine == "kernel" else None
-            key = (id(prepared.inp.plant), id(law.model) if law is not None else 0, prepared.engine)
-            batches.setdefault(key, []).append((i, prepared))
+            prepared = builder.prepare(case.config(base, check=False))
+            batches.setdefault(prepared.batch, []).append((i, prepared))
         except Exception as err:  # a case that cannot be built fails alone
             rows[i] = _row(case, "failed", _failure(err), failed_row())
     for (_, _, engine), members in batches.items():

@@ -65,8 +65,7 @@ def _heatmap(table: pa.Table, spec: SweepSpec) -> Any:
     norm = LogNorm(vmin=positive.min(), vmax=max(positive.max(), positive.min() * 1.0001)) if positive.size else None
     import matplotlib
 
-    cmap = matplotlib.colormaps["viridis"].copy()
-    cmap.set_bad("0.8")
+    cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.8")
     image = ax.imshow(np.ma.masked_invalid(grid).T, origin="lower", aspect="auto", cmap=cmap, norm=norm)
     for (i, j), mark in marks.items():
         ax.text(i, j, mark, ha="center", va="center", fontsize=14, color="black")

@@ -74,12 +74,14 @@ class PreparedCase(NamedTuple):
         engine: "kernel" or "python" (the engine ``ctc.simulate`` would choose for it).
         gains: the controller's K_p, K_d (the error bound's), or None for a controller without them.
         torque_limit: True when the plant clamps the applied torque (the saturated share is defined).
+        batch: what cases share to run in one batch: the ids of the plant's and the controller's models, the engine.
     """
 
     inp: LoopInput
     engine: str
     gains: Gains | None
     torque_limit: bool
+    batch: tuple[int, int, str]
 
 
 class InputBuilder:
@@ -125,10 +127,11 @@ class InputBuilder:
         """
         robot = self.robot(cfg)
         check_run_size(cfg.duration, cfg.dt, robot.nq, robot.nv)
-        gains = resolve_gains(cfg, robot.nv)
+        gains_key = canonical_json([cfg.kp, cfg.kd, cfg.wn, cfg.zeta])
+        gains = self._cached("gains", (id(robot), gains_key), lambda: resolve_gains(cfg, robot.nv))
         plant = self._plant(cfg, robot)
         sensor = sensor_from_table(cfg.sensor, robot.nv, cfg.seed)
-        controller = self._controller(cfg, robot, gains, plant.friction.smoothing)
+        controller, engine = self._controller(cfg, robot, gains, gains_key, plant.friction.smoothing)
         n = steps_for(cfg.duration, cfg.dt)
         hold = hold_steps(cfg.control_period, cfg.dt)
         if hold > n:
@@ -143,7 +146,6 @@ class InputBuilder:
             lambda: desired_grid(sim, self._trajectory(cfg, robot), cfg.dt, n, cfg.allow_limits),
         )
         q0, v0 = initial_state(sim, grid, cfg.q0, cfg.v0, cfg.initial_error)
-        engine = _engine(cfg.engine, controller)
         sensor_terms = sensor_terms_of(sensor, sim, grid, hold, cfg.dt)
         cancelled = None
         if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
@@ -162,16 +164,22 @@ class InputBuilder:
             terms=terms, sensor=sensor_terms, delay=delay, extras=extras,
         )  # fmt: skip
         own_gains = getattr(controller, "gains", None)
-        return PreparedCase(
-            inp, engine, own_gains if isinstance(own_gains, Gains) else None, plant.torque_limit is not None
-        )
+        batch = (id(sim.model), id(self._own(cfg, robot).model), engine)
+        gains_used = own_gains if isinstance(own_gains, Gains) else None
+        return PreparedCase(inp, engine, gains_used, plant.torque_limit is not None, batch)
 
     def _plant(self, cfg: RunConfig, robot: Robot) -> Plant:
-        """The plant of ``[plant]``; its model (payloads, perturbation) shared by the cases that give the same."""
+        """The plant of ``[plant]``; its model (payloads, perturbation) shared by the cases that give the same.
+
+        The rest of the plant (friction, disturbance, limit, lag) is shared by the cases with the same
+        table too (and the same seed, when a disturbance may draw noise from it).
+        """
         table = dict(cfg.plant or {})
         model_part = {k: table.pop(k) for k in ("payload", "perturb") if k in table}
+        rest_key = (id(robot), canonical_json(table), cfg.seed if "disturbance" in table else None)
+        rest = self._cached("plant_rest", rest_key, lambda: plant_from_table(robot, table, cfg.seed))
         if not model_part:
-            return plant_from_table(robot, table, cfg.seed)
+            return rest
         perturb = model_part.get("perturb")
         seed = perturb.get("seed", cfg.seed) if isinstance(perturb, dict) else None
         key = (id(robot), canonical_json(model_part), seed)
@@ -180,27 +188,49 @@ class InputBuilder:
             full = plant_from_table(robot, {**table, **model_part}, cfg.seed)  # checks the payload and perturbation
             return full.robot, full.payloads, full.perturbation
 
-        sim, payloads, perturbation = self._cached("plant", key, build)
-        rest = plant_from_table(robot, table, cfg.seed)
-        return dataclasses.replace(rest, robot=sim, payloads=payloads, perturbation=perturbation)
-
-    def _controller(self, cfg: RunConfig, robot: Robot, gains: Gains, smoothing: float) -> Controller:
-        """The case's controller (as :func:`~ctc.runs.run.build_controller`), on the shared copy of its model."""
-        own = self._cached(
-            "controller_model",
-            (id(robot), cfg.model),
-            lambda: model_copy(
-                controller_robot(robot, cfg.model, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
-            ),
+        sim, payloads, perturbation = self._cached("plant_model", key, build)
+        return self._cached(
+            "plant",
+            (rest_key, key),
+            lambda: dataclasses.replace(rest, robot=sim, payloads=payloads, perturbation=perturbation),
         )
+
+    def _controller(
+        self, cfg: RunConfig, robot: Robot, gains: Gains, gains_key: str, smoothing: float
+    ) -> tuple[Controller, str]:
+        """The case's controller (as :func:`~ctc.runs.run.build_controller`) on its model's shared copy; its engine.
+
+        A controller the kernel runs is shared by the cases with the same kind, gains and compensation
+        (the kernel reads its law, never its Python state); one the Python loop runs is the case's own.
+        """
+        own = self._own(cfg, robot)
         given = cfg.friction_compensation
         compensation = next((c for c in FRICTION_COMPENSATIONS if c == given), None)
         if given is not None and compensation is None:
             raise InvalidConfig(
                 "controller.friction_compensation", f"unknown compensation {given!r}", FRICTION_COMPENSATIONS
             )
-        return make_controller(
+        key = (id(own), cfg.kind, gains_key, compensation, smoothing, cfg.engine)
+        with self._lock:
+            shared = self._caches.setdefault("controller", OrderedDict()).get(key)
+        if shared is not None:
+            return shared
+        controller = make_controller(
             cfg.kind, own, gains, friction_compensation=compensation, friction=friction_of_model(own.model, smoothing)
+        )
+        engine = _engine(cfg.engine, controller)
+        if engine == "kernel":
+            return self._cached("controller", key, lambda: (controller, engine))
+        return controller, engine
+
+    def _own(self, cfg: RunConfig, robot: Robot) -> Robot:
+        """The controller's robot (``controller.model``) on its own copy of the model, shared by the cases."""
+        return self._cached(
+            "controller_model",
+            (id(robot), cfg.model),
+            lambda: model_copy(
+                controller_robot(robot, cfg.model, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
+            ),
         )
 
     @staticmethod

@@ -78,14 +78,15 @@ def metrics_of_output(case: PreparedCase, out: LoopOutput) -> dict[str, Any]:
     """The figures of a loop's output, as :func:`metrics_of_result` gives them for the same run's result.
 
     The record is seen through a :class:`~ctc.result.SimulationResult` of its rows (the desired samples
-    of rows k at grid points 2k), so the figures come from the very methods a run's summary uses.
+    of rows k at grid points 2k), so the figures come from the very methods a run's summary uses (its
+    q_des, v_des, which no figure reads, are left as the record's q, v: no copies).
     """
     inp = case.inp
     rows = out.rows
     idx = np.arange(rows) * 2
     grid = inp.grid
     result = SimulationResult(
-        t=grid.t[idx], q=out.q, v=out.v, q_des=grid.q[idx], v_des=grid.v[idx], a_des=grid.a[idx], tau=out.tau,
+        t=grid.t[idx], q=out.q, v=out.v, q_des=out.q, v_des=out.v, a_des=grid.a[idx], tau=out.tau,
         e=out.e, e_dot=out.e_dot, q_names=[], v_names=[], status=out.status, a=out.extras.get("a"),
     )  # fmt: skip
     shares = None

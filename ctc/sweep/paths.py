@@ -25,7 +25,6 @@ Rules, applied by :func:`apply_overrides`:
 
 from __future__ import annotations
 
-import copy
 import functools
 import re
 from collections.abc import Mapping
@@ -103,8 +102,9 @@ def _split(key: str) -> list[str | int]:
     return out
 
 
+@functools.lru_cache(maxsize=1024)
 def parse_path(key: str) -> ConfigPath:
-    """The setting an axis or override key names.
+    """The setting an axis or override key names (parsed once per key).
 
     Raises:
         InvalidConfig: an unknown section or key (the valid ones named), a key below a setting
@@ -168,7 +168,7 @@ def _broadcast(old: Any, new: Any) -> Any:
 
 
 def _set_in(container: Any, rest: tuple[str | int, ...], value: Any, path: ConfigPath) -> Any:
-    """``container`` with ``value`` at ``rest`` (copied on the way; a list meets a name: every item)."""
+    """``container`` with ``value`` at ``rest`` (copied on the way, never changed; a list meets a name: every item)."""
     if not rest:
         return _broadcast(container, value)
     head, tail = rest[0], rest[1:]
@@ -192,12 +192,14 @@ def _set_in(container: Any, rest: tuple[str | int, ...], value: Any, path: Confi
     return out_table
 
 
-def apply_overrides(base: RunConfig, overrides: Mapping[str, Any]) -> RunConfig:
+def apply_overrides(base: RunConfig, overrides: Mapping[str, Any], *, check: bool = True) -> RunConfig:
     """The base configuration with the values given at their keys (see the module docstring).
 
     Args:
         base: the configuration every case starts from.
         overrides: values by axis key (``{"controller.kp": 20.0, "plant.payload.mass": 0.5}``).
+        check: check each value's type by the config file's schema (False for values checked before:
+            a sweep checks every axis value once, then builds its cases without).
 
     Raises:
         InvalidConfig: an unknown key, or a value of the wrong type for its key (named by the key given).
@@ -207,13 +209,14 @@ def apply_overrides(base: RunConfig, overrides: Mapping[str, Any]) -> RunConfig:
     for key, value in overrides.items():
         path = parse_path(key)
         if path.field in ("plant", "sensor", "trajectory"):
-            current = tables.get(path.field, copy.deepcopy(getattr(base, path.field)))
+            current = tables[path.field] if path.field in tables else getattr(base, path.field)
             tables[path.field] = _set_in(current, path.rest, value, path)
         else:
-            current = flat.get(path.field, getattr(base, path.field))
+            current = flat[path.field] if path.field in flat else getattr(base, path.field)
             flat[path.field] = _set_in(current, path.rest, value, path)
-            _check_value(path, flat[path.field])
-    for name, table in tables.items():
+            if check:
+                _check_value(path, flat[path.field])
+    for name, table in tables.items() if check else ():
         try:
             config_from_dict({name: table})
         except InvalidConfig as err:

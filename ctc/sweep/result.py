@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ctc.exceptions import CtcError
 from ctc.sweep.replay import Replay, replay
 from ctc.sweep.spec import SweepSpec
 
@@ -36,7 +37,15 @@ class SweepResult:
     files: list[Path] = field(default_factory=list)
 
     def to_pandas(self) -> pd.DataFrame:
-        """The table as a pandas DataFrame (per-joint figures as arrays in their cells)."""
+        """The table as a pandas DataFrame (per-joint figures as arrays in their cells).
+
+        Raises:
+            CtcError: pandas is not installed.
+        """
+        try:
+            import pandas  # noqa: F401 - pyarrow converts with it
+        except ImportError:
+            raise CtcError("SweepResult.to_pandas needs pandas: pip install pandas") from None
         return self.table.to_pandas()
 
     @property

@@ -158,6 +158,12 @@ def spec_from_dict(data: Mapping[str, Any], root: str | os.PathLike[str] = ".", 
     if design not in DESIGNS:
         raise InvalidConfig("sweep.kind", f"unknown design {design!r}", DESIGNS)
     axes = _axes(table, design)
+    for axis in axes:  # the types of the values, by the config's schema (the robot-dependent checks come later)
+        for value in axis.extremes():
+            try:
+                apply_overrides(base, {axis.key: value})
+            except InvalidConfig as err:
+                raise InvalidConfig(f'[sweep] "{axis.key}" = {value!r}', reason_of(err), err.valid) from None
     n = _count(table, design, axes)
     seed = table.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
