@@ -1,5 +1,6 @@
 """ctc: computed-torque control of robot manipulators, built on Pinocchio."""
 
+from ctc import sweep  # the sub-package, callable: ctc.sweep(spec, ...) is ctc.sweep.sweep
 from ctc.checks.report import CheckReport, CheckRow
 from ctc.checks.suite import check_robot
 from ctc.controller import PD, AdaptiveComputedTorque, ComputedTorque, Controller, PDGravity, make_controller
@@ -34,7 +35,7 @@ from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot, robot_names
 from ctc.runs.config import RunConfig, load_config
 from ctc.simulation import simulate
-from ctc.sweep import SweepResult, sweep
+from ctc.sweep import SweepResult
 from ctc.trajectories import (
     Fourier,
     Quintic,

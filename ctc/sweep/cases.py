@@ -91,7 +91,7 @@ class CaseSet(Sequence[Case]):
             self._columns = [axis.at(u[:, k]) for k, axis in enumerate(spec.axes)]
         self._shape = tuple(len(a.values) for a in spec.axes)
         self._ids: list[str] | None = None
-        self._seeds: list[int] | None = None
+        self._seeds: np.ndarray | None = None  # (n,) int64, once the ids are made
 
     def __len__(self) -> int:
         """The number of cases."""
@@ -112,7 +112,7 @@ class CaseSet(Sequence[Case]):
         if self.spec.seeds == "same":
             return self.spec.seed
         if self._seeds is not None:
-            return self._seeds[index]
+            return int(self._seeds[index])
         return case_seed(self.spec.seed, index)
 
     def __getitem__(self, index: int) -> Case:  # type: ignore[override]
@@ -133,7 +133,7 @@ class CaseSet(Sequence[Case]):
         """Every case's id, by index (computed once)."""
         if self._ids is None:
             if self.spec.seeds == "per_case":
-                self._seeds = [case_seed(self.spec.seed, i) for i in range(len(self))]
+                self._seeds = np.array([case_seed(self.spec.seed, i) for i in range(len(self))], dtype=np.int64)
             self._ids = [c.id for c in self]
         return self._ids
 
@@ -157,13 +157,13 @@ class CaseSet(Sequence[Case]):
         per_case_perturbation = self._perturbation_by_seed()
         if not keys and not per_case_perturbation:
             return list(range(len(self)))
-
-        def signature(i: int) -> str:
+        groups: dict[str, int] = {}
+        group_of = np.empty(len(self), dtype=np.int64)
+        for i in range(len(self)):
             values = self.values_of(i)
             model = [values[k] for k in keys] + ([self.seed_of(i)] if per_case_perturbation else [])
-            return canonical_json(model)
-
-        return sorted(range(len(self)), key=lambda i: (signature(i), i))
+            group_of[i] = groups.setdefault(canonical_json(model), len(groups))
+        return np.argsort(group_of, kind="stable").tolist()
 
     def _perturbation_by_seed(self) -> bool:
         """Whether the plant is perturbed with each case's own seed (so that every case has its own model)."""

@@ -119,12 +119,14 @@ def rows_to_table(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> pa.Table:
 def sorted_by_id(table: pa.Table) -> pa.Table:
     """The table sorted by case id, one row per id (the first of repeated ones), in one chunk per column."""
     pc = _compute()
-    table = table.sort_by("id")
+    table = table.sort_by("id").combine_chunks()
     if table.num_rows > 1:
-        ids = table.column("id").combine_chunks()
-        keep = pc.invert(pc.equal(ids.slice(1), ids.slice(0, len(ids) - 1)))
-        table = table.filter(pyarrow_module().concat_arrays([pyarrow_module().array([True]), keep]))
-    return table.combine_chunks()
+        ids = table.column("id").chunk(0)
+        repeated = pc.equal(ids.slice(1), ids.slice(0, len(ids) - 1))
+        if pc.any(repeated).as_py():
+            keep = pyarrow_module().concat_arrays([pyarrow_module().array([True]), pc.invert(repeated)])
+            table = table.filter(keep).combine_chunks()
+    return table
 
 
 def _compute() -> Any:
