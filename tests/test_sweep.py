@@ -11,6 +11,7 @@ import pytest
 pa = pytest.importorskip("pyarrow")
 pq = pytest.importorskip("pyarrow.parquet")
 
+import ctc.sweep.runner as runner  # noqa: E402
 from ctc.cli import main  # noqa: E402
 from ctc.exceptions import InvalidConfig, OutputDirError  # noqa: E402
 from ctc.sweep import replay, sweep  # noqa: E402
@@ -103,8 +104,9 @@ def test_a_random_sweep_draws_a_cdf_and_scatter_plots(tmp_path):
     assert {p.name for p in (tmp_path / "r").glob("*.png")} == {"cdf.png", "scatter.png"}
 
 
-def test_a_resumed_sweep_skips_finished_chunks_and_ends_with_the_same_table(tmp_path):
+def test_a_resumed_sweep_skips_finished_chunks_and_ends_with_the_same_table(tmp_path, monkeypatch):
     """Parts removed (chunks lost to a kill) are run again; the others are kept, untouched; the table is the same."""
+    monkeypatch.setattr(runner, "PART_ROWS", 1)  # a part per chunk
     spec = SPECS["gains x payload"]
     full = sweep(spec, out=tmp_path / "s", chunk_size=1)
     parts = sorted((tmp_path / "s" / "parts").glob("part-*.parquet"))

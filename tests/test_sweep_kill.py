@@ -14,19 +14,20 @@ pq = pytest.importorskip("pyarrow.parquet")
 
 from ctc.sweep import sweep  # noqa: E402
 
-#: 120 cases in the Python loop (about 10 ms each): long enough to be killed between chunks.
+#: 360 cases in the Python loop (about 10 ms each, a part a second): long enough to be killed between parts.
 SPEC = """\
 duration = 0.1
 engine = "python"
 [sweep]
-"controller.kp" = [10, 20, 30, 40, 50, 60, 70, 80, 90, 100, 110, 120]
-"controller.kd" = [4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0]
+"controller.kp" = [10, 20, 30, 40, 50, 60, 70, 80, 90, 100, 110, 120, 130, 140, 150, 160, 170, 180]
+"controller.kd" = [4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0, 18.0, 19.0, 20.0,
+                   21.0, 22.0, 23.0]
 """
 
 
 @pytest.mark.slow
 def test_a_sweep_killed_by_sigkill_resumes_to_the_uninterrupted_table(tmp_path):
-    """A `kill -9` after two chunks: the rerun skips them, and results.parquet equals a sweep never killed."""
+    """A `kill -9` after the first part: the rerun skips its cases; results.parquet equals a sweep never killed."""
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC)
     out = tmp_path / "s"
@@ -35,7 +36,7 @@ def test_a_sweep_killed_by_sigkill_resumes_to_the_uninterrupted_table(tmp_path):
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 120
-        while len(list((out / "parts").glob("part-*.parquet"))) < 2 and time.monotonic() < deadline:
+        while not list((out / "parts").glob("part-*.parquet")) and time.monotonic() < deadline:
             assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else "ended early"
             time.sleep(0.005)
         os.kill(proc.pid, signal.SIGKILL)
@@ -45,7 +46,7 @@ def test_a_sweep_killed_by_sigkill_resumes_to_the_uninterrupted_table(tmp_path):
             proc.kill()
             proc.wait()
     finished = {p.name for p in (out / "parts").glob("part-*.parquet")}
-    assert 2 <= len(finished) < 30 and not (out / "results.parquet").exists()  # 30 chunks of 4 cases in all
+    assert finished and not (out / "results.parquet").exists()
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert finished <= {p.name for p in (out / "parts").glob("part-*.parquet")}

@@ -3,7 +3,7 @@
 ::
 
     DIR/spec.json          the canonical spec the folder was started with (and ctc's version)
-    DIR/parts/*.parquet    one file per finished chunk, each written atomically
+    DIR/parts/*.parquet    the finished cases' rows, a file every second or so, each written atomically
     DIR/results.parquet    every case, sorted by id (written when all are done)
     DIR/summary.json       counts, quantiles, the best case (:mod:`ctc.sweep.summary`)
     DIR/*.png              the figures (:mod:`ctc.sweep.figures`)
@@ -112,7 +112,7 @@ class SweepFolder:
         return done
 
     def write_part(self, table: pa.Table) -> Path:
-        """Write one chunk's rows (named by its first case id and size; atomic)."""
+        """Write finished rows as one part (named by its first case id and size; atomic)."""
         first = min(table.column("id").to_pylist())
         path = self.parts / f"part-{first}-{table.num_rows}.parquet"
         write_parquet(table, path)
@@ -121,8 +121,12 @@ class SweepFolder:
     def results(self, schema: pa.Schema) -> pa.Table:
         """Every finished case, sorted by id."""
         pa = pyarrow_module()
-        tables = [pa.parquet.read_table(p, schema=schema) for p in self.part_files()]
-        return sorted_by_id(pa.concat_tables(tables) if tables else schema.empty_table())
+        table, read = schema.empty_table(), []
+        for part in self.part_files():
+            read.append(pa.parquet.read_table(part, schema=schema, use_threads=False))
+            if len(read) >= 32:  # few tables at a time: each holds its own buffers and metadata
+                table, read = pa.concat_tables([table, *read]).combine_chunks(), []
+        return sorted_by_id(pa.concat_tables([table, *read]))
 
     def write_results(self, table: pa.Table) -> Path:
         """Write ``results.parquet`` (atomic)."""

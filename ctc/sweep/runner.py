@@ -11,7 +11,8 @@ The order of work: the spec is checked and resolved (:mod:`ctc.sweep.spec`); eve
 built into a case's input before anything runs (a refused value names its axis and value); the
 folder is opened (resumed when the same spec started it); the cases not yet done are ordered so that
 cases on the same models are neighbours, cut into chunks and handed to the executor; each finished
-chunk's rows are written to ``parts/`` at once; when all are done the table is assembled, sorted by
+chunk's rows are written to ``parts/`` within a second (a part every :data:`PART_ROWS` rows or
+:data:`PART_SECONDS`); when all are done the table is assembled, sorted by
 id, and the summary and figures are written.
 
 Memory stays bounded: only a chunk's records exist at a time per worker (dropped once its figures are
@@ -46,6 +47,8 @@ __all__ = ["check_cases", "chunk_size_for", "spec_digest", "sweep"]
 
 #: The most cases in one chunk, and the record memory one chunk may take [bytes].
 MAX_CHUNK, CHUNK_BYTES = 128, 64 * 2**20
+#: Finished rows are written as a part once this many have come, or this long [s] after the last part.
+PART_ROWS, PART_SECONDS = 2048, 1.0
 
 
 def spec_digest(spec: SweepSpec) -> str:
@@ -150,21 +153,23 @@ def sweep(
     start_wall, start_cpu = time.perf_counter(), _cpu_seconds()
     owned = isinstance(executor, str)
     runner = make_executor(executor, workers=workers, scheduler=scheduler) if isinstance(executor, str) else executor
-    tables = []
+    tables: list = []
+    pending: list = []  # rows not yet in a part
+    last_part = time.perf_counter()
     bar = SweepProgress(len(cases), len(cases) - len(order), enabled=progress)
     try:
         size = chunk_size or chunk_size_for(spec, len(order), runner.workers)
         for rows in runner.run(run_chunk, _tasks(spec, cases, order, size)):
-            table = rows_to_table(spec, rows)
-            if folder is not None:
-                folder.write_part(table)
-            else:
-                tables.append(table)
+            pending += rows
             bar.update(len(rows), sum(r["status"] == "diverged" for r in rows))
+            if folder is None or len(pending) >= PART_ROWS or time.perf_counter() - last_part >= PART_SECONDS:
+                _flush(spec, folder, pending, tables)
+                last_part = time.perf_counter()
     finally:
         bar.close()
         if owned:
             runner.close()
+        _flush(spec, folder, pending, tables)  # what finished before an interrupt is kept
     facts = {
         "executor": executor if isinstance(executor, str) else type(executor).__name__,
         "workers": runner.workers,
@@ -174,6 +179,18 @@ def sweep(
         "cpu_time_s": _cpu_seconds() - start_cpu,
     }
     return _finish(spec, folder, tables, figures, facts)
+
+
+def _flush(spec: SweepSpec, folder: SweepFolder | None, pending: list, tables: list) -> None:
+    """The pending rows as a table: a part of the folder (atomic), or kept in memory; ``pending`` emptied."""
+    if not pending:
+        return
+    table = rows_to_table(spec, pending)
+    pending.clear()
+    if folder is not None:
+        folder.write_part(table)
+    else:
+        tables.append(table)
 
 
 def _finish(
