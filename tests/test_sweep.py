@@ -109,7 +109,7 @@ def test_a_resumed_sweep_skips_finished_chunks_and_ends_with_the_same_table(tmp_
     monkeypatch.setattr(runner, "PART_ROWS", 1)  # a part per chunk
     spec = SPECS["gains x payload"]
     full = sweep(spec, out=tmp_path / "s", chunk_size=1)
-    parts = sorted((tmp_path / "s" / "parts").glob("part-*.parquet"))
+    parts = sorted((tmp_path / "s" / "parts").glob("part-*.arrow"))
     kept = {p: p.stat().st_mtime_ns for p in parts[:2]}
     for p in parts[2:]:
         p.unlink()

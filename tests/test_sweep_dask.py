@@ -69,7 +69,7 @@ def test_a_cluster_losing_a_worker_gives_the_threads_table(tmp_path):
         worker = threading.Thread(target=run)
         worker.start()
         deadline = time.monotonic() + 120
-        while not list((out / "parts").glob("part-*.parquet")) and time.monotonic() < deadline and worker.is_alive():
+        while not list((out / "parts").glob("part-*.arrow")) and time.monotonic() < deadline and worker.is_alive():
             time.sleep(0.01)
         procs[1].send_signal(signal.SIGKILL)
         procs[1].wait(timeout=30)

@@ -36,7 +36,7 @@ def test_a_sweep_killed_by_sigkill_resumes_to_the_uninterrupted_table(tmp_path):
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 120
-        while not list((out / "parts").glob("part-*.parquet")) and time.monotonic() < deadline:
+        while not list((out / "parts").glob("part-*.arrow")) and time.monotonic() < deadline:
             assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else "ended early"
             time.sleep(0.005)
         os.kill(proc.pid, signal.SIGKILL)
@@ -45,11 +45,11 @@ def test_a_sweep_killed_by_sigkill_resumes_to_the_uninterrupted_table(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    finished = {p.name for p in (out / "parts").glob("part-*.parquet")}
+    finished = {p.name for p in (out / "parts").glob("part-*.arrow")}
     assert finished and not (out / "results.parquet").exists()
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert finished <= {p.name for p in (out / "parts").glob("part-*.parquet")}
+    assert finished <= {p.name for p in (out / "parts").glob("part-*.arrow")}
     resumed = pq.read_table(out / "results.parquet").drop_columns(["wall_time_s"])
     never_killed = sweep(spec, workers=2).table.drop_columns(["wall_time_s"])
     assert resumed.equals(never_killed)

@@ -3,7 +3,8 @@
 ::
 
     DIR/spec.json          the canonical spec the folder was started with (and ctc's version)
-    DIR/parts/*.parquet    the finished cases' rows, a file every second or so, each written atomically
+    DIR/parts/*.arrow      the finished cases' rows (Arrow IPC files, read back memory-mapped, no copy),
+                           a file every second or so, each written atomically
     DIR/results.parquet    every case, sorted by id (written when all are done)
     DIR/summary.json       counts, quantiles, the best case (:mod:`ctc.sweep.summary`)
     DIR/*.png              the figures (:mod:`ctc.sweep.figures`)
@@ -27,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 from ctc.exceptions import OutputDirError
 from ctc.runs import strict_json
-from ctc.runs.atomic import write_atomic
+from ctc.runs.atomic import open_atomic, write_atomic
 from ctc.sweep.spec import spec_diff
 from ctc.sweep.table import pyarrow_module, sorted_by_id, write_parquet
 from ctc.version import __version__
@@ -101,32 +102,32 @@ class SweepFolder:
 
     def part_files(self) -> list[Path]:
         """The finished chunks' files, by name."""
-        return sorted(self.parts.glob("part-*.parquet"))
+        return sorted(self.parts.glob("part-*.arrow"))
 
     def done_ids(self) -> set[str]:
         """The ids of the cases already finished."""
-        pq = pyarrow_module().parquet
         done: set[str] = set()
         for part in self.part_files():
-            done.update(pq.read_table(part, columns=["id"]).column("id").to_pylist())
+            done.update(_read_part(part).column("id").to_pylist())
         return done
 
     def write_part(self, table: pa.Table) -> Path:
         """Write finished rows as one part (named by its first case id and size; atomic)."""
         first = min(table.column("id").to_pylist())
-        path = self.parts / f"part-{first}-{table.num_rows}.parquet"
-        write_parquet(table, path)
+        path = self.parts / f"part-{first}-{table.num_rows}.arrow"
+        ipc = pyarrow_module().ipc
+        with open_atomic(path, "wb") as f, ipc.new_file(f, table.schema) as writer:
+            writer.write_table(table)
         return path
 
     def results(self, schema: pa.Schema) -> pa.Table:
         """Every finished case, sorted by id."""
         pa = pyarrow_module()
-        table, read = schema.empty_table(), []
-        for part in self.part_files():
-            read.append(pa.parquet.read_table(part, schema=schema, use_threads=False))
-            if len(read) >= 32:  # few tables at a time: each holds its own buffers and metadata
-                table, read = pa.concat_tables([table, *read]).combine_chunks(), []
-        return sorted_by_id(pa.concat_tables([table, *read]))
+        tables = [_read_part(part) for part in self.part_files()]  # memory-mapped: no copy
+        for t in tables:
+            if t.schema != schema:
+                raise OutputDirError(f"{self.path}: a part has another layout ({t.schema.names}): start anew, --force")
+        return sorted_by_id(pa.concat_tables([schema.empty_table(), *tables]))
 
     def write_results(self, table: pa.Table) -> Path:
         """Write ``results.parquet`` (atomic)."""
@@ -143,3 +144,10 @@ class SweepFolder:
     def files(self, names: Iterable[str]) -> list[Path]:
         """The paths of the folder's files of these names."""
         return [self.path / n for n in names]
+
+
+def _read_part(path: Path) -> pa.Table:
+    """A part's rows, memory-mapped (the table's buffers are the file's pages)."""
+    pa = pyarrow_module()
+    with pa.memory_map(str(path)) as source:
+        return pa.ipc.open_file(source).read_all()
