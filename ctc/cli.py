@@ -218,8 +218,9 @@ def _cmd_simulate(args: argparse.Namespace, warn: Warnings) -> int:
     warn(run.robot.warnings)
     bar = _ProgressBar(not args.quiet, args.progress)
     done = simulate_to_folder(
-        run, args.out, progress=bar, figures=not args.no_figures, html=args.html, rate=args.rate, force=args.force
-    )
+        run, args.out, progress=bar, figures=not args.no_figures, html=args.html, rate=args.rate, force=args.force,
+        record=args.record, record_every=args.record_every,
+    )  # fmt: skip
     result, written = done.result, done.written
     limits = result.info.get("limit_warnings", ())
     warn(f"desired motion outside the limits (--allow-limits): {w}" for w in limits)
@@ -535,6 +536,7 @@ def _add_plant_args(p: argparse.ArgumentParser) -> None:
 def _add_simulate_parser(sub: argparse._SubParsersAction) -> None:
     from ctc.controller import CONTROLLERS
     from ctc.engines.contract import ENGINES
+    from ctc.record_files import RECORD_FORMATS
 
     p = sub.add_parser("simulate", help="simulate the closed loop (default: the paper's run) and write results")
     _add_robot_args(p)
@@ -554,6 +556,9 @@ def _add_simulate_parser(sub: argparse._SubParsersAction) -> None:
     add("--engine", choices=ENGINES, help=engine_help)
     _add_plant_args(p)
     add("--no-figures", action="store_true", help="write data only (scripted use)")
+    record_help = "record file format: parquet (default: pandas, MATLAB, polars read it), csv (text, ~50x slower), npz"
+    add("--record", choices=RECORD_FORMATS, default=RECORD_FORMATS[0], help=record_help)
+    add("--record-every", type=_positive_int, default=1, metavar="N", help="record every N-th step (long runs)")
     add("--html", metavar="FILE", help="also write the meshcat animation as one self-contained HTML file")
     add("--view", action="store_true", help="then show the run in a local meshcat viewer (Enter to stop)")
     add("--rate", type=float, default=1.0, help="playback speed of --view/--html (default 1: true speed)")

@@ -1,167 +1,36 @@
-"""The record of a closed-loop run: :class:`SimulationResult`, and its data file.
+"""The record of a closed-loop run: :class:`SimulationResult`, and its file.
 
-The data file is CSV (``record.csv``): one row per recorded instant, a header
-line of column names with units in brackets, e.g. ``t [s]``, ``q_joint1 [rad]``,
-``tau_joint2 [N m]``. Columns, in order: ``t``; ``q_*`` (nq configuration
-entries); ``v_*``, then ``q_des_*`` (nq), ``v_des_*``, ``a_des_*``, ``tau_*``,
-``e_*``, ``e_dot_*`` (nv each); then, when the run has them, ``a_*`` (the plant's
-acceleration), ``tau_cmd_*`` (the controller's command, where limits, a lag or a delay
-make it differ from the applied ``tau_*``), ``q_meas_*`` and ``v_meas_*`` (what a sensor
-model measured). Units follow each joint: rad, rad/s, rad/s^2, N m for revolute and
-continuous joints; m, m/s, m/s^2, N for prismatic ones; a continuous joint's two
-configuration entries (``cos``, ``sin``: ``q_name[0]``, ``q_name[1]``) are unitless
-(``[1]``). Any spreadsheet or ``numpy.loadtxt(path, delimiter=",", skiprows=1)`` reads it.
+A record is one table, one row per recorded instant, columns with units in brackets (``t [s]``,
+``q_joint1 [rad]``, ``tau_joint2 [N m]``: :mod:`ctc.record_layout`), stored as Parquet (the default),
+CSV or npz (:mod:`ctc.record_files`)::
 
-The header follows RFC 4180: a name holding a comma, a double quote or a line break is
-quoted (``"q_a,b [rad]"``, quotes doubled), other names are written as they are. A name with a
-line break makes the header span lines (read it with :mod:`csv`, as :meth:`SimulationResult.from_csv`
-does). The reader takes the joint names from the header's ``q_*`` and ``v_*`` blocks and then
-requires every column to be exactly the one the writer makes, so a joint named ``des_k`` or
-``a,b`` reads back as it was written.
+    result.save("run.parquet")           # or run.csv, run.npz
+    back = SimulationResult.load("run.parquet")   # a record file of any format, or a run folder
+    pandas.read_parquet("run.parquet")   # the same table, column names included
 """
 
 from __future__ import annotations
 
-import csv
 import io
-import warnings
-from collections.abc import Sequence
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
+from typing import IO, Any, cast
 
 import numpy as np
 
-from ctc.engines.contract import RunStatus
+from ctc.engines.contract import LoopStats, RunStatus
 from ctc.exceptions import CtcError
-
-#: Record fields in file order, with their dimension ("q" = nq, "v" = nv) and quantity (which sets the unit).
-FIELDS: tuple[tuple[str, str, str], ...] = (
-    ("q", "q", "config"),
-    ("v", "v", "velocity"),
-    ("q_des", "q", "config"),
-    ("v_des", "v", "velocity"),
-    ("a_des", "v", "acceleration"),
-    ("tau", "v", "effort"),
-    ("e", "v", "position"),
-    ("e_dot", "v", "velocity"),
+from ctc.record_files import (
+    RECORD_FILES,
+    RecordFormat,
+    format_of,
+    read_record_file,
+    record_in,
+    write_csv,
+    write_record_file,
 )
-
-#: Fields a record holds when the run has them, after :data:`FIELDS` in the file: the plant's acceleration,
-#: the controller's command (when limits, a lag or a delay make it differ from the applied torque ``tau``)
-#: and the measured signals (with a sensor model).
-OPTIONAL_FIELDS: tuple[tuple[str, str, str], ...] = (
-    ("a", "v", "acceleration"),
-    ("tau_cmd", "v", "effort"),
-    ("q_meas", "q", "config"),
-    ("v_meas", "v", "velocity"),
-)
-
-#: The unit of each quantity for a revolute (or continuous) and a prismatic degree of freedom.
-UNITS: dict[str, tuple[str, str]] = {
-    "position": ("rad", "m"),
-    "velocity": ("rad/s", "m/s"),
-    "acceleration": ("rad/s^2", "m/s^2"),
-    "effort": ("N m", "N"),
-}
-#: Rows formatted per call when the record is written (bounds the text held in memory).
-CSV_CHUNK_ROWS = 4096
-
-
-def record_columns(
-    q_names: Sequence[str],
-    v_names: Sequence[str],
-    q_units: Sequence[str] | None = None,
-    prismatic: Sequence[bool] | None = None,
-    fields: Sequence[tuple[str, str, str]] = FIELDS,
-) -> list[str]:
-    """The CSV column names with units, in file order.
-
-    Args:
-        q_names: configuration entry names (nq).
-        v_names: degree-of-freedom names (nv).
-        q_units: the unit of each configuration entry ("rad", "m", "1"); default all "rad".
-        prismatic: per degree of freedom, True for a prismatic joint (m, m/s, N); default none.
-        fields: the fields present, in file order.
-    """
-    q_units = list(q_units) if q_units is not None else ["rad"] * len(q_names)
-    prismatic = list(prismatic) if prismatic is not None else [False] * len(v_names)
-    cols = ["t [s]"]
-    for name, dim, quantity in fields:
-        if dim == "q":
-            cols += [f"{name}_{n} [{u}]" for n, u in zip(q_names, q_units, strict=True)]
-        else:
-            cols += [f"{name}_{n} [{UNITS[quantity][p]}]" for n, p in zip(v_names, prismatic, strict=True)]
-    return cols
-
-
-def _unit_of(column: str) -> tuple[str, str]:
-    """(name without the unit, unit) of ``"<name> [<unit>]"``."""
-    if not column.endswith("]") or " [" not in column:
-        raise ValueError(f"column {column!r} has no unit in brackets")
-    cut = column.rindex(" [")
-    return column[:cut], column[cut + 2 : -1]
-
-
-@dataclass(frozen=True)
-class RecordLayout:
-    """What a record's header says: the entry names, their units and the fields present, in order."""
-
-    q_names: list[str]
-    v_names: list[str]
-    q_units: list[str]
-    prismatic: list[bool]
-    fields: tuple[tuple[str, str, str], ...]
-
-
-def layout_from_header(header: Sequence[str]) -> RecordLayout:
-    """The layout of a record's header (the inverse of :func:`record_columns`).
-
-    The ``q_*`` block right after ``t [s]`` (its units rad, m or 1) gives nq and the names; then
-    every choice of optional fields that fits the column count is tried, and the header must be
-    exactly the one :func:`record_columns` makes for it.
-
-    Raises:
-        ValueError: the header is not one :func:`record_columns` makes (the first column that
-            differs is named).
-    """
-    if not header or header[0] != "t [s]":
-        raise ValueError(f"expected the first column 't [s]', got {header[0] if header else 'none'!r}")
-    nq = 0
-    while 1 + nq < len(header) and header[1 + nq].startswith("q_") and header[1 + nq].endswith(("[rad]", "[m]", "[1]")):
-        nq += 1
-    if nq == 0:
-        raise ValueError("no 'q_* [rad]' columns after 't [s]': no ctc record")
-    q_parts = [_unit_of(c) for c in header[1 : 1 + nq]]
-    q_names, q_units = [n[len("q_") :] for n, _ in q_parts], [u for _, u in q_parts]
-    first_error = "no choice of fields fits"
-    for mask in range(1 << len(OPTIONAL_FIELDS)):
-        fields = FIELDS + tuple(f for i, f in enumerate(OPTIONAL_FIELDS) if mask >> i & 1)
-        n_q_fields = sum(1 for f in fields if f[1] == "q")
-        nv, rest = divmod(len(header) - 1 - n_q_fields * nq, len(fields) - n_q_fields)
-        if rest or nv <= 0:
-            continue
-        try:
-            v_parts = [_unit_of(c) for c in header[1 + nq : 1 + nq + nv]]
-        except ValueError as err:
-            first_error = str(err)
-            continue
-        v_names = [n[len("v_") :] for n, _ in v_parts]
-        prismatic = [u == "m/s" for _, u in v_parts]
-        expected = record_columns(q_names, v_names, q_units, prismatic, fields)
-        differs = next(((k, got, want) for k, (got, want) in enumerate(zip(header, expected, strict=True))
-                        if got != want), None)  # fmt: skip
-        if differs is None:
-            return RecordLayout(q_names, v_names, q_units, prismatic, fields)
-        k, got, want = differs
-        first_error = f"column {k + 1} is {got!r}, expected {want!r}"
-    raise ValueError(f"{len(header)} columns with nq = {nq}: {first_error}")
-
-
-def names_from_header(header: Sequence[str]) -> tuple[list[str], list[str]]:
-    """The configuration and velocity names of a record's header (see :func:`layout_from_header`)."""
-    layout = layout_from_header(header)
-    return layout.q_names, layout.v_names
+from ctc.record_layout import FIELDS, OPTIONAL_FIELDS, UNITS, RecordLayout, record_columns
 
 
 @dataclass
@@ -191,7 +60,9 @@ class SimulationResult:
         q_units: the unit of each configuration entry ("rad", "m", "1"), or None (all rad).
         prismatic: per degree of freedom, True for a prismatic joint (m, m/s, N), or None (none).
         phi: an adaptive controller's parameter estimates Φ̂ (the ones its newest command used), shape (N, p),
-            in the order of its ``parameter_names`` (not written to the CSV file).
+            in the order of its ``parameter_names`` (not written to the record file).
+        stats: the run's figures over every step (max |q̇|, |τ|, |e|, Σe², q's range), when the engine
+            gave them: a record of every r-th step (``info["record_every"]``) leaves steps out, they do not.
 
     Units are those of revolute joints; a prismatic joint's are m, m/s, m/s², N.
     """
@@ -216,6 +87,7 @@ class SimulationResult:
     q_units: list[str] | None = None
     prismatic: list[bool] | None = None
     phi: np.ndarray | None = None
+    stats: LoopStats | None = None
 
     def present_fields(self) -> tuple[tuple[str, str, str], ...]:
         """The fields of this record in file order: :data:`FIELDS`, then the optional ones it holds."""
@@ -228,22 +100,31 @@ class SimulationResult:
 
     @property
     def steps(self) -> int:
-        """Number of integration steps recorded (rows − 1)."""
-        return max(len(self.t) - 1, 0)
+        """Number of integration steps simulated (``stats``' steps − 1; without stats, rows − 1)."""
+        return max((self.stats.steps if self.stats is not None else len(self.t)) - 1, 0)
 
     def max_abs_error(self) -> np.ndarray:
-        """Largest |e| per joint [rad], shape (nv,)."""
+        """Largest |e| per joint [rad], shape (nv,), over every step (``stats``) or else the rows."""
+        if self.stats is not None:
+            return self.stats.e_max
         return np.max(np.abs(self.e), axis=0)
 
     def rms_error(self) -> np.ndarray:
-        """Root-mean-square e per joint [rad], shape (nv,); scaled by max |e|, so huge errors do not overflow."""
+        """Root-mean-square e per joint [rad], shape (nv,), over every step (``stats``) or else the rows.
+
+        From the rows it is scaled by max |e|, so huge errors do not overflow.
+        """
+        if self.stats is not None:
+            return self.stats.rms_error()
         scale = self.max_abs_error()  # (nv,)
         unit = np.where(np.isfinite(scale) & (scale > 0), scale, 1.0)
         rms = unit * np.sqrt(np.mean((self.e / unit) ** 2, axis=0))
         return np.where(np.isfinite(scale), rms, scale)
 
     def max_abs_torque(self) -> np.ndarray:
-        """Largest |τ| per joint [N m], shape (nv,)."""
+        """Largest |τ| per joint [N m], shape (nv,), over every step (``stats``) or else the rows."""
+        if self.stats is not None:
+            return self.stats.tau_max
         return np.max(np.abs(self.tau), axis=0)
 
     def truncated(self, rows: int, status: RunStatus) -> SimulationResult:
@@ -255,23 +136,42 @@ class SimulationResult:
         )  # fmt: skip
 
     def columns(self) -> list[str]:
-        """CSV column names with units (:func:`record_columns`)."""
+        """The record file's column names with units (:func:`~ctc.record_layout.record_columns`)."""
         return record_columns(self.q_names, self.v_names, self.q_units, self.prismatic, self.present_fields())
 
-    def write_csv(self, stream: IO[str]) -> None:
-        """Write the record as CSV to a text stream, a chunk of rows at a time.
+    def layout(self) -> RecordLayout:
+        """The layout of this record's file: names, units and the fields present."""
+        return RecordLayout(
+            list(self.q_names), list(self.v_names), list(self.q_units or ["rad"] * len(self.q_names)),
+            list(self.prismatic or [False] * len(self.v_names)), self.present_fields(),
+        )  # fmt: skip
 
-        The header is one RFC 4180 record (names quoted where needed); the numbers keep full
-        float precision (``%.17g``). At most :data:`CSV_CHUNK_ROWS` rows are formatted at once,
-        so a long record is not held twice in memory as text.
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The arrays of the file by field: "t" (rows,) and each present field (rows, nq) or (rows, nv)."""
+        return {name: getattr(self, name) for name in ("t", *(f[0] for f in self.present_fields()))}
+
+    def write(self, file: IO[bytes], fmt: RecordFormat = "parquet") -> None:
+        """Write the record to a binary stream as Parquet (default), CSV or npz (:mod:`ctc.record_files`)."""
+        from ctc.version import __version__
+
+        write_record_file(file, fmt, self.layout(), self.arrays(), {"ctc.version": __version__, "status": self.status})
+
+    def save(self, path: str | os.PathLike[str], fmt: RecordFormat | None = None) -> Path:
+        """Write the record to ``path`` in format ``fmt`` (default: by the suffix: .parquet, .csv, .npz).
+
+        Raises:
+            CtcError: no format given and the suffix is none of those.
+            OSError: the file cannot be written.
         """
-        header = io.StringIO()
-        csv.writer(header, lineterminator="\r\n").writerow(self.columns())  # CR or LF in a name: quoted
-        stream.write(header.getvalue()[: -len("\r\n")] + "\n")
-        arrays = [self.t[:, None], *(getattr(self, f[0]) for f in self.present_fields())]
-        for start in range(0, len(self.t), CSV_CHUNK_ROWS):
-            chunk = np.hstack([a[start : start + CSV_CHUNK_ROWS] for a in arrays])  # (rows, columns)
-            np.savetxt(stream, chunk, delimiter=",", fmt="%.17g")
+        path = Path(path)
+        fmt = format_of(path) if fmt is None else fmt
+        with open(path, "wb") as f:
+            self.write(f, fmt)
+        return path
+
+    def write_csv(self, stream: IO[str]) -> None:
+        """Write the record as CSV to a text stream, a chunk of rows at a time (:func:`~ctc.record_files.write_csv`)."""
+        write_csv(stream, self.layout(), self.arrays())
 
     def to_csv_text(self) -> str:
         """The record as CSV text (see :meth:`write_csv`)."""
@@ -281,33 +181,38 @@ class SimulationResult:
 
     @classmethod
     def from_csv(cls, path: str | Path, status: RunStatus = "completed", info: dict | None = None) -> SimulationResult:
-        """Read a record written by :meth:`to_csv_text`.
+        """Read a CSV record (whatever the file's suffix; see :meth:`load`).
 
         Raises:
             CtcError: the file is missing or is not a ctc record.
         """
+        return cls._read(Path(path), "csv", status, info)
+
+    @classmethod
+    def load(
+        cls, path: str | os.PathLike[str], status: RunStatus = "completed", info: dict | None = None
+    ) -> SimulationResult:
+        """Read a record file of any format (by its suffix), or the record of a run folder.
+
+        A run folder's record is the first of ``record.parquet``, ``record.csv`` and ``record.npz`` it holds.
+
+        Raises:
+            CtcError: the file is missing or not a ctc record; the folder holds no record file.
+        """
         path = Path(path)
-        try:
-            with open(path, newline="", encoding="utf-8") as f:
-                layout = layout_from_header(next(csv.reader(f), []))
-                with warnings.catch_warnings():
-                    warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
-                    table = np.loadtxt(f, delimiter=",", ndmin=2)
-        except (OSError, UnicodeDecodeError, csv.Error, ValueError) as err:
-            raise CtcError(f"{path}: not a readable ctc record ({err})") from err
-        nq, nv = len(layout.q_names), len(layout.v_names)
-        widths = {"q": nq, "v": nv}
-        if table.size == 0:
-            table = np.empty((0, 1 + sum(widths[dim] for _, dim, _ in layout.fields)))
-        arrays, col = {"t": table[:, 0]}, 1
-        for name, dim, _ in layout.fields:
-            arrays[name] = table[:, col : col + widths[dim]]
-            col += widths[dim]
-        if col != table.shape[1]:
-            raise CtcError(f"{path}: expected {col} columns for nq={nq}, nv={nv}, got {table.shape[1]}")
+        if path.is_dir():
+            found = record_in(path)
+            if found is None:
+                raise CtcError(f"{path}: not a ctc result folder (no {', '.join(RECORD_FILES.values())})")
+            path = found
+        return cls._read(path, None, status, info)
+
+    @classmethod
+    def _read(cls, path: Path, fmt: RecordFormat | None, status: RunStatus, info: dict | None) -> SimulationResult:
+        layout, arrays, _ = read_record_file(path, fmt)
         return cls(
-            **arrays, q_names=layout.q_names, v_names=layout.v_names, status=status, info=dict(info or {}),
-            q_units=layout.q_units, prismatic=layout.prismatic,
+            **cast(dict[str, Any], arrays), q_names=layout.q_names, v_names=layout.v_names, status=status,
+            info=dict(info or {}), q_units=layout.q_units, prismatic=layout.prismatic,
         )  # fmt: skip
 
     def summary(self) -> dict:

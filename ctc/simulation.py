@@ -114,8 +114,17 @@ def to_configuration(robot: Robot, x: np.ndarray) -> np.ndarray:
     return np.array([pin.integrate(robot.model, neutral, row) for row in x])
 
 
-def desired_grid(robot: Robot, trajectory: Trajectory, dt: float, n: int, allow_limits: bool = False) -> DesiredGrid:
-    """Evaluate the trajectory at RK4's stage times t_j = j·dt/2, j = 0..2N, and check it.
+def half_step_times(n: int, dt: float) -> np.ndarray:
+    """RK4's stage times t_j = j·dt/2, j = 0..2N [s], shape (2N+1,)."""
+    return np.arange(2 * n + 1) * (dt / 2)
+
+
+def desired_grid(
+    robot: Robot, trajectory: Trajectory, dt: float, n: int, allow_limits: bool = False, half_steps: bool = True
+) -> DesiredGrid:
+    """Evaluate the trajectory at RK4's stage times t_j = j·dt/2, j = 0..2N (or the steps t_k = k·dt), and check it.
+
+    ``half_steps`` False samples the steps alone (N+1 rows): what sampled control reads.
 
     Raises:
         InvalidSimulation: the trajectory has the wrong number of joints.
@@ -124,7 +133,7 @@ def desired_grid(robot: Robot, trajectory: Trajectory, dt: float, n: int, allow_
     """
     if trajectory.n != robot.nv:
         raise InvalidSimulation(f"trajectory has {trajectory.n} joints, robot {robot.name!r} has nv = {robot.nv}")
-    t = np.arange(2 * n + 1) * (dt / 2)
+    t = half_step_times(n, dt) if half_steps else np.arange(n + 1) * dt
     s = trajectory.sample(t)
     for name in ("q", "v", "a"):
         if not np.all(np.isfinite(getattr(s, name))):
@@ -136,7 +145,7 @@ def desired_grid(robot: Robot, trajectory: Trajectory, dt: float, n: int, allow_
             + "; ".join(problems)
             + " (allow it with allow_limits=True, --allow-limits on the command line)"
         )
-    return DesiredGrid(t=t, q=to_configuration(robot, s.q), v=s.v, a=s.a, warnings=tuple(problems))
+    return DesiredGrid(t, to_configuration(robot, s.q), s.v, s.a, tuple(problems), half_steps)
 
 
 def limit_usage(robot: Robot, result: SimulationResult, near: float = 0.9) -> dict:
@@ -153,15 +162,20 @@ def limit_usage(robot: Robot, result: SimulationResult, near: float = 0.9) -> di
     def fractions(values: np.ndarray, limits: np.ndarray) -> list[float | None]:
         return [float(x / lim) if np.isfinite(lim) else None for x, lim in zip(values, limits, strict=True)]
 
-    if len(result.t) == 0:
+    stats = result.stats
+    if (stats.steps if stats is not None else len(result.t)) == 0:
         return {"approached": False}
-    speed = fractions(np.max(np.abs(result.v), axis=0), robot.velocity_limits())
+    peak_v = stats.v_max if stats is not None else np.max(np.abs(result.v), axis=0)
+    speed = fractions(peak_v, robot.velocity_limits())
     effort = fractions(result.max_abs_torque(), robot.effort_limits())
     lower, upper = velocity_coordinate_limits(robot)
     position: list[float | None] = [None] * robot.nv
     if not robot.has_continuous_joints:
         mid, half = (upper + lower) / 2, (upper - lower) / 2
-        reach = np.max(np.abs(result.q - mid), axis=0)
+        if stats is not None:  # max |q - mid| from q's range over every step
+            reach = np.maximum(np.abs(stats.q_max - mid), np.abs(stats.q_min - mid))
+        else:
+            reach = np.max(np.abs(result.q - mid), axis=0)
         position = fractions(reach, half)
     every = [x for x in (*speed, *effort, *position) if x is not None]
     return {
@@ -183,7 +197,8 @@ def limit_exceedances(robot: Robot, result: SimulationResult, plant: Plant) -> l
     unit = {True: ("N", "m/s"), False: ("N m", "rad/s")}
     lines = []
     effort, speed = robot.effort_limits(), robot.velocity_limits()
-    peak_tau, peak_v = result.max_abs_torque(), np.max(np.abs(result.v), axis=0)
+    peak_tau = result.max_abs_torque()
+    peak_v = result.stats.v_max if result.stats is not None else np.max(np.abs(result.v), axis=0)
     shares = result.info.get("saturated_share")
     for i, name in enumerate(robot.dof_names):
         prismatic = robot.is_prismatic(i)
@@ -283,6 +298,7 @@ def simulate(
     progress: ProgressFn | None = None,
     sensor: Sensor | None = None,
     delay_periods: int = 0,
+    record_every: int = 1,
 ) -> SimulationResult:
     """Simulate the closed loop of ``robot`` (the plant) under ``controller``.
 
@@ -310,6 +326,8 @@ def simulate(
         sensor: what the controller measures (None: the true state).
         delay_periods: sampled control: the command of period p is applied from period p + d (the
             first command is applied until then).
+        record_every: record the steps k = 0, r, 2r, ... ≤ N only (r ≥ 1: a long run's record in 1/r of the
+            memory); ``result.stats`` and the summary's figures still cover every step.
 
     Returns:
         the record; ``status`` is "completed", or "interrupted" after Ctrl-C (the rows so far).
@@ -322,6 +340,8 @@ def simulate(
     """
     n = steps_for(duration, dt)
     hold = hold_steps(control_period, dt)
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+        raise InvalidSimulation(f"record_every: expected a whole number of steps >= 1, got {record_every!r}")
     if hold > n:
         raise InvalidSimulation(
             f"control_period {control_period:g} s is longer than the run ({duration:g} s): the controller would "
@@ -331,14 +351,14 @@ def simulate(
     robot = plant.robot
     controller = controller or default_controller(plant.nominal, plant.friction.smoothing)
     trajectory = trajectory or default_trajectory(plant.nominal)
-    grid = desired_grid(robot, trajectory, dt, n, allow_limits)
+    grid = desired_grid(robot, trajectory, dt, n, allow_limits, half_steps=not hold)  # sampled: the steps alone
     q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
     engine_used = _choose_engine(engine, controller)
-    sensor_terms = sensor_terms_of(sensor, robot, grid, hold, dt)
+    sensor_terms = sensor_terms_of(sensor, robot, n, hold, dt)
     cancelled = None
     if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
         cancelled = getattr(controller, "friction", None)  # a built-in law adds F̂(v) back at every stage
-    terms, substeps = plant_terms(plant, grid, q_start, dt, cancelled)
+    terms, substeps = plant_terms(plant, grid, n, q_start, dt, cancelled)
     delay = _delay(delay_periods, hold)
     extras: tuple[RecordExtra, ...] = ("a",)
     if (terms is not None and (terms.torque_limit is not None or terms.actuator_time_constant > 0)) or delay:
@@ -349,7 +369,7 @@ def simulate(
         extras += ("phi",)
     inp = LoopInput(
         robot.model, controller, grid, q_start, v_start, dt, n, hold, v_bound=max_speed,
-        terms=terms, sensor=sensor_terms, delay=delay, extras=extras,
+        terms=terms, sensor=sensor_terms, delay=delay, extras=extras, record_every=record_every,
     )  # fmt: skip
     run_loop = python_loop.run_loop
     if engine_used == "kernel":
@@ -363,6 +383,8 @@ def simulate(
     result = _assemble(robot, controller, inp, out)
     result.info.update(
         wall_time_s=wall,
+        loop_s=out.loop_s,
+        record_every=record_every,
         engine=engine_used,
         duration_s=duration,
         limit_warnings=list(grid.warnings),
@@ -383,22 +405,21 @@ def simulate(
 
 def _diverged(inp: LoopInput, failed: Divergence, result: SimulationResult) -> SimulationDiverged:
     """The error of a diverged run: when (step, time), what broke where (the failing row's message), the record."""
-    dt = inp.dt
-    rows, t_bad = failed.step, failed.step * dt
-    kept = f"the record up to t = {(rows - 1) * dt:.4g} s is kept" if rows else "nothing was recorded"
+    step, t_bad = failed.step, failed.step * inp.dt
+    kept = f"the record up to t = {result.t[-1]:.4g} s is kept" if len(result.t) else "nothing was recorded"
     return SimulationDiverged(
-        f"the run diverged at t = {t_bad:.4g} s (step {rows} of {inp.n_steps}): {failed.message}; {kept}",
+        f"the run diverged at t = {t_bad:.4g} s (step {step} of {inp.n_steps}): {failed.message}; {kept}",
         time=t_bad,
-        step=rows,
+        step=step,
         result=result,
         joint=failed.joint,
     )
 
 
 def plant_terms(
-    plant: Plant, grid: DesiredGrid, q0: np.ndarray, dt: float, cancelled: Friction | None = None
+    plant: Plant, grid: DesiredGrid, n: int, q0: np.ndarray, dt: float, cancelled: Friction | None = None
 ) -> tuple[PlantTerms | None, dict]:
-    """The plant's terms on the run's grid (None for the rigid body alone) and its sub-steps.
+    """The plant's terms on the half-step grid of N steps (None for the rigid body alone) and its sub-steps.
 
     The sub-steps follow from M's smallest eigenvalue along the desired motion (50 samples and q0)
     and from the friction not ``cancelled`` by the controller (see :meth:`Plant.substeps`).
@@ -408,13 +429,18 @@ def plant_terms(
     samples = np.vstack([q0, grid.q[:: max(1, len(grid.q) // 50)]])
     every, stiff, lam = plant.substeps(samples, dt, cancelled)
     terms = PlantTerms(
-        plant.friction, plant.disturbance_on(grid.t), plant.torque_limit, plant.actuator_time_constant, every, stiff
+        plant.friction,
+        plant.disturbance_on(half_step_times(n, dt)),
+        plant.torque_limit,
+        plant.actuator_time_constant,
+        every,
+        stiff,
     )
     return terms, {"every_step": every, "near_stick": stiff, "stiffness_per_s": lam}
 
 
-def sensor_terms_of(sensor: Sensor | None, robot: Robot, grid: DesiredGrid, hold: int, dt: float) -> SensorTerms | None:
-    """The sensor's terms on the run's grid (None for the true state).
+def sensor_terms_of(sensor: Sensor | None, robot: Robot, n: int, hold: int, dt: float) -> SensorTerms | None:
+    """The sensor's terms on the half-step grid of N steps (None for the true state).
 
     Raises:
         InvalidSimulation: a velocity estimate by difference under continuous control.
@@ -428,7 +454,7 @@ def sensor_terms_of(sensor: Sensor | None, robot: Robot, grid: DesiredGrid, hold
         )
     resolution = sensor.resolutions(robot.model)
     return SensorTerms(
-        noise=sensor.noise_grid(len(grid.t)) if np.any(sensor.position_noise) else None,
+        noise=sensor.noise_grid(2 * n + 1) if np.any(sensor.position_noise) else None,
         resolution=resolution if np.any(resolution) else None,
         velocity=sensor.velocity,
         filter_gain=sensor.filter_gain(hold * dt) if hold else 1.0,
@@ -449,10 +475,11 @@ def _delay(delay_periods: int, hold: int) -> int:
 
 
 def _saturated_share(out: LoopOutput, plant: Plant) -> list[float] | None:
-    """Per joint, the share of the rows whose applied command the torque limit clamped (None without a limit)."""
-    if plant.torque_limit is None or out.saturated is None or out.rows == 0:
+    """Per joint, the share of the steps whose applied command the torque limit clamped (None without a limit)."""
+    steps = out.stats.steps if out.stats is not None else out.rows
+    if plant.torque_limit is None or out.saturated is None or steps == 0:
         return None
-    return (out.saturated / out.rows).tolist()
+    return (out.saturated / steps).tolist()
 
 
 def _bound(controller: Controller, result: SimulationResult) -> list[float] | None:
@@ -480,7 +507,7 @@ def _choose_engine(value: str, controller: Controller) -> EngineName:
 def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOutput) -> SimulationResult:
     """The result of a run: the loop's record (its e and e_dot) with the desired samples of its rows."""
     grid, hold, dt = inp.grid, inp.hold, inp.dt
-    idx = np.arange(out.rows) * 2
+    rows = grid.at_steps(inp.record_every)  # views of the grid's rows of the recorded steps
     info: dict[str, Any] = {
         "robot": robot.name,
         "robot_source": robot.source,
@@ -492,12 +519,12 @@ def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOut
         **{k: val for k, val in controller.describe().items() if k in ("kp", "kd")},
     }
     return SimulationResult(
-        t=grid.t[idx],
+        t=grid.t[rows][: out.rows],
         q=out.q,
         v=out.v,
-        q_des=grid.q[idx],
-        v_des=grid.v[idx],
-        a_des=grid.a[idx],
+        q_des=grid.q[rows][: out.rows],
+        v_des=grid.v[rows][: out.rows],
+        a_des=grid.a[rows][: out.rows],
         tau=out.tau,
         e=out.e,
         e_dot=out.e_dot,
@@ -512,4 +539,5 @@ def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOut
         q_units=["1" if u == "" else u for u in robot.config_units()],
         prismatic=[robot.is_prismatic(i) for i in range(robot.nv)],
         phi=out.extras.get("phi"),
+        stats=out.stats,
     )

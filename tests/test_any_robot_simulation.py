@@ -75,5 +75,5 @@ def test_cli_simulates_the_panda_with_fingers_locked(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["robot"] == "panda" and len(summary["max_abs_error_rad"]) == 7
     assert max(summary["max_abs_error_rad"]) <= 1e-8
-    for name in ("positions.png", "velocities.png", "errors.png", "torques.png", "record.csv", "config.toml"):
+    for name in ("positions.png", "velocities.png", "errors.png", "torques.png", "record.parquet", "config.toml"):
         assert (out / name).stat().st_size > 0

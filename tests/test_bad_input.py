@@ -172,7 +172,7 @@ def test_massless_frame_link_carrying_nothing_is_fine(tmp_path, capsys):
     path.write_text(arm(link("tool", inertial=False), joint("tool_joint", "l2", "tool", "fixed")))
     code, _, err = cli(capsys, "simulate", "--robot", str(path), *short_run(tmp_path))
     assert code == 0 and err == ""
-    assert (tmp_path / "out" / "record.csv").is_file()
+    assert (tmp_path / "out" / "record.parquet").is_file()
 
 
 @pytest.mark.parametrize("command", ["check", "simulate"])
@@ -491,7 +491,7 @@ def test_divergent_run_stops_with_when_and_where_and_keeps_the_record(tmp_path, 
     summary = json.loads((out / "summary.json").read_text())
     manifest = json.loads((out / MANIFEST).read_text())
     assert summary["status"] == "diverged" and manifest["status"] == "diverged"
-    rec = SimulationResult.from_csv(out / "record.csv")
+    rec = SimulationResult.load(out)
     assert len(rec.t) == step == summary["steps"] + 1
     assert rec.t[-1] == pytest.approx(t_bad - 1e-3) and np.all(np.isfinite(rec.q)) and np.all(np.isfinite(rec.tau))
     assert 0 < t_bad < 1.0  # a stiff sampled loop blows up within a few holds
@@ -533,7 +533,7 @@ def test_foreign_folder_refused_without_force_accepted_with_it(tmp_path, capsys)
     code, err = run_into(capsys, out, "--no-figures", "--force")
     assert code == 0 and err == ""
     manifest = json.loads((out / MANIFEST).read_text())
-    assert manifest["files"] == ["config.toml", "record.csv", "summary.json"]
+    assert manifest["files"] == ["config.toml", "record.parquet", "summary.json"]
     assert (out / "notes.txt").read_text() == "mine"
 
 
@@ -545,7 +545,9 @@ def test_second_run_replaces_the_first_as_a_whole(tmp_path, capsys):
     assert run_into(capsys, out, "--no-figures", "--duration", "0.01") == (0, "")
     on_disk = sorted(p.name for p in out.iterdir())
     manifest = json.loads((out / MANIFEST).read_text())
-    assert on_disk == sorted([MANIFEST, *manifest["files"]]) == [MANIFEST, "config.toml", "record.csv", "summary.json"]
+    assert (
+        on_disk == sorted([MANIFEST, *manifest["files"]]) == [MANIFEST, "config.toml", "record.parquet", "summary.json"]
+    )
     assert json.loads((out / "summary.json").read_text())["steps"] == 10
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no staging or old folder left beside it
 
@@ -674,7 +676,7 @@ def test_ctrl_c_during_the_run_says_where_the_record_is(tmp_path, capsys, monkey
     (line,) = err.splitlines()
     match = re.fullmatch(r"ctc simulate: interrupted at t = ([0-9.]+) s; partial record in (.+)", line)
     assert match and match.group(2) == str(out), line
-    rec = SimulationResult.from_csv(out / "record.csv")
+    rec = SimulationResult.load(out)
     assert rec.t[-1] == pytest.approx(float(match.group(1))) and 100 <= len(rec.t) <= 10_000
     assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
     assert json.loads((out / MANIFEST).read_text())["status"] == "interrupted"
@@ -693,7 +695,7 @@ def test_ctrl_c_while_writing_finishes_the_files_first(tmp_path, capsys, monkeyp
     assert line == f"ctc simulate: interrupted while writing the results; finished writing them first, in {out}"
     manifest = json.loads((out / MANIFEST).read_text())
     assert manifest["status"] == "completed" and manifest["missing"] == [] and "torques.png" in manifest["files"]
-    assert len(SimulationResult.from_csv(out / "record.csv").t) == 21
+    assert len(SimulationResult.load(out).t) == 21
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Ctrl-C works again afterwards
 
 
@@ -701,7 +703,7 @@ def test_disk_error_while_writing_keeps_the_previous_run(tmp_path, capsys, monke
     """An OSError while writing (disk full): exit 2, one line naming the folder; the previous run is intact."""
     out = tmp_path / "out"
     assert run_into(capsys, out, "--no-figures") == (0, "")
-    before = (out / "record.csv").read_text()
+    before = (out / "record.parquet").read_bytes()
 
     def disk_full(out):
         raise OSError(28, "No space left on device")
@@ -711,7 +713,7 @@ def test_disk_error_while_writing_keeps_the_previous_run(tmp_path, capsys, monke
     assert code == 2
     line = error_line(err, "simulate")
     assert f"cannot write the results in {out}" in line and "No space left on device" in line
-    assert (out / "record.csv").read_text() == before
+    assert (out / "record.parquet").read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # the staging folder is gone
 
 
@@ -724,15 +726,15 @@ def test_foreign_file_appearing_during_the_run_keeps_the_staged_run(tmp_path, ca
     line = error_line(err, "simulate")
     assert "intruder.txt" in line and "this run is kept in" in line
     staged = [p for p in tmp_path.iterdir() if p.name.startswith(".out.ctc-staging-")]
-    assert len(staged) == 1 and (staged[0] / "record.csv").is_file() and str(staged[0]) in line
+    assert len(staged) == 1 and (staged[0] / "record.parquet").is_file() and str(staged[0]) in line
 
 
 def test_bad_animation_rate_leaves_no_staging_and_the_previous_run(tmp_path, capsys):
     """--html with --rate 0: exit 2 naming the rate; the previous run stays and no staging folder is left."""
     out = tmp_path / "out"
     assert run_into(capsys, out, "--no-figures") == (0, "")
-    before = (out / "record.csv").read_text()
+    before = (out / "record.parquet").read_bytes()
     code, err = run_into(capsys, out, "--no-figures", "--html", str(out / "animation.html"), "--rate", "0")
     assert code == 2 and "'rate'" in error_line(err, "simulate")
-    assert (out / "record.csv").read_text() == before and not (out / "animation.html").exists()
+    assert (out / "record.parquet").read_bytes() == before and not (out / "animation.html").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

@@ -78,9 +78,9 @@ def no_simulation(monkeypatch) -> None:
 # ------------------------------------------------------------ --html and --rate, before the run (item 2)
 
 
-@pytest.mark.parametrize("name", ["record.csv", "summary.json", "config.toml", MANIFEST, "positions.png"])
+@pytest.mark.parametrize("name", ["record.parquet", "summary.json", "config.toml", MANIFEST, "positions.png"])
 def test_html_onto_a_file_of_the_run_is_refused_before_the_run(previous, capsys, no_simulation, name):
-    """--html OUT/record.csv (or another file of the run): exit 2 naming it; the previous run is intact."""
+    """--html OUT/record.parquet (or another file of the run): exit 2 naming it; the previous run is intact."""
     before = tree(previous)
     code, _, err = cli(capsys, *quick(previous, "--html", str(previous / name)))
     assert code == 2
@@ -92,7 +92,7 @@ def test_html_onto_a_file_of_the_run_is_refused_before_the_run(previous, capsys,
 def test_html_onto_a_file_of_another_run_is_refused(previous, tmp_path, capsys, no_simulation):
     """--html pointing at the record of another ctc run folder: refused, that record intact."""
     before = tree(previous)
-    code, _, err = cli(capsys, *quick(tmp_path / "new", "--html", str(previous / "record.csv")))
+    code, _, err = cli(capsys, *quick(tmp_path / "new", "--html", str(previous / "record.parquet")))
     assert code == 2 and "would overwrite" in one_error(err) and tree(previous) == before
     assert not (tmp_path / "new").exists()
 
@@ -121,9 +121,9 @@ def test_a_bad_rate_is_refused_before_the_run(previous, capsys, no_simulation, r
     assert tree(previous) == before and sorted(p.name for p in previous.parent.iterdir()) == ["out"]
 
 
-@pytest.mark.parametrize("name", [MANIFEST, "record.csv", "config.toml"])
+@pytest.mark.parametrize("name", [MANIFEST, "record.parquet", "config.toml"])
 def test_view_refuses_html_onto_the_runs_own_files(previous, capsys, name):
-    """`ctc view RUN --html RUN/.ctc-run.json` (or record.csv ...): exit 2, the file untouched."""
+    """`ctc view RUN --html RUN/.ctc-run.json` (or record.parquet ...): exit 2, the file untouched."""
     before = tree(previous)
     code, _, err = cli(capsys, "view", str(previous), "--html", str(previous / name))
     assert code == 2 and "would overwrite" in one_error(err, "view")
@@ -138,7 +138,7 @@ def test_view_may_replace_the_runs_animation(previous, capsys):
     assert json.loads((previous / MANIFEST).read_text())["files"] == [
         "animation.html",
         "config.toml",
-        "record.csv",
+        "record.parquet",
         "summary.json",
     ]
 
@@ -174,7 +174,7 @@ def test_a_full_disk_while_writing_the_html_leaves_no_truncated_file(tmp_path):
     line = one_error(proc.stderr)
     assert f"cannot write the animation {html}: File too large; the run is in {out}" in line
     assert list(elsewhere.iterdir()) == []  # no truncated page, no temporary file
-    assert len(SimulationResult.from_csv(out / "record.csv").t) == 101
+    assert len(SimulationResult.load(out).t) == 101
     proc = _ctc("view", str(out), "--html", str(html), limit=300_000)
     assert proc.returncode == 2
     assert f"cannot write the animation {html}: File too large" in one_error(proc.stderr, "view")
@@ -202,10 +202,11 @@ def test_a_memory_error_writing_the_csv_keeps_the_run_as_npz(tmp_path, capsys, m
     def no_memory(*args, **kwargs):
         raise MemoryError
 
-    for name in ("write_csv", "to_csv_text"):
-        monkeypatch.setattr(SimulationResult, name, no_memory, raising=False)
+    import ctc.record_files
+
+    monkeypatch.setattr(ctc.record_files, "write_csv", no_memory)
     out = tmp_path / "out"
-    code, _, err = cli(capsys, "simulate", "--out", str(out), "--duration", "0.05", "--no-figures")
+    code, _, err = cli(capsys, "simulate", "--out", str(out), "--duration", "0.05", "--no-figures", "--record", "csv")
     assert code == 0, err
     (line,) = err.splitlines()
     assert line == "ctc simulate: warning: not enough memory to write record.csv: the record is in record.npz" + (
@@ -229,7 +230,7 @@ def test_a_memory_error_drawing_the_figures_keeps_the_record(tmp_path, capsys, m
     out = tmp_path / "out"
     code, _, err = cli(capsys, "simulate", "--out", str(out), "--duration", "0.05", "--quiet")
     assert code == 0 and "Traceback" not in err
-    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "config.toml", "record.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "config.toml", "record.parquet", "summary.json"]
     assert cli(capsys, "simulate", "--out", str(out), "--duration", "0.05")[2].splitlines() == [
         "ctc simulate: warning: not enough memory to draw the figures: none written"
     ]
@@ -303,7 +304,7 @@ def test_failing_to_delete_the_old_run_is_a_warning(previous, capsys, monkeypatc
         rf"it is left in {re.escape(str(previous.parent))}/\.out\.ctc-staging-\w+",
         line,
     ), line
-    assert len(SimulationResult.from_csv(previous / "record.csv").t) == 21
+    assert len(SimulationResult.load(previous).t) == 21
 
 
 def test_the_filesystem_root_is_refused(capsys, monkeypatch, no_simulation):
@@ -380,7 +381,7 @@ def test_sigterm_during_the_run_keeps_the_partial_record(tmp_path, capsys, monke
     code, _, err = cli(capsys, "simulate", "--out", str(out), "--duration", "10", "--no-figures", "--engine", "python")
     assert code == 130 and not sigterm_caught, err
     assert re.fullmatch(rf"ctc simulate: interrupted at t = [0-9.]+ s; partial record in {re.escape(str(out))}\n", err)
-    rec = SimulationResult.from_csv(out / "record.csv")
+    rec = SimulationResult.load(out)
     assert 100 <= len(rec.t) < 10_001 and json.loads((out / "summary.json").read_text())["status"] == "interrupted"
 
 
@@ -421,7 +422,7 @@ def test_sigterm_to_a_long_run_keeps_what_was_done(tmp_path):
     assert b"interrupted at t =" in err and b"Traceback" not in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and 10_000 <= summary["steps"] < 1_000_000
-    rec = SimulationResult.from_csv(out / "record.csv")
+    rec = SimulationResult.load(out)
     assert len(rec.t) == summary["steps"] + 1 and np.all(np.isfinite(rec.q))
 
 

@@ -51,7 +51,7 @@ def test_a_config_with_every_plant_term_runs_and_repeats_bit_for_bit(tmp_path, c
     assert saved.sensor == {"position_noise": [1e-4, 1e-4], "encoder_counts": 4096}
     assert main(["simulate", "--config", str(first / "config.toml"), "--out", str(again), "--no-figures",
                  "--quiet"]) == 0  # fmt: skip
-    a, b = (SimulationResult.from_csv(d / "record.csv") for d in (first, again))
+    a, b = (SimulationResult.load(d) for d in (first, again))
     for name in ("q", "tau", "tau_cmd", "q_meas"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     summary = json.loads((first / "summary.json").read_text())

@@ -33,7 +33,7 @@ def test_default_is_the_paper_run(tmp_path, capsys):
     assert s["steps"] == 10_000 and s["wall_time_s"] > 0
     assert max(s["max_abs_error_rad"]) <= 1e-9 and len(s["rms_error_rad"]) == 2
     assert 5 < s["max_abs_torque_nm"][0] < 12
-    for name in (*FIGURES, "record.csv", "config.toml"):
+    for name in (*FIGURES, "record.parquet", "config.toml"):
         assert (out / name).stat().st_size > 0, name
     printed = capsys.readouterr().out
     assert "max |e| [rad]" in printed and "joint2" in printed
@@ -66,7 +66,7 @@ def test_flags_reach_the_run(tmp_path):
     assert s["steps"] == 2000 and s["dt_s"] == 0.0005
     assert s["control_mode"] == "sampled" and s["control_period_s"] == pytest.approx(0.002)
     assert s["kp"] == [30.0, 50.0] and s["kd"] == [11.0, 14.0]
-    rec = SimulationResult.from_csv(out / "record.csv")
+    rec = SimulationResult.load(out)
     assert np.allclose(rec.e[0], -0.05)
     assert not (out / "positions.png").exists()
 
@@ -107,8 +107,8 @@ def test_resolved_config_reproduces_the_run(tmp_path):
     assert (
         main(["simulate", "--config", str(first / "config.toml"), "--out", str(second), "--quiet", "--no-figures"]) == 0
     )
-    a = SimulationResult.from_csv(first / "record.csv")
-    b = SimulationResult.from_csv(second / "record.csv")
+    a = SimulationResult.load(first)
+    b = SimulationResult.load(second)
     assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
 
 
@@ -193,7 +193,7 @@ def test_ctrl_c_keeps_what_was_done(tmp_path):
     assert b"interrupted at t =" in err and b"Traceback" not in err
     s = _summary(out)
     assert s["status"] == "interrupted" and 10_000 <= s["steps"] < 1_000_000
-    rec = SimulationResult.from_csv(out / "record.csv")
+    rec = SimulationResult.load(out)
     assert len(rec.t) == s["steps"] + 1 and np.all(np.isfinite(rec.q))
 
 
@@ -249,8 +249,8 @@ def test_saved_panda_run_repeats_from_its_config(tmp_path):
     assert main(argv) == 0
     s = _summary(second)
     assert s["robot"] == "panda" and s["nv"] == 7 and s["robot_source"] == "panda"
-    a = SimulationResult.from_csv(first / "record.csv")
-    b = SimulationResult.from_csv(second / "record.csv")
+    a = SimulationResult.load(first)
+    b = SimulationResult.load(second)
     assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
 
 
@@ -270,7 +270,7 @@ def test_hand_written_config_simulates_its_own_urdf(tmp_path, chain3):
     assert main(["simulate", "--config", str(cfg), "--out", str(out), "--quiet", "--no-figures"]) == 0
     s = _summary(out)
     assert s["robot"] == "chain3" and s["nq"] == s["nv"] == 3 and s["kp"] == [30.0] * 3
-    assert SimulationResult.from_csv(out / "record.csv").q.shape == (51, 3)
+    assert SimulationResult.load(out).q.shape == (51, 3)
 
 
 def test_robot_flag_given_overrides_the_files_robot(tmp_path, chain3):

@@ -67,7 +67,7 @@ def test_view_of_a_folder_without_a_record_is_refused(tmp_path, capsys):
     """A folder that holds no ctc record: exit 2, one line naming it."""
     assert main(["view", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert str(tmp_path) in err and "record.csv" in err and "Traceback" not in err
+    assert str(tmp_path) in err and "record.parquet" in err and "Traceback" not in err
 
 
 def test_simulate_view_plays_live_and_returns(tmp_path):
@@ -158,7 +158,9 @@ def _tamper_time(folder: Path, row: int, value: str) -> None:
 def test_view_of_a_tampered_record_time_is_one_line(tmp_path, capsys, row, value, words, live):
     """A record.csv whose t does not increase or is not finite: exit 2, one line naming t[k], no page, no server."""
     out = tmp_path / "run"
-    assert main(["simulate", "--duration", "0.05", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert (
+        main(["simulate", "--duration", "0.05", "--out", str(out), "--quiet", "--no-figures", "--record", "csv"]) == 0
+    )
     _tamper_time(out, row, value)
     capsys.readouterr()
     argv = ["view", str(out)] + ([] if live else ["--html", str(tmp_path / "x.html")])

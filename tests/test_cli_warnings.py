@@ -37,13 +37,13 @@ def test_python_warnings_are_printed_once_in_ctcs_format(tmp_path, capsys, monke
 
     real = Run.simulate
 
-    def noisy(self, progress=None):
+    def noisy(self, progress=None, **kwargs):
         for _ in range(2):
             warnings.warn("the plant is tired", UserWarning, stacklevel=1)
             warnings.warn("the plant is tired", UserWarning, stacklevel=2)
             with np.errstate(over="warn"):
                 _ = np.float64(1e308) * 10
-        return real(self, progress)
+        return real(self, progress, **kwargs)
 
     monkeypatch.setattr(Run, "simulate", noisy)
     argv = ["simulate", "--out", str(tmp_path / "out"), "--duration", "0.01", "--no-figures"]

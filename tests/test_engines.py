@@ -57,8 +57,8 @@ def test_kernel_stops_at_once_when_the_stop_flag_is_set():
     law = inp.controller.kernel_law()
     assert law is not None
     flags = np.array([0, 1], dtype=np.int64)
-    [(rows, status, _)] = kernel._run([inp], [law], [empty_record(inp.plant, n)], 1, flags)
-    assert (rows, status) == (0, "interrupted")
+    [case] = kernel._run([inp], [law], [empty_record(inp.plant, n)], 1, flags)
+    assert (case.rows, case.status, case.steps) == (0, "interrupted", 0)
 
 
 def test_auto_picks_the_kernel_for_builtins_and_python_otherwise():

@@ -192,7 +192,7 @@ def _path_texts(tmp: Path) -> st.SearchStrategy[str]:
     return st.sampled_from(
         [
             str(tmp / "out"),
-            str(tmp / "out" / "record.csv"),
+            str(tmp / "out" / "record.parquet"),
             str(tmp / "out" / ".ctc-run.json"),
             str(tmp / "out" / "anim.html"),
             str(tmp / "other" / "anim.html"),
@@ -354,7 +354,7 @@ def test_random_view_and_check_command_lines_end_in_a_known_exit_code(capsys, sa
             doc = json.loads(out)
             assert doc["exit_code"] == 2 if code == 2 else doc["passed"] is (code == 0)
     assert data_files(saved_run) == before
-    assert {"config.toml", "record.csv", "summary.json"} <= set(read_manifest(saved_run)["files"])
+    assert {"config.toml", "record.parquet", "summary.json"} <= set(read_manifest(saved_run)["files"])
 
 
 def test_a_control_period_longer_than_the_run_is_refused(tmp_path, capsys):

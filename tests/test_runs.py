@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from ctc.exceptions import CtcError, InvalidConfig
 from ctc.runs.config import RunConfig, config_from_dict, load_config
 from ctc.runs.folder import MANIFEST
 from ctc.runs.run import build_run
-from ctc.runs.saved import CONFIG_FILE, RECORD_FILE, SUMMARY_FILE, load_run, simulate_to_folder, write_run
+from ctc.runs.saved import CONFIG_FILE, RECORD_FILES, SUMMARY_FILE, load_run, simulate_to_folder, write_run
 from ctc.runs.summary import summary_line, summary_table
 
 SHORT = {"simulation": {"duration": 0.01}}
@@ -110,7 +111,7 @@ def test_write_then_load_from_another_folder(chain3, tmp_path, monkeypatch):
     written = write_run("run", run, result, figures=False, html="run/animation.html", rate=0.5)
     folder = chain3.parent / "run"
     assert written.folder == folder and not written.ctrl_c_held
-    assert written.files == [folder / n for n in (RECORD_FILE, CONFIG_FILE, SUMMARY_FILE, "animation.html")]
+    assert written.files == [folder / n for n in (RECORD_FILES["parquet"], CONFIG_FILE, SUMMARY_FILE, "animation.html")]
     manifest = json.loads((folder / MANIFEST).read_text())
     assert manifest["status"] == "completed" and "animation.html" in manifest["files"]
     assert written.summary == json.loads((folder / SUMMARY_FILE).read_text())
@@ -197,7 +198,7 @@ def test_summary_json_writes_non_finite_figures_as_null_and_names_them(tmp_path)
         raise ValueError(f"not JSON: {constant}")
 
     run = build_run(RunConfig(duration=0.01))
-    result = run.simulate()
+    result = dataclasses.replace(run.simulate(), stats=None)  # the figures from the (tampered) rows
     result.e[3, 0] = np.inf
     write_run(tmp_path / "r", run, result, figures=False)
     info = json.loads((tmp_path / "r" / SUMMARY_FILE).read_text(), parse_constant=refuse)

@@ -24,6 +24,9 @@
 //   continuous control: stage torques at (q_k, v_k, 2k), (q2, v2, 2k+1), (q3, v3, 2k+1), (q4, v4, 2k+2);
 //   sampled control (hold m): tau(q_k, v_k, 2k) when k % m == 0, held over every stage of the step;
 //   a step is cut into sub-steps where stiff terms need them (dry friction near a velocity reversal).
+//   The desired arrays may hold the whole-step grid t_k = k dt only (N+1 rows; sampled control reads no other), and
+//   the record every r-th row only (rows k = 0, r, 2r, ...); the run's statistics (max |v|, |tau|, |e|, rms e,
+//   q's range) cover every step.
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
@@ -42,10 +45,12 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <deque>
 #include <exception>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -158,6 +163,10 @@ struct Case {
   double alpha;         // gain of the velocity estimate's low-pass
   long* control;        // progress (written) and stop (read) flags, or null
   int forward_dynamics;  // FD_ABA, or FD_CRBA: M = crba, then M a = u - nle by Cholesky (faster for small nv)
+  long every;            // record rows k = 0, every, 2 every, ...
+  bool half;             // the desired arrays are on the half-step grid (2N+1 rows), else on the whole steps (N+1)
+
+  long des_row(long k) const { return half ? 2 * k : k; }  // the desired sample of step k
 };
 
 // The record: N+1 rows in numpy arrays written in place; rows k = 0..n_valid-1 are valid (fewer on divergence,
@@ -166,10 +175,14 @@ struct Record {
   RowMapOut q, v, tau, e, e_dot;          // (N+1, nq), (N+1, nv) x 4
   RowMapOut a, tau_cmd, q_meas, v_meas;   // (N+1, nv), (N+1, nv), (N+1, nq), (N+1, nv), optional
   RowMapOut phi;                          // (N+1, p): the estimates the newest command used, optional
-  long n_valid = 0;
+  long n_valid = 0;      // rows written (and healthy)
+  long steps = 0;        // healthy steps k = 0..steps-1 (the statistics cover them)
   int status = COMPLETED;
   std::string message;  // the C++ exception's, for status ERROR
-  std::vector<long> saturated;  // per joint: rows whose applied command exceeded the torque limit
+  std::vector<long> saturated;  // per joint: steps whose applied command exceeded the torque limit
+  // Over every healthy step: max |v|, max |tau| (applied), max |e|, sum of (e / max |e|)^2 (nv); min and max of q (nq).
+  Vec v_max, tau_max, e_max, e_ssq, q_min, q_max;
+  double seconds = 0.0;  // the loop's own wall time
 };
 
 // Relaxed atomic access to the progress/stop flags shared with Python (numpy int64 array of 2).
@@ -323,10 +336,23 @@ class Loop {
   }
 
   void run(Record& r) {
+    const auto start = std::chrono::steady_clock::now();
+    loop(r);
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+
+ private:
+  void loop(Record& r) {
     const long N = c_.n_steps;
-    Vec q = c_.q0, v = c_.v0, e(nv_), applied(nv_);
+    Vec q = c_.q0, v = c_.v0, e(nv_), e_dot(nv_), applied(nv_);
     phi_ = c_.law.phi0;  // the estimates, a state of the loop (empty without adaptation)
     r.saturated.assign(nv_, 0);
+    r.v_max.setZero(nv_);
+    r.tau_max.setZero(nv_);
+    r.e_max.setZero(nv_);
+    r.e_ssq.setZero(nv_);
+    r.q_min.setConstant(q.size(), std::numeric_limits<double>::infinity());
+    r.q_max.setConstant(q.size(), -std::numeric_limits<double>::infinity());
     for (long k = 0; k <= N; ++k) {
       if ((k & 1023) == 0) {
         publish_progress(c_.control, k);
@@ -335,52 +361,74 @@ class Loop {
           break;
         }
       }
-      const long j = 2 * k;
+      const long j = 2 * k, jd = c_.des_row(k);
       // tin_: the actuator's input (the saturated command) during step k; cmd_: the newest command.
       if (c_.hold == 0 || k % c_.hold == 0) control(k, q, v);
       if (k == 0 && lag_) ta_ = tin_;  // the actuator starts settled on the first command
       applied = lag_ ? ta_ : tin_;
-      pinocchio::difference(model_, q, VecRef(c_.q_des.row(j).transpose()), e);
-      r.q.row(k) = q.transpose();
-      r.v.row(k) = v.transpose();
-      r.tau.row(k) = applied.transpose();
-      r.e.row(k) = e.transpose();
-      r.e_dot.row(k) = (c_.v_des.row(j).transpose() - v).transpose();
-      if (r.tau_cmd.rows()) r.tau_cmd.row(k) = cmd_.transpose();
-      if (r.q_meas.rows()) {
-        measure_q(q, {j, 0.0}, qm_);
-        r.q_meas.row(k) = qm_.transpose();
-      }
-      if (r.v_meas.rows()) r.v_meas.row(k) = (c_.hold && c_.velocity == VEL_DIFFERENCE ? vm_ : v).transpose();
-      if (r.phi.rows()) r.phi.row(k) = phi_cmd_.transpose();
+      pinocchio::difference(model_, q, VecRef(c_.q_des.row(jd).transpose()), e);
+      e_dot = c_.v_des.row(jd).transpose() - v;
       if (c_.torque_limit.size())
         for (long i = 0; i < nv_; ++i) r.saturated[i] += std::abs(applied_cmd_[i]) > c_.torque_limit[i];
       r.status = check(q, v, applied);
-      if (r.status != COMPLETED) break;  // row k stays in the record, past the valid rows
-      r.n_valid = k + 1;
+      const long row = r.n_valid;  // the row of step k, when it is recorded
+      const bool recorded = k % c_.every == 0 || r.status != COMPLETED;
+      if (recorded) {
+        r.q.row(row) = q.transpose();
+        r.v.row(row) = v.transpose();
+        r.tau.row(row) = applied.transpose();
+        r.e.row(row) = e.transpose();
+        r.e_dot.row(row) = e_dot.transpose();
+        if (r.tau_cmd.rows()) r.tau_cmd.row(row) = cmd_.transpose();
+        if (r.q_meas.rows()) {
+          measure_q(q, {j, 0.0}, qm_);
+          r.q_meas.row(row) = qm_.transpose();
+        }
+        if (r.v_meas.rows()) r.v_meas.row(row) = (c_.hold && c_.velocity == VEL_DIFFERENCE ? vm_ : v).transpose();
+        if (r.phi.rows()) r.phi.row(row) = phi_cmd_.transpose();
+      }
+      if (r.status != COMPLETED) break;  // the row stays in the record, past the valid rows
+      if (recorded) r.n_valid = row + 1;
+      r.steps = k + 1;
+      for (long i = 0; i < nv_; ++i) {  // the run's statistics, the arithmetic of python_loop.py
+        r.v_max[i] = std::max(r.v_max[i], std::abs(v[i]));
+        r.tau_max[i] = std::max(r.tau_max[i], std::abs(applied[i]));
+        const double a = std::abs(e[i]);  // sum of squares scaled by the running max (LAPACK's nrm2 update)
+        if (a > r.e_max[i]) {
+          const double ratio = r.e_max[i] / a;
+          r.e_ssq[i] = r.e_ssq[i] * (ratio * ratio) + 1.0;
+          r.e_max[i] = a;
+        } else if (a > 0.0) {
+          const double ratio = a / r.e_max[i];
+          r.e_ssq[i] += ratio * ratio;
+        }
+      }
+      for (long i = 0; i < q.size(); ++i) {
+        r.q_min[i] = std::min(r.q_min[i], q[i]);
+        r.q_max[i] = std::max(r.q_max[i], q[i]);
+      }
       derivative(q, v, ta_, {j, 0.0}, tin_, a1_, dta1_);
-      if (r.a.rows()) r.a.row(k) = a1_.transpose();
+      if (recorded && r.a.rows()) r.a.row(row) = a1_.transpose();
       if (k < N) rk4_step(k, q, v);
     }
   }
 
- private:
   // The control instant of row k: measure, (project the estimates,) run the law, (update the estimates,) delay,
   // saturate. dphi1_: the estimates' rate at the instant (the first RK4 stage's under continuous control).
   void control(long k, const Vec& q, const Vec& v) {
-    const long j = 2 * k;
+    const long j = 2 * k, jd = c_.des_row(k);
     measure_q(q, {j, 0.0}, qm_);
     if (project_) project_consistent(phi_);
     phi_cmd_ = phi_;
     if (c_.hold == 0) {
-      law(qm_, v, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), phi_, cmd_,
+      law(qm_, v, c_.q_des.row(jd).transpose(), c_.v_des.row(jd).transpose(), c_.a_des.row(jd).transpose(), phi_, cmd_,
           dphi1_);
       applied_cmd_ = cmd_;
     } else {
       const long period = k / c_.hold;
       estimate_velocity(period, v);
-      law(qm_, vm_, c_.q_des.row(j).transpose(), c_.v_des.row(j).transpose(), c_.a_des.row(j).transpose(), phi_, cmd_,
-          dphi1_);
+      law(qm_, vm_, c_.q_des.row(jd).transpose(), c_.v_des.row(jd).transpose(), c_.a_des.row(jd).transpose(), phi_,
+          cmd_, dphi1_);
       if (adaptive_) phi_ += (c_.hold * c_.dt) * dphi1_;  // forward Euler over the period
       delayed(period);
     }
@@ -669,7 +717,10 @@ LawSpec law_from_dict(const bp::dict& d) {
 }
 
 Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
-  const long rows = 2 * bp::extract<long>(d["n_steps"])() + 1;
+  const long n_steps = bp::extract<long>(d["n_steps"]);
+  const long rows = 2 * n_steps + 1;  // the half-step grid of the plant's and the sensor's arrays
+  const bool half = bp::extract<bool>(d["half_steps"]);
+  const long des_rows = half ? rows : n_steps + 1;
   const bp::object limit = d["torque_limit"], resolution = d["resolution"], control = d["control"];
   return Case{law_from_dict(d),
               bp::extract<double>(d["dt"]),
@@ -678,9 +729,9 @@ Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
               bp::extract<long>(d["delay"]),
               bp::extract<Vec>(d["q0"]),
               bp::extract<Vec>(d["v0"]),
-              views.read(d["q_des"], rows, nq, "q_des"),
-              views.read(d["v_des"], rows, nv, "v_des"),
-              views.read(d["a_des"], rows, nv, "a_des"),
+              views.read(d["q_des"], des_rows, nq, "q_des"),
+              views.read(d["v_des"], des_rows, nv, "v_des"),
+              views.read(d["a_des"], des_rows, nv, "a_des"),
               bp::extract<double>(d["tau_bound"]),
               bp::extract<double>(d["v_bound"]),
               friction_from(d, "plant_"),
@@ -694,7 +745,9 @@ Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
               bp::extract<int>(d["velocity"]),
               bp::extract<double>(d["alpha"]),
               control.is_none() ? nullptr : views.flags(control),
-              bp::extract<int>(d["forward_dynamics"])};
+              bp::extract<int>(d["forward_dynamics"]),
+              bp::extract<long>(d["record_every"]),
+              half};
 }
 
 RowMapOut optional_write(Views& views, const bp::dict& d, const char* key, long rows, long cols) {
@@ -723,8 +776,9 @@ class GilRelease {
 };
 
 // Runs every case (a list of dicts, see case_from_dict) on `threads` threads, writing its record into the arrays of
-// the matching dict of `records` (see record_from_dict); returns one (n_valid, status, message, saturated) tuple per
-// case (saturated: per joint, the rows whose applied command exceeded the torque limit).
+// the matching dict of `records` (see record_from_dict, N / every + 2 rows); returns one (n_valid, status, message,
+// saturated, steps, statistics, seconds) tuple per case (saturated: per joint, the steps whose applied command exceeded
+// the torque limit; statistics: a dict of v_max, tau_max, e_max, e_ssq, q_min, q_max over the healthy steps).
 bp::list run_batch(const Model& plant, const Model& controller, const bp::list& cases, const bp::list& records,
                    int threads) {
   const long n = bp::len(cases);
@@ -736,8 +790,10 @@ bp::list run_batch(const Model& plant, const Model& controller, const bp::list& 
   outputs.reserve(n);
   for (long i = 0; i < n; ++i) {
     inputs.push_back(case_from_dict(bp::extract<bp::dict>(cases[i]), plant.nq, plant.nv, views));
-    outputs.push_back(record_from_dict(bp::extract<bp::dict>(records[i]), inputs[i].n_steps + 1, plant.nq,
-                                       plant.nv, inputs[i].law.phi0.size(), views));
+    // rows k = 0, r, 2r, ... <= N, and the row of a step that fails
+    const long capacity = inputs[i].n_steps / inputs[i].every + 2;
+    outputs.push_back(record_from_dict(bp::extract<bp::dict>(records[i]), capacity, plant.nq, plant.nv,
+                                       inputs[i].law.phi0.size(), views));
   }
   {
     GilRelease no_gil;
@@ -755,7 +811,14 @@ bp::list run_batch(const Model& plant, const Model& controller, const bp::list& 
   for (const Record& r : outputs) {
     bp::list saturated;
     for (long count : r.saturated) saturated.append(count);
-    out.append(bp::make_tuple(r.n_valid, r.status, r.message, saturated));
+    bp::dict stats;
+    stats["v_max"] = r.v_max;
+    stats["tau_max"] = r.tau_max;
+    stats["e_max"] = r.e_max;
+    stats["e_ssq"] = r.e_ssq;
+    stats["q_min"] = r.q_min;
+    stats["q_max"] = r.q_max;
+    out.append(bp::make_tuple(r.n_valid, r.status, r.message, saturated, r.steps, stats, r.seconds));
   }
   return out;
 }
@@ -810,7 +873,7 @@ BOOST_PYTHON_MODULE(_kernel) {
   bp::def("run_batch", &ctc_kernel::run_batch,
           (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"), bp::arg("records"), bp::arg("threads")),
           "Run closed-loop cases (dicts of arrays, checked by ctc.engines.kernel) on threads, writing each record into its "
-          "dict of arrays; one (n_valid, status, message, saturated) tuple per case.");
+          "dict of arrays; one (n_valid, status, message, saturated, steps, statistics, seconds) tuple per case.");
   bp::class_<ctc_kernel::StepLaw, boost::noncopyable>(
       "ControlLaw", "A built-in control law on a pin.Model (a dict of its kind, gains and friction compensation, "
       "checked by ctc.engines.kernel).",

@@ -103,14 +103,18 @@ ProgressFn = Callable[[int, int], None]
 
 @dataclass(frozen=True)
 class DesiredGrid:
-    """The desired motion on the half-step grid t_j = j·dt/2, j = 0..2N (RK4's stage times).
+    """The desired motion on the half-step grid t_j = j·dt/2, j = 0..2N (RK4's stage times), or on the steps.
+
+    Sampled control reads the desired motion at the steps t_k = k·dt only: its grid may hold those
+    alone (``half_steps`` False, N+1 rows), half the samples to compute and store.
 
     Attributes:
-        t: times [s], shape (2N+1,).
-        q: desired configurations, shape (2N+1, nq).
-        v: desired velocities [rad/s], shape (2N+1, nv).
-        a: desired accelerations [rad/s²], shape (2N+1, nv).
+        t: times [s], shape (2N+1,) (or (N+1,)).
+        q: desired configurations, shape (2N+1, nq) (or (N+1, nq)).
+        v: desired velocities [rad/s], shape (2N+1, nv) (or (N+1, nv)).
+        a: desired accelerations [rad/s²], shape (2N+1, nv) (or (N+1, nv)).
         warnings: the joint limits the motion leaves (when allowed).
+        half_steps: True for the half-step grid, False for the steps alone.
     """
 
     t: np.ndarray
@@ -118,11 +122,26 @@ class DesiredGrid:
     v: np.ndarray
     a: np.ndarray
     warnings: tuple[str, ...] = ()
+    half_steps: bool = True
+
+    @property
+    def per_step(self) -> int:
+        """Rows per step: 2 on the half-step grid, 1 on the steps."""
+        return 2 if self.half_steps else 1
+
+    def steps(self) -> int:
+        """The number of steps N the grid covers."""
+        return (len(self.t) - 1) // self.per_step
 
     def window(self, k0: int, steps: int) -> DesiredGrid:
-        """The samples of steps k0..k0+steps, j = 2·k0..2·(k0+steps) (views, no copy)."""
-        j = slice(2 * k0, 2 * (k0 + steps) + 1)
-        return DesiredGrid(t=self.t[j], q=self.q[j], v=self.v[j], a=self.a[j], warnings=self.warnings)
+        """The samples of steps k0..k0+steps (on the half-step grid j = 2·k0..2·(k0+steps)); views, no copy."""
+        s = self.per_step
+        j = slice(s * k0, s * (k0 + steps) + 1)
+        return DesiredGrid(self.t[j], self.q[j], self.v[j], self.a[j], self.warnings, self.half_steps)
+
+    def at_steps(self, every: int = 1) -> slice:
+        """The rows of steps k = 0, every, 2·every, ... (a slice: indexing with it gives views)."""
+        return slice(0, None, self.per_step * every)
 
 
 @dataclass(frozen=True, eq=False)
@@ -412,6 +431,8 @@ class LoopInput:
             controller's estimates).
         forward_dynamics: the kernel's algorithm for the plant's acceleration; None: CRBA + Cholesky for
             nv ≤ :data:`CRBA_MAX_NV`, else ABA.
+        record_every: record the rows of steps k = 0, r, 2r, ... ≤ N only (r ≥ 1); the run's
+            :class:`LoopStats` cover every step all the same.
     """
 
     plant: pin.Model
@@ -429,6 +450,7 @@ class LoopInput:
     delay: int = 0
     extras: tuple[RecordExtra, ...] = ()
     forward_dynamics: ForwardDynamics | None = None
+    record_every: int = 1
 
     @property
     def control(self) -> ControlMode:
@@ -471,7 +493,7 @@ class Divergence:
     """The first unhealthy row of a run, kept apart from the record, and what broke where.
 
     Attributes:
-        step: its row index k (the number of valid rows before it).
+        step: its step k (t = k·dt; the number of healthy steps before it).
         q: configuration, shape (nq,).
         v: velocity [rad/s], shape (nv,).
         tau: torque [N m], shape (nv,).
@@ -494,6 +516,62 @@ class Divergence:
 
 
 @dataclass(frozen=True, eq=False)
+class LoopStats:
+    """Figures of a run over every healthy step k (the record may hold every r-th row only).
+
+    Both engines accumulate them in the same order (equal to the last bit).
+
+    Attributes:
+        steps: the steps counted.
+        v_max: max |q̇| per joint [rad/s], shape (nv,).
+        tau_max: max |τ| applied per joint [N m], shape (nv,).
+        e_max: max |e| per joint [rad], shape (nv,).
+        e_ssq: Σ (e / e_max)² over the steps per joint, shape (nv,): the sum of squares scaled by the running
+            max |e| (LAPACK's nrm2 update), so that errors near the float limit do not overflow.
+        q_min: the smallest configuration entries, shape (nq,) (inf without steps).
+        q_max: the largest configuration entries, shape (nq,) (−inf without steps).
+    """
+
+    steps: int
+    v_max: np.ndarray
+    tau_max: np.ndarray
+    e_max: np.ndarray
+    e_ssq: np.ndarray
+    q_min: np.ndarray
+    q_max: np.ndarray
+
+    @classmethod
+    def start(cls, nq: int, nv: int) -> LoopStats:
+        """The figures of no step (to accumulate into with :meth:`add`)."""
+        return cls(
+            0, np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv), np.full(nq, math.inf), np.full(nq, -math.inf)
+        )
+
+    def add(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, e: np.ndarray) -> LoopStats:
+        """Count one more step, in place (the arrays are the accumulators; ``steps`` is counted by the loop)."""
+        np.maximum(self.v_max, np.abs(v), out=self.v_max)
+        np.maximum(self.tau_max, np.abs(tau), out=self.tau_max)
+        e_max, ssq = self.e_max, self.e_ssq
+        for i, x in enumerate(e.tolist()):  # scalar arithmetic in the kernel's order
+            a = abs(x)
+            if a > e_max[i]:
+                r = e_max[i] / a
+                ssq[i] = ssq[i] * (r * r) + 1.0
+                e_max[i] = a
+            elif a > 0.0:
+                r = a / e_max[i]
+                ssq[i] += r * r
+        np.minimum(self.q_min, q, out=self.q_min)
+        np.maximum(self.q_max, q, out=self.q_max)
+        return self
+
+    def rms_error(self) -> np.ndarray:
+        """Root-mean-square e per joint [rad], shape (nv,): max |e| √(Σ (e / max |e|)² / steps); NaN without steps."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return self.e_max * np.sqrt(self.e_ssq / self.steps)
+
+
+@dataclass(frozen=True, eq=False)
 class LoopOutput:
     """The record of one closed-loop run, rows k = 0..rows−1 at t_k = k·dt.
 
@@ -507,8 +585,10 @@ class LoopOutput:
         divergence: the unhealthy row (index ``rows``) when ``status`` is "diverged", else None.
         extras: the optional arrays asked for (:data:`RECORD_EXTRAS`), shape (rows, nv) or (rows, nq); "phi":
             the estimates Φ̂ the newest command used, shape (rows, p) (see :mod:`ctc.engines.python_loop`).
-        saturated: per joint, the rows whose applied command exceeded the torque limit, shape (nv,) (zeros
+        saturated: per joint, the steps whose applied command exceeded the torque limit, shape (nv,) (zeros
             without a limit).
+        stats: the run's figures over every healthy step (:class:`LoopStats`; ``stats.steps`` healthy steps).
+        loop_s: the loop's own wall time [s], without the checks and conversions around it.
     """
 
     q: np.ndarray
@@ -520,6 +600,8 @@ class LoopOutput:
     divergence: Divergence | None = None
     extras: dict[str, np.ndarray] = field(default_factory=dict)
     saturated: np.ndarray | None = None
+    stats: LoopStats | None = None
+    loop_s: float | None = None
 
     @property
     def rows(self) -> int:
@@ -534,27 +616,35 @@ class LoopOutput:
         status: RunStatus,
         failed: Divergence | None = None,
         saturated: np.ndarray | None = None,
+        stats: LoopStats | None = None,
+        loop_s: float | None = None,
     ) -> LoopOutput:
         """The output of the first ``rows`` rows of the record arrays ``rec`` (views), extras included."""
         q, v, tau, e, e_dot = (rec[key][:rows] for key in RECORD_FIELDS)
         extras: dict[str, np.ndarray] = {key: rec[key][:rows] for key in RECORD_EXTRAS if key in rec}
-        return cls(q, v, tau, e, e_dot, status, failed, extras, saturated)
+        return cls(q, v, tau, e, e_dot, status, failed, extras, saturated, stats, loop_s)
 
 
 #: The arrays of a record, in the order of :class:`LoopOutput` (and of the kernel's record).
 RECORD_FIELDS = ("q", "v", "tau", "e", "e_dot")
 
 
+def record_rows(n_steps: int, every: int = 1) -> int:
+    """Rows of a record of N steps that keeps every r-th: steps k = 0, r, 2r, ... ≤ N, and a failing step's row."""
+    return n_steps // every + 2
+
+
 def empty_record(
-    plant: pin.Model, n_steps: int, extras: Sequence[str] = (), parameters: int = 0
+    plant: pin.Model, n_steps: int, extras: Sequence[str] = (), parameters: int = 0, every: int = 1
 ) -> dict[str, np.ndarray]:
-    """Uninitialised record arrays of N + 1 rows: "q" (N+1, nq), "v", "tau", "e", "e_dot" (N+1, nv), and the extras.
+    """Uninitialised record arrays of :func:`record_rows` rows: "q" (rows, nq), "v", "tau", "e", "e_dot", the extras.
 
     The extra "phi" has ``parameters`` columns (the p estimates of an adaptive controller).
     """
     keys = (*RECORD_FIELDS, *(x for x in RECORD_EXTRAS if x in extras))
     width = {"q": plant.nq, "q_meas": plant.nq, "phi": parameters}
-    return {key: np.empty((n_steps + 1, width.get(key, plant.nv))) for key in keys}
+    rows = record_rows(n_steps, every)
+    return {key: np.empty((rows, width.get(key, plant.nv))) for key in keys}
 
 
 def unhealthy(

@@ -48,7 +48,7 @@ import os
 import threading
 from collections.abc import Callable, Sequence
 from types import ModuleType
-from typing import Any, cast
+from typing import Any, NamedTuple, cast
 
 import eigenpy
 import numpy as np
@@ -67,6 +67,7 @@ from ctc.engines.contract import (
     LoopController,
     LoopInput,
     LoopOutput,
+    LoopStats,
     PlantTerms,
     ProgressFn,
     SensorTerms,
@@ -152,9 +153,9 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
         InvalidSimulation, InvalidGain, InvalidTrajectory: an input of the wrong shape or value.
     """
     law = _law(inp)
-    rec = empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law))
+    rec = empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law), inp.record_every)
     flags = np.zeros(2, dtype=np.int64)  # [step reached, stop requested]
-    outcome: list[tuple[int, KernelStatus, np.ndarray]] = []
+    outcome: list[_Outcome] = []
     failure: list[BaseException] = []
     done = threading.Event()  # set by the worker: Event.wait stays right when Ctrl-C interrupts it
 
@@ -178,14 +179,16 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     worker.join()
     if failure:
         raise failure[0]
-    rows, status, saturated = outcome[0]
+    done_case = outcome[0]
+    rows, status = done_case.rows, done_case.status
     if status == "interrupted" or (interrupted and status == "completed"):
-        return LoopOutput.of_record({k: x[:rows].copy() for k, x in rec.items()}, rows, "interrupted", None, saturated)
+        copied = {k: x[:rows].copy() for k, x in rec.items()}
+        return LoopOutput.of_record(copied, rows, "interrupted", None, *done_case.figures)
     if status != "completed":
-        return _diverged(inp, rec, rows, status, saturated)
+        return _diverged(inp, rec, done_case)
     if progress is not None:
         progress(inp.n_steps, inp.n_steps)
-    return LoopOutput.of_record(rec, rows, "completed", None, saturated)
+    return LoopOutput.of_record(rec, rows, "completed", None, *done_case.figures)
 
 
 def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[LoopOutput]:
@@ -214,15 +217,15 @@ def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[L
         raise InvalidSimulation(f"threads: expected an integer >= 1, got {threads!r}")
     laws = [_law(inp, f"case {i}: ") for i, inp in enumerate(inputs)]
     records = [  # the kernel writes into them
-        empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law))
+        empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law), inp.record_every)
         for inp, law in zip(inputs, laws, strict=True)
     ]
     outcomes = _run(inputs, laws, records, threads)
     return [
-        LoopOutput.of_record(rec, rows, "completed", None, sat)
-        if status == "completed"
-        else _diverged(inp, rec, rows, status, sat)
-        for inp, rec, (rows, status, sat) in zip(inputs, records, outcomes, strict=True)
+        LoopOutput.of_record(rec, case.rows, "completed", None, *case.figures)
+        if case.status == "completed"
+        else _diverged(inp, rec, case)
+        for inp, rec, case in zip(inputs, records, outcomes, strict=True)
     ]
 
 
@@ -241,14 +244,23 @@ def _parameters(law: KernelLaw) -> int:
     return 0 if law.adaptation is None else law.adaptation.size
 
 
+class _Outcome(NamedTuple):
+    """How the kernel ended one case: valid rows, status, healthy steps, and the figures of :class:`LoopOutput`."""
+
+    rows: int
+    status: KernelStatus
+    steps: int
+    figures: tuple[np.ndarray, LoopStats, float]  # saturated steps per joint, statistics, the loop's seconds
+
+
 def _run(
     inputs: Sequence[LoopInput],
     laws: Sequence[KernelLaw],
     records: Sequence[dict[str, np.ndarray]],
     threads: int,
     flags: np.ndarray | None = None,
-) -> list[tuple[int, KernelStatus, np.ndarray]]:
-    """Check and run the inputs, writing into ``records``; per input: (valid rows, kernel status, saturated rows)."""
+) -> list[_Outcome]:
+    """Check and run the inputs, writing into ``records``; how each ended."""
     if not inputs:
         return []
     plant, ctrl = _shared_models(inputs, laws)
@@ -256,22 +268,27 @@ def _run(
     if flags is not None:
         packed[0]["control"] = flags
     raw = cast(ModuleType, _kernel).run_batch(plant, ctrl, packed, list(records), threads)
-    outcomes: list[tuple[int, KernelStatus, np.ndarray]] = []
-    for i, (rows, code, message, saturated) in enumerate(raw):
+    outcomes: list[_Outcome] = []
+    for i, (rows, code, message, saturated, steps, figures, seconds) in enumerate(raw):
         status = KERNEL_STATUSES[code]
         if status == "error":  # a C++ exception: an input the checks here let through
             raise InvalidSimulation(f"case {i}: the kernel failed: {message}")
-        outcomes.append((rows, status, np.array(saturated, dtype=np.int64)))
+        stats = LoopStats(steps, *(np.asarray(figures[key], dtype=float) for key in _STATS))
+        outcomes.append(_Outcome(rows, status, steps, (np.array(saturated, dtype=np.int64), stats, seconds)))
     return outcomes
 
 
-def _diverged(
-    inp: LoopInput, rec: dict[str, np.ndarray], rows: int, status: KernelStatus, saturated: np.ndarray
-) -> LoopOutput:
-    """The output of a run the kernel stopped at row ``rows`` (written, unhealthy) for ``status``."""
-    cause = cast(DivergenceCause, status)  # not "completed" (the caller's test) nor "error" (raised by _run)
-    failed = divergence(inp, rows, {key: x[rows] for key, x in rec.items()}, cause)
-    return LoopOutput.of_record({key: x[:rows].copy() for key, x in rec.items()}, rows, "diverged", failed, saturated)
+#: The kernel's statistics, in the order of :class:`LoopStats`' arrays.
+_STATS = ("v_max", "tau_max", "e_max", "e_ssq", "q_min", "q_max")
+
+
+def _diverged(inp: LoopInput, rec: dict[str, np.ndarray], case: _Outcome) -> LoopOutput:
+    """The output of a run the kernel stopped at step ``case.steps`` (its row ``case.rows`` written, unhealthy)."""
+    cause = cast(DivergenceCause, case.status)  # not "completed" (the caller's test) nor "error" (raised by _run)
+    rows = case.rows
+    failed = divergence(inp, case.steps, {key: x[rows] for key, x in rec.items()}, cause)
+    copied = {key: x[:rows].copy() for key, x in rec.items()}
+    return LoopOutput.of_record(copied, rows, "diverged", failed, *case.figures)
 
 
 def _shared_models(inputs: Sequence[LoopInput], laws: Sequence[KernelLaw]) -> tuple[pin.Model, pin.Model]:
@@ -329,9 +346,13 @@ def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
     where = f"case {index}: "
     nq, nv = inp.plant.nq, inp.plant.nv
     _check_settings(inp, where)
-    rows = 2 * int(inp.n_steps) + 1
+    grid = inp.grid
+    rows = grid.per_step * int(inp.n_steps) + 1
+    what = "2 n_steps + 1 rows" if grid.half_steps else "n_steps + 1 rows"
+    if not grid.half_steps and not inp.hold:
+        raise InvalidSimulation(f"{where}grid: continuous control reads the half-step grid, got the steps alone")
     q0 = _array(inp.q0, (nq,), f"{where}q0", InvalidSimulation)
-    q_des = _array(inp.grid.q, (rows, nq), f"{where}q_des (2 n_steps + 1 rows)", InvalidTrajectory)
+    q_des = _array(grid.q, (rows, nq), f"{where}q_des ({what})", InvalidTrajectory)
     _check_unit_pairs(inp.plant, q0, f"{where}q0")
     _check_unit_pairs(inp.plant, q_des, f"{where}q_des")
     terms, sensor = inp.plant_terms, inp.sensor_terms
@@ -346,8 +367,10 @@ def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
         "q0": q0,
         "v0": _array(inp.v0, (nv,), f"{where}v0", InvalidSimulation),
         "q_des": q_des,
-        "v_des": _array(inp.grid.v, (rows, nv), f"{where}v_des (2 n_steps + 1 rows)", InvalidTrajectory),
-        "a_des": _array(inp.grid.a, (rows, nv), f"{where}a_des (2 n_steps + 1 rows)", InvalidTrajectory),
+        "v_des": _array(grid.v, (rows, nv), f"{where}v_des ({what})", InvalidTrajectory),
+        "a_des": _array(grid.a, (rows, nv), f"{where}a_des ({what})", InvalidTrajectory),
+        "half_steps": bool(grid.half_steps),
+        "record_every": int(inp.record_every),
         "tau_bound": float(inp.tau_bound),
         "v_bound": float(inp.v_bound),
         "delay": int(inp.delay),
@@ -415,6 +438,9 @@ def _check_settings(inp: LoopInput, where: str) -> None:
         count = getattr(inp, name)
         if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < least:
             raise InvalidSimulation(f"{where}{name}: expected {what} >= {least}, got {count!r}")
+    every = inp.record_every
+    if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
+        raise InvalidSimulation(f"{where}record_every: expected an integer >= 1, got {every!r}")
     for name in ("tau_bound", "v_bound"):
         bound = getattr(inp, name)
         if not (isinstance(bound, int | float) and bound > 0):  # NaN fails too

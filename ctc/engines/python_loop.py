@@ -36,11 +36,16 @@ to the state, with the rate :math:`\dot{\hat\Phi} = \Gamma Y^\top s` its law ret
   at every control instant (every row under continuous control), before the law uses it.
 
 The record's "phi" row k is the Φ̂ the newest command used (continuous: Φ̂(t_k)).
+
+With ``record_every`` r > 1 the rows of steps k = 0, r, 2r, ... are recorded (and a failing step's);
+the :class:`~ctc.engines.contract.LoopStats` count every healthy step, in the kernel's order. A grid on
+the steps alone (``half_steps`` False, sampled control) is read at row k for step k.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from typing import cast
 
 import numpy as np
@@ -48,9 +53,12 @@ import pinocchio as pin
 
 from ctc.engines.contract import (
     AdaptiveLoopController,
+    Divergence,
     LoopInput,
     LoopOutput,
+    LoopStats,
     ProgressFn,
+    RunStatus,
     divergence,
     empty_record,
     has_mimic_joints,
@@ -114,7 +122,9 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     difference_estimate = bool(hold) and sensor.velocity == "difference"
     period_s = hold * dt
     adaptation = inp.adaptation
-    rec = empty_record(model, n, inp.extras, inp.parameters)
+    every, per_step = inp.record_every, inp.grid.per_step
+    rec = empty_record(model, n, inp.extras, inp.parameters, every)
+    stats = LoopStats.start(model.nq, model.nv)
     rec_q, rec_v, rec_tau, rec_e, rec_e_dot = (rec[key] for key in ("q", "v", "tau", "e", "e_dot"))
     rec_a, rec_cmd, rec_qm, rec_vm, rec_phi = (rec.get(key) for key in ("a", "tau_cmd", "q_meas", "v_meas", "phi"))
     saturated = np.zeros(model.nv, dtype=np.int64)
@@ -232,18 +242,24 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     phi = no_rate if adaptation is None else adaptation.phi0  # the estimates Φ̂, a state of the loop
     cmd = applied_cmd = tin = ta = vm = est = q_prev = np.zeros(model.nv)  # set at k = 0
     dphi = phi_cmd = no_rate
-    every = max(n // 100, 1)
-    rows = 0
+    report = max(n // 100, 1)
+    rows = steps = 0
+    start = time.perf_counter()
+
+    def output(status: RunStatus, failed: Divergence | None = None) -> LoopOutput:
+        out_stats = LoopStats(steps, stats.v_max, stats.tau_max, stats.e_max, stats.e_ssq, stats.q_min, stats.q_max)
+        return LoopOutput.of_record(rec, rows, status, failed, saturated, out_stats, time.perf_counter() - start)
+
     try:
         for k in range(n + 1):
-            j = 2 * k
+            j, jd = 2 * k, per_step * k
             if hold == 0 or k % hold == 0:  # the control instant: measure, command, delay, clamp
                 qm = measure_q(q, j, 0.0)
                 if project:
                     phi = adaptive_ctrl.project(phi)
                 phi_cmd = phi
                 if hold == 0:
-                    cmd, dphi = law(qm, v, q_des[j], v_des[j], a_des[j], phi)
+                    cmd, dphi = law(qm, v, q_des[jd], v_des[jd], a_des[jd], phi)
                     applied_cmd = cmd
                 else:
                     period = k // hold
@@ -256,7 +272,7 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
                             est = est + sensor.filter_gain * (difference(model, q_prev, qm) / period_s - est)
                         q_prev = qm
                         vm = est
-                    cmd, dphi = law(qm, vm, q_des[j], v_des[j], a_des[j], phi)
+                    cmd, dphi = law(qm, vm, q_des[jd], v_des[jd], a_des[jd], phi)
                     if adaptive:
                         phi = phi + period_s * dphi  # forward Euler over the period
                     if ring is None:
@@ -270,32 +286,38 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
             if k == 0 and lag:
                 ta = tin  # the actuator starts settled on the first command
             applied = ta if lag else tin
-            rec_q[k], rec_v[k], rec_tau[k] = q, v, applied
-            rec_e[k], rec_e_dot[k] = difference(model, q, q_des[j]), v_des[j] - v
-            if rec_cmd is not None:
-                rec_cmd[k] = cmd
-            if rec_qm is not None:
-                rec_qm[k] = measure_q(q, j, 0.0)
-            if rec_vm is not None:
-                rec_vm[k] = vm if difference_estimate else v
-            if rec_phi is not None:
-                rec_phi[k] = phi_cmd
+            e, e_dot = difference(model, q, q_des[jd]), v_des[jd] - v
             if limit is not None:
                 saturated += np.abs(applied_cmd) > limit
             cause = unhealthy(q, v, applied, v_bound, tau_bound)
+            row = rows  # the row of step k, when it is recorded
+            recorded = k % every == 0 or cause is not None
+            if recorded:
+                rec_q[row], rec_v[row], rec_tau[row], rec_e[row], rec_e_dot[row] = q, v, applied, e, e_dot
+                if rec_cmd is not None:
+                    rec_cmd[row] = cmd
+                if rec_qm is not None:
+                    rec_qm[row] = measure_q(q, j, 0.0)
+                if rec_vm is not None:
+                    rec_vm[row] = vm if difference_estimate else v
+                if rec_phi is not None:
+                    rec_phi[row] = phi_cmd
             if cause is not None:
-                failed = divergence(inp, k, {key: x[k] for key, x in rec.items()}, cause)
-                return LoopOutput.of_record(rec, k, "diverged", failed, saturated)
-            rows = k + 1
+                failed = divergence(inp, k, {key: x[row] for key, x in rec.items()}, cause)
+                return output("diverged", failed)
+            if recorded:
+                rows = row + 1
+            steps = k + 1
+            stats.add(q, v, applied, e)
             a1, dta1 = derivative(q, v, ta, j, 0.0, tin)
-            if rec_a is not None:
-                rec_a[k] = a1
+            if recorded and rec_a is not None:
+                rec_a[row] = a1
             if k < n:
                 q, v, ta, phi = rk4_step(k, q, v, ta, phi, tin, a1, dta1, dphi)
-                if progress is not None and k % every == 0:
+                if progress is not None and k % report == 0:
                     progress(k, n)
     except KeyboardInterrupt:
-        return LoopOutput.of_record(rec, rows, "interrupted", None, saturated)
+        return output("interrupted")
     if progress is not None:
         progress(n, n)
-    return LoopOutput.of_record(rec, n + 1, "completed", None, saturated)
+    return output("completed")

@@ -2,7 +2,8 @@ r"""Identification data: joint positions, velocities, accelerations and torques 
 
 Sources, all turned into one :class:`IdentificationData`:
 
-- a ctc run folder (its ``record.csv``) or a ``record.csv`` itself: columns ``t [s]``,
+- a ctc run folder (its ``record.parquet``, ``record.csv`` or ``record.npz``) or such a file
+  itself (:mod:`ctc.record_files`): columns ``t [s]``,
   ``q_<joint> [rad]``, ``v_<joint>``, ``tau_<joint>`` and, in newer records, the plant's
   acceleration ``a_<joint>`` (from the forward dynamics the simulator computes, so identification
   needs no differentiation and can be exact);
@@ -42,8 +43,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ctc.exceptions import InvalidData
+from ctc.exceptions import CtcError, InvalidData
 from ctc.identification.regressor import FloatArray
+from ctc.record_files import RECORD_FILES, read_record_file, record_in
+from ctc.record_layout import record_columns
 from ctc.robot import Robot
 
 #: Name patterns tried per quantity ({} is the joint or configuration entry name).
@@ -335,17 +338,34 @@ def estimate_derivatives(
 
 
 def record_path(source: str | os.PathLike) -> Path:
-    """The CSV of a source: ``DIR/record.csv`` for a folder, the file itself otherwise.
+    """The table of a source: a run folder's record file (:func:`~ctc.record_files.record_in`), or the file itself.
 
     Raises:
-        InvalidData: neither a file nor a folder with a record.csv.
+        InvalidData: neither a file nor a folder with a record file.
     """
     path = Path(source).expanduser()
     if path.is_dir():
-        path = path / "record.csv"
+        path = record_in(path) or path / RECORD_FILES["parquet"]
     if not path.is_file():
-        raise InvalidData("no such file (expected a CSV or a ctc run folder with record.csv)", path=str(path))
+        raise InvalidData(
+            f"no such file (expected a CSV or a ctc run folder with {', '.join(RECORD_FILES.values())})", path=str(path)
+        )
     return path
+
+
+def record_table(path: Path) -> tuple[list[str], FloatArray]:
+    """The header (bare names) and numbers of a ctc record file in binary form (``.parquet``, ``.npz``).
+
+    Raises:
+        InvalidData: not a ctc record.
+    """
+    try:
+        layout, arrays, _ = read_record_file(path)
+    except CtcError as err:
+        raise InvalidData(str(err), path=str(path)) from None
+    header = record_columns(layout.q_names, layout.v_names, layout.q_units, layout.prismatic, layout.fields)
+    table = np.column_stack([arrays["t"], *(arrays[name] for name, _, _ in layout.fields)])
+    return [bare_name(c) for c in header], table
 
 
 def read_data(
@@ -368,7 +388,7 @@ def read_data(
             joint (the column tried and the joint are named); time not increasing or not uniform.
     """
     path = record_path(source)
-    header, table = read_table(path)
+    header, table = record_table(path) if path.suffix.lower() in (".parquet", ".npz") else read_table(path)
     cols = dict(columns or {})
     where = str(path)
     t = _time(header, table, cols, where)

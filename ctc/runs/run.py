@@ -55,7 +55,9 @@ class Run:
     plant: Plant | None = None
     sensor: Sensor | None = None
 
-    def simulate(self, progress: ProgressFn | None = None, controller: Controller | None = None) -> SimulationResult:
+    def simulate(
+        self, progress: ProgressFn | None = None, controller: Controller | None = None, record_every: int = 1
+    ) -> SimulationResult:
         """Simulate this run (see :func:`ctc.simulation.simulate`); ``controller`` in place of the run's own."""
         c = self.config
         return simulate(
@@ -73,6 +75,7 @@ class Run:
             allow_limits=c.allow_limits,
             engine=engine_name(c.engine),
             progress=progress,
+            record_every=record_every,
         )
 
 

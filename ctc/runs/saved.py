@@ -1,12 +1,13 @@
 """A run saved as a folder: what ``ctc simulate`` writes and ``ctc view`` reads.
 
-A run folder holds ``record.csv`` (:meth:`~ctc.result.SimulationResult.write_csv`; ``record.npz``
-if memory ran out while writing it, :mod:`ctc.runs.record_file`),
+A run folder holds its record (``record.parquet``, or ``record.csv`` / ``record.npz`` as asked,
+:mod:`ctc.runs.record_file`),
 ``config.toml`` (the resolved :class:`~ctc.runs.config.RunConfig`, which repeats the run),
 ``summary.json`` (:func:`~ctc.runs.summary.summary`), optionally the four figures of
 :mod:`ctc.runs.plots` and the HTML animation, and the manifest of :mod:`ctc.runs.folder`::
 
     done = simulate_to_folder(run, "results", html="results/animation.html")  # ctc simulate
+    simulate_to_folder(run, "long", figures=False, record="csv", record_every=10)  # --record csv --record-every 10
     written = write_run("results", run, result)  # a result simulated before
     saved = load_run("results")  # config -> robot -> record, from any working folder
     saved.view(html="replay.html")
@@ -26,6 +27,7 @@ from typing import Any, NamedTuple
 
 from ctc.engines.contract import RUN_STATUSES, RunStatus
 from ctc.exceptions import CtcError, OutputDirError, SimulationDiverged
+from ctc.record_files import RECORD_FILES, RecordFormat, record_format, record_in
 from ctc.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.runs import strict_json
@@ -36,13 +38,12 @@ from ctc.runs.interrupts import holding_interrupts
 from ctc.runs.record_file import read_record, write_record
 from ctc.runs.run import Run, ideal_error
 from ctc.runs.summary import summary
-from ctc.runs.targets import CONFIG_FILE, RECORD_FILE, RECORD_NPZ, SUMMARY_FILE, check_rate, html_target, require
+from ctc.runs.targets import CONFIG_FILE, SUMMARY_FILE, check_rate, html_target, require
 from ctc.simulation import ProgressFn
 
 __all__ = [
     "CONFIG_FILE",
-    "RECORD_FILE",
-    "RECORD_NPZ",
+    "RECORD_FILES",
     "SUMMARY_FILE",
     "FolderRun",
     "SavedRun",
@@ -96,6 +97,8 @@ def simulate_to_folder(
     html: str | os.PathLike[str] | None = None,
     rate: float = 1.0,
     force: bool = False,
+    record: RecordFormat = "parquet",
+    record_every: int = 1,
 ) -> FolderRun:
     """Simulate ``run`` and write its folder with :func:`write_run`: what ``ctc simulate`` does.
 
@@ -112,28 +115,32 @@ def simulate_to_folder(
         html: also write the animation to this file (see :func:`write_run`).
         rate: playback speed of the animation (a finite number > 0, checked even without ``html``).
         force: write into a folder that holds files ctc did not write.
+        record: the record file's format, one of :data:`~ctc.record_files.RECORD_FORMATS`.
+        record_every: record every n-th step only (see :func:`ctc.simulation.simulate`).
 
     Raises:
         OutputDirError: as for :func:`write_run` (a foreign folder, a bad ``html``: before the run).
         InvalidConfig: a bad ``rate`` (before the run).
+        InvalidSimulation: a bad ``record_every`` (before the run).
         CtcError: matplotlib (figures) or meshcat (``html``) is not installed (before the run).
     """
     out = RunDir(target, force=force)
     diverged = None
     try:
         rate = check_rate(rate)
+        record = record_format(record)
         html = None if html is None else html_target(out.path, html)
         if figures:
             require("figures", "leave them out (--no-figures)")
         if html is not None:
             require("animation", "leave out --html")
-        result = run.simulate(progress=progress)
+        result = run.simulate(progress=progress, record_every=record_every)
     except SimulationDiverged as err:
         result, diverged = err.result, err
     except BaseException:
         out.abort()
         raise
-    written = write_run(out, run, result, figures=figures, html=html, rate=rate)
+    written = write_run(out, run, result, figures=figures, html=html, rate=rate, record=record)
     return FolderRun(result=result, written=written, diverged=diverged)
 
 
@@ -146,6 +153,7 @@ def write_run(
     html: str | os.PathLike[str] | None = None,
     rate: float = 1.0,
     force: bool = False,
+    record: RecordFormat = "parquet",
 ) -> WrittenRun:
     """Write a run folder as a whole: record, config, summary, figures and animation.
 
@@ -164,6 +172,7 @@ def write_run(
             the run; outside: written beside it). Not written for a record without rows.
         rate: playback speed of the animation relative to true time.
         force: write into a folder that holds files ctc did not write (when ``target`` is a path).
+        record: the record file's format (``record.parquet``, ``record.csv`` or ``record.npz``).
 
     Returns:
         the folder, the files, the summary, whether Ctrl-C was held, and the warnings.
@@ -178,13 +187,14 @@ def write_run(
     out = target if isinstance(target, RunDir) else RunDir(target, force=force)
     try:
         rate = check_rate(rate)
+        record = record_format(record)
         final_html = None if html is None or not len(result.t) else html_target(out.path, html)
     except BaseException:
         out.abort()
         raise
     with holding_interrupts() as pressed:
         try:
-            files, info, notes, outside_html = _write_files(out, run, result, figures, final_html, rate)
+            files, info, notes, outside_html = _write_files(out, run, result, figures, final_html, rate, record)
         except BaseException as err:
             out.abort()
             if isinstance(err, OSError) and not isinstance(err, CtcError):  # disk full, permission denied
@@ -226,15 +236,15 @@ def _write_files(
     figures: bool,
     html: Path | None,
     rate: float,
+    fmt: RecordFormat,
 ) -> tuple[list[Path], dict[str, Any], list[str], tuple[Path, str] | None]:
     """Stage the run's files in ``out``; return their final paths, the summary, the notes and the outside page."""
     try:
-        record, notes = write_record(out, result)
+        record, notes = write_record(out, result, fmt)
     except OSError as err:
-        raise _staging(out, RECORD_FILE, err) from err
+        raise _staging(out, RECORD_FILES[fmt], err) from err
     info = summary(run, result)
-    if record != RECORD_FILE:
-        info["record_file"] = record
+    info["record_file"] = record
     info, non_finite = strict_json.finite_or_none(info)
     if non_finite:
         info["non_finite"] = non_finite
@@ -309,7 +319,7 @@ class SavedRun:
         """Write the animation to ``html``, atomically; a file inside the run folder joins its manifest.
 
         Checked before anything is written: ``html`` may not be a folder or one of the run's files
-        (``record.csv``, the manifest ...), and ``rate`` must be a finite number > 0.
+        (``record.parquet``, the manifest ...), and ``rate`` must be a finite number > 0.
 
         Returns:
             the file written (absolute).
@@ -361,14 +371,14 @@ def load_run(folder: str | os.PathLike[str]) -> SavedRun:
     """Read a run folder written by :func:`write_run`: its config, then the robot, then the record.
 
     Raises:
-        CtcError: the folder holds no ``record.csv`` (nor ``record.npz``), or the record does not
+        CtcError: the folder holds no record file (``record.parquet``, ``.csv``, ``.npz``), or the record does not
             fit the robot (a different number of positions or velocities).
         InvalidConfig: ``config.toml`` is missing or invalid.
         RobotNotFound, RobotFileError: the robot of the config does not load.
     """
     path = Path(folder).expanduser().resolve()
-    if not ((path / RECORD_FILE).is_file() or (path / RECORD_NPZ).is_file()):
-        raise CtcError(f"{path}: not a ctc result folder (no {RECORD_FILE})")
+    if record_in(path) is None:
+        raise CtcError(f"{path}: not a ctc result folder (no {', '.join(RECORD_FILES.values())})")
     cfg = load_config(path / CONFIG_FILE)
     robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
     result = read_record(path, status=_saved_status(path))

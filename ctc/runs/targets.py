@@ -2,7 +2,7 @@
 
 ``ctc simulate`` checks these before it simulates, and ``ctc view`` before it writes, so a bad
 option costs nothing and never leaves a run stranded: an ``--html`` that is a folder, one of the
-run's own files (``record.csv``, the manifest ...), or under a file; a ``--rate`` that is not a
+run's own files (``record.parquet``, the manifest ...), or under a file; a ``--rate`` that is not a
 finite number > 0; figures without matplotlib, an animation without meshcat.
 """
 
@@ -14,10 +14,12 @@ import os
 from pathlib import Path, PurePosixPath
 
 from ctc.exceptions import CtcError, InvalidConfig, OutputDirError
+from ctc.record_files import RECORD_FILES
 from ctc.runs.folder import MANIFEST, run_files, valid_name
 
-#: The files a run folder holds besides the figures and the animation.
-RECORD_FILE, RECORD_NPZ, CONFIG_FILE, SUMMARY_FILE = "record.csv", "record.npz", "config.toml", "summary.json"
+#: The files a run folder holds besides its record (one of :data:`~ctc.record_files.RECORD_FILES`), the figures and
+#: the animation.
+CONFIG_FILE, SUMMARY_FILE = "config.toml", "summary.json"
 
 
 def own_files(folder: Path) -> set[str]:
@@ -29,7 +31,7 @@ def own_files(folder: Path) -> set[str]:
     from ctc.runs.plots import FIGURES
 
     listed = {f for f in run_files(folder) if not f.endswith(".html")}
-    return {MANIFEST, RECORD_FILE, RECORD_NPZ, CONFIG_FILE, SUMMARY_FILE, *FIGURES, *listed}
+    return {MANIFEST, *RECORD_FILES.values(), CONFIG_FILE, SUMMARY_FILE, *FIGURES, *listed}
 
 
 def check_rate(rate: object) -> float:
