@@ -1,53 +1,139 @@
-"""ctc: computed-torque control of robot manipulators, built on Pinocchio."""
+"""ctc: computed-torque control of robot manipulators, built on Pinocchio.
 
-from ctc.checks.report import CheckReport, CheckRow
-from ctc.checks.suite import check_robot
-from ctc.controller import PD, AdaptiveComputedTorque, ComputedTorque, Controller, PDGravity, make_controller
-from ctc.exceptions import (
-    CtcError,
-    InvalidConfig,
-    InvalidData,
-    InvalidGain,
-    InvalidSimulation,
-    InvalidTrajectory,
-    NotIdentifiable,
-    OutputDirError,
-    RobotFileError,
-    RobotNotFound,
-    SimulationDiverged,
-)
-from ctc.gains import (
-    DiagonalGains,
-    Gains,
-    ResponseSpecs,
-    gains_from_bandwidth,
-    gains_from_overshoot_settling,
-    gains_from_rise_time,
-    gains_from_wn_zeta,
-    response_specs,
-)
-from ctc.identification import Excitation, Identification, IdentificationData
-from ctc.identification.excitation import excitation
-from ctc.identification.identify import identify
-from ctc.identification.payload import PayloadEstimate, identify_payload
-from ctc.result import SimulationResult
-from ctc.robot import Robot, load_robot, robot_names
-from ctc.runs.config import RunConfig, load_config
-from ctc.simulation import simulate
-from ctc.trajectories import (
-    Fourier,
-    Quintic,
-    Sinusoid,
-    Trajectory,
-    TrajectorySample,
-    Trapezoid,
-    Waypoints,
-    paper_trajectory,
-    random_reach,
-    trajectory_from_dict,
-)
-from ctc.two_link.params import PAPER_GRAVITY, TABLE1, TwoLinkParams
-from ctc.version import __version__
+The public names below are imported when first used (PEP 562), so ``import ctc`` (and the ``ctc``
+command, which imports only what its sub-command needs) does not pay for every sub-package.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ctc.checks.report import CheckReport, CheckRow
+    from ctc.checks.suite import check_robot
+    from ctc.controller import PD, AdaptiveComputedTorque, ComputedTorque, Controller, PDGravity, make_controller
+    from ctc.exceptions import (
+        CtcError,
+        InvalidConfig,
+        InvalidData,
+        InvalidGain,
+        InvalidSimulation,
+        InvalidTrajectory,
+        NotIdentifiable,
+        OutputDirError,
+        RobotFileError,
+        RobotNotFound,
+        SimulationDiverged,
+    )
+    from ctc.gains import (
+        DiagonalGains,
+        Gains,
+        ResponseSpecs,
+        gains_from_bandwidth,
+        gains_from_overshoot_settling,
+        gains_from_rise_time,
+        gains_from_wn_zeta,
+        response_specs,
+    )
+    from ctc.identification import Excitation, Identification, IdentificationData
+    from ctc.identification.excitation import excitation
+    from ctc.identification.identify import identify
+    from ctc.identification.payload import PayloadEstimate, identify_payload
+    from ctc.result import SimulationResult
+    from ctc.robot import Robot, load_robot, robot_names
+    from ctc.runs.config import RunConfig, load_config
+    from ctc.simulation import simulate
+    from ctc.trajectories import (
+        Fourier,
+        Quintic,
+        Sinusoid,
+        Trajectory,
+        TrajectorySample,
+        Trapezoid,
+        Waypoints,
+        paper_trajectory,
+        random_reach,
+        trajectory_from_dict,
+    )
+    from ctc.two_link.params import PAPER_GRAVITY, TABLE1, TwoLinkParams
+    from ctc.version import __version__
+
+#: The module that defines each public name.
+_HOME: dict[str, str] = {
+    "__version__": "ctc.version",
+    "AdaptiveComputedTorque": "ctc.controller",
+    "check_robot": "ctc.checks.suite",
+    "CheckReport": "ctc.checks.report",
+    "CheckRow": "ctc.checks.report",
+    "ComputedTorque": "ctc.controller",
+    "Controller": "ctc.controller",
+    "CtcError": "ctc.exceptions",
+    "DiagonalGains": "ctc.gains",
+    "Excitation": "ctc.identification",
+    "excitation": "ctc.identification.excitation",
+    "Fourier": "ctc.trajectories",
+    "Gains": "ctc.gains",
+    "gains_from_bandwidth": "ctc.gains",
+    "gains_from_overshoot_settling": "ctc.gains",
+    "gains_from_rise_time": "ctc.gains",
+    "gains_from_wn_zeta": "ctc.gains",
+    "Identification": "ctc.identification",
+    "IdentificationData": "ctc.identification",
+    "identify": "ctc.identification.identify",
+    "identify_payload": "ctc.identification.payload",
+    "InvalidConfig": "ctc.exceptions",
+    "InvalidData": "ctc.exceptions",
+    "InvalidGain": "ctc.exceptions",
+    "InvalidSimulation": "ctc.exceptions",
+    "InvalidTrajectory": "ctc.exceptions",
+    "load_config": "ctc.runs.config",
+    "load_robot": "ctc.robot",
+    "make_controller": "ctc.controller",
+    "NotIdentifiable": "ctc.exceptions",
+    "OutputDirError": "ctc.exceptions",
+    "PAPER_GRAVITY": "ctc.two_link.params",
+    "paper_trajectory": "ctc.trajectories",
+    "PayloadEstimate": "ctc.identification.payload",
+    "PD": "ctc.controller",
+    "PDGravity": "ctc.controller",
+    "Quintic": "ctc.trajectories",
+    "random_reach": "ctc.trajectories",
+    "response_specs": "ctc.gains",
+    "ResponseSpecs": "ctc.gains",
+    "Robot": "ctc.robot",
+    "robot_names": "ctc.robot",
+    "RobotFileError": "ctc.exceptions",
+    "RobotNotFound": "ctc.exceptions",
+    "RunConfig": "ctc.runs.config",
+    "simulate": "ctc.simulation",
+    "SimulationDiverged": "ctc.exceptions",
+    "SimulationResult": "ctc.result",
+    "Sinusoid": "ctc.trajectories",
+    "TABLE1": "ctc.two_link.params",
+    "Trajectory": "ctc.trajectories",
+    "trajectory_from_dict": "ctc.trajectories",
+    "TrajectorySample": "ctc.trajectories",
+    "Trapezoid": "ctc.trajectories",
+    "TwoLinkParams": "ctc.two_link.params",
+    "Waypoints": "ctc.trajectories",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """A public name, imported from its module on first use (then cached in the package)."""
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module 'ctc' has no attribute {name!r}")
+    value = getattr(importlib.import_module(home), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The public names (:data:`__all__`) beside the module's own."""
+    return sorted({*globals(), *__all__})
+
 
 __all__ = [
     "PAPER_GRAVITY",

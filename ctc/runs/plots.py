@@ -1,6 +1,9 @@
 """Figures of a run, as the paper's Figs. 2–5: positions, velocities, errors, torques.
 
-Imports matplotlib (Agg backend) only when called.
+Imports matplotlib (its Agg canvas, not pyplot) only when called. A long record is drawn from at
+most :data:`PIXEL_COLUMNS` buckets of samples per line, each kept as its first, smallest, largest
+and last sample (:func:`envelope`): what a figure of that many pixels across can show, peaks
+included, so a 1000-s run draws as fast as a 10-s one and looks the same.
 """
 
 from __future__ import annotations
@@ -19,6 +22,36 @@ FIGURES = {
     "errors.png": ("e", None, "position error e = q_des − q [rad]"),
     "torques.png": ("tau", None, "joint torque τ [N m]"),
 }
+#: The widest figure's width in pixels: lines are reduced to this many buckets of samples.
+PIXEL_COLUMNS = 1600
+DPI = 110
+
+
+def envelope(t: np.ndarray, y: np.ndarray, columns: int = PIXEL_COLUMNS) -> tuple[np.ndarray, np.ndarray]:
+    """The samples of lines that a plot ``columns`` pixels wide shows: per bucket its first, min, max and last.
+
+    Args:
+        t: sample times [s], shape (N,), increasing.
+        y: values, shape (N, m): m lines on the same times.
+        columns: buckets of N // columns samples (the record is returned whole below 4 samples a bucket).
+
+    Returns:
+        times (M,) and values (M, m), M ≤ 4·m·columns + columns: the samples at each bucket's first and
+        last index and at each line's smallest and largest value there (a NaN where a bucket holds one),
+        and the last N mod columns samples, in time order.
+    """
+    n = len(t)
+    width = n // columns
+    if width < 4:
+        return t, y
+    body = y[: columns * width].reshape(columns, width, y.shape[1])  # (bucket, sample, line)
+    base = (width * np.arange(columns))[:, None]  # (columns, 1)
+    keep = np.zeros(n, dtype=bool)
+    keep[base] = keep[base + width - 1] = True
+    keep[base + np.argmin(body, axis=1)] = True  # (columns, m) indices
+    keep[base + np.argmax(body, axis=1)] = True
+    keep[columns * width :] = True
+    return t[keep], y[keep]
 
 
 def _grid(n: int) -> tuple[int, int]:
@@ -27,36 +60,46 @@ def _grid(n: int) -> tuple[int, int]:
 
 
 def _figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     key, des_key, ylabel = FIGURES[name]
     values = getattr(result, key)
     labels = result.q_names if values.shape[1] == len(result.q_names) and key == "q" else result.v_names
     rows, cols = _grid(values.shape[1])
-    fig, axes = plt.subplots(rows, cols, figsize=(8 if cols == 1 else 11, 1.2 + 2.0 * rows), squeeze=False, sharex=True)
+    width, height = (8 if cols == 1 else 11), 1.2 + 2.0 * rows
+    fig = Figure(figsize=(width, height), dpi=DPI)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
+    lines = [values] + ([getattr(result, des_key)] if des_key else [])
+    lines += [ideal_error] if ideal_error is not None and key == "e" else []
+    t, drawn = envelope(result.t, np.hstack(lines))
+    n = values.shape[1]
     for i, ax in enumerate(axes.flat):
-        if i >= values.shape[1]:
+        if i >= n:
             ax.set_visible(False)
             continue
-        ax.plot(result.t, values[:, i], label="actual" if des_key else key, color="C0")
+        ax.plot(t, drawn[:, i], label="actual" if des_key else key, color="C0")
         if des_key:
-            ax.plot(result.t, getattr(result, des_key)[:, i], "--", label="desired", color="C1")
+            ax.plot(t, drawn[:, n + i], "--", label="desired", color="C1")
         if ideal_error is not None and key == "e":
-            ax.plot(result.t, ideal_error[:, i], ":", label="ideal, eq. (5)", color="C3")
+            ax.plot(t, drawn[:, n + i], ":", label="ideal, eq. (5)", color="C3")
         ax.set_title(labels[i], fontsize=9, parse_math=False)  # a joint named "$\\frac{$" is text, not TeX
         ax.set_ylabel(ylabel, fontsize=8)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+        ax.locator_params(nbins=5)  # ticks cost most of a draw: five per axis read as well as nine
+        ax.legend(fontsize=7, loc="upper right")
     for col in range(cols):  # the lowest visible plot of each column carries the time axis
         lowest = max(r for r in range(rows) if axes[r, col].get_visible())
         axes[lowest, col].set_xlabel("time t [s]")
         axes[lowest, col].tick_params(labelbottom=True)
     mode = result.info.get("control_mode", "")
     fig.suptitle(f"{result.info.get('robot', '')}: {Path(name).stem} ({mode} control)", fontsize=10, parse_math=False)
-    fig.tight_layout()
+    # Fixed margins in inches (what tight_layout finds for these labels, without its extra draw).
+    fig.subplots_adjust(
+        left=0.85 / width, right=1 - 0.2 / width, bottom=0.55 / height, top=1 - 0.5 / height,
+        hspace=0.3, wspace=0.25,
+    )  # fmt: skip
     return fig
 
 
@@ -74,16 +117,11 @@ def save_figures(
     Returns:
         the written paths.
     """
-    import matplotlib.pyplot as plt
-
     path_for = out if callable(out) else (lambda name: Path(out) / name)
     paths = []
     for name in FIGURES:
         fig = _figure(result, name, ideal_error)
-        try:
-            path = path_for(name)
-            fig.savefig(path, dpi=110)
-        finally:
-            plt.close(fig)
+        path = path_for(name)
+        fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})  # fast zlib: the encoder is 1/5 of the time
         paths.append(path)
     return paths
