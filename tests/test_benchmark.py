@@ -43,11 +43,21 @@ def assert_complete(report: dict) -> None:
             assert all(
                 _number(run[k]) and run[k] > 0 for k in ("wall_s", "rtf", "reference_wall_s", "ratio_vs_reference")
             )
-            for key in ("mujoco_wall_s", "ratio_vs_mujoco"):
+            for key in ("kernel_wall_s", "loop_s"):
+                assert _number(run[key]) and run[key] > 0, (robot, mode, key)
+            assert 0 <= run["python_around_share"] < 1
+            assert run["generated_wall_s"] is None and run["generated_note"]  # the stretch goal: not built
+            for key in ("mujoco_wall_s", "ratio_vs_mujoco", "mujoco_c_wall_s", "ratio_vs_mujoco_c"):
                 assert (_number(run[key]) and run[key] > 0) if HAS_MUJOCO else run[key] is None, (robot, mode, key)
     b = report["batch"]
     for key in ("cases", "python_cases_per_s", "kernel_1thread_cases_per_s", "kernel_2threads_cases_per_s"):
         assert _number(b[key]) and b[key] > 0, key
+    for threads in ("kernel_1thread", "kernel_2threads"):
+        assert all(_number(b[threads][k]) and b[threads][k] > 0 for k in ("wall_per_case_ms", "cpu_per_case_ms"))
+    assert _number(b["cpu_scaling"]) and _number(b["free_cores"]) and isinstance(b["two_cores_free"], bool)
+    w = report["whole_process"]
+    for key in ("long_run_ratio", "long_run_1000s_rss_mb", "default_simulate_s"):
+        assert _number(w[key]) and w[key] > 0, key
     assert _number(b["case_duration_s"]) and _number(b["python_cases_timed"])
     for key in ("paper_run_rss_mb", "batch_rss_mb"):
         assert _number(report["memory"][key]) and report["memory"][key] > 0, key
@@ -65,15 +75,16 @@ def test_quick_report_has_every_key(report):
 
 
 def test_plain_loop_and_mujoco_solve_the_same_problem(report):
-    """The plain reference loop ends where ctc.simulate ends (1e-9); MuJoCo too (1e-6), in both modes."""
+    """The plain reference loop ends where ctc.simulate ends (1e-9); MuJoCo from Python and C too (1e-6), both modes."""
     for robot in ROBOTS:
         for mode in MODES:
             run = report["paper_run"][robot][mode]
             assert run["reference_check"]["passed"], run["reference_check"]
             assert run["reference_check"]["max_abs_q_diff_rad"] <= 1e-9
             if HAS_MUJOCO:
-                assert run["mujoco_check"]["passed"], (robot, mode, run["mujoco_check"])
-                assert run["mujoco_check"]["max_abs_q_diff_rad"] <= 1e-6
+                for check in ("mujoco_check", "mujoco_c_check"):  # from Python and from C
+                    assert run[check]["passed"], (robot, mode, check, run[check])
+                    assert run[check]["max_abs_q_diff_rad"] <= 1e-6
 
 
 def test_batch_matches_single_runs(report):
@@ -86,7 +97,9 @@ def test_batch_matches_single_runs(report):
 def test_goals_are_reported_and_no_hostname(report):
     """Each goal of the issue is listed with its figure; the report does not hold the host's name."""
     assert len(report["goals"]) == len(benchmark.GOALS)
-    assert all(_number(g["value"]) and isinstance(g["met"], bool) for g in report["goals"])
+    assert all(_number(g["value"]) for g in report["goals"])
+    for g in report["goals"]:  # judged (met or not), or not judged and saying why
+        assert isinstance(g["met"], bool) or (g["judged"] is False and "not judged" in g["note"]), g
     host = socket.gethostname()
     if len(host) >= 4:
         assert host not in json.dumps(report)

@@ -16,9 +16,10 @@ from ctc.trajectories import Trajectory
 DT = 1e-3
 
 MUJOCO_NOTES = {
-    "sampled": "mj_step (RK4, 1 ms) with qfrc_applied = mj_inverse(qacc = y) held over the step",
+    "sampled": "mj_step (RK4, 1 ms) with qfrc_applied = mj_inverse(qacc = y) held over the step; from Python with "
+    "mj_resetCallbacks() first (the bindings' timer callback costs ~2.5 us a step), and from C (mujoco_loop.c)",
     "continuous": "mj_step (RK4, 1 ms); mjcb_control recomputes qfrc_applied = mj_inverse(qacc = y) at each "
-    "RK4 stage, on a second MjData",
+    "RK4 stage, on a second MjData; from Python (callbacks reset) and from C (mujoco_loop.c)",
 }
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 
@@ -84,7 +85,9 @@ def mujoco_loop(model, trajectory: Trajectory, duration: float, dt: float, conti
     over its four RK4 stages (ours too). ``mj_inverse`` runs on the stepping MjData: ``mj_step``
     recomputes everything from qpos, qvel, qfrc_applied and time. Continuous control: a control
     callback sets τ at each RK4 stage (stage time t → desired sample 2t/dt), with ``mj_inverse`` on
-    a second MjData so that the stage's own data is left alone.
+    a second MjData so that the stage's own data is left alone. ``mujoco.mj_resetCallbacks()`` runs
+    first: the Python bindings install a timer callback that costs ~2.5 µs a step (a fair comparison
+    leaves it out).
     """
     import mujoco
 
@@ -96,6 +99,7 @@ def mujoco_loop(model, trajectory: Trajectory, duration: float, dt: float, conti
     d = mujoco.MjData(model)
     d.qpos[:], d.qvel[:] = q_des[0], v_des[0]
     step, inverse = mujoco.mj_step, mujoco.mj_inverse
+    mujoco.mj_resetCallbacks()
     if not continuous:
         for k in range(2 * n)[::2]:
             q, v = d.qpos, d.qvel

@@ -46,6 +46,15 @@ def machine_info() -> dict[str, Any]:
 
 #: The issue's goals: (figure path, comparison, bound, what it means).
 GOALS = (
+    (("whole_process", "long_run_ratio"), "<=", 0.3, "ctc simulate 300 s (whole process) <= 0.3x the plain loop"),
+    (("whole_process", "long_run_1000s_rss_mb"), "<=", 400.0, "peak RSS of the 1000-s run <= 400 MB"),
+    (("whole_process", "default_simulate_s"), "<=", 0.8, "default ctc simulate (figures on) <= 0.8 s"),
+    (
+        ("paper_run", "two_link", "sampled", "python_around_share"),
+        "<=",
+        0.05,
+        "Python around the loop <= 5 % of a paper run",
+    ),
     (("paper_run", "two_link", "sampled", "ratio_vs_reference"), "<=", 0.2, "paper run >= 5x the plain loop"),
     (("paper_run", "two_link", "sampled", "ratio_vs_mujoco"), "<=", 0.5, "paper run >= 2x MuJoCo"),
     (("paper_run", "panda7", "sampled", "ratio_vs_reference"), "<=", 0.5, "Panda run >= 2x its plain loop"),
@@ -69,15 +78,41 @@ GOALS = (
 )
 
 
+#: Goals judged only when a condition of the machine held: figure path -> (condition path, what it means).
+CONDITIONS = {
+    ("batch", "threads_speedup"): (("batch", "two_cores_free"), "judged only with 2 free cores"),
+}
+
+
+def _figure(report: dict[str, Any], path: tuple[str, ...]) -> Any:
+    value: Any = report  # a nested dict of the report, then the figure (or None)
+    for key in path:
+        value = value.get(key) if isinstance(value, dict) else None
+    return value
+
+
 def goals(report: dict[str, Any]) -> list[dict[str, Any]]:
-    """Each goal with its figure and whether this run met it (None where the figure is missing)."""
+    """Each goal with its figure and whether this run met it (None where the figure is missing or not judged)."""
     out = []
     for path, op, bound, text in GOALS:
-        value: Any = report  # a nested dict of the report, then the figure (or None)
-        for key in path:
-            value = value.get(key) if isinstance(value, dict) else None
+        value = _figure(report, path)
         met = None if value is None else (value <= bound if op == "<=" else value >= bound)
-        out.append({"goal": text, "figure": ".".join(path), "value": value, "bound": f"{op} {bound}", "met": met})
+        goal: dict[str, Any] = {
+            "goal": text,
+            "figure": ".".join(path),
+            "value": value,
+            "bound": f"{op} {bound}",
+            "met": met,
+        }
+        if path in CONDITIONS:
+            condition, meaning = CONDITIONS[path]
+            held = _figure(report, condition)
+            goal["judged"] = bool(held)
+            if not held:
+                free = _figure(report, ("batch", "free_cores"))
+                goal["met"] = None
+                goal["note"] = f"not judged: {meaning}, {free:.2f} were free" if free is not None else meaning
+        out.append(goal)
     return out
 
 
@@ -100,19 +135,31 @@ def format_table(report: dict[str, Any]) -> str:
         )
     lines += [
         "",
-        f"{'paper run':<24} {'kernel [s]':>10} {'rtf':>7} {'python [s]':>10} {'plain [s]':>10} "
-        f"{'ours/plain':>10} {'mujoco [s]':>10} {'ours/mujoco':>11} {'same end':>9}",
+        f"{'paper run':<24} {'ours [s]':>9} {'kernel':>8} {'generated':>9} {'loop':>8} {'around':>6} {'python':>8} "
+        f"{'plain':>8} {'ours/plain':>10} {'mj-py':>8} {'ours/mj-py':>10} {'mj-C':>8} {'ours/mj-C':>9} {'same':>4}",
     ]
     for key, modes in report["paper_run"].items():
         for mode, r in modes.items():
             if mode == "sampled_full_plant":
                 continue  # its own line below
-            same = r["reference_check"]["passed"] and (r["mujoco_check"] or {"passed": True})["passed"]
+            checks = (r["reference_check"], r["mujoco_check"], r.get("mujoco_c_check"))
+            same = all(c["passed"] for c in checks if c)
             lines.append(
-                f"{key + ' ' + mode:<24} {r['wall_s']:>10.4f} {r['rtf']:>7.0f} {r['python_wall_s']:>10.4f} "
-                f"{r['reference_wall_s']:>10.4f} {r['ratio_vs_reference']:>10.3f} {fmt(r['mujoco_wall_s'], '.4f'):>10} "
-                f"{fmt(r['ratio_vs_mujoco'], '.3f'):>11} {'yes' if same else 'NO':>9}"
+                f"{key + ' ' + mode:<24} {r['wall_s']:>9.4f} {r['kernel_wall_s']:>8.4f} "
+                f"{fmt(r['generated_wall_s'], '.4f'):>9} {r['loop_s']:>8.4f} {100 * r['python_around_share']:>5.1f}% "
+                f"{r['python_wall_s']:>8.3f} {r['reference_wall_s']:>8.4f} {r['ratio_vs_reference']:>10.3f} "
+                f"{fmt(r['mujoco_wall_s'], '.4f'):>8} {fmt(r['ratio_vs_mujoco'], '.3f'):>10} "
+                f"{fmt(r.get('mujoco_c_wall_s'), '.4f'):>8} {fmt(r.get('ratio_vs_mujoco_c'), '.3f'):>9} "
+                f"{'yes' if same else 'NO':>4}"
             )
+    lines.append(
+        "  ours = ctc.simulate end to end, default engine; kernel = engine 'kernel'; loop = the kernel loop's own "
+        "time; around = Python around it; mj-py = MuJoCo from Python (callbacks reset), mj-C = from C (loop only)"
+    )
+    first: dict[str, Any] = next(iter(report["paper_run"].get("two_link", {}).values()), {})
+    generated = first.get("generated_note")
+    if generated:
+        lines.append(f"  generated: {generated}")
     full = report["paper_run"].get("two_link", {}).get("sampled_full_plant")
     if full is not None:
         lines.append(
@@ -128,14 +175,23 @@ def format_table(report: dict[str, Any]) -> str:
             f"(CRBA_MAX_NV in the code: {fd['crba_max_nv_in_code']})"
         )
     b = report["batch"]
-    lines += ["", f"batch: {b['cases']} two-link cases of {b['case_duration_s']:g} s ({b['control']} control)"]
-    for key, value in b.items():
-        if key.endswith("cases_per_s"):
-            lines.append(f"  {key:<34} {value:>12.1f}")
-    same = "yes" if b["check"]["passed"] else "NO"
+    lines += [
+        "",
+        f"batch: {b['cases']} two-link cases of {b['case_duration_s']:g} s ({b['control']} control), "
+        f"{fmt(b.get('free_cores'), '.2f')} of {b.get('usable_cores')} cores free",
+        f"  {'':<16} {'cases/s':>10} {'wall/case [ms]':>15} {'CPU/case [ms]':>14} {'cores used':>11}",
+        f"  {'python':<16} {b['python_cases_per_s']:>10.1f} {b['python_wall_per_case_ms']:>15.3f}",
+    ]
+    for key in sorted(k for k in b if k.startswith("kernel_") and isinstance(b[k], dict)):
+        c = b[key]
+        lines.append(
+            f"  {key:<16} {c['cases_per_s']:>10.1f} {c['wall_per_case_ms']:>15.3f} {c['cpu_per_case_ms']:>14.3f} "
+            f"{c['cores_used']:>11.2f}"
+        )
+    agree = "yes" if b["check"]["passed"] else "NO"
     lines.append(
-        f"  2 threads / 1 thread {b['threads_speedup']:.2f}, 2 threads / python {b['kernel_2threads_vs_python']:.0f}, "
-        f"same as single runs: {same}"
+        f"  2 threads / 1 thread {b['threads_speedup']:.2f} (wall), CPU per case 1 thread / 2 threads "
+        f"{b['cpu_scaling']:.2f}, 2 threads / python {b['kernel_2threads_vs_python']:.0f}, same as single runs: {agree}"
     )
     if "urdf_check" in report:  # ctc.bench.urdf_check
         u = report["urdf_check"]
@@ -144,6 +200,17 @@ def format_table(report: dict[str, Any]) -> str:
             f"URDF check of {u['links']} links ({u['movable_joints']} movable): {u['check_s']:.3f} s "
             f"({u['check_cpu_s']:.3f} s CPU), Pinocchio's load {u['pinocchio_load_s']:.3f} s, "
             f"ratio {u['ratio_vs_pinocchio']:.2f}",
+        ]
+    w = report.get("whole_process")
+    if w is not None:
+        lr = w["long_run"]
+        lines += [
+            "",
+            f"whole processes (start to exit): {lr['command']}: {lr['ctc']['wall_s']:.3f} s "
+            f"({lr['ctc']['rss_mb']:.0f} MB) against the plain loop keeping its arrays {lr['plain']['wall_s']:.3f} s: "
+            f"ratio {w['long_run_ratio']:.3f}",
+            f"  {w['run_1000s']['command']}: {w['run_1000s']['wall_s']:.3f} s, peak RSS "
+            f"{w['long_run_1000s_rss_mb']:.0f} MB; {w['default_run']['command']}: {w['default_simulate_s']:.3f} s",
         ]
     m = report["memory"]
     if report["quick"]:
@@ -157,5 +224,6 @@ def format_table(report: dict[str, Any]) -> str:
     ]
     for g in report["goals"]:
         verdict = {True: "met", False: "NOT met", None: "n/a"}[g["met"]]
-        lines.append(f"  {g['goal']:<46} {fmt(g['value'], '.3f'):>8} {g['bound']:>7}  {verdict}")
+        note = f" ({g['note']})" if g.get("note") else ""
+        lines.append(f"  {g['goal']:<58} {fmt(g['value'], '.3f'):>8} {g['bound']:>7}  {verdict}{note}")
     return "\n".join(lines)

@@ -23,11 +23,13 @@ holds the machine description, the goals and the table.
 
 from __future__ import annotations
 
+import os
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from functools import partial
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,9 +38,12 @@ import pinocchio as pin
 from ctc.bench.forward_dynamics import forward_dynamics
 from ctc.bench.memory import memory, peak_rss_mb
 from ctc.bench.mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
+from ctc.bench.mujoco_c import build_program, run_program
+from ctc.bench.processes import whole_process
+from ctc.bench.reference import reference_loop
 from ctc.bench.report import GOALS, format_table, goals, machine_info
 from ctc.bench.urdf_check import urdf_check
-from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque
+from ctc.controller import ComputedTorque
 from ctc.engines.contract import EngineName, LoopInput, LoopOutput
 from ctc.gains import Gains
 from ctc.plant.disturbance import disturbances_from_config
@@ -68,7 +73,6 @@ __all__ = [
     "mujoco_model",
     "paper_run",
     "peak_rss_mb",
-    "reference_loop",
     "run_benchmark",
 ]
 
@@ -179,54 +183,38 @@ def controller_step(robot: Robot, calls: int, repeats: int, seed: int = 0) -> di
 # --- 2. paper run ----------------------------------------------------------------------------------
 
 
-def reference_loop(robot: Robot, trajectory: Trajectory, duration: float, dt: float, continuous: bool):
-    """The closed loop as a user would write it: paper gains, RK4 with bare pin.aba / pin.rnea calls.
-
-    Revolute joints only (q + dt v, q_des − q). Returns the final (q, v).
-    """
-    model, data = robot.model, robot.model.createData()
-    n = round(duration / dt)
-    s = trajectory.sample(np.arange(2 * n + 1) * (dt / 2))
-    q_des, v_des, a_des = s.q, s.v, s.a
-    kp, kd = PAPER_KP * np.eye(robot.nv), PAPER_KD * np.eye(robot.nv)
-    aba, rnea = pin.aba, pin.rnea
-    q, v = q_des[0].copy(), v_des[0].copy()
-    h = dt / 2
-    for k in range(n):
-        j = 2 * k
-        tau = rnea(model, data, q, v, a_des[j] + kd @ (v_des[j] - v) + kp @ (q_des[j] - q))
-        a1 = aba(model, data, q, v, tau)
-        q2, v2 = q + h * v, v + h * a1
-        if continuous:
-            tau = rnea(model, data, q2, v2, a_des[j + 1] + kd @ (v_des[j + 1] - v2) + kp @ (q_des[j + 1] - q2))
-        a2 = aba(model, data, q2, v2, tau)
-        q3, v3 = q + h * v2, v + h * a2
-        if continuous:
-            tau = rnea(model, data, q3, v3, a_des[j + 1] + kd @ (v_des[j + 1] - v3) + kp @ (q_des[j + 1] - q3))
-        a3 = aba(model, data, q3, v3, tau)
-        q4, v4 = q + dt * v3, v + dt * a3
-        if continuous:
-            tau = rnea(model, data, q4, v4, a_des[j + 2] + kd @ (v_des[j + 2] - v4) + kp @ (q_des[j + 2] - q4))
-        a4 = aba(model, data, q4, v4, tau)
-        q = q + dt / 6 * (v + 2 * v2 + 2 * v3 + v4)
-        v = v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-    return q, v
+#: Why ``generated_wall_s`` is null: the stretch goal (dynamics generated per model) is not built.
+GENERATED_NOTE = "generated dynamics (unrolled RNEA / forward dynamics compiled per model) are not built yet: null"
 
 
-def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None) -> dict:
+def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c: Path | None = None) -> dict:
     """Wall times and ratios of one paper run (``mode`` "sampled" or "continuous"), with end-state checks.
 
+    Args:
+        robot: the robot.
+        mode: "sampled" or "continuous".
+        sizes: the sizes.
+        mujoco_model: its ``mujoco.MjModel`` (None: no MuJoCo figures).
+        mujoco_c: the compiled ``mujoco_loop.c`` (:mod:`ctc.bench.mujoco_c`), or None.
+
     Returns:
-        dict with wall_s (kernel engine), rtf (simulated / wall time), python_wall_s, reference_wall_s,
-        ratio_vs_reference, reference_check, mujoco_wall_s, ratio_vs_mujoco, mujoco_check (MuJoCo
-        entries None, with mujoco_note, when ``mujoco_model`` is None), duration_s, dt_s, repeats.
+        dict with wall_s (``ctc.simulate`` with the default engine, end to end), kernel_wall_s (engine "kernel"),
+        generated_wall_s (None, see generated_note), loop_s (the kernel loop's own time) and python_around_share
+        (1 − loop_s / kernel_wall_s), rtf (simulated / wall time), python_wall_s, reference_wall_s,
+        ratio_vs_reference, reference_check, mujoco_wall_s (from Python, callbacks reset), ratio_vs_mujoco,
+        mujoco_check, mujoco_c_wall_s (the C program's loop), ratio_vs_mujoco_c, mujoco_c_check (MuJoCo entries
+        None, with a note, when MuJoCo or the C program is missing), duration_s, dt_s, repeats.
     """
     duration, continuous = sizes.run_duration, mode == "continuous"
     ctrl, trajectory = default_controller(robot), default_trajectory(robot)
     period = None if continuous else DT
+    loops: list[float] = []
 
     def ours(engine: EngineName) -> SimulationResult:
-        return simulate(robot, ctrl, trajectory, duration=duration, dt=DT, control_period=period, engine=engine)
+        result = simulate(robot, ctrl, trajectory, duration=duration, dt=DT, control_period=period, engine=engine)
+        if engine == "kernel":
+            loops.append(result.info["loop_s"])
+        return result
 
     def plain():
         return reference_loop(robot, trajectory, duration, DT, continuous)
@@ -234,7 +222,7 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None) -> dict:
     def theirs():
         return mujoco_loop(mujoco_model, trajectory, duration, DT, continuous)
 
-    timed = {"wall_s": lambda: ours("kernel"), "reference_wall_s": plain}
+    timed = {"wall_s": lambda: ours("auto"), "kernel_wall_s": lambda: ours("kernel"), "reference_wall_s": plain}
     if mujoco_model is not None:
         timed["mujoco_wall_s"] = theirs
     out: dict[str, Any] = {"duration_s": duration, "dt_s": DT, "repeats": sizes.run_repeats, "mujoco_wall_s": None}
@@ -244,18 +232,32 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None) -> dict:
     q_end, v_end = end.q[-1], end.v[-1]
     wall = out["wall_s"]
     out.update(
+        engine=ours("auto").info["engine"],  # the default engine's name
+        generated_wall_s=None,
+        generated_note=GENERATED_NOTE,
+        loop_s=statistics.median(loops),
         rtf=duration / wall,
         ratio_vs_reference=wall / out["reference_wall_s"],
         reference_check=_end_check(plain(), q_end, v_end, REFERENCE_TOL),
         ratio_vs_mujoco=None,
         mujoco_check=None,
+        mujoco_c_wall_s=None,
+        ratio_vs_mujoco_c=None,
+        mujoco_c_check=None,
     )
+    out["python_around_share"] = 1.0 - out["loop_s"] / out["kernel_wall_s"]
     if mujoco_model is None:
         out["mujoco_note"] = "mujoco is not installed (pip install 'ctc[bench]')"
         return out
     out["ratio_vs_mujoco"] = wall / out["mujoco_wall_s"]
     out["mujoco_check"] = _end_check(theirs(), q_end, v_end, MUJOCO_TOL)
     out["mujoco_note"] = MUJOCO_NOTES[mode]
+    if mujoco_c is not None:
+        runs = [run_program(mujoco_c, mujoco_c.parent, robot, trajectory, duration, DT, continuous)
+                for _ in range(sizes.run_repeats)]  # fmt: skip
+        out["mujoco_c_wall_s"] = statistics.median(r.seconds for r in runs)
+        out["ratio_vs_mujoco_c"] = wall / out["mujoco_c_wall_s"]
+        out["mujoco_c_check"] = _end_check((runs[0].q, runs[0].v), q_end, v_end, MUJOCO_TOL)
     return out
 
 
@@ -343,14 +345,59 @@ def _kernel_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threa
     return kernel.run_batch(runs, threads=threads)
 
 
+def busy_cpu_s() -> float | None:
+    """CPU seconds the whole machine has spent busy since boot (/proc/stat), or None where it cannot be read."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle + iowait
+    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
+def _timed_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threads: int, repeats: int) -> dict:
+    """Wall and CPU time of the kernel batch with ``threads`` threads (medians), and the cores the others used."""
+    _kernel_batch(robot, trajectory, cases, threads)  # warm-up
+    walls, cpus, others = [], [], []
+    for _ in range(repeats):
+        busy0, cpu0, start = busy_cpu_s(), time.process_time(), time.perf_counter()
+        _kernel_batch(robot, trajectory, cases, threads)
+        wall, cpu, busy1 = time.perf_counter() - start, time.process_time() - cpu0, busy_cpu_s()
+        walls.append(wall)
+        cpus.append(cpu)
+        if busy0 is not None and busy1 is not None:
+            others.append(max(0.0, (busy1 - busy0 - cpu) / wall))
+    wall, cpu = statistics.median(walls), statistics.median(cpus)
+    return {
+        "threads": threads,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "wall_per_case_ms": 1e3 * wall / len(cases),
+        "cpu_per_case_ms": 1e3 * cpu / len(cases),
+        "cores_used": cpu / wall,
+        "cases_per_s": len(cases) / wall,
+        "others_busy_cores": statistics.median(others) if others else None,
+    }
+
+
 def batch(robot: Robot, sizes: Sizes, threads: int = 2) -> dict:
-    """Cases per second: one by one in Python, and in the kernel with 1, 2 (and ``threads``) threads.
+    """Cases per second, wall and CPU time per case: one by one in Python, and in the kernel with 1, 2 (``threads``).
+
+    The cores that were free come from the machine's busy time during the 2-thread batch minus this
+    process's (/proc/stat): ``free_cores`` = usable cores − what the others kept busy. The goal "2 threads
+    ≥ 1.7× 1 thread" means something only when 2 cores were free (``two_cores_free``); ``cpu_scaling``
+    (CPU per case with 1 thread / with 2) says how well the threads scale whatever the machine did.
 
     Returns:
         dict with cases, case_duration_s, control ("continuous"), python_cases_timed, python_cases_per_s,
-        kernel_1thread_cases_per_s, kernel_2threads_cases_per_s (and kernel_<n>threads_cases_per_s),
-        check (the batch's end states against single runs).
+        python_wall_per_case_ms, kernel_<n>thread(s) (wall_s, cpu_s, wall_per_case_ms, cpu_per_case_ms, cores_used,
+        cases_per_s, others_busy_cores), kernel_1thread_cases_per_s, kernel_2threads_cases_per_s, threads_speedup
+        (wall 1 thread / wall 2 threads), cpu_scaling, free_cores, two_cores_free, check (the batch's end states
+        against single runs).
     """
+    from ctc.engines import kernel
+
     trajectory = default_trajectory(robot)
     cases = batch_cases(robot, sizes.batch_cases, sizes.batch_duration)
     subset = cases[: sizes.batch_python_cases]
@@ -362,7 +409,7 @@ def batch(robot: Robot, sizes: Sizes, threads: int = 2) -> dict:
         )
 
     python_wall = _median_time(lambda: [one(c, "python") for c in subset], 1, warmup=False)
-    out = {
+    out: dict[str, Any] = {
         "cases": len(cases),
         "case_duration_s": sizes.batch_duration,
         "dt_s": DT,
@@ -370,12 +417,24 @@ def batch(robot: Robot, sizes: Sizes, threads: int = 2) -> dict:
         "controller": "ctc",
         "python_cases_timed": len(subset),
         "python_cases_per_s": len(subset) / python_wall,
+        "python_wall_per_case_ms": 1e3 * python_wall / len(subset),
         "repeats": sizes.batch_repeats,
     }
     for n in sorted({1, 2, threads}):
-        wall = _median_time(partial(_kernel_batch, robot, trajectory, cases, n), sizes.batch_repeats)
-        key = "kernel_1thread_cases_per_s" if n == 1 else f"kernel_{n}threads_cases_per_s"
-        out[key] = len(cases) / wall
+        key = "kernel_1thread" if n == 1 else f"kernel_{n}threads"
+        out[key] = _timed_batch(robot, trajectory, cases, n, sizes.batch_repeats)
+        out[f"{key}_cases_per_s"] = out[key]["cases_per_s"]
+    one_thread, two = out["kernel_1thread"], out["kernel_2threads"]
+    usable = kernel.usable_cores()
+    others = two["others_busy_cores"]
+    free = None if others is None else max(0.0, usable - others)
+    out.update(
+        threads_speedup=one_thread["wall_s"] / two["wall_s"],
+        cpu_scaling=one_thread["cpu_s"] / two["cpu_s"],
+        usable_cores=usable,
+        free_cores=free,
+        two_cores_free=None if free is None else free >= 1.9,
+    )
     results = _kernel_batch(robot, trajectory, cases, 2)
     worst_single = max(float(np.max(np.abs(results[i].q - one(cases[i], "kernel").q))) for i in (0, len(cases) - 1))
     worst_python = max(float(np.max(np.abs(results[i].q[-1] - one(c, "python").q[-1]))) for i, c in enumerate(subset))
@@ -406,6 +465,16 @@ def child_workload(name: str, quick: bool, threads: int = 2) -> dict:
 # --- the report ------------------------------------------------------------------------------------
 
 
+def _mujoco_program(folder: Path) -> tuple[Path | None, str | None]:
+    """The compiled ``mujoco_loop.c`` in ``folder``, or None and why not."""
+    from ctc.exceptions import CtcError
+
+    try:
+        return build_program(folder), None
+    except CtcError as err:
+        return None, str(err)
+
+
 def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str], None] | None = None) -> dict:
     """Run every measurement; return the report (JSON-ready dict, see the module docstring).
 
@@ -422,16 +491,18 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
         say(f"controller step: {key}")
         report["controller_step"][key] = controller_step(robot, sizes.step_calls, sizes.step_repeats)
     report["paper_run"] = {}
-    for key, robot in robots.items():
-        model = mujoco_model(robot)
-        for mode in MODES:
-            say(f"paper run: {key}, {mode}")
-            report["paper_run"].setdefault(key, {})[mode] = paper_run(robot, mode, sizes, model)
+    with tempfile.TemporaryDirectory(prefix="ctc-bench-mujoco-") as tmp:
+        program, why = _mujoco_program(Path(tmp))
+        report["mujoco_c"] = {"built": program is not None, "note": why or "mujoco_loop.c built against the wheel"}
+        for key, robot in robots.items():
+            model = mujoco_model(robot)
+            for mode in MODES:
+                say(f"paper run: {key}, {mode}")
+                report["paper_run"].setdefault(key, {})[mode] = paper_run(robot, mode, sizes, model, program)
     say("paper run: two_link, sampled, full plant")
     report["paper_run"]["two_link"]["sampled_full_plant"] = full_plant_run(robots["two_link"], sizes)
     say("batch")
     b = report["batch"] = batch(robots["two_link"], sizes, threads)
-    b["threads_speedup"] = b["kernel_2threads_cases_per_s"] / b["kernel_1thread_cases_per_s"]
     b["kernel_2threads_vs_python"] = b["kernel_2threads_cases_per_s"] / b["python_cases_per_s"]
     say("URDF check of a 10 000-link file")
     report["urdf_check"] = urdf_check(links=1000, movable=10, repeats=1) if quick else urdf_check()
@@ -439,5 +510,7 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
     report["forward_dynamics"] = forward_dynamics(repeats=1, steps=50, dofs=(2, 7)) if quick else forward_dynamics()
     say("memory")
     report["memory"] = memory(quick, threads)
+    say("whole processes: ctc simulate against the plain loop")
+    report["whole_process"] = whole_process(quick)
     report["goals"] = goals(report)
     return report
