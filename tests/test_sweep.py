@@ -154,7 +154,7 @@ def test_cli_sweep_then_replay_writes_a_run_folder_with_the_rows_figures(tmp_pat
     assert main(["sweep", str(spec), "--replay", row["id"][:8], "--out", str(tmp_path / "run"), "--no-figures"]) == 0
     saved = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert saved["max_abs_error"] == row["max_abs_error"] and saved["max_abs_torque"] == row["max_abs_torque"]
-    assert (tmp_path / "run" / "config.toml").is_file() and (tmp_path / "run" / "record.csv").is_file()
+    assert (tmp_path / "run" / "config.toml").is_file() and (tmp_path / "run" / "record.parquet").is_file()
 
 
 def test_progress_without_a_terminal_is_one_line_per_tenth():

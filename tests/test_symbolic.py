@@ -169,6 +169,28 @@ def test_the_paper_arm_matches_pinocchio(paper, numeric):
     assert max(errors.values()) <= PIN_TOL, errors
 
 
+_NEAR_Z_PRISMATIC = """<?xml version="1.0"?>
+<robot name="near_z">
+  <link name="base"/>
+  <link name="link1">
+    <inertial><mass value="1.0"/><inertia ixx="0.06" ixy="0" ixz="0" iyy="0.06" iyz="0" izz="0.06"/></inertial>
+  </link>
+  <joint name="joint1" type="prismatic">
+    <parent link="base"/><child link="link1"/><origin xyz="0 0 0" rpy="0 1.0 0"/>
+    <axis xyz="{axis}"/><limit lower="-0.5" upper="0.5" effort="100" velocity="1"/>
+  </joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("axis", ["1e-12 0 1", "2e-13 3e-13 1", "-1e-12 0 -1", "1e-11 0 1"])
+def test_an_axis_next_to_a_unit_axis_is_taken_as_pinocchio_takes_it(tmp_path_factory, axis):
+    """Pinocchio builds a joint about exactly +z from an axis within 1e-12 of it: the derivation follows, to 1e-13."""
+    robot = _chain(tmp_path_factory, _NEAR_Z_PRISMATIC.format(axis=axis))
+    errors = _errors(robot, derive(robot, timeout=None))
+    assert max(errors.values()) <= 1e-13, errors
+
+
 @pytest.mark.slow
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(text=random_mixed_chain_urdf(min_joints=1, max_joints=4, joint_types=("revolute", "prismatic")))

@@ -60,11 +60,15 @@ class Run:
         from ctc.error_dynamics import stability_warnings
 
         c = self.config
+        if not _positive_finite(c.dt) or (c.control_period is not None and not _positive_finite(c.control_period)):
+            return []  # the settings themselves are refused, by name, when the run starts
         hold = round(c.control_period / c.dt) if c.control_period else 0
         gains = self.controller.gains
         return stability_warnings(gains.kp, gains.kd, c.dt, hold, self.robot.dof_names)
 
-    def simulate(self, progress: ProgressFn | None = None, controller: Controller | None = None) -> SimulationResult:
+    def simulate(
+        self, progress: ProgressFn | None = None, controller: Controller | None = None, record_every: int = 1
+    ) -> SimulationResult:
         """Simulate this run (see :func:`ctc.simulation.simulate`); ``controller`` in place of the run's own."""
         c = self.config
         return simulate(
@@ -82,6 +86,7 @@ class Run:
             allow_limits=c.allow_limits,
             engine=engine_name(c.engine),
             progress=progress,
+            record_every=record_every,
         )
 
 
@@ -194,3 +199,7 @@ def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:
     g = run.controller.gains
     e, _ = ideal_error_response(g.kp, g.kd, result.e[0], result.e_dot[0], result.t - result.t[0])
     return e
+
+
+def _positive_finite(x: float) -> bool:
+    return bool(math.isfinite(x) and x > 0)

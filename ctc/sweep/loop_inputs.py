@@ -142,15 +142,15 @@ class InputBuilder:
         sim = plant.robot
         grid = self._cached(
             "grid",
-            (id(robot), canonical_json(cfg.trajectory), cfg.dt, n, cfg.allow_limits),
-            lambda: desired_grid(sim, self._trajectory(cfg, robot), cfg.dt, n, cfg.allow_limits),
+            (id(robot), canonical_json(cfg.trajectory), cfg.dt, n, cfg.allow_limits, not hold),
+            lambda: desired_grid(sim, self._trajectory(cfg, robot), cfg.dt, n, cfg.allow_limits, not hold),
         )
         q0, v0 = initial_state(sim, grid, cfg.q0, cfg.v0, cfg.initial_error)
-        sensor_terms = sensor_terms_of(sensor, sim, grid, hold, cfg.dt)
+        sensor_terms = sensor_terms_of(sensor, sim, n, hold, cfg.dt)
         cancelled = None
         if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
             cancelled = getattr(controller, "friction", None)
-        terms = self._terms(plant, grid, q0, cfg.dt, cancelled, (id(sim.model), id(grid)))
+        terms = self._terms(plant, grid, n, q0, cfg.dt, cancelled, (id(sim.model), id(grid)))
         delay = _delay(cfg.delay_periods, hold)
         extras: tuple[RecordExtra, ...] = ("a",)
         if (terms is not None and (terms.torque_limit is not None or terms.actuator_time_constant > 0)) or delay:
@@ -243,11 +243,11 @@ class InputBuilder:
             raise InvalidTrajectory(f"config 'trajectory': {err}") from err
 
     def _terms(
-        self, plant: Plant, grid: Any, q0: np.ndarray, dt: float, cancelled: Friction | None, where: tuple
+        self, plant: Plant, grid: Any, n: int, q0: np.ndarray, dt: float, cancelled: Friction | None, where: tuple
     ) -> PlantTerms | None:
         """The plant's terms on the grid (shared when the plant has no disturbance: then they are a pure function)."""
         if plant.disturbances:
-            return plant_terms(plant, grid, q0, dt, cancelled)[0]
+            return plant_terms(plant, grid, n, q0, dt, cancelled)[0]
         f = plant.friction
         limit = None if plant.torque_limit is None else plant.torque_limit.tobytes()
         back = None if cancelled is None else (cancelled.viscous.tobytes(), cancelled.coulomb.tobytes())
@@ -255,7 +255,7 @@ class InputBuilder:
             *where, q0.tobytes(), dt, f.viscous.tobytes(), f.coulomb.tobytes(), f.smoothing, limit,
             plant.actuator_time_constant, back, None if cancelled is None else cancelled.smoothing,
         )  # fmt: skip
-        return self._cached("terms", key, lambda: plant_terms(plant, grid, q0, dt, cancelled)[0])
+        return self._cached("terms", key, lambda: plant_terms(plant, grid, n, q0, dt, cancelled)[0])
 
 
 def _engine(value: str, controller: Controller) -> str:

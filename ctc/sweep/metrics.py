@@ -77,21 +77,23 @@ def metrics_of_result(result: SimulationResult) -> dict[str, Any]:
 def metrics_of_output(case: PreparedCase, out: LoopOutput) -> dict[str, Any]:
     """The figures of a loop's output, as :func:`metrics_of_result` gives them for the same run's result.
 
-    The record is seen through a :class:`~ctc.result.SimulationResult` of its rows (the desired samples
-    of rows k at grid points 2k), so the figures come from the very methods a run's summary uses (its
-    q_des, v_des, which no figure reads, are left as the record's q, v: no copies).
+    The record is seen through a :class:`~ctc.result.SimulationResult` of its rows (the desired
+    samples of the recorded steps' grid rows, as ctc.simulate takes them), so the figures come from
+    the very methods a run's summary uses (its q_des, v_des, which no figure reads, are left as the
+    record's q, v: no copies).
     """
     inp = case.inp
-    rows = out.rows
-    idx = np.arange(rows) * 2
     grid = inp.grid
+    idx = grid.at_steps(inp.record_every)  # the grid rows of the recorded steps, as ctc.simulate takes them
     result = SimulationResult(
-        t=grid.t[idx], q=out.q, v=out.v, q_des=out.q, v_des=out.v, a_des=grid.a[idx], tau=out.tau,
-        e=out.e, e_dot=out.e_dot, q_names=[], v_names=[], status=out.status, a=out.extras.get("a"),
+        t=grid.t[idx][: out.rows], q=out.q, v=out.v, q_des=out.q, v_des=out.v, a_des=grid.a[idx][: out.rows],
+        tau=out.tau, e=out.e, e_dot=out.e_dot, q_names=[], v_names=[], status=out.status, a=out.extras.get("a"),
+        stats=out.stats,
     )  # fmt: skip
     shares = None
-    if case.torque_limit and out.saturated is not None and rows:
-        shares = (out.saturated / rows).tolist()
+    steps = out.stats.steps if out.stats is not None else out.rows
+    if case.torque_limit and out.saturated is not None and steps:
+        shares = (out.saturated / steps).tolist()
     result.info.update(saturated_share=shares, error_bound_rad=_bound(case.gains, result))
     return metrics_of_result(result)
 

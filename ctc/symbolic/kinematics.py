@@ -180,7 +180,7 @@ def kinematic_tree(robot: Robot, snap: float = SNAP) -> KinematicTree:
                 i = order[j.name]
                 kind = "prismatic" if j.kind == "prismatic" else "revolute"
                 xyz = tuple(exact(x) for x in p_j)
-                axis = tuple(exact(x) for x in _snap(j.axis, snap))
+                axis = tuple(exact(x) for x in _snap(_as_library_axis(j.axis), snap))
                 joints[i] = TreeJoint(j.name, kind, j.kind, body, xyz, exact_rotation(r_j, snap), axis)
                 stack.append((j.child, i, np.eye(3), np.zeros(3)))
             elif j.kind == "prismatic":
@@ -192,6 +192,23 @@ def kinematic_tree(robot: Robot, snap: float = SNAP) -> KinematicTree:
         raise RobotFileError(f"moving joints of the model not found in the URDF: {', '.join(missing)}", path=str(path))
     gravity = np.array(robot.model.gravity.linear, dtype=float)
     return KinematicTree(robot.name, tuple(joints[i] for i in range(len(order))), inertias, gravity)
+
+
+#: Pinocchio's URDF reader takes an axis within this (relative) distance of a unit axis as that axis
+#: (Eigen's ``isApprox`` at double precision) and builds a joint about exactly +x, +y or +z.
+LIBRARY_AXIS_PRECISION = 1e-12
+
+
+def _as_library_axis(axis: np.ndarray) -> np.ndarray:
+    """The axis Pinocchio's URDF reader makes of ``axis``: exactly +x, +y or +z when it is that near one.
+
+    (A negative axis is kept as written, as Pinocchio keeps it: a joint about an unaligned axis.)
+    """
+    u = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    for unit in np.eye(3):
+        if np.linalg.norm(u - unit) <= LIBRARY_AXIS_PRECISION:
+            return unit.copy()
+    return u
 
 
 def _snap(axis: np.ndarray, snap: float) -> np.ndarray:
