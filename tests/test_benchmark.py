@@ -74,6 +74,18 @@ def test_quick_report_has_every_key(report):
     json.dumps(report)  # JSON-ready
 
 
+def test_quick_report_has_the_sweep_keys(report):
+    """`sweep.*`: per-case wall and CPU time of each executor, the ratios of the goals, the free cores."""
+    sw = report["sweep"]
+    for key in ("threads_1", "threads_2", "kernel_1", "simulate_kernel", "simulate_python", "dask_1", "dask_2"):
+        assert _number(sw[key]["wall_ms_per_case"]) and sw[key]["wall_ms_per_case"] > 0, key
+    for key in ("threads_2_vs_1", "threads_2_vs_simulate_kernel", "dask_2_vs_1", "dask_2_over_threads_2"):
+        assert _number(sw["ratios"][key]) and sw["ratios"][key] > 0, key
+    assert 0 <= sw["free_cores"] <= sw["machine"]["usable_cores"]
+    assert sw["two_cores_free"] == (sw["free_cores"] >= 1.9)
+    assert {g["figure"] for g in report["goals"]} >= {"sweep.ratios.threads_2_vs_1", "sweep.overhead_share"}
+
+
 def test_plain_loop_and_mujoco_solve_the_same_problem(report):
     """The plain reference loop ends where ctc.simulate ends (1e-9); MuJoCo from Python and C too (1e-6), both modes."""
     for robot in ROBOTS:

@@ -10,6 +10,17 @@ import numpy as np
 import pinocchio as pin
 
 
+def busy_cpu_s() -> float | None:
+    """CPU seconds the whole machine has spent busy since boot (/proc/stat), or None where it cannot be read."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle + iowait
+    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
 def machine_info() -> dict[str, Any]:
     """CPU, cores and versions (no hostname)."""
     import eigenpy
@@ -75,12 +86,20 @@ GOALS = (
         5.0,
         "full plant: kernel >= 5x the Python loop",
     ),
+    (("sweep", "ratios", "threads_2_vs_1"), ">=", 1.8, "sweep: 2 threads >= 1.8x 1 thread"),
+    (("sweep", "ratios", "threads_2_vs_simulate_kernel"), ">=", 15.0, "sweep: >= 15x one-by-one ctc.simulate"),
+    (("sweep", "ratios", "dask_2_vs_1"), ">=", 1.5, "sweep: dask, 2 workers >= 1.5x 1 worker"),
+    (("sweep", "ratios", "dask_2_over_threads_2"), "<=", 1.3, "sweep: dask within 1.3x of threads"),
+    (("sweep", "overhead_share"), "<=", 0.10, "sweep: per-case overhead <= 10 % of a 1-s case"),
+    (("sweep", "memory", "rss_mb"), "<=", 400.0, "sweep: peak RSS of the memory sweep <= 400 MB"),
 )
 
 
 #: Goals judged only when a condition of the machine held: figure path -> (condition path, what it means).
 CONDITIONS = {
     ("batch", "threads_speedup"): (("batch", "two_cores_free"), "judged only with 2 free cores"),
+    ("sweep", "ratios", "threads_2_vs_1"): (("sweep", "two_cores_free"), "judged only with 2 free cores"),
+    ("sweep", "ratios", "dask_2_vs_1"): (("sweep", "two_cores_free"), "judged only with 2 free cores"),
 }
 
 
@@ -109,7 +128,7 @@ def goals(report: dict[str, Any]) -> list[dict[str, Any]]:
             held = _figure(report, condition)
             goal["judged"] = bool(held)
             if not held:
-                free = _figure(report, ("batch", "free_cores"))
+                free = _figure(report, (*condition[:-1], "free_cores"))
                 goal["met"] = None
                 goal["note"] = f"not judged: {meaning}, {free:.2f} were free" if free is not None else meaning
         out.append(goal)
@@ -212,6 +231,26 @@ def format_table(report: dict[str, Any]) -> str:
             f"  {w['run_1000s']['command']}: {w['run_1000s']['wall_s']:.3f} s, peak RSS "
             f"{w['long_run_1000s_rss_mb']:.0f} MB; {w['default_run']['command']}: {w['default_simulate_s']:.3f} s",
         ]
+    sw = report.get("sweep")
+    if sw is not None and "note" in sw:
+        lines += ["", f"sweep: {sw['note']}"]
+    elif sw is not None:
+        r = sw["ratios"]
+        lines += [
+            "",
+            f"sweep: {sw['cases']} two-link cases of {sw['case_duration_s']:g} s, "
+            f"{fmt(sw.get('free_cores'), '.2f')} of {sw['machine']['usable_cores']} cores free",
+            f"  {'':<16} {'wall/case [ms]':>15} {'CPU/case [ms]':>14}",
+        ]
+        for key in ("threads_1", "threads_2", "kernel_1", "simulate_kernel", "simulate_python", "dask_1", "dask_2"):
+            c = sw[key]
+            lines.append(f"  {key:<16} {c['wall_ms_per_case']:>15.3f} {c['cpu_ms_per_case']:>14.3f}")
+        lines.append(
+            f"  threads 2 / 1 {r['threads_2_vs_1']:.2f}, one-by-one simulate / threads 2 "
+            f"{r['threads_2_vs_simulate_kernel']:.1f}, dask 2 / 1 {r['dask_2_vs_1']:.2f}, dask 2 / threads 2 "
+            f"{r['dask_2_over_threads_2']:.2f}, overhead {100 * sw['overhead_share']:.1f} % of a case, "
+            f"memory sweep of {sw['memory'].get('cases', '?')} cases {sw['memory']['rss_mb']:.0f} MB"
+        )
     m = report["memory"]
     if report["quick"]:
         lines += ["", "quick mode: sizes too small for the figures to mean anything (a check of the keys only)"]

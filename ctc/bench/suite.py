@@ -23,7 +23,6 @@ holds the machine description, the goals and the table.
 
 from __future__ import annotations
 
-import os
 import statistics
 import tempfile
 import time
@@ -41,7 +40,7 @@ from ctc.bench.mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
 from ctc.bench.mujoco_c import build_program, run_program
 from ctc.bench.processes import whole_process
 from ctc.bench.reference import reference_loop
-from ctc.bench.report import GOALS, format_table, goals, machine_info
+from ctc.bench.report import GOALS, busy_cpu_s, format_table, goals, machine_info
 from ctc.bench.urdf_check import urdf_check
 from ctc.controller import ComputedTorque
 from ctc.engines.contract import EngineName, LoopInput, LoopOutput
@@ -345,17 +344,6 @@ def _kernel_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threa
     return kernel.run_batch(runs, threads=threads)
 
 
-def busy_cpu_s() -> float | None:
-    """CPU seconds the whole machine has spent busy since boot (/proc/stat), or None where it cannot be read."""
-    try:
-        with open("/proc/stat") as f:
-            fields = [int(x) for x in f.readline().split()[1:]]
-    except (OSError, ValueError):
-        return None
-    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle + iowait
-    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
-
-
 def _timed_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threads: int, repeats: int) -> dict:
     """Wall and CPU time of the kernel batch with ``threads`` threads (medians), and the cores the others used."""
     _kernel_batch(robot, trajectory, cases, threads)  # warm-up
@@ -512,5 +500,17 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
     report["memory"] = memory(quick, threads)
     say("whole processes: ctc simulate against the plain loop")
     report["whole_process"] = whole_process(quick)
+    report["sweep"] = _sweeps(quick, say)
     report["goals"] = goals(report)
     return report
+
+
+def _sweeps(quick: bool, say: Callable[[str], None]) -> dict:
+    """The ``sweep`` keys (:func:`ctc.bench.sweep.sweep_bench`), or a note where pyarrow is missing."""
+    from importlib.util import find_spec
+
+    if find_spec("pyarrow") is None:
+        return {"note": "not measured: sweeps need pyarrow (pip install 'ctc[sweep]')"}
+    from ctc.bench.sweep import sweep_bench
+
+    return sweep_bench(quick, say)

@@ -16,8 +16,10 @@ is its own average), after a warm-up sweep:
   time summed over the workers);
 - ``memory``: the peak RSS of a large sweep in a fresh child process (:func:`sweep_memory`).
 
-The ratios are ``slower / faster`` (above 1: the second is faster). The machine's cores are shared
-(see ``load_average``): a busy core halves a two-thread speed-up.
+The ratios are ``slower / faster`` (above 1: the second is faster). The machine's cores are shared:
+``free_cores`` is the usable cores less what the rest of the machine kept busy (/proc/stat) during the
+2-thread and 2-worker sweeps, and the 2-vs-1 goals are judged only when two were free
+(``two_cores_free``): a busy core halves a two-thread speed-up.
 """
 
 from __future__ import annotations
@@ -81,17 +83,22 @@ def _cpu() -> float:
     return use.ru_utime + use.ru_stime
 
 
-def _timed(fn: Callable[[], object], cpu: Callable[[], float] = _cpu) -> dict[str, float]:
-    wall, spent = time.perf_counter(), cpu()
+def _timed(fn: Callable[[], object], cpu: Callable[[], float] = _cpu) -> dict[str, Any]:
+    """Wall and CPU time of ``fn()``, and how many cores the rest of the machine kept busy meanwhile."""
+    from ctc.bench.report import busy_cpu_s
+
+    busy, wall, spent = busy_cpu_s(), time.perf_counter(), cpu()
     fn()
-    return {"wall_s": time.perf_counter() - wall, "cpu_s": cpu() - spent}
+    wall, spent, busy_after = time.perf_counter() - wall, cpu() - spent, busy_cpu_s()
+    others = None if busy is None or busy_after is None else max(0.0, (busy_after - busy - spent) / wall)
+    return {"wall_s": wall, "cpu_s": spent, "others_busy_cores": others}
 
 
-def _per_case(t: dict[str, float], n: int) -> dict[str, float]:
+def _per_case(t: dict[str, Any], n: int) -> dict[str, Any]:
     return {**t, "wall_ms_per_case": 1e3 * t["wall_s"] / n, "cpu_ms_per_case": 1e3 * t["cpu_s"] / n}
 
 
-def _kernel_only(spec: Any) -> dict[str, float]:
+def _kernel_only(spec: Any) -> dict[str, Any]:
     """The kernel's stepping alone: the sweep's own inputs, one batch per model, one thread."""
     from ctc.engines import kernel
     from ctc.sweep.cases import CaseSet
@@ -105,7 +112,7 @@ def _kernel_only(spec: Any) -> dict[str, float]:
     return _timed(lambda: [kernel.run_batch(b, threads=1) for b in batches.values()])
 
 
-def _one_by_one(spec: Any, count: int, engine: str) -> dict[str, float]:
+def _one_by_one(spec: Any, count: int, engine: str) -> dict[str, Any]:
     from ctc.exceptions import SimulationDiverged
     from ctc.runs.run import build_run
     from ctc.sweep.cases import CaseSet
@@ -124,7 +131,7 @@ def _one_by_one(spec: Any, count: int, engine: str) -> dict[str, float]:
     return _per_case(_timed(run), len(chosen))
 
 
-def _dask(spec: Any, workers: int) -> dict[str, float]:
+def _dask(spec: Any, workers: int) -> dict[str, Any]:
     from ctc.sweep import sweep
     from ctc.sweep.executors.dask import DaskExecutor
 
@@ -202,7 +209,11 @@ def sweep_bench(quick: bool = False, progress: Callable[[str], None] | None = No
     }
     out["overhead_share"] = (wall["threads_1"] - wall["kernel_1"]) / wall["kernel_1"]
     out["overhead_ms_per_case"] = wall["threads_1"] - wall["kernel_1"]
-    out["machine"] = {"usable_cores": usable_cores(), "load_average": list(os.getloadavg())}
+    usable = usable_cores()
+    others = [out[k]["others_busy_cores"] for k in ("threads_2", "dask_2")]
+    free = None if None in others else max(0.0, usable - max(others))
+    out["machine"] = {"usable_cores": usable, "load_average": list(os.getloadavg())}
+    out.update(free_cores=free, two_cores_free=None if free is None else free >= 1.9)
     out["goals"] = {
         "threads_2_vs_1 >= 1.8": out["ratios"]["threads_2_vs_1"] >= 1.8,
         "threads_2_vs_simulate >= 15 (kernel engine)": out["ratios"]["threads_2_vs_simulate_kernel"] >= 15,
