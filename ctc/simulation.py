@@ -319,7 +319,9 @@ def simulate(
         allow_limits: run a desired motion that leaves the joint limits (the violations
             are recorded in ``result.info["limit_warnings"]``) instead of refusing it.
         engine: "python" (the reference loop, any controller), "kernel" (the compiled
-            loop, built-in controllers only; same record to round-off) or "auto" (the
+            loop, built-in controllers only; same record to round-off), "generated" (the
+            kernel on the model's dynamics generated as C and compiled once per model,
+            :mod:`ctc.engines.generated`: revolute and prismatic joints) or "auto" (the
             kernel when it can run the controller, else Python). ``info["engine"]``
             says which ran.
         progress: called as progress(k, N) while running.
@@ -353,7 +355,7 @@ def simulate(
     trajectory = trajectory or default_trajectory(plant.nominal)
     grid = desired_grid(robot, trajectory, dt, n, allow_limits, half_steps=not hold)  # sampled: the steps alone
     q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
-    engine_used = _choose_engine(engine, controller)
+    engine_used = _choose_engine(engine, controller, robot.model)
     sensor_terms = sensor_terms_of(sensor, robot, n, hold, dt)
     cancelled = None
     if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
@@ -370,9 +372,10 @@ def simulate(
     inp = LoopInput(
         robot.model, controller, grid, q_start, v_start, dt, n, hold, v_bound=max_speed,
         terms=terms, sensor=sensor_terms, delay=delay, extras=extras, record_every=record_every,
+        generated=engine_used == "generated",
     )  # fmt: skip
     run_loop = python_loop.run_loop
-    if engine_used == "kernel":
+    if engine_used in ("kernel", "generated"):
         from ctc.engines import kernel  # the extension loads when a run needs it, not at import ctc
 
         run_loop = kernel.run_loop
@@ -492,15 +495,22 @@ def _bound(controller: Controller, result: SimulationResult) -> list[float] | No
     return None if bound is None else bound.tolist()
 
 
-def _choose_engine(value: str, controller: Controller) -> EngineName:
+def _choose_engine(value: str, controller: Controller, plant: pin.Model) -> EngineName:
     engine = engine_name(value)
     if engine == "python":
         return "python"
     from ctc.engines import kernel
 
     reason = kernel.unavailable_reason(controller)
-    if engine == "kernel" and reason:
-        raise KernelUnavailable(f"engine 'kernel' cannot run: {reason}")
+    law = controller.kernel_law()
+    if engine == "generated" and not reason and law is not None:
+        from ctc.engines.generated import unsupported_reason
+
+        reason = unsupported_reason(plant) or unsupported_reason(law.model)
+    if engine in ("kernel", "generated") and reason:
+        raise KernelUnavailable(f"engine {engine!r} cannot run: {reason}")
+    if engine == "generated":
+        return "generated"
     return "python" if reason else "kernel"
 
 

@@ -46,7 +46,7 @@ def assert_complete(report: dict) -> None:
             for key in ("kernel_wall_s", "loop_s"):
                 assert _number(run[key]) and run[key] > 0, (robot, mode, key)
             assert 0 <= run["python_around_share"] < 1
-            assert run["generated_wall_s"] is None and run["generated_note"]  # the stretch goal: not built
+            assert _number(run["generated_wall_s"]) and run["generated_check"]["passed"], (robot, mode)
             for key in ("mujoco_wall_s", "ratio_vs_mujoco", "mujoco_c_wall_s", "ratio_vs_mujoco_c"):
                 assert (_number(run[key]) and run[key] > 0) if HAS_MUJOCO else run[key] is None, (robot, mode, key)
     b = report["batch"]

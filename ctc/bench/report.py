@@ -142,7 +142,7 @@ def format_table(report: dict[str, Any]) -> str:
         for mode, r in modes.items():
             if mode == "sampled_full_plant":
                 continue  # its own line below
-            checks = (r["reference_check"], r["mujoco_check"], r.get("mujoco_c_check"))
+            checks = (r["reference_check"], r["mujoco_check"], r.get("mujoco_c_check"), r.get("generated_check"))
             same = all(c["passed"] for c in checks if c)
             lines.append(
                 f"{key + ' ' + mode:<24} {r['wall_s']:>9.4f} {r['kernel_wall_s']:>8.4f} "
@@ -160,6 +160,14 @@ def format_table(report: dict[str, Any]) -> str:
     generated = first.get("generated_note")
     if generated:
         lines.append(f"  generated: {generated}")
+    versus = [
+        f"{key} {mode} {r['ratio_generated_vs_mujoco_c']:.3f}"
+        for key, modes in report["paper_run"].items()
+        for mode, r in modes.items()
+        if isinstance(r, dict) and r.get("ratio_generated_vs_mujoco_c") is not None
+    ]
+    if versus:
+        lines.append("  generated / mj-C: " + ", ".join(versus))
     full = report["paper_run"].get("two_link", {}).get("sampled_full_plant")
     if full is not None:
         lines.append(

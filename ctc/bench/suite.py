@@ -183,8 +183,25 @@ def controller_step(robot: Robot, calls: int, repeats: int, seed: int = 0) -> di
 # --- 2. paper run ----------------------------------------------------------------------------------
 
 
-#: Why ``generated_wall_s`` is null: the stretch goal (dynamics generated per model) is not built.
-GENERATED_NOTE = "generated dynamics (unrolled RNEA / forward dynamics compiled per model) are not built yet: null"
+#: What ``generated_wall_s`` measures.
+GENERATED_NOTE = (
+    "engine 'generated': the kernel on the model's RNEA and forward dynamics generated as C and compiled once per "
+    "model (ctc.engines.generated; compiled before timing, cached by model hash)"
+)
+
+
+def _generated_ready(robot: Robot) -> tuple[bool, str]:
+    """Whether engine "generated" runs this robot (compiling its dynamics now, untimed), and the note."""
+    from ctc.engines.generated import compiled
+    from ctc.exceptions import KernelUnavailable
+
+    try:
+        start = time.perf_counter()
+        compiled(robot.model)
+        compiled(default_controller(robot).robot.model)
+    except KernelUnavailable as err:
+        return False, str(err)
+    return True, f"{GENERATED_NOTE}; compiling took {time.perf_counter() - start:.2f} s (or came from the cache)"
 
 
 def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c: Path | None = None) -> dict:
@@ -199,7 +216,8 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
 
     Returns:
         dict with wall_s (``ctc.simulate`` with the default engine, end to end), kernel_wall_s (engine "kernel"),
-        generated_wall_s (None, see generated_note), loop_s (the kernel loop's own time) and python_around_share
+        generated_wall_s (engine "generated", None when it cannot run: see generated_note), generated_check,
+        ratio_generated_vs_mujoco_c, loop_s (the kernel loop's own time) and python_around_share
         (1 − loop_s / kernel_wall_s), rtf (simulated / wall time), python_wall_s, reference_wall_s,
         ratio_vs_reference, reference_check, mujoco_wall_s (from Python, callbacks reset), ratio_vs_mujoco,
         mujoco_check, mujoco_c_wall_s (the C program's loop), ratio_vs_mujoco_c, mujoco_c_check (MuJoCo entries
@@ -223,9 +241,15 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
         return mujoco_loop(mujoco_model, trajectory, duration, DT, continuous)
 
     timed = {"wall_s": lambda: ours("auto"), "kernel_wall_s": lambda: ours("kernel"), "reference_wall_s": plain}
+    generated, generated_note = _generated_ready(robot)
+    if generated:
+        timed["generated_wall_s"] = lambda: ours("generated")
     if mujoco_model is not None:
         timed["mujoco_wall_s"] = theirs
-    out: dict[str, Any] = {"duration_s": duration, "dt_s": DT, "repeats": sizes.run_repeats, "mujoco_wall_s": None}
+    out: dict[str, Any] = {
+        "duration_s": duration, "dt_s": DT, "repeats": sizes.run_repeats, "mujoco_wall_s": None,
+        "generated_wall_s": None,
+    }  # fmt: skip
     out.update(_interleaved(timed, sizes.run_repeats))
     out["python_wall_s"] = _median_time(lambda: ours("python"), sizes.python_run_repeats)
     end = ours("kernel")
@@ -233,8 +257,7 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
     wall = out["wall_s"]
     out.update(
         engine=ours("auto").info["engine"],  # the default engine's name
-        generated_wall_s=None,
-        generated_note=GENERATED_NOTE,
+        generated_note=generated_note,
         loop_s=statistics.median(loops),
         rtf=duration / wall,
         ratio_vs_reference=wall / out["reference_wall_s"],
@@ -246,6 +269,11 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
         mujoco_c_check=None,
     )
     out["python_around_share"] = 1.0 - out["loop_s"] / out["kernel_wall_s"]
+    out["ratio_generated_vs_mujoco_c"] = None
+    if generated:
+        out["generated_check"] = _end_check(
+            (ours("generated").q[-1], ours("generated").v[-1]), q_end, v_end, REFERENCE_TOL
+        )
     if mujoco_model is None:
         out["mujoco_note"] = "mujoco is not installed (pip install 'ctc[bench]')"
         return out
@@ -258,6 +286,8 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
         out["mujoco_c_wall_s"] = statistics.median(r.seconds for r in runs)
         out["ratio_vs_mujoco_c"] = wall / out["mujoco_c_wall_s"]
         out["mujoco_c_check"] = _end_check((runs[0].q, runs[0].v), q_end, v_end, MUJOCO_TOL)
+        if out["generated_wall_s"] is not None:
+            out["ratio_generated_vs_mujoco_c"] = out["generated_wall_s"] / out["mujoco_c_wall_s"]
     return out
 
 

@@ -47,6 +47,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <deque>
 #include <exception>
@@ -86,6 +87,10 @@ const char* const STATUS_NAMES[] = {"completed", "non_finite", "tau_bound", "v_b
 const double STICK_BAND = 4.0;
 
 using VecRef = Eigen::Ref<const Vec>;
+
+// A model's generated dynamics (ctc/engines/generated.py): ctc_rnea(q, v, a, tau) and ctc_forward(q, v, u, acc), arrays
+// of nv doubles; null: Pinocchio's algorithms.
+using DynFn = void (*)(const double*, const double*, const double*, double*);
 
 // Joint friction F(v) = viscous v + coulomb tanh(v / eps), per joint (eq. 1, property 2.4).
 struct Friction {
@@ -165,6 +170,8 @@ struct Case {
   int forward_dynamics;  // FD_ABA, or FD_CRBA: M = crba, then M a = u - nle by Cholesky (faster for small nv)
   long every;            // record rows k = 0, every, 2 every, ...
   bool half;             // the desired arrays are on the half-step grid (2N+1 rows), else on the whole steps (N+1)
+  DynFn plant_forward;   // the plant's generated forward dynamics, or null
+  DynFn law_rnea;        // the controller model's generated RNEA, or null
 
   long des_row(long k) const { return half ? 2 * k : k; }  // the desired sample of step k
 };
@@ -224,6 +231,8 @@ class Law {
 
   bool adaptive() const { return spec_.kind == ADAPTIVE; }
   const LawSpec& spec() const { return spec_; }
+  // The controller model's generated RNEA in place of Pinocchio's (kinds ctc, feedforward, pd_gravity).
+  void use_generated(DynFn rnea) { rnea_fn_ = rnea; }
 
   // The torque of a law without a state; an adaptive law's at its initial estimates phi(0) (the one-call step).
   void torque(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
@@ -240,10 +249,16 @@ class Law {
         y_ = a_des;  // y = (a_des + kd e_dot) + kp e, eq. (4)
         y_.noalias() += spec_.kd * e_dot_;
         y_.noalias() += spec_.kp * e_;
-        tau = pinocchio::rnea(model_, data_, q, v, y_);  // eq. (2): M y + C v + G
+        if (rnea_fn_)
+          rnea_fn_(q.data(), v.data(), y_.data(), tau.data());
+        else
+          tau = pinocchio::rnea(model_, data_, q, v, y_);  // eq. (2): M y + C v + G
         break;
       case FEEDFORWARD:
-        tau = pinocchio::rnea(model_, data_, q_des, v_des, a_des);  // M(q_des) a_des + C v_des + G(q_des)
+        if (rnea_fn_)
+          rnea_fn_(q_des.data(), v_des.data(), a_des.data(), tau.data());
+        else
+          tau = pinocchio::rnea(model_, data_, q_des, v_des, a_des);  // M(q_des) a_des + C v_des + G(q_des)
         y_.noalias() = spec_.kp * e_;                               // + m0 (kp e + kd e_dot)
         y_.noalias() += spec_.kd * e_dot_;
         tau.noalias() += spec_.m0 * y_;
@@ -252,7 +267,12 @@ class Law {
         y_.noalias() = spec_.kp * e_;  // tau = m0 (kp e + kd e_dot) [+ g(q)]
         y_.noalias() += spec_.kd * e_dot_;
         tau.noalias() = spec_.m0 * y_;
-        if (spec_.kind == PD_GRAVITY) tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
+        if (spec_.kind == PD_GRAVITY && rnea_fn_) {
+          rnea_fn_(q.data(), zero_.data(), zero_.data(), vpm_.data());  // g(q) = RNEA(q, 0, 0)
+          tau += vpm_;
+        } else if (spec_.kind == PD_GRAVITY) {
+          tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
+        }
     }
     compensate(v, v_des, tau);
   }
@@ -301,6 +321,7 @@ class Law {
   const Vec zero_, armature_;
   Vec ys_, rate_;
   Mat y_acc_, y_plus_, y_reg_;
+  DynFn rnea_fn_ = nullptr;
 };
 
 // Encoder quantisation of a configuration: (idx_q, nq, step) per joint with a resolution.
@@ -333,6 +354,7 @@ class Loop {
         if (j.nv() == 1 && c.resolution[j.idx_v()] > 0) encoders_.push_back({j.idx_q(), j.nq(), c.resolution[j.idx_v()]});
       }
     if (c.delay > 0) ring_.resize(c.delay + 1, nv_);
+    law_.use_generated(c.law_rnea);
   }
 
   void run(Record& r) {
@@ -546,6 +568,10 @@ class Loop {
   // Forward dynamics a = M(q)^-1 (u - nle(q, v)): ABA, or CRBA + a dense Cholesky solve (the same to ~1e-14; the
   // one that works on models with mimic joints, which Pinocchio's aba and cholesky refuse).
   void forward(const Vec& q, const Vec& v, const Vec& u, Vec& acc) {
+    if (c_.plant_forward) {
+      c_.plant_forward(q.data(), v.data(), u.data(), acc.data());
+      return;
+    }
     if (c_.forward_dynamics == FD_ABA) {
       acc = pinocchio::aba(model_, data_, q, v, u);
       return;
@@ -716,6 +742,12 @@ LawSpec law_from_dict(const bp::dict& d) {
   return spec;
 }
 
+// A function address handed over from Python (ctypes), 0 for none.
+DynFn function_at(const bp::object& address) {
+  const unsigned long long value = bp::extract<unsigned long long>(address);
+  return reinterpret_cast<DynFn>(static_cast<std::uintptr_t>(value));
+}
+
 Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
   const long n_steps = bp::extract<long>(d["n_steps"]);
   const long rows = 2 * n_steps + 1;  // the half-step grid of the plant's and the sensor's arrays
@@ -747,7 +779,9 @@ Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
               control.is_none() ? nullptr : views.flags(control),
               bp::extract<int>(d["forward_dynamics"]),
               bp::extract<long>(d["record_every"]),
-              half};
+              half,
+              function_at(d["plant_forward"]),
+              function_at(d["law_rnea"])};
 }
 
 RowMapOut optional_write(Views& views, const bp::dict& d, const char* key, long rows, long cols) {

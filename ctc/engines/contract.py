@@ -29,8 +29,9 @@ from ctc.exceptions import InvalidGain, InvalidSimulation
 from ctc.plant.friction import Friction
 
 #: Engines of :func:`ctc.simulation.simulate`: the compiled kernel when it can run the controller
-#: ("auto"), the reference loop in Python, or the kernel.
-EngineName = Literal["auto", "python", "kernel"]
+#: ("auto"), the reference loop in Python, the kernel, or the kernel on the model's generated dynamics
+#: (:mod:`ctc.engines.generated`: RNEA and forward dynamics compiled per model).
+EngineName = Literal["auto", "python", "kernel", "generated"]
 ENGINES: tuple[EngineName, ...] = get_args(EngineName)
 
 
@@ -433,6 +434,8 @@ class LoopInput:
             nv ≤ :data:`CRBA_MAX_NV`, else ABA.
         record_every: record the rows of steps k = 0, r, 2r, ... ≤ N only (r ≥ 1); the run's
             :class:`LoopStats` cover every step all the same.
+        generated: the kernel runs the plant's forward dynamics and the controller model's RNEA as
+            generated code (:mod:`ctc.engines.generated`) in place of Pinocchio's (the Python loop ignores it).
     """
 
     plant: pin.Model
@@ -451,6 +454,7 @@ class LoopInput:
     extras: tuple[RecordExtra, ...] = ()
     forward_dynamics: ForwardDynamics | None = None
     record_every: int = 1
+    generated: bool = False
 
     @property
     def control(self) -> ControlMode:

@@ -388,7 +388,18 @@ def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
         "alpha": float(sensor.filter_gain),
         "control": None,
         "forward_dynamics": FORWARD_DYNAMICS.index(inp.forward_algorithm),
+        **_generated(inp, law),
     }
+
+
+def _generated(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
+    """The addresses of the plant's generated forward dynamics and the law model's RNEA (0: Pinocchio's)."""
+    if not inp.generated:
+        return {"plant_forward": 0, "law_rnea": 0}
+    from ctc.engines.generated import compiled
+
+    rnea = compiled(law.model).rnea if law.kind in ("ctc", "feedforward", "pd_gravity") else 0
+    return {"plant_forward": compiled(inp.plant).forward, "law_rnea": rnea}
 
 
 def law_dict(law: KernelLaw) -> dict[str, Any]:
