@@ -120,7 +120,17 @@ class SimulationDiverged(CtcError, RuntimeError):
 
 
 class KernelUnavailable(CtcError, ImportError):
-    """The compiled closed loop ``ctc.engines._kernel`` is not built, or was built against other library versions."""
+    """The compiled closed loop ``ctc.engines._kernel`` is not built, or was built against other library versions.
+
+    Also: engine "generated" cannot run (a joint it does not write, no C compiler, a compiler error).
+
+    Attributes:
+        joint: the joint concerned, if any.
+    """
+
+    def __init__(self, message: object = None, *, joint: str | None = None) -> None:
+        super().__init__(message)
+        self.joint = joint
 
 
 class OutputDirError(CtcError, FileExistsError):

@@ -47,10 +47,9 @@ from ctc.engines.contract import (
     RecordExtra,
     SensorTerms,
     adaptation_of,
-    engine_name,
 )
 from ctc.error_dynamics import error_bound
-from ctc.exceptions import InvalidSimulation, InvalidTrajectory, KernelUnavailable, SimulationDiverged
+from ctc.exceptions import InvalidSimulation, InvalidTrajectory, SimulationDiverged
 from ctc.gains import Gains
 from ctc.plant.friction import Friction, friction_of_model
 from ctc.plant.plant import Plant
@@ -321,7 +320,7 @@ def simulate(
         engine: "python" (the reference loop, any controller), "kernel" (the compiled
             loop, built-in controllers only; same record to round-off), "generated" (the
             kernel on the model's dynamics generated as C and compiled once per model,
-            :mod:`ctc.engines.generated`: revolute and prismatic joints) or "auto" (the
+            :mod:`ctc.engines.generated`: revolute, continuous and prismatic joints) or "auto" (the
             kernel when it can run the controller, else Python). ``info["engine"]``
             says which ran.
         progress: called as progress(k, N) while running.
@@ -355,7 +354,9 @@ def simulate(
     trajectory = trajectory or default_trajectory(plant.nominal)
     grid = desired_grid(robot, trajectory, dt, n, allow_limits, half_steps=not hold)  # sampled: the steps alone
     q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
-    engine_used = _choose_engine(engine, controller, robot.model)
+    from ctc.engines.kernel import choose_engine  # the extension loads when a run needs it, not at import ctc
+
+    engine_used = choose_engine(engine, controller, robot.model)
     sensor_terms = sensor_terms_of(sensor, robot, n, hold, dt)
     cancelled = None
     if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
@@ -493,25 +494,6 @@ def _bound(controller: Controller, result: SimulationResult) -> list[float] | No
     rows = len(result.t)
     bound = error_bound(result.e, result.e_dot, result.a_des, result.a[:rows], gains.kp, gains.kd, result.t)
     return None if bound is None else bound.tolist()
-
-
-def _choose_engine(value: str, controller: Controller, plant: pin.Model) -> EngineName:
-    engine = engine_name(value)
-    if engine == "python":
-        return "python"
-    from ctc.engines import kernel
-
-    reason = kernel.unavailable_reason(controller)
-    law = controller.kernel_law()
-    if engine == "generated" and not reason and law is not None:
-        from ctc.engines.generated import unsupported_reason
-
-        reason = unsupported_reason(plant) or unsupported_reason(law.model)
-    if engine in ("kernel", "generated") and reason:
-        raise KernelUnavailable(f"engine {engine!r} cannot run: {reason}")
-    if engine == "generated":
-        return "generated"
-    return "python" if reason else "kernel"
 
 
 def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOutput) -> SimulationResult:

@@ -62,6 +62,7 @@ from ctc.engines.contract import (
     KERNEL_STATUSES,
     VELOCITY_ESTIMATES,
     DivergenceCause,
+    EngineName,
     KernelLaw,
     KernelStatus,
     LoopController,
@@ -73,12 +74,15 @@ from ctc.engines.contract import (
     SensorTerms,
     divergence,
     empty_record,
+    engine_name,
 )
 from ctc.exceptions import CtcError, InvalidSimulation, InvalidTrajectory, KernelUnavailable
 
 __all__ = [
+    "GENERATED_LAW_KINDS",
     "ControlLaw",
     "available",
+    "choose_engine",
     "law_dict",
     "run_batch",
     "run_loop",
@@ -132,6 +136,47 @@ def unavailable_reason(controller: LoopController | None = None) -> str | None:
             f"{type(controller).__name__}"
         )
     return _UNAVAILABLE
+
+
+#: The laws that call the controller model's RNEA, which engine "generated" runs as generated code (pd calls
+#: none; the adaptive law's regressor stays Pinocchio's).
+GENERATED_LAW_KINDS = ("ctc", "feedforward", "pd_gravity")
+
+
+def generated_reason(controller: LoopController, plant: pin.Model) -> str | None:
+    """Why engine "generated" cannot run this controller on this plant (a joint it does not write); None: it can."""
+    from ctc.engines.generated import unsupported_joint
+
+    law = controller.kernel_law()
+    models = [plant] + ([law.model] if law is not None and law.kind in GENERATED_LAW_KINDS else [])
+    for model in models:
+        bad = unsupported_joint(model)
+        if bad is not None:
+            return bad[1]
+    return None
+
+
+def choose_engine(value: object, controller: LoopController, plant: pin.Model) -> EngineName:
+    """The engine that runs ``controller`` on ``plant`` for engine ``value`` of :func:`ctc.simulation.simulate`.
+
+    "python" stays; "kernel" and "generated" run when they can and raise when they cannot; "auto" is the
+    kernel when it can run the controller, else the Python loop.
+
+    Raises:
+        InvalidSimulation: ``value`` is no engine name.
+        KernelUnavailable: "kernel" or "generated" cannot run (the reason named).
+    """
+    engine = engine_name(value)
+    if engine == "python":
+        return "python"
+    reason = unavailable_reason(controller)
+    if engine == "generated" and reason is None:
+        reason = generated_reason(controller, plant)
+    if engine in ("kernel", "generated") and reason:
+        raise KernelUnavailable(f"engine {engine!r} cannot run: {reason}")
+    if engine == "generated":
+        return "generated"
+    return "python" if reason else "kernel"
 
 
 def usable_cores() -> int:
@@ -398,7 +443,7 @@ def _generated(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
         return {"plant_forward": 0, "law_rnea": 0}
     from ctc.engines.generated import compiled
 
-    rnea = compiled(law.model).rnea if law.kind in ("ctc", "feedforward", "pd_gravity") else 0
+    rnea = compiled(law.model).rnea if law.kind in GENERATED_LAW_KINDS else 0
     return {"plant_forward": compiled(inp.plant).forward, "law_rnea": rnea}
 
 

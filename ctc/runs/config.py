@@ -23,7 +23,7 @@ Sections and keys (every key optional; CLI flags override the file, see :meth:`R
     control_period = 0.001       # [s]: sampled (zero-order hold); omit for continuous
     initial_error = 0.0          # [rad] on every joint
     allow_limits = false         # run a desired motion outside the joint limits (warn only)
-    engine = "auto"              # "kernel" (compiled), "python" (reference) or "auto"
+    engine = "auto"              # "kernel" (compiled), "generated", "python" (reference) or "auto"
     q0 = [0.0, 0.0]              # initial configuration (default: on the trajectory)
     v0 = [0.0, 0.0]
 
@@ -43,6 +43,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from ctc.engines.contract import ENGINES
 from ctc.exceptions import InvalidConfig
 
 _NUMBER = (int, float)
@@ -84,7 +85,7 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple[type, ...], str]]] = {
         "control_period": (_NUMBER, "a number of seconds"),
         "initial_error": (_NUMBER, "a number of radians"),
         "allow_limits": (bool, "true or false"),
-        "engine": (str, '"auto", "python" or "kernel"'),
+        "engine": (str, " or ".join(f'"{e}"' for e in ENGINES)),
         "q0": (list, "a list of numbers"),
         "v0": (list, "a list of numbers"),
         "seed": (int, "an integer >= 0"),

@@ -142,7 +142,7 @@ def _run_batch(
 def _outputs(engine: str, prepared: Sequence[PreparedCase], threads: int) -> list[LoopOutput]:
     """The loop outputs of the inputs: one kernel batch, or the Python loop one by one."""
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging run overflows: caught as "diverged"
-        if engine == "kernel":
+        if engine in ("kernel", "generated"):
             from ctc.engines import kernel
 
             return kernel.run_batch([p.inp for p in prepared], threads=threads)

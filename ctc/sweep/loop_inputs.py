@@ -35,8 +35,8 @@ from typing import Any, NamedTuple, TypeVar
 import numpy as np
 
 from ctc.controller import Controller, make_controller
-from ctc.engines.contract import FRICTION_COMPENSATIONS, LoopInput, PlantTerms, RecordExtra, adaptation_of, engine_name
-from ctc.exceptions import InvalidConfig, InvalidSimulation, InvalidTrajectory, KernelUnavailable
+from ctc.engines.contract import FRICTION_COMPENSATIONS, LoopInput, PlantTerms, RecordExtra, adaptation_of
+from ctc.exceptions import InvalidConfig, InvalidSimulation, InvalidTrajectory
 from ctc.gains import Gains
 from ctc.plant.friction import Friction, friction_of_model
 from ctc.plant.plant import Plant
@@ -71,7 +71,7 @@ class PreparedCase(NamedTuple):
 
     Attributes:
         inp: the closed-loop input (its plant and controller models shared with the cases of its batch).
-        engine: "kernel" or "python" (the engine ``ctc.simulate`` would choose for it).
+        engine: "kernel", "generated" or "python" (the engine ``ctc.simulate`` would choose for it).
         gains: the controller's K_p, K_d (the error bound's), or None for a controller without them.
         torque_limit: True when the plant clamps the applied torque (the saturated share is defined).
         batch: what cases share to run in one batch: the ids of the plant's and the controller's models, the engine.
@@ -131,7 +131,7 @@ class InputBuilder:
         gains = self._cached("gains", (id(robot), gains_key), lambda: resolve_gains(cfg, robot.nv))
         plant = self._plant(cfg, robot)
         sensor = sensor_from_table(cfg.sensor, robot.nv, cfg.seed)
-        controller, engine = self._controller(cfg, robot, gains, gains_key, plant.friction.smoothing)
+        controller, engine = self._controller(cfg, robot, gains, gains_key, plant)
         n = steps_for(cfg.duration, cfg.dt)
         hold = hold_steps(cfg.control_period, cfg.dt)
         if hold > n:
@@ -161,7 +161,7 @@ class InputBuilder:
             extras += ("phi",)
         inp = LoopInput(
             sim.model, controller, grid, q0, v0, cfg.dt, n, hold, v_bound=DEFAULT_MAX_SPEED,
-            terms=terms, sensor=sensor_terms, delay=delay, extras=extras,
+            terms=terms, sensor=sensor_terms, delay=delay, extras=extras, generated=engine == "generated",
         )  # fmt: skip
         own_gains = getattr(controller, "gains", None)
         batch = (id(sim.model), id(self._own(cfg, robot).model), engine)
@@ -196,7 +196,7 @@ class InputBuilder:
         )
 
     def _controller(
-        self, cfg: RunConfig, robot: Robot, gains: Gains, gains_key: str, smoothing: float
+        self, cfg: RunConfig, robot: Robot, gains: Gains, gains_key: str, plant: Plant
     ) -> tuple[Controller, str]:
         """The case's controller (as :func:`~ctc.runs.run.build_controller`) on its model's shared copy; its engine.
 
@@ -210,6 +210,7 @@ class InputBuilder:
             raise InvalidConfig(
                 "controller.friction_compensation", f"unknown compensation {given!r}", FRICTION_COMPENSATIONS
             )
+        smoothing = plant.friction.smoothing
         key = (id(own), cfg.kind, gains_key, compensation, smoothing, cfg.engine)
         with self._lock:
             shared = self._caches.setdefault("controller", OrderedDict()).get(key)
@@ -218,8 +219,10 @@ class InputBuilder:
         controller = make_controller(
             cfg.kind, own, gains, friction_compensation=compensation, friction=friction_of_model(own.model, smoothing)
         )
-        engine = _engine(cfg.engine, controller)
-        if engine == "kernel":
+        from ctc.engines.kernel import choose_engine  # the extension loads when a sweep needs it
+
+        engine = choose_engine(cfg.engine, controller, plant.robot.model)  # the plant's joints are the robot's
+        if engine != "python":
             return self._cached("controller", key, lambda: (controller, engine))
         return controller, engine
 
@@ -256,19 +259,6 @@ class InputBuilder:
             plant.actuator_time_constant, back, None if cancelled is None else cancelled.smoothing,
         )  # fmt: skip
         return self._cached("terms", key, lambda: plant_terms(plant, grid, n, q0, dt, cancelled)[0])
-
-
-def _engine(value: str, controller: Controller) -> str:
-    """The engine ``ctc.simulate`` would run the controller in ("kernel" when it can, for "auto")."""
-    engine = engine_name(value)
-    if engine == "python":
-        return "python"
-    from ctc.engines import kernel
-
-    reason = kernel.unavailable_reason(controller)
-    if engine == "kernel" and reason:
-        raise KernelUnavailable(f"engine 'kernel' cannot run: {reason}")
-    return "python" if reason else "kernel"
 
 
 def _delay(delay_periods: int, hold: int) -> int:

@@ -1,9 +1,9 @@
-r"""Generated dynamics: a model's RNEA and forward dynamics as straight-line C, compiled once per model.
+r"""The C writer: a model's RNEA and forward dynamics as straight-line C with its numbers as constants.
 
-For a fixed-base tree of revolute and prismatic joints (nq = nv, no mimic joint), the generator
-writes the recursive Newton–Euler algorithm of :func:`pinocchio.rnea` unrolled joint by joint, with
-the model's placements, axes, inertias, armature and gravity as literal constants and every product
-with a constant 0 or 1 left out, and the forward dynamics
+For a fixed-base tree of revolute, continuous (nq = 2: q = (cos θ, sin θ)) and prismatic joints, no
+mimic joint, :func:`c_source` writes the recursive Newton–Euler algorithm of :func:`pinocchio.rnea`
+unrolled joint by joint, with the model's placements, axes, inertias, armature and gravity as literal
+constants and every product with a constant 0 or 1 left out, and the forward dynamics
 
 .. math::
 
@@ -12,58 +12,67 @@ with a constant 0 or 1 left out, and the forward dynamics
 
 solved by an unrolled Cholesky factorisation (the columns of M by unit accelerations: the terms of
 bodies that do not move with joint j vanish at generation time). Conventions are Pinocchio's
-(spatial motion = (linear, angular) in the joint frame, ``jointPlacements`` from the parent joint).
-
-:func:`compiled` compiles the C file with the C compiler (``$CC``, else ``cc`` or ``gcc``, ``-O2``)
-into a cache folder keyed by a hash of the model's numbers (``$CTC_CACHE`` or
-``~/.cache/ctc/generated``), loads it with :mod:`ctypes`, and hands the kernel the two function
-addresses (``engine="generated"`` of :func:`ctc.simulation.simulate`).
+(spatial motion = (linear, angular) in the joint frame, ``jointPlacements`` from the parent joint;
+a continuous joint's (cos θ, sin θ) used as given, as Pinocchio does). ``model.armature`` is in both,
+as in Pinocchio's RNEA and ABA; ``model.rotorInertia`` is in neither (Pinocchio's RNEA ignores it).
 """
 
 from __future__ import annotations
 
-import ctypes
-import hashlib
-import os
-import shutil
-import subprocess
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from ctc.engines.contract import has_mimic_joints
 from ctc.exceptions import KernelUnavailable
 
-__all__ = ["GeneratedDynamics", "c_source", "compiled", "model_key", "unsupported_reason"]
+__all__ = ["JointKind", "c_source", "joint_kind", "unsupported_joint"]
 
-_AXES = {"RX": 0, "RY": 1, "RZ": 2, "PX": 0, "PY": 1, "PZ": 2}
+#: Pinocchio's joint models the generator writes (``shortname()`` without "JointModel"), by kind:
+#: "R" revolute (nq = 1), "C" continuous (revolute unbounded, nq = 2), "P" prismatic.
+_KINDS = {
+    **dict.fromkeys(("RX", "RY", "RZ", "RevoluteUnaligned"), "R"),
+    **dict.fromkeys(("RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned"), "C"),
+    **dict.fromkeys(("PX", "PY", "PZ", "PrismaticUnaligned"), "P"),
+}
 
 Scalar = float | str  # a literal constant, or the name of a C variable (or a parenthesised expression)
 
 
-def unsupported_reason(model: pin.Model) -> str | None:
-    """Why the generator cannot write this model's dynamics (None: it can)."""
-    if has_mimic_joints(model):
-        return "the model has mimic joints"
+@dataclass(frozen=True)
+class JointKind:
+    """What the generator needs of a joint: its kind and its unit axis.
+
+    Attributes:
+        kind: "R" (revolute), "C" (continuous: q = (cos θ, sin θ)) or "P" (prismatic).
+        axis: the joint axis in the joint frame, shape (3,) (Pinocchio's motion subspace S).
+    """
+
+    kind: str
+    axis: np.ndarray
+
+
+def joint_kind(model: pin.Model, i: int) -> JointKind | None:
+    """The kind and axis of joint ``i`` (1 … njoints − 1), or None for a joint the generator does not write."""
+    joint = model.joints[i]
+    kind = _KINDS.get(joint.shortname().removeprefix("JointModel"))
+    if kind is None:
+        return None
+    data = joint.createData()
+    joint.calc(data, pin.neutral(model))
+    s = np.asarray(data.S, dtype=float).reshape(6)  # (linear, angular)
+    return JointKind(kind, s[3:].copy() if kind in "RC" else s[:3].copy())
+
+
+def unsupported_joint(model: pin.Model) -> tuple[str, str] | None:
+    """The first joint the generator cannot write and why, as (joint name, reason); None when it writes them all."""
     for i in range(1, model.njoints):
-        kind = _kind(model.joints[i])
-        if kind is None:
-            return f"joint {model.names[i]!r} is a {model.joints[i].shortname()} (revolute and prismatic only)"
-    return None
-
-
-def _kind(joint) -> tuple[str, np.ndarray] | None:
-    """('R' or 'P', unit axis) of a joint, or None."""
-    name = joint.shortname().removeprefix("JointModel")
-    if name in _AXES:
-        axis = np.zeros(3)
-        axis[_AXES[name]] = 1.0
-        return name[0], axis
-    if name in ("RevoluteUnaligned", "PrismaticUnaligned"):
-        return name[0], np.asarray(joint.extract().axis, dtype=float)
+        if joint_kind(model, i) is None:
+            short = model.joints[i].shortname().removeprefix("JointModel")
+            what = "mimic" if "Mimic" in short else short
+            return model.names[i], (
+                f"joint {model.names[i]!r} is a {what} joint (revolute, continuous and prismatic joints only)"
+            )
     return None
 
 
@@ -156,9 +165,9 @@ def _consts(x: np.ndarray) -> list[Scalar]:
 @dataclass
 class _Joint:
     parent: int
-    kind: str  # "R" or "P"
+    kind: str  # "R", "C" or "P"
     axis: list[Scalar]
-    idx: int  # idx_q = idx_v
+    iv: int  # idx_v: its entry of v, a, tau
     rotation: list[list[Scalar]]  # liMi's rotation (q-dependent)
     translation: list[Scalar]  # liMi's translation
     mass: float
@@ -171,27 +180,29 @@ def _joints(model: pin.Model, code: _Code) -> list[_Joint]:
     """The placement liMi of every joint in its parent, from q, with the joint's constants."""
     out: list[_Joint] = []
     for i in range(1, model.njoints):
-        kind, axis = _kind(model.joints[i]) or ("R", np.zeros(3))
-        k = model.joints[i].idx_q
+        jk = joint_kind(model, i)
+        assert jk is not None  # checked by c_source
+        iq, iv = model.joints[i].idx_q, model.joints[i].idx_v
         place = model.jointPlacements[i]
         rp: list[list[Scalar]] = [_consts(row) for row in place.rotation]
         tp = _consts(place.translation)
         rotation: list[list[Scalar]]
-        if kind == "P":
+        if jk.kind == "P":
             rotation = rp
-            translation = code.vec(_vadd(tp, _matvec(rp, [_mul(float(u), f"q[{k}]") for u in axis])))
+            translation = code.vec(_vadd(tp, _matvec(rp, [_mul(float(u), f"q[{iq}]") for u in jk.axis])))
         else:
-            c, s = code.let(f"cos(q[{k}])"), code.let(f"sin(q[{k}])")
-            rj = _axis_rotation(axis, c, s, code)
+            c: Scalar = f"q[{iq}]"  # a continuous joint's (cos, sin)
+            s: Scalar = f"q[{iq + 1}]"
+            if jk.kind == "R":
+                c, s = code.let(f"cos(q[{iq}])"), code.let(f"sin(q[{iq}])")
+            rj = _axis_rotation(jk.axis, c, s, code)
             rotation = [code.vec([_dot(rp[r], [rj[m][col] for m in range(3)]) for col in range(3)]) for r in range(3)]
             translation = tp
         inertia = model.inertias[i]
         rows: list[list[Scalar]] = [_consts(row) for row in inertia.inertia]
-        armature = float(model.armature[model.joints[i].idx_v])
-        parent = model.parents[i] - 1
         out.append(
-            _Joint(parent, kind, _consts(axis), k, rotation, translation, float(inertia.mass), _consts(inertia.lever),
-                   rows, armature)
+            _Joint(model.parents[i] - 1, "P" if jk.kind == "P" else "R", _consts(jk.axis), iv, rotation, translation,
+                   float(inertia.mass), _consts(inertia.lever), rows, float(model.armature[iv]))
         )  # fmt: skip
     return out
 
@@ -226,8 +237,8 @@ def _rnea(
         vp, wp = vel[jt.parent] if jt.parent >= 0 else (zero, zero)
         ap, alp = acc[jt.parent] if jt.parent >= 0 else ([_neg(g) for g in gravity], zero)
         rot, p = jt.rotation, jt.translation
-        qd: Scalar = 0.0 if v is None else f"v[{jt.idx}]"
-        qdd = a[jt.idx]
+        qd: Scalar = 0.0 if v is None else f"v[{jt.iv}]"
+        qdd = a[jt.iv]
         sv = [_mul(u, qd) for u in jt.axis]  # S qd, the joint's part
         # v_i = liMi^-1 v_parent + S qd: w = R^T w_p, v = R^T (v_p - p x w_p)
         w = code.vec(_tmatvec(rot, wp))
@@ -256,7 +267,7 @@ def _rnea(
         jt = joints[i]
         f_lin, f_ang = force[i]
         tau_i = _dot(jt.axis, f_ang if jt.kind == "R" else f_lin)
-        tau[jt.idx] = code.let(_add(tau_i, _mul(jt.armature, a[jt.idx])))
+        tau[jt.iv] = code.let(_add(tau_i, _mul(jt.armature, a[jt.iv])))
         if jt.parent >= 0:  # f_parent += liMi f_i: (R f, R n + p x R f)
             rf = code.vec(_matvec(jt.rotation, f_lin))
             rn = code.vec(_vadd(_matvec(jt.rotation, f_ang), _cross(jt.translation, rf)))
@@ -271,14 +282,17 @@ def _inertia_times(jt: _Joint, v: list[Scalar], w: list[Scalar], code: _Code) ->
 
 
 def c_source(model: pin.Model) -> str:
-    """The C file: ``ctc_rnea(q, v, a, tau)`` and ``ctc_forward(q, v, u, acc)`` for this model (arrays of nv).
+    """The C file: ``ctc_rnea(q, v, a, tau)`` and ``ctc_forward(q, v, u, acc)`` for this model.
+
+    ``q`` has nq entries, ``v``, ``a``, ``tau``, ``u`` and ``acc`` nv; both functions are pure (no state, no
+    allocation), so the kernel's threads may call them at once.
 
     Raises:
-        KernelUnavailable: the model has a joint the generator does not write (see :func:`unsupported_reason`).
+        KernelUnavailable: the model has a joint the generator does not write (see :func:`unsupported_joint`).
     """
-    why = unsupported_reason(model)
-    if why is not None:
-        raise KernelUnavailable(f"generated dynamics: {why}")
+    bad = unsupported_joint(model)
+    if bad is not None:
+        raise KernelUnavailable(f"generated dynamics: {bad[1]}", joint=bad[0])
     nv = model.nv
     gravity = _consts(model.gravity.linear)
     rnea = _Code()
@@ -323,84 +337,3 @@ def _cholesky_solve(columns: list[list[Scalar]], h: list[Scalar], nv: int) -> li
         terms = " - ".join([f"y[{i}]", *(f"L[{k}][{i}] * acc[{k}]" for k in range(i + 1, nv))])
         out.append(f"  acc[{i}] = ({terms}) / L[{i}][{i}];")
     return out
-
-
-def model_key(model: pin.Model) -> str:
-    """A hash of everything the generated code depends on: joint kinds, axes, tree, placements, inertias, g."""
-    digest = hashlib.sha256()
-    for i in range(1, model.njoints):
-        kind = _kind(model.joints[i])
-        digest.update(f"{model.joints[i].shortname()}:{model.parents[i]}:{model.joints[i].idx_q};".encode())
-        parts = [
-            model.jointPlacements[i].homogeneous, model.inertias[i].toDynamicParameters(),
-            kind[1] if kind else np.zeros(3),
-        ]  # fmt: skip
-        for x in parts:
-            digest.update(np.ascontiguousarray(x, dtype="<f8").tobytes())
-    digest.update(np.ascontiguousarray(model.armature, dtype="<f8").tobytes())
-    digest.update(np.ascontiguousarray(model.gravity.linear, dtype="<f8").tobytes())
-    return digest.hexdigest()[:32]
-
-
-@dataclass(frozen=True, eq=False)
-class GeneratedDynamics:
-    """One model's compiled dynamics: the shared library and its two functions' addresses.
-
-    Attributes:
-        path: the shared library in the cache.
-        rnea: the address of ``ctc_rnea(q, v, a, tau)``.
-        forward: the address of ``ctc_forward(q, v, u, acc)``.
-        library: the loaded library (kept alive while the addresses are used).
-    """
-
-    path: Path
-    rnea: int
-    forward: int
-    library: ctypes.CDLL
-
-
-_LOADED: dict[str, GeneratedDynamics] = {}
-
-
-def cache_folder() -> Path:
-    """Where compiled models are kept: ``$CTC_CACHE/generated`` or ``~/.cache/ctc/generated``."""
-    root = os.environ.get("CTC_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "ctc")
-    return Path(root) / "generated"
-
-
-def compiled(model: pin.Model) -> GeneratedDynamics:
-    """The model's generated dynamics, compiled on first use and cached by :func:`model_key` (on disk and here).
-
-    Raises:
-        KernelUnavailable: an unsupported model, no C compiler, or a compiler error (its message).
-    """
-    key = model_key(model)
-    if key in _LOADED:
-        return _LOADED[key]
-    folder = cache_folder()
-    library = folder / f"ctc_dynamics_{key}.so"
-    if not library.is_file():
-        _compile(c_source(model), library)
-    lib = ctypes.CDLL(str(library))
-    address = {name: ctypes.cast(getattr(lib, name), ctypes.c_void_p).value for name in ("ctc_rnea", "ctc_forward")}
-    out = GeneratedDynamics(library, int(address["ctc_rnea"] or 0), int(address["ctc_forward"] or 0), lib)
-    _LOADED[key] = out
-    return out
-
-
-def _compile(source: str, library: Path) -> None:
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        raise KernelUnavailable("generated dynamics: no C compiler (cc or gcc; or set CC)")
-    library.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
-        c_file, built = Path(tmp) / "dynamics.c", Path(tmp) / library.name
-        c_file.write_text(source)
-        done = subprocess.run(
-            [cc, "-O2", "-shared", "-fPIC", "-fno-math-errno", "-o", str(built), str(c_file), "-lm"],
-            capture_output=True,
-            text=True,
-        )
-        if done.returncode != 0:
-            raise KernelUnavailable(f"generated dynamics: the C compiler failed: {done.stderr.strip()[-500:]}")
-        os.replace(built, library)  # atomic: another process may compile the same model meanwhile
