@@ -23,6 +23,19 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker(pytest.mark.slow)
 
 
+@pytest.fixture(scope="session", autouse=True)
+def generated_cache(tmp_path_factory: pytest.TempPathFactory):
+    """Engine "generated" compiles into this session's own cache folder ($CTC_CACHE), never the user's."""
+    before = os.environ.get("CTC_CACHE")
+    folder = tmp_path_factory.mktemp("ctc-cache")
+    os.environ["CTC_CACHE"] = str(folder)
+    yield folder
+    if before is None:
+        os.environ.pop("CTC_CACHE", None)
+    else:
+        os.environ["CTC_CACHE"] = before
+
+
 @pytest.fixture(scope="session")
 def two_link() -> Robot:
     """The paper's arm, loaded by name (robots/two_link.urdf, |g| = 9.8)."""

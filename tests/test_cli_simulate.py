@@ -197,7 +197,7 @@ def test_ctrl_c_keeps_what_was_done(tmp_path):
     assert len(rec.t) == s["steps"] + 1 and np.all(np.isfinite(rec.q))
 
 
-@pytest.mark.parametrize("engine", ["python", "kernel"])
+@pytest.mark.parametrize("engine", ["python", "kernel", "generated"])
 def test_engine_flag_is_recorded(tmp_path, engine):
     """--engine chooses the loop and summary.json says which one ran."""
     out = tmp_path / engine

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import json
 import os
 import subprocess
 import sys
@@ -17,6 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from strategies import random_mixed_chain_urdf
 from urdf_text import joint, link, robot
 
+from ctc.cli import main
 from ctc.controller import make_controller
 from ctc.engines import generated
 from ctc.engines.contract import CONTROLLER_KINDS
@@ -27,7 +29,10 @@ from ctc.plant.payload import parse_payload_flag
 from ctc.plant.plant import build_plant
 from ctc.plant.sensor import sensor_from_dict
 from ctc.robot import Robot, load_robot, two_link_urdf_path
+from ctc.runs.config import config_from_dict
+from ctc.runs.run import build_run
 from ctc.simulation import model_copy, simulate
+from ctc.sweep import sweep
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 ROBOTS = {
@@ -52,19 +57,6 @@ MIXED = robot(  # a tree: revolute about x, an unaligned axis, continuous about 
     joint("jt", "e", "tool", kind="fixed", xyz="0 0 -0.1"),
 )
 FUNCTION = ctypes.CFUNCTYPE(None, *(ctypes.POINTER(ctypes.c_double),) * 4)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory) -> Path:
-    """Compile into a fresh cache folder (not the user's)."""
-    before = os.environ.get("CTC_CACHE")
-    folder = tmp_path_factory.mktemp("ctc-cache")
-    os.environ["CTC_CACHE"] = str(folder)
-    yield folder
-    if before is None:
-        os.environ.pop("CTC_CACHE")
-    else:
-        os.environ["CTC_CACHE"] = before
 
 
 def robot_from_text(urdf: str) -> Robot:
@@ -339,3 +331,26 @@ def test_engine_generated_refuses_a_robot_with_mimic_joints_by_name():
     """simulate(engine="generated") on the Panda with its mimic finger: refused before running, the joint named."""
     with pytest.raises(KernelUnavailable, match="engine 'generated' cannot run: joint 'panda_finger_joint2'"):
         simulate(load_robot("panda"), duration=0.01, engine="generated")
+
+
+def test_a_run_config_and_the_cli_choose_engine_generated(tmp_path):
+    """``engine = "generated"`` in a run config and ``ctc simulate --engine generated``: that engine runs."""
+    run = build_run(config_from_dict({"simulation": {"duration": 0.05, "engine": "generated"}}))
+    assert run.simulate().info["engine"] == "generated"
+    out = tmp_path / "run"
+    argv = ["simulate", "--engine", "generated", "--duration", "0.05", "--out", str(out), "--quiet", "--no-figures"]
+    assert main(argv) == 0
+    assert json.loads((out / "summary.json").read_text())["engine"] == "generated"
+
+
+def test_a_sweep_on_engine_generated_gives_the_kernels_rows(tmp_path, monkeypatch):
+    """A sweep over payload masses on engine "generated": the kernel's rows (1e-12), one library per plant model."""
+    monkeypatch.setenv("CTC_CACHE", str(tmp_path))
+    spec = {"duration": 0.2, "plant": {"payload": {"link": "link2", "mass": 0.0}},
+            "sweep": {"controller.kp": [10, 160], "plant.payload.mass": [0.0, 0.8]}}  # fmt: skip
+    ours, base = (sweep({**spec, "engine": e}, workers=1).table.to_pylist() for e in ("generated", "kernel"))
+    assert len(ours) == len(base) == 4
+    for a, b in zip(ours, base, strict=True):
+        assert a["status"] == b["status"] == "completed"
+        assert a["peak_abs_error"] == pytest.approx(b["peak_abs_error"], rel=1e-12, abs=1e-15)
+    assert len(list(generated.cache_folder().glob("ctc_dynamics_*.so"))) == 2  # without and with the 0.8 kg
