@@ -47,8 +47,14 @@ def assert_complete(report: dict) -> None:
                 assert _number(run[key]) and run[key] > 0, (robot, mode, key)
             assert 0 <= run["python_around_share"] < 1
             assert _number(run["generated_wall_s"]) and run["generated_check"]["passed"], (robot, mode)
+            assert _number(run["ratio_generated_vs_kernel"]) and run["ratio_generated_vs_kernel"] > 0
+            if HAS_MUJOCO:
+                assert _number(run["ratio_generated_vs_mujoco_c"]) and run["ratio_generated_vs_mujoco_c"] > 0
             for key in ("mujoco_wall_s", "ratio_vs_mujoco", "mujoco_c_wall_s", "ratio_vs_mujoco_c"):
                 assert (_number(run[key]) and run[key] > 0) if HAS_MUJOCO else run[key] is None, (robot, mode, key)
+        first = report["generated"][robot]
+        assert all(_number(first[k]) and first[k] > 0 for k in ("generate_s", "generate_and_compile_s"))
+        assert first["c_lines"] > 50 and first["library_kb"] > 0
     b = report["batch"]
     for key in ("cases", "python_cases_per_s", "kernel_1thread_cases_per_s", "kernel_2threads_cases_per_s"):
         assert _number(b[key]) and b[key] > 0, key

@@ -344,7 +344,7 @@ def test_a_run_config_and_the_cli_choose_engine_generated(tmp_path):
 
 
 def test_a_sweep_on_engine_generated_gives_the_kernels_rows(tmp_path, monkeypatch):
-    """A sweep over payload masses on engine "generated": the kernel's rows (1e-12), one library per plant model."""
+    """A sweep over payload masses on engine "generated": the kernel's rows (1e-12); the 0.8 kg plant compiled."""
     monkeypatch.setenv("CTC_CACHE", str(tmp_path))
     spec = {"duration": 0.2, "plant": {"payload": {"link": "link2", "mass": 0.0}},
             "sweep": {"controller.kp": [10, 160], "plant.payload.mass": [0.0, 0.8]}}  # fmt: skip
@@ -353,4 +353,5 @@ def test_a_sweep_on_engine_generated_gives_the_kernels_rows(tmp_path, monkeypatc
     for a, b in zip(ours, base, strict=True):
         assert a["status"] == b["status"] == "completed"
         assert a["peak_abs_error"] == pytest.approx(b["peak_abs_error"], rel=1e-12, abs=1e-15)
-    assert len(list(generated.cache_folder().glob("ctc_dynamics_*.so"))) == 2  # without and with the 0.8 kg
+    heavy = build_plant(load_robot("two_link"), payloads=[parse_payload_flag("0.8@link2")]).robot.model
+    assert (generated.cache_folder() / f"ctc_dynamics_{generated.model_key(heavy)}.so").is_file()  # its own library

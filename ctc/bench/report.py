@@ -64,6 +64,12 @@ GOALS = (
     (("batch", "kernel_2threads_vs_python"), ">=", 10.0, "batch: 2 threads >= 10x one by one in Python"),
     (("urdf_check", "check_s"), "<=", 2.0, "10 000-link URDF checked in <= 2 s"),
     (
+        ("generated", "panda7", "generate_and_compile_s"),
+        "<=",
+        60.0,
+        "Panda's generated dynamics: first use (C written and compiled) <= 60 s",
+    ),
+    (
         ("paper_run", "two_link", "sampled_full_plant", "ratio_vs_plain_kernel"),
         "<=",
         1.3,
@@ -116,6 +122,25 @@ def goals(report: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
+def _generated_lines(report: dict[str, Any]) -> list[str]:
+    """The generated engine's lines: its first use per robot, then its ratios to the kernel and to MuJoCo from C."""
+    first = ", ".join(
+        f"{key} {'—' if g['generate_and_compile_s'] is None else format(g['generate_and_compile_s'], '.2f')} s"
+        for key, g in report.get("generated", {}).items()
+    )
+    out = [f"  generated, first use (C written and compiled): {first}"] if first else []
+    for name, label in (("ratio_generated_vs_kernel", "kernel"), ("ratio_generated_vs_mujoco_c", "mj-C")):
+        ratios = [
+            f"{key} {mode} {r[name]:.3f}"
+            for key, modes in report["paper_run"].items()
+            for mode, r in modes.items()
+            if isinstance(r, dict) and r.get(name) is not None
+        ]
+        if ratios:
+            out.append(f"  generated / {label}: " + ", ".join(ratios))
+    return out
+
+
 def format_table(report: dict[str, Any]) -> str:
     """The report as a plain-text table."""
 
@@ -160,14 +185,7 @@ def format_table(report: dict[str, Any]) -> str:
     generated = first.get("generated_note")
     if generated:
         lines.append(f"  generated: {generated}")
-    versus = [
-        f"{key} {mode} {r['ratio_generated_vs_mujoco_c']:.3f}"
-        for key, modes in report["paper_run"].items()
-        for mode, r in modes.items()
-        if isinstance(r, dict) and r.get("ratio_generated_vs_mujoco_c") is not None
-    ]
-    if versus:
-        lines.append("  generated / mj-C: " + ", ".join(versus))
+    lines += _generated_lines(report)
     full = report["paper_run"].get("two_link", {}).get("sampled_full_plant")
     if full is not None:
         lines.append(

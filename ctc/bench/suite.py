@@ -6,11 +6,12 @@ ratio of two figures measured in the same process run, ``ours / theirs`` (below 
 1. **controller step**: one call of the public API ``controller(q, v, q_des, v_des, a_des)``
    (computed torque, the paper's gains) against a bare ``pin.rnea`` call on the same inputs;
 2. **paper run**: 10 s at 1 ms RK4, sampled (1 ms zero-order hold) and continuous control,
-   ``ctc.simulate`` end to end (kernel and Python engines), against a plain reference loop written
-   here as a user would (RK4 with 4 ``pin.aba`` and 1 ``pin.rnea`` per step; 4 of each in continuous
-   control) and, when ``mujoco`` is installed, the same arm in MuJoCo (its MJCF written here from the
-   very ``pin.Model``). Each comparison checks that both end in the same state, so that both solve
-   the same problem;
+   ``ctc.simulate`` end to end (kernel, generated and Python engines; the generated dynamics'
+   first use, writing and compiling them, timed apart in :mod:`ctc.bench.generated`), against a
+   plain reference loop written here as a user would (RK4 with 4 ``pin.aba`` and 1 ``pin.rnea`` per
+   step; 4 of each in continuous control) and, when ``mujoco`` is installed, the same arm in MuJoCo
+   (its MJCF written here from the very ``pin.Model``). Each comparison checks that both end in
+   the same state, so that both solve the same problem;
 3. **batch**: cases per second for many cases sharing one model, one by one in Python
    (``ctc.simulate(engine="python")``, a subset timed) and in the kernel (``run_batch``) with 1 and 2
    threads, the batch checked against single runs;
@@ -36,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.bench.forward_dynamics import forward_dynamics
+from ctc.bench.generated import first_use
 from ctc.bench.memory import memory, peak_rss_mb
 from ctc.bench.mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
 from ctc.bench.mujoco_c import build_program, run_program
@@ -186,22 +188,23 @@ def controller_step(robot: Robot, calls: int, repeats: int, seed: int = 0) -> di
 #: What ``generated_wall_s`` measures.
 GENERATED_NOTE = (
     "engine 'generated': the kernel on the model's RNEA and forward dynamics generated as C and compiled once per "
-    "model (ctc.engines.generated; compiled before timing, cached by model hash)"
+    "model (ctc.engines.generated; compiled before timing, cached by model hash; first use: report['generated'])"
 )
+#: The generated engine's end state against the kernel's (the same arithmetic up to round-off).
+GENERATED_TOL = 1e-12
 
 
 def _generated_ready(robot: Robot) -> tuple[bool, str]:
-    """Whether engine "generated" runs this robot (compiling its dynamics now, untimed), and the note."""
+    """Whether engine "generated" runs this robot (loading or compiling its dynamics now, untimed), and the note."""
     from ctc.engines.generated import compiled
     from ctc.exceptions import KernelUnavailable
 
     try:
-        start = time.perf_counter()
         compiled(robot.model)
         compiled(default_controller(robot).robot.model)
     except KernelUnavailable as err:
         return False, str(err)
-    return True, f"{GENERATED_NOTE}; compiling took {time.perf_counter() - start:.2f} s (or came from the cache)"
+    return True, GENERATED_NOTE
 
 
 def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c: Path | None = None) -> dict:
@@ -216,8 +219,9 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
 
     Returns:
         dict with wall_s (``ctc.simulate`` with the default engine, end to end), kernel_wall_s (engine "kernel"),
-        generated_wall_s (engine "generated", None when it cannot run: see generated_note), generated_check,
-        ratio_generated_vs_mujoco_c, loop_s (the kernel loop's own time) and python_around_share
+        generated_wall_s (engine "generated", None when it cannot run: see generated_note), generated_check (its
+        end state against the kernel's, 1e-12), ratio_generated_vs_kernel, ratio_generated_vs_mujoco_c, loop_s (the
+        kernel loop's own time) and python_around_share
         (1 − loop_s / kernel_wall_s), rtf (simulated / wall time), python_wall_s, reference_wall_s,
         ratio_vs_reference, reference_check, mujoco_wall_s (from Python, callbacks reset), ratio_vs_mujoco,
         mujoco_check, mujoco_c_wall_s (the C program's loop), ratio_vs_mujoco_c, mujoco_c_check (MuJoCo entries
@@ -269,11 +273,11 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
         mujoco_c_check=None,
     )
     out["python_around_share"] = 1.0 - out["loop_s"] / out["kernel_wall_s"]
-    out["ratio_generated_vs_mujoco_c"] = None
+    out.update(generated_check=None, ratio_generated_vs_kernel=None, ratio_generated_vs_mujoco_c=None)
     if generated:
-        out["generated_check"] = _end_check(
-            (ours("generated").q[-1], ours("generated").v[-1]), q_end, v_end, REFERENCE_TOL
-        )
+        last = ours("generated")
+        out["generated_check"] = _end_check((last.q[-1], last.v[-1]), q_end, v_end, GENERATED_TOL)
+        out["ratio_generated_vs_kernel"] = out["generated_wall_s"] / out["kernel_wall_s"]
     if mujoco_model is None:
         out["mujoco_note"] = "mujoco is not installed (pip install 'ctc[bench]')"
         return out
@@ -520,6 +524,8 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
     for key, robot in robots.items():
         say(f"controller step: {key}")
         report["controller_step"][key] = controller_step(robot, sizes.step_calls, sizes.step_repeats)
+    say("generated dynamics: first use (write the C, compile it)")
+    report["generated"] = first_use(robots)
     report["paper_run"] = {}
     with tempfile.TemporaryDirectory(prefix="ctc-bench-mujoco-") as tmp:
         program, why = _mujoco_program(Path(tmp))

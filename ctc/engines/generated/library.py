@@ -27,7 +27,7 @@ import pinocchio as pin
 from ctc.engines.generated.source import c_source, joint_kind
 from ctc.exceptions import KernelUnavailable
 
-__all__ = ["GENERATOR_VERSION", "GeneratedDynamics", "cache_folder", "compiled", "model_key"]
+__all__ = ["GENERATOR_VERSION", "GeneratedDynamics", "cache_folder", "compile_library", "compiled", "model_key"]
 
 #: Part of every model key: a change of the C writer that changes its output bumps it (old libraries stay unused).
 GENERATOR_VERSION = "2"
@@ -98,7 +98,7 @@ def compiled(model: pin.Model) -> GeneratedDynamics:
     library = cache_folder() / f"ctc_dynamics_{key}.so"
     compiled_now = not library.is_file()
     if compiled_now:
-        _compile(c_source(model), library)
+        compile_library(model, library)
     lib = ctypes.CDLL(str(library))
     rnea, forward = (ctypes.cast(getattr(lib, name), ctypes.c_void_p).value for name in ("ctc_rnea", "ctc_forward"))
     out = GeneratedDynamics(library, int(rnea or 0), int(forward or 0), lib, compiled_now)
@@ -117,8 +117,16 @@ def _compiler() -> list[str]:
     return [found]
 
 
-def _compile(source: str, library: Path) -> None:
-    """Compile ``source`` into ``library``: in a private temporary folder beside it, then moved into place."""
+def compile_library(model: pin.Model, library: Path) -> None:
+    """Write the model's C and compile it into ``library`` (the first use's cost, paid once per model).
+
+    The compiler writes into a private temporary folder beside ``library``; the result is moved into place
+    with :func:`os.replace`.
+
+    Raises:
+        KernelUnavailable: an unsupported joint, no C compiler, or a compiler error.
+    """
+    source = c_source(model)
     command = _compiler()
     library.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as tmp:
