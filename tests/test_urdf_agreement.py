@@ -59,6 +59,15 @@ def test_the_two_link_arm_and_a_welded_tool_agree():
     check_agreement(checked(WELDED), pin.buildModelFromXML(WELDED))
 
 
+@pytest.mark.parametrize("com", ["8.584657078427009e-213 0 0", "0 0 1.8093065004051614e-257"])
+def test_a_tiny_centre_of_mass_agrees(com):
+    """A centre of mass of 1e-213 m or 1e-257 m (|c|² underflows to 0) agrees: the tolerance scales with |c|."""
+    inertia = (0.21752333756545103, 0.0, 0.0, 0.21752333756545103, 0.0, 0.21752333756545103)
+    l1 = link("l1", mass=3.4803734010472165, inertia=inertia, com=com)
+    text = robot(link("base", inertial=False), l1, joint("j1", "base", "l1"))
+    check_agreement(checked(text), pin.buildModelFromXML(text))
+
+
 @settings(max_examples=25, deadline=None)
 @given(random_chain_urdf())
 def test_random_chains_agree(text):

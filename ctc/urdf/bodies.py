@@ -61,7 +61,7 @@ class Body:
         self.mass += m
         self.first += m * com
         self.inertia += i_c + m * (c2 * _EYE - np.outer(com, com))  # parallel axis
-        self.scale += (abs(m), abs(m) * math.sqrt(c2), float(abs(i_c).max()) + abs(m) * c2)
+        self.scale += (abs(m), abs(m) * math.hypot(*com), float(abs(i_c).max()) + abs(m) * c2)  # hypot: no underflow
 
 
 def fold(urdf: Urdf, rigid: Collection[str] = ()) -> list[Body]:
