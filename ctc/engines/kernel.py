@@ -160,7 +160,9 @@ def choose_engine(value: object, controller: LoopController, plant: pin.Model) -
     """The engine that runs ``controller`` on ``plant`` for engine ``value`` of :func:`ctc.simulation.simulate`.
 
     "python" stays; "kernel" and "generated" run when they can and raise when they cannot; "auto" is the
-    kernel when it can run the controller, else the Python loop.
+    kernel when it can run the controller, else the Python loop. "auto" is not "generated": that engine
+    compiles each new set of model numbers at first use (0.07 s for the two-link arm, 0.6 s for the Panda),
+    more than a 10-s run costs on the kernel, and a sweep over plant parameters would compile per case.
 
     Raises:
         InvalidSimulation: ``value`` is no engine name.
