@@ -599,7 +599,10 @@ def _add_simulate_parser(sub: argparse._SubParsersAction) -> None:
     add("--dt", type=float, help="RK4 step [s] (default 0.001)")
     add("--control-period", type=float, metavar="S", help="sampled control with this period [s]")
     add("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
-    engine_help = "closed loop in the compiled kernel or in Python (default auto: the kernel for built-in controllers)"
+    engine_help = (
+        "closed loop in the compiled kernel, the kernel on the model's generated C dynamics (compiled once per "
+        "model), or Python (default auto: the kernel for built-in controllers)"
+    )
     add("--engine", choices=ENGINES, help=engine_help)
     _add_plant_args(p)
     add("--no-figures", action="store_true", help="write data only (scripted use)")

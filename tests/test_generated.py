@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import json
 import os
 import subprocess
@@ -149,6 +150,19 @@ def test_generated_engine_gives_the_kernels_record(name, kind, period):
     assert ours.info["engine"] == "generated" and base.info["engine"] == "kernel"
     assert len(ours.t) == 301
     assert_same_record(ours, base)
+
+
+@pytest.mark.parametrize("period", [None, 1e-3], ids=["continuous", "sampled"])
+def test_generated_engine_with_armature(period):
+    """Rotor armature on the plant's and the controller's model (the Panda): the kernel's record (1e-12)."""
+    panda = ROBOTS["panda7"]()
+    model = panda.model.copy()
+    model.armature[:] = np.linspace(0.05, 0.2, model.nv)
+    target = dataclasses.replace(panda, model=model)
+    assert generated.model_key(model) != generated.model_key(panda.model)
+    ctrl = _controller(target, "ctc")
+    kwargs = {"duration": 0.3, "control_period": period, "initial_error": 0.05}
+    assert_same_record(simulate(target, ctrl, engine="generated", **kwargs), simulate(target, ctrl, **kwargs))
 
 
 @settings(max_examples=6, deadline=None)
