@@ -128,7 +128,7 @@ class KernelUnavailable(CtcError, ImportError):
         joint: the joint concerned, if any.
     """
 
-    def __init__(self, message: object = None, *, joint: str | None = None) -> None:
+    def __init__(self, message: object, *, joint: str | None = None) -> None:
         super().__init__(message)
         self.joint = joint
 
