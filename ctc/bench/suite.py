@@ -6,11 +6,12 @@ ratio of two figures measured in the same process run, ``ours / theirs`` (below 
 1. **controller step**: one call of the public API ``controller(q, v, q_des, v_des, a_des)``
    (computed torque, the paper's gains) against a bare ``pin.rnea`` call on the same inputs;
 2. **paper run**: 10 s at 1 ms RK4, sampled (1 ms zero-order hold) and continuous control,
-   ``ctc.simulate`` end to end (kernel and Python engines), against a plain reference loop written
-   here as a user would (RK4 with 4 ``pin.aba`` and 1 ``pin.rnea`` per step; 4 of each in continuous
-   control) and, when ``mujoco`` is installed, the same arm in MuJoCo (its MJCF written here from the
-   very ``pin.Model``). Each comparison checks that both end in the same state, so that both solve
-   the same problem;
+   ``ctc.simulate`` end to end (kernel, generated and Python engines; the generated dynamics'
+   first use, writing and compiling them, timed apart in :mod:`ctc.bench.generated`), against a
+   plain reference loop written here as a user would (RK4 with 4 ``pin.aba`` and 1 ``pin.rnea`` per
+   step; 4 of each in continuous control) and, when ``mujoco`` is installed, the same arm in MuJoCo
+   (its MJCF written here from the very ``pin.Model``). Each comparison checks that both end in
+   the same state, so that both solve the same problem;
 3. **batch**: cases per second for many cases sharing one model, one by one in Python
    (``ctc.simulate(engine="python")``, a subset timed) and in the kernel (``run_batch``) with 1 and 2
    threads, the batch checked against single runs;
@@ -35,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.bench.forward_dynamics import forward_dynamics
+from ctc.bench.generated import first_use
 from ctc.bench.memory import memory, peak_rss_mb
 from ctc.bench.mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
 from ctc.bench.mujoco_c import build_program, run_program
@@ -182,8 +184,26 @@ def controller_step(robot: Robot, calls: int, repeats: int, seed: int = 0) -> di
 # --- 2. paper run ----------------------------------------------------------------------------------
 
 
-#: Why ``generated_wall_s`` is null: the stretch goal (dynamics generated per model) is not built.
-GENERATED_NOTE = "generated dynamics (unrolled RNEA / forward dynamics compiled per model) are not built yet: null"
+#: What ``generated_wall_s`` measures.
+GENERATED_NOTE = (
+    "engine 'generated': the kernel on the model's RNEA and forward dynamics generated as C and compiled once per "
+    "model (ctc.engines.generated; compiled before timing, cached by model hash; first use: report['generated'])"
+)
+#: The generated engine's end state against the kernel's (the same arithmetic up to round-off).
+GENERATED_TOL = 1e-12
+
+
+def _generated_ready(robot: Robot) -> tuple[bool, str]:
+    """Whether engine "generated" runs this robot (loading or compiling its dynamics now, untimed), and the note."""
+    from ctc.engines.generated import compiled
+    from ctc.exceptions import KernelUnavailable
+
+    try:
+        compiled(robot.model)
+        compiled(default_controller(robot).robot.model)
+    except KernelUnavailable as err:
+        return False, str(err)
+    return True, GENERATED_NOTE
 
 
 def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c: Path | None = None) -> dict:
@@ -198,7 +218,9 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
 
     Returns:
         dict with wall_s (``ctc.simulate`` with the default engine, end to end), kernel_wall_s (engine "kernel"),
-        generated_wall_s (None, see generated_note), loop_s (the kernel loop's own time) and python_around_share
+        generated_wall_s (engine "generated", None when it cannot run: see generated_note), generated_check (its
+        end state against the kernel's, 1e-12), ratio_generated_vs_kernel, ratio_generated_vs_mujoco_c, loop_s (the
+        kernel loop's own time) and python_around_share
         (1 − loop_s / kernel_wall_s), rtf (simulated / wall time), python_wall_s, reference_wall_s,
         ratio_vs_reference, reference_check, mujoco_wall_s (from Python, callbacks reset), ratio_vs_mujoco,
         mujoco_check, mujoco_c_wall_s (the C program's loop), ratio_vs_mujoco_c, mujoco_c_check (MuJoCo entries
@@ -222,9 +244,15 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
         return mujoco_loop(mujoco_model, trajectory, duration, DT, continuous)
 
     timed = {"wall_s": lambda: ours("auto"), "kernel_wall_s": lambda: ours("kernel"), "reference_wall_s": plain}
+    generated, generated_note = _generated_ready(robot)
+    if generated:
+        timed["generated_wall_s"] = lambda: ours("generated")
     if mujoco_model is not None:
         timed["mujoco_wall_s"] = theirs
-    out: dict[str, Any] = {"duration_s": duration, "dt_s": DT, "repeats": sizes.run_repeats, "mujoco_wall_s": None}
+    out: dict[str, Any] = {
+        "duration_s": duration, "dt_s": DT, "repeats": sizes.run_repeats, "mujoco_wall_s": None,
+        "generated_wall_s": None,
+    }  # fmt: skip
     out.update(_interleaved(timed, sizes.run_repeats))
     out["python_wall_s"] = _median_time(lambda: ours("python"), sizes.python_run_repeats)
     end = ours("kernel")
@@ -232,8 +260,7 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
     wall = out["wall_s"]
     out.update(
         engine=ours("auto").info["engine"],  # the default engine's name
-        generated_wall_s=None,
-        generated_note=GENERATED_NOTE,
+        generated_note=generated_note,
         loop_s=statistics.median(loops),
         rtf=duration / wall,
         ratio_vs_reference=wall / out["reference_wall_s"],
@@ -245,6 +272,11 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
         mujoco_c_check=None,
     )
     out["python_around_share"] = 1.0 - out["loop_s"] / out["kernel_wall_s"]
+    out.update(generated_check=None, ratio_generated_vs_kernel=None, ratio_generated_vs_mujoco_c=None)
+    if generated:
+        last = ours("generated")
+        out["generated_check"] = _end_check((last.q[-1], last.v[-1]), q_end, v_end, GENERATED_TOL)
+        out["ratio_generated_vs_kernel"] = out["generated_wall_s"] / out["kernel_wall_s"]
     if mujoco_model is None:
         out["mujoco_note"] = "mujoco is not installed (pip install 'ctc[bench]')"
         return out
@@ -257,6 +289,8 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
         out["mujoco_c_wall_s"] = statistics.median(r.seconds for r in runs)
         out["ratio_vs_mujoco_c"] = wall / out["mujoco_c_wall_s"]
         out["mujoco_c_check"] = _end_check((runs[0].q, runs[0].v), q_end, v_end, MUJOCO_TOL)
+        if out["generated_wall_s"] is not None:
+            out["ratio_generated_vs_mujoco_c"] = out["generated_wall_s"] / out["mujoco_c_wall_s"]
     return out
 
 
@@ -478,6 +512,8 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
     for key, robot in robots.items():
         say(f"controller step: {key}")
         report["controller_step"][key] = controller_step(robot, sizes.step_calls, sizes.step_repeats)
+    say("generated dynamics: first use (write the C, compile it)")
+    report["generated"] = first_use(robots)
     report["paper_run"] = {}
     with tempfile.TemporaryDirectory(prefix="ctc-bench-mujoco-") as tmp:
         program, why = _mujoco_program(Path(tmp))

@@ -62,6 +62,7 @@ from ctc.engines.contract import (
     KERNEL_STATUSES,
     VELOCITY_ESTIMATES,
     DivergenceCause,
+    EngineName,
     KernelLaw,
     KernelStatus,
     LoopController,
@@ -73,12 +74,15 @@ from ctc.engines.contract import (
     SensorTerms,
     divergence,
     empty_record,
+    engine_name,
 )
 from ctc.exceptions import CtcError, InvalidSimulation, InvalidTrajectory, KernelUnavailable
 
 __all__ = [
+    "GENERATED_LAW_KINDS",
     "ControlLaw",
     "available",
+    "choose_engine",
     "law_dict",
     "run_batch",
     "run_loop",
@@ -132,6 +136,49 @@ def unavailable_reason(controller: LoopController | None = None) -> str | None:
             f"{type(controller).__name__}"
         )
     return _UNAVAILABLE
+
+
+#: The laws that call the controller model's RNEA, which engine "generated" runs as generated code (pd calls
+#: none; the adaptive law's regressor stays Pinocchio's).
+GENERATED_LAW_KINDS = ("ctc", "feedforward", "pd_gravity")
+
+
+def generated_reason(controller: LoopController, plant: pin.Model) -> str | None:
+    """Why engine "generated" cannot run this controller on this plant (a joint it does not write); None: it can."""
+    from ctc.engines.generated import unsupported_joint
+
+    law = controller.kernel_law()
+    models = [plant] + ([law.model] if law is not None and law.kind in GENERATED_LAW_KINDS else [])
+    for model in models:
+        bad = unsupported_joint(model)
+        if bad is not None:
+            return bad[1]
+    return None
+
+
+def choose_engine(value: object, controller: LoopController, plant: pin.Model) -> EngineName:
+    """The engine that runs ``controller`` on ``plant`` for engine ``value`` of :func:`ctc.simulation.simulate`.
+
+    "python" stays; "kernel" and "generated" run when they can and raise when they cannot; "auto" is the
+    kernel when it can run the controller, else the Python loop. "auto" is not "generated": that engine
+    compiles each new set of model numbers at first use (0.07 s for the two-link arm, 0.6 s for the Panda),
+    more than a 10-s run costs on the kernel, and a sweep over plant parameters would compile per case.
+
+    Raises:
+        InvalidSimulation: ``value`` is no engine name.
+        KernelUnavailable: "kernel" or "generated" cannot run (the reason named).
+    """
+    engine = engine_name(value)
+    if engine == "python":
+        return "python"
+    reason = unavailable_reason(controller)
+    if engine == "generated" and reason is None:
+        reason = generated_reason(controller, plant)
+    if engine in ("kernel", "generated") and reason:
+        raise KernelUnavailable(f"engine {engine!r} cannot run: {reason}")
+    if engine == "generated":
+        return "generated"
+    return "python" if reason else "kernel"
 
 
 def usable_cores() -> int:
@@ -388,7 +435,18 @@ def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
         "alpha": float(sensor.filter_gain),
         "control": None,
         "forward_dynamics": FORWARD_DYNAMICS.index(inp.forward_algorithm),
+        **_generated(inp, law),
     }
+
+
+def _generated(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
+    """The addresses of the plant's generated forward dynamics and the law model's RNEA (0: Pinocchio's)."""
+    if not inp.generated:
+        return {"plant_forward": 0, "law_rnea": 0}
+    from ctc.engines.generated import compiled
+
+    rnea = compiled(law.model).rnea if law.kind in GENERATED_LAW_KINDS else 0
+    return {"plant_forward": compiled(inp.plant).forward, "law_rnea": rnea}
 
 
 def law_dict(law: KernelLaw) -> dict[str, Any]:
