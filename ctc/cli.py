@@ -223,6 +223,8 @@ def _cmd_simulate(args: argparse.Namespace, warn: Warnings) -> int:
         record=args.record, record_every=args.record_every,
     )  # fmt: skip
     result, written = done.result, done.written
+    note = result.info.get("engine_note")
+    warn([note] if note else [])
     limits = result.info.get("limit_warnings", ())
     warn(f"desired motion outside the limits (--allow-limits): {w}" for w in limits)
     warn(result.info.get("limit_exceedances", ()))
@@ -601,7 +603,8 @@ def _add_simulate_parser(sub: argparse._SubParsersAction) -> None:
     add("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
     engine_help = (
         "closed loop in the compiled kernel, the kernel on the model's generated C dynamics (compiled once per "
-        "model), or Python (default auto: the kernel for built-in controllers)"
+        "model), or Python (default auto: built-in controllers on generated dynamics where they compile, else "
+        "on the kernel)"
     )
     add("--engine", choices=ENGINES, help=engine_help)
     _add_plant_args(p)

@@ -169,6 +169,8 @@ def error_bound(
 
 def rk4_amplification(z: complex) -> float:
     """|R(z)| of classical RK4, R(z) = 1 + z + z²/2 + z³/6 + z⁴/24: a mode e^{λt} is stable when ≤ 1 (z = λ dt)."""
+    if not (abs(z) <= 1e6):  # |R| ~ |z|⁴/24 beyond all doubt (and z⁴ would overflow): unstable; NaN too
+        return np.inf
     return abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
 
 
@@ -194,8 +196,9 @@ def stability_warnings(
         joint = repr(names[i]) if names is not None else str(i)
         if hold:
             t = hold * dt
-            m = np.array([[1 - p * t * t / 2, t - d * t * t / 2], [-p * t, 1 - d * t]])
-            rho = float(np.max(np.abs(np.linalg.eigvals(m))))
+            with np.errstate(over="ignore", invalid="ignore"):
+                m = np.array([[1 - p * t * t / 2, t - d * t * t / 2], [-p * t, 1 - d * t]])
+            rho = float(np.max(np.abs(np.linalg.eigvals(m)))) if np.all(np.isfinite(m)) else np.inf
             if rho > 1 + 1e-12:
                 out.append(
                     f"joint {joint}: K_p = {p:.4g}, K_d = {d:.4g} with a control period of {t:g} s make the sampled "

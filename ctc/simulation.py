@@ -320,9 +320,10 @@ def simulate(
         engine: "python" (the reference loop, any controller), "kernel" (the compiled
             loop, built-in controllers only; same record to round-off), "generated" (the
             kernel on the model's dynamics generated as C and compiled once per model,
-            :mod:`ctc.engines.generated`: revolute, continuous and prismatic joints) or "auto" (the
-            kernel when it can run the controller, else Python). ``info["engine"]``
-            says which ran.
+            :mod:`ctc.engines.generated`: revolute, continuous and prismatic joints) or "auto"
+            (generated when the models' dynamics can be generated and compiled, else the kernel,
+            else Python: see :func:`ctc.engines.kernel.engine_choice`). ``info["engine"]`` says
+            which ran; ``info["engine_note"]`` why "auto" did not take generated dynamics (or None).
         progress: called as progress(k, N) while running.
         sensor: what the controller measures (None: the true state).
         delay_periods: sampled control: the command of period p is applied from period p + d (the
@@ -354,9 +355,9 @@ def simulate(
     trajectory = trajectory or default_trajectory(plant.nominal)
     grid = desired_grid(robot, trajectory, dt, n, allow_limits, half_steps=not hold)  # sampled: the steps alone
     q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
-    from ctc.engines.kernel import choose_engine  # the extension loads when a run needs it, not at import ctc
+    from ctc.engines.kernel import engine_choice  # the extension loads when a run needs it, not at import ctc
 
-    engine_used = choose_engine(engine, controller, robot.model)
+    engine_used, engine_note = engine_choice(engine, controller, robot.model)
     sensor_terms = sensor_terms_of(sensor, robot, n, hold, dt)
     cancelled = None
     if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
@@ -390,6 +391,7 @@ def simulate(
         loop_s=out.loop_s,
         record_every=record_every,
         engine=engine_used,
+        engine_note=engine_note,
         duration_s=duration,
         limit_warnings=list(grid.warnings),
         limits=limit_usage(robot, result),

@@ -61,19 +61,59 @@ def test_kernel_stops_at_once_when_the_stop_flag_is_set():
     assert (case.rows, case.status, case.steps) == (0, "interrupted", 0)
 
 
-def test_auto_picks_the_kernel_for_builtins_and_python_otherwise():
-    """engine="auto": the kernel for computed torque, Python for a user-written controller."""
+def test_auto_picks_generated_code_for_builtins_and_python_otherwise():
+    """engine="auto": generated dynamics for computed torque, Python for a user-written controller."""
     from ctc.controller import ComputedTorque
 
     class Mine(ComputedTorque):
         """A user's variant (its torque could be anything)."""
 
     robot = load_robot("two_link")
-    assert simulate(robot, duration=0.1).info["engine"] == "kernel"
+    run = simulate(robot, duration=0.1)
+    assert (run.info["engine"], run.info["engine_note"]) == ("generated", None)
+    same = simulate(robot, duration=0.1, engine="kernel")
+    assert np.max(np.abs(run.q - same.q)) <= 1e-12 and np.max(np.abs(run.tau - same.tau)) <= 1e-12 * np.max(
+        np.abs(same.tau)
+    )
     mine = Mine(robot, Gains.from_values(40.0, 12.6, 2))
     assert simulate(robot, mine, duration=0.1).info["engine"] == "python"
     with pytest.raises(KernelUnavailable, match="Mine"):
         simulate(robot, mine, duration=0.1, engine="kernel")
+
+
+def test_auto_falls_back_to_the_kernel_with_one_line_saying_why(tmp_path, monkeypatch):
+    """No working C compiler for a model not compiled yet: "auto" runs the kernel and the note names the compiler."""
+    monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", "false")  # a compiler that always fails
+    robot = load_robot("two_link", gravity=7.25)  # numbers no other test compiled in this process
+    run = simulate(robot, duration=0.1)
+    assert run.info["engine"] == "kernel"
+    note = run.info["engine_note"]
+    assert "\n" not in note and "not generated dynamics" in note and "C compiler 'false' failed" in note
+    with pytest.raises(KernelUnavailable, match="C compiler 'false' failed"):
+        simulate(robot, duration=0.1, engine="generated")
+
+
+def test_auto_falls_back_to_the_kernel_for_a_joint_generated_code_does_not_write():
+    """The Panda's mimic fingers: "auto" runs the kernel, and the note names the joint."""
+    panda = load_robot("panda")
+    assert panda.mimic_joints
+    run = simulate(panda, duration=0.05)
+    assert run.info["engine"] == "kernel"
+    assert "not generated dynamics" in run.info["engine_note"] and "mimic" in run.info["engine_note"]
+
+
+def test_the_cli_prints_the_fallback_once(tmp_path, monkeypatch, capsys):
+    """`ctc simulate` says in one warning line why "auto" did not take generated code, and still runs."""
+    from ctc.cli import main
+
+    monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", "false")
+    out = tmp_path / "run"
+    code = main(["simulate", "--gravity", "7.5", "--duration", "0.1", "--no-figures", "--out", str(out)])
+    assert code == 0
+    lines = [x for x in capsys.readouterr().err.splitlines() if "engine 'auto'" in x]
+    assert len(lines) == 1 and lines[0].startswith("ctc simulate: warning: engine 'auto': the Pinocchio kernel runs")
 
 
 @pytest.fixture(scope="module")

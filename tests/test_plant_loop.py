@@ -404,6 +404,11 @@ def test_gains_too_fast_for_rk4_or_the_sampled_loop_are_warned_up_front(tmp_path
     assert stability_warnings(np.eye(2) * 40, np.eye(2) * 12.6, 1e-3, hold=10) == []
     sampled = stability_warnings(np.eye(2) * 1e6, np.eye(2) * 2e3, 1e-3, hold=10, names=["a", "b"])
     assert len(sampled) == 2 and "spectral radius" in sampled[0] and "'a'" in sampled[0]
+    for hold in (0, 10):  # gains and steps near the float range warn (they do not overflow inside the check)
+        huge = stability_warnings(np.eye(1) * 1e300, np.eye(1) * 1e200, 1e-3, hold=hold)
+        assert len(huge) == 1 and "> 1" in huge[0]
+        coarse = stability_warnings(np.eye(1) * 40, np.eye(1) * 12.6, 1e200, hold=hold)
+        assert len(coarse) == 1 and "inf > 1" in coarse[0]
     argv = ["simulate", "--kp", "1e7", "--kd", "100", "--duration", "0.017", "--out", str(tmp_path / "o"),
             "--no-figures"]  # fmt: skip
     main(argv)

@@ -16,7 +16,7 @@ def test_readme_library_example_runs():
     scope: dict = {}
     exec(compile(code, str(README), "exec"), scope)
     result = scope["result"]
-    assert result.status == "completed" and result.info["engine"] in ("kernel", "python")
+    assert result.status == "completed" and result.info["engine"] in ("generated", "kernel", "python")
     assert 1e-5 < result.max_abs_error().max() < 1e-2
 
 

@@ -68,6 +68,8 @@ GOALS = (
     ),
     (("paper_run", "two_link", "sampled", "ratio_vs_reference"), "<=", 0.2, "paper run >= 5x the plain loop"),
     (("paper_run", "two_link", "sampled", "ratio_vs_mujoco"), "<=", 0.5, "paper run >= 2x MuJoCo"),
+    (("paper_run", "two_link", "sampled", "ratio_vs_mujoco_c"), "<=", 0.2, "paper run >= 5x MuJoCo's C loop"),
+    (("paper_run", "panda7", "sampled", "ratio_vs_mujoco_c"), "<=", 1 / 1.5, "Panda run >= 1.5x MuJoCo's C loop"),
     (("paper_run", "panda7", "sampled", "ratio_vs_reference"), "<=", 0.5, "Panda run >= 2x its plain loop"),
     (("controller_step", "panda7", "ratio"), "<=", 2.5, "Panda step <= 2.5x bare rnea"),
     (("controller_step", "two_link", "ratio"), "<=", 4.0, "two-link step <= 4x bare rnea"),

@@ -83,6 +83,7 @@ __all__ = [
     "ControlLaw",
     "available",
     "choose_engine",
+    "engine_choice",
     "law_dict",
     "run_batch",
     "run_loop",
@@ -156,13 +157,24 @@ def generated_reason(controller: LoopController, plant: pin.Model) -> str | None
     return None
 
 
-def choose_engine(value: object, controller: LoopController, plant: pin.Model) -> EngineName:
-    """The engine that runs ``controller`` on ``plant`` for engine ``value`` of :func:`ctc.simulation.simulate`.
+def choose_engine(value: object, controller: LoopController, plant: pin.Model, *, generated: bool = True) -> EngineName:
+    """The engine that runs ``controller`` on ``plant`` for engine ``value`` (:func:`engine_choice`, no note)."""
+    return engine_choice(value, controller, plant, generated=generated)[0]
 
-    "python" stays; "kernel" and "generated" run when they can and raise when they cannot; "auto" is the
-    kernel when it can run the controller, else the Python loop. "auto" is not "generated": that engine
-    compiles each new set of model numbers at first use (0.07 s for the two-link arm, 0.6 s for the Panda),
-    more than a 10-s run costs on the kernel, and a sweep over plant parameters would compile per case.
+
+def engine_choice(
+    value: object, controller: LoopController, plant: pin.Model, *, generated: bool = True
+) -> tuple[EngineName, str | None]:
+    """The engine for ``value`` of :func:`ctc.simulation.simulate`, and why "auto" did not take generated code.
+
+    The note is one line when "auto" could not take the generated dynamics (else None).
+
+    "python" stays; "kernel" and "generated" run when they can and raise when they cannot. "auto" is
+    "generated" when the kernel can run the controller and the models' dynamics can be generated and
+    compiled (done here, once per set of model numbers, then cached: 0.07 s for the two-link arm, ~1 s
+    for the Panda), else the kernel (with the reason as the note), else the Python loop (a controller
+    the kernel does not run: no note, that is what "auto" means). ``generated=False`` leaves generated
+    code out of "auto" (sweeps: a sweep over plant parameters would compile per case).
 
     Raises:
         InvalidSimulation: ``value`` is no engine name.
@@ -170,15 +182,36 @@ def choose_engine(value: object, controller: LoopController, plant: pin.Model) -
     """
     engine = engine_name(value)
     if engine == "python":
-        return "python"
+        return "python", None
     reason = unavailable_reason(controller)
+    if engine == "auto":
+        if reason:
+            return "python", None
+        if not generated:
+            return "kernel", None
+        why = generated_reason(controller, plant) or _compile_reason(controller, plant)
+        if why:
+            return "kernel", f"engine 'auto': the Pinocchio kernel runs, not generated dynamics: {why}"
+        return "generated", None
     if engine == "generated" and reason is None:
         reason = generated_reason(controller, plant)
-    if engine in ("kernel", "generated") and reason:
+    if reason:
         raise KernelUnavailable(f"engine {engine!r} cannot run: {reason}")
-    if engine == "generated":
-        return "generated"
-    return "python" if reason else "kernel"
+    return engine, None
+
+
+def _compile_reason(controller: LoopController, plant: pin.Model) -> str | None:
+    """Compile (or load from the cache) the models' generated dynamics; why that failed, or None."""
+    from ctc.engines.generated import compiled
+
+    law = controller.kernel_law()
+    models = [plant] + ([law.model] if law is not None and law.kind in GENERATED_LAW_KINDS else [])
+    try:
+        for model in models:
+            compiled(model)
+    except KernelUnavailable as err:
+        return str(err)
+    return None
 
 
 def usable_cores() -> int:

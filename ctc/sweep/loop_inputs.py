@@ -71,7 +71,8 @@ class PreparedCase(NamedTuple):
 
     Attributes:
         inp: the closed-loop input (its plant and controller models shared with the cases of its batch).
-        engine: "kernel", "generated" or "python" (the engine ``ctc.simulate`` would choose for it).
+        engine: "kernel", "generated" or "python" (the engine ``ctc.simulate`` would choose for it, except
+            that "auto" never takes generated code: a sweep over plant parameters would compile per case).
         gains: the controller's K_p, K_d (the error bound's), or None for a controller without them.
         torque_limit: True when the plant clamps the applied torque (the saturated share is defined).
         batch: what cases share to run in one batch: the ids of the plant's and the controller's models, the engine.
@@ -221,7 +222,8 @@ class InputBuilder:
         )
         from ctc.engines.kernel import choose_engine  # the extension loads when a sweep needs it
 
-        engine = choose_engine(cfg.engine, controller, plant.robot.model)  # the plant's joints are the robot's
+        # "auto" without generated code: a sweep over plant parameters would compile a model per case
+        engine = choose_engine(cfg.engine, controller, plant.robot.model, generated=False)
         if engine != "python":
             return self._cached("controller", key, lambda: (controller, engine))
         return controller, engine

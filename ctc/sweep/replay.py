@@ -2,7 +2,8 @@
 
 The case's configuration (the base with its overrides and seed) goes through
 :func:`~ctc.runs.run.build_run` and :meth:`~ctc.runs.run.Run.simulate`, the path of ``ctc simulate``;
-its figures (:func:`~ctc.sweep.metrics.metrics_of_result`) equal the sweep's row bit for bit, and the
+its figures (:func:`~ctc.sweep.metrics.metrics_of_result`) equal the sweep's row bit for bit (on the
+engine the row ran: a sweep's "auto" is the kernel, not generated code), and the
 run folder (:func:`~ctc.runs.saved.simulate_to_folder`: record, config, summary, figures) repeats it
 with ``ctc simulate --config DIR/config.toml``.
 """
@@ -67,7 +68,13 @@ def replay(
         chosen = CaseSet(spec).find(case)
     except KeyError as err:
         raise CtcError(f"replay: {err.args[0]}") from None
-    run = build_run(chosen.config(spec.base))
+    config = chosen.config(spec.base)
+    run = build_run(config)
+    if config.engine == "auto":  # a sweep's "auto" leaves generated code out: the replay runs the row's engine
+        from ctc.engines.kernel import choose_engine
+
+        plant = run.plant.robot if run.plant is not None else run.robot
+        run.config = config.override(engine=choose_engine("auto", run.controller, plant.model, generated=False))
     written, diverged = None, None
     if out is not None:
         done = simulate_to_folder(run, out, figures=figures, force=force)

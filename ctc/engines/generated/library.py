@@ -89,8 +89,8 @@ def compiled(model: pin.Model) -> GeneratedDynamics:
     """The model's generated dynamics, compiled on first use and cached by :func:`model_key` (on disk and here).
 
     Raises:
-        KernelUnavailable: an unsupported joint (named in ``joint``), no C compiler, or a compiler error
-            (its message).
+        KernelUnavailable: an unsupported joint (named in ``joint``), no C compiler, a compiler error
+            (its message), or a cache folder that cannot be written.
     """
     key = model_key(model)
     if key in _LOADED:
@@ -98,7 +98,13 @@ def compiled(model: pin.Model) -> GeneratedDynamics:
     library = cache_folder() / f"ctc_dynamics_{key}.so"
     compiled_now = not library.is_file()
     if compiled_now:
-        compile_library(model, library)
+        try:
+            compile_library(model, library)
+        except OSError as err:  # the cache folder cannot be made or written
+            raise KernelUnavailable(
+                f"generated dynamics: cannot write the compiled model in {library.parent} ({err.strerror or err}); "
+                "set CTC_CACHE to a writable folder"
+            ) from err
     lib = ctypes.CDLL(str(library))
     rnea, forward = (ctypes.cast(getattr(lib, name), ctypes.c_void_p).value for name in ("ctc_rnea", "ctc_forward"))
     out = GeneratedDynamics(library, int(rnea or 0), int(forward or 0), lib, compiled_now)
