@@ -2,8 +2,8 @@
 
 The workload: one-second runs of the paper's arm, a grid of K_p × payload mass (2000 cases: 50 × 40,
 each payload one plant model, so one kernel batch per chunk of its cases), computed torque with the
-nominal model. Measured in this process, one sweep after another, each once (a sweep of 2000 cases
-is its own average), after a warm-up sweep:
+nominal model. Measured in this process, one sweep after another, after a warm-up sweep (the
+threads and kernel-alone sweeps three times in turn, their medians; the others once):
 
 - ``threads_1``, ``threads_2``: :func:`ctc.sweep` on 1 and 2 threads (wall and CPU time per case; CPU
   time counts every thread of this process);
@@ -59,6 +59,10 @@ class SweepSizes:
     memory_cases: int
     memory_duration: float
 
+
+#: Timings of the threads and kernel-alone sweeps (the median is kept): one sweep's overhead share moves
+#: by ±5 % of a case from one sweep to the next on a shared machine.
+REPEATS = 3
 
 FULL = SweepSizes(50, 40, 1.0, 200, 8, 100_000, 1.0)
 QUICK = SweepSizes(5, 4, 0.05, 4, 2, 2000, 0.05)
@@ -187,10 +191,14 @@ def sweep_bench(quick: bool = False, progress: Callable[[str], None] | None = No
     say(f"sweep: {n} cases of {sizes.duration:g} s, warm-up")
     sweep(spec, workers=2)
     out: dict[str, Any] = {"cases": n, "case_duration_s": sizes.duration, "sizes": asdict(sizes)}
-    say("sweep: threads 1 and 2, the kernel alone")
-    out["threads_1"] = _per_case(_timed(lambda: sweep(spec, workers=1)), n)
-    out["threads_2"] = _per_case(_timed(lambda: sweep(spec, workers=2)), n)
-    out["kernel_1"] = _per_case(_kernel_only(spec), n)
+    say("sweep: threads 1 and 2, the kernel alone (each timed 3 times in turn, medians)")
+    timings: dict[str, list[dict[str, Any]]] = {"threads_1": [], "threads_2": [], "kernel_1": []}
+    for _ in range(REPEATS):  # interleaved: a drift of the shared machine hits all three alike
+        timings["threads_1"].append(_timed(lambda: sweep(spec, workers=1)))
+        timings["threads_2"].append(_timed(lambda: sweep(spec, workers=2)))
+        timings["kernel_1"].append(_kernel_only(spec))
+    for key, runs in timings.items():
+        out[key] = _per_case(sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2], n)
     say("sweep: one-by-one simulate (kernel, Python engine)")
     out["simulate_kernel"] = _one_by_one(spec, sizes.simulate_cases, "kernel")
     out["simulate_python"] = _one_by_one(spec, sizes.python_cases, "python")
