@@ -75,8 +75,9 @@ ForwardDynamics = Literal["aba", "crba"]
 FORWARD_DYNAMICS: tuple[ForwardDynamics, ...] = get_args(ForwardDynamics)
 
 #: The largest nv for which the kernel takes CRBA + Cholesky over ABA (measured on chains of 2 to 30
-#: revolute joints with ``ctc bench``'s "forward_dynamics" part: CRBA + Cholesky is faster up to here).
-CRBA_MAX_NV = 6
+#: revolute joints with ``ctc bench``'s "forward_dynamics" part, 2026-12-15, 2 free cores: CRBA + Cholesky
+#: over ABA 0.76-0.84 for nv 2-8, 0.88 at 12, 0.94 at 15, 1.00 at 20, 1.10 at 30).
+CRBA_MAX_NV = 15
 
 #: How a closed-loop run ended.
 RunStatus = Literal["completed", "diverged", "interrupted"]
