@@ -359,18 +359,9 @@ def simulate(
 
     engine_used, engine_note = engine_choice(engine, controller, robot.model)
     sensor_terms = sensor_terms_of(sensor, robot, n, hold, dt)
-    cancelled = None
-    if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
-        cancelled = getattr(controller, "friction", None)  # a built-in law adds F̂(v) back at every stage
-    terms, substeps = plant_terms(plant, grid, n, q_start, dt, cancelled)
-    delay = _delay(delay_periods, hold)
-    extras: tuple[RecordExtra, ...] = ("a",)
-    if (terms is not None and (terms.torque_limit is not None or terms.actuator_time_constant > 0)) or delay:
-        extras += ("tau_cmd",)
-    if sensor_terms is not None:
-        extras += ("q_meas", "v_meas")
-    if adaptation_of(controller) is not None:
-        extras += ("phi",)
+    terms, substeps = plant_terms(plant, grid, n, q_start, dt, cancelled_friction(controller, hold, sensor_terms))
+    delay = checked_delay(delay_periods, hold)
+    extras = record_extras(controller, terms, sensor_terms, delay)
     inp = LoopInput(
         robot.model, controller, grid, q_start, v_start, dt, n, hold, v_bound=max_speed,
         terms=terms, sensor=sensor_terms, delay=delay, extras=extras, record_every=record_every,
@@ -467,7 +458,41 @@ def sensor_terms_of(sensor: Sensor | None, robot: Robot, n: int, hold: int, dt: 
     )
 
 
-def _delay(delay_periods: int, hold: int) -> int:
+def cancelled_friction(controller: Controller, hold: int, sensor_terms: SensorTerms | None) -> Friction | None:
+    """The friction model a built-in law cancels at every RK4 stage, else None.
+
+    That is continuous control on the true state with ``friction_compensation="model"``: the plant's
+    sub-steps then need only the rest.
+    """
+    if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
+        return getattr(controller, "friction", None)
+    return None
+
+
+def record_extras(
+    controller: Controller, terms: PlantTerms | None, sensor_terms: SensorTerms | None, delay: int
+) -> tuple[RecordExtra, ...]:
+    """The record's columns beside q, v, τ, e, ė.
+
+    The plant's acceleration always; the commanded torque when a limit, a lag or a delay makes it
+    differ from τ; the measured state with a sensor; Φ̂ when adaptive.
+    """
+    extras: tuple[RecordExtra, ...] = ("a",)
+    if (terms is not None and (terms.torque_limit is not None or terms.actuator_time_constant > 0)) or delay:
+        extras += ("tau_cmd",)
+    if sensor_terms is not None:
+        extras += ("q_meas", "v_meas")
+    if adaptation_of(controller) is not None:
+        extras += ("phi",)
+    return extras
+
+
+def checked_delay(delay_periods: int, hold: int) -> int:
+    """The delay in whole control periods (≥ 0), refused without sampled control.
+
+    Raises:
+        InvalidSimulation: not a whole number ≥ 0, or a delay under continuous control.
+    """
     if isinstance(delay_periods, bool) or not isinstance(delay_periods, int) or delay_periods < 0:
         raise InvalidSimulation(
             f"delay_periods: expected a whole number of control periods >= 0, got {delay_periods!r}"

@@ -34,6 +34,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from ctc.bench.report import busy_cpu_s
+
 __all__ = ["FULL", "QUICK", "SweepSizes", "bench_spec", "sweep_bench", "sweep_memory"]
 
 
@@ -89,8 +91,6 @@ def _cpu() -> float:
 
 def _timed(fn: Callable[[], object], cpu: Callable[[], float] = _cpu) -> dict[str, Any]:
     """Wall and CPU time of ``fn()``, and how many cores the rest of the machine kept busy meanwhile."""
-    from ctc.bench.report import busy_cpu_s
-
     busy, wall, spent = busy_cpu_s(), time.perf_counter(), cpu()
     fn()
     wall, spent, busy_after = time.perf_counter() - wall, cpu() - spent, busy_cpu_s()

@@ -144,13 +144,17 @@ def unavailable_reason(controller: LoopController | None = None) -> str | None:
 GENERATED_LAW_KINDS = ("ctc", "feedforward", "pd_gravity")
 
 
+def _generated_models(controller: LoopController, plant: pin.Model) -> list[pin.Model]:
+    """The models engine "generated" writes as C: the plant's, and the law's when it calls RNEA."""
+    law = controller.kernel_law()
+    return [plant] + ([law.model] if law is not None and law.kind in GENERATED_LAW_KINDS else [])
+
+
 def generated_reason(controller: LoopController, plant: pin.Model) -> str | None:
     """Why engine "generated" cannot run this controller on this plant (a joint it does not write); None: it can."""
     from ctc.engines.generated import unsupported_joint
 
-    law = controller.kernel_law()
-    models = [plant] + ([law.model] if law is not None and law.kind in GENERATED_LAW_KINDS else [])
-    for model in models:
+    for model in _generated_models(controller, plant):
         bad = unsupported_joint(model)
         if bad is not None:
             return bad[1]
@@ -204,10 +208,8 @@ def _compile_reason(controller: LoopController, plant: pin.Model) -> str | None:
     """Compile (or load from the cache) the models' generated dynamics; why that failed, or None."""
     from ctc.engines.generated import compiled
 
-    law = controller.kernel_law()
-    models = [plant] + ([law.model] if law is not None and law.kind in GENERATED_LAW_KINDS else [])
     try:
-        for model in models:
+        for model in _generated_models(controller, plant):
             compiled(model)
     except KernelUnavailable as err:
         return str(err)

@@ -20,7 +20,7 @@ import numpy as np
 from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
 from ctc.engines.contract import FRICTION_COMPENSATIONS, engine_name
 from ctc.error_dynamics import ideal_error_response
-from ctc.exceptions import InvalidConfig, InvalidTrajectory
+from ctc.exceptions import InvalidConfig, InvalidSimulation, InvalidTrajectory
 from ctc.gains import Gains
 from ctc.plant.friction import friction_of_model
 from ctc.plant.plant import Plant
@@ -30,7 +30,7 @@ from ctc.robot import Robot, load_robot
 from ctc.runs.budget import check_run_size
 from ctc.runs.config import RunConfig, check_finite_numbers, check_one_gain_kind
 from ctc.runs.plant_config import controller_robot, plant_from_table, sensor_from_table
-from ctc.simulation import ProgressFn, default_trajectory, model_copy, simulate
+from ctc.simulation import ProgressFn, default_trajectory, hold_steps, model_copy, simulate, steps_for
 from ctc.trajectories import Trajectory, trajectory_from_dict
 
 
@@ -60,9 +60,11 @@ class Run:
         from ctc.error_dynamics import stability_warnings
 
         c = self.config
-        if not _positive_finite(c.dt) or (c.control_period is not None and not _positive_finite(c.control_period)):
+        try:
+            steps_for(c.duration, c.dt)
+            hold = hold_steps(c.control_period, c.dt)
+        except InvalidSimulation:
             return []  # the settings themselves are refused, by name, when the run starts
-        hold = round(c.control_period / c.dt) if c.control_period else 0
         gains = self.controller.gains
         return stability_warnings(gains.kp, gains.kd, c.dt, hold, self.robot.dof_names)
 
@@ -199,7 +201,3 @@ def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:
     g = run.controller.gains
     e, _ = ideal_error_response(g.kp, g.kd, result.e[0], result.e_dot[0], result.t - result.t[0])
     return e
-
-
-def _positive_finite(x: float) -> bool:
-    return bool(math.isfinite(x) and x > 0)

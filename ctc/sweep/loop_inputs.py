@@ -35,7 +35,7 @@ from typing import Any, NamedTuple, TypeVar
 import numpy as np
 
 from ctc.controller import Controller, make_controller
-from ctc.engines.contract import FRICTION_COMPENSATIONS, LoopInput, PlantTerms, RecordExtra, adaptation_of
+from ctc.engines.contract import FRICTION_COMPENSATIONS, LoopInput, PlantTerms
 from ctc.exceptions import InvalidConfig, InvalidSimulation, InvalidTrajectory
 from ctc.gains import Gains
 from ctc.plant.friction import Friction, friction_of_model
@@ -47,12 +47,15 @@ from ctc.runs.plant_config import controller_robot, plant_from_table, sensor_fro
 from ctc.runs.run import check_gravity, resolve_gains
 from ctc.simulation import (
     DEFAULT_MAX_SPEED,
+    cancelled_friction,
+    checked_delay,
     default_trajectory,
     desired_grid,
     hold_steps,
     initial_state,
     model_copy,
     plant_terms,
+    record_extras,
     sensor_terms_of,
     steps_for,
 )
@@ -148,18 +151,10 @@ class InputBuilder:
         )
         q0, v0 = initial_state(sim, grid, cfg.q0, cfg.v0, cfg.initial_error)
         sensor_terms = sensor_terms_of(sensor, sim, n, hold, cfg.dt)
-        cancelled = None
-        if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
-            cancelled = getattr(controller, "friction", None)
+        cancelled = cancelled_friction(controller, hold, sensor_terms)
         terms = self._terms(plant, grid, n, q0, cfg.dt, cancelled, (id(sim.model), id(grid)))
-        delay = _delay(cfg.delay_periods, hold)
-        extras: tuple[RecordExtra, ...] = ("a",)
-        if (terms is not None and (terms.torque_limit is not None or terms.actuator_time_constant > 0)) or delay:
-            extras += ("tau_cmd",)
-        if sensor_terms is not None:
-            extras += ("q_meas", "v_meas")
-        if adaptation_of(controller) is not None:
-            extras += ("phi",)
+        delay = checked_delay(cfg.delay_periods, hold)
+        extras = record_extras(controller, terms, sensor_terms, delay)
         inp = LoopInput(
             sim.model, controller, grid, q0, v0, cfg.dt, n, hold, v_bound=DEFAULT_MAX_SPEED,
             terms=terms, sensor=sensor_terms, delay=delay, extras=extras, generated=engine == "generated",
@@ -261,13 +256,3 @@ class InputBuilder:
             plant.actuator_time_constant, back, None if cancelled is None else cancelled.smoothing,
         )  # fmt: skip
         return self._cached("terms", key, lambda: plant_terms(plant, grid, n, q0, dt, cancelled)[0])
-
-
-def _delay(delay_periods: int, hold: int) -> int:
-    """The delay in control periods, refused without sampled control (as ``ctc.simulate`` does)."""
-    if delay_periods and not hold:
-        raise InvalidSimulation(
-            f"delay_periods = {delay_periods}: a delay counts control periods, it needs sampled control "
-            "(give a control period)"
-        )
-    return delay_periods
