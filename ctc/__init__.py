@@ -41,7 +41,7 @@ if TYPE_CHECKING:
     from ctc.identification.excitation import excitation
     from ctc.identification.identify import identify
     from ctc.identification.payload import PayloadEstimate, identify_payload
-    from ctc.result import SimulationResult
+    from ctc.record.result import SimulationResult
     from ctc.robot import Robot, load_robot, robot_names
     from ctc.runs.config import RunConfig, load_config
     from ctc.simulation import simulate
@@ -110,7 +110,7 @@ _HOME: dict[str, str] = {
     "RunConfig": "ctc.runs.config",
     "simulate": "ctc.simulation",
     "SimulationDiverged": "ctc.exceptions",
-    "SimulationResult": "ctc.result",
+    "SimulationResult": "ctc.record.result",
     "Sinusoid": "ctc.trajectories",
     "sweep": "ctc.sweep",
     "SweepResult": "ctc.sweep",

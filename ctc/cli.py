@@ -568,7 +568,7 @@ def _add_gains_parser(sub: argparse._SubParsersAction) -> None:
 
 def _add_plant_args(p: argparse.ArgumentParser) -> None:
     """The flags of the plant of eq. (1), the sensor and the controller's friction compensation and delay."""
-    from ctc.engines.contract import FRICTION_COMPENSATIONS
+    from ctc.names import FRICTION_COMPENSATIONS
 
     add = p.add_argument
     add("--payload", action="append", metavar="MASS@LINK[:x,y,z]", help="a point mass [kg] on a link (repeatable)")
@@ -584,8 +584,8 @@ def _add_plant_args(p: argparse.ArgumentParser) -> None:
 
 def _add_simulate_parser(sub: argparse._SubParsersAction) -> None:
     from ctc.controller import CONTROLLERS
-    from ctc.engines.contract import ENGINES
-    from ctc.record_files import RECORD_FORMATS
+    from ctc.names import ENGINES
+    from ctc.record.files import RECORD_FORMATS
 
     p = sub.add_parser("simulate", help="simulate the closed loop (default: the paper's run) and write results")
     _add_robot_args(p)

@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 
 from ctc.controller import CONTROLLERS, Controller
-from ctc.engines.contract import RunStatus
 from ctc.exceptions import InvalidConfig, SimulationDiverged
+from ctc.names import RunStatus
 from ctc.plant.friction import DEFAULT_SMOOTHING
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.runs.run import Run
 
 #: The figures of a comparison, by file name: (record field, y label).

@@ -19,8 +19,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ctc.engines.contract import entry_names
 from ctc.exceptions import CtcError, InvalidConfig, RobotFileError, RobotNotFound
+from ctc.joints import entry_names
 from ctc.two_link.params import PAPER_GRAVITY
 from ctc.urdf.meshes import mesh_package_dirs
 

@@ -39,22 +39,21 @@ from ctc.engines import python_loop
 from ctc.engines.contract import (
     DesiredGrid,
     Divergence,
-    EngineName,
     LoopInput,
     LoopOutput,
     PlantTerms,
     ProgressFn,
-    RecordExtra,
     SensorTerms,
     adaptation_of,
 )
 from ctc.error_dynamics import error_bound
 from ctc.exceptions import InvalidSimulation, InvalidTrajectory, SimulationDiverged
 from ctc.gains import Gains
+from ctc.names import EngineName, RecordExtra
 from ctc.plant.friction import Friction, friction_of_model
 from ctc.plant.plant import Plant
 from ctc.plant.sensor import Sensor
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.robot import Robot
 from ctc.trajectories import Trajectory, limit_violations, paper_trajectory, velocity_coordinate_limits
 
@@ -320,7 +319,7 @@ def simulate(
         engine: "python" (the reference loop, any controller), "kernel" (the compiled
             loop, built-in controllers only; same record to round-off), "generated" (the
             kernel on the model's dynamics generated as C and compiled once per model,
-            :mod:`ctc.engines.generated`: revolute, continuous and prismatic joints) or "auto"
+            :mod:`ctc.engines.dynamics_writer`: revolute, continuous and prismatic joints) or "auto"
             (generated when the models' dynamics can be generated and compiled, else the kernel,
             else Python: see :func:`ctc.engines.kernel.engine_choice`). ``info["engine"]`` says
             which ran; ``info["engine_note"]`` why "auto" did not take generated dynamics (or None).

@@ -21,11 +21,11 @@ from ctc.exceptions import InvalidConfig, InvalidGain, InvalidSimulation
 from ctc.gains import Gains
 from ctc.identification.base_parameters import base_parameters
 from ctc.identification.excitation import excitation
-from ctc.identification.regressor import Regressor, inertial_parameters, mixed_regressor, random_states
 from ctc.plant.payload import parse_payload_flag
 from ctc.plant.perturb import pseudo_inertia
 from ctc.plant.plant import Plant, build_plant
 from ctc.plant.sensor import sensor_from_dict
+from ctc.regressor import Regressor, inertial_parameters, mixed_regressor, random_states
 from ctc.robot import Robot, load_robot
 from ctc.simulation import model_copy, simulate
 from ctc.trajectories import Sinusoid

@@ -23,7 +23,7 @@ from ctc.cli import main
 from ctc.controller import ComputedTorque
 from ctc.exceptions import CtcError, InvalidConfig, InvalidGain, InvalidTrajectory, SimulationDiverged
 from ctc.gains import Gains
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.runs.config import config_from_dict, load_config
 from ctc.runs.folder import MANIFEST
 from ctc.runs.run import build_run

@@ -20,7 +20,7 @@ import pytest
 from strategies import chain_urdf
 
 from ctc.cli import main
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.runs.folder import MANIFEST
 
 
@@ -202,9 +202,9 @@ def test_a_memory_error_writing_the_csv_keeps_the_run_as_npz(tmp_path, capsys, m
     def no_memory(*args, **kwargs):
         raise MemoryError
 
-    import ctc.record_files
+    import ctc.record.files
 
-    monkeypatch.setattr(ctc.record_files, "write_csv", no_memory)
+    monkeypatch.setattr(ctc.record.files, "write_csv", no_memory)
     out = tmp_path / "out"
     code, _, err = cli(capsys, "simulate", "--out", str(out), "--duration", "0.05", "--no-figures", "--record", "csv")
     assert code == 0, err

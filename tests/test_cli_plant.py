@@ -10,7 +10,7 @@ import pytest
 from ctc.cli import main
 from ctc.compare import compare_run, parse_controllers
 from ctc.exceptions import InvalidConfig
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.runs.config import RunConfig, load_config
 from ctc.runs.run import build_run
 

@@ -12,7 +12,7 @@ import pytest
 from strategies import chain_urdf
 
 from ctc.cli import main
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.runs.config import load_config
 
 FIGURES = ("positions.png", "velocities.png", "errors.png", "torques.png")
@@ -233,7 +233,7 @@ def test_choices_come_from_the_registries():
     """--controller offers the controller registry's kinds and --engine the engine table's names."""
     from ctc.cli import build_parser
     from ctc.controller import CONTROLLERS
-    from ctc.engines.contract import ENGINES
+    from ctc.names import ENGINES
 
     simulate = build_parser()._subparsers._group_actions[0].choices["simulate"]
     choices = {a.dest: a.choices for a in simulate._actions if a.choices}

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from ctc.controller import ComputedTorque
-from ctc.engines.contract import DesiredGrid, LoopInput, divergence, entry_names, unhealthy
+from ctc.engines.contract import DesiredGrid, LoopInput, divergence, unhealthy
 from ctc.gains import Gains
+from ctc.joints import entry_names
 from ctc.robot import Robot, load_robot
 
 INF, NAN = math.inf, math.nan

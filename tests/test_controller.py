@@ -7,9 +7,9 @@ import pinocchio as pin
 import pytest
 
 from ctc.controller import CONTROLLERS, PD, ComputedTorque, PDGravity, is_builtin, make_controller
-from ctc.engines.contract import CONTROLLER_KINDS
 from ctc.exceptions import InvalidConfig
 from ctc.gains import Gains
+from ctc.names import CONTROLLER_KINDS
 from ctc.two_link import closed_form
 
 

@@ -10,9 +10,10 @@ import pytest
 from ctc import simulation
 from ctc.controller import ComputedTorque, Controller, make_controller
 from ctc.engines import kernel, python_loop
-from ctc.engines.contract import CONTROLLER_KINDS, RECORD_FIELDS, LoopInput, empty_record
+from ctc.engines.contract import RECORD_FIELDS, LoopInput, empty_record
 from ctc.exceptions import KernelUnavailable
 from ctc.gains import Gains
+from ctc.names import CONTROLLER_KINDS
 from ctc.robot import Robot, load_robot
 from ctc.simulation import desired_grid, initial_state, simulate, steps_for, tracking_errors
 

@@ -1,4 +1,4 @@
-"""Generated dynamics (ctc.engines.generated): Pinocchio's RNEA and ABA, and the kernel's records, to 1e-12."""
+"""Generated dynamics (ctc.engines.dynamics_writer): Pinocchio's RNEA and ABA, and the kernel's records, to 1e-12."""
 
 from __future__ import annotations
 
@@ -21,10 +21,10 @@ from urdf_text import joint, link, robot
 
 from ctc.cli import main
 from ctc.controller import make_controller
-from ctc.engines import generated
-from ctc.engines.contract import CONTROLLER_KINDS
+from ctc.engines import dynamics_writer as generated
 from ctc.exceptions import KernelUnavailable
 from ctc.gains import Gains
+from ctc.names import CONTROLLER_KINDS
 from ctc.plant.disturbance import disturbances_from_config
 from ctc.plant.payload import parse_payload_flag
 from ctc.plant.plant import build_plant
@@ -247,7 +247,7 @@ def test_the_cache_is_keyed_by_the_models_numbers():
 _LOAD = textwrap.dedent(
     """
     import json, sys
-    from ctc.engines import generated
+    from ctc.engines import dynamics_writer as generated
     from ctc.robot import load_robot
     d = generated.compiled(load_robot(sys.argv[1]).model)
     print(json.dumps({"path": str(d.path), "compiled_now": d.compiled_now}))

@@ -26,11 +26,11 @@ from ctc.identification.identify import identify
 from ctc.identification.least_squares import fit
 from ctc.identification.output import identify_to_folder, summary_text
 from ctc.identification.payload import identify_payload
-from ctc.identification.regressor import FrictionColumns, Regressor, random_states
 from ctc.plant.friction import Friction
 from ctc.plant.payload import payload_from_dict, with_payloads
 from ctc.plant.perturb import dynamic_parameters as parameters_of
 from ctc.plant.perturb import pseudo_inertia
+from ctc.regressor import FrictionColumns, Regressor, random_states
 from ctc.robot import load_robot
 from ctc.simulation import model_copy, simulate
 

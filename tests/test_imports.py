@@ -117,3 +117,116 @@ def test_no_private_name_is_imported_across_modules():
         if name.startswith("_") and name != "__version__"
     ]
     assert offenders == []
+
+
+# ------------------------------------------------------------ import time, by sub-package
+
+
+def _type_checking(node: ast.If) -> bool:
+    test = node.test
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def import_time_targets(path: Path, known: set[str]) -> set[str]:
+    """The ctc modules that importing the file runs.
+
+    Its module-level imports (not inside functions or ``if TYPE_CHECKING:``) and, for each, the package
+    ``__init__`` of every package on the way (the root's is lazy).
+    """
+    me = module_name(path)
+    package = me if path.name == "__init__.py" else me.rpartition(".")[0]
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    nodes: list[ast.stmt] = []
+    todo = list(tree.body)
+    while todo:  # module level, including try/if blocks, excluding TYPE_CHECKING and definitions
+        node = todo.pop()
+        if isinstance(node, ast.If):
+            if not _type_checking(node):
+                todo += node.body + node.orelse
+        elif isinstance(node, ast.Try):
+            todo += node.body + node.orelse + node.finalbody + [s for h in node.handlers for s in h.body]
+        elif isinstance(node, ast.Import | ast.ImportFrom):
+            nodes.append(node)
+    targets: set[str] = set()
+    for node in nodes:
+        names: list[str] = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names if a.name.split(".")[0] == "ctc"]
+        else:
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            if base.split(".")[0] != "ctc":
+                continue
+            names = [f"{base}.{a.name}" if f"{base}.{a.name}" in known else base for a in node.names]
+        for name in names:
+            parts = name.split(".")
+            targets |= {".".join(parts[:k]) for k in range(2, len(parts) + 1)}  # ctc.a, ctc.a.b, ... (not ctc)
+    return targets & known
+
+
+def unit_of(module: str) -> str:
+    """The sub-package (``ctc.engines``) or core module (``ctc.robot``) a module belongs to."""
+    return ".".join(module.split(".")[:2])
+
+
+def unit_graph(edges: dict[str, set[str]]) -> dict[str, set[str]]:
+    """The module graph collapsed onto sub-packages and core modules (edges inside one unit dropped)."""
+    out: dict[str, set[str]] = {}
+    for src, targets in edges.items():
+        out.setdefault(unit_of(src), set()).update(unit_of(t) for t in targets if unit_of(t) != unit_of(src))
+    return out
+
+
+def import_time_graph() -> dict[str, set[str]]:
+    mods = modules()
+    known = set(mods) | compiled()
+    return {name: import_time_targets(path, known) - {name} for name, path in mods.items() if name != "ctc"}
+
+
+def test_no_import_time_cycle_between_sub_packages():
+    """Counting the package ``__init__`` each import runs, no sub-package (or core module) imports itself back."""
+    cycle = find_cycle(unit_graph(import_time_graph()))
+    assert cycle is None, "import-time cycle between sub-packages: " + " -> ".join(cycle or [])
+
+
+def test_the_sub_package_graph_finds_a_planted_cycle(tmp_path):
+    """A planted cycle through a package ``__init__`` is found: ``a/x.py`` imports ``b.y``, ``b/__init__``, ``a.x``."""
+    root = tmp_path / "ctc"
+    for rel, text in {
+        "a/__init__.py": "",
+        "a/x.py": "from ctc.b.y import f\n",
+        "b/__init__.py": "from ctc.a import x\n",
+        "b/y.py": "def f(): pass\n",
+        "c.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from ctc.a import x\n",
+    }.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+    global PACKAGE
+    saved, PACKAGE = PACKAGE, root
+    try:
+        units = unit_graph(import_time_graph())
+    finally:
+        PACKAGE = saved
+    assert find_cycle(units) == ["ctc.a", "ctc.b", "ctc.a"]
+    assert units["ctc.c"] == set()  # a TYPE_CHECKING import runs nothing
+
+
+def _loaded_by(module: str) -> set[str]:
+    import subprocess
+    import sys
+
+    code = f"import sys, {module}; print('\\n'.join(sorted(m for m in sys.modules if m.startswith('ctc'))))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return set(out.stdout.split())
+
+
+def test_the_simulation_and_the_controller_load_no_workflow():
+    """``import ctc.simulation`` and ``import ctc.controller`` load no module of identification, runs or sweep."""
+    for module in ("ctc.simulation", "ctc.controller"):
+        loaded = _loaded_by(module)
+        workflow = sorted(m for m in loaded if unit_of(m) in ("ctc.identification", "ctc.runs", "ctc.sweep"))
+        assert module in loaded and workflow == [], f"{module} loads {workflow}"

@@ -12,21 +12,10 @@ import pytest
 
 from ctc.controller import ComputedTorque, make_controller
 from ctc.engines import kernel
-from ctc.engines.contract import (
-    CONTROL_MODES,
-    CONTROLLER_KINDS,
-    FRICTION_COMPENSATIONS,
-    KERNEL_STATUSES,
-    RECORD_FIELDS,
-    VELOCITY_ESTIMATES,
-    DesiredGrid,
-    KernelLaw,
-    LoopInput,
-    LoopOutput,
-    PlantTerms,
-)
+from ctc.engines.contract import RECORD_FIELDS, DesiredGrid, KernelLaw, LoopInput, LoopOutput, PlantTerms
 from ctc.exceptions import InvalidGain, InvalidSimulation, InvalidTrajectory, KernelUnavailable
 from ctc.gains import Gains
+from ctc.names import CONTROL_MODES, CONTROLLER_KINDS, FRICTION_COMPENSATIONS, KERNEL_STATUSES, VELOCITY_ESTIMATES
 from ctc.plant.friction import friction_of_model
 from ctc.robot import Robot, load_robot
 

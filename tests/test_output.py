@@ -116,7 +116,7 @@ def test_context_manager_commits_completed(tmp_path):
 
 def test_statuses_are_the_run_statuses_and_failed(tmp_path):
     """A folder's statuses are the engines' run statuses plus "failed"; another word is refused, nothing committed."""
-    from ctc.engines.contract import RUN_STATUSES
+    from ctc.names import RUN_STATUSES
 
     assert output.FOLDER_STATUSES == (*RUN_STATUSES, "failed")
     run = RunDir(tmp_path / "out")
@@ -240,7 +240,7 @@ def test_second_run_replaces_first_completely(tmp_path, monkeypatch, exchange):
 
 def test_renameat2_exchange_is_used_on_linux(tmp_path):
     """The atomic exchange swaps two folders' contents in one call where the kernel allows it."""
-    from ctc.runs import atomic
+    from ctc import atomic
 
     a, b = tmp_path / "a", tmp_path / "b"
     a.mkdir()

@@ -1,4 +1,4 @@
-"""The Parquet codec (ctc.parquet): exact round trips, and files that Arrow's reader (pandas, MATLAB) opens."""
+"""The Parquet codec (ctc.record.parquet): exact round trips, and files that Arrow's reader (pandas, MATLAB) opens."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import re
 import numpy as np
 import pytest
 
-import ctc.parquet
-from ctc.parquet import ParquetError, read_parquet, write_parquet
+import ctc.record.parquet
+from ctc.record.parquet import ParquetError, read_parquet, write_parquet
 
 NAMES = ["t [s]", "q_a,b [rad]", 'v_"x" [rad/s]', "tau_ü [N m]"]
 
@@ -29,7 +29,7 @@ def write(path, columns, metadata=None):
 @pytest.mark.parametrize("rows", [0, 1, 7, 2500])
 def test_round_trip_is_bit_exact_across_row_groups(tmp_path, rng, monkeypatch, rows):
     """Any doubles (inf, NaN, 1e±300), names with commas, quotes and non-ASCII, 1000-row groups: read back exactly."""
-    monkeypatch.setattr(ctc.parquet, "ROW_GROUP_ROWS", 1000)
+    monkeypatch.setattr(ctc.record.parquet, "ROW_GROUP_ROWS", 1000)
     columns = table(rng, rows)
     names, back, meta = read_parquet(write(tmp_path / "x.parquet", columns, {"ctc.version": "1", "k": "ü"}))
     assert names == NAMES and meta == {"ctc.version": "1", "k": "ü"}
@@ -41,7 +41,7 @@ def test_round_trip_is_bit_exact_across_row_groups(tmp_path, rng, monkeypatch, r
 def test_arrow_reads_the_file_as_pandas_and_matlab_do(tmp_path, rng, monkeypatch):
     """Arrow's reader (under pandas.read_parquet; its C++ library is what MATLAB's parquetread uses) sees the table."""
     pq = pytest.importorskip("pyarrow.parquet")
-    monkeypatch.setattr(ctc.parquet, "ROW_GROUP_ROWS", 1000)
+    monkeypatch.setattr(ctc.record.parquet, "ROW_GROUP_ROWS", 1000)
     columns = table(rng, 2500)
     path = write(tmp_path / "x.parquet", columns, {"ctc.version": "1"})
     arrow = pq.read_table(path)

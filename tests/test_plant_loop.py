@@ -8,10 +8,10 @@ import pytest
 
 from ctc.controller import make_controller
 from ctc.engines import kernel
-from ctc.engines.contract import CONTROLLER_KINDS
 from ctc.error_dynamics import expm, state_matrix
 from ctc.exceptions import InvalidSimulation
 from ctc.gains import Gains
+from ctc.names import CONTROLLER_KINDS
 from ctc.plant.disturbance import disturbances_from_config
 from ctc.plant.payload import parse_payload_flag
 from ctc.plant.plant import build_plant

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ctc.record_layout import FIELDS
-from ctc.result import SimulationResult
+from ctc.record.layout import FIELDS
+from ctc.record.result import SimulationResult
 from ctc.runs.plots import FIGURES, save_figures
 
 

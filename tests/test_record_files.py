@@ -12,8 +12,8 @@ from ctc.cli import main
 from ctc.engines import kernel, python_loop
 from ctc.engines.contract import LoopInput
 from ctc.identification.data import read_data
-from ctc.record_files import RECORD_FILES, RECORD_FORMATS
-from ctc.result import SimulationResult
+from ctc.record.files import RECORD_FILES, RECORD_FORMATS
+from ctc.record.result import SimulationResult
 from ctc.runs.saved import load_run
 from ctc.simulation import desired_grid, initial_state, simulate, steps_for
 

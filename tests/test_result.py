@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import ctc.record_files
-import ctc.record_layout
+import ctc.record.files
+import ctc.record.layout
 from ctc.exceptions import CtcError
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 
 #: Joint names that broke the old header: a comma, a quote, line breaks, the prefixes and units of other columns.
 HOSTILE = ["desk_joint", "a,b", 'say "hi"', "two\nlines", "cr\rlf\r\n", "q_des_x", "v_des", "x [rad]", " ", "ünï ∂"]
@@ -24,7 +24,7 @@ def record(q_names: list[str], v_names: list[str], rows: int, seed: int = 0) -> 
     rng = np.random.default_rng(seed)
     nq, nv = len(q_names), len(v_names)
     arrays = {"t": np.sort(rng.uniform(0, 10, rows))}
-    for name, dim, _ in ctc.record_layout.FIELDS:
+    for name, dim, _ in ctc.record.layout.FIELDS:
         arrays[name] = rng.normal(size=(rows, nq if dim == "q" else nv)) * 10.0 ** rng.integers(-300, 300)
     return SimulationResult(**arrays, q_names=q_names, v_names=v_names)
 
@@ -37,7 +37,7 @@ def round_trip(tmp_path, rec: SimulationResult) -> SimulationResult:
 
 def assert_same(a: SimulationResult, b: SimulationResult) -> None:
     assert (a.q_names, a.v_names) == (b.q_names, b.v_names)
-    for name in ("t", *(f[0] for f in ctc.record_layout.FIELDS)):
+    for name in ("t", *(f[0] for f in ctc.record.layout.FIELDS)):
         assert getattr(a, name).shape == getattr(b, name).shape, name
         assert np.array_equal(getattr(a, name), getattr(b, name)), name  # %.17g: exact
 
@@ -58,7 +58,7 @@ def test_the_header_is_one_rfc_4180_record(tmp_path):
 
 def test_plain_names_keep_the_plain_header():
     """Names needing no quotes give the header as before: names with units joined by commas."""
-    from ctc.record_layout import record_columns
+    from ctc.record.layout import record_columns
 
     text = record(["joint1", "joint2"], ["joint1", "joint2"], rows=1).to_csv_text()
     assert text.splitlines()[0] == ",".join(record_columns(["joint1", "joint2"], ["joint1", "joint2"]))
@@ -82,7 +82,7 @@ def test_long_records_are_written_in_chunks(monkeypatch):
     """Rows are formatted a chunk at a time; the text is the same as in one piece."""
     rec = record(["j1", "j2"], ["j1", "j2"], rows=25)
     whole = rec.to_csv_text()
-    monkeypatch.setattr(ctc.record_files, "CSV_CHUNK_ROWS", 4)
+    monkeypatch.setattr(ctc.record.files, "CSV_CHUNK_ROWS", 4)
     assert rec.to_csv_text() == whole and len(whole.splitlines()) == 26
 
 
@@ -98,7 +98,7 @@ def test_long_records_are_written_in_chunks(monkeypatch):
 )  # fmt: skip
 def test_a_header_that_no_record_has_is_refused_naming_the_column(header, needle):
     """A header that record_columns cannot make is refused, naming what differs."""
-    from ctc.record_layout import names_from_header
+    from ctc.record.layout import names_from_header
 
     with pytest.raises(ValueError) as info:
         names_from_header(header)

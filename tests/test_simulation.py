@@ -10,7 +10,7 @@ from ctc.controller import ComputedTorque, Controller
 from ctc.error_dynamics import ideal_error_response, lyapunov, lyapunov_rate, valid_epsilon
 from ctc.exceptions import InvalidSimulation, SimulationDiverged
 from ctc.gains import Gains
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.simulation import simulate
 from ctc.trajectories import paper_trajectory
 from ctc.two_link import closed_form

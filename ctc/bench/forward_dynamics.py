@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from ctc.engines.contract import CRBA_MAX_NV, ForwardDynamics, LoopInput
+from ctc.engines.contract import CRBA_MAX_NV, LoopInput
+from ctc.names import ForwardDynamics
 from ctc.robot import Robot, load_robot
 
 #: Chain lengths measured.

@@ -1,6 +1,6 @@
 """The first use of engine "generated": writing a model's C and compiling it, timed in a fresh folder.
 
-Engine "generated" (:mod:`ctc.engines.generated`) pays this once per model (its library is then
+Engine "generated" (:mod:`ctc.engines.dynamics_writer`) pays this once per model (its library is then
 loaded from the cache); the paper-run figures of :mod:`ctc.bench.suite` are taken after it.
 """
 
@@ -10,8 +10,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ctc.engines.generated.library import compile_library
-from ctc.engines.generated.source import c_source
+from ctc.engines.dynamics_writer.library import compile_library
+from ctc.engines.dynamics_writer.writer import c_source
 from ctc.exceptions import KernelUnavailable
 from ctc.robot import Robot
 

@@ -45,13 +45,14 @@ from ctc.bench.reference import reference_loop
 from ctc.bench.report import GOALS, busy_cpu_s, format_table, goals, machine_info
 from ctc.bench.urdf_check import urdf_check
 from ctc.controller import ComputedTorque
-from ctc.engines.contract import EngineName, LoopInput, LoopOutput
+from ctc.engines.contract import LoopInput, LoopOutput
 from ctc.gains import Gains
+from ctc.names import EngineName
 from ctc.plant.disturbance import disturbances_from_config
 from ctc.plant.payload import parse_payload_flag
 from ctc.plant.plant import Plant, build_plant
 from ctc.plant.sensor import Sensor, sensor_from_dict
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.simulation import default_controller, default_trajectory, desired_grid, initial_state, simulate, steps_for
 from ctc.trajectories import Trajectory
@@ -187,7 +188,7 @@ def controller_step(robot: Robot, calls: int, repeats: int, seed: int = 0) -> di
 #: What ``generated_wall_s`` measures.
 GENERATED_NOTE = (
     "engine 'generated': the kernel on the model's RNEA and forward dynamics generated as C and compiled once per "
-    "model (ctc.engines.generated; compiled before timing, cached by model hash; first use: report['generated'])"
+    "model (ctc.engines.dynamics_writer; compiled before timing, cached by model hash; first use: report['generated'])"
 )
 #: The generated engine's end state against the kernel's (the same arithmetic up to round-off).
 GENERATED_TOL = 1e-12
@@ -195,7 +196,7 @@ GENERATED_TOL = 1e-12
 
 def _generated_ready(robot: Robot) -> tuple[bool, str]:
     """Whether engine "generated" runs this robot (loading or compiling its dynamics now, untimed), and the note."""
-    from ctc.engines.generated import compiled
+    from ctc.engines.dynamics_writer import compiled
     from ctc.exceptions import KernelUnavailable
 
     try:

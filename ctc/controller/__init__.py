@@ -25,9 +25,9 @@ from ctc.controller.base import PAPER_KD, PAPER_KP, Controller, StepFn, is_built
 from ctc.controller.computed_torque import ComputedTorque
 from ctc.controller.feedforward import FeedForward
 from ctc.controller.pd import PD, PDGravity
-from ctc.engines.contract import CONTROLLER_KINDS, FrictionCompensation
 from ctc.exceptions import InvalidConfig
 from ctc.gains import Gains
+from ctc.names import CONTROLLER_KINDS, FrictionCompensation
 from ctc.plant.friction import Friction
 from ctc.robot import Robot
 

@@ -13,7 +13,7 @@ With our errors :math:`e = q_{des} \ominus q`, :math:`\dot e = \dot q_{des} - \d
     \dot{\hat\Phi} = \Gamma\, Y(q, \dot q, \dot q_r, \ddot q_r)^\top s
 
 with :math:`Y \Phi = M(q)\ddot q_r + C(q, \dot q)\dot q_r + G(q)` the Slotine–Li regressor of the
-standard inertial parameters (:func:`ctc.identification.regressor.mixed_regressor`; the controller
+standard inertial parameters (:func:`ctc.regressor.mixed_regressor`; the controller
 model's armature is added as the known term :math:`\operatorname{diag}(a_m)\ddot q_r`).
 
 Derivation of the signs. The plant :math:`M\ddot q + C\dot q + G = \tau` with
@@ -72,10 +72,15 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ctc.controller.base import Controller, is_builtin
-from ctc.engines.contract import Adaptation, FrictionCompensation, KernelLaw, has_mimic_joints
+from ctc.engines.contract import Adaptation, KernelLaw
 from ctc.exceptions import InvalidConfig, InvalidGain
 from ctc.gains import Gains
-from ctc.identification.regressor import (
+from ctc.joints import has_mimic_joints
+from ctc.names import FrictionCompensation
+from ctc.plant.friction import Friction
+from ctc.plant.perturb import dynamic_parameters as parameters_of
+from ctc.plant.perturb import pseudo_inertia
+from ctc.regressor import (
     FloatArray,
     inertial_names,
     inertial_parameters,
@@ -83,13 +88,10 @@ from ctc.identification.regressor import (
     mixed_regressor,
     random_states,
 )
-from ctc.plant.friction import Friction
-from ctc.plant.perturb import dynamic_parameters as parameters_of
-from ctc.plant.perturb import pseudo_inertia
 from ctc.robot import Robot
 
 if TYPE_CHECKING:
-    from ctc.result import SimulationResult
+    from ctc.record.result import SimulationResult
 
 __all__ = ["AdaptiveComputedTorque", "default_gamma", "project_consistent", "sliding_gains"]
 
@@ -221,7 +223,7 @@ class AdaptiveComputedTorque(Controller, builtin=True):
         + \hat F, \qquad \dot{\hat\Phi} = \Gamma Y^\top s
 
     Both engines carry Φ̂ (p = 10 per body, Pinocchio's order, see
-    :mod:`ctc.identification.regressor`) and record it (``result.phi``). :meth:`torque` is the law at
+    :mod:`ctc.regressor`) and record it (``result.phi``). :meth:`torque` is the law at
     the initial estimates Φ̂(0) (a one-call step has no state); :meth:`adaptive_torque` takes Φ̂ and
     returns its rate too.
 

@@ -24,9 +24,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ctc.engines.contract import FRICTION_COMPENSATIONS, ControllerKind, FrictionCompensation, KernelLaw
+from ctc.engines.contract import KernelLaw
 from ctc.exceptions import InvalidConfig, InvalidGain
 from ctc.gains import Gains
+from ctc.names import FRICTION_COMPENSATIONS, ControllerKind, FrictionCompensation
 from ctc.plant.friction import DEFAULT_SMOOTHING, Friction, friction_of_model
 from ctc.robot import Robot
 

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.controller.pd import PD
-from ctc.engines.contract import FrictionCompensation
+from ctc.names import FrictionCompensation
 
 __all__ = ["FeedForward"]
 

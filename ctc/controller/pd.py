@@ -6,8 +6,8 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.controller.base import Controller
-from ctc.engines.contract import FrictionCompensation
 from ctc.gains import Gains
+from ctc.names import FrictionCompensation
 from ctc.plant.friction import Friction
 from ctc.robot import Robot
 

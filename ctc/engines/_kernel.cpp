@@ -88,7 +88,7 @@ const double STICK_BAND = 4.0;
 
 using VecRef = Eigen::Ref<const Vec>;
 
-// A model's generated dynamics (ctc/engines/generated.py): ctc_rnea(q, v, a, tau) and ctc_forward(q, v, u, acc), arrays
+// A model's generated dynamics (ctc/engines/dynamics_writer.py): ctc_rnea(q, v, a, tau) and ctc_forward(q, v, u, acc), arrays
 // of nv doubles; null: Pinocchio's algorithms.
 using DynFn = void (*)(const double*, const double*, const double*, double*);
 
@@ -280,7 +280,7 @@ class Law {
   // The Slotine-Li law at the estimates phi (p,): tau (nv,) and the estimates' rate phi_dot (p,), in the order of
   // ctc/controller/adaptive.py's adaptive_torque. Y by polarisation of Pinocchio's regressor (Christoffel-symmetric C):
   // Y(q, v, v_r, a_r) = Y(q, 0, a_r) + (Y(q, v + v_r, 0) - Y(q, v - v_r, 0)) / 4  (the gravity cancels in the
-  // difference), as ctc/identification/regressor.py's mixed_regressor.
+  // difference), as ctc/regressor.py's mixed_regressor.
   void adaptive(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
                 const Vec& phi, Vec& tau, Vec& phi_dot) {
     pinocchio::difference(model_, q, q_des, e_);  // (nv,) q_des - q

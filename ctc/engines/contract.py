@@ -10,9 +10,8 @@ and return a :class:`LoopOutput`: the record of rows :math:`k = 0..N` at :math:`
 (:math:`\tau_k` the first RK4 stage's torque, or the torque held during step :math:`k`), cut at
 the first unhealthy row, which is kept apart in :class:`Divergence` with what broke where.
 
-Every enumeration of the engines is written once here, as a ``Literal`` type and the tuple of its
-values, and every copy elsewhere (the CLI's choices, the controller registry, the compiled kernel's
-tables, checked at import) derives from it. This module imports nothing of ctc but its exceptions.
+The enumerations it speaks of (engine names, controller kinds, statuses ...) are the package's
+vocabulary, written once in :mod:`ctc.names`.
 """
 
 from __future__ import annotations
@@ -20,23 +19,38 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal, Protocol, get_args, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
 
 from ctc.exceptions import InvalidGain, InvalidSimulation
+from ctc.joints import entry_names, has_mimic_joints
+from ctc.names import (
+    CONTROLLER_KINDS,
+    ENGINES,
+    FRICTION_COMPENSATIONS,
+    RECORD_EXTRAS,
+    ControllerKind,
+    ControlMode,
+    DivergenceCause,
+    EngineName,
+    ForwardDynamics,
+    FrictionCompensation,
+    RecordExtra,
+    RunStatus,
+    VelocityEstimate,
+)
 from ctc.plant.friction import Friction
 
-#: Engines of :func:`ctc.simulation.simulate`: the compiled kernel when it can run the controller
-#: ("auto"), the reference loop in Python, the kernel, or the kernel on the model's generated dynamics
-#: (:mod:`ctc.engines.generated`: RNEA and forward dynamics compiled per model).
-EngineName = Literal["auto", "python", "kernel", "generated"]
-ENGINES: tuple[EngineName, ...] = get_args(EngineName)
+#: The largest nv for which the kernel takes CRBA + Cholesky over ABA (measured on chains of 2 to 30
+#: revolute joints with ``ctc bench``'s "forward_dynamics" part, 2026-12-15, 2 free cores: CRBA + Cholesky
+#: over ABA 0.76-0.84 for nv 2-8, 0.88 at 12, 0.94 at 15, 1.00 at 20, 1.10 at 30).
+CRBA_MAX_NV = 15
 
 
 def engine_name(value: object) -> EngineName:
-    """The engine called ``value``, checked against :data:`ENGINES`.
+    """The engine called ``value``, checked against :data:`~ctc.names.ENGINES`.
 
     Raises:
         InvalidSimulation: another value, the choices named.
@@ -46,58 +60,6 @@ def engine_name(value: object) -> EngineName:
             return name
     raise InvalidSimulation(f"engine: expected one of {', '.join(ENGINES)}, got {value!r}")
 
-
-#: Controllers with a compiled law: computed torque (eqs. 2, 4), its feed-forward variant evaluated on the
-#: desired state, the two PD baselines and adaptive computed torque (Slotine & Li 1987), in the order of the
-#: C++ enum.
-ControllerKind = Literal["ctc", "feedforward", "pd", "pd_gravity", "adaptive"]
-CONTROLLER_KINDS: tuple[ControllerKind, ...] = get_args(ControllerKind)
-
-#: What a controller adds of its model's friction F̂: F̂ at the measured velocity ("model"), at the desired
-#: velocity ("desired"), or nothing ("none": the paper's eq. (2) literally).
-FrictionCompensation = Literal["model", "desired", "none"]
-FRICTION_COMPENSATIONS: tuple[FrictionCompensation, ...] = get_args(FrictionCompensation)
-
-#: The velocity a controller measures: the true one, or the low-passed backward difference of the
-#: measured positions over the control period (sampled control).
-VelocityEstimate = Literal["exact", "difference"]
-VELOCITY_ESTIMATES: tuple[VelocityEstimate, ...] = get_args(VelocityEstimate)
-
-#: Control modes: the law at every RK4 stage, or a zero-order hold over whole steps.
-ControlMode = Literal["continuous", "sampled"]
-CONTROL_MODES: tuple[ControlMode, ...] = get_args(ControlMode)
-
-#: How the engines compute the plant's acceleration: the articulated-body algorithm, or M = CRBA and
-#: M a = τ − nle by a dense Cholesky solve (the same to ~1e-14; faster for small nv, see
-#: :data:`CRBA_MAX_NV`, and the one for models with mimic joints, which ABA refuses). The Python
-#: reference loop uses ABA except on models with mimic joints.
-ForwardDynamics = Literal["aba", "crba"]
-FORWARD_DYNAMICS: tuple[ForwardDynamics, ...] = get_args(ForwardDynamics)
-
-#: The largest nv for which the kernel takes CRBA + Cholesky over ABA (measured on chains of 2 to 30
-#: revolute joints with ``ctc bench``'s "forward_dynamics" part, 2026-12-15, 2 free cores: CRBA + Cholesky
-#: over ABA 0.76-0.84 for nv 2-8, 0.88 at 12, 0.94 at 15, 1.00 at 20, 1.10 at 30).
-CRBA_MAX_NV = 15
-
-#: How a closed-loop run ended.
-RunStatus = Literal["completed", "diverged", "interrupted"]
-RUN_STATUSES: tuple[RunStatus, ...] = get_args(RunStatus)
-
-#: Why a run diverged, in the order both engines test it: a non-finite q, v or τ, then max|τ| above
-#: the torque bound, then max|v| above the speed bound.
-DivergenceCause = Literal["non_finite", "tau_bound", "v_bound"]
-DIVERGENCE_CAUSES: tuple[DivergenceCause, ...] = get_args(DivergenceCause)
-
-#: How one run of the compiled kernel ended, in the order of its C++ enum (``error``: a C++ exception;
-#: ``interrupted``: stopped on request, Ctrl-C).
-KernelStatus = Literal["completed", DivergenceCause, "error", "interrupted"]
-KERNEL_STATUSES: tuple[KernelStatus, ...] = get_args(KernelStatus)
-
-#: The optional arrays of a record: the plant's acceleration [rad/s²] (nv), the controller's newest command
-#: [N m] (nv), the measured configuration (nq) and velocity [rad/s] (nv), and an adaptive controller's parameter
-#: estimates Φ̂ (p, see :class:`Adaptation`).
-RecordExtra = Literal["a", "tau_cmd", "q_meas", "v_meas", "phi"]
-RECORD_EXTRAS: tuple[RecordExtra, ...] = get_args(RecordExtra)
 
 #: Called as progress(k, N) now and then while a run goes on (k steps of N done).
 ProgressFn = Callable[[int, int], None]
@@ -436,7 +398,7 @@ class LoopInput:
         record_every: record the rows of steps k = 0, r, 2r, ... ≤ N only (r ≥ 1); the run's
             :class:`LoopStats` cover every step all the same.
         generated: the kernel runs the plant's forward dynamics and the controller model's RNEA as
-            generated code (:mod:`ctc.engines.generated`) in place of Pinocchio's (the Python loop ignores it).
+            generated code (:mod:`ctc.engines.dynamics_writer`) in place of Pinocchio's (the Python loop ignores it).
     """
 
     plant: pin.Model
@@ -684,26 +646,6 @@ def unhealthy(
     if v.size and np.abs(v).max() > v_bound:
         return "v_bound"
     return None
-
-
-def has_mimic_joints(model: pin.Model) -> bool:
-    """True when some joint of the model mimics another (Pinocchio's ``JointModelMimic``)."""
-    return any("Mimic" in model.joints[j].shortname() for j in range(1, model.njoints))
-
-
-def entry_names(model: pin.Model, space: Literal["q", "v"]) -> list[str]:
-    """One name per configuration ("q", length nq) or velocity ("v", length nv) entry of a model.
-
-    A joint with several entries (a continuous joint's cos, sin) names them ``name[0]``, ``name[1]``.
-    """
-    size = model.nq if space == "q" else model.nv
-    names = [""] * size
-    for jid in range(1, model.njoints):
-        j = model.joints[jid]
-        start, width = (j.idx_q, j.nq) if space == "q" else (j.idx_v, j.nv)
-        for k in range(width):
-            names[start + k] = model.names[jid] + (f"[{k}]" if width > 1 else "")
-    return names
 
 
 def divergence(inp: LoopInput, step: int, row: dict[str, np.ndarray], cause: DivergenceCause) -> Divergence:

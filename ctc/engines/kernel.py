@@ -56,15 +56,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ctc.engines.contract import (
-    CONTROLLER_KINDS,
-    FORWARD_DYNAMICS,
-    FRICTION_COMPENSATIONS,
-    KERNEL_STATUSES,
-    VELOCITY_ESTIMATES,
-    DivergenceCause,
-    EngineName,
     KernelLaw,
-    KernelStatus,
     LoopController,
     LoopInput,
     LoopOutput,
@@ -77,6 +69,16 @@ from ctc.engines.contract import (
     engine_name,
 )
 from ctc.exceptions import CtcError, InvalidSimulation, InvalidTrajectory, KernelUnavailable
+from ctc.names import (
+    CONTROLLER_KINDS,
+    FORWARD_DYNAMICS,
+    FRICTION_COMPENSATIONS,
+    KERNEL_STATUSES,
+    VELOCITY_ESTIMATES,
+    DivergenceCause,
+    EngineName,
+    KernelStatus,
+)
 
 __all__ = [
     "GENERATED_LAW_KINDS",
@@ -152,7 +154,7 @@ def _generated_models(controller: LoopController, plant: pin.Model) -> list[pin.
 
 def generated_reason(controller: LoopController, plant: pin.Model) -> str | None:
     """Why engine "generated" cannot run this controller on this plant (a joint it does not write); None: it can."""
-    from ctc.engines.generated import unsupported_joint
+    from ctc.engines.dynamics_writer import unsupported_joint
 
     for model in _generated_models(controller, plant):
         bad = unsupported_joint(model)
@@ -206,7 +208,7 @@ def engine_choice(
 
 def _compile_reason(controller: LoopController, plant: pin.Model) -> str | None:
     """Compile (or load from the cache) the models' generated dynamics; why that failed, or None."""
-    from ctc.engines.generated import compiled
+    from ctc.engines.dynamics_writer import compiled
 
     try:
         for model in _generated_models(controller, plant):
@@ -478,7 +480,7 @@ def _generated(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
     """The addresses of the plant's generated forward dynamics and the law model's RNEA (0: Pinocchio's)."""
     if not inp.generated:
         return {"plant_forward": 0, "law_rnea": 0}
-    from ctc.engines.generated import compiled
+    from ctc.engines.dynamics_writer import compiled
 
     rnea = compiled(law.model).rnea if law.kind in GENERATED_LAW_KINDS else 0
     return {"plant_forward": compiled(inp.plant).forward, "law_rnea": rnea}

@@ -58,12 +58,12 @@ from ctc.engines.contract import (
     LoopOutput,
     LoopStats,
     ProgressFn,
-    RunStatus,
     divergence,
     empty_record,
-    has_mimic_joints,
     unhealthy,
 )
+from ctc.joints import has_mimic_joints
+from ctc.names import RunStatus
 from ctc.plant.sensor import quantize
 
 __all__ = ["STICK_BAND", "grid_pos", "run_loop"]

@@ -1,8 +1,8 @@
 """Dynamic parameter identification (eq. 1.a, τ = Y(q, q̇, q̈) Φ) and excitation motions.
 
-One concept per module:
+One concept per module (the regressor Y itself, with its friction columns, is a core dynamics module,
+:mod:`ctc.regressor`, which the adaptive controller uses too):
 
-- :mod:`~ctc.identification.regressor`: Y from Pinocchio, friction columns, the Slotine–Li regressor;
 - :mod:`~ctc.identification.base_parameters`: the identifiable combinations Φ_b = K Φ, by name;
 - :mod:`~ctc.identification.least_squares`: OLS / WLS, standard errors, intervals;
 - :mod:`~ctc.identification.consistent`: the physically consistent fit (log-Cholesky);
@@ -34,18 +34,15 @@ from ctc.identification.output import (
     write_identification,
 )
 from ctc.identification.payload import PayloadEstimate, identify_payload
-from ctc.identification.regressor import FrictionColumns, Regressor
 
 __all__ = [
     "BaseParameters",
     "ConsistentFit",
     "Excitation",
-    "FrictionColumns",
     "Identification",
     "IdentificationData",
     "LeastSquaresFit",
     "PayloadEstimate",
-    "Regressor",
     "Validation",
     "base_parameters",
     "excitation_summary_text",

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ctc.identification.regressor import FloatArray, Regressor, random_states
+from ctc.regressor import FloatArray, Regressor, random_states
 
 #: Relative tolerance of the rank and dependence decisions (column-normalised regressor).
 RANK_RTOL = 1e-9
@@ -56,7 +56,7 @@ class BaseParameters:
     r"""The map from the p standard parameters to the r base parameters, Φ_b = K Φ.
 
     Attributes:
-        standard_names: the p standard parameter names (see :mod:`ctc.identification.regressor`).
+        standard_names: the p standard parameter names (see :mod:`ctc.regressor`).
         independent: indices of the r independent columns, shape (r,), increasing.
         dependent: indices of the p − r dependent columns, shape (p − r,).
         beta: Y[:, dependent] = Y[:, independent] @ beta, shape (r, p − r).

@@ -50,9 +50,9 @@ import pinocchio as pin
 
 from ctc.identification.base_parameters import BaseParameters
 from ctc.identification.least_squares import LeastSquaresFit
-from ctc.identification.regressor import FloatArray, Regressor
 from ctc.plant.perturb import dynamic_parameters as parameters_of
 from ctc.plant.perturb import pseudo_inertia
+from ctc.regressor import FloatArray, Regressor
 
 #: Default weight λ of the pull towards the nominal parameters.
 DEFAULT_REGULARIZATION = 1e-4

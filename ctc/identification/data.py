@@ -3,7 +3,7 @@ r"""Identification data: joint positions, velocities, accelerations and torques 
 Sources, all turned into one :class:`IdentificationData`:
 
 - a ctc run folder (its ``record.parquet``, ``record.csv`` or ``record.npz``) or such a file
-  itself (:mod:`ctc.record_files`): columns ``t [s]``,
+  itself (:mod:`ctc.record.files`): columns ``t [s]``,
   ``q_<joint> [rad]``, ``v_<joint>``, ``tau_<joint>`` and, in newer records, the plant's
   acceleration ``a_<joint>`` (from the forward dynamics the simulator computes, so identification
   needs no differentiation and can be exact);
@@ -44,9 +44,9 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.exceptions import CtcError, InvalidData
-from ctc.identification.regressor import FloatArray
-from ctc.record_files import RECORD_FILES, read_record_file, record_in
-from ctc.record_layout import record_columns
+from ctc.record.files import RECORD_FILES, read_record_file, record_in
+from ctc.record.layout import record_columns
+from ctc.regressor import FloatArray
 from ctc.robot import Robot
 
 #: Name patterns tried per quantity ({} is the joint or configuration entry name).
@@ -338,7 +338,7 @@ def estimate_derivatives(
 
 
 def record_path(source: str | os.PathLike) -> Path:
-    """The table of a source: a run folder's record file (:func:`~ctc.record_files.record_in`), or the file itself.
+    """The table of a source: a run folder's record file (:func:`~ctc.record.files.record_in`), or the file itself.
 
     Raises:
         InvalidData: neither a file nor a folder with a record file.
@@ -409,7 +409,7 @@ def read_data(
 
 
 def data_from_result(robot: Robot, result: Any, cutoff_hz: float | None = None) -> IdentificationData:
-    """Identification data from a :class:`~ctc.result.SimulationResult` (its ``a`` when it records one)."""
+    """Identification data from a :class:`~ctc.record.result.SimulationResult` (its ``a`` when it records one)."""
     x = to_coordinates(robot, result.q)
     if robot.has_continuous_joints:
         x = np.unwrap(x, axis=0)

@@ -40,7 +40,7 @@ import pinocchio as pin
 from ctc.exceptions import InvalidConfig
 from ctc.identification.base_parameters import BaseParameters, base_parameters
 from ctc.identification.data import to_configurations
-from ctc.identification.regressor import FloatArray, FrictionColumns, Regressor
+from ctc.regressor import FloatArray, FrictionColumns, Regressor
 from ctc.robot import Robot
 from ctc.trajectories.fourier import Fourier
 

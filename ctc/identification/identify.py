@@ -2,10 +2,10 @@ r"""``identify``: the base parameters of a robot from one recorded motion, and w
 
 The pipeline (eq. 1.a, τ = Y(q, q̇, q̈) Φ):
 
-1. data: a run folder, any CSV, a :class:`~ctc.result.SimulationResult` or arrays
+1. data: a run folder, any CSV, a :class:`~ctc.record.result.SimulationResult` or arrays
    (:mod:`ctc.identification.data`; velocities and accelerations filtered from positions when missing);
 2. the stacked regressor, Pinocchio's ``computeJointTorqueRegressor`` plus optional friction columns
-   (:mod:`~ctc.identification.regressor`), reduced to the base parameters
+   (:mod:`~ctc.regressor`), reduced to the base parameters
    (:mod:`~ctc.identification.base_parameters`);
 3. OLS or per-joint WLS with standard errors and intervals (:mod:`~ctc.identification.least_squares`);
 4. optionally a physically consistent fit of all standard parameters
@@ -32,7 +32,7 @@ from ctc.identification.base_parameters import BaseParameters, base_parameters, 
 from ctc.identification.consistent import DEFAULT_REGULARIZATION, ConsistentFit, fit_consistent
 from ctc.identification.data import DataSource, IdentificationData, as_data, recorded_smoothing
 from ctc.identification.least_squares import METHODS, LeastSquaresFit, fit
-from ctc.identification.regressor import DEFAULT_COULOMB_SMOOTHING, FloatArray, FrictionColumns, Regressor
+from ctc.regressor import DEFAULT_COULOMB_SMOOTHING, FloatArray, FrictionColumns, Regressor
 from ctc.robot import Robot
 
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ctc.exceptions import NotIdentifiable
-from ctc.identification.regressor import FloatArray
+from ctc.regressor import FloatArray
 
 #: The least-squares methods.
 METHODS = ("ols", "wls")

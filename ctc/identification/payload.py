@@ -28,14 +28,14 @@ from ctc.exceptions import InvalidConfig
 from ctc.identification.base_parameters import BaseParameters, base_from_regressor
 from ctc.identification.data import DataSource, as_data
 from ctc.identification.least_squares import LeastSquaresFit, fit
-from ctc.identification.regressor import (
+from ctc.plant.payload import link_names
+from ctc.regressor import (
     FloatArray,
     FrictionColumns,
     Regressor,
     body_link_names,
     random_states,
 )
-from ctc.plant.payload import link_names
 from ctc.robot import Robot
 
 

@@ -22,7 +22,7 @@ import pinocchio as pin
 from lxml import etree
 
 from ctc.exceptions import RobotFileError
-from ctc.identification.regressor import FloatArray
+from ctc.regressor import FloatArray
 from ctc.robot import Robot
 
 

@@ -20,16 +20,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Literal, get_args
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ctc.exceptions import InvalidConfig
+from ctc.names import VELOCITY_ESTIMATES, VelocityEstimate
 from ctc.plant.friction import FloatArray, joint_vector
 
-VelocityEstimate = Literal["exact", "difference"]
-VELOCITY_ESTIMATES: tuple[VelocityEstimate, ...] = get_args(VelocityEstimate)
 _KEYS = ("position_noise", "encoder_counts", "encoder_resolution", "velocity", "velocity_filter_hz", "seed")
 
 

@@ -5,7 +5,7 @@ A run holds in memory, for N = duration / dt steps and a robot of nq positions a
 
 - the desired motion on RK4's half-step grid: (2N + 1) × (nq + 2 nv);
 - the engine's record of q, v, τ: (N + 1) × (nq + 2 nv);
-- the :class:`~ctc.result.SimulationResult`: (N + 1) × (1 + 2 nq + 6 nv).
+- the :class:`~ctc.record.result.SimulationResult`: (N + 1) × (1 + 2 nq + 6 nv).
 
 :func:`check_run_size` refuses a run whose estimate exceeds :func:`memory_budget` (half of the
 machine's physical memory), naming the estimate and the settings to change, instead of failing

@@ -43,8 +43,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from ctc.engines.contract import ENGINES
 from ctc.exceptions import InvalidConfig
+from ctc.names import ENGINES
 
 _NUMBER = (int, float)
 #: What the values inside a list may be: "str", "number", "numbers" (a number or a list of numbers).

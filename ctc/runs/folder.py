@@ -2,7 +2,7 @@
 
 :class:`RunDir` is the output folder of one ctc run. Its design:
 
-- **Staging.** Files are written (atomically, :mod:`ctc.runs.atomic`) into a private
+- **Staging.** Files are written (atomically, :mod:`ctc.atomic`) into a private
   sibling folder ``.<name>.ctc-staging-XXXX`` next to the target (same filesystem, so
   renames are atomic). Nothing appears in the target before :meth:`RunDir.commit`.
   Libraries that write files themselves (``fig.savefig``) get a staging path
@@ -69,10 +69,10 @@ import tempfile
 from pathlib import Path, PurePosixPath
 from typing import Any, Literal, get_args
 
-from ctc.engines.contract import RunStatus
+from ctc.atomic import current_umask, exchange, fsync_dir, fsync_file, write_atomic
 from ctc.exceptions import OutputDirError
+from ctc.names import RunStatus
 from ctc.runs import strict_json
-from ctc.runs.atomic import current_umask, exchange, fsync_dir, fsync_file, write_atomic
 
 __all__ = [
     "FOLDER_STATUSES",

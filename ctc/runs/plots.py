@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 
 #: The four figures, by file name: (record field, desired field or None, y label).
 FIGURES = {

@@ -18,14 +18,15 @@ from pathlib import Path
 import numpy as np
 
 from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
-from ctc.engines.contract import FRICTION_COMPENSATIONS, engine_name
+from ctc.engines.contract import engine_name
 from ctc.error_dynamics import ideal_error_response
 from ctc.exceptions import InvalidConfig, InvalidSimulation, InvalidTrajectory
 from ctc.gains import Gains
+from ctc.names import FRICTION_COMPENSATIONS
 from ctc.plant.friction import friction_of_model
 from ctc.plant.plant import Plant
 from ctc.plant.sensor import Sensor
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.runs.budget import check_run_size
 from ctc.runs.config import RunConfig, check_finite_numbers, check_one_gain_kind

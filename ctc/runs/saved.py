@@ -1,7 +1,7 @@
 """A run saved as a folder: what ``ctc simulate`` writes and ``ctc view`` reads.
 
 A run folder holds its record (``record.parquet``, or ``record.csv`` / ``record.npz`` as asked,
-:mod:`ctc.runs.record_file`),
+:mod:`ctc.record.folder`),
 ``config.toml`` (the resolved :class:`~ctc.runs.config.RunConfig`, which repeats the run),
 ``summary.json`` (:func:`~ctc.runs.summary.summary`), optionally the four figures of
 :mod:`ctc.runs.plots` and the HTML animation, and the manifest of :mod:`ctc.runs.folder`::
@@ -25,17 +25,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from ctc.engines.contract import RUN_STATUSES, RunStatus
+from ctc.atomic import write_atomic
 from ctc.exceptions import CtcError, OutputDirError, SimulationDiverged
-from ctc.record_files import RECORD_FILES, RecordFormat, record_format, record_in
-from ctc.result import SimulationResult
+from ctc.names import RUN_STATUSES, RunStatus
+from ctc.record.files import RECORD_FILES, RecordFormat, record_format, record_in
+from ctc.record.folder import read_record, write_record
+from ctc.record.result import SimulationResult
 from ctc.robot import Robot, load_robot
 from ctc.runs import strict_json
-from ctc.runs.atomic import write_atomic
 from ctc.runs.config import RunConfig, config_to_toml, load_config
 from ctc.runs.folder import RunDir, adopt_file, folder_status, run_files
 from ctc.runs.interrupts import holding_interrupts
-from ctc.runs.record_file import read_record, write_record
 from ctc.runs.run import Run, ideal_error
 from ctc.runs.summary import summary
 from ctc.runs.targets import CONFIG_FILE, SUMMARY_FILE, check_rate, html_target, require
@@ -115,7 +115,7 @@ def simulate_to_folder(
         html: also write the animation to this file (see :func:`write_run`).
         rate: playback speed of the animation (a finite number > 0, checked even without ``html``).
         force: write into a folder that holds files ctc did not write.
-        record: the record file's format, one of :data:`~ctc.record_files.RECORD_FORMATS`.
+        record: the record file's format, one of :data:`~ctc.record.files.RECORD_FORMATS`.
         record_every: record every n-th step only (see :func:`ctc.simulation.simulate`).
 
     Raises:
@@ -240,7 +240,7 @@ def _write_files(
 ) -> tuple[list[Path], dict[str, Any], list[str], tuple[Path, str] | None]:
     """Stage the run's files in ``out``; return their final paths, the summary, the notes and the outside page."""
     try:
-        record, notes = write_record(out, result, fmt)
+        record, notes = write_record(out.path_for, result, fmt)
     except OSError as err:
         raise _staging(out, RECORD_FILES[fmt], err) from err
     info = summary(run, result)

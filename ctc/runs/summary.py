@@ -6,14 +6,14 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.runs.run import Run
 
 
 def summary(run: Run, result: SimulationResult) -> dict[str, Any]:
     """The content of summary.json.
 
-    The result's facts (:meth:`~ctc.result.SimulationResult.summary`: settings, status, steps,
+    The result's facts (:meth:`~ctc.record.result.SimulationResult.summary`: settings, status, steps,
     per-joint max |e| [rad], rms e [rad], max |tau| [N m]) plus the robot (name, ``nq``, ``nv``,
     its source and package folders as in ``config.toml``), the planned and simulated time [s]
     and when the summary was written.

@@ -14,10 +14,10 @@ import os
 from pathlib import Path, PurePosixPath
 
 from ctc.exceptions import CtcError, InvalidConfig, OutputDirError
-from ctc.record_files import RECORD_FILES
+from ctc.record.files import RECORD_FILES
 from ctc.runs.folder import MANIFEST, run_files, valid_name
 
-#: The files a run folder holds besides its record (one of :data:`~ctc.record_files.RECORD_FILES`), the figures and
+#: The files a run folder holds besides its record (one of :data:`~ctc.record.files.RECORD_FILES`), the figures and
 #: the animation.
 CONFIG_FILE, SUMMARY_FILE = "config.toml", "summary.json"
 

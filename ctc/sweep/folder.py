@@ -26,9 +26,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ctc.atomic import open_atomic, write_atomic
 from ctc.exceptions import OutputDirError
 from ctc.runs import strict_json
-from ctc.runs.atomic import open_atomic, write_atomic
 from ctc.sweep.spec import spec_diff
 from ctc.sweep.table import pyarrow_module, sorted_by_id, write_parquet
 from ctc.version import __version__

@@ -35,9 +35,10 @@ from typing import Any, NamedTuple, TypeVar
 import numpy as np
 
 from ctc.controller import Controller, make_controller
-from ctc.engines.contract import FRICTION_COMPENSATIONS, LoopInput, PlantTerms
+from ctc.engines.contract import LoopInput, PlantTerms
 from ctc.exceptions import InvalidConfig, InvalidSimulation, InvalidTrajectory
 from ctc.gains import Gains
+from ctc.names import FRICTION_COMPENSATIONS
 from ctc.plant.friction import Friction, friction_of_model
 from ctc.plant.plant import Plant
 from ctc.robot import Robot, load_robot

@@ -21,7 +21,7 @@ One row per case (the columns of ``results.parquet``, :mod:`ctc.sweep.table`):
 ``wall_time_s``     the case's share of its batch's wall time [s] (steps-weighted)
 ==================  ===========================================================================
 
-The figures are those of the run's ``summary.json`` (:meth:`ctc.result.SimulationResult.summary`,
+The figures are those of the run's ``summary.json`` (:meth:`ctc.record.result.SimulationResult.summary`,
 ``info["saturated_share"]``, ``info["error_bound_rad"]``), computed by the same code from the same
 arrays: a replayed case (:func:`ctc.sweep.replay.replay`) shows exactly the row's numbers. A diverged
 case's figures are those of its rows before the divergence; a failed case has none.
@@ -36,7 +36,7 @@ import numpy as np
 from ctc.engines.contract import LoopOutput
 from ctc.error_dynamics import error_bound
 from ctc.gains import Gains
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.sweep.loop_inputs import PreparedCase
 
 __all__ = [
@@ -77,7 +77,7 @@ def metrics_of_result(result: SimulationResult) -> dict[str, Any]:
 def metrics_of_output(case: PreparedCase, out: LoopOutput) -> dict[str, Any]:
     """The figures of a loop's output, as :func:`metrics_of_result` gives them for the same run's result.
 
-    The record is seen through a :class:`~ctc.result.SimulationResult` of its rows (the desired
+    The record is seen through a :class:`~ctc.record.result.SimulationResult` of its rows (the desired
     samples of the recorded steps' grid rows, as ctc.simulate takes them), so the figures come from
     the very methods a run's summary uses (its q_des, v_des, which no figure reads, are left as the
     record's q, v: no copies).

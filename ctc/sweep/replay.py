@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 from ctc.exceptions import CtcError, SimulationDiverged
-from ctc.result import SimulationResult
+from ctc.record.result import SimulationResult
 from ctc.runs.run import build_run
 from ctc.runs.saved import WrittenRun, simulate_to_folder
 from ctc.sweep.cases import Case, CaseSet

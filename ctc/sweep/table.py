@@ -137,7 +137,7 @@ def _compute() -> Any:
 
 def write_parquet(table: pa.Table, path: str | os.PathLike[str]) -> None:
     """Write a table as Parquet atomically (a reader sees the old file or the new one, never half of one)."""
-    from ctc.runs.atomic import open_atomic
+    from ctc.atomic import open_atomic
 
     pq = pyarrow_module().parquet
     with open_atomic(path, "wb") as f:

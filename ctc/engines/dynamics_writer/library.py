@@ -1,6 +1,6 @@
 """The compiled library of one model's generated dynamics: compiled once, cached on disk by the model's hash.
 
-:func:`compiled` writes the model's C (:func:`ctc.engines.generated.source.c_source`), compiles it with
+:func:`compiled` writes the model's C (:func:`ctc.engines.dynamics_writer.writer.c_source`), compiles it with
 the C compiler (``$CC``, else ``cc`` or ``gcc``; ``-O2``, no fast-math, no FMA contraction) into the
 cache folder (``$CTC_CACHE/generated``, else ``~/.cache/ctc/generated``) under a name holding
 :func:`model_key`, and loads it with :mod:`ctypes`. A library already in the cache is loaded without
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ctc.engines.generated.source import c_source, joint_kind
+from ctc.engines.dynamics_writer.writer import c_source, joint_kind
 from ctc.exceptions import KernelUnavailable
 
 __all__ = ["GENERATOR_VERSION", "GeneratedDynamics", "cache_folder", "compile_library", "compiled", "model_key"]

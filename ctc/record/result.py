@@ -1,8 +1,8 @@
 """The record of a closed-loop run: :class:`SimulationResult`, and its file.
 
 A record is one table, one row per recorded instant, columns with units in brackets (``t [s]``,
-``q_joint1 [rad]``, ``tau_joint2 [N m]``: :mod:`ctc.record_layout`), stored as Parquet (the default),
-CSV or npz (:mod:`ctc.record_files`)::
+``q_joint1 [rad]``, ``tau_joint2 [N m]``: :mod:`ctc.record.layout`), stored as Parquet (the default),
+CSV or npz (:mod:`ctc.record.files`)::
 
     result.save("run.parquet")           # or run.csv, run.npz
     back = SimulationResult.load("run.parquet")   # a record file of any format, or a run folder
@@ -19,9 +19,10 @@ from typing import IO, Any, cast
 
 import numpy as np
 
-from ctc.engines.contract import LoopStats, RunStatus
+from ctc.engines.contract import LoopStats
 from ctc.exceptions import CtcError
-from ctc.record_files import (
+from ctc.names import RunStatus
+from ctc.record.files import (
     RECORD_FILES,
     RecordFormat,
     format_of,
@@ -30,7 +31,7 @@ from ctc.record_files import (
     write_csv,
     write_record_file,
 )
-from ctc.record_layout import FIELDS, OPTIONAL_FIELDS, UNITS, RecordLayout, record_columns
+from ctc.record.layout import FIELDS, OPTIONAL_FIELDS, UNITS, RecordLayout, record_columns
 
 
 @dataclass
@@ -136,7 +137,7 @@ class SimulationResult:
         )  # fmt: skip
 
     def columns(self) -> list[str]:
-        """The record file's column names with units (:func:`~ctc.record_layout.record_columns`)."""
+        """The record file's column names with units (:func:`~ctc.record.layout.record_columns`)."""
         return record_columns(self.q_names, self.v_names, self.q_units, self.prismatic, self.present_fields())
 
     def layout(self) -> RecordLayout:
@@ -151,7 +152,7 @@ class SimulationResult:
         return {name: getattr(self, name) for name in ("t", *(f[0] for f in self.present_fields()))}
 
     def write(self, file: IO[bytes], fmt: RecordFormat = "parquet") -> None:
-        """Write the record to a binary stream as Parquet (default), CSV or npz (:mod:`ctc.record_files`)."""
+        """Write the record to a binary stream as Parquet (default), CSV or npz (:mod:`ctc.record.files`)."""
         from ctc.version import __version__
 
         write_record_file(file, fmt, self.layout(), self.arrays(), {"ctc.version": __version__, "status": self.status})
@@ -170,7 +171,7 @@ class SimulationResult:
         return path
 
     def write_csv(self, stream: IO[str]) -> None:
-        """Write the record as CSV to a text stream, a chunk of rows at a time (:func:`~ctc.record_files.write_csv`)."""
+        """Write the record as CSV to a text stream, a chunk of rows at a time (:func:`~ctc.record.files.write_csv`)."""
         write_csv(stream, self.layout(), self.arrays())
 
     def to_csv_text(self) -> str:

@@ -1,6 +1,6 @@
 """The layout of a record file: its fields in order, their units, and the column names that carry both.
 
-Every record file (``record.parquet``, ``record.csv``, ``record.npz``: :mod:`ctc.result`) has the
+Every record file (``record.parquet``, ``record.csv``, ``record.npz``: :mod:`ctc.record.result`) has the
 same columns: ``t [s]``; ``q_*`` (nq configuration entries); ``v_*``, then ``q_des_*`` (nq),
 ``v_des_*``, ``a_des_*``, ``tau_*``, ``e_*``, ``e_dot_*`` (nv each); then, when the run has them,
 ``a_*`` (the plant's acceleration), ``tau_cmd_*`` (the controller's command, where limits, a lag or

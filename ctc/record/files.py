@@ -1,7 +1,7 @@
-"""Record files: one table of columns (:mod:`ctc.record_layout`) in Parquet (the default), CSV or npz.
+"""Record files: one table of columns (:mod:`ctc.record.layout`) in Parquet (the default), CSV or npz.
 
 - **Parquet** (``record.parquet``, the default): a plain Parquet table whose columns are the CSV's,
-  names and units included (``q_joint1 [rad]``), written by :mod:`ctc.parquet` with NumPy alone
+  names and units included (``q_joint1 [rad]``), written by :mod:`ctc.record.parquet` with NumPy alone
   (no new dependency; writing costs one memory copy). ``pandas.read_parquet`` (with pyarrow or
   fastparquet), polars, DuckDB, R's arrow and MATLAB's ``parquetread`` (R2019a and later) open it.
 - **CSV** (``record.csv``): the same columns as text, an RFC 4180 header, ``%.17g`` numbers (exact
@@ -12,7 +12,7 @@
   (no pickles). The fallback when the memory runs out while writing the CSV.
 
 A file's format is its suffix. Every reader of a record (``ctc view``, ``ctc identify``,
-:meth:`ctc.result.SimulationResult.load`) goes through :func:`read_record_file`.
+:meth:`ctc.record.result.SimulationResult.load`) goes through :func:`read_record_file`.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ from typing import IO, Any, Literal, get_args
 import numpy as np
 
 from ctc.exceptions import CtcError
-from ctc.parquet import read_parquet, write_parquet
-from ctc.record_layout import FIELDS, OPTIONAL_FIELDS, RecordLayout, layout_from_header, record_columns
+from ctc.record.layout import FIELDS, OPTIONAL_FIELDS, RecordLayout, layout_from_header, record_columns
+from ctc.record.parquet import read_parquet, write_parquet
 
 __all__ = [
     "CSV_CHUNK_ROWS",

@@ -6,14 +6,14 @@ the laws that call it (ctc, feedforward, pd_gravity; pd calls none). The adaptiv
 (:func:`pinocchio.computeJointTorqueRegressor`) stays Pinocchio's: with an adaptive controller only the
 plant's forward dynamics are generated.
 
-- :mod:`ctc.engines.generated.source`: the C writer (:func:`c_source`), the joints it writes
+- :mod:`ctc.engines.dynamics_writer.writer`: the C writer (:func:`c_source`), the joints it writes
   (:func:`unsupported_joint`).
-- :mod:`ctc.engines.generated.library`: compiling and the cache (:func:`compiled`, :func:`model_key`).
+- :mod:`ctc.engines.dynamics_writer.library`: compiling and the cache (:func:`compiled`, :func:`model_key`).
 """
 
 from __future__ import annotations
 
-from ctc.engines.generated.library import GeneratedDynamics, cache_folder, compiled, model_key
-from ctc.engines.generated.source import c_source, unsupported_joint
+from ctc.engines.dynamics_writer.library import GeneratedDynamics, cache_folder, compiled, model_key
+from ctc.engines.dynamics_writer.writer import c_source, unsupported_joint
 
 __all__ = ["GeneratedDynamics", "c_source", "cache_folder", "compiled", "model_key", "unsupported_joint"]
