@@ -1,15 +1,21 @@
 r"""The reference closed loop in plain Python: any controller, the oracle of the compiled kernel.
 
-Written in the shape of the C++ loop (``_kernel.cpp``: ``Loop::run``, ``control``, ``measure_q``,
-``stage_torque``, ``derivative``, ``rk4_step``) so the two read side by side. For k = 0..N:
+Written in the shape of the C++ loop so that the two read side by side: :class:`ReferenceLoop` is
+``_kernel.cpp``'s ``class Loop`` method for method (``run``, ``loop``, ``control``, ``law``,
+``measure_q``, ``estimate_velocity``, ``delayed``, ``saturate``, ``stage_torque``, ``derivative``,
+``forward``, ``substeps_of``, ``rk4_step``, ``check``), and :func:`run_loop` builds one and runs it.
+For k = 0..N (:meth:`ReferenceLoop.loop`):
 
 1. at a control instant (every row under continuous control, ``k % hold == 0`` under sampled
-   control) the controller measures (q_m = Q(q ⊕ n_j), n the sensor noise at j = 2k and Q the
-   encoder; q̇_m = q̇, or under sampled control the low-passed difference of q_m), computes its
-   command, which a delay line holds back ``delay`` periods, and the torque limit clamps;
+   control: :meth:`~ReferenceLoop.control`) the controller measures (q_m = Q(q ⊕ n_j), n the sensor
+   noise at j = 2k and Q the encoder; q̇_m = q̇, or under sampled control the low-passed difference
+   of q_m), computes its command, which a delay line holds back ``delay`` periods, and the torque
+   limit clamps;
 2. row k is recorded (q, q̇, the applied torque τ, e = q_des ⊖ q, ė = v_des − q̇ against the
-   desired sample 2k — the true errors — and the extras asked for) and its health checked;
-3. for k < N one step of classical RK4 on the configuration manifold of the plant of eq. (1),
+   desired sample 2k — the true errors — and the extras asked for) and its health checked
+   (:meth:`~ReferenceLoop.record_row`);
+3. for k < N one step of classical RK4 on the configuration manifold of the plant of eq. (1)
+   (:meth:`~ReferenceLoop.rk4_step` over :meth:`~ReferenceLoop.derivative`),
 
 .. math::
 
@@ -17,11 +23,12 @@ Written in the shape of the C++ loop (``_kernel.cpp``: ``Loop::run``, ``control`
     \dot\tau_a = (\tau_{in} - \tau_a) / T_a
 
 (τ_a = τ_in without an actuator lag; τ_in the clamped command, held over the step under sampled
-control, the continuous law's at each stage under continuous control), cut into ``substeps``
-(or, near a velocity reversal of a joint with dry friction, ``stiff_substeps``) RK4 sub-steps.
-A stage at a fractional position of the half-step grid reads the desired motion by cubic Hermite
-interpolation (q_des from q_des and v_des at both ends, on the configuration manifold; v_des from
-v_des and a_des), a_des, the disturbance and the noise linearly.
+control, the continuous law's at each stage under continuous control; on a model with mimic joints,
+which ABA refuses, q̈ = M⁻¹(u − nle) by CRBA and a dense solve), cut into ``substeps`` (or, near a
+velocity reversal of a joint with dry friction, ``stiff_substeps``) RK4 sub-steps. A stage at a
+fractional position of the half-step grid reads the desired motion by cubic Hermite interpolation
+(q_des from q_des and v_des at both ends, on the configuration manifold; v_des from v_des and
+a_des), a_des, the disturbance and the noise linearly.
 
 An adaptive controller (:class:`~ctc.engines.contract.AdaptiveLoopController`) adds its estimates Φ̂
 to the state, with the rate :math:`\dot{\hat\Phi} = \Gamma Y^\top s` its law returns with τ:
@@ -40,6 +47,9 @@ The record's "phi" row k is the Φ̂ the newest command used (continuous: Φ̂(t
 With ``record_every`` r > 1 the rows of steps k = 0, r, 2r, ... are recorded (and a failing step's);
 the :class:`~ctc.engines.contract.LoopStats` count every healthy step, in the kernel's order. A grid on
 the steps alone (``half_steps`` False, sampled control) is read at row k for step k.
+
+Every floating-point operation happens in the order of the kernel's (and of this loop's first,
+single-function version: its records are equal to the bit).
 """
 
 from __future__ import annotations
@@ -54,6 +64,7 @@ import pinocchio as pin
 from ctc.engines.contract import (
     AdaptiveLoopController,
     Divergence,
+    DivergenceCause,
     LoopInput,
     LoopOutput,
     LoopStats,
@@ -66,10 +77,12 @@ from ctc.engines.contract import (
 )
 from ctc.plant.sensor import quantize
 
-__all__ = ["STICK_BAND", "grid_pos", "run_loop"]
+__all__ = ["STICK_BAND", "ReferenceLoop", "grid_pos", "hermite", "run_loop"]
 
 #: A step of a joint with dry friction is sub-stepped when |v_i| ≤ dt |a_i| + STICK_BAND ε (as the kernel).
 STICK_BAND = 4.0
+
+_NO_RATE = np.zeros(0)  # Φ̂ and its rate of a controller without a state (never written to)
 
 
 def grid_pos(k: int, s: int, m: int, c: int) -> tuple[int, float]:
@@ -92,121 +105,244 @@ def hermite(w: float) -> tuple[float, float, float, float]:
     return 2.0 * w3 - 3.0 * w2 + 1.0, w3 - 2.0 * w2 + w, -2.0 * w3 + 3.0 * w2, w3 - w2
 
 
-def _crba_forward(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """q̈ = M(q)⁻¹ (τ − nle(q, q̇)) by CRBA and a dense solve: for models with mimic joints (ABA refuses them)."""
-    m = pin.crba(model, data, q)
-    return np.linalg.solve(np.triu(m) + np.triu(m, 1).T, tau - pin.nonLinearEffects(model, data, q, v))
+class ReferenceLoop:
+    """The closed loop of one :class:`~ctc.engines.contract.LoopInput`, step by step as the kernel's ``Loop``.
 
+    Built once per run from its input (trusted: :func:`ctc.simulation.simulate` checks it), run once by
+    :meth:`run`. The loop's state lives in its attributes, as the C++ members; the methods read it and
+    each step's arrays are fresh (no array is changed in place but the record and its counters).
 
-def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
-    """Run the closed loop of ``inp`` in Python (``inp.controller.torque`` at every control instant).
-
-    Args:
-        inp: the run (its inputs are trusted: :func:`ctc.simulation.simulate` checks them).
-        progress: called as progress(k, N) about every N/100 steps, and at the end.
-
-    Returns:
-        the record: "completed" with N + 1 rows, "diverged" with the rows before the first unhealthy
-        one (kept in ``divergence``), or "interrupted" (Ctrl-C) with the rows so far.
+    Attributes:
+        q: configuration, shape (nq,).
+        v: velocity [rad/s], shape (nv,).
+        ta: the actuator's torque τ_a [N m], shape (nv,) (τ_in without a lag).
+        phi: the estimates Φ̂, shape (p,) (empty without adaptation).
+        cmd: the controller's newest command [N m], shape (nv,).
+        applied_cmd: the command in force (the delay line's output) [N m], shape (nv,).
+        tin: the actuator's input, the clamped ``applied_cmd`` [N m], shape (nv,).
+        vm: the velocity the controller measured at the last instant [rad/s], shape (nv,).
+        rows: the record's valid rows so far.
+        steps: the healthy steps so far.
+        failed: the unhealthy row once the run diverged, else None.
     """
-    model, data = inp.plant, inp.plant.createData()
-    integrate, difference, torque = pin.integrate, pin.difference, inp.controller.torque
-    aba = _crba_forward if has_mimic_joints(model) else pin.aba
-    q_des, v_des, a_des = inp.grid.q, inp.grid.v, inp.grid.a
-    n, hold, dt, v_bound, tau_bound = inp.n_steps, inp.hold, inp.dt, inp.v_bound, inp.tau_bound
-    terms, sensor = inp.plant_terms, inp.sensor_terms
-    friction, disturbance, limit = terms.friction, terms.disturbance, terms.torque_limit
-    has_friction = not friction.is_zero
-    lag, lag_t = terms.actuator_time_constant > 0, terms.actuator_time_constant
-    noise, resolution = sensor.noise, sensor.resolution
-    difference_estimate = bool(hold) and sensor.velocity == "difference"
-    period_s = hold * dt
-    adaptation = inp.adaptation
-    every, per_step = inp.record_every, inp.grid.per_step
-    rec = empty_record(model, n, inp.extras, inp.parameters, every)
-    stats = LoopStats.start(model.nq, model.nv)
-    rec_q, rec_v, rec_tau, rec_e, rec_e_dot = (rec[key] for key in ("q", "v", "tau", "e", "e_dot"))
-    rec_a, rec_cmd, rec_qm, rec_vm, rec_phi = (rec.get(key) for key in ("a", "tau_cmd", "q_meas", "v_meas", "phi"))
-    saturated = np.zeros(model.nv, dtype=np.int64)
-    ring = np.zeros((inp.delay + 1, model.nv)) if inp.delay else None
 
-    def measure_q(q: np.ndarray, i: int, w: float) -> np.ndarray:
-        """The measured configuration at grid position (i, w): q ⊕ noise, quantised to the encoder steps."""
-        qm = q if noise is None else integrate(model, q, _sample(noise, i, w))
-        return qm if resolution is None else quantize(model, qm, resolution)
+    # Fixed slots (every attribute __init__ sets): cheaper attribute reads in the per-stage methods.
+    __slots__ = (
+        "a_des", "adaptive", "adaptive_ctrl", "applied_cmd", "cmd", "data", "difference_estimate", "disturbance",
+        "dphi", "dt", "est", "every", "failed", "friction", "has_friction", "hold", "hs", "inp", "integrate_phi", "lag",
+        "lag_t", "limit", "mimic", "model", "n", "noise", "per_step", "period_s", "phi", "phi_cmd", "project", "q",
+        "q_des", "q_prev", "rec", "rec_a", "rec_cmd", "rec_phi", "rec_qm", "rec_vm", "resolution", "rigid", "ring",
+        "rows", "saturated", "sensor", "start", "stats", "steps", "ta", "tau_bound", "terms", "tin", "torque", "v",
+        "v_bound", "v_des", "vm"
+    )  # fmt: skip
 
-    def saturate(cmd: np.ndarray) -> np.ndarray:
-        return cmd if limit is None else np.clip(cmd, -limit, limit)
+    def __init__(self, inp: LoopInput) -> None:
+        """Take the run's constants out of ``inp`` and set the loop's state at k = 0 (q0, q̇0, Φ̂(0))."""
+        model = inp.plant
+        nv = model.nv
+        self.inp, self.model, self.data = inp, model, model.createData()
+        self.mimic = has_mimic_joints(model)  # forward dynamics by CRBA (ABA refuses mimic joints)
+        self.q_des, self.v_des, self.a_des = inp.grid.q, inp.grid.v, inp.grid.a
+        self.n, self.hold, self.dt, self.per_step = inp.n_steps, inp.hold, inp.dt, inp.grid.per_step
+        self.hs, self.period_s = 0.5 * inp.dt, inp.hold * inp.dt  # the grid's spacing, the control period [s]
+        self.v_bound, self.tau_bound, self.every = inp.v_bound, inp.tau_bound, inp.record_every
+        self.terms, self.sensor = terms, sensor = inp.plant_terms, inp.sensor_terms
+        self.friction, self.disturbance, self.limit = terms.friction, terms.disturbance, terms.torque_limit
+        self.has_friction = not terms.friction.is_zero
+        self.rigid = not self.has_friction and terms.disturbance is None  # no term but the actuator's torque
+        self.lag, self.lag_t = terms.actuator_time_constant > 0, terms.actuator_time_constant
+        self.noise, self.resolution = sensor.noise, sensor.resolution
+        self.difference_estimate = bool(inp.hold) and sensor.velocity == "difference"
+        adaptation = inp.adaptation
+        self.adaptive = adaptation is not None
+        self.project = adaptation is not None and adaptation.project
+        self.integrate_phi = self.adaptive and inp.hold == 0  # RK4 on Φ̂ (continuous control); else held
+        self.torque = inp.controller.torque
+        self.adaptive_ctrl = cast(AdaptiveLoopController, inp.controller)  # used only when adaptive
+        self.rec = rec = empty_record(model, inp.n_steps, inp.extras, inp.parameters, inp.record_every)
+        self.rec_a, self.rec_cmd, self.rec_qm, self.rec_vm, self.rec_phi = (
+            rec.get(key) for key in ("a", "tau_cmd", "q_meas", "v_meas", "phi")
+        )
+        self.stats = LoopStats.start(model.nq, nv)
+        self.saturated = np.zeros(nv, dtype=np.int64)
+        self.ring = np.zeros((inp.delay + 1, nv)) if inp.delay else None  # the delay line, one command a row
+        self.q, self.v = inp.q0, inp.v0
+        self.phi = _NO_RATE if adaptation is None else adaptation.phi0
+        self.cmd = self.applied_cmd = self.tin = self.ta = self.vm = self.est = self.q_prev = np.zeros(nv)
+        self.dphi = self.phi_cmd = _NO_RATE  # Φ̂̇ at the last instant, the Φ̂ its command used
+        self.rows = self.steps = 0
+        self.failed: Divergence | None = None
+        self.start = time.perf_counter()
 
-    no_rate = np.zeros(0)  # Φ̂ and its rate of a controller without a state
-    adaptive = adaptation is not None
-    project = adaptation is not None and adaptation.project
-    integrate_phi = adaptive and hold == 0  # RK4 on Φ̂ (continuous control); else held between instants
-    adaptive_ctrl = cast(AdaptiveLoopController, inp.controller)  # used only when adaptive
+    def run(self, progress: ProgressFn | None = None) -> LoopOutput:
+        """Run the loop from k = 0 once: the record (see :func:`run_loop`), timed."""
+        self.start = time.perf_counter()
+        try:
+            status = self.loop(progress)
+        except KeyboardInterrupt:
+            return self.output("interrupted")
+        if status == "completed" and progress is not None:
+            progress(self.n, self.n)
+        return self.output(status)
 
-    def stateless(
-        q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray, phi: np.ndarray
+    def loop(self, progress: ProgressFn | None) -> RunStatus:
+        """Rows k = 0..N: control at an instant, record and check row k, one RK4 step; "completed" or "diverged"."""
+        n, hold, lag, rec_a = self.n, self.hold, self.lag, self.rec_a
+        control, record_row, derivative, rk4_step = self.control, self.record_row, self.derivative, self.rk4_step
+        report = max(n // 100, 1)
+        for k in range(n + 1):
+            if hold == 0 or k % hold == 0:  # the control instant: measure, command, delay, clamp
+                control(k)
+            if k == 0 and lag:
+                self.ta = self.tin  # the actuator starts settled on the first command
+            row = record_row(k)
+            if self.failed is not None:
+                return "diverged"
+            a1, dta1 = derivative(self.q, self.v, self.ta, 2 * k, 0.0, self.tin)
+            if row is not None and rec_a is not None:
+                rec_a[row] = a1
+            if k < n:
+                rk4_step(k, a1, dta1)
+                if progress is not None and k % report == 0:
+                    progress(k, n)
+        return "completed"
+
+    def control(self, k: int) -> None:
+        """The control instant of row k: measure, (project Φ̂,) run the law, (update Φ̂,) delay, clamp.
+
+        Sets ``cmd`` (and Φ̂̇ ``dphi`` at the instant: the first RK4 stage's under continuous control),
+        ``applied_cmd`` and the actuator's input ``tin``.
+        """
+        jd = self.per_step * k
+        qm = self.measure_q(self.q, 2 * k, 0.0)
+        if self.project:
+            self.phi = self.adaptive_ctrl.project(self.phi)
+        self.phi_cmd = self.phi
+        if self.hold == 0:
+            self.cmd, self.dphi = self.law(qm, self.v, self.q_des[jd], self.v_des[jd], self.a_des[jd], self.phi)
+            self.applied_cmd = self.cmd
+        else:
+            period = k // self.hold
+            vm = self.estimate_velocity(period, qm)
+            self.cmd, self.dphi = self.law(qm, vm, self.q_des[jd], self.v_des[jd], self.a_des[jd], self.phi)
+            if self.adaptive:
+                self.phi = self.phi + self.period_s * self.dphi  # forward Euler over the period
+            self.applied_cmd = self.delayed(period)
+        self.tin = self.saturate(self.applied_cmd)
+
+    def law(
+        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray, phi: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        return torque(q, v, q_des, v_des, a_des), no_rate
+        """The law at a measured state (q (nq,), v [rad/s] (nv,)) and desired sample: (τ [N m] (nv,), Φ̂̇ (p,)) at Φ̂."""
+        if self.adaptive:
+            return self.adaptive_ctrl.adaptive_torque(q, v, q_des, v_des, a_des, phi)
+        return self.torque(q, v, q_des, v_des, a_des), _NO_RATE
 
-    law = adaptive_ctrl.adaptive_torque if adaptive else stateless  # (τ, Φ̂̇) at a measured state
+    def measure_q(self, q: np.ndarray, i: int, w: float) -> np.ndarray:
+        """The measured configuration (nq,) at grid position (i, w): q ⊕ noise, quantised to the encoder steps."""
+        qm = q if self.noise is None else pin.integrate(self.model, q, _sample(self.noise, i, w))
+        return qm if self.resolution is None else quantize(self.model, qm, self.resolution)
 
-    hs = 0.5 * dt  # the grid's spacing
+    def estimate_velocity(self, period: int, qm: np.ndarray) -> np.ndarray:
+        """The measured velocity [rad/s] (nv,) of the instant of ``period``, ``qm`` (nq,) just measured.
+
+        The true q̇, or the backward difference of the measured positions over the period T, low-passed:
+        est ← est + α ((q_m ⊖ q_m,prev) / T − est), started on the true q̇ at period 0.
+        """
+        if self.sensor.velocity == "exact":
+            self.vm = self.v
+            return self.vm
+        if period == 0:
+            self.est = self.v  # the estimator starts on the true initial velocity
+        else:
+            raw = pin.difference(self.model, self.q_prev, qm) / self.period_s
+            self.est = self.est + self.sensor.filter_gain * (raw - self.est)
+        self.q_prev = qm
+        self.vm = self.est
+        return self.vm
+
+    def delayed(self, period: int) -> np.ndarray:
+        """The command [N m] (nv,) of period − delay; the line starts full of the first command."""
+        ring = self.ring
+        if ring is None:
+            return self.cmd
+        if period == 0:
+            ring[:] = self.cmd
+        ring[period % len(ring)] = self.cmd
+        return ring[(period + 1) % len(ring)].copy()
+
+    def saturate(self, cmd: np.ndarray) -> np.ndarray:
+        """The command [N m] (nv,) clamped to ±the torque limit (itself without a limit)."""
+        return cmd if self.limit is None else np.clip(cmd, -self.limit, self.limit)
 
     def stage_torque(
-        q: np.ndarray, v: np.ndarray, phi: np.ndarray, i: int, w: float, held: np.ndarray
+        self, q: np.ndarray, v: np.ndarray, phi: np.ndarray, i: int, w: float, held: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(actuator input, Φ̂̇) at a stage: the continuous law at (q, v, Φ̂) and grid position (i, w), or the held."""
-        if hold:
-            return held, no_rate
-        qm = measure_q(q, i, w)
+        """(actuator input [N m] (nv,), Φ̂̇ (p,)) at a stage: the continuous law at (q, v, Φ̂) and (i, w), or ``held``.
+
+        Between grid rows (w > 0) the desired motion is the cubic Hermite interpolation: q_des from q_des
+        and v_des at both rows (on the manifold), v_des from v_des and a_des; a_des linear.
+        """
+        if self.hold:
+            return held, _NO_RATE
+        qm = self.measure_q(q, i, w)
         if w == 0.0:
-            tau, rate = law(qm, v, q_des[i], v_des[i], a_des[i], phi)
-            return saturate(tau), rate
+            tau, rate = self.law(qm, v, self.q_des[i], self.v_des[i], self.a_des[i], phi)
+            return self.saturate(tau), rate
+        q_des, v_des, a_des = self.q_des, self.v_des, self.a_des
         h00, h10, h01, h11 = hermite(w)
-        d = difference(model, q_des[i], q_des[i + 1])
-        qd = integrate(model, q_des[i], (h10 * hs) * v_des[i] + h01 * d + (h11 * hs) * v_des[i + 1])
+        hs, model = self.hs, self.model
+        d = pin.difference(model, q_des[i], q_des[i + 1])  # (nv,)
+        qd = pin.integrate(model, q_des[i], (h10 * hs) * v_des[i] + h01 * d + (h11 * hs) * v_des[i + 1])
         vd = h00 * v_des[i] + (h10 * hs) * a_des[i] + h01 * v_des[i + 1] + (h11 * hs) * a_des[i + 1]
-        tau, rate = law(qm, v, qd, vd, _sample(a_des, i, w), phi)
-        return saturate(tau), rate
+        tau, rate = self.law(qm, v, qd, vd, _sample(a_des, i, w), phi)
+        return self.saturate(tau), rate
 
     def derivative(
-        q: np.ndarray, v: np.ndarray, ta: np.ndarray, i: int, w: float, tin: np.ndarray
+        self, q: np.ndarray, v: np.ndarray, ta: np.ndarray, i: int, w: float, tin: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(q̈, τ̇_a) of the plant of eq. (1) at a stage; ``tin`` the actuator's input."""
+        """(q̈ [rad/s²] (nv,), τ̇_a [N m/s] (nv,)) of the plant of eq. (1) at a stage; ``tin`` the actuator's input."""
+        lag = self.lag
         applied = ta if lag else tin
-        if not has_friction and disturbance is None:
-            acc = aba(model, data, q, v, applied)
+        if self.rigid:
+            acc = self.forward(q, v, applied)
         else:
             u = applied
-            if has_friction:
-                u = u - friction.force(v)
-            if disturbance is not None:
-                u = u - _sample(disturbance, i, w)
-            acc = aba(model, data, q, v, u)
-        return acc, ((tin - ta) / lag_t if lag else ta)
+            if self.has_friction:
+                u = u - self.friction.force(v)
+            if self.disturbance is not None:
+                u = u - _sample(self.disturbance, i, w)
+            acc = self.forward(q, v, u)
+        return acc, ((tin - ta) / self.lag_t if lag else ta)
 
-    def substeps_of(v: np.ndarray, a1: np.ndarray) -> int:
+    def forward(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Forward dynamics q̈ = M(q)⁻¹ (u − nle(q, q̇)) [rad/s²] (nv,): ABA, or CRBA and a dense solve (mimic joints)."""
+        model, data = self.model, self.data
+        if not self.mimic:
+            return pin.aba(model, data, q, v, u)
+        m = pin.crba(model, data, q)  # (nv, nv)
+        return np.linalg.solve(np.triu(m) + np.triu(m, 1).T, u - pin.nonLinearEffects(model, data, q, v))
+
+    def substeps_of(self, v: np.ndarray, a1: np.ndarray) -> int:
+        """Sub-steps of a step from v [rad/s], q̈ a1 (nv,): more near a velocity reversal of a dry-friction joint."""
+        terms, friction = self.terms, self.friction
         if terms.stiff_substeps > terms.substeps:
-            near = (friction.coulomb > 0) & (np.abs(v) <= dt * np.abs(a1) + STICK_BAND * friction.smoothing)
+            near = (friction.coulomb > 0) & (np.abs(v) <= self.dt * np.abs(a1) + STICK_BAND * friction.smoothing)
             if np.any(near):
                 return terms.stiff_substeps
         return terms.substeps
 
-    def rk4_step(
-        k: int,
-        q: np.ndarray,
-        v: np.ndarray,
-        ta: np.ndarray,
-        phi: np.ndarray,
-        tin1: np.ndarray,
-        a1: np.ndarray,
-        dta1: np.ndarray,
-        dphi1: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Classical RK4 over step k in m sub-steps from (q, v, τ_a, Φ̂); the first stage (a1, dta1, dphi1) is known."""
-        m = substeps_of(v, a1)
-        h = dt / m
+    def rk4_step(self, k: int, a1: np.ndarray, dta1: np.ndarray) -> None:
+        """Classical RK4 over step k in m sub-steps from (q, v, τ_a, Φ̂), in place on the loop's state.
+
+        The first stage (a1, dta1 with input ``tin``, and Φ̂̇ ``dphi``) is known; under sampled control Φ̂
+        is held.
+        """
+        q, v, ta, phi, tin1, dphi1 = self.q, self.v, self.ta, self.phi, self.tin, self.dphi
+        model, integrate, lag, integrate_phi = self.model, pin.integrate, self.lag, self.integrate_phi
+        stage_torque, derivative = self.stage_torque, self.derivative
+        m = self.substeps_of(v, a1)
+        h = self.dt / m
         h2, h6 = 0.5 * h, h / 6.0
         for s in range(m):
             i0, w0 = grid_pos(k, s, m, 0)
@@ -236,88 +372,68 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
                 ta = ta + h6 * (dta1 + 2.0 * dta2 + 2.0 * dta3 + dta4)
             if integrate_phi:
                 phi = phi + h6 * (dphi1 + 2.0 * dphi2 + 2.0 * dphi3 + dphi4)
-        return q, v, ta, phi
+        self.q, self.v, self.ta, self.phi = q, v, ta, phi
 
-    q, v = inp.q0, inp.v0
-    phi = no_rate if adaptation is None else adaptation.phi0  # the estimates Φ̂, a state of the loop
-    cmd = applied_cmd = tin = ta = vm = est = q_prev = np.zeros(model.nv)  # set at k = 0
-    dphi = phi_cmd = no_rate
-    report = max(n // 100, 1)
-    rows = steps = 0
-    start = time.perf_counter()
+    def check(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> DivergenceCause | None:
+        """The first failed health test of a row (q (nq,), v [rad/s], τ [N m] (nv,)), None when healthy."""
+        return unhealthy(q, v, tau, self.v_bound, self.tau_bound)
 
-    def output(status: RunStatus, failed: Divergence | None = None) -> LoopOutput:
-        out_stats = LoopStats(steps, stats.v_max, stats.tau_max, stats.e_max, stats.e_ssq, stats.q_min, stats.q_max)
-        return LoopOutput.of_record(rec, rows, status, failed, saturated, out_stats, time.perf_counter() - start)
+    def record_row(self, k: int) -> int | None:
+        """Row k: the applied torque and the true errors, checked, recorded when due, counted in the statistics.
 
-    try:
-        for k in range(n + 1):
-            j, jd = 2 * k, per_step * k
-            if hold == 0 or k % hold == 0:  # the control instant: measure, command, delay, clamp
-                qm = measure_q(q, j, 0.0)
-                if project:
-                    phi = adaptive_ctrl.project(phi)
-                phi_cmd = phi
-                if hold == 0:
-                    cmd, dphi = law(qm, v, q_des[jd], v_des[jd], a_des[jd], phi)
-                    applied_cmd = cmd
-                else:
-                    period = k // hold
-                    if sensor.velocity == "exact":
-                        vm = v
-                    else:
-                        if period == 0:
-                            est = v  # the estimator starts on the true initial velocity
-                        else:
-                            est = est + sensor.filter_gain * (difference(model, q_prev, qm) / period_s - est)
-                        q_prev = qm
-                        vm = est
-                    cmd, dphi = law(qm, vm, q_des[jd], v_des[jd], a_des[jd], phi)
-                    if adaptive:
-                        phi = phi + period_s * dphi  # forward Euler over the period
-                    if ring is None:
-                        applied_cmd = cmd
-                    else:
-                        if period == 0:
-                            ring[:] = cmd
-                        ring[period % len(ring)] = cmd
-                        applied_cmd = ring[(period + 1) % len(ring)].copy()
-                tin = saturate(applied_cmd)
-            if k == 0 and lag:
-                ta = tin  # the actuator starts settled on the first command
-            applied = ta if lag else tin
-            e, e_dot = difference(model, q, q_des[jd]), v_des[jd] - v
-            if limit is not None:
-                saturated += np.abs(applied_cmd) > limit
-            cause = unhealthy(q, v, applied, v_bound, tau_bound)
-            row = rows  # the row of step k, when it is recorded
-            recorded = k % every == 0 or cause is not None
-            if recorded:
-                rec_q[row], rec_v[row], rec_tau[row], rec_e[row], rec_e_dot[row] = q, v, applied, e, e_dot
-                if rec_cmd is not None:
-                    rec_cmd[row] = cmd
-                if rec_qm is not None:
-                    rec_qm[row] = measure_q(q, j, 0.0)
-                if rec_vm is not None:
-                    rec_vm[row] = vm if difference_estimate else v
-                if rec_phi is not None:
-                    rec_phi[row] = phi_cmd
-            if cause is not None:
-                failed = divergence(inp, k, {key: x[row] for key, x in rec.items()}, cause)
-                return output("diverged", failed)
-            if recorded:
-                rows = row + 1
-            steps = k + 1
-            stats.add(q, v, applied, e)
-            a1, dta1 = derivative(q, v, ta, j, 0.0, tin)
-            if recorded and rec_a is not None:
-                rec_a[row] = a1
-            if k < n:
-                q, v, ta, phi = rk4_step(k, q, v, ta, phi, tin, a1, dta1, dphi)
-                if progress is not None and k % report == 0:
-                    progress(k, n)
-    except KeyboardInterrupt:
-        return output("interrupted")
-    if progress is not None:
-        progress(n, n)
-    return output("completed")
+        A recorded row holds q, q̇, the applied τ, e, ė and the extras asked for (but "a", the loop's).
+
+        Returns:
+            the record's row of step k, or None when it is not recorded (a failing row is always recorded,
+            past the valid rows, and kept in ``failed``).
+        """
+        q, v, jd = self.q, self.v, self.per_step * k
+        applied = self.ta if self.lag else self.tin
+        e, e_dot = pin.difference(self.model, q, self.q_des[jd]), self.v_des[jd] - v
+        if self.limit is not None:
+            self.saturated += np.abs(self.applied_cmd) > self.limit
+        cause = self.check(q, v, applied)
+        row = self.rows  # the row of step k, when it is recorded
+        recorded = k % self.every == 0 or cause is not None
+        if recorded:
+            rec = self.rec
+            rec["q"][row], rec["v"][row], rec["tau"][row], rec["e"][row], rec["e_dot"][row] = q, v, applied, e, e_dot
+            if self.rec_cmd is not None:
+                self.rec_cmd[row] = self.cmd
+            if self.rec_qm is not None:
+                self.rec_qm[row] = self.measure_q(q, 2 * k, 0.0)
+            if self.rec_vm is not None:
+                self.rec_vm[row] = self.vm if self.difference_estimate else v
+            if self.rec_phi is not None:
+                self.rec_phi[row] = self.phi_cmd
+        if cause is not None:
+            self.failed = divergence(self.inp, k, {key: x[row] for key, x in self.rec.items()}, cause)
+            return row
+        if recorded:
+            self.rows = row + 1
+        self.steps = k + 1
+        self.stats.add(q, v, applied, e)
+        return row if recorded else None
+
+    def output(self, status: RunStatus) -> LoopOutput:
+        """The record's valid rows, the status, the failing row ("diverged"), the counters and the loop's time."""
+        s = self.stats
+        stats = LoopStats(self.steps, s.v_max, s.tau_max, s.e_max, s.e_ssq, s.q_min, s.q_max)
+        failed = self.failed if status == "diverged" else None
+        return LoopOutput.of_record(
+            self.rec, self.rows, status, failed, self.saturated, stats, time.perf_counter() - self.start
+        )
+
+
+def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
+    """Run the closed loop of ``inp`` in Python (``inp.controller.torque`` at every control instant).
+
+    Args:
+        inp: the run (its inputs are trusted: :func:`ctc.simulation.simulate` checks them).
+        progress: called as progress(k, N) about every N/100 steps, and at the end.
+
+    Returns:
+        the record: "completed" with N + 1 rows, "diverged" with the rows before the first unhealthy
+        one (kept in ``divergence``), or "interrupted" (Ctrl-C) with the rows so far.
+    """
+    return ReferenceLoop(inp).run(progress)
