@@ -25,12 +25,13 @@ demo: $(VENV)/.demo-installed
 	$(BIN)/ctc check
 	$(BIN)/python scripts/reproduce_paper.py --out $(OUT)
 
-# What CI runs: lint, format, types, then every test. The browser tests need Chromium (`sudo make browser`):
+# What CI runs: lint, format, types, dead code (vulture), then every test. The browser tests need Chromium (`sudo make browser`):
 # without it they skip with that hint, except under CI (CI=true), where they fail.
 test: $(VENV)/.test-installed
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
+	$(BIN)/vulture ctc vulture_whitelist.py --min-confidence 80
 	$(BIN)/python -m pytest
 
 # The tests without the slow ones (browser renders, random robot families, whole scripts): about a minute.
@@ -39,12 +40,13 @@ test-fast: $(VENV)/.test-installed
 
 # The speed and memory figures (full sizes: about a minute; run it alone on the machine).
 bench: $(VENV)/.test-installed
-	$(BIN)/python scripts/benchmark.py --json bench.json
+	$(BIN)/python scripts/benchmark.py --out bench.json
 
 lint: $(VENV)/.test-installed
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
+	$(BIN)/vulture ctc vulture_whitelist.py --min-confidence 80
 
 types: $(VENV)/.test-installed
 	$(BIN)/mypy

@@ -10,10 +10,10 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    import ctc.sweep as sweep
     from ctc.checks.report import CheckReport, CheckRow
     from ctc.checks.suite import check_robot
     from ctc.controller import PD, AdaptiveComputedTorque, ComputedTorque, Controller, PDGravity, make_controller
+    from ctc.controller.spec import ControllerSpec
     from ctc.exceptions import (
         CtcError,
         InvalidConfig,
@@ -41,11 +41,13 @@ if TYPE_CHECKING:
     from ctc.identification.excitation import excitation
     from ctc.identification.identify import identify
     from ctc.identification.payload import PayloadEstimate, identify_payload
+    from ctc.plant.disturbance import Disturbance
     from ctc.record.result import SimulationResult
-    from ctc.robot import Robot, load_robot, robot_names
-    from ctc.runs.config import RunConfig, load_config
+    from ctc.robot import Robot, RobotSpec, load_robot, robot_names
+    from ctc.runs.saved import load_run, run
     from ctc.simulation import simulate
-    from ctc.sweep import SweepResult
+    from ctc.spec.run_spec import RunSpec, SimulationSpec
+    from ctc.sweeps import SweepResult, sweep
     from ctc.trajectories import (
         Fourier,
         Quintic,
@@ -65,13 +67,16 @@ if TYPE_CHECKING:
 _HOME: dict[str, str] = {
     "__version__": "ctc.version",
     "AdaptiveComputedTorque": "ctc.controller",
+    "build_plant": "ctc.plant.plant",
     "check_robot": "ctc.checks.suite",
     "CheckReport": "ctc.checks.report",
     "CheckRow": "ctc.checks.report",
     "ComputedTorque": "ctc.controller",
     "Controller": "ctc.controller",
+    "ControllerSpec": "ctc.controller.spec",
     "CtcError": "ctc.exceptions",
     "DiagonalGains": "ctc.gains",
+    "Disturbance": "ctc.plant.disturbance",
     "Excitation": "ctc.identification",
     "excitation": "ctc.identification.excitation",
     "Fourier": "ctc.trajectories",
@@ -89,16 +94,19 @@ _HOME: dict[str, str] = {
     "InvalidGain": "ctc.exceptions",
     "InvalidSimulation": "ctc.exceptions",
     "InvalidTrajectory": "ctc.exceptions",
-    "load_config": "ctc.runs.config",
     "load_robot": "ctc.robot",
+    "load_run": "ctc.runs.saved",
     "make_controller": "ctc.controller",
     "NotIdentifiable": "ctc.exceptions",
     "OutputDirError": "ctc.exceptions",
     "PAPER_GRAVITY": "ctc.two_link.params",
     "paper_trajectory": "ctc.trajectories",
+    "Payload": "ctc.plant.payload",
     "PayloadEstimate": "ctc.identification.payload",
     "PD": "ctc.controller",
     "PDGravity": "ctc.controller",
+    "Plant": "ctc.plant.plant",
+    "PlantSpec": "ctc.plant.plant",
     "Quintic": "ctc.trajectories",
     "random_reach": "ctc.trajectories",
     "response_specs": "ctc.gains",
@@ -107,13 +115,18 @@ _HOME: dict[str, str] = {
     "robot_names": "ctc.robot",
     "RobotFileError": "ctc.exceptions",
     "RobotNotFound": "ctc.exceptions",
-    "RunConfig": "ctc.runs.config",
+    "RobotSpec": "ctc.robot",
+    "run": "ctc.runs.saved",
+    "RunInfo": "ctc.record.info",
+    "RunSpec": "ctc.spec.run_spec",
+    "Sensor": "ctc.plant.sensor",
     "simulate": "ctc.simulation",
     "SimulationDiverged": "ctc.exceptions",
     "SimulationResult": "ctc.record.result",
+    "SimulationSpec": "ctc.spec.run_spec",
     "Sinusoid": "ctc.trajectories",
-    "sweep": "ctc.sweep",
-    "SweepResult": "ctc.sweep",
+    "sweep": "ctc.sweeps.runner",
+    "SweepResult": "ctc.sweeps",
     "TABLE1": "ctc.two_link.params",
     "Trajectory": "ctc.trajectories",
     "trajectory_from_dict": "ctc.trajectories",
@@ -130,7 +143,7 @@ def __getattr__(name: str) -> Any:
     if home is None:
         raise AttributeError(f"module 'ctc' has no attribute {name!r}")
     module = importlib.import_module(home)
-    value = module if home == f"ctc.{name}" else getattr(module, name)  # ctc.sweep: the (callable) sub-package
+    value = getattr(module, name)
     globals()[name] = value
     return value
 
@@ -149,8 +162,10 @@ __all__ = [
     "CheckRow",
     "ComputedTorque",
     "Controller",
+    "ControllerSpec",
     "CtcError",
     "DiagonalGains",
+    "Disturbance",
     "Excitation",
     "Fourier",
     "Gains",
@@ -164,15 +179,22 @@ __all__ = [
     "NotIdentifiable",
     "OutputDirError",
     "PDGravity",
+    "Payload",
     "PayloadEstimate",
+    "Plant",
+    "PlantSpec",
     "Quintic",
     "ResponseSpecs",
     "Robot",
     "RobotFileError",
     "RobotNotFound",
-    "RunConfig",
+    "RobotSpec",
+    "RunInfo",
+    "RunSpec",
+    "Sensor",
     "SimulationDiverged",
     "SimulationResult",
+    "SimulationSpec",
     "Sinusoid",
     "SweepResult",
     "Trajectory",
@@ -181,6 +203,7 @@ __all__ = [
     "TwoLinkParams",
     "Waypoints",
     "__version__",
+    "build_plant",
     "check_robot",
     "excitation",
     "gains_from_bandwidth",
@@ -189,13 +212,14 @@ __all__ = [
     "gains_from_wn_zeta",
     "identify",
     "identify_payload",
-    "load_config",
     "load_robot",
+    "load_run",
     "make_controller",
     "paper_trajectory",
     "random_reach",
     "response_specs",
     "robot_names",
+    "run",
     "simulate",
     "sweep",
     "trajectory_from_dict",

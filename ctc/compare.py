@@ -24,7 +24,6 @@ import numpy as np
 from ctc.controller import CONTROLLERS, Controller
 from ctc.exceptions import InvalidConfig, SimulationDiverged
 from ctc.names import RunStatus
-from ctc.plant.friction import DEFAULT_SMOOTHING
 from ctc.record.result import SimulationResult
 from ctc.runs.run import Run
 
@@ -45,7 +44,7 @@ class Comparison:
     statuses: dict[str, RunStatus] = field(default_factory=dict)
 
     def rows(self) -> list[dict[str, Any]]:
-        """One row per controller: max |e|, RMS e, peak |τ|, ∫τᵀτ dt and the saturated share per joint."""
+        """One row per controller: its status and engine, max |e|, RMS e, peak |τ|, ∫τᵀτ dt and the saturated share."""
         out = []
         for name, r in self.results.items():
             empty = len(r.t) == 0
@@ -54,11 +53,12 @@ class Comparison:
                 {
                     "controller": name,
                     "status": self.statuses.get(name, r.status),
+                    "engine": r.info.engine,
                     "max_abs_error": None if empty else r.max_abs_error().tolist(),
                     "rms_error": None if empty else r.rms_error().tolist(),
                     "max_abs_torque": None if empty else r.max_abs_torque().tolist(),
                     "effort_integral": effort,
-                    "saturated_share": r.info.get("saturated_share"),
+                    "saturated_share": r.info.saturated_share,
                 }
             )
         return out
@@ -107,7 +107,7 @@ class Comparison:
                 ax.grid(True, alpha=0.3)
                 ax.legend(fontsize=7)
             axes[-1, 0].set_xlabel("time t [s]")
-            fig.suptitle(f"{first.info.get('robot', '')}: {Path(name).stem.replace('_', ' ')}", fontsize=10)
+            fig.suptitle(f"{first.info.robot or ''}: {Path(name).stem.replace('_', ' ')}", fontsize=10)
             fig.tight_layout()
             fig.savefig(path_for(name), dpi=110)
             plt.close(fig)
@@ -146,9 +146,8 @@ def compare_run(run: Run, kinds: Sequence[str]) -> Comparison:
     """The run's plant, trajectory, sensor and settings under each controller kind (its gains, its model)."""
     from ctc.runs.run import build_controller
 
-    smoothing = run.plant.friction.smoothing if run.plant is not None else DEFAULT_SMOOTHING
     controllers = {
-        kind: build_controller(run.config, run.robot, run.controller.gains, smoothing, kind) for kind in kinds
+        kind: build_controller(run.spec.with_values({"controller.kind": kind}), run.robot, run.plant) for kind in kinds
     }
     return compare(controllers, lambda c: run.simulate(controller=c))
 

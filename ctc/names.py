@@ -25,7 +25,9 @@ __all__ = [
     "EngineName",
     "ForwardDynamics",
     "FrictionCompensation",
+    "GainValue",
     "KernelStatus",
+    "PerJoint",
     "RecordExtra",
     "RunStatus",
     "VelocityEstimate",
@@ -81,3 +83,8 @@ KERNEL_STATUSES: tuple[KernelStatus, ...] = get_args(KernelStatus)
 #: estimates Φ̂ (p, see :class:`ctc.engines.contract.Adaptation`).
 RecordExtra = Literal["a", "tau_cmd", "q_meas", "v_meas", "phi"]
 RECORD_EXTRAS: tuple[RecordExtra, ...] = get_args(RecordExtra)
+
+#: One number for every joint, or one per joint (a run spec's per-joint values: friction, noise, limits).
+PerJoint = float | tuple[float, ...]
+#: A gain: one number for every joint, one per joint (a diagonal), or a matrix (nv rows of nv).
+GainValue = float | tuple[float, ...] | tuple[tuple[float, ...], ...]

@@ -8,7 +8,9 @@ about it. We never attach attributes to a ``pin.Model``.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -33,6 +35,34 @@ TWO_LINK = "two_link"
 _REPO_ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 _PACKAGED_ROBOTS = Path(__file__).resolve().parent / "robots"  # installed by CMakeLists.txt
 _FLOATING_JOINTS = ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical")
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """The ``[robot]`` section of a run spec: which robot, and how it is loaded (see :func:`load_robot`).
+
+    Attributes:
+        source: a URDF path, "two_link" (the paper's arm) or an example-robot-data name.
+        gravity: |g| [m/s²] along −z, or a 3-vector [m/s²] (None: 9.8 for "two_link", else 9.81).
+        lock: joints locked at their reference value (the Panda's fingers).
+        package_dirs: folders searched first for ``package://`` mesh paths.
+        balance_inertia: nudge principal moments that miss the triangle inequality by <= 1 % (CAD round-off).
+        mimic: build ``<mimic>`` joints as Pinocchio mimic joints (False: as independent joints).
+    """
+
+    source: str = field(default="two_link", metadata={"what": "a URDF path or robot name"})
+    gravity: float | tuple[float, ...] | None = field(default=None, metadata={"what": "a number [m/s^2]"})
+    lock: tuple[str, ...] = field(default=(), metadata={"what": "a list of joint names"})
+    package_dirs: tuple[str, ...] = field(default=(), metadata={"what": "a list of folders"})
+    balance_inertia: bool = False
+    mimic: bool = True
+
+    def load(self) -> Robot:
+        """The robot (:func:`load_robot` with these settings)."""
+        return load_robot(
+            self.source, gravity=self.gravity, lock=self.lock, package_dirs=self.package_dirs,
+            balance_inertia=self.balance_inertia, mimic=self.mimic,
+        )  # fmt: skip
 
 
 def two_link_urdf_path() -> Path:
@@ -60,6 +90,8 @@ class Robot:
             (``None`` when nothing is locked); :meth:`geometry_model` reduces the
             URDF's geometry with it.
         warnings: what the URDF check found but let pass (e.g. a mesh file not found).
+        spec: how it was loaded (:func:`load_robot`'s settings, resolved: the source and package folders as
+            absolute paths, the gravity's magnitude), None for a robot built by hand; a run spec's ``[robot]``.
 
     The constructor takes the attributes in this order; all but the first three are optional,
     and ``q_ref=None`` (the default) stands for Pinocchio's neutral configuration.
@@ -75,6 +107,7 @@ class Robot:
     tool_frame: str | None
     unlocked: tuple[pin.Model, np.ndarray] | None = field(repr=False)
     warnings: tuple[str, ...]
+    spec: RobotSpec | None
 
     def __init__(
         self,
@@ -88,6 +121,7 @@ class Robot:
         tool_frame: str | None = None,
         unlocked: tuple[pin.Model, np.ndarray] | None = None,
         warnings: tuple[str, ...] = (),
+        spec: RobotSpec | None = None,
     ) -> None:
         attributes = {
             "model": model,
@@ -100,9 +134,14 @@ class Robot:
             "tool_frame": tool_frame,
             "unlocked": unlocked,
             "warnings": warnings,
+            "spec": spec,
         }
         for key, value in attributes.items():
             object.__setattr__(self, key, value)
+
+    def copy(self) -> Robot:
+        """The robot on its own copy of the Pinocchio model (a controller's, apart from the plant's)."""
+        return dataclasses.replace(self, model=self.model.copy())
 
     @property
     def nq(self) -> int:
@@ -538,10 +577,20 @@ def load_robot(
     unlocked = (model, q_ref) if lock else None
     model, q_ref, locked = _lock(model, q_ref, lock, src)
     model.gravity = pin.Motion(np.concatenate([g, np.zeros(3)]))
+    magnitude = _finite_magnitude(g, gravity)
+    resolved = src if src == TWO_LINK or urdf is None or not looks_like_file else os.fspath(urdf)
+    spec = RobotSpec(
+        source=resolved,
+        gravity=magnitude if gravity is None or np.ndim(gravity) == 0 else tuple(float(x) for x in g),
+        lock=tuple(lock),
+        package_dirs=tuple(os.fspath(Path(d).expanduser().resolve()) for d in package_dirs),
+        balance_inertia=balance_inertia,
+        mimic=mimic,
+    )
     return Robot(
         model=model,
         name=name,
-        source=src if src == TWO_LINK or urdf is None or not looks_like_file else os.fspath(urdf),
+        source=resolved,
         urdf_path=urdf,
         package_dirs=dirs,
         q_ref=q_ref,
@@ -549,7 +598,21 @@ def load_robot(
         tool_frame=_tool_frame(model),
         unlocked=unlocked,
         warnings=tuple(warnings),
+        spec=spec,
     )
+
+
+def _finite_magnitude(g: np.ndarray, given: object) -> float:
+    """|g| [m/s²], refused when not finite (``gravity = 1e300`` on every axis gives |g| = inf).
+
+    Raises:
+        InvalidConfig: key ``robot.gravity``, with the value given and the magnitude.
+    """
+    with np.errstate(over="ignore"):
+        magnitude = float(np.linalg.norm(g))
+    if not math.isfinite(magnitude):
+        raise InvalidConfig("robot.gravity", f"{given!r} gives |g| = {magnitude}: expected a finite magnitude")
+    return magnitude
 
 
 def available_robots() -> list[dict[str, Any]]:

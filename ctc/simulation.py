@@ -25,8 +25,6 @@ compiled kernel see the very same numbers.
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import time
 from typing import Any
 
@@ -34,116 +32,23 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ctc.assembly import DEFAULT_DT, DEFAULT_MAX_SPEED, Assembly, Settings, assemble
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque, Controller
 from ctc.engines import python_loop
-from ctc.engines.contract import (
-    DesiredGrid,
-    Divergence,
-    LoopInput,
-    LoopOutput,
-    PlantTerms,
-    ProgressFn,
-    SensorTerms,
-    adaptation_of,
-)
+from ctc.engines.contract import Divergence, LoopController, LoopInput, LoopOutput, ProgressFn
 from ctc.error_dynamics import error_bound
-from ctc.exceptions import InvalidSimulation, InvalidTrajectory, SimulationDiverged
+from ctc.exceptions import SimulationDiverged
 from ctc.gains import Gains
-from ctc.names import EngineName, RecordExtra
-from ctc.plant.friction import Friction, friction_of_model
+from ctc.names import EngineName
+from ctc.plant.friction import friction_of_model
 from ctc.plant.plant import Plant
 from ctc.plant.sensor import Sensor
+from ctc.record.info import RunInfo
 from ctc.record.result import SimulationResult
 from ctc.robot import Robot
-from ctc.trajectories import Trajectory, limit_violations, paper_trajectory, velocity_coordinate_limits
+from ctc.trajectories import Trajectory, paper_trajectory, velocity_coordinate_limits
 
-__all__ = ["DEFAULT_DT", "DEFAULT_MAX_SPEED", "simulate"]
-
-#: Default integration step [s] (the paper's run: 10 s at 1 ms).
-DEFAULT_DT = 1e-3
-
-#: A run whose speed exceeds this [rad/s] (or becomes non-finite) has diverged.
-DEFAULT_MAX_SPEED = 1e3
-
-
-def steps_for(duration: float, dt: float) -> int:
-    """Number of steps N = duration / dt, which must be a whole number (to 1e-9).
-
-    Raises:
-        InvalidSimulation: non-finite or non-positive values, or duration not a multiple of dt.
-    """
-    for name, value in (("duration", duration), ("dt", dt)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise InvalidSimulation(f"{name}: expected a finite positive number of seconds, got {value!r}")
-    n = round(duration / dt)
-    if n < 1 or abs(n * dt - duration) > 1e-9 * max(1.0, duration):
-        raise InvalidSimulation(f"duration {duration} s is not a whole number of steps of dt = {dt} s")
-    return n
-
-
-def hold_steps(control_period: float | None, dt: float) -> int:
-    """Steps per control period m (0 for continuous control).
-
-    Raises:
-        InvalidSimulation: a period that is not finite, positive and a whole multiple of dt.
-    """
-    if control_period is None:
-        return 0
-    if not (isinstance(control_period, (int, float)) and math.isfinite(control_period) and control_period > 0):
-        raise InvalidSimulation(f"control_period: expected a finite positive number of seconds, got {control_period!r}")
-    m = round(control_period / dt)
-    if m < 1 or abs(m * dt - control_period) > 1e-9 * control_period:
-        raise InvalidSimulation(
-            f"control_period {control_period} s is not a whole multiple of the step dt = {dt} s "
-            f"(nearest: {max(m, 1) * dt:g} s)"
-        )
-    return m
-
-
-def to_configuration(robot: Robot, x: np.ndarray) -> np.ndarray:
-    """Map trajectory coordinates (joint angles, shape (N, nv)) to configurations (N, nq).
-
-    For revolute and prismatic joints the two coincide; a continuous joint's angle θ
-    becomes (cos θ, sin θ) through ``pin.integrate(model, neutral, x)``.
-    """
-    if not robot.has_continuous_joints:
-        return x
-    neutral = pin.neutral(robot.model)
-    return np.array([pin.integrate(robot.model, neutral, row) for row in x])
-
-
-def half_step_times(n: int, dt: float) -> np.ndarray:
-    """RK4's stage times t_j = j·dt/2, j = 0..2N [s], shape (2N+1,)."""
-    return np.arange(2 * n + 1) * (dt / 2)
-
-
-def desired_grid(
-    robot: Robot, trajectory: Trajectory, dt: float, n: int, allow_limits: bool = False, half_steps: bool = True
-) -> DesiredGrid:
-    """Evaluate the trajectory at RK4's stage times t_j = j·dt/2, j = 0..2N (or the steps t_k = k·dt), and check it.
-
-    ``half_steps`` False samples the steps alone (N+1 rows): what sampled control reads.
-
-    Raises:
-        InvalidSimulation: the trajectory has the wrong number of joints.
-        InvalidTrajectory: non-finite values, or a motion outside the joint position or
-            speed limits (unless ``allow_limits``; the messages are then warnings).
-    """
-    if trajectory.n != robot.nv:
-        raise InvalidSimulation(f"trajectory has {trajectory.n} joints, robot {robot.name!r} has nv = {robot.nv}")
-    t = half_step_times(n, dt) if half_steps else np.arange(n + 1) * dt
-    s = trajectory.sample(t)
-    for name in ("q", "v", "a"):
-        if not np.all(np.isfinite(getattr(s, name))):
-            raise InvalidTrajectory(f"desired {name} is not finite over [0, {t[-1]:g}] s")
-    problems = limit_violations(s, *velocity_coordinate_limits(robot), robot.velocity_limits(), robot.dof_names)
-    if problems and not allow_limits:
-        raise InvalidTrajectory(
-            f"the desired motion leaves the limits of {robot.name!r}: "
-            + "; ".join(problems)
-            + " (allow it with allow_limits=True, --allow-limits on the command line)"
-        )
-    return DesiredGrid(t, to_configuration(robot, s.q), s.v, s.a, tuple(problems), half_steps)
+__all__ = ["DEFAULT_DT", "DEFAULT_MAX_SPEED", "ProgressFn", "run_assembly", "simulate"]
 
 
 def limit_usage(robot: Robot, result: SimulationResult, near: float = 0.9) -> dict:
@@ -197,7 +102,7 @@ def limit_exceedances(robot: Robot, result: SimulationResult, plant: Plant) -> l
     effort, speed = robot.effort_limits(), robot.velocity_limits()
     peak_tau = result.max_abs_torque()
     peak_v = result.stats.v_max if result.stats is not None else np.max(np.abs(result.v), axis=0)
-    shares = result.info.get("saturated_share")
+    shares = result.info.saturated_share
     for i, name in enumerate(robot.dof_names):
         prismatic = robot.is_prismatic(i)
         torque_unit, speed_unit = unit[prismatic]
@@ -220,18 +125,13 @@ def limit_exceedances(robot: Robot, result: SimulationResult, plant: Plant) -> l
     return lines
 
 
-def model_copy(robot: Robot) -> Robot:
-    """The robot on its own copy of the Pinocchio model: the controller's, apart from the plant's."""
-    return dataclasses.replace(robot, model=robot.model.copy())
-
-
 def default_controller(robot: Robot, smoothing: float | None = None) -> ComputedTorque:
     """Computed torque with the paper's gains K_p = 40, K_d = 12.6 on every joint, on a copy of the model.
 
     ``smoothing``: the ε [rad/s] of the model's dry friction it compensates (default 1e-3).
     """
     friction = None if smoothing is None else friction_of_model(robot.model, smoothing)
-    return ComputedTorque(model_copy(robot), Gains.from_values(PAPER_KP, PAPER_KD, robot.nv), friction=friction)
+    return ComputedTorque(robot, Gains.from_values(PAPER_KP, PAPER_KD, robot.nv), friction=friction)
 
 
 def default_trajectory(robot: Robot) -> Trajectory:
@@ -241,30 +141,6 @@ def default_trajectory(robot: Robot) -> Trajectory:
     from ctc.trajectories import random_reach
 
     return random_reach(robot)
-
-
-def initial_state(
-    robot: Robot,
-    grid: DesiredGrid,
-    q0: ArrayLike | None = None,
-    v0: ArrayLike | None = None,
-    initial_error: float | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The start (q0, v0): on the trajectory by default, offset by ``initial_error`` [rad] on every joint.
-
-    With an offset δ, q(0) = q_des(0) ⊕ δ·1, so e(0) = −δ·1 and ė(0) = 0.
-    """
-    q = grid.q[0].copy() if q0 is None else np.asarray(q0, dtype=float).copy()
-    v = grid.v[0].copy() if v0 is None else np.asarray(v0, dtype=float).copy()
-    if q.shape != (robot.nq,) or v.shape != (robot.nv,):
-        raise InvalidSimulation(f"initial state: expected q0 ({robot.nq},), v0 ({robot.nv},), got {q.shape}, {v.shape}")
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-        raise InvalidSimulation("initial state is not finite")
-    if initial_error:
-        if not math.isfinite(initial_error):
-            raise InvalidSimulation(f"initial_error: expected a finite number of radians, got {initial_error!r}")
-        q = pin.integrate(robot.model, q, np.full(robot.nv, float(initial_error)))
-    return q, v
 
 
 def tracking_errors(
@@ -339,35 +215,26 @@ def simulate(
         SimulationDiverged: the state or torque became non-finite or too fast; the error
             carries the partial record in ``.result``.
     """
-    n = steps_for(duration, dt)
-    hold = hold_steps(control_period, dt)
-    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-        raise InvalidSimulation(f"record_every: expected a whole number of steps >= 1, got {record_every!r}")
-    if hold > n:
-        raise InvalidSimulation(
-            f"control_period {control_period:g} s is longer than the run ({duration:g} s): the controller would "
-            "run once; give a period of at most the duration"
-        )
     plant = robot if isinstance(robot, Plant) else Plant.of(robot)
-    robot = plant.robot
     controller = controller or default_controller(plant.nominal, plant.friction.smoothing)
     trajectory = trajectory or default_trajectory(plant.nominal)
-    grid = desired_grid(robot, trajectory, dt, n, allow_limits, half_steps=not hold)  # sampled: the steps alone
-    q_start, v_start = initial_state(robot, grid, q0, v0, initial_error)
-    from ctc.engines.kernel import engine_choice  # the extension loads when a run needs it, not at import ctc
-
-    engine_used, engine_note = engine_choice(engine, controller, robot.model)
-    sensor_terms = sensor_terms_of(sensor, robot, n, hold, dt)
-    terms, substeps = plant_terms(plant, grid, n, q_start, dt, cancelled_friction(controller, hold, sensor_terms))
-    delay = checked_delay(delay_periods, hold)
-    extras = record_extras(controller, terms, sensor_terms, delay)
-    inp = LoopInput(
-        robot.model, controller, grid, q_start, v_start, dt, n, hold, v_bound=max_speed,
-        terms=terms, sensor=sensor_terms, delay=delay, extras=extras, record_every=record_every,
-        generated=engine_used == "generated",
+    settings = Settings(
+        duration=duration, dt=dt, control_period=control_period, q0=q0, v0=v0, initial_error=initial_error,
+        allow_limits=allow_limits, engine=engine, max_speed=max_speed, delay_periods=delay_periods,
+        record_every=record_every,
     )  # fmt: skip
+    return run_assembly(assemble(plant, controller, trajectory, settings, sensor=sensor), progress)
+
+
+def run_assembly(asm: Assembly, progress: ProgressFn | None = None) -> SimulationResult:
+    """Run an assembled run on its engine; the record with its :class:`~ctc.record.info.RunInfo`.
+
+    Raises:
+        SimulationDiverged: the state or torque became non-finite or too fast (the partial record in ``.result``).
+    """
+    inp, plant = asm.inp, asm.plant
     run_loop = python_loop.run_loop
-    if engine_used in ("kernel", "generated"):
+    if asm.engine in ("kernel", "generated"):
         from ctc.engines import kernel  # the extension loads when a run needs it, not at import ctc
 
         run_loop = kernel.run_loop
@@ -375,25 +242,39 @@ def simulate(
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging run overflows: caught as "diverged"
         out = run_loop(inp, progress)
     wall = time.perf_counter() - start
-    result = _assemble(robot, controller, inp, out)
-    result.info.update(
+    controller = inp.controller
+    result = _record(plant.robot, inp, out)
+    described: dict[str, Any] = controller.describe() if isinstance(controller, Controller) else {}
+    sensor = asm.sensor
+    info = RunInfo(
+        robot=plant.robot.name,
+        robot_source=plant.robot.source,
+        controller=getattr(controller, "kind", "") or type(controller).__name__,
+        kp=described.get("kp"),
+        kd=described.get("kd"),
+        controller_terms=described.get("terms"),
+        dt_s=inp.dt,
+        duration_s=asm.duration,
+        steps_planned=inp.n_steps,
+        control_mode=inp.control,
+        control_period_s=inp.hold * inp.dt if inp.hold else None,
+        delay_periods=inp.delay,
+        record_every=inp.record_every,
+        engine=asm.engine,
+        engine_note=asm.engine_note,
         wall_time_s=wall,
         loop_s=out.loop_s,
-        record_every=record_every,
-        engine=engine_used,
-        engine_note=engine_note,
-        duration_s=duration,
-        limit_warnings=list(grid.warnings),
-        limits=limit_usage(robot, result),
+        substeps=asm.substeps,
         plant=plant.describe(),
         sensor=None if sensor is None or sensor.is_exact else sensor.to_dict(),
-        delay_periods=delay,
-        substeps=substeps,
+        limit_warnings=tuple(inp.grid.warnings),
         saturated_share=_saturated_share(out, plant),
-        controller_terms=controller.describe().get("terms"),
         error_bound_rad=_bound(controller, result),
     )
-    result.info["limit_exceedances"] = limit_exceedances(robot, result, plant)
+    result.info = info
+    result.info = info.replace(
+        limits=limit_usage(plant.robot, result), limit_exceedances=tuple(limit_exceedances(plant.robot, result, plant))
+    )
     if out.divergence is not None:
         raise _diverged(inp, out.divergence, result)
     return result
@@ -412,98 +293,6 @@ def _diverged(inp: LoopInput, failed: Divergence, result: SimulationResult) -> S
     )
 
 
-def plant_terms(
-    plant: Plant, grid: DesiredGrid, n: int, q0: np.ndarray, dt: float, cancelled: Friction | None = None
-) -> tuple[PlantTerms | None, dict]:
-    """The plant's terms on the half-step grid of N steps (None for the rigid body alone) and its sub-steps.
-
-    The sub-steps follow from M's smallest eigenvalue along the desired motion (50 samples and q0)
-    and from the friction not ``cancelled`` by the controller (see :meth:`Plant.substeps`).
-    """
-    if plant.is_rigid:
-        return None, {"every_step": 1, "near_stick": 1}
-    samples = np.vstack([q0, grid.q[:: max(1, len(grid.q) // 50)]])
-    every, stiff, lam = plant.substeps(samples, dt, cancelled)
-    terms = PlantTerms(
-        plant.friction,
-        plant.disturbance_on(half_step_times(n, dt)),
-        plant.torque_limit,
-        plant.actuator_time_constant,
-        every,
-        stiff,
-    )
-    return terms, {"every_step": every, "near_stick": stiff, "stiffness_per_s": lam}
-
-
-def sensor_terms_of(sensor: Sensor | None, robot: Robot, n: int, hold: int, dt: float) -> SensorTerms | None:
-    """The sensor's terms on the half-step grid of N steps (None for the true state).
-
-    Raises:
-        InvalidSimulation: a velocity estimate by difference under continuous control.
-    """
-    if sensor is None or sensor.is_exact:
-        return None
-    if sensor.velocity == "difference" and not hold:
-        raise InvalidSimulation(
-            "sensor velocity 'difference' differences the positions over the control period: it needs sampled "
-            "control (give a control period)"
-        )
-    resolution = sensor.resolutions(robot.model)
-    return SensorTerms(
-        noise=sensor.noise_grid(2 * n + 1) if np.any(sensor.position_noise) else None,
-        resolution=resolution if np.any(resolution) else None,
-        velocity=sensor.velocity,
-        filter_gain=sensor.filter_gain(hold * dt) if hold else 1.0,
-    )
-
-
-def cancelled_friction(controller: Controller, hold: int, sensor_terms: SensorTerms | None) -> Friction | None:
-    """The friction model a built-in law cancels at every RK4 stage, else None.
-
-    That is continuous control on the true state with ``friction_compensation="model"``: the plant's
-    sub-steps then need only the rest.
-    """
-    if not hold and sensor_terms is None and getattr(controller, "friction_compensation", None) == "model":
-        return getattr(controller, "friction", None)
-    return None
-
-
-def record_extras(
-    controller: Controller, terms: PlantTerms | None, sensor_terms: SensorTerms | None, delay: int
-) -> tuple[RecordExtra, ...]:
-    """The record's columns beside q, v, τ, e, ė.
-
-    The plant's acceleration always; the commanded torque when a limit, a lag or a delay makes it
-    differ from τ; the measured state with a sensor; Φ̂ when adaptive.
-    """
-    extras: tuple[RecordExtra, ...] = ("a",)
-    if (terms is not None and (terms.torque_limit is not None or terms.actuator_time_constant > 0)) or delay:
-        extras += ("tau_cmd",)
-    if sensor_terms is not None:
-        extras += ("q_meas", "v_meas")
-    if adaptation_of(controller) is not None:
-        extras += ("phi",)
-    return extras
-
-
-def checked_delay(delay_periods: int, hold: int) -> int:
-    """The delay in whole control periods (≥ 0), refused without sampled control.
-
-    Raises:
-        InvalidSimulation: not a whole number ≥ 0, or a delay under continuous control.
-    """
-    if isinstance(delay_periods, bool) or not isinstance(delay_periods, int) or delay_periods < 0:
-        raise InvalidSimulation(
-            f"delay_periods: expected a whole number of control periods >= 0, got {delay_periods!r}"
-        )
-    if delay_periods and not hold:
-        raise InvalidSimulation(
-            f"delay_periods = {delay_periods}: a delay counts control periods, it needs sampled control "
-            "(give a control period)"
-        )
-    return delay_periods
-
-
 def _saturated_share(out: LoopOutput, plant: Plant) -> list[float] | None:
     """Per joint, the share of the steps whose applied command the torque limit clamped (None without a limit)."""
     steps = out.stats.steps if out.stats is not None else out.rows
@@ -512,7 +301,7 @@ def _saturated_share(out: LoopOutput, plant: Plant) -> list[float] | None:
     return (out.saturated / steps).tolist()
 
 
-def _bound(controller: Controller, result: SimulationResult) -> list[float] | None:
+def _bound(controller: LoopController, result: SimulationResult) -> list[float] | None:
     """The bound of max |e| from the unmodelled acceleration (:func:`ctc.error_dynamics.error_bound`), or None."""
     gains = getattr(controller, "gains", None)
     if result.a is None or not isinstance(gains, Gains) or len(result.t) == 0:
@@ -522,20 +311,10 @@ def _bound(controller: Controller, result: SimulationResult) -> list[float] | No
     return None if bound is None else bound.tolist()
 
 
-def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOutput) -> SimulationResult:
+def _record(robot: Robot, inp: LoopInput, out: LoopOutput) -> SimulationResult:
     """The result of a run: the loop's record (its e and e_dot) with the desired samples of its rows."""
-    grid, hold, dt = inp.grid, inp.hold, inp.dt
+    grid = inp.grid
     rows = grid.at_steps(inp.record_every)  # views of the grid's rows of the recorded steps
-    info: dict[str, Any] = {
-        "robot": robot.name,
-        "robot_source": robot.source,
-        "controller": controller.kind or type(controller).__name__,
-        "dt_s": dt,
-        "steps_planned": inp.n_steps,
-        "control_mode": inp.control,
-        "control_period_s": hold * dt if hold else None,
-        **{k: val for k, val in controller.describe().items() if k in ("kp", "kd")},
-    }
     return SimulationResult(
         t=grid.t[rows][: out.rows],
         q=out.q,
@@ -549,7 +328,6 @@ def _assemble(robot: Robot, controller: Controller, inp: LoopInput, out: LoopOut
         q_names=robot.config_names,
         v_names=robot.dof_names,
         status=out.status,
-        info=info,
         a=out.extras.get("a"),
         tau_cmd=out.extras.get("tau_cmd"),
         q_meas=out.extras.get("q_meas"),

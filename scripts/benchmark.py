@@ -1,8 +1,8 @@
 """Benchmark ctc: controller step, paper run (vs a plain loop and MuJoCo), batch throughput, memory.
 
-Prints a table and, with ``--json FILE``, writes the report (see ``ctc.bench.suite``): the same
+Prints a table and, with ``--out FILE``, writes the report (see ``ctc.bench.suite``): the same
 command as ``ctc bench``, runnable from a checkout. Usage:
-``python scripts/benchmark.py [--json FILE] [--quick] [--threads N] [--quiet]``.
+``python scripts/benchmark.py [--out FILE] [--json] [--quick] [--threads N] [--quiet]``.
 """
 
 from __future__ import annotations

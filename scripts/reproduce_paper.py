@@ -20,9 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ctc.runs.config import RunConfig
 from ctc.runs.run import build_run
 from ctc.runs.saved import write_run
+from ctc.spec.run_spec import RunSpec
 
 #: What the paper's figures show (PAPER.md Sec. 3), for the comparison table.
 PAPER_FIGURES = {
@@ -36,7 +36,8 @@ def reproduce(out: Path, sampled_out: Path, duration: float = 10.0, html: bool =
     """Run the continuous and the 1 ms sampled paper runs; return their summaries by run name."""
     summaries = {}
     for name, period, target in (("paper", None, out), ("paper_sampled_1ms", 1e-3, sampled_out)):
-        run = build_run(RunConfig(duration=duration, control_period=period))
+        spec = RunSpec().with_values({"simulation.duration": duration, "simulation.control_period": period})
+        run = build_run(spec)
         result = run.simulate()
         animation = Path(target) / "animation.html" if html and period is None else None
         written = write_run(target, run, result, html=animation)  # as a whole, replacing a previous run there

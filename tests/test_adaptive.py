@@ -24,10 +24,10 @@ from ctc.identification.excitation import excitation
 from ctc.plant.payload import parse_payload_flag
 from ctc.plant.perturb import pseudo_inertia
 from ctc.plant.plant import Plant, build_plant
-from ctc.plant.sensor import sensor_from_dict
+from ctc.plant.sensor import Sensor
 from ctc.regressor import Regressor, inertial_parameters, mixed_regressor, random_states
 from ctc.robot import Robot, load_robot
-from ctc.simulation import model_copy, simulate
+from ctc.simulation import simulate
 from ctc.trajectories import Sinusoid
 
 needs_kernel = pytest.mark.skipif(not kernel.available(), reason=f"kernel: {kernel.unavailable_reason()}")
@@ -50,12 +50,12 @@ def any_robot(request: pytest.FixtureRequest) -> Robot:
 @pytest.fixture(scope="module")
 def payload_plant(two_link: Robot) -> Plant:
     """The paper's arm carrying 0.5 kg at 0.2 m down link 2, rigid (no friction)."""
-    return build_plant(two_link, payloads=[parse_payload_flag(PAYLOAD)])
+    return build_plant(two_link, payload=[parse_payload_flag(PAYLOAD)])
 
 
 def adaptive(robot: Robot, kp: float = 40.0, kd: float = 12.6, **kwargs: object) -> AdaptiveComputedTorque:
     """The adaptive controller on its own copy of the nominal model (it knows nothing of the payload)."""
-    return AdaptiveComputedTorque(model_copy(robot), Gains.from_values(kp, kd, robot.nv), **kwargs)  # type: ignore[arg-type]
+    return AdaptiveComputedTorque(robot.copy(), Gains.from_values(kp, kd, robot.nv), **kwargs)  # type: ignore[arg-type]
 
 
 def assert_same_record(a: ctc.SimulationResult, b: ctc.SimulationResult, tol: float = 1e-12) -> None:
@@ -179,7 +179,7 @@ def test_an_adaptation_belongs_to_the_adaptive_kind_only(two_link):
 def plant_with_friction(robot: Robot) -> Plant:
     """The paper's arm with an unknown payload and friction F_v = 0.3, F_c = 0.2 (ε = 2e-3) the model knows not."""
     return build_plant(robot, viscous=[0.3, 0.3], coulomb=[0.2, 0.2], coulomb_smoothing=2e-3,
-                       payloads=[parse_payload_flag(PAYLOAD)])  # fmt: skip
+                       payload=[parse_payload_flag(PAYLOAD)])  # fmt: skip
 
 
 @needs_kernel
@@ -197,8 +197,8 @@ def test_kernel_equals_python(two_link, period, project):
     ctrl = adaptive(two_link, phi0=phi0, project=project)
     sensor = delay = None
     if period is not None:
-        sensor = sensor_from_dict({"position_noise": 1e-4, "encoder_counts": 4096, "velocity": "difference",
-                                   "velocity_filter_hz": 100.0, "seed": 1}, 2)  # fmt: skip
+        sensor = Sensor(position_noise=1e-4, encoder_counts=4096, velocity="difference", velocity_filter_hz=100.0,
+                        seed=1)  # fmt: skip
         delay = 2
     runs = [
         simulate(
@@ -213,7 +213,7 @@ def test_kernel_equals_python(two_link, period, project):
         )
         for engine in ("python", "kernel")
     ]
-    assert runs[0].info["engine"] == "python" and runs[1].info["engine"] == "kernel"
+    assert runs[0].info.engine == "python" and runs[1].info.engine == "kernel"
     assert runs[0].phi is not None and runs[0].phi.shape == (601, 20)
     assert np.max(np.abs(runs[0].phi[-1] - phi0)) > 1e-3  # the estimates moved
     assert_same_record(*runs)
@@ -303,7 +303,7 @@ def test_regulation_under_an_unknown_payload(two_link, payload_plant):
     q_des = np.array([0.6, 0.9])
     hold = Sinusoid(0.0, 0.0, offset=q_des, n=2)
     gains = Gains.from_values(40.0, 12.6, 2)
-    fixed = simulate(payload_plant, ComputedTorque(model_copy(two_link), gains), hold, duration=30.0)
+    fixed = simulate(payload_plant, ComputedTorque(two_link.copy(), gains), hold, duration=30.0)
     expected = predicted_steady_state(two_link, payload_plant, q_des, gains.kp)
     np.testing.assert_allclose(fixed.e[-1], expected, rtol=0, atol=1e-9)
     assert np.max(np.abs(fixed.e_dot[-1])) <= 1e-9
@@ -342,7 +342,7 @@ def test_estimates_converge_to_the_true_base_parameters(two_link, payload_plant,
 def test_compare_shows_fixed_and_adaptive_side_by_side(two_link, payload_plant):
     """compare() of "ctc" and "adaptive" on the payload plant: one row each, adaptive's error the smaller at the end."""
     gains = Gains.from_values(40.0, 12.6, 2)
-    controllers = {kind: make_controller(kind, model_copy(two_link), gains) for kind in ("ctc", "adaptive")}
+    controllers = {kind: make_controller(kind, two_link.copy(), gains) for kind in ("ctc", "adaptive")}
     hold = Sinusoid(0.0, 0.0, offset=[0.6, 0.9], n=2)
     comparison = compare(controllers, lambda c: simulate(payload_plant, c, hold, duration=10.0))
     assert [row["controller"] for row in comparison.rows()] == ["ctc", "adaptive"]

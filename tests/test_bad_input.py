@@ -24,10 +24,10 @@ from ctc.controller import ComputedTorque
 from ctc.exceptions import CtcError, InvalidConfig, InvalidGain, InvalidTrajectory, SimulationDiverged
 from ctc.gains import Gains
 from ctc.record.result import SimulationResult
-from ctc.runs.config import config_from_dict, load_config
 from ctc.runs.folder import MANIFEST
 from ctc.runs.run import build_run
 from ctc.simulation import simulate
+from ctc.spec.run_spec import RunSpec
 
 # ------------------------------------------------------------ helpers
 
@@ -209,9 +209,9 @@ BAD_GAINS = [
     ("kd of wrong length", ["--kd", "1,2,3"], ["invalid kd = [1.0, 2.0, 3.0]", "got (3,)"]),
     ("negative kp", ["--kp", "-1"], ["invalid kp = -1.0", "joint 0", "> 0"]),
     ("zero kd on one joint", ["--kd", "12,0"], ["invalid kd = 0.0", "joint 1", "> 0"]),
-    ("NaN kp", ["--kp", "nan"], ["invalid kp = nan", "finite"]),
-    ("inf kp", ["--kp", "inf"], ["invalid kp = inf", "entry (0, 0)", "finite"]),
-    ("inf kd on one joint", ["--kd", "5,inf"], ["invalid kd = inf", "entry (1, 1)", "finite"]),
+    ("NaN kp", ["--kp", "nan"], ["'controller.kp'", "finite", "got nan"]),
+    ("inf kp", ["--kp", "inf"], ["'controller.kp'", "finite", "got inf"]),
+    ("inf kd on one joint", ["--kd", "5,inf"], ["'controller.kd[1]'", "finite", "got inf"]),
     ("negative wn", ["--wn", "-5", "--zeta", "1"], ["invalid wn = -5.0", "joint 0"]),
     ("zero zeta", ["--wn", "5", "--zeta", "0"], ["invalid zeta = 0.0", "damping ratio > 0"]),
     ("wn without zeta", ["--wn", "5"], ["'controller.zeta'", "wn and zeta go together"]),
@@ -318,7 +318,7 @@ BAD_CONFIGS = [
     (
         "unknown section",
         "[simulaton]\ndt = 0.001\n",
-        ["'simulaton'", "unknown section", "valid: controller, plant, robot, sensor"],
+        ["'simulaton'", "unknown section", "valid: robot, controller, trajectory, plant, sensor, simulation"],
     ),
     (
         "unknown key",
@@ -349,7 +349,7 @@ BAD_CONFIGS = [
     (
         "unknown controller",
         '[controller]\nkind = "lqr"\n',
-        ["'controller.kind'", "'lqr'", "valid: adaptive, ctc, feedforward, pd, pd_gravity"],
+        ["'controller.kind'", "'lqr'", "valid: ctc, feedforward, pd, pd_gravity, adaptive"],
     ),
     ("kp and wn both", "[controller]\nkp = 40.0\nwn = 6.0\nzeta = 1.0\n", ["'controller'", "not both"]),
     ("lock not a list", '[robot]\nlock = "joint1"\n', ["'robot.lock'", "list of joint names"]),
@@ -360,7 +360,11 @@ BAD_CONFIGS = [
     ("numbers in lock", "[robot]\nlock = [1, 2]\n", ["'robot.lock[0]'", "expected a string", "int 1"]),
     ("a number in package_dirs", "[robot]\npackage_dirs = [1]\n", ["'robot.package_dirs[0]'", "expected a string"]),
     ("a list as trajectory kind", '[trajectory]\nkind = ["a"]\n', ["'trajectory.kind'", "trajectory name", "['a']"]),
-    ("a table in a gain row", "[controller]\nkp = [[1.0, {a = 1}]]\n", ["'controller.kp[0]'", "list of numbers"]),
+    (
+        "a table in a gain row",
+        "[controller]\nkp = [[1.0, {a = 1}]]\n",
+        ["'controller.kp[0][1]'", "expected a number", "dict"],
+    ),
     ("a table for q0", "[simulation.q0]\na = 1\n", ["'simulation.q0'", "expected a list of numbers", "dict"]),
     ("an integer beyond floats", "[simulation]\nduration = 1" + "0" * 400 + "\n", ["'simulation.duration'", "401"]),
     (
@@ -390,11 +394,11 @@ def test_missing_config_file(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("data", "key", "valid"),
     [
-        ({"simulaton": {}}, "simulaton", ("controller", "plant", "robot", "sensor", "simulation", "trajectory")),
+        ({"simulaton": {}}, "simulaton", ("robot", "controller", "trajectory", "plant", "sensor", "simulation")),
         (
             {"robot": {"sorce": "x"}},
             "robot.sorce",
-            ("robot.source", "robot.gravity", "robot.lock", "robot.package_dirs", "robot.balance_inertia"),
+            tuple(f"robot.{k}" for k in ("source", "gravity", "lock", "package_dirs", "balance_inertia", "mimic")),
         ),
         ({"simulation": {"dt": "fast"}}, "simulation.dt", ()),
         ({"simulation": {"dt": math.inf}}, "simulation.dt", ()),
@@ -404,9 +408,9 @@ def test_missing_config_file(tmp_path, capsys):
     ],
 )
 def test_config_from_dict_raises_invalid_config(data, key, valid):
-    """Library: InvalidConfig carries the key path and the valid keys, and says them in the message."""
+    """Library: RunSpec.from_dict's InvalidConfig carries the key path and the valid keys, and says them."""
     with pytest.raises(InvalidConfig, match=re.escape(f"config {key!r}")) as info:
-        config_from_dict(data)
+        RunSpec.from_dict(data)
     assert info.value.key == key and info.value.valid == valid
     assert all(v in str(info.value) for v in valid)
 
@@ -416,20 +420,20 @@ def test_config_from_dict_raises_invalid_config(data, key, valid):
     [(b"[simulation\n", "not valid TOML"), (b"\xff\xfe[simulation]\n", "cannot read it"), (None, "no such config")],
 )
 def test_load_config_refuses_unreadable_files(tmp_path, content, match):
-    """Library: a TOML syntax error, bytes that are not UTF-8 and a missing file raise InvalidConfig naming it."""
+    """Library: RunSpec.load of bad TOML, bytes not UTF-8 or a missing file raises InvalidConfig naming the file."""
     path = tmp_path / "run.toml"
     if content is not None:
         path.write_bytes(content)
     with pytest.raises(InvalidConfig, match=match) as info:
-        load_config(path)
+        RunSpec.load(path)
     assert info.value.key == str(path)
 
 
 def test_build_run_names_the_trajectory_table():
     """Library: a value the trajectory refuses is an InvalidTrajectory that names the config table and key."""
-    cfg = config_from_dict({"trajectory": {"kind": "quintic", "q_start": 0.0, "q_end": 1.0, "duration": -1.0}})
+    table = {"trajectory": {"kind": "quintic", "q_start": 0.0, "q_end": 1.0, "duration": -1.0}}
     with pytest.raises(InvalidTrajectory, match=r"config 'trajectory': duration.*-1\.0"):
-        build_run(cfg)
+        build_run(RunSpec.from_dict(table))  # refused as the spec is read, or at the latest when the run is built
 
 
 # ------------------------------------------------------------ simulation settings
@@ -445,7 +449,7 @@ BAD_SETTINGS = [
     ("negative control period", ["--control-period", "-0.01"], ["control_period", "got -0.01"]),
     ("NaN control period", ["--control-period", "nan"], ["control_period", "got nan"]),
     ("NaN initial error", ["--initial-error", "nan"], ["initial_error", "got nan"]),
-    ("NaN gravity", ["--gravity", "nan"], ["'gravity'", "got nan"]),
+    ("NaN gravity", ["--gravity", "nan"], ["'robot.gravity'", "got nan"]),
     # inputs whose results are not finite, and runs too large for the memory (hardening issue, items 9, 12)
     ("gravity whose magnitude overflows", ["--gravity", "1e200"], ["'robot.gravity'", "|g| = inf", "finite"]),
     ("a step of 1e-300 s", ["--dt", "1e-300"], ["1e+298 steps", "memory budget", "--duration", "--dt"]),
@@ -669,7 +673,7 @@ def test_ctrl_c_during_the_run_says_where_the_record_is(tmp_path, capsys, monkey
             if k == 100:
                 os.kill(os.getpid(), signal.SIGINT)
 
-    monkeypatch.setattr(ctc.cli, "_ProgressBar", InterruptAt100)
+    monkeypatch.setattr(ctc.cli.simulate, "ProgressBar", InterruptAt100)
     out = tmp_path / "out"
     code, err = run_into(capsys, out, "--duration", "10", "--no-figures", "--engine", "python")
     assert code == 130 and "Traceback" not in err

@@ -145,24 +145,25 @@ def test_mujoco_model_has_pinocchios_dynamics(name, rng):
 
 
 @pytest.mark.slow
-def test_cli_bench_quick_writes_the_json(tmp_path, capsys):
-    """`ctc bench --quick --json F` prints the table and writes a complete report."""
+def test_cli_bench_quick_prints_json_and_writes_the_report(tmp_path, capsys):
+    """`ctc bench --quick --json --out F`: --json prints the report as JSON (as every --json), --out writes it."""
     out = tmp_path / "bench.json"
-    assert main(["bench", "--quick", "--quiet", "--json", str(out)]) == 0
-    printed = capsys.readouterr().out
-    assert "controller step" in printed and "goals:" in printed
-    assert_complete(json.loads(out.read_text()))
+    assert main(["bench", "--quick", "--quiet", "--json", "--out", str(out)]) == 0
+    printed = json.loads(capsys.readouterr().out)  # nothing but the JSON on stdout
+    report = json.loads(out.read_text())
+    assert_complete(report)
+    assert printed.pop("warnings") == [] and printed.keys() == report.keys()
 
 
 @pytest.mark.slow
 def test_script_quick_writes_the_json(tmp_path):
-    """`python scripts/benchmark.py --quick --json F` writes a complete report."""
+    """`python scripts/benchmark.py --quick --out F` prints the table and writes a complete report."""
     out = tmp_path / "bench.json"
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--quick", "--json", str(out)],
+        [sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--quick", "--out", str(out)],
         capture_output=True,
         text=True,
         check=True,
     )
-    assert "paper run" in proc.stdout
+    assert "paper run" in proc.stdout and "controller step" in proc.stdout and "goals:" in proc.stdout
     assert_complete(json.loads(out.read_text()))

@@ -110,4 +110,5 @@ def test_robots_lists_the_names_that_load(monkeypatch, capsys):
     assert re.search(r"double_pendulum_continuous\s+4\s+2", out) and re.search(r"ur5\s+6\s+6", out)
     assert "so100" not in out
     code, listed = _json(capsys, ["robots"])
-    assert code == 0 and [r["name"] for r in listed] == ["two_link", "double_pendulum_continuous", "ur5"]
+    assert code == 0 and listed["warnings"] == []
+    assert [r["name"] for r in listed["robots"]] == ["two_link", "double_pendulum_continuous", "ur5"]

@@ -10,7 +10,8 @@ import sys
 
 import pytest
 
-from ctc.cli import _parse_floats, main
+from ctc.cli import main
+from ctc.cli.common import parse_floats
 
 KEYS = ["kp", "kd", "wn", "zeta", "overshoot_percent", "rise_time_s", "settling_time_s", "bandwidth_rad_s"]
 
@@ -30,6 +31,7 @@ def test_json_has_one_list_per_key_and_joint(capsys):
     """--json prints every spec as a list per joint; --wn 6,7 --zeta 1 gives kp = wn², kd = 2 wn."""
     assert main(["gains", "--wn", "6,7", "--zeta", "1", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
+    assert data.pop("warnings") == []  # as every --json: the warnings in the JSON, none here
     assert list(data) == KEYS
     assert all(len(v) == 2 for v in data.values())
     assert data["kp"] == pytest.approx([36.0, 49.0]) and data["kd"] == pytest.approx([12.0, 14.0])
@@ -84,13 +86,13 @@ def test_impossible_specs_exit_2_with_one_line(capsys, args, words):
     assert len(lines) == 1 and lines[0].startswith("ctc gains: error: ") and words in lines[0]
 
 
-def test_parse_floats():
+def testparse_floats():
     """One number or a comma list parses to floats; empty items and words are refused."""
-    assert _parse_floats("6") == [6.0]
-    assert _parse_floats(" 6, 7.5 ,1e-3") == [6.0, 7.5, 0.001]
+    assert parse_floats("6") == [6.0]
+    assert parse_floats(" 6, 7.5 ,1e-3") == [6.0, 7.5, 0.001]
     for bad in ("", "6,", "6,,7", "fast", "6;7"):
         with pytest.raises(argparse.ArgumentTypeError, match="comma-separated"):
-            _parse_floats(bad)
+            parse_floats(bad)
 
 
 def test_unparsable_number_is_argparse_exit_2(capsys):

@@ -376,7 +376,7 @@ def test_sigterm_during_the_run_keeps_the_partial_record(tmp_path, capsys, monke
     """SIGTERM at step 100: exit 130 like Ctrl-C, the time and the folder named, a valid partial record."""
     import ctc.cli
 
-    monkeypatch.setattr(ctc.cli, "_ProgressBar", _SigtermAt)
+    monkeypatch.setattr(ctc.cli.simulate, "ProgressBar", _SigtermAt)
     out = tmp_path / "out"
     code, _, err = cli(capsys, "simulate", "--out", str(out), "--duration", "10", "--no-figures", "--engine", "python")
     assert code == 130 and not sigterm_caught, err

@@ -10,9 +10,13 @@ import pytest
 from ctc.cli import main
 from ctc.compare import compare_run, parse_controllers
 from ctc.exceptions import InvalidConfig
+from ctc.plant.disturbance import Disturbance
+from ctc.plant.payload import Payload
+from ctc.plant.plant import PlantSpec
+from ctc.plant.sensor import Sensor
 from ctc.record.result import SimulationResult
-from ctc.runs.config import RunConfig, load_config
 from ctc.runs.run import build_run
+from ctc.spec.run_spec import RunSpec
 
 PLANT_TOML = """
 [plant]
@@ -46,9 +50,10 @@ def test_a_config_with_every_plant_term_runs_and_repeats_bit_for_bit(tmp_path, c
     cfg.write_text(PLANT_TOML)
     first, again = tmp_path / "first", tmp_path / "again"
     assert main(["simulate", "--config", str(cfg), "--out", str(first), "--no-figures", "--quiet"]) == 0
-    saved = load_config(first / "config.toml")
-    assert saved.plant is not None and saved.plant["payload"]["mass"] == 0.5 and saved.delay_periods == 1
-    assert saved.sensor == {"position_noise": [1e-4, 1e-4], "encoder_counts": 4096}
+    saved = RunSpec.load(first / "config.toml")
+    assert saved.plant.payload[0].mass == 0.5 and len(saved.plant.payload) == 1
+    assert saved.controller.delay_periods == 1
+    assert saved.sensor == Sensor(position_noise=(1e-4, 1e-4), encoder_counts=4096)
     assert main(["simulate", "--config", str(first / "config.toml"), "--out", str(again), "--no-figures",
                  "--quiet"]) == 0  # fmt: skip
     a, b = (SimulationResult.load(d) for d in (first, again))
@@ -68,16 +73,17 @@ def test_plant_flags_reach_the_run(tmp_path):
             "--position-noise", "1e-4", "--delay-periods", "2", "--friction-compensation", "none", "--seed", "4",
             "--out", str(out), "--no-figures", "--quiet"]  # fmt: skip
     assert main(argv) == 0
-    cfg = load_config(out / "config.toml")
-    assert cfg.plant == {
-        "viscous": [0.8, 0.5],
-        "coulomb": 0.1,
-        "payload": [{"link": "link2", "mass": 0.5, "com": [0.0, 0.0, -0.2], "inertia": [0.0] * 6}],
-        "disturbance": {"kind": "constant", "value": [0.3, 0.0]},
-        "torque_limit": "urdf",
-    }
-    assert cfg.sensor == {"position_noise": 1e-4} and cfg.delay_periods == 2 and cfg.seed == 4
-    assert cfg.friction_compensation == "none"
+    cfg = RunSpec.load(out / "config.toml")
+    assert cfg.plant == PlantSpec(
+        viscous=(0.8, 0.5),
+        coulomb=0.1,
+        payload=(Payload("link2", 0.5, (0.0, 0.0, -0.2)),),  # a point mass
+        disturbance=(Disturbance("constant", value=(0.3, 0.0)),),
+        torque_limit="urdf",
+    )
+    assert cfg.sensor == Sensor(position_noise=1e-4) and cfg.controller.delay_periods == 2
+    assert cfg.simulation.seed == 4
+    assert cfg.controller.friction_compensation == "none"
 
 
 @pytest.mark.parametrize(
@@ -104,13 +110,15 @@ def test_bad_plant_settings_exit_2_naming_the_key(tmp_path, capsys, text, key):
 
 def test_compare_runs_every_controller_on_one_plant(two_link):
     """Ctc compare's library call: the same plant for each kind; CTC beats PD under an unknown payload."""
-    run = build_run(RunConfig(duration=2.0, wn=20.0, zeta=1.0, plant={"payload": {"link": "link2", "mass": 0.5}}))
+    spec = RunSpec.from_dict({"simulation": {"duration": 2.0}, "controller": {"wn": 20.0, "zeta": 1.0},
+                              "plant": {"payload": {"link": "link2", "mass": 0.5}}})  # fmt: skip
+    run = build_run(spec)
     comparison = compare_run(run, parse_controllers("ctc,pd"))
     rows = {r["controller"]: r for r in comparison.rows()}
     assert set(rows) == {"ctc", "pd"}
     assert max(rows["ctc"]["max_abs_error"]) < max(rows["pd"]["max_abs_error"])
     for r in comparison.results.values():
-        assert r.info["plant"]["payloads"][0]["mass"] == 0.5
+        assert r.info.plant["payloads"][0]["mass"] == 0.5
     effort = float(np.trapezoid(np.sum(comparison.results["ctc"].tau ** 2, axis=1), comparison.results["ctc"].t))
     assert rows["ctc"]["effort_integral"] == pytest.approx(effort)
     with pytest.raises(InvalidConfig, match="lqr"):

@@ -13,7 +13,7 @@ from strategies import chain_urdf
 
 from ctc.cli import main
 from ctc.record.result import SimulationResult
-from ctc.runs.config import load_config
+from ctc.spec.run_spec import RunSpec
 
 FIGURES = ("positions.png", "velocities.png", "errors.png", "torques.png")
 
@@ -102,8 +102,9 @@ def test_resolved_config_reproduces_the_run(tmp_path):
         )
         == 0
     )
-    cfg = load_config(first / "config.toml")
-    assert cfg.kp == [35.0, 35.0] and cfg.control_period == 0.005 and cfg.trajectory["kind"]
+    spec = RunSpec.load(first / "config.toml")
+    assert spec.controller.kp == (35.0, 35.0) and spec.simulation.control_period == 0.005
+    assert spec.trajectory is not None and spec.to_dict()["trajectory"]["kind"]
     assert (
         main(["simulate", "--config", str(first / "config.toml"), "--out", str(second), "--quiet", "--no-figures"]) == 0
     )
@@ -296,8 +297,8 @@ def test_run_folder_stores_absolute_paths_and_works_from_elsewhere(tmp_path, mon
     argv = ["simulate", "--robot", "robots/arm.urdf", "--package-dir", "meshes", "--duration", "0.05"]
     assert main([*argv, "--out", "run", "--quiet", "--no-figures"]) == 0
     urdf, meshes = str((start / "robots" / "arm.urdf").resolve()), str((start / "meshes").resolve())
-    cfg = load_config(start / "run" / "config.toml")
-    assert cfg.source == urdf and cfg.package_dirs == [meshes]
+    spec = RunSpec.load(start / "run" / "config.toml")
+    assert spec.robot.source == urdf and spec.robot.package_dirs == (meshes,)
     s = _summary(start / "run")
     assert s["robot_source"] == urdf and s["package_dirs"] == [meshes]
 
@@ -313,4 +314,4 @@ def test_two_link_stays_a_name(tmp_path):
     """The paper's arm is stored as "two_link" in config.toml and summary.json, not as a path."""
     out = tmp_path / "r"
     assert main(["simulate", "--duration", "0.01", "--out", str(out), "--quiet", "--no-figures"]) == 0
-    assert load_config(out / "config.toml").source == "two_link" and _summary(out)["robot_source"] == "two_link"
+    assert RunSpec.load(out / "config.toml").robot.source == "two_link" and _summary(out)["robot_source"] == "two_link"

@@ -101,7 +101,8 @@ def test_builtins_hand_the_kernel_their_law_and_subclasses_none(two_link, paper_
     for kind in CONTROLLER_KINDS:
         ctrl = make_controller(kind, two_link, paper_gains)
         law = ctrl.kernel_law()
-        assert law is not None and law.kind == kind and law.model is two_link.model
+        assert law is not None and law.kind == kind and law.model is ctrl.robot.model
+        assert ctrl.robot.model is not two_link.model  # its own copy: a plant never shares it by accident
         np.testing.assert_array_equal(law.kp, paper_gains.kp)
         np.testing.assert_array_equal(law.kd, paper_gains.kd)
         np.testing.assert_array_equal(law.m0, getattr(ctrl, "m0", np.zeros((2, 2))))

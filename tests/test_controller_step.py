@@ -132,7 +132,7 @@ def test_control_law_runs_the_law_it_is_given(two_link, rng):
     """kernel.ControlLaw(KernelLaw) runs that law: a PD law with M_0 = 2 M(q_ref) gives twice PD's torque."""
     pd = PD(two_link, Gains.from_values(40.0, 12.6, 2))
     law = pd.kernel_law()
-    assert law is not None and law.kind == "pd" and law.model is two_link.model
+    assert law is not None and law.kind == "pd" and law.model is pd.robot.model
     doubled = kernel.ControlLaw(KernelLaw("pd", law.model, law.kp, law.kd, 2 * law.m0))
     args = _inputs(two_link, rng)
     expected = 2 * pd.torque(*args)

@@ -95,7 +95,9 @@ def test_every_engine_function_is_short_and_simple():
     """No function or method under ctc/engines/ has more than 80 lines or a complexity above 15."""
     found = engine_measures()
     modules = {m.where.rpartition(":")[0] for m in found}
-    assert {f"ctc/engines/{name}.py" for name in ("python_loop", "kernel", "contract", "generated/source")} <= modules
+    assert {
+        f"ctc/engines/{name}.py" for name in ("python_loop", "kernel", "contract", "dynamics_writer/writer")
+    } <= modules
     assert too_big(found) == []
 
 

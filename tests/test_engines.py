@@ -8,14 +8,15 @@ import numpy as np
 import pytest
 
 from ctc import simulation
+from ctc.assembly import DEFAULT_MAX_SPEED, desired_grid, initial_state, steps_for
 from ctc.controller import ComputedTorque, Controller, make_controller
 from ctc.engines import kernel, python_loop
 from ctc.engines.contract import RECORD_FIELDS, LoopInput, empty_record
-from ctc.exceptions import KernelUnavailable
+from ctc.exceptions import InvalidSimulation, KernelUnavailable, SimulationDiverged
 from ctc.gains import Gains
 from ctc.names import CONTROLLER_KINDS
 from ctc.robot import Robot, load_robot
-from ctc.simulation import desired_grid, initial_state, simulate, steps_for, tracking_errors
+from ctc.simulation import simulate, tracking_errors
 
 ROBOTS = {
     "two_link": lambda: load_robot("two_link"),
@@ -30,8 +31,7 @@ def robot(request: pytest.FixtureRequest) -> Robot:
 
 
 def _controller(robot: Robot, kind: str) -> Controller:
-    own = replace(robot, model=robot.model.copy())
-    return make_controller(kind, own, Gains.from_values(40.0, 12.6, robot.nv))
+    return make_controller(kind, robot, Gains.from_values(40.0, 12.6, robot.nv), copy_model=True)
 
 
 @pytest.mark.parametrize("period", [None, 5e-3], ids=["continuous", "sampled"])
@@ -42,7 +42,7 @@ def test_kernel_equals_python(robot, kind, period):
     kwargs = {"duration": 0.5, "control_period": period, "initial_error": 0.05}
     py = simulate(robot, ctrl, engine="python", **kwargs)
     kern = simulate(robot, ctrl, engine="kernel", **kwargs)
-    assert py.info["engine"] == "python" and kern.info["engine"] == "kernel"
+    assert py.info.engine == "python" and kern.info.engine == "kernel"
     assert len(py.t) == len(kern.t) == 501
     for name in ("q", "v", "tau", "e", "e_dot"):
         assert np.max(np.abs(getattr(py, name) - getattr(kern, name))) <= 1e-12, name
@@ -58,7 +58,7 @@ def test_kernel_stops_at_once_when_the_stop_flag_is_set():
     law = inp.controller.kernel_law()
     assert law is not None
     flags = np.array([0, 1], dtype=np.int64)
-    [case] = kernel._run([inp], [law], [empty_record(inp.plant, n)], 1, flags)
+    [case] = kernel.run_cases([inp], [law], [empty_record(inp.plant, n)], 1, flags)
     assert (case.rows, case.status, case.steps) == (0, "interrupted", 0)
 
 
@@ -71,13 +71,13 @@ def test_auto_picks_generated_code_for_builtins_and_python_otherwise():
 
     robot = load_robot("two_link")
     run = simulate(robot, duration=0.1)
-    assert (run.info["engine"], run.info["engine_note"]) == ("generated", None)
+    assert (run.info.engine, run.info.engine_note) == ("generated", None)
     same = simulate(robot, duration=0.1, engine="kernel")
     assert np.max(np.abs(run.q - same.q)) <= 1e-12 and np.max(np.abs(run.tau - same.tau)) <= 1e-12 * np.max(
         np.abs(same.tau)
     )
     mine = Mine(robot, Gains.from_values(40.0, 12.6, 2))
-    assert simulate(robot, mine, duration=0.1).info["engine"] == "python"
+    assert simulate(robot, mine, duration=0.1).info.engine == "python"
     with pytest.raises(KernelUnavailable, match="Mine"):
         simulate(robot, mine, duration=0.1, engine="kernel")
 
@@ -88,8 +88,8 @@ def test_auto_falls_back_to_the_kernel_with_one_line_saying_why(tmp_path, monkey
     monkeypatch.setenv("CC", "false")  # a compiler that always fails
     robot = load_robot("two_link", gravity=7.25)  # numbers no other test compiled in this process
     run = simulate(robot, duration=0.1)
-    assert run.info["engine"] == "kernel"
-    note = run.info["engine_note"]
+    assert run.info.engine == "kernel"
+    note = run.info.engine_note
     assert "\n" not in note and "not generated dynamics" in note and "C compiler 'false' failed" in note
     with pytest.raises(KernelUnavailable, match="C compiler 'false' failed"):
         simulate(robot, duration=0.1, engine="generated")
@@ -100,8 +100,8 @@ def test_auto_falls_back_to_the_kernel_for_a_joint_generated_code_does_not_write
     panda = load_robot("panda")
     assert panda.mimic_joints
     run = simulate(panda, duration=0.05)
-    assert run.info["engine"] == "kernel"
-    assert "not generated dynamics" in run.info["engine_note"] and "mimic" in run.info["engine_note"]
+    assert run.info.engine == "kernel"
+    assert "not generated dynamics" in run.info.engine_note and "mimic" in run.info.engine_note
 
 
 def test_the_cli_prints_the_fallback_once(tmp_path, monkeypatch, capsys):
@@ -118,13 +118,13 @@ def test_the_cli_prints_the_fallback_once(tmp_path, monkeypatch, capsys):
 
 
 @pytest.fixture(scope="module")
-def stiff_divergence() -> dict[str, simulation.SimulationDiverged]:
+def stiff_divergence() -> dict[str, SimulationDiverged]:
     """The stiff sampled run (K_p = 1e6, 10 ms hold) diverging in each engine: the errors by engine."""
     robot = load_robot("two_link")
     stiff = make_controller("ctc", robot, Gains.from_values(1e6, 2e3, 2))
     errors = {}
     for engine in ("python", "kernel"):
-        with pytest.raises(simulation.SimulationDiverged) as info:
+        with pytest.raises(SimulationDiverged) as info:
             simulate(robot, stiff, control_period=1e-2, duration=5.0, engine=engine)
         errors[engine] = info.value
     return errors
@@ -143,7 +143,7 @@ def test_kernel_divergence_keeps_the_partial_record(stiff_divergence):
 
 def test_unknown_engine_is_refused():
     """An engine name that does not exist is an InvalidSimulation naming the valid ones."""
-    with pytest.raises(simulation.InvalidSimulation, match="auto, python, kernel"):
+    with pytest.raises(InvalidSimulation, match="auto, python, kernel"):
         simulate(load_robot("two_link"), duration=0.1, engine="gpu")  # type: ignore[arg-type]
 
 
@@ -169,7 +169,7 @@ def _stiff_input(robot: Robot) -> LoopInput:
     grid = desired_grid(robot, simulation.default_trajectory(robot), 1e-3, n)
     q0, v0 = initial_state(robot, grid)
     stiff = make_controller("ctc", robot, Gains.from_values(1e6, 2e3, 2))
-    return LoopInput(robot.model, stiff, grid, q0, v0, 1e-3, n, hold=10, v_bound=simulation.DEFAULT_MAX_SPEED)
+    return LoopInput(robot.model, stiff, grid, q0, v0, 1e-3, n, hold=10, v_bound=DEFAULT_MAX_SPEED)
 
 
 def test_both_engines_return_the_same_output_and_failing_row_on_divergence():

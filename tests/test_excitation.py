@@ -15,8 +15,8 @@ from ctc.identification.data import IdentificationData
 from ctc.identification.excitation import FourierBasis, excitation
 from ctc.identification.identify import identify
 from ctc.identification.output import excitation_summary_text, excite_to_folder
-from ctc.runs.config import load_config
 from ctc.runs.run import build_run
+from ctc.spec.run_spec import RunSpec
 from ctc.trajectories import Fourier, trajectory_from_dict
 
 # ---------------------------------------------------------------- the Fourier kind
@@ -114,11 +114,11 @@ def test_excitation_run_identifies_the_base_parameters_exactly(optimised, two_li
 
 @pytest.mark.slow
 def test_excite_folder_config_runs_with_ctc_simulate(two_link, tmp_path):
-    """excitation.toml is a run config: build_run(load_config(...)) simulates the same Fourier motion."""
+    """excitation.toml is a run config: build_run(RunSpec.load(...)) simulates the same Fourier motion."""
     exc = excite_to_folder(two_link, tmp_path / "exc", random_trials=10, maxiter=30, figures=False)
     summary = json.loads((tmp_path / "exc" / "excitation.json").read_text())
     assert summary["cond"] == pytest.approx(exc.cond)
-    run = build_run(load_config(tmp_path / "exc" / "excitation.toml"))
+    run = build_run(RunSpec.load(tmp_path / "exc" / "excitation.toml"))
     assert run.trajectory == exc.trajectory
     result = run.simulate()
     assert result.status == "completed" and result.t[-1] == pytest.approx(exc.trajectory.period)

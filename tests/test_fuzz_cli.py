@@ -5,7 +5,7 @@ writes holds a readable record and a strict-JSON summary. Config files get rando
 TOML type at every key, nested lists and tables, and unknown keys; command lines get random
 values for every flag (numbers, garbage, hostile paths).
 
-Runs are kept short by a small memory budget (:mod:`ctc.runs.budget`): a random duration or step
+Runs are kept short by a small memory budget (:mod:`ctc.budget`): a random duration or step
 that asks for more than about 7 000 steps is refused up front, as a huge one is in real use.
 
 CI replays the same examples (the "ci" profile of conftest.py, derandomized). For more examples
@@ -30,7 +30,7 @@ import tomli_w
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
-import ctc.runs.budget
+import ctc.budget
 from ctc.cli import main
 from ctc.runs.folder import MANIFEST, read_manifest
 from ctc.runs.saved import load_run
@@ -48,7 +48,7 @@ EXITS = {0, 1, 2, 130}
 @pytest.fixture(autouse=True)
 def small_budget(monkeypatch):
     """A 2 MiB memory budget: at most ~7 500 steps of the two-link arm, so any random run is short."""
-    monkeypatch.setattr(ctc.runs.budget, "memory_budget", lambda: 2 * 2**20)
+    monkeypatch.setattr(ctc.budget, "memory_budget", lambda: 2 * 2**20)
 
 
 def run_ctc(capsys, argv: list[str]) -> tuple[int, str, str]:

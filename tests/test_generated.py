@@ -25,15 +25,16 @@ from ctc.engines import dynamics_writer as generated
 from ctc.exceptions import KernelUnavailable
 from ctc.gains import Gains
 from ctc.names import CONTROLLER_KINDS
-from ctc.plant.disturbance import disturbances_from_config
+from ctc.plant.disturbance import Disturbance
 from ctc.plant.payload import parse_payload_flag
+from ctc.plant.perturb import Perturbation
 from ctc.plant.plant import build_plant
-from ctc.plant.sensor import sensor_from_dict
+from ctc.plant.sensor import Sensor
 from ctc.robot import Robot, load_robot, two_link_urdf_path
-from ctc.runs.config import config_from_dict
 from ctc.runs.run import build_run
-from ctc.simulation import model_copy, simulate
-from ctc.sweep import sweep
+from ctc.simulation import simulate
+from ctc.spec.run_spec import RunSpec
+from ctc.sweeps import sweep
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 ROBOTS = {
@@ -122,7 +123,7 @@ def test_random_mixed_chains_equal_pinocchio(urdf, rng):
 
 def _controller(target: Robot, kind: str, compensation: str | None = None):
     return make_controller(
-        kind, model_copy(target), Gains.from_values(40.0, 12.6, target.nv), friction_compensation=compensation
+        kind, target.copy(), Gains.from_values(40.0, 12.6, target.nv), friction_compensation=compensation
     )
 
 
@@ -147,7 +148,7 @@ def test_generated_engine_gives_the_kernels_record(name, kind, period):
     kwargs = {"duration": 0.3, "control_period": period, "initial_error": 0.05, "allow_limits": True}
     ours = simulate(target, ctrl, engine="generated", **kwargs)
     base = simulate(target, ctrl, engine="kernel", **kwargs)
-    assert ours.info["engine"] == "generated" and base.info["engine"] == "kernel"
+    assert ours.info.engine == "generated" and base.info.engine == "kernel"
     assert len(ours.t) == 301
     assert_same_record(ours, base)
 
@@ -187,13 +188,11 @@ def two_link_with_friction(tmp_path_factory) -> Robot:
 def full_plant(target: Robot, payload_link: str):
     """Every plant term: viscous and Coulomb friction, payload, perturbation, disturbances, torque limit, lag."""
     nv = target.nv
-    dist = disturbances_from_config(
-        [{"kind": "constant", "value": 0.2}, {"kind": "noise", "std": 0.05, "bandwidth_hz": 20.0, "seed": 3}], nv
-    )
+    dist = [Disturbance("constant", value=0.2), Disturbance("noise", std=0.05, bandwidth_hz=20.0, seed=3)]
     limit = np.where(np.isfinite(target.effort_limits()), 0.8 * target.effort_limits(), 5.0)
     return build_plant(target, viscous=[0.3] * nv, coulomb=[0.2] * nv, coulomb_smoothing=2e-3,
-                       payloads=[parse_payload_flag(f"0.3@{payload_link}")], perturb=(5.0, 7), disturbances=dist,
-                       torque_limit=limit, actuator_time_constant=3e-3)  # fmt: skip
+                       payload=[parse_payload_flag(f"0.3@{payload_link}")], perturb=Perturbation(5.0, 7),
+                       disturbance=dist, torque_limit=limit, actuator_time_constant=3e-3)  # fmt: skip
 
 
 @pytest.mark.parametrize("compensation", ["model", "desired", "none"])
@@ -206,8 +205,8 @@ def test_generated_engine_with_every_plant_term(two_link_with_friction, kind, co
     assert generated.model_key(plant.robot.model) != generated.model_key(target.model)  # the payload's plant
     sensor, delay = None, 0
     if period is not None:
-        sensor = sensor_from_dict({"position_noise": 1e-4, "encoder_counts": 4096, "velocity": "difference",
-                                   "velocity_filter_hz": 100.0, "seed": 1}, 2)  # fmt: skip
+        sensor = Sensor(position_noise=1e-4, encoder_counts=4096, velocity="difference", velocity_filter_hz=100.0,
+                        seed=1)  # fmt: skip
         delay = 2
     ctrl = _controller(target, kind, compensation)
     runs = [
@@ -215,7 +214,7 @@ def test_generated_engine_with_every_plant_term(two_link_with_friction, kind, co
         for e in ("generated", "kernel")
     ]
     assert_same_record(*runs)
-    assert runs[0].info["saturated_share"] == runs[1].info["saturated_share"]
+    assert runs[0].info.saturated_share == runs[1].info.saturated_share
 
 
 @pytest.mark.parametrize("period", [None, 1e-3], ids=["continuous", "sampled"])
@@ -223,7 +222,7 @@ def test_generated_engine_with_the_full_plant_on_the_panda(period):
     """The Panda with every plant term and sensor noise: the generated engine's record is the kernel's."""
     target = ROBOTS["panda7"]()
     plant = full_plant(target, "panda_link7")
-    sensor = sensor_from_dict({"position_noise": 1e-4, "encoder_counts": 4096, "seed": 2}, target.nv)
+    sensor = Sensor(position_noise=1e-4, encoder_counts=4096, seed=2)
     ctrl = _controller(target, "ctc", "model")
     runs = [
         simulate(plant, ctrl, duration=0.3, control_period=period, engine=e, sensor=sensor)
@@ -349,8 +348,8 @@ def test_engine_generated_refuses_a_robot_with_mimic_joints_by_name():
 
 def test_a_run_config_and_the_cli_choose_engine_generated(tmp_path):
     """``engine = "generated"`` in a run config and ``ctc simulate --engine generated``: that engine runs."""
-    run = build_run(config_from_dict({"simulation": {"duration": 0.05, "engine": "generated"}}))
-    assert run.simulate().info["engine"] == "generated"
+    run = build_run(RunSpec.from_dict({"simulation": {"duration": 0.05, "engine": "generated"}}))
+    assert run.simulate().info.engine == "generated"
     out = tmp_path / "run"
     argv = ["simulate", "--engine", "generated", "--duration", "0.05", "--out", str(out), "--quiet", "--no-figures"]
     assert main(argv) == 0
@@ -367,5 +366,5 @@ def test_a_sweep_on_engine_generated_gives_the_kernels_rows(tmp_path, monkeypatc
     for a, b in zip(ours, base, strict=True):
         assert a["status"] == b["status"] == "completed"
         assert a["peak_abs_error"] == pytest.approx(b["peak_abs_error"], rel=1e-12, abs=1e-15)
-    heavy = build_plant(load_robot("two_link"), payloads=[parse_payload_flag("0.8@link2")]).robot.model
+    heavy = build_plant(load_robot("two_link"), payload=[parse_payload_flag("0.8@link2")]).robot.model
     assert (generated.cache_folder() / f"ctc_dynamics_{generated.model_key(heavy)}.so").is_file()  # its own library

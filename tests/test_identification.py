@@ -21,18 +21,18 @@ from ctc.exceptions import InvalidConfig, InvalidData, NotIdentifiable
 from ctc.gains import Gains
 from ctc.identification.base_parameters import base_parameters, numeric_rank
 from ctc.identification.consistent import is_consistent, theta_of
-from ctc.identification.data import IdentificationData, parse_columns, read_data
+from ctc.identification.data import IdentificationData, parse_columns, read_data, to_configurations
 from ctc.identification.identify import identify
 from ctc.identification.least_squares import fit
 from ctc.identification.output import identify_to_folder, summary_text
 from ctc.identification.payload import identify_payload
 from ctc.plant.friction import Friction
-from ctc.plant.payload import payload_from_dict, with_payloads
+from ctc.plant.payload import Payload, with_payloads
 from ctc.plant.perturb import dynamic_parameters as parameters_of
 from ctc.plant.perturb import pseudo_inertia
 from ctc.regressor import FrictionColumns, Regressor, random_states
 from ctc.robot import load_robot
-from ctc.simulation import model_copy, simulate
+from ctc.simulation import simulate
 
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
@@ -50,7 +50,7 @@ def robots():
 
 def closed_loop_data(robot, seed: int, duration: float = 10.0, noise: float = 0.0, noise_seed: int = 0):
     """A closed-loop run (computed torque, paper gains) of a multisine, with a = ABA(q, v, τ) per row."""
-    controller = ComputedTorque(model_copy(robot), Gains.from_values(40.0, 12.6, robot.nv))
+    controller = ComputedTorque(robot.copy(), Gains.from_values(40.0, 12.6, robot.nv))
     result = simulate(robot, controller, multisine(robot.nv, seed, amplitude=0.4), duration=duration, dt=1e-3)
     tau = result.tau + noise * np.random.default_rng(noise_seed).standard_normal(result.tau.shape)
     return IdentificationData.from_arrays(
@@ -259,7 +259,7 @@ def test_friction_is_recovered_noise_free(two_link):
 
 def test_payload_mass_and_com_are_recovered(two_link):
     """A 0.5 kg payload at (0.01, 0.02, 0.03) m on the tool: mass and the in-plane com to 1e-8; c_y not identifiable."""
-    payload = payload_from_dict({"link": "tool", "mass": 0.5, "com": [0.01, 0.02, 0.03]})
+    payload = Payload(**{"link": "tool", "mass": 0.5, "com": (0.01, 0.02, 0.03)})
     plant = with_payloads(two_link.model, [payload])
     est = identify_payload(exact_data(two_link, 1, model=plant), two_link, "tool")
     assert abs(est.mass - 0.5) <= 1e-8 * 0.5
@@ -342,7 +342,7 @@ def test_computed_torque_with_the_identified_model_tracks_as_well_as_with_the_tr
     held_out = multisine(two_link.nv, 7, amplitude=0.4)
     runs = [
         simulate(two_link, ComputedTorque(model, gains), held_out, duration=10.0, control_period=1e-3)
-        for model in (model_copy(two_link), ident.identified_robot())
+        for model in (two_link.copy(), ident.identified_robot())
     ]
     ratio = runs[1].max_abs_error() / runs[0].max_abs_error()
     assert np.all(ratio <= 1.1)
@@ -412,14 +412,15 @@ def test_time_that_does_not_increase_is_refused(two_link, tmp_path):
         read_data(path, two_link)
 
 
-def test_continuous_joint_angles_are_unwrapped(robots):
+def test_continuous_joint_angles_are_unwrapped(robots, tmp_path):
     """A continuous joint turning 3 full turns: its cos/sin record gives the filtered speed to 1e-3 rad/s."""
     robot = robots["double_pendulum_continuous"]
     t = np.arange(0.0, 6.0, 1e-3)
     x = np.column_stack([np.pi * t, 0.2 * np.sin(t)])  # joint 1 turns at π rad/s
-    from ctc.identification.data import _assemble, to_configurations
-
-    data = _assemble(robot, t, x, None, None, np.zeros_like(x), "test")
+    header = ["t", *(f"q_{n}" for n in robot.dof_names), *(f"tau_{n}" for n in robot.dof_names)]
+    path = write_csv(tmp_path / "turns.csv", header, np.column_stack([t, x, np.zeros_like(x)]))
+    data = read_data(path, robot)  # joint angles and torques only: filtered derivatives
+    assert data.derivatives.startswith("filtered")
     assert data.q.shape[1] == 4
     assert np.max(np.abs(data.v[:, 0] - np.pi)) <= 1e-3
     assert to_configurations(robot, x).shape == (len(t), 4)

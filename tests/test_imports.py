@@ -225,8 +225,8 @@ def _loaded_by(module: str) -> set[str]:
 
 
 def test_the_simulation_and_the_controller_load_no_workflow():
-    """``import ctc.simulation`` and ``import ctc.controller`` load no module of identification, runs or sweep."""
+    """``import ctc.simulation`` and ``import ctc.controller`` load no module of identification, runs or sweeps."""
     for module in ("ctc.simulation", "ctc.controller"):
         loaded = _loaded_by(module)
-        workflow = sorted(m for m in loaded if unit_of(m) in ("ctc.identification", "ctc.runs", "ctc.sweep"))
+        workflow = sorted(m for m in loaded if unit_of(m) in ("ctc.identification", "ctc.runs", "ctc.sweeps"))
         assert module in loaded and workflow == [], f"{module} loads {workflow}"

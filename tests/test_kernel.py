@@ -165,7 +165,8 @@ def make_input(
     return LoopInput(
         terms=None if friction.is_zero else PlantTerms(friction),
         plant=model,
-        controller=make_controller(controller, robot, Gains.from_values(kp, kd, nv)),
+        # copy_model=False: the inputs of a batch share one controller model
+        controller=make_controller(controller, robot, Gains.from_values(kp, kd, nv), copy_model=False),
         grid=grid,
         q0=pin.integrate(model, grid.q[0], np.full(nv, offset)),
         v0=grid.v[0] if offset == 0 else np.zeros(nv),
@@ -200,17 +201,19 @@ def test_kernel_is_built_against_the_installed_pin():
     """The test environment has the kernel, built against the very pin and eigenpy versions that run."""
     assert kernel.available(), kernel.unavailable_reason()
     assert kernel.unavailable_reason() is None
-    assert kernel._kernel is not None and kernel._kernel.PINOCCHIO_VERSION == pin.__version__
+    ext = kernel.extension()
+    assert ext is not None and ext.PINOCCHIO_VERSION == pin.__version__
 
 
 def test_kernel_tables_equal_the_contract():
     """The C++ module's controller kinds, compensations, velocity estimates and statuses are the contract's tables."""
-    assert kernel._kernel is not None
-    assert kernel._kernel.CONTROLLER_KINDS == CONTROLLER_KINDS == ("ctc", "feedforward", "pd", "pd_gravity", "adaptive")
-    assert kernel._kernel.FRICTION_COMPENSATIONS == FRICTION_COMPENSATIONS == ("model", "desired", "none")
-    assert kernel._kernel.VELOCITY_ESTIMATES == VELOCITY_ESTIMATES == ("exact", "difference")
+    ext = kernel.extension()
+    assert ext is not None
+    assert ext.CONTROLLER_KINDS == CONTROLLER_KINDS == ("ctc", "feedforward", "pd", "pd_gravity", "adaptive")
+    assert ext.FRICTION_COMPENSATIONS == FRICTION_COMPENSATIONS == ("model", "desired", "none")
+    assert ext.VELOCITY_ESTIMATES == VELOCITY_ESTIMATES == ("exact", "difference")
     assert (
-        kernel._kernel.STATUS_NAMES
+        ext.STATUS_NAMES
         == KERNEL_STATUSES
         == ("completed", "non_finite", "tau_bound", "v_bound", "error", "interrupted")
     )
@@ -219,18 +222,19 @@ def test_kernel_tables_equal_the_contract():
 @pytest.mark.parametrize("table", ["CONTROLLER_KINDS", "FRICTION_COMPENSATIONS", "VELOCITY_ESTIMATES", "STATUS_NAMES"])
 def test_kernel_with_other_tables_is_unavailable(monkeypatch, table):
     """An extension whose table differs from the contract's is refused at import, the reason naming the table."""
-    monkeypatch.setattr(kernel._kernel, table, ("ok",))
-    ext, reason = kernel._load_extension()
+    monkeypatch.setattr(kernel.extension(), table, ("ok",))
+    ext, reason = kernel.load_extension()
     assert ext is None and reason is not None
     assert f"_kernel's {table} ('ok',) differ from ctc.engines.contract's" in reason
 
 
 def test_other_pin_version_disables_the_kernel(monkeypatch, two_link):
     """A pin other than the one the kernel was built against makes it unavailable, and run_loop() says why."""
-    assert kernel._kernel is not None
-    built = kernel._kernel.PINOCCHIO_VERSION
+    ext = kernel.extension()
+    assert ext is not None
+    built = ext.PINOCCHIO_VERSION
     monkeypatch.setattr(pin, "__version__", "9.9.9")
-    ext, reason = kernel._load_extension()
+    ext, reason = kernel.load_extension()
     assert ext is None and reason is not None
     assert f"built against pin {built}" in reason and "pin 9.9.9" in reason
     monkeypatch.setattr(kernel, "_kernel", None)
@@ -294,9 +298,9 @@ def test_batch_sharing_one_desired_grid_equals_separate_copies(two_link):
     gains = Gains.from_values(60.0, 12.6, 2)
     variants: list[dict[str, Any]] = [
         {},
-        {"controller": make_controller("pd", two_link, gains)},
+        {"controller": make_controller("pd", two_link, gains, copy_model=False)},
         {"hold": HOLD, "q0": base.q0 + 0.02},
-        {"controller": make_controller("pd_gravity", two_link, gains), "v0": np.array([0.3, -0.1])},
+        {"controller": make_controller("pd_gravity", two_link, gains, copy_model=False), "v0": np.array([0.3, -0.1])},
     ]
     shared = [replace(base, grid=grid, **kw) for kw in variants]
     separate = [

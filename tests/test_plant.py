@@ -11,12 +11,14 @@ import pinocchio as pin
 import pytest
 
 from ctc.exceptions import InvalidConfig
-from ctc.plant.disturbance import disturbance_grid, disturbances_from_config
+from ctc.plant.disturbance import Disturbance, disturbance_grid
 from ctc.plant.friction import Friction, friction_of_model, stiffness
-from ctc.plant.payload import parse_payload_flag, payload_from_dict, payloads_from_config, with_payloads
+from ctc.plant.payload import Payload, parse_payload_flag, with_payloads
 from ctc.plant.perturb import perturbed, pseudo_inertia
-from ctc.plant.sensor import quantize, sensor_from_dict
+from ctc.plant.plant import build_plant
+from ctc.plant.sensor import Sensor, quantize
 from ctc.robot import load_robot
+from ctc.spec import schema
 from ctc.two_link import closed_form
 from ctc.two_link.params import TABLE1
 
@@ -88,14 +90,11 @@ def test_bad_friction_is_refused_with_its_key():
 def test_deterministic_disturbances_follow_their_formulas():
     """constant, step (0 before its time) and sine (A sin(2π f t + φ)) are summed on the grid."""
     t = np.arange(0, 2001) * 5e-4
-    terms = disturbances_from_config(
-        [
-            {"kind": "constant", "value": [0.3, 0.0]},
-            {"kind": "step", "time": 0.5, "value": 1.0},
-            {"kind": "sine", "amplitude": [0.0, 2.0], "frequency_hz": 3.0, "phase": 0.25},
-        ],
-        2,
-    )
+    terms = [
+        Disturbance("constant", value=(0.3, 0.0)),
+        Disturbance("step", time=0.5, value=1.0),
+        Disturbance("sine", amplitude=(0.0, 2.0), frequency_hz=3.0, phase=0.25),
+    ]
     d = disturbance_grid(terms, t, 2)
     expected = np.stack([0.3 + (t >= 0.5), (t >= 0.5) + 2.0 * np.sin(2 * np.pi * 3.0 * t + 0.25)], axis=1)
     np.testing.assert_allclose(d, expected, rtol=0, atol=1e-15)
@@ -105,14 +104,14 @@ def test_noise_disturbance_has_its_std_and_bandwidth_and_its_seed():
     """Filtered noise: sample std within 3 % of σ, lag correlation exp(−2π f_c Δt), same seed same numbers."""
     t = np.arange(0, 400_001) * 5e-4
     table = {"kind": "noise", "std": [0.2, 0.05], "bandwidth_hz": 20.0, "seed": 3}
-    d = disturbance_grid(disturbances_from_config(table, 2), t, 2)
+    d = disturbance_grid([Disturbance(**table)], t, 2)
     np.testing.assert_allclose(d.std(axis=0), [0.2, 0.05], rtol=0.03)
     lag = 20  # 10 ms
     corr = np.mean(d[:-lag, 0] * d[lag:, 0]) / np.var(d[:, 0])
     assert corr == pytest.approx(math.exp(-2 * math.pi * 20.0 * lag * 5e-4), abs=0.03)
-    again = disturbance_grid(disturbances_from_config(table, 2), t[:100], 2)
+    again = disturbance_grid([Disturbance(**table)], t[:100], 2)
     np.testing.assert_array_equal(again, d[:100])
-    other = disturbance_grid(disturbances_from_config({**table, "seed": 4}, 2), t[:100], 2)
+    other = disturbance_grid([Disturbance(**{**table, "seed": 4})], t[:100], 2)
     assert not np.array_equal(other, d[:100])
 
 
@@ -127,10 +126,14 @@ def test_noise_disturbance_has_its_std_and_bandwidth_and_its_seed():
         ({"kind": "constant", "value": 1.0, "offset": 2}, "plant.disturbance.offset"),
     ],
 )
-def test_bad_disturbances_name_their_key(table, key):
-    """An unknown kind or key, a missing key, a wrong length or sign is refused naming the key."""
-    with pytest.raises(InvalidConfig, match=key.replace(".", r"\.")):
-        disturbances_from_config(table, 2)
+def test_bad_disturbances_name_their_key(two_link, table, key):
+    """An unknown kind or key, a missing key, a wrong length or sign is refused naming the key.
+
+    The table is read as a spec reads it, and the term given to the two-link plant (nv = 2).
+    """
+    with pytest.raises(InvalidConfig, match=key.replace(".", r"\.")) as err:
+        build_plant(two_link, disturbance=[schema.parse_table(Disturbance, table, "plant.disturbance")])
+    assert err.value.key == key
 
 
 # ---------------------------------------------------------------- payloads
@@ -142,7 +145,7 @@ def test_payload_on_the_forearm_equals_the_closed_form_with_new_m2_lc2_i2(two_li
     m2 + m_p, the combined centre of mass and the parallel-axis inertia are an independent formula; 1e-12.
     """
     mp, d, ip = 0.5, 0.2, 0.002
-    model = with_payloads(two_link.model, [payload_from_dict({"link": "link2", "mass": mp, "com": [0, 0, -d],
+    model = with_payloads(two_link.model, [Payload(**{"link": "link2", "mass": mp, "com": [0, 0, -d],
                                                                 "inertia": [ip, ip, 0, 0, 0, 0]})])  # fmt: skip
     p = TABLE1
     m2 = p.m2 + mp
@@ -198,10 +201,16 @@ def test_payload_on_a_welded_link_goes_to_the_joint_that_carries_it(two_link):
         ([{"link": "link2", "mass": 1.0}, {"mass": 1.0}], r"plant.payload\[1\].link"),
     ],
 )
-def test_bad_payloads_name_their_key(value, message):
-    """A negative mass, a missing key, a short com, a non-PSD inertia, an unknown key are refused by key."""
+def test_bad_payloads_name_their_key(two_link, value, message):
+    """A negative mass, a missing key, a short com, a non-PSD inertia, an unknown key are refused by key.
+
+    One table is read as a spec reads it, a list of tables by the plant.
+    """
     with pytest.raises(InvalidConfig, match=message):
-        payloads_from_config(value)
+        if isinstance(value, dict):
+            build_plant(two_link, payload=[schema.parse_table(Payload, value, "plant.payload")])
+        else:
+            build_plant(two_link, payload=value)
 
 
 def test_payload_on_a_missing_link_names_it_and_the_links(two_link):
@@ -259,13 +268,13 @@ def test_encoder_rounds_revolute_and_continuous_angles_and_prismatic_positions(t
     path = tmp_path / "damped.urdf"
     path.write_text(DYNAMICS_URDF)
     model = load_robot(path).model
-    sensor = sensor_from_dict({"encoder_counts": 4096, "encoder_resolution": 1e-4}, model.nv)
+    sensor = Sensor(encoder_counts=4096, encoder_resolution=1e-4)
     res = sensor.resolutions(model)
     np.testing.assert_allclose(res, [2 * np.pi / 4096, 1e-4])
     q = quantize(model, np.array([0.123456, 0.0123456]), res)
     np.testing.assert_allclose(q, [round(0.123456 / res[0]) * res[0], 0.0123], rtol=0, atol=1e-15)
     pendulum = load_robot("double_pendulum_continuous").model
-    s2 = sensor_from_dict({"encoder_counts": 360}, pendulum.nv)
+    s2 = Sensor(encoder_counts=360)
     angles = np.array([0.4, -2.0])
     qm = quantize(pendulum, pin.integrate(pendulum, pin.neutral(pendulum), angles), s2.resolutions(pendulum))
     measured = pin.difference(pendulum, pin.neutral(pendulum), qm)
@@ -274,11 +283,11 @@ def test_encoder_rounds_revolute_and_continuous_angles_and_prismatic_positions(t
 
 def test_sensor_noise_is_seeded_and_has_its_std():
     """The noise grid has the given std per joint (within 2 %) and repeats with its seed."""
-    sensor = sensor_from_dict({"position_noise": [1e-4, 3e-4], "seed": 1}, 2)
-    n = sensor.noise_grid(100_000)
+    sensor = Sensor(position_noise=(1e-4, 3e-4), seed=1)
+    n = sensor.noise_grid(100_000, 2)
     np.testing.assert_allclose(n.std(axis=0), [1e-4, 3e-4], rtol=0.02)
-    np.testing.assert_array_equal(n[:10], sensor.noise_grid(10))
-    assert sensor_from_dict({}, 2).is_exact and not sensor.is_exact
+    np.testing.assert_array_equal(n[:10], sensor.noise_grid(10, 2))
+    assert Sensor().is_exact and not sensor.is_exact
 
 
 @pytest.mark.parametrize(
@@ -292,9 +301,13 @@ def test_sensor_noise_is_seeded_and_has_its_std():
     ],
 )
 def test_bad_sensors_name_their_key(table, key):
-    """An unknown estimate or key, a zero encoder, a wrong length or a negative std is refused by key."""
-    with pytest.raises(InvalidConfig, match=key.replace(".", r"\.")):
-        sensor_from_dict(table, 2)
+    """An unknown estimate or key, a zero encoder, a wrong length or a negative std is refused by key.
+
+    The table is read as a spec reads it, its noise then sized for two joints.
+    """
+    with pytest.raises(InvalidConfig, match=key.replace(".", r"\.")) as err:
+        schema.parse_table(Sensor, table, "sensor").noise_std(2)
+    assert err.value.key == key
 
 
 def test_plant_modules_do_not_need_the_simulator():

@@ -12,12 +12,13 @@ from ctc.error_dynamics import expm, state_matrix
 from ctc.exceptions import InvalidSimulation
 from ctc.gains import Gains
 from ctc.names import CONTROLLER_KINDS
-from ctc.plant.disturbance import disturbances_from_config
+from ctc.plant.disturbance import Disturbance
 from ctc.plant.payload import parse_payload_flag
+from ctc.plant.perturb import Perturbation
 from ctc.plant.plant import build_plant
-from ctc.plant.sensor import sensor_from_dict
+from ctc.plant.sensor import Sensor
 from ctc.robot import Robot, load_robot, two_link_urdf_path
-from ctc.simulation import model_copy, simulate
+from ctc.simulation import simulate
 from ctc.trajectories import Waypoints
 
 needs_kernel = pytest.mark.skipif(not kernel.available(), reason=f"kernel: {kernel.unavailable_reason()}")
@@ -26,9 +27,7 @@ RECORD = ("q", "v", "tau", "e", "e_dot", "a", "tau_cmd", "q_meas", "v_meas")
 
 
 def ctc_of(robot: Robot, kind: str = "ctc", compensation: str | None = None, kp: float = 40.0, kd: float = 12.6):
-    return make_controller(
-        kind, model_copy(robot), Gains.from_values(kp, kd, robot.nv), friction_compensation=compensation
-    )
+    return make_controller(kind, robot.copy(), Gains.from_values(kp, kd, robot.nv), friction_compensation=compensation)
 
 
 @pytest.fixture(scope="module")
@@ -47,18 +46,15 @@ def two_link_with_friction(tmp_path_factory) -> Robot:
 def full_plant(robot: Robot, payload_link: str):
     """Every plant term at once: friction, payload, perturbation, three disturbances, limits, a lag."""
     nv = robot.nv
-    dist = disturbances_from_config(
-        [
-            {"kind": "constant", "value": 0.2},
-            {"kind": "sine", "amplitude": 0.1, "frequency_hz": 2.0, "phase": 0.3},
-            {"kind": "noise", "std": 0.05, "bandwidth_hz": 20.0, "seed": 3},
-        ],
-        nv,
-    )
+    dist = [
+        Disturbance("constant", value=0.2),
+        Disturbance("sine", amplitude=0.1, frequency_hz=2.0, phase=0.3),
+        Disturbance("noise", std=0.05, bandwidth_hz=20.0, seed=3),
+    ]
     limit = np.where(np.isfinite(robot.effort_limits()), 0.8 * robot.effort_limits(), 5.0)
     return build_plant(robot, viscous=[0.3] * nv, coulomb=[0.2] * nv, coulomb_smoothing=2e-3,
-                       payloads=[parse_payload_flag(f"0.3@{payload_link}")], perturb=(5.0, 7), disturbances=dist,
-                       torque_limit=limit, actuator_time_constant=3e-3)  # fmt: skip
+                       payload=[parse_payload_flag(f"0.3@{payload_link}")], perturb=Perturbation(5.0, 7),
+                       disturbance=dist, torque_limit=limit, actuator_time_constant=3e-3)  # fmt: skip
 
 
 def assert_same_record(a, b, tol: float = 1e-12) -> None:
@@ -89,8 +85,8 @@ def test_kernel_equals_python_with_every_plant_term(two_link_with_friction, kind
     plant = full_plant(robot, "link2")
     sensor = delay = None
     if period is not None:
-        sensor = sensor_from_dict({"position_noise": 1e-4, "encoder_counts": 4096, "velocity": "difference",
-                                   "velocity_filter_hz": 100.0, "seed": 1}, 2)  # fmt: skip
+        sensor = Sensor(position_noise=1e-4, encoder_counts=4096, velocity="difference", velocity_filter_hz=100.0,
+                        seed=1)  # fmt: skip
         delay = 2
     runs = [
         simulate(
@@ -104,9 +100,9 @@ def test_kernel_equals_python_with_every_plant_term(two_link_with_friction, kind
         )
         for engine in ("python", "kernel")
     ]
-    assert runs[0].info["engine"] == "python" and runs[1].info["engine"] == "kernel"
+    assert runs[0].info.engine == "python" and runs[1].info.engine == "kernel"
     assert_same_record(*runs)
-    assert runs[0].info["saturated_share"] == runs[1].info["saturated_share"]
+    assert runs[0].info.saturated_share == runs[1].info.saturated_share
 
 
 @needs_kernel
@@ -116,7 +112,7 @@ def test_kernel_equals_python_on_other_robots(name, link, period):
     """The same on the Panda and a robot with continuous joints (noise and encoder on their angles)."""
     robot = load_robot(name, lock=FINGERS if name == "panda" else ())
     plant = full_plant(robot, link)
-    sensor = sensor_from_dict({"position_noise": 1e-4, "encoder_counts": 4096, "seed": 2}, robot.nv)
+    sensor = Sensor(position_noise=1e-4, encoder_counts=4096, seed=2)
     runs = [
         simulate(plant, ctc_of(robot), duration=0.3, control_period=period, engine=engine, sensor=sensor)
         for engine in ("python", "kernel")
@@ -130,8 +126,8 @@ def test_kernel_equals_python_on_other_robots(name, link, period):
 def test_exact_friction_compensation_tracks_the_paper_run(two_link_with_friction):
     """URDF friction in plant and model, compensated at the measured velocity: the paper run tracks to 1e-9."""
     result = simulate(two_link_with_friction, duration=10.0)
-    assert result.info["plant"]["friction"]["viscous"] == [0.8, 0.8]
-    assert result.info["controller_terms"] == ["M", "C", "G", "friction"]
+    assert result.info.plant["friction"]["viscous"] == [0.8, 0.8]
+    assert result.info.controller_terms == ["M", "C", "G", "friction"]
     assert np.max(result.max_abs_error()) <= 1e-9
 
 
@@ -142,8 +138,8 @@ def test_uncompensated_friction_and_disturbance_give_the_error_ode(two_link_with
     (first-order hold of w), matches e to 1e-6 of its size.
     """
     robot = two_link_with_friction
-    dist = disturbances_from_config({"kind": "sine", "amplitude": [0.3, 0.1], "frequency_hz": 1.0}, 2)
-    plant = build_plant(robot, coulomb=[0.0, 0.0], disturbances=dist)  # smooth: viscous friction + a sine
+    dist = Disturbance("sine", amplitude=(0.3, 0.1), frequency_hz=1.0)
+    plant = build_plant(robot, coulomb=[0.0, 0.0], disturbance=[dist])  # smooth: viscous friction + a sine
     result = simulate(plant, ctc_of(robot, compensation="none"), duration=3.0, dt=1e-3)
     model, data = robot.model, robot.model.createData()
     friction = plant.friction
@@ -202,7 +198,7 @@ def test_regulation_under_an_unknown_payload_settles_at_the_predicted_error(two_
     """
     q_goal = np.array([0.6, -0.4])
     hold_still = Waypoints(times=[0.0, 8.0], positions=[q_goal, q_goal])
-    plant = build_plant(two_link, payloads=[parse_payload_flag("0.5@link2:0,0,-0.2")])
+    plant = build_plant(two_link, payload=[parse_payload_flag("0.5@link2:0,0,-0.2")])
     result = simulate(plant, ctc_of(two_link), hold_still, duration=8.0, q0=q_goal, v0=np.zeros(2))
     expected = _steady_error(two_link, plant.model, q_goal, 40.0, np.zeros(2))
     assert np.max(np.abs(expected)) > 1e-3
@@ -214,7 +210,7 @@ def test_regulation_under_a_constant_disturbance_settles_at_kp_inverse_m_inverse
     q_goal = np.array([0.6, -0.4])
     d = np.array([0.3, -0.1])
     hold_still = Waypoints(times=[0.0, 8.0], positions=[q_goal, q_goal])
-    plant = build_plant(two_link, disturbances=disturbances_from_config({"kind": "constant", "value": d.tolist()}, 2))
+    plant = build_plant(two_link, disturbance=[Disturbance("constant", value=tuple(d))])
     result = simulate(plant, ctc_of(two_link), hold_still, duration=8.0, q0=q_goal, v0=np.zeros(2))
     e = _steady_error(two_link, two_link.model, q_goal, 40.0, d)
     assert np.max(np.abs(e)) > 1e-3
@@ -223,8 +219,8 @@ def test_regulation_under_a_constant_disturbance_settles_at_kp_inverse_m_inverse
 
 def test_energy_balance_with_friction_and_disturbance(two_link):
     """ΔE = ∫ q̇ᵀ(τ − F − τ_d) dt along a run with friction and a disturbance (Simpson's rule), to 1e-6."""
-    dist = disturbances_from_config({"kind": "sine", "amplitude": [0.2, 0.1], "frequency_hz": 1.5}, 2)
-    plant = build_plant(two_link, viscous=[0.5, 0.2], disturbances=dist)
+    dist = Disturbance("sine", amplitude=(0.2, 0.1), frequency_hz=1.5)
+    plant = build_plant(two_link, viscous=[0.5, 0.2], disturbance=[dist])
     result = simulate(plant, ctc_of(two_link), duration=2.0, dt=1e-3)
     model, data = two_link.model, two_link.model.createData()
     energy = np.array([pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q)
@@ -245,7 +241,7 @@ def test_applied_torque_never_exceeds_the_limit_and_the_share_is_counted(two_lin
     assert np.all(np.abs(result.tau) <= limit)
     share = np.mean(np.abs(result.tau_cmd) > limit, axis=0)
     assert np.all(share > 0)
-    np.testing.assert_allclose(result.info["saturated_share"], share, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(result.info.saturated_share, share, rtol=0, atol=1e-15)
 
 
 def test_delay_applies_the_command_of_d_periods_before(two_link):
@@ -279,7 +275,7 @@ def test_sensor_noise_is_seeded_and_of_its_size(two_link):
     """Same seed → identical record; another seed → another; std(q_meas − q) within 5 % of σ over 10 s."""
 
     def run(seed: int):
-        sensor = sensor_from_dict({"position_noise": [1e-4, 2e-4], "seed": seed}, 2)
+        sensor = Sensor(position_noise=(1e-4, 2e-4), seed=seed)
         return simulate(two_link, ctc_of(two_link), duration=10.0, control_period=1e-3, sensor=sensor)
 
     a, b, c = run(1), run(1), run(2)
@@ -287,7 +283,7 @@ def test_sensor_noise_is_seeded_and_of_its_size(two_link):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     assert not np.array_equal(a.q_meas, c.q_meas)
     np.testing.assert_allclose(np.std(a.q_meas - a.q, axis=0), [1e-4, 2e-4], rtol=0.05)
-    assert a.info["sensor"]["position_noise"] == [1e-4, 2e-4]
+    assert a.info.sensor["position_noise"] == [1e-4, 2e-4]
 
 
 def test_dry_friction_converges_when_the_step_is_halved(two_link):
@@ -315,15 +311,15 @@ def test_a_step_too_coarse_for_the_smoothing_is_refused_with_the_numbers(two_lin
 def test_error_stays_under_the_unmodelled_acceleration_bound(two_link, two_link_with_friction):
     """For ζ ≥ 1, max |e_i| ≤ sup|w_i| / K_p,i (w the unmodelled acceleration), on several plants."""
     plants = [
-        build_plant(two_link, payloads=[parse_payload_flag("0.5@link2:0,0,-0.2")]),
-        build_plant(two_link, viscous=[0.5, 0.3], disturbances=disturbances_from_config(
-            {"kind": "sine", "amplitude": [0.3, 0.1], "frequency_hz": 2.0}, 2)),
+        build_plant(two_link, payload=[parse_payload_flag("0.5@link2:0,0,-0.2")]),
+        build_plant(two_link, viscous=[0.5, 0.3], disturbance=[
+            Disturbance("sine", amplitude=(0.3, 0.1), frequency_hz=2.0)]),
         build_plant(two_link_with_friction, coulomb=[0.0, 0.0]),
     ]  # fmt: skip
     for plant in plants:
         result = simulate(plant, ctc_of(plant.nominal, compensation="none", kp=40.0, kd=2 * np.sqrt(40.0)),
                           duration=4.0)  # fmt: skip
-        bound = np.array(result.info["error_bound_rad"])
+        bound = np.array(result.info.error_bound_rad)
         assert np.all(result.max_abs_error() <= bound * (1 + 1e-9))
         assert np.all(result.max_abs_error() > 0.05 * bound)  # and not loose beyond use
 
@@ -332,7 +328,7 @@ def test_delay_and_difference_velocity_need_sampled_control(two_link):
     """A delay or a differenced velocity under continuous control is refused, saying why."""
     with pytest.raises(InvalidSimulation, match="needs sampled control"):
         simulate(two_link, duration=0.1, delay_periods=1)
-    sensor = sensor_from_dict({"velocity": "difference"}, 2)
+    sensor = Sensor(velocity="difference")
     with pytest.raises(InvalidSimulation, match="needs sampled"):
         simulate(two_link, duration=0.1, sensor=sensor)
 
@@ -341,10 +337,8 @@ def test_check_reports_the_bounds_of_friction_and_disturbance(two_link):
     """`check_robot(plant=...)` adds (2.4) f_B = max F_v, k_B ≤ ‖F_c‖ (estimated, holding) and (2.6) d_B."""
     from ctc.checks.suite import check_robot
 
-    dist = disturbances_from_config(
-        [{"kind": "constant", "value": [0.3, 0.0]}, {"kind": "sine", "amplitude": [0.0, 0.4], "frequency_hz": 1.0}], 2
-    )
-    plant = build_plant(two_link, viscous=[0.8, 0.5], coulomb=[0.6, 0.4], disturbances=dist)
+    dist = [Disturbance("constant", value=(0.3, 0.0)), Disturbance("sine", amplitude=(0.0, 0.4), frequency_hz=1.0)]
+    plant = build_plant(two_link, viscous=[0.8, 0.5], coulomb=[0.6, 0.4], disturbance=dist)
     report = check_robot(two_link, samples=200, plant=plant)
     rows = {r.name: r for r in report.rows if r.section in ("2.4", "2.6")}
     assert rows["friction: f_B = max F_v"].value == 0.8
@@ -381,13 +375,13 @@ def test_a_run_past_the_effort_limit_says_so_per_joint(two_link):
     weak = load_robot(two_link_urdf_path(), gravity=9.8)  # the same arm, loaded as a file
     weak.model.effortLimit[:] = [5.0, 50.0]
     result = simulate(weak, ctc_of(weak), duration=2.0)
-    lines = result.info["limit_exceedances"]
+    lines = result.info.limit_exceedances
     assert len(lines) == 1 and "'joint1'" in lines[0] and "× its URDF effort limit 5 N m" in lines[0]
     ratio = float(lines[0].split("× its")[0].split(", ")[-1])
     assert ratio == pytest.approx(result.max_abs_torque()[0] / 5.0, rel=1e-3)
     clamped = simulate(build_plant(weak, torque_limit="urdf"), ctc_of(weak), duration=2.0)
     assert np.all(np.abs(clamped.tau[:, 0]) <= 5.0)
-    assert "clamped the command on" in clamped.info["limit_exceedances"][0]
+    assert "clamped the command on" in clamped.info.limit_exceedances[0]
 
 
 def test_gains_too_fast_for_rk4_or_the_sampled_loop_are_warned_up_front(tmp_path, capsys):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ctc.record.info import RunInfo
 from ctc.record.layout import FIELDS
 from ctc.record.result import SimulationResult
 from ctc.runs.plots import FIGURES, save_figures
@@ -16,7 +17,9 @@ def test_names_that_break_matplotlibs_math_parser_are_plain_text(tmp_path):
     arrays = {"t": np.linspace(0.0, 0.4, rows)}
     for name, _, _ in FIELDS:
         arrays[name] = np.zeros((rows, len(names)))
-    result = SimulationResult(**arrays, q_names=names, v_names=names, info={"robot": "$\\sqrt{$", "control_mode": "x"})
+    result = SimulationResult(
+        **arrays, q_names=names, v_names=names, info=RunInfo(robot="$\\sqrt{$", control_mode="continuous")
+    )
     paths = save_figures(result, tmp_path)
     assert [p.name for p in paths] == list(FIGURES)
     assert all(p.stat().st_size > 1000 for p in paths)

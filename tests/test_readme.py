@@ -8,16 +8,41 @@ from pathlib import Path
 README = Path(__file__).resolve().parent.parent / "README.md"
 
 
-def test_readme_library_example_runs():
-    """The ```python block of "The library" section runs and its result tracks within the 1 ms-hold error."""
+def library_blocks() -> list[str]:
+    """The ```python blocks of "The library" section, in order."""
     text = README.read_text()
     section = text[text.index("## The library") :]
-    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    section = section[: section.index("\n## ", 1)]
+    return re.findall(r"```python\n(.*?)```", section, re.S)
+
+
+def test_readme_library_example_runs():
+    """The first ```python block of "The library" runs and its result tracks within the 1 ms-hold error."""
     scope: dict = {}
-    exec(compile(code, str(README), "exec"), scope)
+    exec(compile(library_blocks()[0], str(README), "exec"), scope)
     result = scope["result"]
-    assert result.status == "completed" and result.info["engine"] in ("generated", "kernel", "python")
+    assert result.status == "completed" and result.info.engine in ("generated", "kernel", "python")
     assert 1e-5 < result.max_abs_error().max() < 1e-2
+
+
+def test_readme_library_blocks_run_in_turn_with_the_public_names(tmp_path, monkeypatch):
+    """Every block of "The library" runs after the ones before it (in a scratch folder), with ctc.* names only.
+
+    The run spec made from objects, saved and run again into a folder, gives the run the objects give.
+    """
+    monkeypatch.chdir(tmp_path)
+    scope: dict = {}
+    blocks = library_blocks()
+    assert len(blocks) >= 3
+    for code in blocks:
+        assert "ctc.plant." not in code and "ctc.simulation." not in code  # no module paths: the public names
+        exec(compile(code, str(README), "exec"), scope)
+    spec, again = scope["spec"], scope["again"]
+    direct = scope["ctc"].simulate(scope["plant"], scope["adaptive"], scope["ctc"].paper_trajectory(), duration=2.0)
+    assert (tmp_path / "adaptive.toml").is_file() and (tmp_path / "runs/adaptive/config.toml").is_file()
+    assert spec.simulation.duration == 2.0 and spec.plant.payload[0].mass == 0.5
+    for name in ("q", "v", "tau", "phi"):
+        assert (getattr(again, name) == getattr(direct, name)).all(), name  # bit for bit
 
 
 def test_readme_quick_start_is_two_commands():

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from ctc import simulation
+from ctc.assembly import desired_grid, initial_state, steps_for
 from ctc.cli import main
 from ctc.engines import kernel, python_loop
 from ctc.engines.contract import LoopInput
@@ -15,7 +16,7 @@ from ctc.identification.data import read_data
 from ctc.record.files import RECORD_FILES, RECORD_FORMATS
 from ctc.record.result import SimulationResult
 from ctc.runs.saved import load_run
-from ctc.simulation import desired_grid, initial_state, simulate, steps_for
+from ctc.simulation import simulate
 
 FIELDS = ("t", "q", "v", "q_des", "v_des", "a_des", "tau", "e", "e_dot", "a")
 
@@ -75,13 +76,13 @@ def test_record_every_keeps_every_nth_row_and_the_full_figures(two_link, engine,
     kwargs = {"duration": 0.5, "control_period": period, "initial_error": 0.02, "engine": engine}
     full = simulate(two_link, **kwargs)
     sparse = simulate(two_link, record_every=7, **kwargs)
-    assert len(sparse.t) == 500 // 7 + 1 and sparse.info["record_every"] == 7
+    assert len(sparse.t) == 500 // 7 + 1 and sparse.info.record_every == 7
     for name in FIELDS:
         assert np.array_equal(getattr(full, name)[::7], getattr(sparse, name)), name
     assert sparse.steps == full.steps == 500
     for figure in ("max_abs_error", "rms_error", "max_abs_torque"):
         assert np.array_equal(getattr(full, figure)(), getattr(sparse, figure)()), figure
-    assert sparse.info["limits"] == full.info["limits"]
+    assert sparse.info.limits == full.info.limits
     assert np.array_equal(full.max_abs_error(), np.max(np.abs(full.e), axis=0))  # stats = the rows' figure
 
 

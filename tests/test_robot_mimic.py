@@ -87,7 +87,7 @@ def test_ctc_simulates_the_panda_with_its_mimic_fingers():
     robot = load_robot("panda")
     assert robot.nv == 8 and robot.mimic_joints
     runs = [simulate(robot, duration=0.3, engine=engine) for engine in ("python", "kernel")]
-    assert [r.info["engine"] for r in runs] == ["python", "kernel"]
+    assert [r.info.engine for r in runs] == ["python", "kernel"]
     for name in ("q", "v", "tau", "e"):
         a, b = getattr(runs[0], name), getattr(runs[1], name)
         assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(a))), name

@@ -78,7 +78,7 @@ def test_control_period_equal_to_the_step_differs_from_continuous(two_link):
     """Sampled at dt holds τ over the RK4 stages, so it is not the continuous run."""
     continuous = simulate(two_link, duration=1.0)
     sampled = simulate(two_link, duration=1.0, control_period=1e-3)
-    assert sampled.info["control_mode"] == "sampled" and continuous.info["control_mode"] == "continuous"
+    assert sampled.info.control_mode == "sampled" and continuous.info.control_mode == "continuous"
     assert np.max(np.abs(sampled.e)) > 1e3 * np.max(np.abs(continuous.e))
 
 

@@ -11,12 +11,12 @@ import pytest
 pa = pytest.importorskip("pyarrow")
 pq = pytest.importorskip("pyarrow.parquet")
 
-import ctc.sweep.runner as runner  # noqa: E402
+import ctc.sweeps.runner as runner  # noqa: E402
 from ctc.cli import main  # noqa: E402
 from ctc.exceptions import InvalidConfig, OutputDirError  # noqa: E402
-from ctc.sweep import replay, sweep  # noqa: E402
-from ctc.sweep.metrics import JOINT_METRICS  # noqa: E402
-from ctc.sweep.progress import SweepProgress  # noqa: E402
+from ctc.sweeps import replay, sweep  # noqa: E402
+from ctc.sweeps.metrics import JOINT_METRICS  # noqa: E402
+from ctc.sweeps.progress import SweepProgress  # noqa: E402
 
 PAYLOAD = {"payload": {"link": "link2", "mass": 0.0}}
 METRICS = ("status", "steps", "peak_abs_error", *JOINT_METRICS)
@@ -187,4 +187,4 @@ def test_the_base_file_is_read_relative_to_the_spec(tmp_path):
     (tmp_path / "run.toml").write_text("[simulation]\nduration = 0.3\n[controller]\nkd = 9.0\n")
     (tmp_path / "spec.toml").write_text('base = "run.toml"\n[sweep]\n"controller.kp" = [10, 20]\n')
     result = sweep(Path(tmp_path / "spec.toml"))
-    assert result.spec.base.kd == 9.0 and result.table.column("steps").to_pylist() == [300, 300]
+    assert result.spec.base.controller.kd == 9.0 and result.table.column("steps").to_pylist() == [300, 300]

@@ -15,7 +15,7 @@ import pytest
 pytest.importorskip("pyarrow")
 distributed = pytest.importorskip("distributed")
 
-from ctc.sweep import sweep  # noqa: E402
+from ctc.sweeps import sweep  # noqa: E402
 
 BIN = Path(sys.executable).parent
 #: 96 cases in the Python loop (about 10 ms each), 32 chunks of 3: a worker dies with chunks to do.

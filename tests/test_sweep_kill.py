@@ -12,7 +12,7 @@ import pytest
 
 pq = pytest.importorskip("pyarrow.parquet")
 
-from ctc.sweep import sweep  # noqa: E402
+from ctc.sweeps import sweep  # noqa: E402
 
 #: 360 cases in the Python loop (about 10 ms each, a part a second): long enough to be killed between parts.
 SPEC = """\

@@ -5,50 +5,52 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ctc.controller.spec import ControllerSpec
 from ctc.exceptions import InvalidConfig
-from ctc.runs.config import RunConfig
-from ctc.sweep import CaseSet, spec_from_dict
-from ctc.sweep.cases import case_seed
-from ctc.sweep.paths import apply_overrides, parse_path
-from ctc.sweep.spec import spec_diff
+from ctc.plant.payload import Payload
+from ctc.plant.plant import PlantSpec
+from ctc.spec.paths import parse_path
+from ctc.spec.run_spec import RunSpec
+from ctc.sweeps import CaseSet, spec_from_dict
+from ctc.sweeps.cases import case_seed
+from ctc.sweeps.spec import spec_diff
 
 
 def test_dotted_keys_map_onto_run_config_fields():
     """controller.kp is kp, simulation.control_period control_period, a bare field name its own section's key."""
-    cfg = apply_overrides(RunConfig(), {"controller.kp": 20.0, "simulation.control_period": 0.002, "duration": 2.0})
-    assert (cfg.kp, cfg.control_period, cfg.duration) == (20.0, 0.002, 2.0)
-    assert parse_path("duration").dotted == "simulation.duration"
+    spec = RunSpec().with_values({"controller.kp": 20.0, "simulation.control_period": 0.002, "duration": 2.0})
+    assert (spec.controller.kp, spec.simulation.control_period, spec.simulation.duration) == (20.0, 0.002, 2.0)
+    assert parse_path("duration", RunSpec).dotted == "simulation.duration"
 
 
 def test_wn_replaces_the_base_gains_as_in_runs():
-    """controller.wn over a base with kp/kd drops them and keeps the base's zeta (RunConfig.override's rule)."""
-    cfg = apply_overrides(RunConfig(kp=40.0, kd=12.6), {"controller.wn": 5.0, "controller.zeta": 1.0})
-    assert (cfg.kp, cfg.kd, cfg.wn, cfg.zeta) == (None, None, 5.0, 1.0)
+    """controller.wn over a base with kp/kd drops them and keeps the base's zeta (RunSpec.with_values's rule)."""
+    spec = RunSpec(controller=ControllerSpec(kp=40.0, kd=12.6))
+    c = spec.with_values({"controller.wn": 5.0, "controller.zeta": 1.0}).controller
+    assert (c.kp, c.kd, c.wn, c.zeta) == (None, None, 5.0, 1.0)
 
 
 def test_a_scalar_over_a_per_joint_list_applies_to_every_joint():
     """plant.coulomb = 0.5 over the base's [0.6, 0.4] is [0.5, 0.5]."""
-    cfg = apply_overrides(RunConfig(plant={"coulomb": [0.6, 0.4]}), {"plant.coulomb": 0.5})
-    assert cfg.plant == {"coulomb": [0.5, 0.5]}
+    spec = RunSpec(plant=PlantSpec(coulomb=(0.6, 0.4))).with_values({"plant.coulomb": 0.5})
+    assert spec.plant == PlantSpec(coulomb=(0.5, 0.5))
 
 
 def test_a_nested_key_changes_the_base_table_or_builds_it_with_its_link():
     """plant.payload.mass changes the base's payload; with plant.payload.link given it builds one."""
-    base = RunConfig(plant={"payload": {"link": "link2", "mass": 0.1, "com": [0, 0, 0.2]}})
-    assert apply_overrides(base, {"plant.payload.mass": 0.5}).plant["payload"] == {
-        "link": "link2", "mass": 0.5, "com": [0, 0, 0.2]
-    }  # fmt: skip
-    built = apply_overrides(RunConfig(), {"plant.payload.link": "link2", "plant.payload.mass": 0.5})
-    assert built.plant == {"payload": {"link": "link2", "mass": 0.5}}
+    base = RunSpec.from_dict({"plant": {"payload": {"link": "link2", "mass": 0.1, "com": [0, 0, 0.2]}}})
+    assert base.with_values({"plant.payload.mass": 0.5}).plant.payload == (Payload("link2", 0.5, (0, 0, 0.2)),)
+    built = RunSpec().with_values({"plant.payload.link": "link2", "plant.payload.mass": 0.5})
+    assert built.plant == PlantSpec(payload=(Payload("link2", 0.5),))
 
 
 def test_a_key_into_a_list_of_payloads_applies_to_each_or_to_the_indexed_one():
     """plant.payload.mass sets every payload of a list; plant.payload[1].mass only the second."""
-    base = RunConfig(plant={"payload": [{"link": "link1", "mass": 0.1}, {"link": "link2", "mass": 0.2}]})
-    every = apply_overrides(base, {"plant.payload.mass": 0.5}).plant["payload"]
-    one = apply_overrides(base, {"plant.payload[1].mass": 0.5}).plant["payload"]
-    assert [p["mass"] for p in every] == [0.5, 0.5]
-    assert [p["mass"] for p in one] == [0.1, 0.5]
+    base = RunSpec(plant=PlantSpec(payload=(Payload("link1", 0.1), Payload("link2", 0.2))))
+    every = base.with_values({"plant.payload.mass": 0.5}).plant.payload
+    one = base.with_values({"plant.payload[1].mass": 0.5}).plant.payload
+    assert [p.mass for p in every] == [0.5, 0.5]
+    assert [p.mass for p in one] == [0.1, 0.5]
 
 
 @pytest.mark.parametrize(
@@ -96,7 +98,7 @@ def test_ids_are_stable_and_seeds_derive_from_the_spec_seed_and_index():
     spawned = np.random.SeedSequence(7).spawn(5)
     assert [c.seed for c in a] == [int(s.generate_state(1, np.uint64)[0]) >> 1 for s in spawned]
     assert [c.seed for c in a] == [case_seed(7, i) for i in range(5)]
-    assert a[2].config(a.spec.base).seed == a[2].seed
+    assert a[2].spec(a.spec.base).simulation.seed == a[2].seed
 
 
 def test_seeds_same_gives_every_case_the_spec_seed():

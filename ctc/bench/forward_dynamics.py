@@ -49,7 +49,8 @@ def chain_robot(n: int) -> Robot:
 
 
 def _input(robot: Robot, algorithm: ForwardDynamics, steps: int) -> LoopInput:
-    from ctc.simulation import default_controller, desired_grid, initial_state
+    from ctc.assembly import desired_grid, initial_state
+    from ctc.simulation import default_controller
     from ctc.trajectories import random_reach
 
     grid = desired_grid(robot, random_reach(robot, duration=steps * 1e-3), 1e-3, steps)

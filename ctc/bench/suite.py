@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ctc.assembly import desired_grid, initial_state, steps_for
 from ctc.bench.forward_dynamics import forward_dynamics
 from ctc.bench.generated import first_use
 from ctc.bench.memory import memory, peak_rss_mb
@@ -48,13 +49,13 @@ from ctc.controller import ComputedTorque
 from ctc.engines.contract import LoopInput, LoopOutput
 from ctc.gains import Gains
 from ctc.names import EngineName
-from ctc.plant.disturbance import disturbances_from_config
-from ctc.plant.payload import parse_payload_flag
+from ctc.plant.disturbance import Disturbance
+from ctc.plant.payload import Payload
 from ctc.plant.plant import Plant, build_plant
-from ctc.plant.sensor import Sensor, sensor_from_dict
+from ctc.plant.sensor import Sensor
 from ctc.record.result import SimulationResult
 from ctc.robot import Robot, load_robot
-from ctc.simulation import default_controller, default_trajectory, desired_grid, initial_state, simulate, steps_for
+from ctc.simulation import default_controller, default_trajectory, simulate
 from ctc.trajectories import Trajectory
 
 __all__ = [
@@ -234,8 +235,8 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
 
     def ours(engine: EngineName) -> SimulationResult:
         result = simulate(robot, ctrl, trajectory, duration=duration, dt=DT, control_period=period, engine=engine)
-        if engine == "kernel":
-            loops.append(result.info["loop_s"])
+        if engine == "kernel" and result.info.loop_s is not None:
+            loops.append(result.info.loop_s)
         return result
 
     def plain():
@@ -260,7 +261,7 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
     q_end, v_end = end.q[-1], end.v[-1]
     wall = out["wall_s"]
     out.update(
-        engine=ours("auto").info["engine"],  # the default engine's name
+        engine=ours("auto").info.engine,  # the default engine's name
         generated_note=generated_note,
         loop_s=statistics.median(loops),
         rtf=duration / wall,
@@ -302,18 +303,15 @@ def full_plant(robot: Robot) -> tuple[Plant, Sensor]:
     reversals), τ_d = 0.3 N m + a 2 Hz sine + 20 Hz filtered noise, 0.5 kg on the forearm, 1e-4 rad noise.
     """
     nv = robot.nv
-    dist = disturbances_from_config(
-        [
-            {"kind": "constant", "value": [0.3] + [0.0] * (nv - 1)},
-            {"kind": "sine", "amplitude": 0.1, "frequency_hz": 2.0},
-            {"kind": "noise", "std": 0.05, "bandwidth_hz": 20.0, "seed": 3},
-        ],
-        nv,
+    dist = (
+        Disturbance("constant", value=(0.3,) + (0.0,) * (nv - 1)),
+        Disturbance("sine", amplitude=0.1, frequency_hz=2.0),
+        Disturbance("noise", std=0.05, bandwidth_hz=20.0, seed=3),
     )
     viscous, coulomb = [0.8, 0.5][:nv] + [0.5] * max(0, nv - 2), [0.6, 0.4][:nv] + [0.4] * max(0, nv - 2)
-    plant = build_plant(robot, viscous=viscous, coulomb=coulomb, payloads=[parse_payload_flag("0.5@link2:0,0,-0.2")],
-                        disturbances=dist)  # fmt: skip
-    return plant, sensor_from_dict({"position_noise": 1e-4, "seed": 1}, nv)
+    payload = Payload("link2", 0.5, (0.0, 0.0, -0.2))
+    plant = build_plant(robot, viscous=viscous, coulomb=coulomb, payload=[payload], disturbance=dist)
+    return plant, Sensor(position_noise=1e-4, seed=1)
 
 
 def full_plant_run(robot: Robot, sizes: Sizes) -> dict:
@@ -375,7 +373,8 @@ def _kernel_batch(robot: Robot, trajectory: Trajectory, cases: list[dict], threa
     runs = []
     for c in cases:
         q0, v0 = initial_state(robot, grid, initial_error=c["initial_error"])
-        runs.append(LoopInput(robot.model, ComputedTorque(robot, c["gains"]), grid, q0, v0, DT, n))
+        ctrl = ComputedTorque(robot, c["gains"], copy_model=False)  # a batch shares one controller model
+        runs.append(LoopInput(robot.model, ctrl, grid, q0, v0, DT, n))
     return kernel.run_batch(runs, threads=threads)
 
 

@@ -105,13 +105,14 @@ def _per_case(t: dict[str, Any], n: int) -> dict[str, Any]:
 def _kernel_only(spec: Any) -> dict[str, Any]:
     """The kernel's stepping alone: the sweep's own inputs, one batch per model, one thread."""
     from ctc.engines import kernel
-    from ctc.sweep.cases import CaseSet
-    from ctc.sweep.loop_inputs import InputBuilder
+    from ctc.memo import Memo
+    from ctc.sweeps.cases import CaseSet
+    from ctc.sweeps.prepare import prepare
 
-    builder = InputBuilder()
+    memo = Memo()
     batches: dict[int, list] = {}
     for case in CaseSet(spec):
-        inp = builder.prepare(case.config(spec.base)).inp
+        inp = prepare(case.spec(spec.base), memo).inp
         batches.setdefault(id(inp.plant), []).append(inp)
     return _timed(lambda: [kernel.run_batch(b, threads=1) for b in batches.values()])
 
@@ -119,7 +120,7 @@ def _kernel_only(spec: Any) -> dict[str, Any]:
 def _one_by_one(spec: Any, count: int, engine: str) -> dict[str, Any]:
     from ctc.exceptions import SimulationDiverged
     from ctc.runs.run import build_run
-    from ctc.sweep.cases import CaseSet
+    from ctc.sweeps.cases import CaseSet
 
     cases = CaseSet(spec)
     step = max(1, len(cases) // count)
@@ -128,7 +129,7 @@ def _one_by_one(spec: Any, count: int, engine: str) -> dict[str, Any]:
     def run() -> None:
         for case in chosen:
             try:
-                build_run(case.config(spec.base).override(engine=engine)).simulate()
+                build_run(case.spec(spec.base).with_values({"simulation.engine": engine})).simulate()
             except SimulationDiverged:
                 pass
 
@@ -136,8 +137,8 @@ def _one_by_one(spec: Any, count: int, engine: str) -> dict[str, Any]:
 
 
 def _dask(spec: Any, workers: int) -> dict[str, Any]:
-    from ctc.sweep import sweep
-    from ctc.sweep.executors.dask import DaskExecutor
+    from ctc.sweeps import sweep
+    from ctc.sweeps.executors.dask import DaskExecutor
 
     executor = DaskExecutor(workers=workers)
     try:
@@ -155,7 +156,7 @@ _CHILD = """
 import json, sys, tempfile
 from ctc.bench.memory import peak_rss_mb
 from ctc.bench.sweep import bench_spec
-from ctc.sweep import sweep
+from ctc.sweeps import sweep
 n_kp, n_m, duration, workers = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
 with tempfile.TemporaryDirectory() as out:
     result = sweep(bench_spec(n_kp, n_m, duration), out=out, workers=workers, figures=False)
@@ -181,8 +182,8 @@ def sweep_memory(cases: int, duration: float, workers: int = 2) -> dict[str, Any
 def sweep_bench(quick: bool = False, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """The ``sweep`` part of the benchmark report (see the module docstring); ``quick``: tiny sizes, the same keys."""
     from ctc.engines.kernel import usable_cores
-    from ctc.sweep import sweep
-    from ctc.sweep.spec import as_spec
+    from ctc.sweeps import sweep
+    from ctc.sweeps.spec import as_spec
 
     say = progress or (lambda text: None)
     sizes = QUICK if quick else FULL

@@ -26,7 +26,7 @@ from ctc.controller.computed_torque import ComputedTorque
 from ctc.controller.feedforward import FeedForward
 from ctc.controller.pd import PD, PDGravity
 from ctc.exceptions import InvalidConfig
-from ctc.gains import Gains
+from ctc.gains import DiagonalGains, Gains
 from ctc.names import CONTROLLER_KINDS, FrictionCompensation
 from ctc.plant.friction import Friction
 from ctc.robot import Robot
@@ -62,12 +62,23 @@ CONTROLLERS: dict[str, type[Controller]] = _registry(ComputedTorque, FeedForward
 def make_controller(
     kind: str,
     robot: Robot,
-    gains: Gains,
+    gains: Gains | DiagonalGains,
     *,
     friction_compensation: FrictionCompensation | None = None,
     friction: Friction | None = None,
+    copy_model: bool = True,
 ) -> Controller:
-    """Build a built-in controller by its kind (one of :data:`CONTROLLERS`), with its defaults otherwise."""
+    """Build a built-in controller by its kind (one of :data:`CONTROLLERS`), with its defaults otherwise.
+
+    ``ctc.make_controller("ctc", robot, ctc.gains_from_wn_zeta(6.3246, 1.0))``: per-joint gains of one value
+    are every joint's. The controller works on its own copy of ``robot``'s model (``copy_model``).
+
+    Raises:
+        InvalidConfig: an unknown kind (the kinds named).
+        InvalidGain: gains for another number of joints.
+    """
     if kind not in CONTROLLERS:
         raise InvalidConfig("controller.kind", f"unknown controller {kind!r}", valid=sorted(CONTROLLERS))
-    return CONTROLLERS[kind](robot, gains, friction_compensation=friction_compensation, friction=friction)
+    return CONTROLLERS[kind](
+        robot, gains, friction_compensation=friction_compensation, friction=friction, copy_model=copy_model
+    )

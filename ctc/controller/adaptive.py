@@ -74,7 +74,7 @@ from numpy.typing import ArrayLike
 from ctc.controller.base import Controller, is_builtin
 from ctc.engines.contract import Adaptation, KernelLaw
 from ctc.exceptions import InvalidConfig, InvalidGain
-from ctc.gains import Gains
+from ctc.gains import DiagonalGains, Gains
 from ctc.joints import has_mimic_joints
 from ctc.names import FrictionCompensation
 from ctc.plant.friction import Friction
@@ -252,7 +252,7 @@ class AdaptiveComputedTorque(Controller, builtin=True):
     def __init__(
         self,
         robot: Robot,
-        gains: Gains,
+        gains: Gains | DiagonalGains,
         *,
         lambda_: ArrayLike | None = None,
         damping: ArrayLike | None = None,
@@ -262,6 +262,7 @@ class AdaptiveComputedTorque(Controller, builtin=True):
         project: bool = False,
         friction_compensation: FrictionCompensation | None = None,
         friction: Friction | None = None,
+        copy_model: bool = True,
     ) -> None:
         if has_mimic_joints(robot.model):
             raise InvalidConfig(
@@ -269,7 +270,14 @@ class AdaptiveComputedTorque(Controller, builtin=True):
                 f"adaptive control needs Pinocchio's joint torque regressor, which refuses the mimic joints of robot "
                 f"{robot.name!r} ({', '.join(robot.mimic_joints)}): lock them or load the robot without mimic",
             )
-        super().__init__(robot, gains, friction_compensation=friction_compensation, friction=friction)
+        super().__init__(
+            robot, gains, friction_compensation=friction_compensation, friction=friction, copy_model=copy_model
+        )
+        robot, gains = self.robot, self.gains
+        given = {"lambda_": lambda_, "damping": damping, "gamma": gamma, "adaptation_rate": adaptation_rate}
+        given |= {"phi0": phi0, "project": project or None}
+        #: The options given beyond the gains (a run spec has no key for them).
+        self.options = {k: v for k, v in given.items() if v is not None}
         nv, p = robot.nv, 10 * (robot.model.njoints - 1)
         m0 = pin.crba(self._model, self._data, robot.q_ref)  # (nv, nv)
         self.m0 = np.triu(m0) + np.triu(m0, 1).T

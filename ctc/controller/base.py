@@ -9,8 +9,8 @@ Every controller maps the measured state and the desired motion to joint torques
 with the tracking errors :math:`e = q_{des} \ominus q` (``pin.difference``, so
 continuous joints work) and :math:`\dot e = \dot q_{des} - \dot q`.
 
-The controller owns its model: pass a :class:`~ctc.robot.Robot` whose model may
-differ from the plant's (model mismatch) — the simulator never shares one.
+The controller owns its model: it copies the :class:`~ctc.robot.Robot`'s model it is given (whose model
+may differ from the plant's: model mismatch), so the plant never shares it.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 
 from ctc.engines.contract import KernelLaw
 from ctc.exceptions import InvalidConfig, InvalidGain
-from ctc.gains import Gains
+from ctc.gains import DiagonalGains, Gains
 from ctc.names import FRICTION_COMPENSATIONS, ControllerKind, FrictionCompensation
 from ctc.plant.friction import DEFAULT_SMOOTHING, Friction, friction_of_model
 from ctc.robot import Robot
@@ -37,8 +37,7 @@ __all__ = ["PAPER_KD", "PAPER_KP", "Controller", "StepFn", "is_builtin"]
 StepFn = Callable[[ArrayLike, ArrayLike, ArrayLike, ArrayLike, ArrayLike], np.ndarray]
 
 #: The gains printed in the paper (Sec. 5): K_p = diag(40, 40), K_d = diag(12.6, 12.6).
-PAPER_KP = 40.0
-PAPER_KD = 12.6
+PAPER_KP, PAPER_KD = 40.0, 12.6
 
 
 def is_builtin(controller: object) -> bool:
@@ -61,6 +60,8 @@ class Controller(ABC):
         friction_compensation: "model", "desired" or "none"; default "model" for computed torque
             and its feed-forward variant, "none" for the PD baselines.
         friction: the model's friction F̂ (default: the URDF's, with ε = 1e-3 rad/s).
+        copy_model: work on a copy of the robot's model (the default, so that the plant never shares it by
+            accident); False shares the model given (controllers that one kernel batch runs on one model).
 
     Attributes:
         kind: a short name ("ctc", "feedforward", "pd", "pd_gravity", "adaptive" for the built-in
@@ -83,11 +84,15 @@ class Controller(ABC):
     def __init__(
         self,
         robot: Robot,
-        gains: Gains,
+        gains: Gains | DiagonalGains,
         *,
         friction_compensation: FrictionCompensation | None = None,
         friction: Friction | None = None,
+        copy_model: bool = True,
     ) -> None:
+        if isinstance(gains, DiagonalGains):  # eq. (6)'s per-joint gains: one value is every joint's
+            gains = gains.to_gains(robot.nv) if gains.kp.size in (1, robot.nv) else gains.to_gains()
+        robot = robot.copy() if copy_model else robot
         if gains.kp.shape != (robot.nv, robot.nv):
             raise InvalidGain(
                 "kp",

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.controller.base import Controller
-from ctc.gains import Gains
+from ctc.gains import DiagonalGains, Gains
 from ctc.names import FrictionCompensation
 from ctc.plant.friction import Friction
 from ctc.robot import Robot
@@ -33,13 +33,16 @@ class PD(Controller, builtin=True):
     def __init__(
         self,
         robot: Robot,
-        gains: Gains,
+        gains: Gains | DiagonalGains,
         *,
         friction_compensation: FrictionCompensation | None = None,
         friction: Friction | None = None,
+        copy_model: bool = True,
     ) -> None:
-        super().__init__(robot, gains, friction_compensation=friction_compensation, friction=friction)
-        self.m0 = pin.crba(self._model, self._data, robot.q_ref).copy()  # (nv, nv)
+        super().__init__(
+            robot, gains, friction_compensation=friction_compensation, friction=friction, copy_model=copy_model
+        )
+        self.m0 = pin.crba(self._model, self._data, self.robot.q_ref).copy()  # (nv, nv)
         self._m0kp = self.m0 @ self._kp
         self._m0kd = self.m0 @ self._kd
 

@@ -466,7 +466,7 @@ class Divergence:
         tau: torque [N m], shape (nv,).
         e: position error [rad], shape (nv,).
         e_dot: velocity error [rad/s], shape (nv,).
-        cause: the first failed test (see :data:`DIVERGENCE_CAUSES`).
+        cause: the first failed test ("non_finite", "tau_bound" or "v_bound").
         joint: the first joint named in ``message``.
         message: what broke, by quantity and joint, e.g. "|v| > 1000 rad/s at joint2 (1861 rad/s)".
     """

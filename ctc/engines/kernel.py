@@ -83,18 +83,22 @@ from ctc.names import (
 __all__ = [
     "GENERATED_LAW_KINDS",
     "ControlLaw",
+    "Outcome",
     "available",
-    "choose_engine",
     "engine_choice",
+    "extension",
     "law_dict",
+    "load_extension",
     "run_batch",
+    "run_cases",
     "run_loop",
     "unavailable_reason",
     "usable_cores",
 ]
 
 
-def _load_extension() -> tuple[ModuleType | None, str | None]:
+def load_extension() -> tuple[ModuleType | None, str | None]:
+    """Import ``ctc.engines._kernel`` and check it: (the module, None), or (None, why it cannot be used)."""
     try:
         _kernel = importlib.import_module("ctc.engines._kernel")
     except ImportError as err:
@@ -123,7 +127,12 @@ def _load_extension() -> tuple[ModuleType | None, str | None]:
     return _kernel, None
 
 
-_kernel, _UNAVAILABLE = _load_extension()
+_kernel, _UNAVAILABLE = load_extension()
+
+
+def extension() -> ModuleType | None:
+    """The compiled extension in use (None when it is unavailable: :func:`unavailable_reason`)."""
+    return _kernel
 
 
 def available() -> bool:
@@ -161,11 +170,6 @@ def generated_reason(controller: LoopController, plant: pin.Model) -> str | None
         if bad is not None:
             return bad[1]
     return None
-
-
-def choose_engine(value: object, controller: LoopController, plant: pin.Model, *, generated: bool = True) -> EngineName:
-    """The engine that runs ``controller`` on ``plant`` for engine ``value`` (:func:`engine_choice`, no note)."""
-    return engine_choice(value, controller, plant, generated=generated)[0]
 
 
 def engine_choice(
@@ -239,13 +243,13 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     law = _law(inp)
     rec = empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law), inp.record_every)
     flags = np.zeros(2, dtype=np.int64)  # [step reached, stop requested]
-    outcome: list[_Outcome] = []
+    outcome: list[Outcome] = []
     failure: list[BaseException] = []
     done = threading.Event()  # set by the worker: Event.wait stays right when Ctrl-C interrupts it
 
     def work() -> None:
         try:
-            outcome.extend(_run([inp], [law], [rec], 1, flags))
+            outcome.extend(run_cases([inp], [law], [rec], 1, flags))
         except BaseException as err:  # handed to the caller's thread
             failure.append(err)
         finally:
@@ -304,7 +308,7 @@ def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[L
         empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law), inp.record_every)
         for inp, law in zip(inputs, laws, strict=True)
     ]
-    outcomes = _run(inputs, laws, records, threads)
+    outcomes = run_cases(inputs, laws, records, threads)
     return [
         LoopOutput.of_record(rec, case.rows, "completed", None, *case.figures)
         if case.status == "completed"
@@ -328,7 +332,7 @@ def _parameters(law: KernelLaw) -> int:
     return 0 if law.adaptation is None else law.adaptation.size
 
 
-class _Outcome(NamedTuple):
+class Outcome(NamedTuple):
     """How the kernel ended one case: valid rows, status, healthy steps, and the figures of :class:`LoopOutput`."""
 
     rows: int
@@ -337,14 +341,17 @@ class _Outcome(NamedTuple):
     figures: tuple[np.ndarray, LoopStats, float]  # saturated steps per joint, statistics, the loop's seconds
 
 
-def _run(
+def run_cases(
     inputs: Sequence[LoopInput],
     laws: Sequence[KernelLaw],
     records: Sequence[dict[str, np.ndarray]],
     threads: int,
     flags: np.ndarray | None = None,
-) -> list[_Outcome]:
-    """Check and run the inputs, writing into ``records``; how each ended."""
+) -> list[Outcome]:
+    """Check and run the inputs, writing into ``records``; how each ended (:func:`run_batch` builds the records).
+
+    ``flags``: the stop flags the loop polls ([0, 1] stops it at its first check), for the first input.
+    """
     if not inputs:
         return []
     plant, ctrl = _shared_models(inputs, laws)
@@ -352,13 +359,13 @@ def _run(
     if flags is not None:
         packed[0]["control"] = flags
     raw = cast(ModuleType, _kernel).run_batch(plant, ctrl, packed, list(records), threads)
-    outcomes: list[_Outcome] = []
+    outcomes: list[Outcome] = []
     for i, (rows, code, message, saturated, steps, figures, seconds) in enumerate(raw):
         status = KERNEL_STATUSES[code]
         if status == "error":  # a C++ exception: an input the checks here let through
             raise InvalidSimulation(f"case {i}: the kernel failed: {message}")
         stats = LoopStats(steps, *(np.asarray(figures[key], dtype=float) for key in _STATS))
-        outcomes.append(_Outcome(rows, status, steps, (np.array(saturated, dtype=np.int64), stats, seconds)))
+        outcomes.append(Outcome(rows, status, steps, (np.array(saturated, dtype=np.int64), stats, seconds)))
     return outcomes
 
 
@@ -366,7 +373,7 @@ def _run(
 _STATS = ("v_max", "tau_max", "e_max", "e_ssq", "q_min", "q_max")
 
 
-def _diverged(inp: LoopInput, rec: dict[str, np.ndarray], case: _Outcome) -> LoopOutput:
+def _diverged(inp: LoopInput, rec: dict[str, np.ndarray], case: Outcome) -> LoopOutput:
     """The output of a run the kernel stopped at step ``case.steps`` (its row ``case.rows`` written, unhealthy)."""
     cause = cast(DivergenceCause, case.status)  # not "completed" (the caller's test) nor "error" (raised by _run)
     rows = case.rows

@@ -114,11 +114,6 @@ def body_jacobians(theta: FloatArray) -> FloatArray:
     return (d_j.reshape(nb, 10, 16) @ J_TO_PARAMETERS.T).transpose(0, 2, 1)
 
 
-def body_jacobian(theta: FloatArray) -> FloatArray:
-    """∂φ/∂θ (10, 10) of one body's θ (10,)."""
-    return body_jacobians(np.asarray(theta, dtype=float)[None, :])[0]
-
-
 def theta_of(j: FloatArray) -> FloatArray:
     """θ (10,) of a positive definite J (4, 4): U = P L P with P L Lᵀ P = P J P (Cholesky of the reversed J)."""
     p = np.eye(4)[::-1]

@@ -425,10 +425,10 @@ def verify_closed_loop(exc: Excitation, *, kp: float = 40.0, kd: float = 12.6, d
 
     from ctc.controller import ComputedTorque
     from ctc.gains import Gains
-    from ctc.simulation import limit_usage, model_copy, simulate
+    from ctc.simulation import limit_usage, simulate
 
     robot = exc.robot
-    controller = ComputedTorque(model_copy(robot), Gains.from_values(kp, kd, robot.nv))
+    controller = ComputedTorque(robot, Gains.from_values(kp, kd, robot.nv))
     steps = max(1, round(exc.trajectory.period / dt))
     result = simulate(robot, controller, exc.trajectory, duration=steps * dt, dt=dt)
     return dataclasses.replace(exc, closed_loop=result, closed_loop_limits=limit_usage(robot, result))

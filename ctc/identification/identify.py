@@ -28,7 +28,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ctc.exceptions import InvalidConfig
-from ctc.identification.base_parameters import BaseParameters, base_parameters, numeric_rank
+from ctc.identification.base_parameters import BaseParameters, base_parameters
 from ctc.identification.consistent import DEFAULT_REGULARIZATION, ConsistentFit, fit_consistent
 from ctc.identification.data import DataSource, IdentificationData, as_data, recorded_smoothing
 from ctc.identification.least_squares import METHODS, LeastSquaresFit, fit
@@ -359,10 +359,3 @@ def identify(
         consistent=cons,
         level=level,
     )
-
-
-def data_rank(identification: Identification) -> int:
-    """The numeric rank of the stacked base regressor of the fitting data (by pivoted QR)."""
-    data = identification.data
-    w = identification.base.reduce(identification.regressor.stacked(data.q, data.v, data.a))
-    return numeric_rank(w)

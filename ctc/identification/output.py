@@ -25,11 +25,12 @@ from typing import Any
 
 import numpy as np
 
+from ctc.controller.spec import ControllerSpec
 from ctc.identification.excitation import Excitation
 from ctc.identification.identify import Identification, Validation
-from ctc.robot import Robot
-from ctc.runs.config import RunConfig
+from ctc.robot import Robot, RobotSpec
 from ctc.runs.folder import RunDir
+from ctc.spec.run_spec import RunSpec, SimulationSpec
 
 #: File names of the output folder.
 JSON_FILE = "identified.json"
@@ -166,8 +167,8 @@ EXCITE_CONFIG_FILE, EXCITE_SUMMARY_FILE, EXCITE_RECORD_FILE, EXCITE_FIGURE_FILE 
 )
 
 
-def run_config(exc: Excitation, *, kp: float = 40.0, kd: float = 12.6, dt: float = 1e-3, periods: int = 1) -> RunConfig:
-    """The run configuration that simulates the excitation.
+def run_spec(exc: Excitation, *, kp: float = 40.0, kd: float = 12.6, dt: float = 1e-3, periods: int = 1) -> RunSpec:
+    """The run spec that simulates the excitation.
 
     ``ctc simulate --config excitation.toml`` runs it: the robot as loaded (source, gravity, locked
     joints), computed torque with K_p = kp, K_d = kd, the Fourier trajectory, ``periods`` periods.
@@ -175,17 +176,11 @@ def run_config(exc: Excitation, *, kp: float = 40.0, kd: float = 12.6, dt: float
     robot = exc.robot
     g = robot.gravity
     gravity = float(-g[2]) if np.allclose(g[:2], 0.0) and g[2] <= 0 else None
-    return RunConfig(
-        source=str(robot.source),
-        gravity=gravity,
-        lock=list(robot.locked_joints),
-        package_dirs=[],
-        kind="ctc",
-        kp=kp,
-        kd=kd,
-        trajectory=exc.trajectory.to_dict(),
-        duration=round(periods * exc.trajectory.period / dt) * dt,
-        dt=dt,
+    return RunSpec(
+        robot=RobotSpec(source=str(robot.source), gravity=gravity, lock=tuple(robot.locked_joints)),
+        controller=ControllerSpec(kind="ctc", kp=kp, kd=kd),
+        trajectory=exc.trajectory,
+        simulation=SimulationSpec(duration=round(periods * exc.trajectory.period / dt) * dt, dt=dt),
     )
 
 
@@ -199,15 +194,13 @@ def write_excitation(
         out: the output folder, or an open :class:`~ctc.runs.folder.RunDir` (the caller commits).
         figures: write excitation.png (needs matplotlib).
         force: write into a folder with files ctc did not write.
-        **config: kp, kd, dt, periods of :func:`run_config`.
+        **config: kp, kd, dt, periods of :func:`run_spec`.
 
     Returns:
         the output folder's path.
     """
-    from ctc.runs.config import config_to_toml
-
     folder = out if isinstance(out, RunDir) else RunDir(out, force=force)
-    folder.write_text(EXCITE_CONFIG_FILE, config_to_toml(run_config(exc, **config)))
+    folder.write_text(EXCITE_CONFIG_FILE, run_spec(exc, **config).to_toml())
     folder.write_text(EXCITE_SUMMARY_FILE, json.dumps(exc.to_dict(), indent=2) + "\n")
     if exc.closed_loop is not None:
         folder.write_text(EXCITE_RECORD_FILE, exc.closed_loop.to_csv_text())

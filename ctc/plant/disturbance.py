@@ -18,14 +18,15 @@ Values are per joint [N m | N]: one number for every joint, or a list of nv.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any, Literal, get_args
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal, cast, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctc.exceptions import InvalidConfig
+from ctc.names import PerJoint
 from ctc.plant.friction import FloatArray, joint_vector
 
 DisturbanceKind = Literal["constant", "step", "sine", "noise"]
@@ -40,55 +41,129 @@ _KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 }
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class Disturbance:
-    """One term of τ_d(t) (see the module docstring); per-joint values have shape (nv,).
+    """One term of τ_d(t) (see the module docstring): ``Disturbance("sine", amplitude=0.2, frequency_hz=1.5)``.
+
+    Per-joint values are one number for every joint or one per joint [N m | N]; each kind takes its own keys
+    (``constant``: value; ``step``: time, value; ``sine``: amplitude, frequency_hz, phase; ``noise``: std,
+    bandwidth_hz, seed).
 
     Attributes:
         kind: "constant", "step", "sine" or "noise".
         value: constant and step: τ_d [N m | N].
         time: step: when it starts [s].
         amplitude: sine: [N m | N].
-        frequency_hz: sine: f [Hz].
-        phase: sine: [rad].
-        std: noise: σ [N m | N].
-        bandwidth_hz: noise: the low-pass cut-off f_c [Hz].
-        seed: noise: the random seed.
+        frequency_hz: sine: f [Hz] > 0.
+        phase: sine: [rad] (default 0).
+        std: noise: σ [N m | N] ≥ 0.
+        bandwidth_hz: noise: the low-pass cut-off f_c [Hz] > 0.
+        seed: noise: the random seed (None: the run's seed plus the term's index in the list).
+
+    Raises:
+        InvalidConfig: an unknown kind, a key of another kind, a missing key, a value of the wrong type
+            (the key named).
     """
 
     kind: DisturbanceKind
-    value: FloatArray | None = None
-    time: float = 0.0
-    amplitude: FloatArray | None = None
-    frequency_hz: float = 0.0
-    phase: float = 0.0
-    std: FloatArray | None = None
-    bandwidth_hz: float = 0.0
-    seed: int = 0
+    value: PerJoint | None = None
+    time: float | None = None
+    amplitude: PerJoint | None = None
+    frequency_hz: float | None = None
+    phase: float | None = None
+    std: PerJoint | None = None
+    bandwidth_hz: float | None = None
+    seed: int | None = field(default=None, metadata={"what": "an integer >= 0"})
 
-    def sample(self, t: FloatArray) -> FloatArray:
-        """τ_d of this term at times ``t`` [s] (shape (J,), uniformly spaced for noise), shape (J, nv)."""
+    def __post_init__(self) -> None:
+        """The kind's keys only, the required ones given, numbers finite, per-joint values as tuples."""
+        if self.kind not in DISTURBANCE_KINDS:
+            raise InvalidConfig("kind", f"expected one of the disturbance kinds, got {self.kind!r}", DISTURBANCE_KINDS)
+        required, optional = _KEYS[self.kind]
+        for key in _ALL_KEYS:
+            given = getattr(self, key) is not None
+            if given and key not in (*required, *optional):
+                raise InvalidConfig(key, f"unknown key for a {self.kind} disturbance", ("kind", *required, *optional))
+            if not given and key in required:
+                raise InvalidConfig(key, f"missing, required for a {self.kind} disturbance")
+        for key in ("value", "amplitude", "std"):
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, _per_joint(getattr(self, key), key))
+        for key in ("time", "frequency_hz", "phase", "bandwidth_hz"):
+            value = getattr(self, key)
+            if value is not None:
+                object.__setattr__(self, key, _number(value, key, positive=key.endswith("_hz")))
+        seed = self.seed
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+            raise InvalidConfig("seed", f"expected an integer >= 0, got {seed!r}")
+
+    def check(self, nv: int, where: str) -> None:
+        """Refuse per-joint values of another length than nv, or a negative std (``where``: its key).
+
+        Raises:
+            InvalidConfig: the value's key under ``where``.
+        """
+        for key in ("value", "amplitude", "std"):
+            given = getattr(self, key)
+            if given is not None:
+                joint_vector(given, nv, f"{where}.{key}", nonnegative=key == "std")
+
+    def sample(self, t: FloatArray, nv: int, seed: int = 0) -> FloatArray:
+        """τ_d of this term at times ``t`` [s] (shape (J,), uniform for noise), shape (J, nv).
+
+        ``seed``: the noise's seed when the term has none.
+        """
         if self.kind == "constant":
-            return np.broadcast_to(_req(self.value), (len(t), _req(self.value).size)).copy()
+            value = _vector(self.value, nv)
+            return np.broadcast_to(value, (len(t), value.size)).copy()
         if self.kind == "step":
-            return np.where((t >= self.time)[:, None], _req(self.value)[None, :], 0.0)
+            return np.where((t >= cast(float, self.time))[:, None], _vector(self.value, nv)[None, :], 0.0)
         if self.kind == "sine":
-            return _req(self.amplitude)[None, :] * np.sin(2 * math.pi * self.frequency_hz * t[:, None] + self.phase)
-        return _filtered_noise(t, _req(self.std), self.bandwidth_hz, self.seed)
+            phase = 0.0 if self.phase is None else self.phase
+            f = cast(float, self.frequency_hz)
+            return _vector(self.amplitude, nv)[None, :] * np.sin(2 * math.pi * f * t[:, None] + phase)
+        noise_seed = seed if self.seed is None else self.seed
+        return _filtered_noise(t, _vector(self.std, nv), cast(float, self.bandwidth_hz), noise_seed)
 
     def to_dict(self) -> dict[str, Any]:
-        """The term as a config table (the keys of its kind only)."""
-        required, optional = _KEYS[self.kind]
+        """The term as a spec table (the keys it was given)."""
         table: dict[str, Any] = {"kind": self.kind}
-        for key in (*required, *optional):
+        for key in _ALL_KEYS:
             value = getattr(self, key)
-            table[key] = value.tolist() if isinstance(value, np.ndarray) else value
+            if value is not None:
+                table[key] = list(value) if isinstance(value, tuple) else value
         return table
 
 
-def _req(x: FloatArray | None) -> FloatArray:
-    assert x is not None  # set by disturbance_from_dict for the kinds that use it
-    return x
+_ALL_KEYS = ("value", "time", "amplitude", "frequency_hz", "phase", "std", "bandwidth_hz", "seed")
+
+
+def _per_joint(value: Any, key: str) -> PerJoint:
+    if isinstance(value, bool):
+        raise InvalidConfig(key, f"expected a number or a list of numbers (one per joint), got {value!r}")
+    if isinstance(value, int | float):
+        return _number(value, key)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.ndim != 1 or not np.all(np.isfinite(arr)):
+        raise InvalidConfig(key, f"expected a number or a list of finite numbers (one per joint), got {value!r}")
+    return tuple(float(x) for x in arr)
+
+
+def _number(value: Any, key: str, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InvalidConfig(key, f"expected a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise InvalidConfig(key, f"expected a number > 0, got {value!r}")
+    return float(value)
+
+
+def _vector(value: PerJoint | None, nv: int) -> FloatArray:
+    """A per-joint value as an (nv,) array (its length checked by :meth:`Disturbance.check`)."""
+    assert value is not None  # required by the kind, checked in __post_init__
+    return joint_vector(value, nv, "plant.disturbance", nonnegative=False)
 
 
 def _filtered_noise(t: FloatArray, std: FloatArray, bandwidth_hz: float, seed: int) -> FloatArray:
@@ -105,79 +180,13 @@ def _filtered_noise(t: FloatArray, std: FloatArray, bandwidth_hz: float, seed: i
     return x * std
 
 
-def _number(table: Mapping[str, Any], key: str, where: str, *, positive: bool = False) -> float:
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InvalidConfig(f"{where}.{key}", f"expected a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise InvalidConfig(f"{where}.{key}", f"expected a number > 0, got {value!r}")
-    return float(value)
+def disturbance_grid(terms: Sequence[Disturbance], t: ArrayLike, nv: int, seed: int = 0) -> FloatArray:
+    """τ_d(t) [N m | N], the sum of the terms, at the times ``t`` (shape (J,)): shape (J, nv).
 
-
-def disturbance_from_dict(
-    table: Mapping[str, Any], nv: int, where: str = "plant.disturbance", seed: int = 0
-) -> Disturbance:
-    """One term from its config table, checked (``seed``: the noise's default seed).
-
-    Raises:
-        InvalidConfig: an unknown kind or key, a missing key, a value of the wrong type or length.
+    A noise term without a seed of its own gets ``seed`` plus its index in the list.
     """
-    if not isinstance(table, Mapping):
-        raise InvalidConfig(where, f"expected a table {{kind = ..., ...}}, got {table!r}")
-    kind = table.get("kind")
-    if kind not in DISTURBANCE_KINDS:
-        raise InvalidConfig(f"{where}.kind", f"expected one of the disturbance kinds, got {kind!r}", DISTURBANCE_KINDS)
-    required, optional = _KEYS[kind]
-    for key in table:
-        if key != "kind" and key not in (*required, *optional):
-            raise InvalidConfig(
-                f"{where}.{key}", f"unknown key for a {kind} disturbance", ("kind", *required, *optional)
-            )
-    for key in required:
-        if key not in table:
-            raise InvalidConfig(f"{where}.{key}", f"missing, required for a {kind} disturbance")
-    if kind in ("constant", "step"):
-        time = _number(table, "time", where) if kind == "step" else 0.0
-        return Disturbance(kind, value=joint_vector(table["value"], nv, f"{where}.value", nonnegative=False), time=time)
-    if kind == "sine":
-        return Disturbance(
-            kind,
-            amplitude=joint_vector(table["amplitude"], nv, f"{where}.amplitude", nonnegative=False),
-            frequency_hz=_number(table, "frequency_hz", where, positive=True),
-            phase=_number(table, "phase", where) if "phase" in table else 0.0,
-        )
-    noise_seed = table.get("seed", seed)
-    if isinstance(noise_seed, bool) or not isinstance(noise_seed, int) or noise_seed < 0:
-        raise InvalidConfig(f"{where}.seed", f"expected an integer >= 0, got {noise_seed!r}")
-    return Disturbance(
-        kind,
-        std=joint_vector(table["std"], nv, f"{where}.std"),
-        bandwidth_hz=_number(table, "bandwidth_hz", where, positive=True),
-        seed=noise_seed,
-    )
-
-
-def disturbances_from_config(
-    value: Mapping[str, Any] | Sequence[Mapping[str, Any]], nv: int, seed: int = 0
-) -> tuple[Disturbance, ...]:
-    """The terms of ``[plant] disturbance``: one table or a list of tables (summed).
-
-    A noise term without its own seed gets ``seed + its index`` in the list.
-    """
-    tables = [value] if isinstance(value, Mapping) else list(value) if isinstance(value, list | tuple) else None
-    if tables is None:
-        raise InvalidConfig("plant.disturbance", f"expected a table or a list of tables, got {value!r}")
-    many = len(tables) > 1
-    return tuple(
-        disturbance_from_dict(t, nv, f"plant.disturbance[{i}]" if many else "plant.disturbance", seed + i)
-        for i, t in enumerate(tables)
-    )
-
-
-def disturbance_grid(terms: Sequence[Disturbance], t: ArrayLike, nv: int) -> FloatArray:
-    """τ_d(t) [N m | N], the sum of the terms, at the times ``t`` (shape (J,)): shape (J, nv)."""
     t = np.asarray(t, dtype=float)
     total = np.zeros((len(t), nv))
-    for term in terms:
-        total += term.sample(t)
+    for i, term in enumerate(terms):
+        total += term.sample(t, nv, seed + i)
     return total

@@ -6,16 +6,17 @@ link: :math:`\mathcal I_j \leftarrow \mathcal I_j + {}^jX_{link} \cdot \mathcal 
 is copied first, so the robot as loaded (the controller's nominal model) keeps its own inertias:
 removing the payload is using the original model again, identical to the last bit.
 
-Config: ``payload = { link = "link2", mass = 0.5, com = [0, 0, 0.2], inertia = [ixx, iyy, izz, ixy,
-ixz, iyz] }`` (``com`` and ``inertia`` default to zeros: a point mass at the link's origin), or a list
-of such tables; on the command line ``--payload MASS@LINK[:x,y,z]``.
+Spec: ``payload = { link = "link2", mass = 0.5, com = [0, 0, 0.2], inertia = [ixx, iyy, izz, ixy,
+ixz, iyz] }`` (``com`` defaults to the link's origin; without ``inertia``, a point mass), or a list of
+such tables; in Python ``ctc.Payload("link2", 0.5, (0, 0, 0.2))``; on the command line
+``--payload MASS@LINK[:x,y,z]``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -24,84 +25,68 @@ import pinocchio as pin
 from ctc.exceptions import InvalidConfig
 from ctc.plant.friction import FloatArray
 
-_KEYS = ("link", "mass", "com", "inertia")
+
+def _vector(value: object, size: int, key: str) -> tuple[float, ...]:
+    arr = np.asarray(value, dtype=float) if isinstance(value, list | tuple | np.ndarray) else None
+    if arr is None or arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise InvalidConfig(key, f"expected a list of {size} finite numbers, got {value!r}")
+    return tuple(float(x) for x in arr)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class Payload:
-    """A rigid body added to a link.
+    """A rigid body added to a link: ``Payload("link2", 0.5, com=(0, 0, 0.2))``.
 
     Attributes:
         link: the link (a body frame of the model) that carries it.
         mass: [kg] ≥ 0.
-        com: its centre of mass in the link's frame [m], shape (3,).
-        inertia: about its centre of mass, in the link's frame, (ixx, iyy, izz, ixy, ixz, iyz) [kg m²].
+        com: its centre of mass in the link's frame [m], (x, y, z).
+        inertia: about its centre of mass, in the link's frame, (ixx, iyy, izz, ixy, ixz, iyz) [kg m²],
+            positive semi-definite; None: a point mass.
+
+    Raises:
+        InvalidConfig: an empty link name, a mass that is negative or not finite, a centre of mass or an
+            inertia of the wrong length or not finite, an inertia that is not positive semi-definite (the
+            key named: ``mass``, ``com``, ``inertia``).
     """
 
     link: str
-    mass: float
-    com: FloatArray
-    inertia: FloatArray
+    mass: float = field(metadata={"what": "a mass >= 0 [kg]"})
+    com: tuple[float, float, float] | tuple[float, ...] = field(
+        default=(0.0, 0.0, 0.0), metadata={"what": "3 numbers [m]"}
+    )
+    inertia: tuple[float, ...] | None = field(default=None, metadata={"what": "6 numbers [kg m^2]"})
+
+    def __post_init__(self) -> None:
+        """Check the values; store the vectors as tuples of floats."""
+        if not isinstance(self.link, str) or not self.link:
+            raise InvalidConfig("link", f"expected a link name, got {self.link!r}")
+        m = self.mass
+        if isinstance(m, bool) or not isinstance(m, int | float) or not math.isfinite(m) or m < 0:
+            raise InvalidConfig("mass", f"expected a mass >= 0 [kg], got {m!r}")
+        object.__setattr__(self, "mass", float(m))
+        object.__setattr__(self, "com", _vector(self.com, 3, "com"))
+        if self.inertia is not None:
+            object.__setattr__(self, "inertia", _vector(self.inertia, 6, "inertia"))
+            moments = np.linalg.eigvalsh(self.inertia_matrix())
+            if moments[0] < -1e-12 * max(1.0, float(np.max(np.abs(moments)))):
+                raise InvalidConfig(
+                    "inertia", f"expected a positive semi-definite inertia, got principal moments {moments.tolist()}"
+                )
 
     def inertia_matrix(self) -> FloatArray:
-        """I_c as a symmetric 3×3 matrix [kg m²]."""
+        """I_c as a symmetric 3×3 matrix [kg m²] (zeros for a point mass)."""
+        if self.inertia is None:
+            return np.zeros((3, 3))
         ixx, iyy, izz, ixy, ixz, iyz = self.inertia
         return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
     def to_dict(self) -> dict[str, Any]:
-        """The payload as a config table."""
-        return {"link": self.link, "mass": self.mass, "com": self.com.tolist(), "inertia": self.inertia.tolist()}
-
-
-def _vector(value: Any, size: int, key: str) -> FloatArray:
-    ok = isinstance(value, list | tuple) and len(value) == size
-    ok = ok and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in value)
-    if not ok:
-        raise InvalidConfig(key, f"expected a list of {size} finite numbers, got {value!r}")
-    return np.array(value, dtype=float)
-
-
-def payload_from_dict(table: Mapping[str, Any], where: str = "plant.payload") -> Payload:
-    """A payload from its config table, checked (the link's existence is checked by :func:`with_payloads`).
-
-    Raises:
-        InvalidConfig: an unknown or missing key, a negative mass, an inertia that is not positive
-            semi-definite.
-    """
-    if not isinstance(table, Mapping):
-        raise InvalidConfig(where, f"expected a table {{link = ..., mass = ...}}, got {table!r}")
-    for key in table:
-        if key not in _KEYS:
-            raise InvalidConfig(f"{where}.{key}", "unknown key", _KEYS)
-    for key in ("link", "mass"):
-        if key not in table:
-            raise InvalidConfig(f"{where}.{key}", "missing, required for a payload")
-    link, mass = table["link"], table["mass"]
-    if not isinstance(link, str) or not link:
-        raise InvalidConfig(f"{where}.link", f"expected a link name, got {link!r}")
-    if isinstance(mass, bool) or not isinstance(mass, int | float) or not math.isfinite(mass) or mass < 0:
-        raise InvalidConfig(f"{where}.mass", f"expected a mass >= 0 [kg], got {mass!r}")
-    payload = Payload(
-        link=link,
-        mass=float(mass),
-        com=_vector(table.get("com", [0.0, 0.0, 0.0]), 3, f"{where}.com"),
-        inertia=_vector(table.get("inertia", [0.0] * 6), 6, f"{where}.inertia"),
-    )
-    moments = np.linalg.eigvalsh(payload.inertia_matrix())
-    if moments[0] < -1e-12 * max(1.0, float(np.max(np.abs(moments)))):
-        raise InvalidConfig(
-            f"{where}.inertia", f"expected a positive semi-definite inertia, got principal moments {moments.tolist()}"
-        )
-    return payload
-
-
-def payloads_from_config(value: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> tuple[Payload, ...]:
-    """The payloads of ``[plant] payload``: one table or a list of tables."""
-    if isinstance(value, Mapping):
-        return (payload_from_dict(value),)
-    if not isinstance(value, list | tuple):
-        raise InvalidConfig("plant.payload", f"expected a table or a list of tables, got {value!r}")
-    return tuple(payload_from_dict(t, f"plant.payload[{i}]") for i, t in enumerate(value))
+        """The payload as a spec table."""
+        table: dict[str, Any] = {"link": self.link, "mass": self.mass, "com": list(self.com)}
+        if self.inertia is not None:
+            table["inertia"] = list(self.inertia)
+        return table
 
 
 def parse_payload_flag(text: str) -> Payload:
@@ -121,7 +106,10 @@ def parse_payload_flag(text: str) -> Payload:
         raise InvalidConfig(
             "--payload", f"expected MASS@LINK or MASS@LINK:x,y,z (e.g. 0.5@link2:0,0,0.2), got {text!r}"
         )
-    return payload_from_dict({"link": link, "mass": mass, "com": com}, "--payload")
+    try:
+        return Payload(link, mass, tuple(com))
+    except InvalidConfig as err:
+        raise InvalidConfig(f"--payload {err.key}", str(err).split(": ", 1)[1]) from None
 
 
 def link_names(model: pin.Model) -> list[str]:
@@ -145,6 +133,6 @@ def with_payloads(model: pin.Model, payloads: Sequence[Payload]) -> pin.Model:
             raise InvalidConfig(
                 "plant.payload.link", f"link {p.link!r} is fixed to the world: a payload on it never moves"
             )
-        body = pin.Inertia(p.mass, p.com, p.inertia_matrix())  # about the link's origin, in its frame
+        body = pin.Inertia(p.mass, np.array(p.com), p.inertia_matrix())  # about the link's origin, in its frame
         out.inertias[frame.parentJoint] = out.inertias[frame.parentJoint] + frame.placement.act(body)
     return out

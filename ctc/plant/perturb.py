@@ -20,6 +20,7 @@ perturbed body is physically consistent by construction. The mass changes by at 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -52,6 +53,31 @@ def square_root(j: FloatArray) -> FloatArray:
     """L with L Lᵀ = J for a symmetric positive semi-definite J (negative round-off eigenvalues clipped)."""
     lam, vec = np.linalg.eigh(j)
     return vec * np.sqrt(np.clip(lam, 0.0, None))
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """The ``[plant] perturb`` table: ``{ percent = 10.0, seed = 7 }``.
+
+    Attributes:
+        percent: the size p of the perturbation [%], 0 ≤ p < 100.
+        seed: its random seed (None: the run's seed).
+
+    Raises:
+        InvalidConfig: a percent outside [0, 100) or a seed that is not an integer ≥ 0 (key ``percent``, ``seed``).
+    """
+
+    percent: float = field(metadata={"what": "a number in [0, 100) [%]"})
+    seed: int | None = field(default=None, metadata={"what": "an integer >= 0"})
+
+    def __post_init__(self) -> None:
+        """Check the percent and the seed."""
+        pc, seed = self.percent, self.seed
+        if isinstance(pc, bool) or not isinstance(pc, int | float) or not (0 <= pc < 100):
+            raise InvalidConfig("percent", f"expected a number in [0, 100) [%], got {pc!r}")
+        object.__setattr__(self, "percent", float(pc))
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+            raise InvalidConfig("seed", f"expected an integer >= 0, got {seed!r}")
 
 
 def perturbed(model: pin.Model, percent: float, seed: int) -> pin.Model:

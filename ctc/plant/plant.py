@@ -20,20 +20,21 @@ on a light link, a fast actuator), so a run at the default smoothing is accurate
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ctc.exceptions import InvalidConfig, InvalidSimulation
+from ctc.names import PerJoint
 from ctc.plant.disturbance import Disturbance, disturbance_grid
 from ctc.plant.friction import DEFAULT_SMOOTHING, FloatArray, Friction, friction_of_model, joint_vector
 from ctc.plant.payload import Payload, with_payloads
-from ctc.plant.perturb import perturbed
+from ctc.plant.perturb import Perturbation, perturbed
 from ctc.robot import Robot
 
 #: The most RK4 sub-steps a step may be cut into for a stiff term.
@@ -53,9 +54,9 @@ class Plant:
         disturbances: the terms of τ_d(t), summed.
         torque_limit: the clamp of the applied torque [N m | N], shape (nv,) (inf: none), or None.
         actuator_time_constant: T_a [s] (0: none).
-        payloads: the payloads added (for the summary).
-        perturbation: (percent, seed) of the inertia perturbation, or None.
         friction_source: where F_v and F_c come from: "urdf" (the URDF's ``<dynamics>``) or "given".
+        seed: the run's seed (a noise term without a seed of its own gets it plus its index).
+        spec: the settings it was built from (:class:`PlantSpec`).
     """
 
     robot: Robot
@@ -64,14 +65,25 @@ class Plant:
     disturbances: tuple[Disturbance, ...] = ()
     torque_limit: FloatArray | None = None
     actuator_time_constant: float = 0.0
-    payloads: tuple[Payload, ...] = ()
-    perturbation: tuple[float, int] | None = None
     friction_source: dict[str, str] = field(default_factory=lambda: {"viscous": "urdf", "coulomb": "urdf"})
+    seed: int = 0
+    spec: PlantSpec | None = None
 
     @classmethod
     def of(cls, robot: Robot) -> Plant:
         """The robot as loaded, with its URDF friction and nothing else."""
-        return cls(robot, robot, friction_of_model(robot.model))
+        return cls(robot, robot, friction_of_model(robot.model), spec=PlantSpec())
+
+    @property
+    def payloads(self) -> tuple[Payload, ...]:
+        """The payloads added."""
+        return () if self.spec is None else self.spec.payload
+
+    @property
+    def perturbation(self) -> tuple[float, int] | None:
+        """(percent, seed) of the inertia perturbation, or None."""
+        p = None if self.spec is None else self.spec.perturb
+        return None if p is None else (p.percent, self.seed if p.seed is None else p.seed)
 
     @property
     def model(self) -> pin.Model:
@@ -90,7 +102,7 @@ class Plant:
 
     def disturbance_on(self, t: ArrayLike) -> FloatArray | None:
         """τ_d at the times ``t`` [s], shape (J, nv), or None without a disturbance."""
-        return disturbance_grid(self.disturbances, t, self.robot.nv) if self.disturbances else None
+        return disturbance_grid(self.disturbances, t, self.robot.nv, self.seed) if self.disturbances else None
 
     def substeps(self, q_samples: np.ndarray, dt: float, cancelled: Friction | None = None) -> tuple[int, int, float]:
         """RK4 sub-steps of every step and of a step near a dry-friction velocity reversal, and λ [1/s].
@@ -140,6 +152,7 @@ class Plant:
             if self.perturbation is None
             else {"percent": self.perturbation[0], "seed": self.perturbation[1]},
             "disturbance": [d.to_dict() for d in self.disturbances],
+            "seed": self.seed,
             "torque_limit": None if self.torque_limit is None else self.torque_limit.tolist(),
             "actuator_time_constant_s": self.actuator_time_constant,
         }
@@ -159,66 +172,135 @@ def smallest_inertia(model: pin.Model, q_samples: np.ndarray) -> float:
     return least
 
 
+@dataclass(frozen=True)
+class PlantSpec:
+    """The ``[plant]`` section of a run spec: what the true robot adds to the rigid body of its model.
+
+    ::
+
+        [plant]                      # default: the robot as loaded, its URDF damping/friction
+        viscous = [0.8, 0.5]         # F_v per joint [N m s/rad | N s/m]; replaces the URDF damping
+        coulomb = [0.6, 0.4]         # F_c per joint [N m | N]; dry friction F_c tanh(q̇/ε)
+        coulomb_smoothing = 1e-3     # ε [rad/s | m/s]
+        payload = { link = "link2", mass = 0.5, com = [0.0, 0.0, 0.2] }   # or a list of tables
+        perturb = { percent = 10.0, seed = 7 }
+        disturbance = { kind = "constant", value = [0.3, 0.0] }   # or a list of tables, summed
+        torque_limit = "urdf"        # or a number, or a list per joint [N m | N]
+        actuator_time_constant = 0.0 # [s]
+
+    Attributes:
+        viscous: F_v per joint [N m s/rad | N s/m] in place of the URDF's damping (None: the URDF's).
+        coulomb: F_c per joint [N m | N] in place of the URDF's friction (None: the URDF's).
+        coulomb_smoothing: ε [rad/s | m/s] > 0.
+        payload: rigid bodies added to links.
+        perturb: a consistent random perturbation of every link's inertia.
+        disturbance: the terms of τ_d, summed.
+        torque_limit: "urdf" (the URDF's effort limits; joints without one are not clamped), a limit per
+            joint [N m | N] (inf: none), or None (no clamp).
+        actuator_time_constant: T_a [s] ≥ 0.
+
+    Values whose length depends on the robot are checked when the plant is built (:func:`build_plant`).
+    """
+
+    viscous: PerJoint | None = field(default=None, metadata={"what": "a number or a list per joint [N m s/rad]"})
+    coulomb: PerJoint | None = field(default=None, metadata={"what": "a number or a list per joint [N m]"})
+    coulomb_smoothing: float = field(default=DEFAULT_SMOOTHING, metadata={"what": "a number [rad/s]"})
+    payload: tuple[Payload, ...] = field(default=(), metadata={"list_of_tables": True})
+    perturb: Perturbation | None = None
+    disturbance: tuple[Disturbance, ...] = field(default=(), metadata={"list_of_tables": True})
+    torque_limit: Literal["urdf"] | PerJoint | None = field(
+        default=None, metadata={"what": '"urdf", a number or a list per joint [N m]'}
+    )
+    actuator_time_constant: float = field(default=0.0, metadata={"what": "a time >= 0 [s]"})
+
+    def __post_init__(self) -> None:
+        """A single payload or disturbance given in Python becomes a tuple of one."""
+        for key in ("payload", "disturbance"):
+            value = getattr(self, key)
+            if isinstance(value, Payload | Disturbance):
+                object.__setattr__(self, key, (value,))
+            elif isinstance(value, list):
+                object.__setattr__(self, key, tuple(value))
+
+
+def simulated_robot(robot: Robot, spec: PlantSpec, seed: int = 0) -> Robot:
+    """The robot as simulated: ``robot`` with the spec's payloads and perturbation (itself without them).
+
+    ``seed`` seeds a perturbation that has no seed of its own.
+
+    Raises:
+        InvalidConfig: a payload on a link that does not exist or is fixed to the world, a bad perturbation.
+    """
+    model = with_payloads(robot.model, spec.payload) if spec.payload else robot.model
+    if spec.perturb is not None:
+        model = perturbed(model, spec.perturb.percent, seed if spec.perturb.seed is None else spec.perturb.seed)
+    return robot if model is robot.model else _with_model(robot, model)
+
+
 def build_plant(
     robot: Robot,
+    spec: PlantSpec | None = None,
     *,
-    viscous: ArrayLike | None = None,
-    coulomb: ArrayLike | None = None,
-    coulomb_smoothing: float = DEFAULT_SMOOTHING,
-    payloads: Sequence[Payload] = (),
-    perturb: tuple[float, int] | None = None,
-    disturbances: Sequence[Disturbance] = (),
-    torque_limit: str | ArrayLike | None = None,
-    actuator_time_constant: float = 0.0,
+    seed: int = 0,
+    simulated: Robot | None = None,
+    **settings: Any,
 ) -> Plant:
     """The plant of ``robot``: its URDF friction (or the given), payloads, perturbation, disturbance, limits, lag.
 
+    ::
+
+        plant = ctc.build_plant(robot, payload=ctc.Payload("link2", 0.5, (0, 0, 0.2)), viscous=0.1)
+
     Args:
         robot: the robot as loaded (stays the nominal model).
-        viscous: F_v per joint [N m s/rad | N s/m] in place of the URDF's damping (None: the URDF's).
-        coulomb: F_c per joint [N m | N] in place of the URDF's friction (None: the URDF's).
-        coulomb_smoothing: ε [rad/s | m/s].
-        payloads: rigid bodies added to links.
-        perturb: (percent, seed) of a consistent random perturbation of every link's inertia.
-        disturbances: the terms of τ_d.
-        torque_limit: "urdf" (the URDF's effort limits; joints without one are not clamped), a list
-            per joint [N m | N] (inf: none), or None (no clamp).
-        actuator_time_constant: T_a [s] ≥ 0.
+        spec: the ``[plant]`` settings (default: the robot as loaded).
+        seed: the run's seed, for the random terms without a seed of their own (a noise disturbance, the
+            perturbation).
+        simulated: the simulated robot when it was built before (:func:`simulated_robot` of this spec).
+        **settings: :class:`PlantSpec` fields over ``spec`` (``viscous=0.1``, ``payload=[...]``).
 
     Raises:
-        InvalidConfig: values of the wrong length or sign, a payload on a missing link (the key named).
+        InvalidConfig: an unknown setting, values of the wrong length or sign, a payload on a missing link
+            (the key named).
     """
+    if settings:
+        from ctc.spec.schema import parse_table
+
+        base = spec if spec is not None else PlantSpec()
+        unknown = sorted(set(settings) - {f.name for f in dataclasses.fields(PlantSpec)})
+        if unknown:
+            raise InvalidConfig(
+                f"plant.{unknown[0]}", "unknown key", [f"plant.{f.name}" for f in dataclasses.fields(PlantSpec)]
+            )
+        spec = parse_table(
+            PlantSpec, {**{f.name: getattr(base, f.name) for f in dataclasses.fields(PlantSpec)}, **settings}, "plant"
+        )
+    spec = spec if spec is not None else PlantSpec()
     nv = robot.nv
-    urdf = friction_of_model(robot.model, coulomb_smoothing)
-    fv = urdf.viscous if viscous is None else joint_vector(viscous, nv, "plant.viscous")
-    fc = urdf.coulomb if coulomb is None else joint_vector(coulomb, nv, "plant.coulomb")
-    source = {
-        name: "urdf" if given is None else "given" for name, given in (("viscous", viscous), ("coulomb", coulomb))
-    }
-    model = with_payloads(robot.model, payloads) if payloads else robot.model
-    if perturb is not None:
-        model = perturbed(model, *perturb)
-    simulated = robot if model is robot.model else _with_model(robot, model)
-    limit = _torque_limit(robot, torque_limit)
-    tc = actuator_time_constant
+    urdf = friction_of_model(robot.model, spec.coulomb_smoothing)
+    fv = urdf.viscous if spec.viscous is None else joint_vector(spec.viscous, nv, "plant.viscous")
+    fc = urdf.coulomb if spec.coulomb is None else joint_vector(spec.coulomb, nv, "plant.coulomb")
+    source = {name: "urdf" if getattr(spec, name) is None else "given" for name in ("viscous", "coulomb")}
+    many = len(spec.disturbance) > 1
+    for i, term in enumerate(spec.disturbance):
+        term.check(nv, f"plant.disturbance[{i}]" if many else "plant.disturbance")
+    tc = spec.actuator_time_constant
     if isinstance(tc, bool) or not isinstance(tc, int | float) or not math.isfinite(tc) or tc < 0:
         raise InvalidConfig("plant.actuator_time_constant", f"expected a time >= 0 [s], got {tc!r}")
     return Plant(
-        robot=simulated,
+        robot=simulated_robot(robot, spec, seed) if simulated is None else simulated,
         nominal=robot,
-        friction=Friction(fv, fc, coulomb_smoothing),
-        disturbances=tuple(disturbances),
-        torque_limit=limit,
+        friction=Friction(fv, fc, spec.coulomb_smoothing),
+        disturbances=spec.disturbance,
+        torque_limit=_torque_limit(robot, spec.torque_limit),
         actuator_time_constant=float(tc),
-        payloads=tuple(payloads),
-        perturbation=None if perturb is None else (float(perturb[0]), int(perturb[1])),
         friction_source=source,
+        seed=seed,
+        spec=spec,
     )
 
 
 def _with_model(robot: Robot, model: pin.Model) -> Robot:
-    import dataclasses
-
     return dataclasses.replace(robot, model=model)
 
 

@@ -17,40 +17,64 @@ A sensor model turns the true state (q, q̇) at a control instant into the measu
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ctc.exceptions import InvalidConfig
-from ctc.names import VELOCITY_ESTIMATES, VelocityEstimate
+from ctc.names import VELOCITY_ESTIMATES, PerJoint, VelocityEstimate
 from ctc.plant.friction import FloatArray, joint_vector
 
-_KEYS = ("position_noise", "encoder_counts", "encoder_resolution", "velocity", "velocity_filter_hz", "seed")
 
-
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class Sensor:
-    """A sensor model (see the module docstring).
+    """A sensor model (see the module docstring): the ``[sensor]`` section of a run spec.
 
     Attributes:
-        position_noise: σ per joint [rad | m], shape (nv,).
+        position_noise: σ [rad | m]: one number for every joint or one per joint, ≥ 0.
         encoder_counts: counts per revolution of revolute and continuous joints (None: no quantisation).
         encoder_resolution: the resolution of prismatic joints [m] (None: no quantisation).
         velocity: "exact" or "difference".
         velocity_filter_hz: the low-pass cut-off f_c [Hz] of the velocity estimate (None: no filter).
-        seed: the seed of the position noise.
+        seed: the seed of the position noise (None: the run's seed).
+
+    Raises:
+        InvalidConfig: a negative noise, counts that are not an integer > 0, a resolution or cut-off that is
+            not a number > 0, an unknown velocity estimate, a seed that is not an integer ≥ 0 (the key named).
     """
 
-    position_noise: FloatArray
-    encoder_counts: int | None = None
-    encoder_resolution: float | None = None
+    position_noise: PerJoint = field(default=0.0, metadata={"what": "a number or a list per joint [rad]"})
+    encoder_counts: int | None = field(default=None, metadata={"what": "an integer > 0"})
+    encoder_resolution: float | None = field(default=None, metadata={"what": "a number > 0 [m]"})
     velocity: VelocityEstimate = "exact"
-    velocity_filter_hz: float | None = None
-    seed: int = 0
+    velocity_filter_hz: float | None = field(default=None, metadata={"what": "a number > 0 [Hz]"})
+    seed: int | None = field(default=None, metadata={"what": "an integer >= 0"})
+
+    def __post_init__(self) -> None:
+        """Check the values (those whose length depends on the robot when it is known: :meth:`noise_std`)."""
+        noise = self.position_noise
+        if isinstance(noise, bool) or not isinstance(noise, int | float | tuple | list | np.ndarray):
+            raise InvalidConfig("position_noise", f"expected a number or a list per joint [rad], got {noise!r}")
+        arr = np.asarray(noise, dtype=float)
+        if arr.ndim > 1 or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise InvalidConfig("position_noise", f"expected numbers >= 0 (one per joint), got {arr.tolist()}")
+        object.__setattr__(self, "position_noise", float(arr) if arr.ndim == 0 else tuple(float(x) for x in arr))
+        if self.encoder_counts is not None:
+            _positive("encoder_counts", self.encoder_counts, integer=True)
+        for key in ("encoder_resolution", "velocity_filter_hz"):
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, _positive(key, getattr(self, key)))
+        if self.velocity not in VELOCITY_ESTIMATES:
+            raise InvalidConfig(
+                "velocity", f"expected one of the velocity estimates, got {self.velocity!r}", VELOCITY_ESTIMATES
+            )
+        seed = self.seed
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+            raise InvalidConfig("seed", f"expected an integer >= 0, got {seed!r}")
 
     @property
     def is_exact(self) -> bool:
@@ -61,6 +85,18 @@ class Sensor:
             and self.encoder_resolution is None
             and self.velocity == "exact"
         )
+
+    def with_seed(self, seed: int) -> Sensor:
+        """This sensor, its noise seeded with ``seed`` when it has no seed of its own."""
+        return self if self.seed is not None else dataclasses.replace(self, seed=seed)
+
+    def noise_std(self, nv: int) -> FloatArray:
+        """σ per joint [rad | m], shape (nv,).
+
+        Raises:
+            InvalidConfig: a list of another length than nv (key ``sensor.position_noise``).
+        """
+        return joint_vector(self.position_noise, nv, "sensor.position_noise")
 
     def resolutions(self, model: pin.Model) -> FloatArray:
         """The quantisation step of each degree of freedom [rad | m], shape (nv,); 0 where none."""
@@ -74,9 +110,10 @@ class Sensor:
                 out[joint.idx_v : joint.idx_v + joint.nv] = 2 * math.pi / self.encoder_counts
         return out
 
-    def noise_grid(self, rows: int) -> FloatArray:
-        """The position noise n_j, j = 0..rows−1 [rad | m], shape (rows, nv), seeded."""
-        return np.random.default_rng(self.seed).standard_normal((rows, self.position_noise.size)) * self.position_noise
+    def noise_grid(self, rows: int, nv: int) -> FloatArray:
+        """The position noise n_j, j = 0..rows−1 [rad | m], shape (rows, nv), seeded (seed None: 0)."""
+        std = self.noise_std(nv)
+        return np.random.default_rng(self.seed or 0).standard_normal((rows, nv)) * std
 
     def filter_gain(self, period: float) -> float:
         """α of the velocity low-pass at the control period T [s] (1 without a filter)."""
@@ -85,56 +122,16 @@ class Sensor:
         return 1.0 - math.exp(-2 * math.pi * self.velocity_filter_hz * period)
 
     def to_dict(self) -> dict[str, Any]:
-        """The sensor as a config table (keys that are None left out)."""
-        table = {
-            "position_noise": self.position_noise.tolist(),
-            "encoder_counts": self.encoder_counts,
-            "encoder_resolution": self.encoder_resolution,
-            "velocity": self.velocity,
-            "velocity_filter_hz": self.velocity_filter_hz,
-            "seed": self.seed,
-        }
-        return {k: v for k, v in table.items() if v is not None}
+        """The sensor as a spec table (keys that are None left out)."""
+        table = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in table.items() if v is not None}
 
 
-def exact_sensor(nv: int) -> Sensor:
-    """The controller measures the true state."""
-    return Sensor(position_noise=np.zeros(nv))
-
-
-def _positive(table: Mapping[str, Any], key: str, *, integer: bool = False) -> float:
-    value = table[key]
+def _positive(key: str, value: Any, *, integer: bool = False) -> float:
     ok = isinstance(value, int) if integer else isinstance(value, int | float)
     if isinstance(value, bool) or not ok or not math.isfinite(value) or value <= 0:
-        raise InvalidConfig(f"sensor.{key}", f"expected {'an integer' if integer else 'a number'} > 0, got {value!r}")
+        raise InvalidConfig(key, f"expected {'an integer' if integer else 'a number'} > 0, got {value!r}")
     return float(value)
-
-
-def sensor_from_dict(table: Mapping[str, Any], nv: int, seed: int = 0) -> Sensor:
-    """The ``[sensor]`` table, checked (``seed``: the default seed of the noise).
-
-    Raises:
-        InvalidConfig: an unknown key, a value of the wrong type, length or sign.
-    """
-    for key in table:
-        if key not in _KEYS:
-            raise InvalidConfig(f"sensor.{key}", "unknown key", [f"sensor.{k}" for k in _KEYS])
-    velocity = table.get("velocity", "exact")
-    if velocity not in VELOCITY_ESTIMATES:
-        raise InvalidConfig(
-            "sensor.velocity", f"expected one of the velocity estimates, got {velocity!r}", VELOCITY_ESTIMATES
-        )
-    noise_seed = table.get("seed", seed)
-    if isinstance(noise_seed, bool) or not isinstance(noise_seed, int) or noise_seed < 0:
-        raise InvalidConfig("sensor.seed", f"expected an integer >= 0, got {noise_seed!r}")
-    return Sensor(
-        position_noise=joint_vector(table.get("position_noise", 0.0), nv, "sensor.position_noise"),
-        encoder_counts=int(_positive(table, "encoder_counts", integer=True)) if "encoder_counts" in table else None,
-        encoder_resolution=_positive(table, "encoder_resolution") if "encoder_resolution" in table else None,
-        velocity=velocity,
-        velocity_filter_hz=_positive(table, "velocity_filter_hz") if "velocity_filter_hz" in table else None,
-        seed=noise_seed,
-    )
 
 
 def quantize(model: pin.Model, q: FloatArray, resolution: FloatArray) -> FloatArray:

@@ -31,6 +31,7 @@ from ctc.record.files import (
     write_csv,
     write_record_file,
 )
+from ctc.record.info import RunInfo
 from ctc.record.layout import FIELDS, OPTIONAL_FIELDS, UNITS, RecordLayout, record_columns
 
 
@@ -53,7 +54,7 @@ class SimulationResult:
         q_names: names of the configuration entries, length nq.
         v_names: names of the degrees of freedom, length nv.
         status: "completed", "diverged" or "interrupted".
-        info: facts about the run (robot, dt, control mode, engine, wall time...).
+        info: facts about the run (:class:`~ctc.record.info.RunInfo`: robot, dt, control mode, engine, wall time...).
         a: the plant's acceleration q̈ [rad/s²], shape (N, nv), when recorded.
         tau_cmd: the controller's newest command [N m], shape (N, nv), when it can differ from ``tau``.
         q_meas: the measured configuration, shape (N, nq), with a sensor model.
@@ -63,7 +64,7 @@ class SimulationResult:
         phi: an adaptive controller's parameter estimates Φ̂ (the ones its newest command used), shape (N, p),
             in the order of its ``parameter_names`` (not written to the record file).
         stats: the run's figures over every step (max |q̇|, |τ|, |e|, Σe², q's range), when the engine
-            gave them: a record of every r-th step (``info["record_every"]``) leaves steps out, they do not.
+            gave them: a record of every r-th step (``info.record_every``) leaves steps out, they do not.
 
     Units are those of revolute joints; a prismatic joint's are m, m/s, m/s², N.
     """
@@ -80,7 +81,7 @@ class SimulationResult:
     q_names: list[str]
     v_names: list[str]
     status: RunStatus = "completed"
-    info: dict = field(default_factory=dict)
+    info: RunInfo = field(default_factory=RunInfo)
     a: np.ndarray | None = None
     tau_cmd: np.ndarray | None = None
     q_meas: np.ndarray | None = None
@@ -98,6 +99,11 @@ class SimulationResult:
         """The unit of each degree of freedom for "position", "velocity", "acceleration" or "effort"."""
         prismatic = self.prismatic or [False] * len(self.v_names)
         return [UNITS[quantity][p] for p in prismatic]
+
+    @property
+    def warnings(self) -> list[str]:
+        """What a user should hear of the run, one sentence each (:attr:`RunInfo.warnings`)."""
+        return self.info.warnings
 
     @property
     def steps(self) -> int:
@@ -127,14 +133,6 @@ class SimulationResult:
         if self.stats is not None:
             return self.stats.tau_max
         return np.max(np.abs(self.tau), axis=0)
-
-    def truncated(self, rows: int, status: RunStatus) -> SimulationResult:
-        """The first ``rows`` rows, with a new status (a run that stopped early)."""
-        arrays = {name: getattr(self, name)[:rows] for name in ("t", *(f[0] for f in self.present_fields()))}
-        return SimulationResult(
-            **arrays, q_names=self.q_names, v_names=self.v_names, status=status, info=dict(self.info),
-            q_units=self.q_units, prismatic=self.prismatic, phi=None if self.phi is None else self.phi[:rows],
-        )  # fmt: skip
 
     def columns(self) -> list[str]:
         """The record file's column names with units (:func:`~ctc.record.layout.record_columns`)."""
@@ -181,7 +179,9 @@ class SimulationResult:
         return buf.getvalue()
 
     @classmethod
-    def from_csv(cls, path: str | Path, status: RunStatus = "completed", info: dict | None = None) -> SimulationResult:
+    def from_csv(
+        cls, path: str | Path, status: RunStatus = "completed", info: RunInfo | None = None
+    ) -> SimulationResult:
         """Read a CSV record (whatever the file's suffix; see :meth:`load`).
 
         Raises:
@@ -191,7 +191,7 @@ class SimulationResult:
 
     @classmethod
     def load(
-        cls, path: str | os.PathLike[str], status: RunStatus = "completed", info: dict | None = None
+        cls, path: str | os.PathLike[str], status: RunStatus = "completed", info: RunInfo | None = None
     ) -> SimulationResult:
         """Read a record file of any format (by its suffix), or the record of a run folder.
 
@@ -209,11 +209,11 @@ class SimulationResult:
         return cls._read(path, None, status, info)
 
     @classmethod
-    def _read(cls, path: Path, fmt: RecordFormat | None, status: RunStatus, info: dict | None) -> SimulationResult:
+    def _read(cls, path: Path, fmt: RecordFormat | None, status: RunStatus, info: RunInfo | None) -> SimulationResult:
         layout, arrays, _ = read_record_file(path, fmt)
         return cls(
             **cast(dict[str, Any], arrays), q_names=layout.q_names, v_names=layout.v_names, status=status,
-            info=dict(info or {}), q_units=layout.q_units, prismatic=layout.prismatic,
+            info=info or RunInfo(), q_units=layout.q_units, prismatic=layout.prismatic,
         )  # fmt: skip
 
     def summary(self) -> dict:
@@ -228,7 +228,7 @@ class SimulationResult:
             "max_abs_torque": None if empty else self.max_abs_torque().tolist(),
         }
         out = {
-            **self.info,
+            **self.info.as_dict(),
             "status": self.status,
             "steps": self.steps,
             **figures,

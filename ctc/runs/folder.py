@@ -441,7 +441,7 @@ class RunDir:
     def __enter__(self) -> RunDir:
         return self
 
-    def __exit__(self, kind: type[BaseException] | None, err: BaseException | None, tb: object) -> None:
+    def __exit__(self, kind: type[BaseException] | None, err: BaseException | None, _tb: object) -> None:
         if self.committed:
             return
         if err is None:

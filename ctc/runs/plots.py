@@ -93,8 +93,8 @@ def _figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None)
         lowest = max(r for r in range(rows) if axes[r, col].get_visible())
         axes[lowest, col].set_xlabel("time t [s]")
         axes[lowest, col].tick_params(labelbottom=True)
-    mode = result.info.get("control_mode", "")
-    fig.suptitle(f"{result.info.get('robot', '')}: {Path(name).stem} ({mode} control)", fontsize=10, parse_math=False)
+    mode = result.info.control_mode or ""
+    fig.suptitle(f"{result.info.robot or ''}: {Path(name).stem} ({mode} control)", fontsize=10, parse_math=False)
     # Fixed margins in inches (what tight_layout finds for these labels, without its extra draw).
     fig.subplots_adjust(
         left=0.85 / width, right=1 - 0.2 / width, bottom=0.55 / height, top=1 - 0.5 / height,

@@ -1,198 +1,225 @@
-"""One simulation run from a :class:`~ctc.runs.config.RunConfig`: build and simulate.
+"""One run from its spec: the robot loaded, the plant, controller, trajectory and sensor built, ready to simulate.
 
-This is what ``ctc simulate`` does, as library calls::
+::
 
-    run = build_run(load_config("run.toml").override(kp=30.0))
+    run = build_run(RunSpec.load("run.toml").with_values({"controller.kp": 30.0}))
     result = run.simulate()
-    write_run("results", run, result, html="results/animation.html")  # ctc.runs.saved
+    ctc.run(spec, out="results")    # build, simulate and write the run folder (ctc.runs.saved)
+
+:func:`build_run` is the one place a spec becomes objects; a sweep passes a :class:`~ctc.memo.Memo` so that
+its cases share the robot, the plant's model, the controller's model and the trajectory.
 """
 
 from __future__ import annotations
 
-import math
-import os
-from collections.abc import Sequence
+import dataclasses
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from ctc.controller import PAPER_KD, PAPER_KP, Controller, make_controller
-from ctc.engines.contract import engine_name
+from ctc.assembly import Assembly, Settings, assemble, hold_steps, steps_for
+from ctc.budget import check_run_size
+from ctc.controller import Controller, make_controller
 from ctc.error_dynamics import ideal_error_response
 from ctc.exceptions import InvalidConfig, InvalidSimulation, InvalidTrajectory
 from ctc.gains import Gains
-from ctc.names import FRICTION_COMPENSATIONS
+from ctc.memo import Memo, canonical_json, remember
 from ctc.plant.friction import friction_of_model
-from ctc.plant.plant import Plant
+from ctc.plant.plant import Plant, build_plant, simulated_robot
 from ctc.plant.sensor import Sensor
 from ctc.record.result import SimulationResult
-from ctc.robot import Robot, load_robot
-from ctc.runs.budget import check_run_size
-from ctc.runs.config import RunConfig, check_finite_numbers, check_one_gain_kind
-from ctc.runs.plant_config import controller_robot, plant_from_table, sensor_from_table
-from ctc.simulation import ProgressFn, default_trajectory, hold_steps, model_copy, simulate, steps_for
-from ctc.trajectories import Trajectory, trajectory_from_dict
+from ctc.robot import TWO_LINK, Robot, RobotSpec
+from ctc.simulation import ProgressFn, default_trajectory, run_assembly
+from ctc.spec.run_spec import RunSpec
+from ctc.trajectories import Trajectory, trajectory_for
+
+__all__ = ["Run", "build_controller", "build_run", "controller_robot", "ideal_error"]
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Run:
     """A run ready to simulate.
 
     Attributes:
-        config: the resolved configuration (all defaults filled in, paths absolute).
-        robot: the robot as loaded (the nominal model; the plant's model when it has no payload or
-            perturbation).
+        spec: the spec it was built from.
+        robot: the robot as loaded (the nominal model).
+        plant: the true robot of eq. (1).
         controller: the controller (on its own copy of its model).
-        trajectory: the desired motion.
-        plant: the true robot of eq. (1) (``[plant]``).
-        sensor: what the controller measures (``[sensor]``), or None for the exact state.
+        trajectory: the desired motion (nv joints).
+        sensor: what the controller measures (None: the exact state).
     """
 
-    config: RunConfig
+    spec: RunSpec
     robot: Robot
+    plant: Plant
     controller: Controller
     trajectory: Trajectory
-    plant: Plant | None = None
     sensor: Sensor | None = None
 
-    def stability_warnings(self) -> list[str]:
-        """Gains too fast for RK4 at this step, or a sampled loop they make unstable (one line per joint)."""
-        from ctc.error_dynamics import stability_warnings
+    def settings(self, record_every: int = 1, *, auto_generated: bool = True) -> Settings:
+        """The spec's ``[simulation]`` settings (and the controller's delay) for :func:`~ctc.assembly.assemble`."""
+        s = self.spec.simulation
+        return Settings(
+            duration=s.duration, dt=s.dt, control_period=s.control_period, q0=s.q0, v0=s.v0,
+            initial_error=s.initial_error, allow_limits=s.allow_limits, engine=s.engine,
+            delay_periods=self.spec.controller.delay_periods, record_every=record_every,
+            auto_generated=auto_generated,
+        )  # fmt: skip
 
-        c = self.config
-        try:
-            steps_for(c.duration, c.dt)
-            hold = hold_steps(c.control_period, c.dt)
-        except InvalidSimulation:
-            return []  # the settings themselves are refused, by name, when the run starts
-        gains = self.controller.gains
-        return stability_warnings(gains.kp, gains.kd, c.dt, hold, self.robot.dof_names)
+    def assemble(self, *, memo: Memo | None = None, record_every: int = 1, auto_generated: bool = True) -> Assembly:
+        """The engine's input of this run (see :func:`ctc.assembly.assemble`)."""
+        return assemble(
+            self.plant, self.controller, self.trajectory, self.settings(record_every, auto_generated=auto_generated),
+            sensor=self.sensor, memo=memo,
+        )  # fmt: skip
 
     def simulate(
         self, progress: ProgressFn | None = None, controller: Controller | None = None, record_every: int = 1
     ) -> SimulationResult:
         """Simulate this run (see :func:`ctc.simulation.simulate`); ``controller`` in place of the run's own."""
-        c = self.config
-        return simulate(
-            self.plant if self.plant is not None else self.robot,
-            controller or self.controller,
-            self.trajectory,
-            sensor=self.sensor,
-            delay_periods=c.delay_periods,
-            duration=c.duration,
-            dt=c.dt,
-            control_period=c.control_period,
-            q0=c.q0,
-            v0=c.v0,
-            initial_error=c.initial_error,
-            allow_limits=c.allow_limits,
-            engine=engine_name(c.engine),
-            progress=progress,
-            record_every=record_every,
+        run = self if controller is None else dataclasses.replace(self, controller=controller)
+        return run_assembly(run.assemble(record_every=record_every), progress)
+
+    def stability_warnings(self) -> list[str]:
+        """Gains too fast for RK4 at this step, or a sampled loop they make unstable (one line per joint)."""
+        from ctc.error_dynamics import stability_warnings
+
+        s = self.spec.simulation
+        try:
+            steps_for(s.duration, s.dt)
+            hold = hold_steps(s.control_period, s.dt)
+        except InvalidSimulation:
+            return []  # the settings themselves are refused, by name, when the run starts
+        gains = self.controller.gains
+        return stability_warnings(gains.kp, gains.kd, s.dt, hold, self.robot.dof_names)
+
+    def resolved_spec(self) -> RunSpec:
+        """The spec with what the run used filled in, so that it repeats the run from any folder.
+
+        The robot's source and package folders as absolute paths (a robot name stays a name), its gravity
+        magnitude, K_p and K_d (eq. (6) applied to wn/zeta), the controller's model file as an absolute path,
+        the trajectory with all its parameters.
+
+        Raises:
+            InvalidConfig: a resolved value that is not finite (``controller.kp`` from huge specs), by key.
+        """
+        gains = self.controller.gains
+        values = gains.as_dict()
+        for key, value in values.items():
+            if not np.all(np.isfinite(value)):
+                raise InvalidConfig(f"controller.{key}", f"expected finite gains, got {value!r}")
+        ctrl = self.spec.controller
+        model = ctrl.model
+        if model not in (None, "nominal"):
+            model = self.controller.robot.source
+        controller = dataclasses.replace(
+            ctrl, kp=_tuples(values["kp"]), kd=_tuples(values["kd"]), wn=None, zeta=None, model=model
         )
+        assert self.robot.spec is not None  # loaded by RobotSpec.load
+        return dataclasses.replace(self.spec, robot=self.robot.spec, controller=controller, trajectory=self.trajectory)
 
 
-def resolve_gains(cfg: RunConfig, nv: int) -> Gains:
-    """K_p, K_d from the config: explicit kp/kd, or eq. (6) from wn/zeta, or the paper's 40/12.6."""
-    check_one_gain_kind(vars(cfg))  # a RunConfig changed after it was made
-    if cfg.wn is not None or cfg.zeta is not None:
-        if cfg.wn is None or cfg.zeta is None:
-            raise InvalidConfig("controller.wn" if cfg.wn is None else "controller.zeta", "wn and zeta go together")
-        from ctc.gains import gains_from_wn_zeta
-
-        return gains_from_wn_zeta(cfg.wn, cfg.zeta).to_gains(nv)
-    return Gains.from_values(PAPER_KP if cfg.kp is None else cfg.kp, PAPER_KD if cfg.kd is None else cfg.kd, nv)
+def _tuples(value: list) -> tuple:
+    return tuple(_tuples(x) if isinstance(x, list) else float(x) for x in value)
 
 
-def build_run(cfg: RunConfig) -> Run:
-    """Load the robot, build gains, controller and trajectory; resolve the config.
-
-    The resolved config holds what the run used, so that it repeats the run from any folder:
-    the gravity, K_p and K_d (eq. (6) applied to wn/zeta), the trajectory with all its
-    parameters, a URDF source and the package folders as absolute paths (a robot name stays
-    a name).
+def controller_robot(robot: Robot, spec: RunSpec) -> Robot:
+    """The robot the controller believes: ``controller.model`` None/"nominal" the robot as loaded, else another.
 
     Raises:
-        RunTooLarge: the record would exceed the memory budget (:mod:`ctc.runs.budget`).
-        InvalidConfig: an input whose resolved value is not finite (``gravity = 1e300`` gives
-            |g| = inf), named by its key.
+        InvalidConfig: a model whose joints do not match the plant's (the key named).
     """
-    robot = load_robot(
-        cfg.source,
-        gravity=cfg.gravity,
-        lock=cfg.lock,
-        package_dirs=cfg.package_dirs,
-        balance_inertia=cfg.balance_inertia,
-    )
-    check_run_size(cfg.duration, cfg.dt, robot.nq, robot.nv)
-    check_gravity(robot, cfg.gravity)
-    gains = resolve_gains(cfg, robot.nv)
-    plant = plant_from_table(robot, cfg.plant, cfg.seed)
-    sensor = sensor_from_table(cfg.sensor, robot.nv, cfg.seed)
-    controller = build_controller(cfg, robot, gains, plant.friction.smoothing)
-    trajectory = default_trajectory(robot) if cfg.trajectory is None else _config_trajectory(cfg.trajectory, robot.nv)
-    resolved = cfg.override(
-        source=robot.source,
-        package_dirs=_absolute_paths(cfg.package_dirs),
-        gravity=robot.gravity_magnitude,
-        trajectory=trajectory.to_dict(),
-        **gains.as_dict(),
-    )
-    for key, value in (
-        ("controller.kp", resolved.kp),
-        ("controller.kd", resolved.kd),
-        ("trajectory", resolved.trajectory),
-    ):
-        check_finite_numbers(key, value)
-    return Run(config=resolved, robot=robot, controller=controller, trajectory=trajectory, plant=plant, sensor=sensor)
+    model = spec.controller.model
+    if model is None or model == "nominal":
+        return robot
+    if not model:
+        raise InvalidConfig("controller.model", f'expected "nominal", a URDF path or a robot name, got {model!r}')
+    r = spec.robot
+    other = RobotSpec(model, None if model == TWO_LINK else r.gravity, r.lock, r.package_dirs).load()
+    if (other.nq, other.nv) != (robot.nq, robot.nv) or other.joint_names != robot.joint_names:
+        raise InvalidConfig(
+            "controller.model",
+            f"the controller's model {model!r} has joints {other.joint_names} (nq = {other.nq}, nv = {other.nv}); "
+            f"the plant has {robot.joint_names} (nq = {robot.nq}, nv = {robot.nv})",
+        )
+    return other
 
 
-def build_controller(
-    cfg: RunConfig, robot: Robot, gains: Gains, smoothing: float, kind: str | None = None
-) -> Controller:
-    """The run's controller of ``kind`` (default the config's), on its own copy of its model (``controller.model``).
+def _plant(spec: RunSpec, robot: Robot, memo: Memo | None) -> Plant:
+    """The plant of ``[plant]``; with a memo, its model (payloads, perturbation) shared by cases that give the same."""
+    p, seed = spec.plant, spec.simulation.seed
+    if memo is None:
+        return build_plant(robot, p, seed=seed)
+    unseeded = p.perturb is not None and p.perturb.seed is None
+    model_key = (id(robot), p.payload, p.perturb, seed if unseeded else None)
+    simulated = memo.get("plant_model", model_key, lambda: simulated_robot(robot, p, seed), keep=(robot,))
+    noisy = any(d.kind == "noise" and d.seed is None for d in p.disturbance)
+    key = (id(simulated), p, seed if noisy else None)
+    return memo.get("plant", key, lambda: build_plant(robot, p, seed=seed, simulated=simulated), keep=(simulated,))
+
+
+def build_controller(spec: RunSpec, robot: Robot, plant: Plant, memo: Memo | None = None) -> Controller:
+    """The run's controller on its own copy of its model; with a memo, the copy (and a compiled law) shared.
 
     Its friction F̂ is its model's URDF ``<dynamics>`` with the plant's dry-friction smoothing ε.
     """
-    model = controller_robot(robot, cfg.model, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
-    own = model_copy(model)
-    given = cfg.friction_compensation
-    compensation = next((c for c in FRICTION_COMPENSATIONS if c == given), None)
-    if given is not None and compensation is None:
-        raise InvalidConfig(
-            "controller.friction_compensation", f"unknown compensation {given!r}", FRICTION_COMPENSATIONS
+    c = spec.controller
+    gains: Gains = remember(memo, "gains", lambda: (id(robot), c.kp, c.kd, c.wn, c.zeta), lambda: c.gains(robot.nv))
+    smoothing = plant.friction.smoothing
+
+    def make(own: Robot, copy_model: bool) -> Controller:
+        friction = friction_of_model(own.model, smoothing)
+        return make_controller(
+            c.kind, own, gains, friction_compensation=c.friction_compensation, friction=friction, copy_model=copy_model
         )
-    return make_controller(
-        kind or cfg.kind, own, gains,
-        friction_compensation=compensation,
-        friction=friction_of_model(own.model, smoothing),
-    )  # fmt: skip
+
+    if memo is None:
+        return make(controller_robot(robot, spec), True)
+    own = memo.get(
+        "controller_model", (id(robot), c.model), lambda: controller_robot(robot, spec).copy(), keep=(robot,)
+    )
+    from ctc.engines import kernel
+
+    if spec.simulation.engine == "python" or not kernel.available():
+        return make(own, False)  # the Python loop uses the controller's own data: one per case
+    key = (id(own), c.kind, id(gains), c.friction_compensation, smoothing)
+    return memo.get("controller", key, lambda: make(own, False), keep=(own, gains))
 
 
-def check_gravity(robot: Robot, given: float | None) -> None:
-    """Refuse a gravity whose magnitude is not finite (``gravity = 1e300`` gives |g| = inf).
+def _trajectory(spec: RunSpec, robot: Robot, memo: Memo | None) -> Trajectory:
+    if spec.trajectory is None:
+        return remember(memo, "trajectory", lambda: (id(robot), None), lambda: default_trajectory(robot), keep=(robot,))
+    t = spec.trajectory
+
+    def make() -> Trajectory:
+        try:
+            return trajectory_for(t, robot.nv)
+        except InvalidTrajectory as err:
+            raise InvalidTrajectory(f"config 'trajectory': {err}") from err
+
+    return remember(memo, "trajectory", lambda: (canonical_json(t.to_dict()), robot.nv), make)
+
+
+def build_run(spec: RunSpec, memo: Memo | None = None) -> Run:
+    """Load the robot and build the plant, controller, trajectory and sensor of a spec.
+
+    Args:
+        spec: the run spec.
+        memo: what many runs share (a sweep's); None builds everything afresh.
 
     Raises:
-        InvalidConfig: key ``robot.gravity``, with the value given and the magnitude.
+        RobotNotFound, RobotFileError: the robot does not load.
+        RunTooLarge: a record beyond the memory budget.
+        InvalidConfig, InvalidGain, InvalidTrajectory: a value that does not fit the robot (named by key).
     """
-    with np.errstate(over="ignore"):
-        magnitude = robot.gravity_magnitude
-    if not math.isfinite(magnitude):
-        raise InvalidConfig("robot.gravity", f"{given!r} gives |g| = {magnitude}: expected a finite magnitude")
-
-
-def _absolute_paths(paths: Sequence[str | os.PathLike[str]]) -> list[str]:
-    """The paths made absolute (``~`` expanded, links and ``..`` resolved against the working folder)."""
-    return [os.fspath(Path(p).expanduser().resolve()) for p in paths]
-
-
-def _config_trajectory(table: dict, nv: int) -> Trajectory:
-    """The trajectory of a config's [trajectory] table; a value it refuses is named with its table."""
-    try:
-        return trajectory_from_dict(table, nv)
-    except InvalidTrajectory as err:
-        raise InvalidTrajectory(f"config 'trajectory': {err}") from err
+    robot = remember(memo, "robot", lambda: spec.robot, spec.robot.load)
+    s = spec.simulation
+    check_run_size(s.duration, s.dt, robot.nq, robot.nv)  # before anything is built or a step is counted
+    plant = _plant(spec, robot, memo)
+    controller = build_controller(spec, robot, plant, memo)
+    trajectory = _trajectory(spec, robot, memo)
+    sensor = spec.sensor.with_seed(spec.simulation.seed)
+    return Run(spec, robot, plant, controller, trajectory, None if sensor.is_exact else sensor)
 
 
 def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:

@@ -2,7 +2,7 @@
 
 A run folder holds its record (``record.parquet``, or ``record.csv`` / ``record.npz`` as asked,
 :mod:`ctc.record.folder`),
-``config.toml`` (the resolved :class:`~ctc.runs.config.RunConfig`, which repeats the run),
+``config.toml`` (the resolved :class:`~ctc.spec.run_spec.RunSpec`, which repeats the run),
 ``summary.json`` (:func:`~ctc.runs.summary.summary`), optionally the four figures of
 :mod:`ctc.runs.plots` and the HTML animation, and the manifest of :mod:`ctc.runs.folder`::
 
@@ -31,15 +31,15 @@ from ctc.names import RUN_STATUSES, RunStatus
 from ctc.record.files import RECORD_FILES, RecordFormat, record_format, record_in
 from ctc.record.folder import read_record, write_record
 from ctc.record.result import SimulationResult
-from ctc.robot import Robot, load_robot
+from ctc.robot import Robot
 from ctc.runs import strict_json
-from ctc.runs.config import RunConfig, config_to_toml, load_config
 from ctc.runs.folder import RunDir, adopt_file, folder_status, run_files
 from ctc.runs.interrupts import holding_interrupts
 from ctc.runs.run import Run, ideal_error
 from ctc.runs.summary import summary
 from ctc.runs.targets import CONFIG_FILE, SUMMARY_FILE, check_rate, html_target, require
 from ctc.simulation import ProgressFn
+from ctc.spec.run_spec import RunSpec
 
 __all__ = [
     "CONFIG_FILE",
@@ -49,6 +49,7 @@ __all__ = [
     "SavedRun",
     "WrittenRun",
     "load_run",
+    "run",
     "simulate_to_folder",
     "write_run",
 ]
@@ -134,6 +135,7 @@ def simulate_to_folder(
             require("figures", "leave them out (--no-figures)")
         if html is not None:
             require("animation", "leave out --html")
+        run.resolved_spec()  # what config.toml will hold: a value it refuses is refused before the run
         result = run.simulate(progress=progress, record_every=record_every)
     except SimulationDiverged as err:
         result, diverged = err.result, err
@@ -249,7 +251,7 @@ def _write_files(
     if non_finite:
         info["non_finite"] = non_finite
     names = [record, CONFIG_FILE, SUMMARY_FILE]
-    for name, text in ((CONFIG_FILE, config_to_toml(run.config)), (SUMMARY_FILE, strict_json.dumps(info, indent=2))):
+    for name, text in ((CONFIG_FILE, run.resolved_spec().to_toml()), (SUMMARY_FILE, strict_json.dumps(info, indent=2))):
         try:
             out.write_text(name, text if name == CONFIG_FILE else text + "\n")
         except OSError as err:
@@ -305,13 +307,13 @@ class SavedRun:
 
     Attributes:
         folder: the run folder (absolute).
-        config: its resolved configuration (``config.toml``).
-        robot: the robot, loaded from that configuration.
+        spec: its resolved run spec (``config.toml``).
+        robot: the robot, loaded from that spec.
         result: the record; its status is the one in ``summary.json`` ("completed" without it).
     """
 
     folder: Path
-    config: RunConfig
+    spec: RunSpec
     robot: Robot
     result: SimulationResult
 
@@ -379,15 +381,15 @@ def load_run(folder: str | os.PathLike[str]) -> SavedRun:
     path = Path(folder).expanduser().resolve()
     if record_in(path) is None:
         raise CtcError(f"{path}: not a ctc result folder (no {', '.join(RECORD_FILES.values())})")
-    cfg = load_config(path / CONFIG_FILE)
-    robot = load_robot(cfg.source, gravity=cfg.gravity, lock=cfg.lock, package_dirs=cfg.package_dirs)
+    spec = RunSpec.load(path / CONFIG_FILE)
+    robot = spec.robot.load()
     result = read_record(path, status=_saved_status(path))
     for what, got, size in (("positions", result.q.shape[1], "nq"), ("velocities", result.v.shape[1], "nv")):
         if got != getattr(robot, size):
             raise CtcError(
                 f"{path}: the record has {got} {what}, robot {robot.name!r} has {size} = {getattr(robot, size)}"
             )
-    return SavedRun(folder=path, config=cfg, robot=robot, result=result)
+    return SavedRun(folder=path, spec=spec, robot=robot, result=result)
 
 
 def _saved_status(folder: Path) -> RunStatus:
@@ -399,3 +401,56 @@ def _saved_status(folder: Path) -> RunStatus:
     except (OSError, ValueError, AttributeError):
         return "completed"
     return next((s for s in RUN_STATUSES if s == status), "completed")
+
+
+def run(
+    spec: RunSpec | str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    *,
+    progress: ProgressFn | None = None,
+    figures: bool = True,
+    html: str | os.PathLike[str] | None = None,
+    rate: float = 1.0,
+    force: bool = False,
+    record: RecordFormat = "parquet",
+    record_every: int = 1,
+) -> SimulationResult:
+    """Build and simulate a run spec; with ``out``, write its run folder too (what ``ctc simulate`` does).
+
+    ::
+
+        spec = ctc.RunSpec.from_objects(robot, controller, trajectory, duration=5.0)
+        result = ctc.run(spec, out="results")      # then: ctc simulate --config results/config.toml
+        again = ctc.run("results/config.toml")
+
+    Args:
+        spec: a :class:`~ctc.spec.run_spec.RunSpec`, or the path of a spec file (a run folder's ``config.toml``).
+        out: the run folder to write (None: simulate only).
+        progress: called as ``progress(k, n)`` while simulating.
+        figures: also write the four figures (with ``out``).
+        html: also write the animation to this file (with ``out``).
+        rate: playback speed of the animation.
+        force: write into a folder that holds files ctc did not write.
+        record: the record file's format.
+        record_every: record every n-th step only.
+
+    Returns:
+        the record.
+
+    Raises:
+        SimulationDiverged: the run diverged (with ``out``, its folder holds the partial record).
+        CtcError: a spec, robot or output that cannot be used (named).
+    """
+    from ctc.runs.run import build_run
+
+    spec = spec if isinstance(spec, RunSpec) else RunSpec.load(spec)
+    built = build_run(spec)
+    if out is None:
+        return built.simulate(progress=progress, record_every=record_every)
+    done = simulate_to_folder(
+        built, out, progress=progress, figures=figures, html=html, rate=rate, force=force, record=record,
+        record_every=record_every,
+    )  # fmt: skip
+    if done.diverged is not None:
+        raise done.diverged
+    return done.result

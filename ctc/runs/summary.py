@@ -21,11 +21,11 @@ def summary(run: Run, result: SimulationResult) -> dict[str, Any]:
     info = result.summary()
     info.update(
         robot=run.robot.name,
-        robot_source=run.config.source,
-        package_dirs=list(run.config.package_dirs),
+        robot_source=run.resolved_spec().robot.source,
+        package_dirs=list(run.resolved_spec().robot.package_dirs),
         nq=run.robot.nq,
         nv=run.robot.nv,
-        duration_s=run.config.duration,
+        duration_s=run.spec.simulation.duration,
         simulated_s=float(result.t[-1]) if len(result.t) else 0.0,
         written_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     )

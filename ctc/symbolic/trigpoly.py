@@ -188,12 +188,6 @@ class TrigPoly:
     def __repr__(self) -> str:
         return f"TrigPoly({len(self.terms)} modes)"
 
-    # ------------------------------------------------------------ to sympy
-
-    def to_expr(self, angles: Sequence[sp.Symbol]) -> sp.Expr:
-        """Σ coefficient · cos/sin(k · q) as a sympy expression in ``angles`` and the ring's symbols."""
-        return sp.Add(*(c.as_expr() * trig(mode, angles) for mode, c in sorted(self.terms.items())))
-
 
 def trig(mode: Mode, angles: Sequence[sp.Symbol]) -> sp.Expr:
     """cos(k · q) or sin(k · q) of a mode, in ``angles`` (1 for the constant mode)."""

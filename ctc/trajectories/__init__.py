@@ -9,7 +9,7 @@ the base in :mod:`~ctc.trajectories.base`; the default motion of any robot in
 """
 
 from ctc.trajectories.base import Trajectory, TrajectorySample
-from ctc.trajectories.config import TRAJECTORY_KINDS, trajectory_from_dict
+from ctc.trajectories.config import TRAJECTORY_KINDS, trajectory_for, trajectory_from_dict
 from ctc.trajectories.fourier import Fourier
 from ctc.trajectories.limits import limit_violations
 from ctc.trajectories.quintic import Quintic
@@ -30,6 +30,7 @@ __all__ = [
     "limit_violations",
     "paper_trajectory",
     "random_reach",
+    "trajectory_for",
     "trajectory_from_dict",
     "velocity_coordinate_limits",
     "velocity_coordinates",

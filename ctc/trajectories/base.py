@@ -82,6 +82,10 @@ class Trajectory(abc.ABC):
     def to_dict(self) -> dict[str, Any]:
         """Plain parameters ``{"kind": ..., ...}`` (floats, lists) that ``trajectory_from_dict`` reads back."""
 
+    def to_toml(self) -> dict[str, Any]:
+        """The trajectory as a ``[trajectory]`` table (:meth:`to_dict`)."""
+        return self.to_dict()
+
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented

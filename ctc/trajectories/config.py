@@ -6,7 +6,7 @@ from collections.abc import Callable, Mapping
 from numbers import Real
 from typing import Any
 
-from ctc.exceptions import InvalidConfig
+from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.trajectories.base import Trajectory
 from ctc.trajectories.fourier import Fourier
 from ctc.trajectories.quintic import Quintic
@@ -40,35 +40,47 @@ def _is_number(x: Any) -> bool:
     return isinstance(x, Real) and not isinstance(x, bool)
 
 
+def _float(key: str, x: Any) -> float:
+    """A TOML number as a float (an integer beyond the float range refused by key)."""
+    try:
+        return float(x)
+    except OverflowError:
+        digits = len(str(abs(int(x))))
+        raise InvalidConfig(
+            key, f"expected a number within the float range, got an integer of {digits} digits"
+        ) from None
+
+
 def _number(key: str, x: Any) -> float:
     if not _is_number(x):
         raise InvalidConfig(key, f"expected a number, got {type(x).__name__} {x!r}")
-    return float(x)
+    return _float(key, x)
 
 
-def _joint(key: str, x: Any, n: int) -> list[float]:
+def _joint(key: str, x: Any, n: int | None) -> float | list[float]:
     if _is_number(x):
-        return [float(x)] * n
+        return _float(key, x) if n is None else [_float(key, x)] * n
     if not isinstance(x, list | tuple) or not all(_is_number(e) for e in x):
         raise InvalidConfig(key, f"expected a number or a list of {n} numbers (one per joint), got {x!r}")
-    if len(x) != n:
+    if n is not None and len(x) != n:
         raise InvalidConfig(key, f"expected {n} values (one per joint), got {len(x)}")
-    return [float(e) for e in x]
+    return [_float(key, e) for e in x]
 
 
 def _times(key: str, x: Any) -> list[float]:
     if not isinstance(x, list | tuple) or not all(_is_number(e) for e in x):
         raise InvalidConfig(key, f"expected a list of waypoint times [s], got {x!r}")
-    return [float(e) for e in x]
+    return [_float(key, e) for e in x]
 
 
-def _rows(key: str, x: Any, n: int) -> list[list[float]]:
+def _rows(key: str, x: Any, n: int | None) -> list[list[float]]:
     if not isinstance(x, list | tuple):
-        raise InvalidConfig(key, f"expected a list of waypoint rows (each a number or {n} numbers), got {x!r}")
-    return [_joint(f"{key}[{k}]", row, n) for k, row in enumerate(x)]
+        raise InvalidConfig(key, f"expected a list of waypoint rows (each a number or {n or 'n'} numbers), got {x!r}")
+    rows = [_joint(f"{key}[{k}]", row, n) for k, row in enumerate(x)]
+    return [row if isinstance(row, list) else [row] for row in rows]  # n None: a number is a row of one joint
 
 
-def _read(key: str, kind: str, x: Any, n: int) -> Any:
+def _read(key: str, kind: str, x: Any, n: int | None) -> Any:
     if kind == "number":
         return _number(key, x)
     if kind == "joint":
@@ -78,7 +90,25 @@ def _read(key: str, kind: str, x: Any, n: int) -> Any:
     return _rows(key, x, n)
 
 
-def trajectory_from_dict(d: Mapping[str, Any], n: int, key: str = "trajectory") -> Trajectory:
+def trajectory_from_toml(value: Any, key: str = "trajectory") -> Trajectory:
+    """The trajectory of a ``[trajectory]`` table (its kind and the kind's keys), a typed one kept as it is.
+
+    One number for every joint stays one number: the trajectory then has one joint, spread over a robot's
+    joints when a run is built (:func:`trajectory_for`).
+
+    Raises:
+        InvalidConfig: not a table, an unknown kind or key, a value of the wrong type.
+        InvalidTrajectory: values the kind refuses.
+    """
+    if isinstance(value, Trajectory):
+        return value
+    try:
+        return trajectory_from_dict(value, None, key)
+    except InvalidTrajectory as err:
+        raise InvalidTrajectory(f"config {key!r}: {err}") from err
+
+
+def trajectory_from_dict(d: Mapping[str, Any], n: int | None, key: str = "trajectory") -> Trajectory:
     """Build a trajectory from plain parameters, as written by ``Trajectory.to_dict`` or in a TOML table.
 
     ``d["kind"]`` is one of ``quintic``, ``trapezoid``, ``sinusoid``, ``waypoints``, ``fourier`` (the
@@ -89,7 +119,8 @@ def trajectory_from_dict(d: Mapping[str, Any], n: int, key: str = "trajectory") 
 
     Args:
         d: the parameters.
-        n: number of joints of the robot (its nv).
+        n: number of joints of the robot (its nv); None: as many as the values give (one number for every
+            joint makes a trajectory of one joint, which :func:`trajectory_for` spreads over a robot's joints).
         key: the dotted path of ``d`` in the config, used in messages.
 
     Returns:
@@ -106,6 +137,8 @@ def trajectory_from_dict(d: Mapping[str, Any], n: int, key: str = "trajectory") 
     if "kind" not in d:
         raise InvalidConfig(f"{key}.kind", "missing: say which trajectory", valid=TRAJECTORY_KINDS)
     kind = d["kind"]
+    if not isinstance(kind, str):
+        raise InvalidConfig(f"{key}.kind", f"expected a trajectory name, got {type(kind).__name__} {kind!r}")
     if kind not in _SCHEMAS:
         raise InvalidConfig(f"{key}.kind", f"unknown trajectory kind {kind!r}", valid=TRAJECTORY_KINDS)
     schema = {name.rstrip("?"): (typ, name.endswith("?")) for name, typ in _SCHEMAS[kind].items()}
@@ -114,7 +147,7 @@ def trajectory_from_dict(d: Mapping[str, Any], n: int, key: str = "trajectory") 
         if name not in schema and name != "kind":
             raise InvalidConfig(f"{key}.{name}", f"unknown key for a {kind} trajectory", valid=valid)
     if kind == "paper":
-        if n != 2:
+        if n is not None and n != 2:
             raise InvalidConfig(
                 f"{key}.kind", f"the paper trajectory is for the two-link arm: expected n = 2 joints, got {n}"
             )
@@ -129,3 +162,40 @@ def trajectory_from_dict(d: Mapping[str, Any], n: int, key: str = "trajectory") 
     if kind == "sinusoid":
         args["n"] = n
     return _BUILDERS[kind](**args)
+
+
+def trajectory_keys() -> tuple[str, ...]:
+    """Every key a ``[trajectory]`` table may hold, of any kind ("kind" first)."""
+    keys = {name.rstrip("?"): None for schema in _SCHEMAS.values() for name in schema}
+    return ("kind", *keys)
+
+
+def _squeeze(kind: str, table: dict[str, Any]) -> dict[str, Any]:
+    """A one-joint trajectory's table with each per-joint value as one number (for every joint)."""
+    out = dict(table)
+    for name, typ in _SCHEMAS[kind].items():
+        key = name.rstrip("?")
+        if key not in out:
+            continue
+        if typ == "joint":
+            out[key] = out[key][0]
+        elif typ == "rows":
+            out[key] = [row[0] for row in out[key]]
+    return out
+
+
+def trajectory_for(trajectory: Trajectory, nv: int) -> Trajectory:
+    """The trajectory for a robot of nv joints: itself, or a one-joint trajectory's values on every joint.
+
+    Raises:
+        InvalidSimulation: a trajectory of another number of joints.
+    """
+    from ctc.exceptions import InvalidSimulation
+
+    if trajectory.n == nv:
+        return trajectory
+    if trajectory.n == 1 and trajectory.kind in _BUILDERS:
+        return trajectory_from_dict(_squeeze(trajectory.kind, trajectory.to_dict()), nv)
+    if trajectory.kind in _BUILDERS:
+        trajectory_from_dict(trajectory.to_dict(), nv)  # names the first per-joint key of another length
+    raise InvalidSimulation(f"trajectory has {trajectory.n} joints, the robot has nv = {nv}")

@@ -113,11 +113,6 @@ class Trapezoid(Trajectory):
         return self.t_start + self.duration
 
     @property
-    def cruise_speed(self) -> np.ndarray:
-        """Cruise speed |v| of each joint after synchronisation [rad/s], shape (n,)."""
-        return self._cruise.copy()
-
-    @property
     def acceleration_time(self) -> np.ndarray:
         """Length of each joint's acceleration (and braking) phase [s], shape (n,)."""
         return self._t_acc.copy()

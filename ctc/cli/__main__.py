@@ -1,0 +1,7 @@
+"""``python -m ctc.cli``: the ``ctc`` command."""
+
+import sys
+
+from ctc.cli.app import main
+
+sys.exit(main())

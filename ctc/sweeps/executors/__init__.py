@@ -1,0 +1,54 @@
+"""Executors of a sweep: threads (default), processes, dask; and the interface to plug in another.
+
+=============  ===================================================================================
+``threads``    worker threads of this process, each chunk one kernel batch, the GIL released
+``processes``  a pool of spawned processes, each building its robots from the config it receives
+``dask``       a ``dask.distributed`` cluster: a LocalCluster here, or ``tcp://HOST:PORT``
+=============  ===================================================================================
+
+Any object with ``workers``, ``run(fn, tasks)`` and ``close()`` (:class:`~.base.Executor`) is an
+executor too.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, get_args
+
+from ctc.exceptions import InvalidConfig
+from ctc.sweeps.executors.base import Executor
+
+__all__ = ["EXECUTORS", "Executor", "ExecutorName", "make_executor"]
+
+#: The executors by name (``ctc sweep --executor``).
+ExecutorName = Literal["threads", "processes", "dask"]
+EXECUTORS: tuple[ExecutorName, ...] = get_args(ExecutorName)
+
+
+def make_executor(name: str, *, workers: int | None = None, scheduler: str | None = None) -> Executor:
+    """The executor called ``name``.
+
+    Args:
+        name: one of :data:`EXECUTORS`.
+        workers: threads, processes or LocalCluster workers (default: the cores this process may use).
+        scheduler: the dask scheduler's address (``tcp://HOST:PORT``); dask only.
+
+    Raises:
+        InvalidConfig: an unknown name, a scheduler for another executor, or workers < 1.
+    """
+    if name not in EXECUTORS:
+        raise InvalidConfig("executor", f"unknown executor {name!r}", EXECUTORS)
+    if scheduler is not None and name != "dask":
+        raise InvalidConfig("scheduler", f"a scheduler address is for the dask executor, not {name!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InvalidConfig("workers", f"expected a whole number >= 1, got {workers!r}")
+    if name == "threads":
+        from ctc.sweeps.executors.threads import ThreadExecutor
+
+        return ThreadExecutor(workers)
+    if name == "processes":
+        from ctc.sweeps.executors.processes import ProcessExecutor
+
+        return ProcessExecutor(workers)
+    from ctc.sweeps.executors.dask import DaskExecutor
+
+    return DaskExecutor(scheduler, workers)

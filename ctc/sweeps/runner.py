@@ -1,0 +1,219 @@
+"""Running a sweep: check every case, run the chunks on an executor, keep the figures, write the folder.
+
+::
+
+    result = ctc.sweep("sweep.toml", out="sweeps/payload")          # threads on every usable core
+    result = ctc.sweep(spec, executor="dask", scheduler="tcp://head:8786")
+    result.table            # pyarrow Table, one row per case; result.to_pandas()
+    result.replay(result.best["id"], out="best_run")
+
+The order of work: the spec is checked and resolved (:mod:`ctc.sweeps.spec`); every axis value is
+built into a case's input before anything runs (a refused value names its axis and value); the
+folder is opened (resumed when the same spec started it); the cases not yet done are ordered so that
+cases on the same models are neighbours, cut into chunks and handed to the executor; each finished
+chunk's rows are written to ``parts/`` within a second (a part every :data:`PART_ROWS` rows or
+:data:`PART_SECONDS`); when all are done the table is assembled, sorted by
+id, and the summary and figures are written.
+
+Memory stays bounded: only a chunk's records exist at a time per worker (dropped once its figures are
+taken), at most ``2 workers + 1`` chunks are in flight, and finished rows are on disk. Measured here
+(:func:`ctc.bench.sweep.sweep_memory`): a 100 000-case sweep of 1-s two-link runs peaks at the RSS
+named in the README's "Sweeps" section.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import resource
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Any
+
+from ctc.exceptions import CtcError, InvalidConfig
+from ctc.runs import strict_json
+from ctc.sweeps.cases import SEED_KEY, CaseSet
+from ctc.sweeps.chunk import ChunkTask, context_for, run_chunk
+from ctc.sweeps.executors import Executor, make_executor
+from ctc.sweeps.folder import RESULTS, SUMMARY, SweepFolder
+from ctc.sweeps.prepare import prepare
+from ctc.sweeps.progress import SweepProgress
+from ctc.sweeps.result import SweepResult
+from ctc.sweeps.spec import SweepSpec, as_spec
+from ctc.sweeps.summary import sweep_summary
+from ctc.sweeps.table import pyarrow_module, rows_to_table, schema, sorted_by_id
+
+__all__ = ["check_cases", "chunk_size_for", "spec_digest", "sweep"]
+
+#: The most cases in one chunk, and the record memory one chunk may take [bytes].
+MAX_CHUNK, CHUNK_BYTES = 128, 64 * 2**20
+#: Finished rows are written as a part once this many have come, or this long [s] after the last part.
+PART_ROWS, PART_SECONDS = 2048, 1.0
+
+
+def spec_digest(spec: SweepSpec) -> str:
+    """16 hex digits of the SHA-256 of the canonical spec (a worker keeps its memo per digest)."""
+    import hashlib
+
+    from ctc.memo import canonical_json
+
+    return hashlib.sha256(canonical_json(spec.canonical()).encode()).hexdigest()[:16]
+
+
+def check_cases(spec: SweepSpec, cases: CaseSet) -> None:
+    """Build every axis value into a case's input (the other axes at their first case's values), running nothing.
+
+    Grid and choice axes are tried at every value, distributions at both bounds.
+
+    Raises:
+        InvalidConfig: the first refused value, named as ``[sweep] "key" = value`` with the reason; a
+            value refused whatever the others are is named as the first case's.
+    """
+    digest = spec_digest(spec)
+    base, memo = context_for(digest, spec.canonical()["base"])
+    first = cases[0]
+    failures: list[tuple[str, Any, Exception]] = []
+    passed: set[str] = set()
+    for axis in spec.axes:
+        for value in axis.extremes():
+            try:
+                prepare(base.with_values({**first.values, axis.key: value, SEED_KEY: first.seed}), memo)
+                passed.add(axis.key)
+            except CtcError as err:
+                failures.append((axis.key, value, err))
+    if failures:
+        key, value, cause = next((f for f in failures if f[0] in passed), failures[0])
+        raise InvalidConfig(f'[sweep] "{key}" = {value!r}', str(cause)) from cause
+
+
+def chunk_size_for(spec: SweepSpec, todo: int, workers: int) -> int:
+    """Cases per chunk: about 16 chunks per worker, at most :data:`MAX_CHUNK` and :data:`CHUNK_BYTES` of records."""
+    steps = max(1, round(spec.base.simulation.duration / spec.base.simulation.dt)) + 1
+    per_case = steps * 8 * 8 * 8  # rows x up to 8 arrays x up to 8 columns x 8 bytes: a generous estimate
+    by_memory = max(1, CHUNK_BYTES // per_case)
+    return max(1, min(MAX_CHUNK, by_memory, math.ceil(todo / (16 * workers))))
+
+
+def _tasks(spec: SweepSpec, cases: CaseSet, order: Sequence[int], size: int) -> Iterator[ChunkTask]:
+    digest, base = spec_digest(spec), spec.canonical()["base"]
+    for start in range(0, len(order), size):
+        yield ChunkTask(digest, base, tuple(cases[i] for i in order[start : start + size]))
+
+
+def _cpu_seconds() -> float:
+    me, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + children.ru_utime + children.ru_stime
+
+
+def sweep(
+    spec: SweepSpec | str | os.PathLike[str] | Mapping[str, Any],
+    out: str | os.PathLike[str] | None = None,
+    executor: str | Executor = "threads",
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    force: bool = False,
+    progress: bool = False,
+    figures: bool = True,
+    chunk_size: int | None = None,
+) -> SweepResult:
+    """Run every case of a sweep and return its table (and write its folder, when ``out`` is given).
+
+    Args:
+        spec: a spec file, a parsed spec (``base`` relative to the working folder) or a
+            :class:`~ctc.sweeps.spec.SweepSpec`.
+        out: the sweep's folder (:mod:`ctc.sweeps.folder`: resumed when the same spec started it);
+            None keeps the results in memory only.
+        executor: "threads" (default), "processes", "dask", or an :class:`~ctc.sweeps.executors.base.Executor`.
+        workers: threads, processes or LocalCluster workers (default: the cores this process may use).
+        scheduler: a dask scheduler's address, ``tcp://HOST:PORT`` (dask only; None: a LocalCluster).
+        force: start anew a folder started by another spec.
+        progress: show the progress on stderr (:class:`~ctc.sweeps.progress.SweepProgress`).
+        figures: draw the figures into the folder (:mod:`ctc.sweeps.figures`).
+        chunk_size: cases per chunk (default: :func:`chunk_size_for`); the results do not depend on it.
+
+    Raises:
+        InvalidConfig: a bad spec, axis key or value (before anything runs).
+        OutputDirError: a folder of another spec (the differing keys named) or of foreign files.
+        CtcError: pyarrow (or matplotlib, for figures) missing; an executor that cannot start.
+        KeyboardInterrupt: Ctrl-C; the finished chunks are in the folder, and the same call resumes.
+    """
+    spec = as_spec(spec)
+    pyarrow_module()
+    if figures and out is not None:
+        from ctc.runs.targets import require
+
+        require("figures", "leave them out (figures=False, --no-figures)")
+    cases = CaseSet(spec)
+    check_cases(spec, cases)
+    folder = None if out is None else SweepFolder(out, spec.canonical(), force=force)
+    done = folder.done_ids() if folder is not None else set()
+    ids = cases.ids
+    order = [i for i in cases.batch_order() if ids[i] not in done]
+    start_wall, start_cpu = time.perf_counter(), _cpu_seconds()
+    owned = isinstance(executor, str)
+    runner = make_executor(executor, workers=workers, scheduler=scheduler) if isinstance(executor, str) else executor
+    tables: list = []
+    pending: list = []  # rows not yet in a part
+    last_part = time.perf_counter()
+    bar = SweepProgress(len(cases), len(cases) - len(order), enabled=progress)
+    try:
+        size = chunk_size or chunk_size_for(spec, len(order), runner.workers)
+        for rows in runner.run(run_chunk, _tasks(spec, cases, order, size)):
+            pending += rows
+            bar.update(len(rows), sum(r["status"] == "diverged" for r in rows))
+            if folder is None or len(pending) >= PART_ROWS or time.perf_counter() - last_part >= PART_SECONDS:
+                _flush(spec, folder, pending, tables)
+                last_part = time.perf_counter()
+    finally:
+        bar.close()
+        if owned:
+            runner.close()
+        _flush(spec, folder, pending, tables)  # what finished before an interrupt is kept
+    facts = {
+        "executor": executor if isinstance(executor, str) else type(executor).__name__,
+        "workers": runner.workers,
+        "cases_run": len(order),
+        "cases_resumed": len(cases) - len(order),
+        "wall_time_s": time.perf_counter() - start_wall,
+        "cpu_time_s": _cpu_seconds() - start_cpu,
+    }
+    return _finish(spec, folder, tables, figures, facts)
+
+
+def _flush(spec: SweepSpec, folder: SweepFolder | None, pending: list, tables: list) -> None:
+    """The pending rows as a table: a part of the folder (atomic), or kept in memory; ``pending`` emptied."""
+    if not pending:
+        return
+    table = rows_to_table(spec, pending)
+    pending.clear()
+    if folder is not None:
+        folder.write_part(table)
+    else:
+        tables.append(table)
+
+
+def _finish(
+    spec: SweepSpec, folder: SweepFolder | None, tables: list, figures: bool, facts: dict[str, Any]
+) -> SweepResult:
+    """Assemble the table; write results, summary and figures to the folder."""
+    pa = pyarrow_module()
+    sch = schema(spec)
+    if folder is not None:
+        table = folder.results(sch)
+    else:
+        table = sorted_by_id(pa.concat_tables(tables) if tables else sch.empty_table())
+    if table.num_rows != spec.n:
+        raise CtcError(f"the sweep has {table.num_rows} of its {spec.n} cases: run it again to finish it")
+    summary = sweep_summary(table, spec, **facts)
+    if folder is None:
+        return SweepResult(spec, table, summary)
+    files = [folder.write_results(table)]
+    if figures:
+        from ctc.sweeps.figures import save_figures
+
+        files += folder.files(save_figures(table, spec, lambda name: folder.path / name))
+    summary["files"] = [p.name for p in [*files, folder.path / SUMMARY]]
+    files.append(folder.write_text(SUMMARY, strict_json.dumps(summary, indent=2) + "\n"))
+    assert files[0].name == RESULTS
+    return SweepResult(spec, table, summary, folder.path, files)
