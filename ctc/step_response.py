@@ -56,7 +56,7 @@ def check_zeta(zeta: float) -> float:
 # The normalized response of (5): a function of wn_t = wn * t [rad] and zeta only.
 
 
-def _one_minus_y(wn_t: float, zeta: float) -> float:
+def one_minus_y(wn_t: float, zeta: float) -> float:
     """e/e(0) = 1 − y of (5) with ė(0) = 0, at the normalized time wn_t = ω_n t, written without cancellation."""
     if zeta < 1.0:
         wd = math.sqrt((1.0 - zeta) * (1.0 + zeta))
@@ -124,7 +124,7 @@ def normalized_rise_time(zeta: float) -> float:
     for level in (RISE_LOW, RISE_HIGH):
 
         def f(wn_t: float, level: float = level) -> float:
-            return _one_minus_y(wn_t, zeta) - (1.0 - level)
+            return one_minus_y(wn_t, zeta) - (1.0 - level)
 
         times.append(_bisect(f, 0.0, _bracket_up(f, cap)))
     return times[1] - times[0]
@@ -142,7 +142,7 @@ def normalized_settling_time(zeta: float) -> float:
     if zeta >= 1.0:
 
         def f(wn_t: float) -> float:
-            return _one_minus_y(wn_t, zeta) - SETTLING_BAND
+            return one_minus_y(wn_t, zeta) - SETTLING_BAND
 
         return _bisect(f, 0.0, _bracket_up(f))
     wd = math.sqrt((1.0 - zeta) * (1.0 + zeta))
@@ -157,7 +157,7 @@ def normalized_settling_time(zeta: float) -> float:
     sign = -1.0 if k % 2 else 1.0
 
     def g(wn_t: float) -> float:
-        return sign * _one_minus_y(wn_t, zeta) - SETTLING_BAND
+        return sign * one_minus_y(wn_t, zeta) - SETTLING_BAND
 
     return _bisect(g, k * math.pi / wd, ((k + 1) * math.pi - math.atan2(wd, zeta)) / wd)
 

@@ -53,7 +53,9 @@ __all__ = [
     "export_html",
     "play",
     "scene_html",
+    "set_camera",
     "show_inline",
+    "style_scene",
     "view_arrays",
 ]
 
@@ -102,7 +104,7 @@ def _rgb_int(rgb: Sequence[float]) -> int:
     return (r << 16) + (g << 8) + b
 
 
-def _set_camera(vis: Visualizer, camera: Camera) -> None:
+def set_camera(vis: Visualizer, camera: Camera) -> None:
     """Point meshcat's camera at ``camera.target`` from ``camera.position``; size the floor grid to the robot.
 
     meshcat's orbit controls always look at the world origin, so the scene (``vis``'s root and the
@@ -120,7 +122,7 @@ def _set_camera(vis: Visualizer, camera: Camera) -> None:
     vis["/Cameras/default/rotated/<object>"].set_property("position", [rel[0], rel[2], -rel[1]])
 
 
-def _style(vis: Visualizer) -> None:
+def style_scene(vis: Visualizer) -> None:
     """A light background (the robots' blues and greys stand out on it), no axes triad."""
     vis["/Background"].set_property("top_color", list(_BACKGROUND[0]))
     vis["/Background"].set_property("bottom_color", list(_BACKGROUND[1]))
@@ -236,13 +238,13 @@ def build_scene(
     warn = _once(warn)
     idx = frame_indices(times, fps)  # (K,)
     geom = visual_model(robot, warn)
-    _style(vis)
+    style_scene(vis)
     viz = {"robot": (_robot_visualizer(vis, robot, geom, "robot", warn), qs_actual)}
     if qs_des is not None:
         viz["desired"] = (_robot_visualizer(vis, robot, geom.copy(), "desired", warn, GHOST_RGBA), qs_des)
         _add_path(vis, "desired", tool_positions(robot, qs_des[idx]), DESIRED_PATH_RGB)
     _add_path(vis, "actual", tool_positions(robot, qs_actual[idx]), ACTUAL_PATH_RGB)
-    _set_camera(vis, camera_for(robot, qs_actual[idx], None if qs_des is None else qs_des[idx]))
+    set_camera(vis, camera_for(robot, qs_actual[idx], None if qs_des is None else qs_des[idx]))
     for v, qs in viz.values():
         v.display(qs[idx[0]])
     anim = meshcat.animation.Animation(default_framerate=fps * rate)

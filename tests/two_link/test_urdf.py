@@ -14,7 +14,7 @@ from ctc.robot import two_link_urdf_path
 from ctc.two_link.params import TABLE1
 from ctc.two_link.urdf import EFFORT_LIMIT_NM, TOOL_FRAME, two_link_urdf_text
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_committed_urdf_equals_generator_output(tmp_path):

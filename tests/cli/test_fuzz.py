@@ -9,7 +9,7 @@ Runs are kept short by a small memory budget (:mod:`ctc.budget`): a random durat
 that asks for more than about 7 000 steps is refused up front, as a huge one is in real use.
 
 CI replays the same examples (the "ci" profile of conftest.py, derandomized). For more examples
-locally: ``CTC_FUZZ_EXAMPLES=2000 python -m pytest tests/test_fuzz_cli.py``.
+locally: ``CTC_FUZZ_EXAMPLES=2000 python -m pytest tests/cli/test_fuzz.py``.
 """
 
 from __future__ import annotations

@@ -329,7 +329,7 @@ MAX_EVALUATIONS = 520
 def test_any_spec_returns_or_refuses_after_bounded_work(which, a, b):
     """Any pair of floats gives specs or InvalidGain, after at most 520 evaluations of the step response."""
     count = [0]
-    evaluate = ctc.step_response._one_minus_y
+    evaluate = ctc.step_response.one_minus_y
 
     def counted(wn_t: float, zeta: float) -> float:
         count[0] += 1
@@ -338,7 +338,7 @@ def test_any_spec_returns_or_refuses_after_bounded_work(which, a, b):
         return evaluate(wn_t, zeta)
 
     with pytest.MonkeyPatch.context() as m:
-        m.setattr(ctc.step_response, "_one_minus_y", counted)
+        m.setattr(ctc.step_response, "one_minus_y", counted)
         try:
             result = which(a, b)
         except InvalidGain:

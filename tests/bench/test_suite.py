@@ -18,7 +18,7 @@ from ctc.bench import suite as benchmark
 from ctc.cli import main
 from ctc.robot import load_robot
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 HAS_MUJOCO = importlib.util.find_spec("mujoco") is not None
 ROBOTS = ("two_link", "panda7")
 MODES = ("sampled", "continuous")

@@ -40,9 +40,9 @@ def motion(duration: float = 4.0, dt: float = 1e-3) -> tuple[np.ndarray, np.ndar
 def empty_scene_html(path: Path, robot: Robot, q: np.ndarray, q_des: np.ndarray) -> Path:
     """The same camera and background as the robot's page, with nothing in it."""
     vis = import_meshcat().Visualizer(window=LocalScene())
-    viewer._style(vis)
+    viewer.style_scene(vis)
     idx = frame_indices(np.arange(len(q)) * 1e-3, 30.0)
-    viewer._set_camera(vis, camera_for(robot, q[idx], q_des[idx]))
+    viewer.set_camera(vis, camera_for(robot, q[idx], q_des[idx]))
     path.write_text(vis.static_html(), encoding="utf-8")
     return path
 

@@ -312,5 +312,5 @@ def test_bad_sensors_name_their_key(table, key):
 
 def test_plant_modules_do_not_need_the_simulator():
     """The plant's parts import nothing of the engines (they are data for both)."""
-    text = "".join(p.read_text() for p in (Path(__file__).parent.parent / "ctc" / "plant").glob("*.py"))
+    text = "".join(p.read_text() for p in (Path(__file__).resolve().parents[2] / "ctc" / "plant").glob("*.py"))
     assert "ctc.engines" not in text and "ctc.simulation" not in text

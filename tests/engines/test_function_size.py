@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import pytest
 
-ENGINES = Path(__file__).resolve().parent.parent / "ctc" / "engines"
+ENGINES = Path(__file__).resolve().parents[2] / "ctc" / "engines"
 MAX_LINES = 80
 MAX_COMPLEXITY = 15
 

@@ -128,7 +128,7 @@ def test_browser_draws_the_gltf_bar_upright(bar_robot, tmp_path):
     """Seen from +x with z up, the glTF bar (along glTF +Y, URDF +Z) is drawn at least 4 times taller than wide."""
     vis = import_meshcat().Visualizer(window=LocalScene())
     viewer.build_scene(vis, bar_robot, np.array([0.0, 1.0]), np.zeros((2, 1)), warn=pytest.fail)
-    viewer._set_camera(vis, Camera(target=np.zeros(3), position=np.array([0.8, 0.0, 0.0]), extent=0.4))
+    viewer.set_camera(vis, Camera(target=np.zeros(3), position=np.array([0.8, 0.0, 0.0]), extent=0.4))
     page = tmp_path / "bar.html"
     page.write_text(vis.static_html(), encoding="utf-8")
     img = screenshot(page.as_uri(), tmp_path, "bar", 500)

@@ -17,7 +17,7 @@ import pytest
 import ctc
 from ctc.runs.run import build_run
 
-FIXTURES = Path(__file__).resolve().parent / "fixtures" / "before_run_spec"
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "before_run_spec"
 RUNS = sorted(p for p in (FIXTURES / "runs").iterdir() if p.is_dir())
 ARRAYS = ("t", "q", "v", "q_des", "v_des", "a_des", "tau", "e", "e_dot", "a")
 #: Another machine's libm may round sin/cos differently in the last bit: the records agree to 1e-12 of their scale

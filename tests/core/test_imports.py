@@ -5,7 +5,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parent.parent / "ctc"
+PACKAGE = Path(__file__).resolve().parents[2] / "ctc"
 
 
 def module_name(path: Path) -> str:
@@ -117,6 +117,59 @@ def test_no_private_name_is_imported_across_modules():
         if name.startswith("_") and name != "__version__"
     ]
     assert offenders == []
+
+
+TESTS = PACKAGE.parent / "tests"
+
+
+def _dotted(node: ast.expr) -> str | None:
+    """``a.b.c`` of a chain of names and attributes, else None."""
+    parts = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    if not isinstance(node, ast.Name):
+        return None
+    return ".".join([node.id, *reversed(parts)])
+
+
+def private_uses(source: str, known: set[str]) -> list[str]:
+    """Where a test reaches a private ctc name: ``from ctc.x import _y``, or ``x._y`` on a ctc module it imported."""
+    tree = ast.parse(source)
+    local: set[str] = set()  # the names that stand for ctc modules here
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            local.update((a.asname or a.name.split(".")[0]) for a in node.names if a.name.split(".")[0] == "ctc")
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "ctc":
+            for a in node.names:
+                if a.name.startswith("_") and not a.name.startswith("__"):
+                    found.append(f"{node.lineno}: from {node.module} import {a.name}")
+                if f"{node.module}.{a.name}" in known:
+                    local.add(a.asname or a.name)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+            base = _dotted(node.value)
+            if base is not None and base.split(".")[0] in local:
+                found.append(f"{node.lineno}: {base}.{node.attr}")
+    return sorted(found, key=lambda use: int(use.split(":")[0]))
+
+
+def test_tests_use_no_private_name_of_ctc():
+    """Tests hold ctc to its public names: no private import and no private attribute of a ctc module."""
+    known = set(modules()) | compiled()
+    offenders = [
+        f"{p.relative_to(TESTS)}:{use}" for p in TESTS.rglob("*.py") for use in private_uses(p.read_text(), known)
+    ]
+    assert offenders == []
+
+
+def test_the_private_use_finder_finds_planted_uses():
+    """The search works: a private import and a private attribute of an imported ctc module are found."""
+    known = set(modules())
+    planted = "from ctc.simulation import _bound\nfrom ctc.engines import kernel\nkernel._run()\nimport ctc\nctc.a._b\n"
+    assert private_uses(planted, known) == ["1: from ctc.simulation import _bound", "3: kernel._run", "5: ctc.a._b"]
+    assert private_uses("from ctc.engines import kernel\nkernel.run_cases()\nx._y\n", known) == []
 
 
 # ------------------------------------------------------------ import time, by sub-package
