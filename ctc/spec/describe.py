@@ -9,6 +9,7 @@ kind, options the spec has no key for) is refused by name rather than described 
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
@@ -37,6 +38,7 @@ def describe_objects(
     plant: Plant | None,
     sensor: Sensor | None,
     delay_periods: int,
+    seed: int = 0,
 ) -> dict[str, Any]:
     """The sections robot, controller, trajectory, plant and sensor of these objects, by name.
 
@@ -50,8 +52,25 @@ def describe_objects(
         "controller": controller_section(controller, robot, robot_spec, smoothing, delay_periods),
         "trajectory": trajectory_section(trajectory),
         "plant": plant_spec,
-        "sensor": sensor_section(sensor),
+        "sensor": sensor_section(sensor, seed),
     }
+
+
+def run_seed(plant: Plant | None, seed: int | None) -> int:
+    """The run's seed: the one given, or the plant's (the seed its seedless random terms were drawn with).
+
+    Raises:
+        InvalidConfig: a seed other than the one the plant was built with (its random terms would change).
+    """
+    built = 0 if plant is None else plant.seed
+    if seed is None:
+        return built
+    if plant is not None and seed != built:
+        raise InvalidConfig(
+            "simulation.seed", f"the plant was built with seed {built}, not {seed}: build it with "
+            f"ctc.build_plant(..., seed={seed}) or leave the seed out",
+        )  # fmt: skip
+    return seed
 
 
 def robot_section(robot: Robot, what: str) -> RobotSpec:
@@ -168,10 +187,10 @@ def trajectory_section(trajectory: Trajectory | None) -> Trajectory | None:
     return trajectory
 
 
-def sensor_section(sensor: Sensor | None) -> Sensor:
-    """The sensor as it is (None: the exact state)."""
+def sensor_section(sensor: Sensor | None, seed: int = 0) -> Sensor:
+    """The sensor as simulate runs it (None: the exact state); a seedless one draws with seed 0 there."""
     if sensor is None:
         return Sensor()
     if not isinstance(sensor, Sensor):
         raise InvalidConfig("sensor", f"expected a ctc.plant.sensor.Sensor, got {type(sensor).__name__}")
-    return sensor
+    return sensor if sensor.seed is not None or seed == 0 else dataclasses.replace(sensor, seed=0)

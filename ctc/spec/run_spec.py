@@ -230,13 +230,22 @@ class RunSpec:
         return None if value is None else schema.dump(value)
 
     def get(self, key: str) -> Any:
-        """The value at a dotted path (TOML data below a field: ``spec.get("plant.payload[0].mass")``)."""
+        """The value at a dotted path (TOML data below a field: ``spec.get("plant.payload[0].mass")``).
+
+        A name below a list of tables reads every table's (as :meth:`with_values` sets every one): the value
+        of a list of one table (``plant.payload.mass`` of one payload), else the list of the values.
+        """
         path = paths.parse_path(key, RunSpec)
         value = getattr(self, path.section)
         if path.field is not None:
             value = getattr(value, path.field) if path.section != "trajectory" else schema.dump(value)[path.field]
         for item in path.rest:
-            value = schema.dump(value)[item]
+            data = schema.dump(value)
+            if isinstance(data, list) and isinstance(item, str):
+                values = [row[item] for row in data]
+                value = values[0] if len(values) == 1 else values
+            else:
+                value = data[item]
         return value
 
     # ------------------------------------------------------------------ objects
@@ -259,7 +268,7 @@ class RunSpec:
         q0: Any = None,
         v0: Any = None,
         delay_periods: int = 0,
-        seed: int = 0,
+        seed: int | None = None,
     ) -> RunSpec:
         """The spec of a run built in Python from objects (what :func:`ctc.simulate` would run).
 
@@ -279,17 +288,18 @@ class RunSpec:
             q0: the initial configuration (nq,) (None: on the trajectory).
             v0: the initial velocity (nv,) [rad/s] (None: on the trajectory).
             delay_periods: as ``controller.delay_periods``.
-            seed: the run's seed (``simulation.seed``).
+            seed: the run's seed (``simulation.seed``; None: the seed the plant was built with, else 0).
 
         Raises:
             InvalidConfig: an object the spec cannot describe, named: a robot not loaded by
                 :func:`ctc.load_robot`, a controller of a user class, a custom trajectory kind, a plant of
                 another robot.
         """
-        from ctc.spec.describe import describe_objects
+        from ctc.spec.describe import describe_objects, run_seed
 
+        seed = run_seed(plant, seed)
         sections = describe_objects(
-            robot, controller, trajectory, plant=plant, sensor=sensor, delay_periods=delay_periods
+            robot, controller, trajectory, plant=plant, sensor=sensor, delay_periods=delay_periods, seed=seed
         )
         simulation = SimulationSpec(
             duration=duration, dt=dt, control_period=control_period, initial_error=initial_error,

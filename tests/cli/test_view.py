@@ -173,7 +173,7 @@ def test_view_of_a_tampered_record_time_is_one_line(tmp_path, capsys, row, value
 @pytest.fixture
 def arm_with_bad_meshes(tmp_path) -> Path:
     """A two-link URDF whose second link has a missing mesh (gone.stl) and an unreadable one (broken.stl)."""
-    from test_viz_geometry import BAR_RGB, BOX_RGB, arm_urdf, visual
+    from visual_arms import BAR_RGB, BOX_RGB, arm_urdf, visual
 
     (tmp_path / "broken.stl").write_bytes(b"solid broken\x00\x01 not an STL file")
     bad = visual('<mesh filename="gone.stl"/>', BAR_RGB) + visual('<mesh filename="broken.stl"/>', BAR_RGB)

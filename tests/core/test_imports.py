@@ -24,6 +24,15 @@ def compiled() -> set[str]:
     return {module_name(p.with_suffix(".py")) for p in PACKAGE.rglob("*.cpp")}
 
 
+def absolute_base(node: ast.ImportFrom, package: str) -> str:
+    """The module a ``from X import ...`` names, a relative ``X`` made absolute from ``package``."""
+    base = node.module or ""
+    if node.level:
+        anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+        base = ".".join([*anchor, base] if base else anchor)
+    return base
+
+
 def imports(path: Path, known: set[str]) -> list[tuple[str, list[str], int]]:
     """Every import in the file, at any depth (module level, functions, TYPE_CHECKING blocks).
 
@@ -40,10 +49,7 @@ def imports(path: Path, known: set[str]) -> list[tuple[str, list[str], int]]:
                 if alias.name.split(".")[0] == "ctc":
                     found.append((alias.name, [], node.lineno))
         elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join([*anchor, base] if base else anchor)
+            base = absolute_base(node, package)
             if base.split(".")[0] != "ctc":
                 continue
             for alias in node.names:
@@ -208,10 +214,7 @@ def import_time_targets(path: Path, known: set[str]) -> set[str]:
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names if a.name.split(".")[0] == "ctc"]
         else:
-            base = node.module or ""
-            if node.level:
-                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join([*anchor, base] if base else anchor)
+            base = absolute_base(node, package)
             if base.split(".")[0] != "ctc":
                 continue
             names = [f"{base}.{a.name}" if f"{base}.{a.name}" in known else base for a in node.names]

@@ -11,15 +11,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from browser import color_pixels, screenshot
+from visual_arms import BAR_RGB, BOX_RGB, arm_urdf, visual
 
 from ctc.robot import load_robot
 from ctc.viz import viewer
 from ctc.viz.geometry import Camera, visual_model
 from ctc.viz.server import LocalScene, import_meshcat
-
-BAR_RGB = (0.1, 0.2, 0.9)  # the glTF bar's URDF material
-BOX_RGB = (0.9, 0.5, 0.1)  # the first link's box
-INERTIAL = '<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>'
 
 
 def box_mesh(half: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
@@ -63,26 +60,6 @@ def box_gltf(path: Path, half: tuple[float, float, float]) -> Path:
     }
     path.write_text(json.dumps(doc))
     return path
-
-
-def arm_urdf(tmp_path: Path, visual1: str, visual2: str | None = None) -> Path:
-    """A one-link (or two-link, with ``visual2``) arm: joint 1 about z at the origin, joint 2 about y 0.3 m up."""
-    links = f'<link name="base"/><link name="l1">{visual1}{INERTIAL}</link>'
-    joints = '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>'
-    joints += '<limit effort="1" velocity="1" lower="-1" upper="1"/></joint>'
-    if visual2 is not None:
-        links += f'<link name="l2">{visual2}{INERTIAL}</link>'
-        joints += '<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.3"/>'
-        joints += '<axis xyz="0 1 0"/><limit effort="1" velocity="1" lower="-1" upper="1"/></joint>'
-    path = tmp_path / "arm.urdf"
-    path.write_text(f'<robot name="arm">{links}{joints}</robot>')
-    return path
-
-
-def visual(geometry: str, rgb: tuple[float, float, float]) -> str:
-    color = " ".join(str(c) for c in rgb)
-    material = f'<material name="m{color}"><color rgba="{color} 1"/></material>'
-    return f"<visual><geometry>{geometry}</geometry>{material}</visual>"
 
 
 @pytest.fixture
