@@ -46,6 +46,8 @@ A relative URDF path or package folder is taken from the working folder of the r
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 import os
 import tomllib
 from collections.abc import Mapping
@@ -220,14 +222,19 @@ class RunSpec:
         replaced: dict[str, Any] = {}
         for name, data in changed.items():
             try:
-                replaced[name] = schema.parse_field(RunSpec, name, data, name)
+                replaced[name] = _parsed_section(name, data)
             except InvalidConfig as err:
                 raise InvalidConfig(_named(err, given), schema.reason_of(err), err.valid) from None
         return dataclasses.replace(self, **replaced)
 
     def _section_data(self, name: str) -> Any:
         value = getattr(self, name)
-        return None if value is None else schema.dump(value)
+        if value is None:
+            return None
+        try:
+            return _dumped(value)  # the same section object dumps once (a sweep's base, case after case)
+        except TypeError:  # unhashable: dumped each time
+            return schema.dump(value)
 
     def get(self, key: str) -> Any:
         """The value at a dotted path (TOML data below a field: ``spec.get("plant.payload[0].mass")``).
@@ -306,6 +313,28 @@ class RunSpec:
             allow_limits=allow_limits, engine=engine, q0=_floats(q0), v0=_floats(v0), seed=seed,
         )  # fmt: skip
         return cls(**sections, simulation=simulation)
+
+
+@functools.lru_cache(maxsize=64)
+def _dumped(section: Any) -> Any:
+    return schema.dump(section)
+
+
+def _parsed_section(name: str, data: Any) -> Any:
+    """Section ``name`` of TOML data, parsed; the same data (by its JSON text) parsed once.
+
+    A sweep's cases share each axis value's section; the sections are frozen, so they can be shared.
+    """
+    try:
+        text = json.dumps(data, sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError):  # typed values given in Python, or NaN (refused by the parse, by key)
+        return schema.parse_field(RunSpec, name, data, name)
+    return _parsed_text(name, text)
+
+
+@functools.lru_cache(maxsize=4096)
+def _parsed_text(name: str, text: str) -> Any:
+    return schema.parse_field(RunSpec, name, json.loads(text), name)
 
 
 def _floats(x: Any) -> tuple[float, ...] | None:

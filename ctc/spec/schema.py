@@ -46,6 +46,12 @@ def _field_types(cls: Any) -> dict[str, Any]:
     return {f.name: hints[f.name] for f in dataclasses.fields(cls) if f.init}
 
 
+@functools.cache
+def _fields(cls: Any) -> dict[str, dataclasses.Field]:
+    """The init fields of a dataclass by name (cached per class: a sweep parses a section per case)."""
+    return {f.name: f for f in dataclasses.fields(cls) if f.init}
+
+
 def keys_of(cls: type) -> tuple[str, ...]:
     """The keys of a section's table: the names of its init fields, in order."""
     return tuple(field_types(cls))
@@ -59,6 +65,7 @@ def _type_name(value: object) -> str:
     return type(value).__name__
 
 
+@functools.lru_cache(maxsize=512)
 def what(tp: Any) -> str:
     """What a value of annotation ``tp`` is, in words ("a number", "a list of numbers", ...)."""
     origin = get_origin(tp)
@@ -228,9 +235,7 @@ def parse_table(cls: type, table: Any, key: str) -> Any:
         if name not in types_:
             raise InvalidConfig(under(name), "unknown key" if key else "unknown section", [under(k) for k in types_])
     values: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
-        if not f.init:
-            continue
+    for f in _fields(cls).values():
         sub = under(f.name)
         if f.name in table:
             values[f.name] = parse_field(cls, f.name, table[f.name], sub)
@@ -247,7 +252,7 @@ def parse_field(cls: type, name: str, value: Any, key: str) -> Any:
 
     A ``"list_of_tables"`` field given one table holds that one, its errors named by ``key`` itself (no ``[0]``).
     """
-    f = next(f for f in dataclasses.fields(cls) if f.name == name)
+    f = _fields(cls)[name]
     if "parse" in f.metadata:
         return None if value is None else f.metadata["parse"](value, key)
     tp = field_types(cls)[name]
