@@ -209,6 +209,7 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
     add("--payload", action="append", metavar="MASS@LINK[:x,y,z]", help="a point mass [kg] on a link (repeatable)")
     add("--viscous", type=parse_floats, help="plant viscous friction F_v [N m s/rad]: one number or one per joint")
     add("--coulomb", type=parse_floats, help="plant dry friction F_c [N m] (F_c tanh(v/eps)): one or per joint")
+    add("--coulomb-smoothing", type=float, metavar="EPS", help="eps [rad/s] of the dry friction's tanh (default 1e-3)")
     add("--disturbance", type=parse_floats, metavar="VALUE", help="a constant disturbance tau_d [N m] (eq. 1)")
     add("--torque-limit", metavar="urdf|N", help="clamp the applied torque: 'urdf' (effort limits) or values [N m]")
     add("--position-noise", type=parse_floats, metavar="STD", help="sensor position noise std [rad]")
@@ -278,6 +279,7 @@ def run_spec(args: argparse.Namespace) -> RunSpec:
         "simulation.seed": args.seed,
         "plant.viscous": _one_or_list(args.viscous),
         "plant.coulomb": _one_or_list(args.coulomb),
+        "plant.coulomb_smoothing": args.coulomb_smoothing,
         "plant.payload": [parse_payload_flag(text) for text in args.payload] if args.payload else None,
         "plant.disturbance": None if d is None else [Disturbance("constant", value=d[0] if len(d) == 1 else tuple(d))],
         "plant.torque_limit": _torque_limit(args.torque_limit),

@@ -76,7 +76,7 @@ def run(args: argparse.Namespace, warn: Warnings) -> int:
         say("simulate", f"interrupted at {where}; partial record in {written.folder}")
         status = EXIT_INTERRUPTED
     if not args.quiet:
-        if written.summary["max_abs_error_rad"] is not None:
+        if written.summary["max_abs_error"] is not None:
             print(summary_table(written.summary, result.v_names))
         print(summary_line(written.summary))
         print("wrote " + ", ".join(str(p) for p in written.files))

@@ -405,7 +405,7 @@ def read_data(
         )
     v, _ = _column_block(header, table, "v", robot.dof_names, cols)
     a, _ = _column_block(header, table, "a", robot.dof_names, cols)
-    return _assemble(robot, t, x, v, a, tau, where)
+    return _assemble(robot, t, x, v, a, tau, where, cutoff_hz)
 
 
 def data_from_result(robot: Robot, result: Any, cutoff_hz: float | None = None) -> IdentificationData:

@@ -54,8 +54,8 @@ class Disturbance:
         value: constant and step: τ_d [N m | N].
         time: step: when it starts [s].
         amplitude: sine: [N m | N].
-        frequency_hz: sine: f [Hz] > 0.
-        phase: sine: [rad] (default 0).
+        frequency_hz: sine: f [Hz] > 0, one for every joint or one per joint.
+        phase: sine: [rad] (default 0), one for every joint or one per joint.
         std: noise: σ [N m | N] ≥ 0.
         bandwidth_hz: noise: the low-pass cut-off f_c [Hz] > 0.
         seed: noise: the random seed (None: the run's seed plus the term's index in the list).
@@ -69,8 +69,8 @@ class Disturbance:
     value: PerJoint | None = None
     time: float | None = None
     amplitude: PerJoint | None = None
-    frequency_hz: float | None = None
-    phase: float | None = None
+    frequency_hz: PerJoint | None = None
+    phase: PerJoint | None = None
     std: PerJoint | None = None
     bandwidth_hz: float | None = None
     seed: int | None = field(default=None, metadata={"what": "an integer >= 0"})
@@ -86,10 +86,12 @@ class Disturbance:
                 raise InvalidConfig(key, f"unknown key for a {self.kind} disturbance", ("kind", *required, *optional))
             if not given and key in required:
                 raise InvalidConfig(key, f"missing, required for a {self.kind} disturbance")
-        for key in ("value", "amplitude", "std"):
+        for key in ("value", "amplitude", "std", "frequency_hz", "phase"):
             if getattr(self, key) is not None:
                 object.__setattr__(self, key, _per_joint(getattr(self, key), key))
-        for key in ("time", "frequency_hz", "phase", "bandwidth_hz"):
+        if self.frequency_hz is not None and min(np.atleast_1d(self.frequency_hz)) <= 0:
+            raise InvalidConfig("frequency_hz", f"expected frequencies > 0, got {self.frequency_hz!r}")
+        for key in ("time", "bandwidth_hz"):
             value = getattr(self, key)
             if value is not None:
                 object.__setattr__(self, key, _number(value, key, positive=key.endswith("_hz")))
@@ -103,7 +105,7 @@ class Disturbance:
         Raises:
             InvalidConfig: the value's key under ``where``.
         """
-        for key in ("value", "amplitude", "std"):
+        for key in ("value", "amplitude", "std", "frequency_hz", "phase"):
             given = getattr(self, key)
             if given is not None:
                 joint_vector(given, nv, f"{where}.{key}", nonnegative=key == "std")
@@ -119,9 +121,9 @@ class Disturbance:
         if self.kind == "step":
             return np.where((t >= cast(float, self.time))[:, None], _vector(self.value, nv)[None, :], 0.0)
         if self.kind == "sine":
-            phase = 0.0 if self.phase is None else self.phase
-            f = cast(float, self.frequency_hz)
-            return _vector(self.amplitude, nv)[None, :] * np.sin(2 * math.pi * f * t[:, None] + phase)
+            phase = np.zeros(nv) if self.phase is None else _vector(self.phase, nv)
+            f = _vector(self.frequency_hz, nv)
+            return _vector(self.amplitude, nv)[None, :] * np.sin(2 * math.pi * f[None, :] * t[:, None] + phase[None, :])
         noise_seed = seed if self.seed is None else self.seed
         return _filtered_noise(t, _vector(self.std, nv), cast(float, self.bandwidth_hz), noise_seed)
 

@@ -33,17 +33,30 @@ def summary(run: Run, result: SimulationResult) -> dict[str, Any]:
 
 
 def summary_table(info: dict[str, Any], names: Sequence[str]) -> str:
-    """Per joint: max |e| [rad], rms e [rad], max |tau| [N m], one line each under a header.
+    """Per joint: max |e|, rms e, max |tau|, one line each under a header, in each joint's units.
+
+    Joints of one kind carry their unit in the header (``max |e| [rad]``, ``max |tau| [N m]``); a robot with
+    revolute and prismatic joints carries it in each cell (``1.234e-03 m``, ``2.500 N``).
 
     Args:
-        info: a :func:`summary` with its figures (not None: the run has rows).
+        info: a :func:`summary` with its figures (not None: the run has rows) and their ``units``.
         names: the joint names (the record's ``v_names``), one per figure.
     """
-    lines = [f"{'joint':<24} {'max |e| [rad]':>14} {'rms e [rad]':>12} {'max |tau| [N m]':>16}"]
+    units = info.get("units") or {}
+    e_units = units.get("error") or ["rad"] * len(names)
+    tau_units = units.get("torque") or ["N m"] * len(names)
+    uniform = len(set(e_units)) <= 1 and len(set(tau_units)) <= 1
+    if uniform and names:
+        e_head, tau_head = f" [{e_units[0]}]", f" [{tau_units[0]}]"
+    else:
+        e_head = tau_head = ""
+    lines = [f"{'joint':<24} {'max |e|' + e_head:>14} {'rms e' + e_head:>14} {'max |tau|' + tau_head:>16}"]
     for i, name in enumerate(names):
-        e_max, e_rms, tau = (info[k][i] for k in ("max_abs_error_rad", "rms_error_rad", "max_abs_torque_nm"))
+        e_max, e_rms, tau = (info[k][i] for k in ("max_abs_error", "rms_error", "max_abs_torque"))
+        e_unit, tau_unit = ("", "") if uniform else (f" {e_units[i]}", f" {tau_units[i]}")
         shown = repr(name)[1:-1] if not name.isprintable() else name  # a line break in a name stays on its line
-        lines.append(f"{shown:<24} {_number(e_max, '.3e'):>14} {_number(e_rms, '.3e'):>12} {_torque(tau):>16}")
+        cells = (_number(e_max, ".3e") + e_unit, _number(e_rms, ".3e") + e_unit, _torque(tau) + tau_unit)
+        lines.append(f"{shown:<24} {cells[0]:>14} {cells[1]:>14} {cells[2]:>16}")
     return "\n".join(lines)
 
 

@@ -315,3 +315,31 @@ def test_two_link_stays_a_name(tmp_path):
     out = tmp_path / "r"
     assert main(["simulate", "--duration", "0.01", "--out", str(out), "--quiet", "--no-figures"]) == 0
     assert RunSpec.load(out / "config.toml").robot.source == "two_link" and _summary(out)["robot_source"] == "two_link"
+
+
+SLIDER_ARM = """<robot name="slider_arm">
+  <link name="base"/>
+  <link name="cart"><inertial><origin xyz="0 0 0"/><mass value="1.0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="pole"><inertial><origin xyz="0 0 0.25"/><mass value="0.3"/>
+    <inertia ixx="0.006" iyy="0.006" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="cart"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="100" velocity="2"/></joint>
+  <joint name="hinge" type="revolute"><parent link="cart"/><child link="pole"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+</robot>
+"""
+
+
+def test_a_robot_with_a_prismatic_joint_gets_its_summary_in_each_joints_units(tmp_path, capsys):
+    """A prismatic and a revolute joint: exit 0 (it was a KeyError), the table says m and N, rad and N m per joint."""
+    urdf = tmp_path / "slider_arm.urdf"
+    urdf.write_text(SLIDER_ARM)
+    out = tmp_path / "run"
+    assert main(["simulate", "--robot", str(urdf), "--duration", "0.2", "--out", str(out), "--no-figures"]) == 0
+    printed = capsys.readouterr().out
+    rows = {line.split()[0]: line for line in printed.splitlines() if line.split()[:1] in (["slide"], ["hinge"])}
+    assert rows["slide"].count(" m ") + rows["slide"].endswith(" N") == 3  # two errors in m, the force in N
+    assert rows["hinge"].count(" rad") == 2 and rows["hinge"].endswith(" N m")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["units"] == {"error": ["m", "rad"], "torque": ["N", "N m"]}

@@ -187,3 +187,12 @@ def test_identify_on_ctcs_own_record(tmp_path, capsys):
     assert doc["base_parameters"] == 6 and doc["rank"] == 6
     errors = [abs(p["relative_error"]) for p in doc["parameters"] if p.get("relative_error") is not None]
     assert errors and max(errors) <= 1e-6
+
+
+def test_coulomb_smoothing_is_a_flag_too(tmp_path):
+    """--coulomb-smoothing EPS sets [plant] coulomb_smoothing (it was TOML only); a non-positive one is refused."""
+    out = tmp_path / "run"
+    argv = ["simulate", "--coulomb", "0.2", "--duration", "0.05", "--no-figures", "--quiet", "--out", str(out)]
+    assert main([*argv, "--coulomb-smoothing", "0.01"]) == 0
+    assert RunSpec.load(out / "config.toml").plant.coulomb_smoothing == 0.01
+    assert main([*argv, "--coulomb-smoothing", "-1", "--force"]) == 2

@@ -369,6 +369,23 @@ def test_csv_with_positions_and_torques_only_is_identified_by_filtering(two_link
     assert np.max(np.abs(ident.values - true) / scale) <= 1e-4
 
 
+def test_the_cutoff_given_is_the_cutoff_used_for_a_csv_and_by_the_cli(two_link, tmp_path, capsys):
+    """cutoff_hz / --cutoff reaches the filter of a CSV (it was dropped: the default stood whatever was given)."""
+    data = exact_data(two_link, 1, dt=1e-3)
+    header = ["time [s]", "pos_joint1", "pos_joint2", "effort_joint1", "effort_joint2"]
+    path = write_csv(tmp_path / "log.csv", header, np.column_stack([data.t, data.q, data.tau]))
+    default = read_data(path, two_link).cutoff_hz
+    given = read_data(path, two_link, cutoff_hz=3.5)
+    assert given.cutoff_hz == 3.5 != default and "cut-off 3.5 Hz" in given.derivatives
+    assert identify(path, two_link, consistent=False, cutoff_hz=3.5).data.cutoff_hz == 3.5
+    from ctc.cli import main
+
+    out = tmp_path / "out"
+    argv = ["identify", str(path), "--out", str(out), "--cutoff", "3.5", "--no-figures", "--no-consistent"]
+    assert main(argv) == 0
+    assert json.loads((out / "identified.json").read_text())["data"]["cutoff_hz"] == 3.5
+
+
 def test_run_folder_with_recorded_accelerations_is_exact(two_link, tmp_path):
     """A run folder whose record.csv has a_* columns is identified without filtering, exactly (1e-8)."""
     data = closed_loop_data(two_link, seed=3, duration=5.0)

@@ -314,3 +314,18 @@ def test_plant_modules_do_not_need_the_simulator():
     """The plant's parts import nothing of the engines (they are data for both)."""
     text = "".join(p.read_text() for p in (Path(__file__).resolve().parents[2] / "ctc" / "plant").glob("*.py"))
     assert "ctc.engines" not in text and "ctc.simulation" not in text
+
+
+def test_a_sine_disturbance_takes_a_frequency_and_a_phase_per_joint(two_link):
+    """frequency_hz and phase per joint like every other per-joint key: τ_d,i = A_i sin(2π f_i t + φ_i)."""
+    term = Disturbance("sine", amplitude=(0.2, 0.1), frequency_hz=(1.0, 3.0), phase=(0.0, 0.5))
+    t = np.linspace(0.0, 1.0, 101)
+    expected = np.column_stack([0.2 * np.sin(2 * np.pi * 1.0 * t), 0.1 * np.sin(2 * np.pi * 3.0 * t + 0.5)])
+    np.testing.assert_allclose(term.sample(t, 2), expected, rtol=0, atol=1e-15)
+    one = Disturbance("sine", amplitude=0.2, frequency_hz=2.0, phase=0.3).sample(t, 2)
+    np.testing.assert_array_equal(one[:, 0], one[:, 1])  # one number: every joint alike, as before
+    with pytest.raises(InvalidConfig) as err:
+        build_plant(two_link, disturbance=[Disturbance("sine", amplitude=0.2, frequency_hz=(1.0, 2.0, 3.0))])
+    assert err.value.key == "plant.disturbance.frequency_hz"
+    with pytest.raises(InvalidConfig, match="frequency_hz"):
+        Disturbance("sine", amplitude=0.2, frequency_hz=(1.0, 0.0))
