@@ -193,7 +193,11 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
     add("--kp", type=parse_floats, help="K_p [1/s^2]: one number or one per joint (40,40)")
     add("--kd", type=parse_floats, help="K_d [1/s]: one number or one per joint")
     add("--wn", type=parse_floats, help="natural frequency [rad/s] (with --zeta; eq. 6)")
-    add("--zeta", type=parse_floats, help="damping ratio (with --wn)")
+    add("--zeta", type=parse_floats, help="damping ratio (with --wn, --rise-time or --bandwidth)")
+    add("--overshoot", type=parse_floats, help="step overshoot [%%] (with --settling-time; as ctc gains)")
+    add("--settling-time", type=parse_floats, metavar="S", help="2%% settling time [s] (with --overshoot)")
+    add("--rise-time", type=parse_floats, metavar="S", help="10-90%% rise time [s] (with --zeta)")
+    add("--bandwidth", type=parse_floats, metavar="RAD_S", help="-3 dB bandwidth [rad/s] (with --zeta)")
     add("--duration", type=float, help="simulated time [s] (default 10)")
     add("--dt", type=float, help="RK4 step [s] (default 0.001)")
     add("--control-period", type=float, metavar="S", help="sampled control with this period [s]")
@@ -268,6 +272,10 @@ def run_spec(args: argparse.Namespace) -> RunSpec:
         "controller.kd": _one_or_list(args.kd),
         "controller.wn": _one_or_list(args.wn),
         "controller.zeta": _one_or_list(args.zeta),
+        "controller.overshoot": _one_or_list(args.overshoot),
+        "controller.settling_time": _one_or_list(args.settling_time),
+        "controller.rise_time": _one_or_list(args.rise_time),
+        "controller.bandwidth": _one_or_list(args.bandwidth),
         "controller.delay_periods": args.delay_periods,
         "controller.friction_compensation": args.friction_compensation,
         "simulation.duration": args.duration,

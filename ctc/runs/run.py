@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ctc.assembly import Assembly, Settings, assemble, hold_steps, steps_for
 from ctc.budget import check_run_size
 from ctc.controller import Controller, make_controller
+from ctc.controller.spec import GAIN_KEYS
 from ctc.error_dynamics import ideal_error_response
 from ctc.exceptions import InvalidConfig, InvalidSimulation, InvalidTrajectory
 from ctc.gains import Gains
@@ -112,9 +114,8 @@ class Run:
         model = ctrl.model
         if model not in (None, "nominal"):
             model = self.controller.robot.source
-        controller = dataclasses.replace(
-            ctrl, kp=_tuples(values["kp"]), kd=_tuples(values["kd"]), wn=None, zeta=None, model=model
-        )
+        specs: dict[str, Any] = {k: None for k in GAIN_KEYS[2:]}  # the specs resolved to the gains they give
+        controller = dataclasses.replace(ctrl, kp=_tuples(values["kp"]), kd=_tuples(values["kd"]), model=model, **specs)
         assert self.robot.spec is not None  # loaded by RobotSpec.load
         return dataclasses.replace(self.spec, robot=self.robot.spec, controller=controller, trajectory=self.trajectory)
 

@@ -31,6 +31,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Union, get_args, get_origin
 
+from ctc.controller.spec import GAIN_KEYS, gain_keys_problem, kept_gain_keys
 from ctc.exceptions import InvalidConfig
 from ctc.spec import schema
 
@@ -40,7 +41,6 @@ _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 #: The sections a bare field name is looked up in, in order.
 BARE_ORDER = ("simulation", "controller", "robot", "plant", "sensor")
 #: The gains' two kinds: setting one drops the other.
-GAIN_KEYS, SPEC_KEYS = ("kp", "kd"), ("wn", "zeta")
 
 
 @dataclass(frozen=True)
@@ -236,21 +236,17 @@ def set_values(sections: Mapping[str, Any], values: Mapping[str, Any], root: typ
 
 
 def _one_gain_kind(table: Mapping[str, Any], given: Mapping[str, Any]) -> dict[str, Any]:
-    """The controller table with the other kind of gains dropped when one kind is given."""
-    out = dict(table)
-    for kind, other in ((GAIN_KEYS, SPEC_KEYS), (SPEC_KEYS, GAIN_KEYS)):
-        if given.keys() & set(kind):
-            for k in other:
-                out.pop(k, None)
-    return out
+    """The controller table without the gain keys that cannot stand beside those given (kp/kd or a pair of specs)."""
+    kept = kept_gain_keys(set(table), set(given))
+    return {k: v for k, v in table.items() if k in kept}
 
 
 def check_one_gain_kind(values: Mapping[str, Any]) -> None:
-    """Refuse kp/kd together with wn/zeta in one table or one set of values (by field name).
+    """Refuse gain keys of several kinds in one table or one set of values (kp/kd, or one pair of specs).
 
     Raises:
-        InvalidConfig: both kinds given; the keys given are named.
+        InvalidConfig: keys of several kinds; the keys given are named.
     """
-    given = [k for k in (*GAIN_KEYS, *SPEC_KEYS) if values.get(k) is not None]
-    if set(given) & set(GAIN_KEYS) and set(given) & set(SPEC_KEYS):
-        raise InvalidConfig("controller", f"give either kp/kd or wn/zeta, not both (got {', '.join(given)})")
+    problem = gain_keys_problem({k for k in GAIN_KEYS if values.get(k) is not None})
+    if problem is not None:
+        raise InvalidConfig("controller", problem)

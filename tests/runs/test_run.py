@@ -73,7 +73,7 @@ def test_one_value_given_replaces_only_that_setting():
 )
 def test_both_kinds_of_gains_in_one_source_are_refused(make):
     """kp/kd with wn/zeta in one source (one set of values, a ControllerSpec, a file): InvalidConfig naming them."""
-    message = r"config 'controller': give either kp/kd or wn/zeta, not both \(got "
+    message = r"config 'controller': give either kp/kd or one pair of specs \(wn with zeta, .*\), not both \(got "
     with pytest.raises(InvalidConfig, match=message) as info:
         make()
     named = str(info.value).split("(got ")[1]
