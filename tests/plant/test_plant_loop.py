@@ -408,3 +408,14 @@ def test_gains_too_fast_for_rk4_or_the_sampled_loop_are_warned_up_front(tmp_path
     main(argv)
     err = capsys.readouterr().err
     assert "too fast for RK4 at dt = 0.001 s" in err and "ω_n·dt = 3.16" in err
+
+
+def test_a_sine_disturbance_per_joint_is_the_same_in_both_engines(two_link):
+    """A sine with a frequency and a phase per joint: the Python loop and the kernel agree to 1e-12."""
+    term = Disturbance("sine", amplitude=(0.3, 0.1), frequency_hz=(1.0, 2.5), phase=(0.0, 0.7))
+    plant = build_plant(two_link, viscous=[0.2, 0.1], disturbance=[term])
+    ctrl = make_controller("ctc", two_link, Gains.from_values(40.0, 12.6, 2))
+    runs = [simulate(plant, ctrl, duration=0.5, control_period=0.002, engine=e) for e in ("python", "kernel")]
+    assert_same_record(*runs)
+    calm = simulate(build_plant(two_link, viscous=[0.2, 0.1]), ctrl, duration=0.5, control_period=0.002)
+    assert np.max(np.abs(calm.e - runs[1].e)) > 1e-6  # the disturbance acted
