@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike
 from ctc.assembly import DEFAULT_DT, DEFAULT_MAX_SPEED, Assembly, Settings, assemble
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque, Controller
 from ctc.engines import python_loop
-from ctc.engines.contract import Divergence, LoopController, LoopInput, LoopOutput, ProgressFn
+from ctc.engines.contract import Divergence, LoopInput, LoopOutput, ProgressFn
 from ctc.error_dynamics import error_bound
 from ctc.exceptions import SimulationDiverged
 from ctc.gains import Gains
@@ -48,7 +48,7 @@ from ctc.record.result import SimulationResult
 from ctc.robot import Robot
 from ctc.trajectories import Trajectory, paper_trajectory, velocity_coordinate_limits
 
-__all__ = ["DEFAULT_DT", "DEFAULT_MAX_SPEED", "ProgressFn", "run_assembly", "simulate"]
+__all__ = ["DEFAULT_DT", "DEFAULT_MAX_SPEED", "ProgressFn", "record_error_bound", "run_assembly", "simulate"]
 
 
 def limit_usage(robot: Robot, result: SimulationResult, near: float = 0.9) -> dict:
@@ -269,7 +269,7 @@ def run_assembly(asm: Assembly, progress: ProgressFn | None = None) -> Simulatio
         sensor=None if sensor is None or sensor.is_exact else sensor.to_dict(),
         limit_warnings=tuple(inp.grid.warnings),
         saturated_share=_saturated_share(out, plant),
-        error_bound_rad=_bound(controller, result),
+        error_bound_rad=record_error_bound(getattr(controller, "gains", None), result, sampled=inp.hold > 0),
     )
     result.info = info
     result.info = info.replace(
@@ -301,13 +301,19 @@ def _saturated_share(out: LoopOutput, plant: Plant) -> list[float] | None:
     return (out.saturated / steps).tolist()
 
 
-def _bound(controller: LoopController, result: SimulationResult) -> list[float] | None:
-    """The bound of max |e| from the unmodelled acceleration (:func:`ctc.error_dynamics.error_bound`), or None."""
-    gains = getattr(controller, "gains", None)
-    if result.a is None or not isinstance(gains, Gains) or len(result.t) == 0:
+def record_error_bound(gains: object, result: SimulationResult, sampled: bool) -> list[float] | None:
+    """The bound of max |e| from the unmodelled acceleration (:func:`ctc.error_dynamics.error_bound`), or None.
+
+    None under sampled control: between two samples the held torque leaves an acceleration error that the
+    record's rows (taken at the samples) do not see, so the supremum over them bounds nothing; None too for
+    a controller without diagonal PD gains of ζ >= 1 or an empty record. ``ctc.simulate``'s
+    ``info.error_bound_rad`` and a sweep's ``error_bound_rad`` column are this.
+    """
+    if sampled or result.a is None or not isinstance(gains, Gains) or len(result.t) == 0:
         return None
     rows = len(result.t)
-    bound = error_bound(result.e, result.e_dot, result.a_des, result.a[:rows], gains.kp, gains.kd, result.t)
+    with np.errstate(over="ignore", invalid="ignore"):
+        bound = error_bound(result.e, result.e_dot, result.a_des, result.a[:rows], gains.kp, gains.kd, result.t)
     return None if bound is None else bound.tolist()
 
 

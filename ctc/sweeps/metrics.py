@@ -34,9 +34,8 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from ctc.engines.contract import LoopOutput
-from ctc.error_dynamics import error_bound
-from ctc.gains import Gains
 from ctc.record.result import SimulationResult
+from ctc.simulation import record_error_bound
 from ctc.sweeps.prepare import PreparedCase
 
 __all__ = [
@@ -94,18 +93,10 @@ def metrics_of_output(case: PreparedCase, out: LoopOutput) -> dict[str, Any]:
     steps = out.stats.steps if out.stats is not None else out.rows
     if case.torque_limit and out.saturated is not None and steps:
         shares = (out.saturated / steps).tolist()
-    result.info = result.info.replace(saturated_share=shares, error_bound_rad=_bound(case.gains, result))
+    result.info = result.info.replace(
+        saturated_share=shares, error_bound_rad=record_error_bound(case.gains, result, sampled=inp.hold > 0)
+    )
     return metrics_of_result(result)
-
-
-def _bound(gains: Gains | None, result: SimulationResult) -> list[float] | None:
-    """The error bound of ``ctc.simulate``'s ``info.error_bound_rad``, from the same arrays."""
-    if result.a is None or gains is None or len(result.t) == 0:
-        return None
-    rows = len(result.t)
-    with np.errstate(over="ignore", invalid="ignore"):
-        bound = error_bound(result.e, result.e_dot, result.a_des, result.a[:rows], gains.kp, gains.kd, result.t)
-    return None if bound is None else bound.tolist()
 
 
 def failed_row() -> dict[str, Any]:

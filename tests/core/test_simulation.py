@@ -217,3 +217,30 @@ def test_simulated_step_meets_the_gains_specs(two_link, overshoot, settling):
         measured_os, measured_ts = _measured_specs(run.t, run.e[:, j])
         assert measured_os == pytest.approx(overshoot, rel=0.01)
         assert measured_ts == pytest.approx(settling, rel=0.01)
+
+
+def test_the_error_bound_holds_where_it_is_reported_and_is_not_reported_under_sampled_control(two_link):
+    """Random payloads, gains (ζ ≥ 1), motions and starts: measured max |e| ≤ the bound (continuous control).
+
+    Under sampled control no bound is reported (the rows at the samples do not see the hold's error).
+    """
+    import ctc
+    from ctc.trajectories import Quintic
+
+    rng = np.random.default_rng(7)
+    reported = 0
+    for _ in range(12):
+        plant = ctc.build_plant(two_link, payload=[ctc.Payload("link2", rng.uniform(0, 1.5), (0, 0, -0.2))])
+        ctrl = ctc.make_controller("ctc", two_link, ctc.gains_from_wn_zeta(rng.uniform(3, 15), rng.uniform(1, 2)))
+        motion = Quintic(q_start=[0.0, 0.0], q_end=list(rng.uniform(-1, 1, 2)), duration=rng.uniform(0.5, 1.5))
+        start = rng.uniform(0, 0.05)
+        for period in (None, 0.002):
+            result = ctc.simulate(plant, ctrl, motion, duration=1.5, control_period=period, initial_error=start)
+            bound = result.info.error_bound_rad
+            if period is not None:
+                assert bound is None
+                continue
+            assert bound is not None
+            reported += 1
+            assert np.all(result.max_abs_error() <= np.array(bound) * (1 + 1e-9) + 1e-15)
+    assert reported == 12

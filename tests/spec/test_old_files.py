@@ -81,7 +81,11 @@ def test_a_sweep_spec_of_the_old_version_gives_the_same_table(name):
     old = table_without_times(FIXTURES / "sweeps" / name / "results.parquet")
     new = result.table.drop_columns(["wall_time_s"])
     assert new.column_names == old.column_names and new.num_rows == old.num_rows > 0
-    for column in old.column_names:
+    columns = old.column_names
+    if result.spec.base.simulation.control_period is not None:  # sampled: no error bound is reported any more
+        assert set(new.column("error_bound_rad").to_pylist()) == {None}
+        columns = [c for c in columns if c != "error_bound_rad"]
+    for column in columns:
         a, b = old.column(column).to_pylist(), new.column(column).to_pylist()
         if isinstance(a[0], float):
             np.testing.assert_allclose(np.array(b, dtype=float), np.array(a, dtype=float), rtol=TOL, atol=TOL)
