@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
+from records import assert_same_record
 from scipy.integrate import cumulative_simpson
 from scipy.optimize import fsolve
 
@@ -39,7 +40,6 @@ ROBOTS = {
     "double_pendulum_continuous": lambda: load_robot("double_pendulum_continuous"),
 }
 PAYLOAD = "0.5@link2:0,0,-0.2"  # unknown to the controller: link 2 of the paper's arm weighs 2.05 kg
-RECORD = ("q", "v", "tau", "e", "e_dot", "a", "tau_cmd", "q_meas", "v_meas", "phi")
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
@@ -56,17 +56,6 @@ def payload_plant(two_link: Robot) -> Plant:
 def adaptive(robot: Robot, kp: float = 40.0, kd: float = 12.6, **kwargs: object) -> AdaptiveComputedTorque:
     """The adaptive controller on its own copy of the nominal model (it knows nothing of the payload)."""
     return AdaptiveComputedTorque(robot.copy(), Gains.from_values(kp, kd, robot.nv), **kwargs)  # type: ignore[arg-type]
-
-
-def assert_same_record(a: ctc.SimulationResult, b: ctc.SimulationResult, tol: float = 1e-12) -> None:
-    """Two records agree field by field within ``tol`` relative to each field's scale."""
-    assert len(a.t) == len(b.t)
-    for name in RECORD:
-        x, y = getattr(a, name), getattr(b, name)
-        assert (x is None) == (y is None), name
-        if x is not None:
-            scale = max(1.0, float(np.max(np.abs(x))))
-            assert float(np.max(np.abs(x - y))) <= tol * scale, name
 
 
 # ------------------------------------------------------------------------------------------- the regressor

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import records
 from hypothesis import HealthCheck, given, settings
 from strategies import random_mixed_chain_urdf
 from urdf_text import joint, link, robot
@@ -42,7 +43,6 @@ ROBOTS = {
     "panda7": lambda: load_robot("panda", lock=FINGERS),
     "double_pendulum_continuous": lambda: load_robot("double_pendulum_continuous"),
 }
-RECORD = ("q", "v", "tau", "e", "e_dot", "a", "tau_cmd", "q_meas", "v_meas", "phi")
 MIXED = robot(  # a tree: revolute about x, an unaligned axis, continuous about z, a prismatic one, a fixed tool
     link("base", inertial=False),
     link("a"),
@@ -128,14 +128,9 @@ def _controller(target: Robot, kind: str, compensation: str | None = None):
 
 
 def assert_same_record(a, b, tol: float = 1e-12) -> None:
-    """Two records agree field by field within ``tol`` relative to each field's scale (max(1, max |x|))."""
-    assert len(a.t) == len(b.t) and len(a.t) > 1
-    for name in RECORD:
-        x, y = getattr(a, name, None), getattr(b, name, None)
-        assert (x is None) == (y is None), name
-        if x is not None:
-            scale = max(1.0, float(np.max(np.abs(x))))
-            assert float(np.max(np.abs(x - y))) <= tol * scale, name
+    """Two records of more than one row agree field by field within ``tol`` (:func:`records.assert_same_record`)."""
+    assert len(a.t) > 1
+    records.assert_same_record(a, b, tol)
 
 
 @pytest.mark.parametrize("period", [None, 1e-3], ids=["continuous", "sampled"])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+import records
 
 from ctc.controller import make_controller
 from ctc.engines import kernel
@@ -58,14 +59,8 @@ def full_plant(robot: Robot, payload_link: str):
 
 
 def assert_same_record(a, b, tol: float = 1e-12) -> None:
-    """Two records agree field by field within ``tol`` relative to each field's scale."""
-    assert len(a.t) == len(b.t)
-    for name in RECORD:
-        x, y = getattr(a, name), getattr(b, name)
-        assert (x is None) == (y is None), name
-        if x is not None:
-            scale = max(1.0, float(np.max(np.abs(x))))
-            assert float(np.max(np.abs(x - y))) <= tol * scale, name
+    """Two records agree on the plant's fields within ``tol`` relative to each field's scale."""
+    records.assert_same_record(a, b, tol, fields=RECORD)
 
 
 # ---------------------------------------------------------------- both engines
