@@ -340,6 +340,7 @@ def _build_from_urdf(
     ``dirs`` are the mesh folders of :func:`ctc.urdf.meshes.mesh_package_dirs`. The model
     is compared with what the check read (:func:`ctc.urdf.build.build_model`).
     """
+    from ctc.mimic import fold_mimic_friction
     from ctc.urdf.build import build_model
     from ctc.urdf.validation import check_urdf_text, read_urdf_file
 
@@ -353,6 +354,9 @@ def _build_from_urdf(
         balance_inertia=balance_inertia,
     )
     model, messages = build_model(check.urdf, path, mimic=mimic)
+    followers = {j.name: (j.damping, j.friction) for j in check.urdf.joints if j.mimic is not None}
+    if mimic and followers:
+        fold_mimic_friction(model, followers)  # the follower's <dynamics> onto its leader: Jᵀ D J
     return model, [*check.warnings, *messages]
 
 
@@ -531,9 +535,11 @@ def load_robot(
             (see :func:`ctc.urdf.meshes.mesh_package_dirs`). Each must exist.
         mimic: build ``<mimic>`` joints as Pinocchio mimic joints (q = multiplier · q_joint
             + offset, no DoF of their own; e.g. the Panda's second finger); False: as
-            independent joints. Pinocchio 4.1's ``aba``, ``computeMinverse``, Cholesky and
-            regressor refuse models with mimic joints; ``rnea``, ``crba``,
-            ``nonLinearEffects`` and ``computeCoriolisMatrix`` handle them.
+            independent joints. A mimic joint's ``<dynamics damping friction>`` is added to its
+            leader's (:func:`ctc.mimic.fold_mimic_friction`). Pinocchio 4.1's ``aba``,
+            ``computeMinverse``, Cholesky, energies and regressor refuse models with mimic joints
+            and its ``computeCoriolisMatrix`` is wrong on them: :mod:`ctc.mimic` gives C and the
+            energies.
         balance_inertia: nudge principal moments that miss the triangle inequality by at
             most 1 % (:data:`ctc.urdf.inertia.BALANCE_RTOL`; CAD round-off) to the nearest
             valid ones, a warning per link, instead of refusing the file.

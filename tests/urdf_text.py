@@ -63,3 +63,24 @@ def rotated(moments: tuple[float, float, float]) -> tuple:
     r = pin.rpy.rpyToMatrix(0.3, -0.7, 1.1)
     i = r @ np.diag(moments) @ r.T
     return (i[0, 0], i[0, 1], i[0, 2], i[1, 1], i[1, 2], i[2, 2])
+
+
+def mimic_pair_arm(multiplier: float, offset: float) -> str:
+    """j1 about z; j2 (damping 0.5, friction 0.2); j3 on l1 mimics j2 (q3 = multiplier · q2 + offset; 0.25, 0.1)."""
+    return robot(
+        link("base", inertial=False),
+        link("l1"),
+        link("l2", mass=0.7, com="0.05 0 -0.1"),
+        link("l3", mass=0.4, com="0 0.02 -0.15"),
+        joint("j1", "base", "l1", axis="0 0 1"),
+        joint("j2", "l1", "l2", extra='<dynamics damping="0.5" friction="0.2"/>'),
+        joint(
+            "j3",
+            "l1",
+            "l3",
+            axis="1 0 0",
+            xyz="0 0.1 -0.3",
+            extra=f'<mimic joint="j2" multiplier="{multiplier}" offset="{offset}"/>'
+            '<dynamics damping="0.25" friction="0.1"/>',
+        ),
+    )

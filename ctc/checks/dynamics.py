@@ -14,6 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ctc.joints import has_mimic_joints
+from ctc.mimic import coriolis_matrix, kinetic_energy, potential_energy
+
 Vec = np.ndarray
 
 
@@ -30,7 +33,8 @@ class Dynamics:
         gravity: q -> G(q) [N m].
         inverse: (q, v, a) -> τ [N m] (inverse dynamics).
         forward: (q, v, tau) -> a [rad/s²] (forward dynamics).
-        regressor: (q, v, a) -> Y(q, v, a), eq. (1.a).
+        regressor: (q, v, a) -> Y(q, v, a), eq. (1.a); None where there is none (Pinocchio's
+            regressor refuses mimic joints).
         parameters: Φ, the dynamic parameters that go with ``regressor``.
         kinetic: (q, v) -> kinetic energy [J].
         potential: q -> potential energy [J].
@@ -42,7 +46,7 @@ class Dynamics:
     gravity: Callable[[Vec], Vec]
     inverse: Callable[[Vec, Vec, Vec], Vec]
     forward: Callable[[Vec, Vec, Vec], Vec]
-    regressor: Callable[[Vec, Vec, Vec], Vec]
+    regressor: Callable[[Vec, Vec, Vec], Vec] | None
     parameters: Vec
     kinetic: Callable[[Vec, Vec], float]
     potential: Callable[[Vec], float]
@@ -66,9 +70,15 @@ def pinocchio_dynamics(model: pin.Model) -> Dynamics:
     """Pinocchio's CRBA, Coriolis matrix, gravity, RNEA, ABA, regressor and energies for ``model``.
 
     The regressor is ``pin.computeJointTorqueRegressor`` extended by diag(a), whose
-    parameters are the rotor inertias (``model.armature``) that RNEA adds to τ.
+    parameters are the rotor inertias (``model.armature``) that RNEA adds to τ. On a model
+    with mimic joints C and the energies come from :mod:`ctc.mimic`, the forward dynamics
+    from CRBA (ABA refuses them) and there is no regressor.
     """
     data = model.createData()
+    mimic = has_mimic_joints(model)
+
+    def aba(q: Vec, v: Vec, tau: Vec) -> Vec:
+        return np.array(pin.aba(model, data, q, v, tau))
 
     def regressor(q: Vec, v: Vec, a: Vec) -> Vec:
         # (nv, 10·(njoints − 1)); Pinocchio hands a single row back as a 1-D array
@@ -78,12 +88,18 @@ def pinocchio_dynamics(model: pin.Model) -> Dynamics:
     return Dynamics(
         model=model,
         mass=lambda q: pin.crba(model, data, q).copy(),
-        coriolis=lambda q, v: pin.computeCoriolisMatrix(model, data, q, v).copy(),
+        coriolis=lambda q, v: coriolis_matrix(model, data, q, v),
         gravity=lambda q: pin.computeGeneralizedGravity(model, data, q).copy(),
         inverse=lambda q, v, a: pin.rnea(model, data, q, v, a).copy(),
-        forward=lambda q, v, tau: pin.aba(model, data, q, v, tau).copy(),
-        regressor=regressor,
+        forward=(lambda q, v, tau: crba_forward(model, data, q, v, tau)) if mimic else aba,
+        regressor=None if mimic else regressor,
         parameters=dynamic_parameters(model),
-        kinetic=lambda q, v: float(pin.computeKineticEnergy(model, data, q, v)),
-        potential=lambda q: float(pin.computePotentialEnergy(model, data, q)),
+        kinetic=lambda q, v: kinetic_energy(model, data, q, v),
+        potential=lambda q: potential_energy(model, data, q),
     )
+
+
+def crba_forward(model: pin.Model, data: pin.Data, q: Vec, v: Vec, tau: Vec) -> Vec:
+    """q̈ = M(q)⁻¹ (τ − h(q, q̇)) from CRBA and ``nonLinearEffects`` (right on mimic models, where ABA refuses)."""
+    m = pin.crba(model, data, q)
+    return np.linalg.solve(m, tau - pin.nonLinearEffects(model, data, q, v))

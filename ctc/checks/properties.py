@@ -199,8 +199,12 @@ def gravity_rows(dyn: Dynamics, s: StateSamples, h: float = FD_STEP) -> list[Che
 
 
 def regressor_rows(dyn: Dynamics, s: StateSamples) -> list[CheckRow]:
-    """Property 1.a: τ = Y(q, q̇, q̈) Φ, compared with inverse dynamics (RNEA)."""
-    got = np.array([dyn.regressor(q, v, a) @ dyn.parameters for q, v, a in zip(s.q, s.v, s.a, strict=True)])
+    """Property 1.a: τ = Y(q, q̇, q̈) Φ, vs inverse dynamics (RNEA); without a regressor, skipped saying why."""
+    if dyn.regressor is None:
+        why = "skipped: the model has mimic joints, which Pinocchio's regressor refuses"
+        return [CheckRow("Y(q, q̇, q̈) Φ = RNEA", 0.0, None, None, True, note=why, section="1.a", kind="skipped")]
+    regressor = dyn.regressor
+    got = np.array([regressor(q, v, a) @ dyn.parameters for q, v, a in zip(s.q, s.v, s.a, strict=True)])
     ref = np.array([dyn.inverse(q, v, a) for q, v, a in zip(s.q, s.v, s.a, strict=True)])
     p = len(dyn.parameters)
     return [_within("1.a", "Y(q, q̇, q̈) Φ = RNEA", relative_error(got, ref), EXACT_TOL, f"p = {p} parameters")]

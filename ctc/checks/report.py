@@ -32,8 +32,9 @@ class CheckRow:
         note: a short explanation (estimated bound, equation number).
         section: where the property comes from: "closed form" (paper Sec. 4) or the
             paper's Sec. 2 property number ("2.1", "1.a", "eq. 1", "energy").
-        kind: "max" (passes when value ≤ tol), "min" (value ≥ tol) or "estimate"
-            (a figure that passes when finite and consistent).
+        kind: "max" (passes when value ≤ tol), "min" (value ≥ tol), "estimate"
+            (a figure that passes when finite and consistent) or "skipped" (not computed
+            for this robot; the note says why).
     """
 
     name: str
@@ -94,9 +95,10 @@ class CheckReport:
         for r in self.rows:
             rel = "" if r.max_rel is None else f"{r.max_rel:.3e}"
             tol = "" if r.tol is None else ("≥ " if r.kind == "min" else "≤ ") + f"{r.tol:.0e}"
-            result = "pass" if r.passed else "FAIL"
+            result = "skip" if r.kind == "skipped" else "pass" if r.passed else "FAIL"
+            value = "" if r.kind == "skipped" else f"{r.value:.3e}"
             lines.append(
-                f"{r.section:<11} {r.name:<44} {r.value:>11.3e} {rel:>11} {tol:>10}  {result:<6}  "
+                f"{r.section:<11} {r.name:<44} {value:>11} {rel:>11} {tol:>10}  {result:<6}  "
                 f"{r.unit + ('; ' if r.unit and r.note else '') + r.note}"
             )
         lines.append(f"overall: {'PASS' if self.passed else 'FAIL'}")

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.controller.base import Controller
+from ctc.mimic import coriolis_matrix
 
 __all__ = ["ComputedTorque"]
 
@@ -47,6 +48,6 @@ class ComputedTorque(Controller, builtin=True):
         e, e_dot = self.errors(q, v, q_des, v_des)
         y = self.outer_loop(e, e_dot, a_des)
         m = pin.crba(self._model, self._data, q)  # (nv, nv)
-        c = pin.computeCoriolisMatrix(self._model, self._data, q, v)  # (nv, nv)
+        c = coriolis_matrix(self._model, self._data, q, v)  # (nv, nv); right on mimic models
         g = pin.computeGeneralizedGravity(self._model, self._data, q)  # (nv,)
         return self._with_compensation(m @ y + c @ v + g, v, v_des)

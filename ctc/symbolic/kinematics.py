@@ -157,11 +157,19 @@ def kinematic_tree(robot: Robot, snap: float = SNAP) -> KinematicTree:
             1e-9 also takes a π/2 written as 1.57079632679 as exact).
 
     Raises:
-        RobotFileError: the robot has no URDF file, or its moving joints are not those of the model.
+        RobotFileError: the robot has no URDF file, has mimic joints (named), or its moving joints are
+            not those of the model.
     """
     if robot.urdf_path is None:
         raise RobotFileError(f"robot {robot.name!r} has no URDF file to derive its dynamics from")
     path = Path(robot.urdf_path)
+    for follower, leader in robot.mimic_joints.items():
+        raise RobotFileError(
+            f"joint {follower!r} mimics joint {leader!r}: ctc derive derives trees of independent joints only; "
+            f"lock it (--lock {leader} locks both) or load the mimic as a joint of its own ([robot] mimic = false)",
+            path=str(path),
+            joint=follower,
+        )
     urdf = parse_urdf(path.read_bytes(), str(path), lock=frozenset(robot.locked_joints))
     check_tree(urdf)
     order = {name: i for i, name in enumerate(robot.joint_names)}
@@ -216,13 +224,17 @@ def _snap(axis: np.ndarray, snap: float) -> np.ndarray:
 
 
 def _locked_values(robot: Robot) -> dict[str, float]:
-    """Locked joint -> its reference value [rad or m] (a continuous joint's angle from its cos, sin)."""
+    """Locked joint -> its value [rad or m]: a continuous joint's angle from cos, sin; a mimic's from its leader."""
     if robot.unlocked is None:
         return {}
     full, q_full = robot.unlocked
     values = {}
     for name in robot.locked_joints:
         j = full.joints[full.getJointId(name)]
+        if "Mimic" in j.shortname():  # q = multiplier · q_leader + offset; idx_q is the leader's
+            mimic = j.extract()
+            values[name] = float(mimic.scaling * q_full[j.idx_q] + mimic.offset)
+            continue
         q = q_full[j.idx_q : j.idx_q + j.nq]
         values[name] = float(math.atan2(q[1], q[0]) if j.nq == 2 else q[0])
     return values

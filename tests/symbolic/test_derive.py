@@ -15,6 +15,7 @@ import pytest
 import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from strategies import random_mixed_chain_urdf
+from urdf_text import mimic_pair_arm
 
 from ctc.checks.properties import sample_states
 from ctc.checks.report import relative_error
@@ -229,6 +230,21 @@ def test_locked_joints_fold_at_their_reference_value(tmp_path_factory):
     text = generic_chain_urdf("rrr", seed=7).replace('lower="-2" upper="2"', 'lower="0.4" upper="1.2"')
     robot = _chain(tmp_path_factory, text, lock=["j2"])
     assert robot.unlocked is not None and abs(robot.unlocked[1][1] - 0.8) < 1e-12  # the middle of [0.4, 1.2]
+    errors = _errors(robot, derive(robot))
+    assert max(errors.values()) <= PIN_TOL, errors
+
+
+def test_a_mimic_joint_is_refused_by_name_and_derives_once_its_leader_is_locked(tmp_path_factory):
+    """A mimic joint is refused by name (was a 3-DoF model of a 2-DoF robot); locking its leader derives.
+
+    With j2 locked, j3 folds in at 0.5 · 0 + 0.3 rad and the 1-DoF model equals Pinocchio's.
+    """
+    text = mimic_pair_arm(0.5, 0.3)
+    with pytest.raises(CtcError, match=r"joint 'j3' mimics joint 'j2'.*--lock j2") as err:
+        derive(_chain(tmp_path_factory, text))
+    assert "\n" not in str(err.value)
+    robot = _chain(tmp_path_factory, text, lock=["j2"])
+    assert robot.nv == 1 and set(robot.locked_joints) == {"j2", "j3"}
     errors = _errors(robot, derive(robot))
     assert max(errors.values()) <= PIN_TOL, errors
 
