@@ -40,6 +40,12 @@ def chromium() -> str:
     return exe
 
 
+#: A bound for a hung browser, not a measure of speed: the largest page here (the Panda, meshes and all) took
+#: 15 s to export and render alone (`pytest tests/viz -k panda_page --durations=3`, idle 2-core machine): 40×
+#: that, so a machine loaded 5-9 deep on 2 cores (what failed at 120 s) still gets there.
+BROWSER_TIMEOUT_S = 600
+
+
 def screenshot(url: str, tmp_path: Path, name: str, budget_ms: int, offline: bool = True) -> np.ndarray:
     """Load ``url`` in headless Chromium for ``budget_ms`` of virtual time; the picture, shape (600, 800, 3)."""
     from PIL import Image
@@ -49,7 +55,7 @@ def screenshot(url: str, tmp_path: Path, name: str, budget_ms: int, offline: boo
     if offline:  # any http(s) request goes to a closed port and fails
         flags += ["--proxy-server=http://127.0.0.1:9", "--proxy-bypass-list=<-loopback>"]
     cmd = [chromium(), *flags, f"--virtual-time-budget={budget_ms}", f"--screenshot={out}", url]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=BROWSER_TIMEOUT_S)
     assert proc.returncode == 0 and out.is_file(), f"chromium failed ({proc.returncode}): {proc.stderr[-2000:]}"
     return np.asarray(Image.open(out).convert("RGB"), dtype=int)
 

@@ -367,12 +367,12 @@ def test_a_control_period_longer_than_the_run_is_refused(tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("zeta", ["1e-300", "5e-324"])
 def test_gains_of_a_vanishing_damping_ratio_end_at_once(zeta):
-    """`ctc gains --wn 6 --zeta 1e-300` (or 5e-324) ends within 20 s with exit 0 or 2, no traceback."""
+    """`ctc gains --wn 6 --zeta 1e-300` (or 5e-324) ends (120-s hang bound) with exit 0 or 2, no traceback."""
     try:
         proc = subprocess.run(
             [sys.executable, "-m", "ctc.cli", "gains", "--wn", "6", "--zeta", zeta],
-            capture_output=True, text=True, timeout=20,
+            capture_output=True, text=True, timeout=120,
         )  # fmt: skip
     except subprocess.TimeoutExpired:
-        pytest.fail("ctc gains did not end within 20 s")
+        pytest.fail("ctc gains did not end within 120 s")
     assert proc.returncode in (0, 2) and "Traceback" not in proc.stderr

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from processes import AT_STEP_10000, start_paused
 from strategies import chain_urdf
 
 from ctc.cli import main
@@ -410,14 +411,9 @@ def test_sigterm_to_a_long_run_keeps_what_was_done(tmp_path):
     """`ctc simulate` as a process, SIGTERM (as `timeout` sends) after 10 000 steps: exit 130, valid partial files."""
     out = tmp_path / "long"
     argv = ["simulate", "--duration", "1000", "--progress", "--no-figures", "--out", str(out)]
-    proc = subprocess.Popen([sys.executable, "-m", "ctc.cli", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    seen = b""
-    while not any(int(k) >= 10_000 for k in re.findall(rb"\((\d+)/", seen)):
-        chunk = os.read(proc.stderr.fileno(), 256)
-        assert chunk, "process ended before the progress bar appeared"
-        seen += chunk
+    proc = start_paused(AT_STEP_10000, argv)  # holds at step 10 000 until the signal, however loaded the machine
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err.decode()[-3000:]
     assert b"interrupted at t =" in err and b"Traceback" not in err
     summary = json.loads((out / "summary.json").read_text())

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
-import re
+import signal
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from processes import AT_STEP_10000, start_paused
 from strategies import chain_urdf
 
 from ctc.cli import main
@@ -162,34 +163,15 @@ def test_console_script_runs_without_traceback(tmp_path):
 
 
 def test_ctrl_c_keeps_what_was_done(tmp_path):
-    """SIGINT during a long run: exit 130, a message saying where it stopped, valid partial files."""
-    import os
-    import signal
+    """SIGINT during a long run: exit 130, a message saying where it stopped, valid partial files.
 
+    The run holds at step 10 000 until the signal (tests/processes.py), so it cannot end first on a loaded machine.
+    """
     out = tmp_path / "long"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "ctc.cli",
-            "simulate",
-            "--duration",
-            "1000",
-            "--progress",
-            "--no-figures",
-            "--out",
-            str(out),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
-    seen = b""
-    while not any(int(k) >= 10_000 for k in re.findall(rb"\((\d+)/", seen)):  # 10 000 steps done
-        chunk = os.read(proc.stderr.fileno(), 256)
-        assert chunk, "process ended before the progress bar appeared"
-        seen += chunk
+    argv = ["simulate", "--duration", "1000", "--progress", "--no-figures", "--out", str(out)]
+    proc = start_paused(AT_STEP_10000, argv)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err.decode()[-3000:]
     assert b"interrupted at t =" in err and b"Traceback" not in err
     s = _summary(out)

@@ -122,8 +122,8 @@ def test_killed_view_leaves_no_server(run_dir, sig):
         servers = _servers_of(proc.pid)
         assert servers
         proc.send_signal(sig)
-        assert proc.wait(timeout=20) in ((-sig,) if sig == signal.SIGKILL else (0, 130))  # Ctrl-C at the prompt: 0
-        assert wait_until_ended(servers, timeout=20.0) == []
+        assert proc.wait(timeout=120) in ((-sig,) if sig == signal.SIGKILL else (0, 130))  # Ctrl-C at the prompt: 0
+        assert wait_until_ended(servers, timeout=120.0) == []
         with pytest.raises(ConnectionRefusedError), socket.create_connection(("127.0.0.1", port), timeout=5):
             pass
     finally:

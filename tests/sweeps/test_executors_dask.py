@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import os
+import queue
 import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +16,7 @@ pytest.importorskip("pyarrow")
 distributed = pytest.importorskip("distributed")
 
 from ctc.sweeps import sweep  # noqa: E402
+from ctc.sweeps.folder import SweepFolder  # noqa: E402
 
 BIN = Path(sys.executable).parent
 #: 96 cases in the Python loop (about 10 ms each), 32 chunks of 3: a worker dies with chunks to do.
@@ -27,38 +28,57 @@ SPEC = {
 }  # fmt: skip
 
 
-def _wait_for_file(path: Path, proc: subprocess.Popen, deadline: float) -> None:
-    while not path.exists():
-        assert proc.poll() is None, "the dask scheduler ended"
-        assert time.monotonic() < deadline, "no scheduler file"
-        time.sleep(0.05)
+def _scheduler_address(proc: subprocess.Popen, timeout: float) -> str:
+    """The address a `dask scheduler` logs ("Scheduler at: tcp://..."), read as it comes; its later lines drained."""
+    lines: queue.Queue[str] = queue.Queue()
+
+    def read() -> None:
+        assert proc.stderr is not None
+        for raw in proc.stderr:
+            lines.put(raw.decode(errors="replace"))
+        lines.put("")  # ended
+
+    threading.Thread(target=read, daemon=True).start()
+    while True:
+        line = lines.get(timeout=timeout)
+        assert line, "the dask scheduler ended before logging its address"
+        if "Scheduler at:" in line:
+            return line.split("Scheduler at:", 1)[1].strip()
 
 
 @pytest.mark.slow
-def test_a_cluster_losing_a_worker_gives_the_threads_table(tmp_path):
+def test_a_cluster_losing_a_worker_gives_the_threads_table(tmp_path, monkeypatch):
     """A `dask scheduler` and 2 workers; one is SIGKILLed after the first chunk; the table equals the threads one."""
-    scheduler_file = tmp_path / "scheduler.json"
     env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
     procs: list[subprocess.Popen] = []
     client = None
     try:
         procs.append(subprocess.Popen(
-            [str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-             "--scheduler-file", str(scheduler_file)],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+            [str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
         ))  # fmt: skip
-        _wait_for_file(scheduler_file, procs[0], time.monotonic() + 60)
+        address = _scheduler_address(procs[0], timeout=120)
         for _ in range(2):
             procs.append(subprocess.Popen(
-                [str(BIN / "dask"), "worker", "--scheduler-file", str(scheduler_file), "--nthreads", "1",
+                [str(BIN / "dask"), "worker", address, "--nthreads", "1",
                  "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"],
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
             ))  # fmt: skip
-        client = distributed.Client(scheduler_file=str(scheduler_file), timeout=60)
-        client.wait_for_workers(2, timeout=60)
-        address = client.scheduler.address
+        client = distributed.Client(address, timeout=120)
+        client.wait_for_workers(2, timeout=120)
         out = tmp_path / "s"
         outcome: dict = {}
+        first_part, go_on = threading.Event(), threading.Event()
+        write_part = SweepFolder.write_part
+
+        def write_then_hold(folder: SweepFolder, table):  # the sweep holds after its first part until the kill
+            path = write_part(folder, table)
+            if not first_part.is_set():
+                first_part.set()
+                go_on.wait(timeout=300)
+            return path
+
+        monkeypatch.setattr(SweepFolder, "write_part", write_then_hold)
 
         def run() -> None:
             try:
@@ -68,11 +88,10 @@ def test_a_cluster_losing_a_worker_gives_the_threads_table(tmp_path):
 
         worker = threading.Thread(target=run)
         worker.start()
-        deadline = time.monotonic() + 120
-        while not list((out / "parts").glob("part-*.arrow")) and time.monotonic() < deadline and worker.is_alive():
-            time.sleep(0.01)
+        assert first_part.wait(timeout=300), outcome.get("error", "no part written")
         procs[1].send_signal(signal.SIGKILL)
-        procs[1].wait(timeout=30)
+        procs[1].wait(timeout=120)
+        go_on.set()
         worker.join(timeout=300)
         assert "error" not in outcome, outcome.get("error")
         result = outcome["result"]

@@ -6,9 +6,9 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
+from processes import AFTER_FIRST_PART, start_paused
 
 pq = pytest.importorskip("pyarrow.parquet")
 
@@ -33,14 +33,10 @@ def test_a_sweep_killed_by_sigkill_resumes_to_the_uninterrupted_table(tmp_path):
     out = tmp_path / "s"
     cmd = [sys.executable, "-m", "ctc.cli", "sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet",
            "--no-figures"]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = start_paused(AFTER_FIRST_PART, cmd[3:])  # holds after its first part until killed, however loaded
     try:
-        deadline = time.monotonic() + 120
-        while not list((out / "parts").glob("part-*.arrow")) and time.monotonic() < deadline:
-            assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else "ended early"
-            time.sleep(0.005)
         os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=30)
+        proc.wait(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()

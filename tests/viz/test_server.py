@@ -128,8 +128,8 @@ def test_server_ends_when_its_parent_is_killed(sig):
         server_pid, port = int(pid), int(re.fullmatch(r"http://127\.0\.0\.1:(\d+)/static/", url).group(1))
         assert _accepts(port)
         parent.send_signal(sig)
-        assert parent.wait(timeout=20) == -sig
-        assert wait_until_ended([server_pid], timeout=20.0) == []
+        assert parent.wait(timeout=120) == -sig
+        assert wait_until_ended([server_pid], timeout=120.0) == []
         assert not _accepts(port)
     finally:
         if parent.poll() is None:
