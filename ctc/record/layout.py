@@ -5,7 +5,9 @@ same columns: ``t [s]``; ``q_*`` (nq configuration entries); ``v_*``, then ``q_d
 ``v_des_*``, ``a_des_*``, ``tau_*``, ``e_*``, ``e_dot_*`` (nv each); then, when the run has them,
 ``a_*`` (the plant's acceleration), ``tau_cmd_*`` (the controller's command, where limits, a lag or
 a delay make it differ from the applied ``tau_*``), ``q_meas_*`` and ``v_meas_*`` (what a sensor
-model measured). Units follow each joint: rad, rad/s, rad/s^2, N m for revolute and continuous
+model measured); and, for a robot with continuous joints, ``position_*`` and ``position_des_*``
+(one position per degree of freedom, a continuous joint's the angle atan2(sin, cos) unwrapped
+along the run: :func:`dof_positions`). Units follow each joint: rad, rad/s, rad/s^2, N m for revolute and continuous
 joints; m, m/s, m/s^2, N for prismatic ones; a continuous joint's two configuration entries
 (``cos``, ``sin``: ``q_name[0]``, ``q_name[1]``) are unitless (``[1]``).
 
@@ -18,6 +20,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 #: Record fields in file order, with their dimension ("q" = nq, "v" = nv) and quantity (which sets the unit).
 FIELDS: tuple[tuple[str, str, str], ...] = (
@@ -39,6 +43,8 @@ OPTIONAL_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("tau_cmd", "v", "effort"),
     ("q_meas", "q", "config"),
     ("v_meas", "v", "velocity"),
+    ("position", "v", "position"),
+    ("position_des", "v", "position"),
 )
 
 #: The unit of each quantity for a revolute (or continuous) and a prismatic degree of freedom.
@@ -144,3 +150,22 @@ def names_from_header(header: Sequence[str]) -> tuple[list[str], list[str]]:
     """The configuration and velocity names of a record's header (see :func:`layout_from_header`)."""
     layout = layout_from_header(header)
     return layout.q_names, layout.v_names
+
+
+def dof_positions(q: np.ndarray, q_units: Sequence[str]) -> np.ndarray:
+    """One position per degree of freedom [rad | m], shape (N, nv), from configurations q, shape (N, nq).
+
+    A continuous joint's two entries (cos, sin; unit "1") become its angle atan2(sin, cos), unwrapped
+    along the rows (so a wheel turning on reads 4π, not 0); every other entry is its own position.
+    Entries are in Pinocchio's order, a continuous joint's pair next to each other.
+    """
+    q = np.asarray(q, dtype=float)
+    columns, k = [], 0
+    while k < len(q_units):
+        if q_units[k] == "1":
+            columns.append(np.unwrap(np.arctan2(q[:, k + 1], q[:, k])) if len(q) else q[:, k])
+            k += 2
+        else:
+            columns.append(q[:, k])
+            k += 1
+    return np.stack(columns, axis=1) if columns else np.zeros((len(q), 0))

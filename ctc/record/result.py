@@ -32,7 +32,7 @@ from ctc.record.files import (
     write_record_file,
 )
 from ctc.record.info import RunInfo
-from ctc.record.layout import FIELDS, OPTIONAL_FIELDS, UNITS, RecordLayout, record_columns
+from ctc.record.layout import FIELDS, OPTIONAL_FIELDS, UNITS, RecordLayout, dof_positions, record_columns
 
 
 @dataclass
@@ -59,6 +59,10 @@ class SimulationResult:
         tau_cmd: the controller's newest command [N m], shape (N, nv), when it can differ from ``tau``.
         q_meas: the measured configuration, shape (N, nq), with a sensor model.
         v_meas: the measured velocity [rad/s], shape (N, nv), with a sensor model.
+        position, position_des: the actual and desired position of each degree of freedom [rad | m],
+            shape (N, nv), for a robot with continuous joints (whose configuration is cos, sin): their
+            angle, unwrapped along the run (:func:`~ctc.record.layout.dof_positions`); derived from q
+            and q_des when not given. None for other robots (the configuration is the position).
         q_units: the unit of each configuration entry ("rad", "m", "1"), or None (all rad).
         prismatic: per degree of freedom, True for a prismatic joint (m, m/s, N), or None (none).
         phi: an adaptive controller's parameter estimates Φ̂ (the ones its newest command used), shape (N, p),
@@ -86,10 +90,26 @@ class SimulationResult:
     tau_cmd: np.ndarray | None = None
     q_meas: np.ndarray | None = None
     v_meas: np.ndarray | None = None
+    position: np.ndarray | None = None
+    position_des: np.ndarray | None = None
     q_units: list[str] | None = None
     prismatic: list[bool] | None = None
     phi: np.ndarray | None = None
     stats: LoopStats | None = None
+
+    def __post_init__(self) -> None:
+        """Derive ``position`` and ``position_des`` of a robot with continuous joints from q and q_des."""
+        if self.q_units is not None and "1" in self.q_units:
+            if self.position is None:
+                self.position = dof_positions(self.q, self.q_units)
+            if self.position_des is None:
+                self.position_des = dof_positions(self.q_des, self.q_units)
+
+    def joint_positions(self) -> tuple[np.ndarray, np.ndarray]:
+        """(actual, desired) position per degree of freedom [rad | m], each (N, nv): ``position`` or q itself."""
+        if self.position is not None and self.position_des is not None:
+            return self.position, self.position_des
+        return self.q, self.q_des
 
     def present_fields(self) -> tuple[tuple[str, str, str], ...]:
         """The fields of this record in file order: :data:`FIELDS`, then the optional ones it holds."""

@@ -15,12 +15,14 @@ import numpy as np
 
 from ctc.record.result import SimulationResult
 
-#: The four figures, by file name: (record field, desired field or None, y label).
+#: The four figures, by file name: (record field, desired field or None, quantity, y label before the unit).
+#: Positions are one per degree of freedom (a continuous joint's angle, not its cos and sin), and each
+#: joint's axis carries its own unit (rad or m, N m or N).
 FIGURES = {
-    "positions.png": ("q", "q_des", "position [rad]"),
-    "velocities.png": ("v", "v_des", "velocity [rad/s]"),
-    "errors.png": ("e", None, "position error e = q_des − q [rad]"),
-    "torques.png": ("tau", None, "joint torque τ [N m]"),
+    "positions.png": ("q", "q_des", "position", "position"),
+    "velocities.png": ("v", "v_des", "velocity", "velocity"),
+    "errors.png": ("e", None, "position", "position error e = q_des − q"),
+    "torques.png": ("tau", None, "effort", "joint torque τ"),
 }
 #: The widest figure's width in pixels: lines are reduced to this many buckets of samples.
 PIXEL_COLUMNS = 1600
@@ -59,19 +61,25 @@ def _grid(n: int) -> tuple[int, int]:
     return (n + cols - 1) // cols, cols
 
 
-def _figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None):
+def run_figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None = None):
+    """The figure ``name`` of :data:`FIGURES` (an unsaved matplotlib ``Figure``): one axis per joint."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    key, des_key, ylabel = FIGURES[name]
-    values = getattr(result, key)
-    labels = result.q_names if values.shape[1] == len(result.q_names) and key == "q" else result.v_names
+    key, des_key, quantity, ylabel = FIGURES[name]
+    desired: np.ndarray | None
+    if key == "q":
+        values, desired = result.joint_positions()
+    else:
+        values, desired = getattr(result, key), getattr(result, des_key) if des_key else None
+    labels = result.v_names if values.shape[1] == len(result.v_names) else result.q_names
+    units = result.units(quantity) if values.shape[1] == len(result.v_names) else ["rad"] * values.shape[1]
     rows, cols = _grid(values.shape[1])
     width, height = (8 if cols == 1 else 11), 1.2 + 2.0 * rows
     fig = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
-    lines = [values] + ([getattr(result, des_key)] if des_key else [])
+    lines = [values] + ([desired] if desired is not None else [])
     lines += [ideal_error] if ideal_error is not None and key == "e" else []
     t, drawn = envelope(result.t, np.hstack(lines))
     n = values.shape[1]
@@ -85,7 +93,7 @@ def _figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None)
         if ideal_error is not None and key == "e":
             ax.plot(t, drawn[:, n + i], ":", label="ideal, eq. (5)", color="C3")
         ax.set_title(labels[i], fontsize=9, parse_math=False)  # a joint named "$\\frac{$" is text, not TeX
-        ax.set_ylabel(ylabel, fontsize=8)
+        ax.set_ylabel(f"{ylabel} [{units[i]}]", fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.locator_params(nbins=5)  # ticks cost most of a draw: five per axis read as well as nine
         ax.legend(fontsize=7, loc="upper right")
@@ -120,7 +128,7 @@ def save_figures(
     path_for = out if callable(out) else (lambda name: Path(out) / name)
     paths = []
     for name in FIGURES:
-        fig = _figure(result, name, ideal_error)
+        fig = run_figure(result, name, ideal_error)
         path = path_for(name)
         fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})  # fast zlib: the encoder is 1/5 of the time
         paths.append(path)
