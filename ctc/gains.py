@@ -39,6 +39,7 @@ naming the valid range of that spec.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -252,13 +253,26 @@ class ResponseSpecs:
         """Every field as a list of floats, one per joint (JSON ready)."""
         return {name: [float(x) for x in getattr(self, name)] for name in self.__dataclass_fields__}
 
-    def table(self) -> str:
-        """A readable table, one row per joint."""
+    def for_joints(self, n: int) -> ResponseSpecs:
+        """The same specs for ``n`` joints: one joint's repeated n times, or these when there are n.
+
+        Raises:
+            InvalidGain: there are neither 1 nor n joints' specs.
+        """
+        if self.kp.size == n:
+            return self
+        if self.kp.size != 1:
+            raise InvalidGain("gains", self.kp, f"{self.kp.size} joints' values for {n} joints: give 1 or {n}")
+        return ResponseSpecs(**{name: np.repeat(getattr(self, name), n) for name in self.__dataclass_fields__})
+
+    def table(self, joints: Sequence[str] | None = None) -> str:
+        """A readable table, one row per joint, named ``joints`` (default 1, 2, ...)."""
+        names = list(joints) if joints is not None else [str(i + 1) for i in range(self.kp.size)]
         head = ["joint", "kp [1/s²]", "kd [1/s]", "wn [rad/s]", "zeta", "overshoot [%]"]
         head += ["rise 10-90% [s]", "settling 2% [s]", "bandwidth -3dB [rad/s]"]
         cols = [self.kp, self.kd, self.wn, self.zeta, self.overshoot_percent]
         cols += [self.rise_time_s, self.settling_time_s, self.bandwidth_rad_s]
-        rows = [[str(i)] + [f"{c[i]:.6g}" for c in cols] for i in range(self.kp.size)]
+        rows = [[names[i]] + [f"{c[i]:.6g}" for c in cols] for i in range(self.kp.size)]
         widths = [max(len(h), *(len(r[j]) for r in rows)) for j, h in enumerate(head)]
         lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True))]
         lines += ["  ".join(x.rjust(w) for x, w in zip(r, widths, strict=True)) for r in rows]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ctc.cli.common import EXIT_OK, Warnings, add_json, parse_floats
+from ctc.cli.common import EXIT_OK, Warnings, add_json, add_robot_args, parse_floats, robot_of
 
 __all__ = ["add_parser", "run"]
 
@@ -25,8 +25,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="PD gains kp, kd from time-domain specs of the error dynamics (eqs. 5-7), or the specs of given gains",
         description="Each option takes one number or one per joint, comma-separated (--wn 6,7). "
         "Frequencies in rad/s (MATLAB's jointSpaceMotionModel uses Hz). Give one pair: --wn with --zeta, "
-        "--overshoot with --settling-time, --rise-time with --zeta, --bandwidth with --zeta, or --kp with --kd.",
+        "--overshoot with --settling-time, --rise-time with --zeta, --bandwidth with --zeta, or --kp with --kd. "
+        "Rows are the robot's joints (--robot, default the paper's arm): one number is every joint's.",
     )
+    add_robot_args(p, "a run spec: its robot names the rows")
     add = p.add_argument
     add("--wn", type=parse_floats, help="natural frequency [rad/s]")
     add("--zeta", type=parse_floats, help="damping ratio (> 0)")
@@ -42,6 +44,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace, warn: Warnings) -> int:
     """Print the gains and specs of the one pair given."""
+    import numpy as np
+
     import ctc.gains as gains
     from ctc.exceptions import InvalidGain
     from ctc.runs import strict_json
@@ -59,5 +63,15 @@ def run(args: argparse.Namespace, warn: Warnings) -> int:
     func = getattr(gains, SPEC_PAIRS[pair])
     result = func(*(getattr(args, d) for d in pair))
     specs = result if isinstance(result, gains.ResponseSpecs) else result.specs()
-    print(strict_json.dumps({"warnings": warn.collected, **specs.as_dict()}) if args.json else specs.table())
+    robot = robot_of(args)
+    warn(robot.warnings)
+    if specs.kp.size not in (1, robot.nv):
+        flag = next(d for d in pair if np.size(getattr(args, d)) == specs.kp.size)
+        reason = f"{specs.kp.size} values for the {robot.nv} joints of {robot.name}: give one number or {robot.nv}"
+        raise InvalidGain("--" + flag.replace("_", "-"), getattr(args, flag), reason)
+    specs = specs.for_joints(robot.nv)
+    if args.json:
+        print(strict_json.dumps({"warnings": warn.collected, "joints": robot.dof_names, **specs.as_dict()}))
+    else:
+        print(specs.table(robot.dof_names))
     return EXIT_OK

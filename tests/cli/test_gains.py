@@ -17,14 +17,29 @@ KEYS = ["kp", "kd", "wn", "zeta", "overshoot_percent", "rise_time_s", "settling_
 
 
 def test_paper_wn_gives_the_printed_gains(capsys):
-    """`ctc gains --wn 6.3246 --zeta 1` prints kp = 40.0006 and kd = 12.6492 (errata item 1) in a table."""
+    """`ctc gains --wn 6.3246 --zeta 1` prints kp = 40.0006 and kd = 12.6492 (errata item 1) for both joints."""
     assert main(["gains", "--wn", "6.3246", "--zeta", "1"]) == 0
     out = capsys.readouterr().out
-    header, row = out.strip().splitlines()
+    header, *rows = out.strip().splitlines()
     assert "kp [1/s²]" in header and "settling 2% [s]" in header and "bandwidth -3dB [rad/s]" in header
-    cells = row.split()
-    assert cells[0] == "0"
-    assert float(cells[1]) == pytest.approx(6.3246**2, rel=1e-6) and float(cells[2]) == pytest.approx(12.6492)
+    assert [row.split()[0] for row in rows] == ["joint1", "joint2"]  # the paper's arm's joints, was "0"
+    for row in rows:
+        cells = row.split()
+        assert float(cells[1]) == pytest.approx(6.3246**2, rel=1e-6) and float(cells[2]) == pytest.approx(12.6492)
+
+
+def test_rows_are_the_robots_joints(capsys):
+    """--robot names the rows by the robot's joints (one number is every joint's); a wrong count is one line."""
+    assert main(["gains", "--robot", "ur5", "--overshoot", "5", "--settling-time", "0.8"]) == 0
+    rows = capsys.readouterr().out.strip().splitlines()[1:]
+    assert [row.split()[0] for row in rows] == [
+        "shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint",
+    ]  # fmt: skip
+    assert main(["gains", "--robot", "ur5", "--wn", "6,7", "--zeta", "1"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        err == "ctc gains: error: invalid --wn = [6.0, 7.0]: 2 values for the 6 joints of ur5: give one number or 6\n"
+    )
 
 
 def test_json_has_one_list_per_key_and_joint(capsys):
@@ -32,6 +47,7 @@ def test_json_has_one_list_per_key_and_joint(capsys):
     assert main(["gains", "--wn", "6,7", "--zeta", "1", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data.pop("warnings") == []  # as every --json: the warnings in the JSON, none here
+    assert data.pop("joints") == ["joint1", "joint2"]
     assert list(data) == KEYS
     assert all(len(v) == 2 for v in data.values())
     assert data["kp"] == pytest.approx([36.0, 49.0]) and data["kd"] == pytest.approx([12.0, 14.0])
@@ -44,7 +60,8 @@ def test_inverse_direction_from_kp_kd(capsys):
     """--kp 40 --kd 12.6 reports wn = sqrt(40) and zeta = 12.6/(2 sqrt 40)."""
     assert main(["gains", "--kp", "40", "--kd", "12.6", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["wn"] == pytest.approx([math.sqrt(40)]) and data["zeta"] == pytest.approx([12.6 / (2 * math.sqrt(40))])
+    assert data["wn"] == pytest.approx([math.sqrt(40)] * 2)
+    assert data["zeta"] == pytest.approx([12.6 / (2 * math.sqrt(40))] * 2)
 
 
 @pytest.mark.parametrize(
