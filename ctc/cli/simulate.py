@@ -10,6 +10,7 @@ from ctc.cli.common import (
     EXIT_OK,
     ProgressBar,
     Warnings,
+    add_geometry,
     add_robot_args,
     add_run_args,
     positive_int,
@@ -38,6 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add("--html", metavar="FILE", help="also write the meshcat animation as one self-contained HTML file")
     add("--view", action="store_true", help="then show the run in a local meshcat viewer (Enter to stop)")
     add("--rate", type=float, default=1.0, help="playback speed of --view/--html (default 1: true speed)")
+    add_geometry(p)
     add("--force", action="store_true", help="write into a folder that holds files ctc did not write")
     add("--quiet", action="store_true", help="no progress bar, no summary, no warnings")
     add("--progress", action="store_true", help="draw the progress bar even when stderr is not a terminal")
@@ -48,7 +50,7 @@ def run(args: argparse.Namespace, warn: Warnings) -> int:
     """Build the run of the flags, simulate it into its folder, print the summary."""
     from ctc.runs.run import build_run
     from ctc.runs.saved import simulate_to_folder
-    from ctc.runs.summary import summary_line, summary_table
+    from ctc.runs.summary import round_off_hint, summary_line, summary_table, unmodelled_line
 
     if args.view:
         from ctc.runs.targets import require
@@ -60,7 +62,7 @@ def run(args: argparse.Namespace, warn: Warnings) -> int:
     bar = ProgressBar(not args.quiet, args.progress)
     done = simulate_to_folder(
         built, args.out, progress=bar, figures=not args.no_figures, html=args.html, rate=args.rate, force=args.force,
-        record=args.record, record_every=args.record_every,
+        record=args.record, record_every=args.record_every, geometry=args.geometry,
     )  # fmt: skip
     result, written = done.result, done.written
     warn(result.warnings)
@@ -79,9 +81,13 @@ def run(args: argparse.Namespace, warn: Warnings) -> int:
         if written.summary["max_abs_error"] is not None:
             print(summary_table(written.summary, result.v_names))
         print(summary_line(written.summary))
+        print(unmodelled_line(written.summary))
+        hint = round_off_hint(written.summary)
+        if hint:
+            print(hint)
         print("wrote " + ", ".join(str(p) for p in written.files))
     if args.view and len(result.t):
         from ctc.viz.viewer import view_arrays
 
-        view_arrays(built.robot, result.t, result.q, result.q_des, live=True, rate=args.rate)
+        view_arrays(built.robot, result.t, result.q, result.q_des, live=True, rate=args.rate, geometry=args.geometry)
     return status

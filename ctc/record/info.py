@@ -11,6 +11,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ctc.names import ControlMode, EngineName
 
 __all__ = ["RunInfo"]
@@ -80,6 +82,47 @@ class RunInfo:
         out = [self.engine_note] if self.engine_note else []
         out += [f"desired motion outside the limits (--allow-limits): {w}" for w in self.limit_warnings]
         return out + list(self.limit_exceedances)
+
+    def unmodelled(self) -> list[str]:
+        """What the plant holds that the controller does not know, a short phrase each (none: an exact model).
+
+        From ``plant``, ``sensor`` and the delay: payloads, friction the law does not compensate, perturbed
+        inertial parameters, disturbances, the actuator's lag, a torque limit, sensor noise and quantisation,
+        a filtered velocity estimate, the command delay. Friction counts as known where the law compensates
+        it with its model's, the URDF's (``source`` "urdf"). Empty when the run does not say (a record read back).
+        """
+        plant, sensor, out = self.plant or {}, self.sensor or {}, []
+        for p in plant.get("payloads") or []:
+            out.append(f"payload {p['mass']:g} kg on {p['link']}")
+        friction = plant.get("friction") or {}
+        compensated = "friction" in (self.controller_terms or [])  # with the model's friction: the URDF's
+        source = friction.get("source") or {}
+        kinds = [
+            k for k in ("viscous", "coulomb")
+            if any(friction.get(k) or []) and not (compensated and source.get(k) == "urdf")
+        ]  # fmt: skip
+        if kinds:
+            out.append(f"{' and '.join(kinds)} friction")
+        if plant.get("perturbation"):
+            out.append(f"inertial parameters off by up to {plant['perturbation']['percent']:g} %")
+        for d in plant.get("disturbance") or []:
+            out.append(f"{d.get('kind', '')} disturbance".strip())
+        lag = plant.get("actuator_time_constant_s")
+        if lag is not None and np.any(lag):
+            out.append(f"actuator lag {', '.join(f'{x:g}' for x in np.atleast_1d(lag))} s")
+        if plant.get("torque_limit") is not None:
+            out.append("torque limit")
+        noise = sensor.get("position_noise")
+        if noise is not None and np.any(noise):  # one number, or one per joint
+            out.append(f"position noise {', '.join(f'{x:g}' for x in np.atleast_1d(noise))}")
+        if sensor.get("encoder_counts") or sensor.get("encoder_resolution"):
+            out.append("encoder quantisation")
+        if sensor.get("velocity") not in (None, "exact"):
+            cutoff = sensor.get("velocity_filter_hz")
+            out.append("velocity by difference" + (f" low-passed at {cutoff:g} Hz" if cutoff else ""))
+        if self.delay_periods:
+            out.append(f"delay {self.delay_periods} period{'s' if self.delay_periods > 1 else ''}")
+        return out
 
     def as_dict(self) -> dict[str, Any]:
         """The facts by name, as ``summary.json`` writes them (lists for tuples)."""

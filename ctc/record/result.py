@@ -239,6 +239,8 @@ class SimulationResult:
     def summary(self) -> dict:
         """The facts of ``summary.json``: run settings from ``info`` plus error and torque figures.
 
+        ``unmodelled`` lists what the plant holds that the controller does not know (:meth:`RunInfo.unmodelled`).
+
         The figures are None for a record without rows (a run stopped before its first step).
         """
         empty = len(self.t) == 0
@@ -253,6 +255,7 @@ class SimulationResult:
             "steps": self.steps,
             **figures,
             "units": {"error": self.units("position"), "torque": self.units("effort")},
+            "unmodelled": self.info.unmodelled(),
         }
         if not any(self.prismatic or []):  # every joint rotational: the figures under their unit-named keys too
             out.update(

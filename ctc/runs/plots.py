@@ -8,6 +8,7 @@ included, so a 1000-s run draws as fast as a 10-s one and looks the same.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Callable
 from pathlib import Path
 
@@ -102,10 +103,14 @@ def run_figure(result: SimulationResult, name: str, ideal_error: np.ndarray | No
         axes[lowest, col].set_xlabel("time t [s]")
         axes[lowest, col].tick_params(labelbottom=True)
     mode = result.info.control_mode or ""
-    fig.suptitle(f"{result.info.robot or ''}: {Path(name).stem} ({mode} control)", fontsize=10, parse_math=False)
+    unknown = result.info.unmodelled()  # what the plant holds that the controller does not know, on its own lines
+    said = "the plant holds, unknown to the controller: " + ", ".join(unknown)
+    plant = textwrap.wrap(said, int(11 * width)) if unknown else []  # ~11 characters an inch at 10 pt
+    title = "\n".join([f"{result.info.robot or ''}: {Path(name).stem} ({mode} control)", *plant])
+    fig.suptitle(title, fontsize=10, parse_math=False)
     # Fixed margins in inches (what tight_layout finds for these labels, without its extra draw).
     fig.subplots_adjust(
-        left=0.85 / width, right=1 - 0.2 / width, bottom=0.55 / height, top=1 - 0.5 / height,
+        left=0.85 / width, right=1 - 0.2 / width, bottom=0.55 / height, top=1 - (0.5 + 0.18 * len(plant)) / height,
         hspace=0.3, wspace=0.25,
     )  # fmt: skip
     return fig

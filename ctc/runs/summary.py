@@ -70,6 +70,35 @@ def _torque(x: float | None) -> str:
     return _number(x, ".3f" if x is not None and abs(x) < 1e6 else ".3e")
 
 
+def unmodelled_line(info: dict[str, Any]) -> str:
+    """What the plant holds that the controller does not know (``info["unmodelled"]``), as one line."""
+    unknown = info.get("unmodelled") or []
+    if unknown:
+        return "the plant holds what the controller does not know: " + ", ".join(unknown)
+    return "the plant is the URDF's rigid bodies: nothing the controller does not know"
+
+
+#: Below this max |e| [rad | m] a continuous run of an exact model tracks to round-off.
+ROUND_OFF_ERROR = 1e-9
+
+
+def round_off_hint(info: dict[str, Any]) -> str | None:
+    """The one-line hint that the paper's errors of order 1e-3 need sampled control, when a run tracks to round-off.
+
+    Given for continuous control with nothing unmodelled and every max |e| below :data:`ROUND_OFF_ERROR`.
+    """
+    errors = info.get("max_abs_error")
+    if info.get("control_mode") != "continuous" or info.get("unmodelled") or not errors:
+        return None
+    worst = max((e for e in errors if e is not None), default=None)
+    if worst is None or worst >= ROUND_OFF_ERROR:
+        return None
+    return (
+        f"continuous control of an exact model tracks to round-off (max |e| {worst:.1e}); the paper's errors "
+        "of order 1e-3 come with sampled control: --control-period 0.001"
+    )
+
+
 def summary_line(info: dict[str, Any]) -> str:
     """One line: robot, steps and step, control mode, wall time, engine and status of a :func:`summary`."""
     mode = info["control_mode"] + (f" ({info['control_period_s']:g} s)" if info["control_period_s"] else "")

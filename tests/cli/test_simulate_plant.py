@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from strategies import chain_urdf
 
 from ctc.cli import main
 from ctc.compare import compare_run, parse_controllers
@@ -14,7 +15,9 @@ from ctc.plant.disturbance import Disturbance
 from ctc.plant.payload import Payload
 from ctc.plant.plant import PlantSpec
 from ctc.plant.sensor import Sensor
+from ctc.record.info import RunInfo
 from ctc.record.result import SimulationResult
+from ctc.runs.plots import run_figure
 from ctc.runs.run import build_run
 from ctc.spec.run_spec import RunSpec
 
@@ -196,3 +199,48 @@ def test_coulomb_smoothing_is_a_flag_too(tmp_path):
     assert main([*argv, "--coulomb-smoothing", "0.01"]) == 0
     assert RunSpec.load(out / "config.toml").plant.coulomb_smoothing == 0.01
     assert main([*argv, "--coulomb-smoothing", "-1", "--force"]) == 2
+
+
+def test_the_summary_and_figures_name_what_the_controller_does_not_know(tmp_path, capsys):
+    """Payload, friction, disturbance, noise and delay: listed in summary.json, in one printed line, in the titles."""
+    out = tmp_path / "run"
+    argv = ["simulate", "--payload", "0.5@link2:0,0,-0.2", "--coulomb", "0,0.4", "--disturbance", "0.3,0",
+            "--position-noise", "1e-4", "--control-period", "0.001", "--delay-periods", "2", "--seed", "3",
+            "--duration", "0.2", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    expected = ["payload 0.5 kg on link2", "coulomb friction", "constant disturbance", "position noise 0.0001",
+                "delay 2 periods"]  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["unmodelled"] == expected
+    assert "the plant holds what the controller does not know: " + ", ".join(expected) in printed.splitlines()
+    assert "--control-period 0.001" not in printed  # sampled already: no hint
+    result = SimulationResult.load(out)
+    result.info = RunInfo(**{k: summary[k] for k in ("robot", "control_mode", "plant", "sensor", "delay_periods")})
+    title = run_figure(result, "errors.png")._suptitle.get_text()
+    assert "payload 0.5 kg on link2" in title and "delay 2 periods" in title.replace("\n", " ")
+
+
+def test_an_exact_continuous_run_says_where_the_papers_errors_come_from(tmp_path, capsys):
+    """The default run tracks to ~1e-12: one line says the paper's 1e-3 errors come with --control-period 0.001."""
+    assert main(["simulate", "--duration", "0.5", "--out", str(tmp_path / "run")]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    hints = [line for line in printed if "--control-period 0.001" in line]
+    assert len(hints) == 1 and "round-off" in hints[0]
+    assert "nothing the controller does not know" in "\n".join(printed)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["unmodelled"] == [] and max(summary["max_abs_error"]) < 1e-9
+
+
+def test_friction_the_law_compensates_with_the_urdfs_values_is_known(tmp_path):
+    """URDF friction compensated by the law is not listed; a given Coulomb friction still is (not the model's)."""
+    text = chain_urdf(2).replace("</joint>", '<dynamics damping="0.2" friction="0.0"/></joint>')
+    urdf = tmp_path / "damped.urdf"
+    urdf.write_text(text)
+    runs = {}
+    for name, extra in (("model", []), ("given", ["--coulomb", "0.3"])):
+        out = tmp_path / name
+        assert main(["simulate", "--robot", str(urdf), "--friction-compensation", "model", "--duration", "0.05",
+                     "--out", str(out), "--quiet", "--no-figures", *extra]) == 0  # fmt: skip
+        runs[name] = json.loads((out / "summary.json").read_text())["unmodelled"]
+    assert runs == {"model": [], "given": ["coulomb friction"]}
