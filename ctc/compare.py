@@ -12,8 +12,11 @@ as a table, a JSON file and two figures with the controllers overlaid (errors, t
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import json
 import math
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ctc.controller import CONTROLLERS, Controller
-from ctc.exceptions import InvalidConfig, SimulationDiverged
+from ctc.exceptions import CtcError, InvalidConfig, SimulationDiverged
 from ctc.names import RunStatus
 from ctc.record.result import SimulationResult
 from ctc.runs.run import Run
@@ -38,10 +41,12 @@ class Comparison:
     Attributes:
         results: the record of each controller (a diverged run's partial record).
         statuses: "completed", "diverged" or "interrupted" per controller.
+        what: what a row is: "controller" (runs of one plant), or "run" (saved run folders, by name).
     """
 
     results: dict[str, SimulationResult]
     statuses: dict[str, RunStatus] = field(default_factory=dict)
+    what: str = "controller"
 
     def rows(self) -> list[dict[str, Any]]:
         """One row per controller: its status and engine, max |e|, RMS e, peak |τ|, ∫τᵀτ dt and the saturated share."""
@@ -51,7 +56,7 @@ class Comparison:
             effort = float(np.trapezoid(np.einsum("ij,ij->i", r.tau, r.tau), r.t)) if len(r.t) > 1 else 0.0
             out.append(
                 {
-                    "controller": name,
+                    self.what: name,
                     "status": self.statuses.get(name, r.status),
                     "engine": r.info.engine,
                     "max_abs_error": None if empty else r.max_abs_error().tolist(),
@@ -66,7 +71,7 @@ class Comparison:
     def table(self) -> str:
         """The rows as a plain-text table (the worst joint of each figure)."""
         lines = [
-            f"{'controller':<14} {'status':<11} {'max |e|':>11} {'rms e':>11} {'peak |tau|':>11} "
+            f"{self.what:<14} {'status':<11} {'max |e|':>11} {'rms e':>11} {'peak |tau|':>11} "
             f"{'int tau^T tau dt':>17} {'saturated':>10}"
         ]
         for row in self.rows():
@@ -77,7 +82,7 @@ class Comparison:
 
             sat = row["saturated_share"]
             lines.append(
-                f"{row['controller']:<14} {row['status']:<11} {worst('max_abs_error'):>11} {worst('rms_error'):>11} "
+                f"{row[self.what]:<14} {row['status']:<11} {worst('max_abs_error'):>11} {worst('rms_error'):>11} "
                 f"{worst('max_abs_torque'):>11} {row['effort_integral']:>17.4g} "
                 f"{'—' if sat is None else f'{100 * max(sat):.1f} %':>10}"
             )
@@ -85,7 +90,7 @@ class Comparison:
 
     def to_json(self) -> str:
         """compare.json: the rows and each run's settings (strict JSON: non-finite numbers as null)."""
-        doc = {"controllers": list(self.results), "rows": self.rows()}
+        doc = {f"{self.what}s": list(self.results), "rows": self.rows()}
         return json.dumps(_finite(doc), indent=2, allow_nan=False) + "\n"
 
     def save_figures(self, path_for: Callable[[str], Path]) -> list[str]:
@@ -169,6 +174,55 @@ def write_comparison(
         folder.abort()
         raise
     return [folder.path / name for name in names]
+
+
+def compare_folders(folders: Sequence[str | os.PathLike[str]]) -> Comparison:
+    """Saved run folders side by side (``ctc compare RUN_A RUN_B ...``): their records as they are, no run.
+
+    Each is named by its folder (by the path given where two folders have one name); their facts come
+    from each folder's ``summary.json``. The runs must be of one robot's joints (their time grids may differ).
+
+    Raises:
+        CtcError: a folder holds no record (named).
+        InvalidConfig: fewer than two folders, the same folder twice, or runs of other joints (the folder named).
+    """
+    paths = [Path(f).expanduser() for f in folders]
+    for path in paths:
+        if not path.is_dir():
+            raise CtcError(f"{path}: {'not a folder' if path.exists() else 'no such run folder'}")
+    if len(paths) < 2:
+        raise InvalidConfig("runs", f"expected two run folders or more, got {len(paths)}")
+    if len({p.resolve() for p in paths}) != len(paths):
+        raise InvalidConfig("runs", f"a run folder is named twice: {', '.join(map(str, paths))}")
+    names = [p.name for p in paths]
+    labels = names if len(set(names)) == len(names) else [str(p) for p in paths]
+    results = {label: _saved_result(path) for label, path in zip(labels, paths, strict=True)}
+    first_label, first = next(iter(results.items()))
+    for label, result in results.items():
+        if result.v_names != first.v_names:
+            raise InvalidConfig(
+                "runs", f"{label}: joints {result.v_names} are not those of {first_label} ({first.v_names})"
+            )
+    return Comparison(results, {label: r.status for label, r in results.items()}, what="run")
+
+
+def _saved_result(folder: Path) -> SimulationResult:
+    """A run folder's record, its status and the facts of its ``summary.json`` (no robot loaded)."""
+    from ctc.names import RUN_STATUSES
+    from ctc.record.folder import read_record
+    from ctc.record.info import RunInfo
+
+    try:
+        facts = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        facts = None
+    facts = facts if isinstance(facts, dict) else {}
+    status: RunStatus = next((s for s in RUN_STATUSES if s == facts.get("status")), "completed")
+    result = read_record(folder, status=status)
+    known = {f.name for f in dataclasses.fields(RunInfo)}
+    with contextlib.suppress(TypeError):  # a summary of another layout: the record without its facts
+        result.info = RunInfo(**{k: v for k, v in facts.items() if k in known})
+    return result
 
 
 def compare(controllers: dict[str, Controller], simulate_one: Callable[[Controller], SimulationResult]) -> Comparison:

@@ -57,7 +57,7 @@ def test_compare_runs_on_the_engine_asked_for(tmp_path):
     assert [r["engine"] for r in json.loads((out / "compare.json").read_text())["rows"]] == ["kernel", "kernel"]
 
 
-ROBOT_COMMANDS = ["check", "simulate", "compare", "derive", "identify", "excite"]
+ROBOT_COMMANDS = ["check", "simulate", "compare", "derive", "identify", "excite", "gains"]
 
 
 def test_every_command_that_takes_a_robot_takes_config():
@@ -74,7 +74,8 @@ def test_the_robot_of_config_is_the_one_loaded(command, tmp_path, capsys):
     """Each robot command loads the robot its --config names (a missing URDF there is named, exit 2)."""
     config = tmp_path / "run.toml"
     config.write_text('[robot]\nsource = "no_such_arm.urdf"\n')
-    extra = {"identify": [str(tmp_path), "--out", str(tmp_path / "o")], "excite": ["--out", str(tmp_path / "o")]}
+    extra = {"identify": [str(tmp_path), "--out", str(tmp_path / "o")], "excite": ["--out", str(tmp_path / "o")],
+             "gains": ["--wn", "6", "--zeta", "1"]}  # fmt: skip
     argv = [command, *extra.get(command, []), "--config", str(config)]
     assert main(argv) == 2
     err = capsys.readouterr().err
