@@ -84,3 +84,18 @@ def mimic_pair_arm(multiplier: float, offset: float) -> str:
             '<dynamics damping="0.25" friction="0.1"/>',
         ),
     )
+
+
+#: A cart on a rail (prismatic "slide", along x) carrying a pole (revolute "hinge", about y): SI units per joint.
+SLIDER_ARM = """<robot name="slider_arm">
+  <link name="base"/>
+  <link name="cart"><inertial><origin xyz="0 0 0"/><mass value="1.0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="pole"><inertial><origin xyz="0 0 0.25"/><mass value="0.3"/>
+    <inertia ixx="0.006" iyy="0.006" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="cart"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="100" velocity="2"/></joint>
+  <joint name="hinge" type="revolute"><parent link="cart"/><child link="pole"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+</robot>
+"""

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from processes import AT_STEP_10000, start_paused
 from strategies import chain_urdf
+from urdf_text import SLIDER_ARM
 
 from ctc.cli import main
 from ctc.record.result import SimulationResult
@@ -297,20 +298,6 @@ def test_two_link_stays_a_name(tmp_path):
     out = tmp_path / "r"
     assert main(["simulate", "--duration", "0.01", "--out", str(out), "--quiet", "--no-figures"]) == 0
     assert RunSpec.load(out / "config.toml").robot.source == "two_link" and _summary(out)["robot_source"] == "two_link"
-
-
-SLIDER_ARM = """<robot name="slider_arm">
-  <link name="base"/>
-  <link name="cart"><inertial><origin xyz="0 0 0"/><mass value="1.0"/>
-    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="pole"><inertial><origin xyz="0 0 0.25"/><mass value="0.3"/>
-    <inertia ixx="0.006" iyy="0.006" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="slide" type="prismatic"><parent link="base"/><child link="cart"/><axis xyz="1 0 0"/>
-    <limit lower="-1" upper="1" effort="100" velocity="2"/></joint>
-  <joint name="hinge" type="revolute"><parent link="cart"/><child link="pole"/><axis xyz="0 1 0"/>
-    <limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
-</robot>
-"""
 
 
 def test_a_robot_with_a_prismatic_joint_gets_its_summary_in_each_joints_units(tmp_path, capsys):
