@@ -24,14 +24,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace, warn: Warnings) -> int:
     """Derive the robot's dynamics; print them or write them."""
-    from ctc.symbolic.derive import derive
+    import time
+
+    from ctc.symbolic.derive import derive, within
 
     robot = robot_of(args)
     warn(robot.warnings)
+    start = time.monotonic()
     derivation = derive(robot, numeric=args.numeric, timeout=args.timeout)
+    left = None if args.timeout is None else args.timeout - (time.monotonic() - start)
+    with within(left, len(derivation.dof_names), f"the {args.format} output", args.timeout):  # --timeout bounds it all
+        if args.out:
+            inputs = [p for p in (robot.urdf_path, args.config) if p is not None]
+            written = derivation.write(args.format, args.out, inputs=inputs)
+        else:
+            text = derivation.text(args.format)
     if args.out:
-        for path in derivation.write(args.format, args.out):
+        for path in written:
             print(f"wrote {path}")
     else:
-        print(derivation.text(args.format))
+        print(text)
     return EXIT_OK

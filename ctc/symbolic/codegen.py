@@ -37,6 +37,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from ctc.symbolic import deadline
 from ctc.symbolic.model import DerivedModel
 from ctc.symbolic.trigpoly import TrigPoly
 
@@ -159,6 +160,7 @@ def _body(d: DerivedModel, f: Function) -> _Body:
             continue
         terms = []
         for key, c in sorted(entry.terms.items()):
+            deadline.check()  # writing a swollen model's code takes as long as deriving it: within the same limit
             trig = mode(key) if any(key[0]) else ""
             poly = [term(coeff, m, "") for m, coeff in sorted(c.items())]
             if len(poly) == 1 or not trig:

@@ -39,13 +39,16 @@ _stage: ContextVar[str] = ContextVar("ctc_symbolic_stage", default="")
 
 
 @contextmanager
-def deadline(seconds: float | None, dof: int) -> Iterator[None]:
+def deadline(seconds: float | None, dof: int, limit: float | None = None) -> Iterator[None]:
     """Run the block with a time limit of ``seconds`` (None: no limit).
+
+    ``limit`` is the limit the message names when the block has what is left of a larger one (default ``seconds``).
 
     Raises:
         DerivationTimeout: from inside the block, at the first :func:`check` after the limit.
     """
-    token = _current.set(None if seconds is None else Deadline(time.monotonic() + seconds, seconds, dof))
+    said = seconds if limit is None else limit
+    token = _current.set(None if seconds is None else Deadline(time.monotonic() + seconds, said or seconds, dof))
     try:
         yield
     finally:

@@ -48,10 +48,12 @@ models (they are built on first use).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import time
 import types
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
@@ -61,7 +63,8 @@ import numpy as np
 import sympy as sp
 from sympy.polys.domains import QQ
 
-from ctc.exceptions import InvalidConfig
+from ctc.atomic import write_atomic
+from ctc.exceptions import CtcError, InvalidConfig
 from ctc.robot import Robot
 from ctc.symbolic import deadline
 from ctc.symbolic.base_parameters import base_parameters
@@ -138,31 +141,71 @@ class Derivation(DerivedModel):
             return header + "\n" + source
         return {"markdown": self.to_markdown, "latex": self.to_latex, "python": self.to_python}[fmt]()
 
-    def write(self, fmt: str, out: str | os.PathLike) -> list[Path]:
+    def write(self, fmt: str, out: str | os.PathLike, *, inputs: Sequence[str | os.PathLike] = ()) -> list[Path]:
         """Write one output to ``out``; "c" writes ``out`` (the source, ``.c``) and the header beside it (``.h``).
 
-        For "c" the functions' prefix is the file's stem (``arm.c`` defines ``arm_M`` …).
+        For "c" the functions' prefix is the file's stem (``arm.c`` defines ``arm_M`` …). Each file is
+        written atomically (a failure leaves the old file, or none), after every target is checked.
+
+        Args:
+            fmt: one of :data:`FORMATS`.
+            out: the file to write.
+            inputs: files that must not be overwritten (the URDF derived from, the run spec read).
 
         Returns:
             the files written.
 
         Raises:
-            InvalidConfig: an unknown format, or a C file name that is not a C identifier.
+            InvalidConfig: an unknown format, a C file name that is not a C identifier, or a target that
+                is one of ``inputs``, a folder or not a regular file.
+            CtcError: a target cannot be written (the reason named).
         """
         check_format(fmt)
         path = Path(out)
         if fmt != "c":
-            path.write_text(self.text(fmt), encoding="utf-8")
-            return [path]
-        if not re.fullmatch(r"[A-Za-z_]\w*", path.stem):
-            raise InvalidConfig(
-                "out", f"the C file's stem becomes the functions' prefix: expected a C identifier, got {path.stem!r}"
-            )
-        header, source = self.to_c(prefix=path.stem)
-        written = [path.with_suffix(".c"), path.with_suffix(".h")]
-        written[0].write_text(source, encoding="utf-8")
-        written[1].write_text(header, encoding="utf-8")
-        return written
+            files = {path: self.text(fmt)}
+        else:
+            if not re.fullmatch(r"[A-Za-z_]\w*", path.stem):
+                raise InvalidConfig(
+                    "out",
+                    f"the C file's stem becomes the functions' prefix: expected a C identifier, got {path.stem!r}",
+                )
+            header, source = self.to_c(prefix=path.stem)
+            files = {path.with_suffix(".c"): source, path.with_suffix(".h"): header}
+        kept = {Path(p).expanduser().resolve() for p in inputs}
+        for target in files:
+            _check_target(target, kept)
+        for target, text in files.items():
+            try:
+                write_atomic(target, text)
+            except OSError as err:
+                raise CtcError(f"--out {target}: cannot write it: {err.strerror or err}") from None
+        return list(files)
+
+
+def _check_target(target: Path, inputs: set[Path]) -> None:
+    """Refuse writing over an input, a folder or something that is not a regular file (a device, a FIFO)."""
+    if target.expanduser().resolve() in inputs:
+        raise InvalidConfig("out", f"{target} is an input of the derivation: write the output to another file")
+    if target.is_dir():
+        raise InvalidConfig("out", f"{target} is a folder: expected a file name")
+    if target.exists() and not target.is_file():
+        raise InvalidConfig("out", f"{target} is not a regular file")
+
+
+@contextlib.contextmanager
+def within(seconds_left: float | None, dof: int, what: str, limit: float | None = None) -> Iterator[None]:
+    """The rest of a derivation's time limit, for what follows it (rendering, writing).
+
+    Args:
+        seconds_left: what remains of the limit [s] (≤ 0: already passed, the first check raises); None: no limit.
+        dof: degrees of freedom (for the message).
+        what: the stage, for the message ("the markdown output").
+        limit: the whole limit [s], for the message.
+    """
+    left = None if seconds_left is None else max(seconds_left, 1e-9)
+    with deadline.deadline(left, dof, limit), deadline.stage(what):
+        yield
 
 
 def check_format(fmt: str) -> None:

@@ -14,6 +14,7 @@ import re
 
 import sympy as sp
 
+from ctc.symbolic import deadline
 from ctc.symbolic.expressions import grouping
 from ctc.symbolic.model import DerivedModel
 from ctc.symbolic.trigpoly import Mode, TrigPoly
@@ -93,6 +94,7 @@ def _entry(d: DerivedModel, f: TrigPoly, names: dict[sp.Symbol, str]) -> str:
     groups = grouping(f, d.inertial)
     terms: list[tuple[bool, str]] = []
     for key in sorted(groups):
+        deadline.check()  # rendering a swollen model takes as long as deriving it: within the same limit
         inner = _modes_tex(groups[key], symbols, angles)
         if key < 0:
             terms += [(negative, text) for negative, text, _ in inner]

@@ -19,10 +19,11 @@ from urdf_text import mimic_pair_arm
 
 from ctc.checks.properties import sample_states
 from ctc.checks.report import relative_error
+from ctc.cli import main
 from ctc.exceptions import CtcError, DerivationTimeout, InvalidConfig
 from ctc.robot import Robot, load_robot
 from ctc.symbolic.check import angles, pinocchio_reference, scale_floors, symbolic_rows
-from ctc.symbolic.derive import Derivation, derive
+from ctc.symbolic.derive import Derivation, derive, within
 from ctc.symbolic.paper import PAPER_SYMBOLS, paper_equations
 from ctc.symbolic.trigpoly import TrigPoly
 from ctc.two_link import closed_form
@@ -517,3 +518,33 @@ def test_the_outputs_write_files_and_print_as_one_text(paper, tmp_path):
         assert path.read_text() == paper.text(fmt)
     with pytest.raises(InvalidConfig, match="format"):
         paper.text("pdf")
+
+
+@pytest.mark.parametrize("fmt", ["markdown", "latex", "python", "c"])
+def test_rendering_stops_at_the_rest_of_the_time_limit(paper, fmt):
+    """Each output checks the deadline as it is written: with no time left it stops, naming that stage and the limit."""
+    with pytest.raises(DerivationTimeout, match=rf"did not finish in 5 s; stopped while computing the {fmt} output"):
+        with within(0.0, 2, f"the {fmt} output", 5.0):
+            paper.text(fmt)
+    assert paper.text(fmt)  # outside the block: no limit
+
+
+def test_derive_never_writes_over_its_input_or_outside_a_regular_file(tmp_path, capsys):
+    """--out the URDF itself, a folder, a device or a missing folder: one line naming it, exit 2, the input intact."""
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_bytes(load_robot("two_link").urdf_path.read_bytes())
+    before = urdf.read_bytes()
+    cases = [
+        (urdf, "is an input of the derivation"),
+        (tmp_path, "is a folder: expected a file name"),
+        ("/dev/full", "/dev/full is not a regular file"),
+        (tmp_path / "missing" / "m.md", "cannot write it: No such file or directory"),
+    ]
+    for out, words in cases:
+        capsys.readouterr()
+        assert main(["derive", "--robot", str(urdf), "--out", str(out)]) == 2, out
+        err = capsys.readouterr().err
+        assert words in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert urdf.read_bytes() == before
+    assert main(["derive", "--robot", str(urdf), "--out", str(tmp_path / "arm.md")]) == 0
+    assert (tmp_path / "arm.md").read_text().startswith("#") and not list(tmp_path.glob(".arm.md.*"))
