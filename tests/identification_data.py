@@ -73,3 +73,41 @@ def plant_acceleration(robot: Robot, result) -> np.ndarray:
     return np.array(
         [pin.aba(robot.model, data, q, v, tau) for q, v, tau in zip(result.q, result.v, result.tau, strict=True)]
     ).reshape(len(result.t), robot.nv)
+
+
+def positions_and_torques(data: IdentificationData) -> dict[str, np.ndarray]:
+    """The log a robot without velocity or acceleration sensors gives: t [s], q [rad], τ [N m] only."""
+    return {"t": data.t, "q": data.q, "tau": data.tau}
+
+
+def true_base(ident, friction=None) -> np.ndarray:
+    """K Φ_true (r,) of an identification: the URDF's inertias, and ``friction``'s F_v, F_c in its columns."""
+    reg = ident.regressor
+    phi = reg.nominal().copy()
+    nv = ident.robot.nv
+    for b, kind in enumerate(reg.friction.kinds):
+        value = {"viscous": friction.viscous, "coulomb": friction.coulomb}.get(kind, np.zeros(nv))
+        phi[reg.n_inertial + b * nv : reg.n_inertial + (b + 1) * nv] = value
+    return ident.base.of(phi)
+
+
+def relative_errors(values: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """|value − true| / |true| per parameter (over ‖true‖ where the true value is 0)."""
+    scale = np.where(true != 0, np.abs(true), np.linalg.norm(true))
+    return np.abs(values - true) / scale
+
+
+def computed_torque_log(robot: Robot, dt: float, *, sampled: bool, duration: float = 10.0, seed: int = 3):
+    """A closed-loop run (computed torque, paper gains) of a multisine at step dt [s], as t, q, τ only.
+
+    ``sampled=True``: the controller holds each τ_k over [t_k, t_k + dt) (zero-order hold, the log's
+    torque is "held"); False: continuous control (τ_k is the torque at t_k, "sampled").
+    """
+    from ctc.controller import ComputedTorque
+    from ctc.gains import Gains
+    from ctc.simulation import simulate
+
+    controller = ComputedTorque(robot.copy(), Gains.from_values(40.0, 12.6, robot.nv))
+    motion = multisine(robot.nv, seed, amplitude=0.4)
+    result = simulate(robot, controller, motion, duration=duration, dt=dt, control_period=dt if sampled else None)
+    return {"t": result.t, "q": result.q, "tau": result.tau}

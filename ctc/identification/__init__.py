@@ -6,11 +6,14 @@ One concept per module (the regressor Y itself, with its friction columns, is a 
 - :mod:`~ctc.identification.base_parameters`: the identifiable combinations Φ_b = K Φ, by name;
 - :mod:`~ctc.identification.least_squares`: OLS / WLS, standard errors, intervals;
 - :mod:`~ctc.identification.consistent`: the physically consistent fit (log-Cholesky);
-- :mod:`~ctc.identification.data`: run folders, any CSV, filtered derivatives;
+- :mod:`~ctc.identification.data`: run folders, any CSV, arrays;
+- :mod:`~ctc.identification.filtering`: the low-pass of logs without derivatives (cut-off,
+  derivatives, parallel filtering of the regressor and torques, decimation, torque timing);
 - :mod:`~ctc.identification.identify`: :func:`identify` → :class:`Identification`;
 - :mod:`~ctc.identification.payload`: a payload's mass and centre of mass;
 - :mod:`~ctc.identification.urdf_export`: the identified URDF;
-- :mod:`~ctc.identification.output`, :mod:`~ctc.identification.figures`: what ``ctc identify`` writes;
+- :mod:`~ctc.identification.output`, :mod:`~ctc.identification.figures`: what ``ctc identify`` (and
+  ``ctc identify --payload``) writes;
 - :mod:`~ctc.identification.excitation`: Fourier excitation optimised for cond(W).
 
 The entry functions are ``ctc.identify`` (:func:`ctc.identification.identify.identify`) and
@@ -29,6 +32,8 @@ from ctc.identification.output import (
     excitation_summary_text,
     excite_to_folder,
     identify_to_folder,
+    payload_summary_text,
+    payload_to_folder,
     summary_text,
     write_excitation,
     write_identification,
@@ -49,6 +54,8 @@ __all__ = [
     "excite_to_folder",
     "identify_payload",
     "identify_to_folder",
+    "payload_summary_text",
+    "payload_to_folder",
     "read_data",
     "summary_text",
     "write_excitation",

@@ -12,29 +12,29 @@ Sources, all turned into one :class:`IdentificationData`:
   ``pos_<joint>``, ``position_<joint>``, ``<joint>_pos`` or ``<joint>_position``, and
   ``tau_<joint>``, ``torque_<joint>``, ``effort_<joint>``, ``<joint>_torque`` or ``<joint>_effort``
   (velocities ``v_``/``vel_``/``velocity_``/``dq_``/``qd_`` and accelerations
-  ``a_``/``acc_``/``acceleration_``/``ddq_``/``qdd_`` likewise, both optional). Units in brackets
-  after a name (``q_joint1 [rad]``) are ignored. Other names are mapped with ``columns``:
+  ``a_``/``acc_``/``acceleration_``/``ddq_``/``qdd_`` likewise, both optional). A unit in
+  brackets after a blank (``q_joint1 [rad]``, ``time (s)``) is ignored; brackets that follow the
+  name directly are part of it (``q_joint1[0] [1]`` is entry ``q_joint1[0]``, the cosine of a
+  continuous joint, as ctc records it). Other names are mapped with ``columns``:
   ``{"q": "enc_{}", "tau": "cur_{}"}`` (``{}`` is the joint name) or ``{"q_joint1": "pos_a"}``;
   on the command line ``--columns q=enc_{},tau=cur_{}``;
-- arrays (:meth:`IdentificationData.from_arrays`).
+- arrays (:meth:`IdentificationData.from_arrays`, or a mapping with ``t``, ``q``, ``tau`` whose
+  missing ``v``, ``a`` are estimated).
 
-Missing velocities and accelerations are estimated from the positions by zero-phase low-pass
-filtering (Butterworth of order 4, forward and backward: ``scipy.signal.sosfiltfilt``) and central
-differences; the torques pass through the same filter (parallel filtering, so measured and
-predicted torques see the same attenuation). The signals are padded by odd extension over four
-cut-off periods before filtering, and four cut-off periods are dropped at each end after it (the
-filter's edge transient; on a noise-free 1 kHz record this leaves errors of ~10⁻⁵ in the base
-parameters, against ~10⁻² when one period is dropped). The default cut-off is 10× the motion's
-bandwidth (the frequency below which 99.9 % of the positions' power lies, mean removed, Hann
-window), at most 0.4× the sampling rate.
+Missing velocities and accelerations are estimated from the positions by a zero-phase low-pass
+and central differences (:mod:`ctc.identification.filtering`: the same filter is later applied
+to every regressor column and to the torques — parallel filtering — and every n_d-th row is
+fitted); four cut-off periods are dropped at each end (the filter's edge transient). The default
+cut-off is 10× the motion's bandwidth, at most 0.4× the sampling rate. A torque logged by a
+sampled controller (held over [t_k, t_{k+1})) is shifted half a step with ``torque_timing="held"``.
 """
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import tomllib
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -44,6 +44,14 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.exceptions import CtcError, InvalidData
+from ctc.identification.filtering import (
+    DEFAULT_TORQUE_TIMING,
+    FILTER_ORDER,
+    LowPass,
+    TorqueTiming,
+    align_torque,
+    check_torque_timing,
+)
 from ctc.record.files import RECORD_FILES, read_record_file, record_in
 from ctc.record.layout import record_columns
 from ctc.regressor import FloatArray
@@ -58,15 +66,8 @@ COLUMN_PATTERNS: dict[str, tuple[str, ...]] = {
 }
 #: Names of the time column.
 TIME_NAMES = ("t", "time", "timestamp", "time_s")
-#: Order of the Butterworth filter.
-FILTER_ORDER = 4
-#: Default cut-off = this × the motion's bandwidth.
-CUTOFF_FACTOR = 10.0
-#: The cut-off is at most this fraction of the sampling rate (Nyquist = 0.5).
-MAX_CUTOFF_FRACTION = 0.4
-#: Cut-off periods of odd padding before filtering, and dropped at each end after it (edge transients).
-EDGE_PERIODS = 4.0
-_UNIT = re.compile(r"\s*[\[(].*[\])]\s*$")
+#: A unit: brackets or parentheses after a blank, at the end of a header cell.
+_UNIT = re.compile(r"\s+[\[(][^\[\]()]*[\])]\s*$")
 
 #: What :func:`as_data` accepts: a path, IdentificationData, a mapping of arrays, a SimulationResult.
 DataSource = str | os.PathLike | Any
@@ -81,10 +82,15 @@ class IdentificationData:
         q: configurations [rad], shape (N, nq).
         v: velocities [rad/s], shape (N, nv).
         a: accelerations [rad/s²], shape (N, nv).
-        tau: joint torques [N m], shape (N, nv).
+        tau: joint torques [N m], shape (N, nv), as measured (not low-passed: the fit filters them
+            with the regressor; a held torque is already aligned with the states, see ``torque_timing``).
         source: where they came from (a file path, or "arrays").
         derivatives: "recorded" (all columns were in the source) or how v and a were estimated.
-        cutoff_hz: the low-pass cut-off [Hz] when v or a were estimated, else None.
+        lowpass: the filter that estimated v and a, and that the fit applies to the regressor and
+            the torques (:class:`~ctc.identification.filtering.LowPass`); None when they were recorded.
+        torque_timing: "sampled" (τ_k at t_k) or "held" (τ_k over [t_k, t_{k+1})).
+        torque_shift_s: the delay [s] applied to the torques to align them with the states: Δt/2 for
+            held torques when the accelerations were estimated, else 0.
     """
 
     t: FloatArray
@@ -94,12 +100,45 @@ class IdentificationData:
     tau: FloatArray
     source: str = "arrays"
     derivatives: str = "recorded"
-    cutoff_hz: float | None = None
+    lowpass: LowPass | None = None
+    torque_timing: TorqueTiming = DEFAULT_TORQUE_TIMING
+    torque_shift_s: float = 0.0
 
     @property
     def n(self) -> int:
         """Number of samples N."""
         return len(self.t)
+
+    @property
+    def cutoff_hz(self) -> float | None:
+        """The low-pass cut-off [Hz] when v or a were estimated, else None."""
+        return None if self.lowpass is None else self.lowpass.cutoff_hz
+
+    def fit_rows(self, w: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The rows to fit of a stacked regressor w (N·nv, r) and torques y (N·nv,) of these samples.
+
+        Recorded derivatives: w and y as they are. Estimated ones: both through the same low-pass,
+        then every n_d-th sample (:meth:`~ctc.identification.filtering.LowPass.parallel`).
+        """
+        return (w, y) if self.lowpass is None else self.lowpass.parallel(w, y, self.tau.shape[1])
+
+    @property
+    def fitted_samples(self) -> int:
+        """The samples that :meth:`fit_rows` keeps: N, or ⌈N / n_d⌉ after the parallel filter."""
+        return self.n if self.lowpass is None else len(range(0, self.n, self.lowpass.decimation))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain facts, for JSON: source, samples, how the derivatives came, the filter, the torque timing."""
+        return {
+            "source": self.source,
+            "samples": self.n,
+            "fitted_samples": self.fitted_samples,
+            "derivatives": self.derivatives,
+            "cutoff_hz": self.cutoff_hz,
+            "filter": None if self.lowpass is None else self.lowpass.to_dict(),
+            "torque_timing": self.torque_timing,
+            "torque_shift_s": self.torque_shift_s,
+        }
 
     @classmethod
     def from_arrays(
@@ -119,19 +158,7 @@ class IdentificationData:
                 (the array and joint are named).
         """
         arrays = {"q": (q, robot.nq), "v": (v, robot.nv), "a": (a, robot.nv), "tau": (tau, robot.nv)}
-        out: dict[str, FloatArray] = {}
-        for name, (value, width) in arrays.items():
-            arr = np.asarray(value, dtype=float)
-            if arr.ndim == 1 and width == 1:
-                arr = arr[:, None]
-            if arr.ndim != 2 or arr.shape[1] != width:
-                raise InvalidData(f"{name}: expected shape (N, {width}) for robot {robot.name!r}, got {arr.shape}")
-            bad = np.argwhere(~np.isfinite(arr))
-            if bad.size:
-                names = robot.config_names if name == "q" else robot.dof_names
-                row, col = (int(x) for x in bad[0])
-                raise InvalidData(f"{name}: not finite at row {row} ({names[col]})", column=name, joint=names[col])
-            out[name] = arr
+        out = {name: checked_array(robot, name, value, width) for name, (value, width) in arrays.items()}
         lengths = {k: len(x) for k, x in out.items()}
         if len(set(lengths.values())) != 1:
             raise InvalidData(f"q, v, a, tau: expected the same number of rows, got {lengths}")
@@ -144,6 +171,21 @@ class IdentificationData:
     def rows(self, index: Any) -> IdentificationData:
         """The samples ``index`` (a slice or an index array) only."""
         return replace(self, t=self.t[index], q=self.q[index], v=self.v[index], a=self.a[index], tau=self.tau[index])
+
+
+def checked_array(robot: Robot, name: str, value: Any, width: int) -> FloatArray:
+    """``value`` as a finite (N, width) array (a 1-D one when width = 1), or InvalidData naming the array and joint."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 1 and width == 1:
+        arr = arr[:, None]
+    if arr.ndim != 2 or arr.shape[1] != width:
+        raise InvalidData(f"{name}: expected shape (N, {width}) for robot {robot.name!r}, got {arr.shape}")
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        names = robot.config_names if name == "q" else robot.dof_names
+        row, col = (int(x) for x in bad[0])
+        raise InvalidData(f"{name}: not finite at row {row} ({names[col]})", column=name, joint=names[col])
+    return arr
 
 
 def to_coordinates(robot: Robot, q: FloatArray) -> FloatArray:
@@ -163,7 +205,10 @@ def to_configurations(robot: Robot, x: FloatArray) -> FloatArray:
 
 
 def bare_name(header: str) -> str:
-    """A header cell without its unit: ``"q_joint1 [rad]"`` → ``"q_joint1"``."""
+    """A header cell without its unit: ``"q_joint1 [rad]"`` → ``"q_joint1"``, ``"q_joint1[0] [1]"`` → ``"q_joint1[0]"``.
+
+    Only brackets (or parentheses) after a blank at the end are a unit; ``"q_joint1[0]"`` stays.
+    """
     return _UNIT.sub("", header.strip()).strip()
 
 
@@ -288,55 +333,6 @@ def _time(header: Sequence[str], table: FloatArray, columns: Mapping[str, str], 
     return t
 
 
-def motion_bandwidth(x: FloatArray, fs: float, fraction: float = 0.999) -> float:
-    """The frequency [Hz] below which ``fraction`` of the power of each column of x lies (mean removed, Hann window)."""
-    n = len(x)
-    window = np.hanning(n)[:, None]
-    power = np.abs(np.fft.rfft((x - x.mean(axis=0)) * window, axis=0)) ** 2  # (n//2 + 1, nv)
-    freqs = np.fft.rfftfreq(n, 1.0 / fs)
-    total = power.sum(axis=0)
-    band = 0.0
-    for j in range(x.shape[1]):
-        if total[j] <= 0:
-            continue
-        k = int(np.searchsorted(np.cumsum(power[:, j]) / total[j], fraction))
-        band = max(band, float(freqs[min(k, len(freqs) - 1)]))
-    return band
-
-
-def choose_cutoff(x: FloatArray, fs: float) -> float:
-    """The default cut-off [Hz]: 10× the bandwidth of x, within (0, 0.4·fs]."""
-    band = motion_bandwidth(x, fs)
-    cap = MAX_CUTOFF_FRACTION * fs
-    return cap if band <= 0 else min(CUTOFF_FACTOR * band, cap)
-
-
-def lowpass(x: FloatArray, fs: float, cutoff_hz: float) -> FloatArray:
-    """Zero-phase Butterworth low-pass (order 4, forward and backward) of each column of x, shape kept."""
-    from scipy.signal import butter, sosfiltfilt
-
-    sos = butter(FILTER_ORDER, cutoff_hz, btype="low", fs=fs, output="sos")
-    pad = min(round(EDGE_PERIODS * fs / cutoff_hz), len(x) - 1)  # odd extension over several cut-off periods
-    return sosfiltfilt(sos, x, axis=0, padlen=pad)
-
-
-def estimate_derivatives(
-    t: FloatArray, x: FloatArray, v: FloatArray | None, cutoff_hz: float | None
-) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-    """Filtered positions, velocities and accelerations from positions x (N, nv) (and v if measured).
-
-    Returns:
-        x_f, v, a (each (N, nv)) and the cut-off used [Hz].
-    """
-    fs = 1.0 / float(np.median(np.diff(t)))
-    cutoff = choose_cutoff(x, fs) if cutoff_hz is None else float(cutoff_hz)
-    if not (math.isfinite(cutoff) and 0 < cutoff < fs / 2):
-        raise InvalidData(f"cut-off {cutoff_hz!r} Hz: expected a frequency in (0, {fs / 2:g}) Hz (Nyquist)")
-    x_f = lowpass(x, fs, cutoff)
-    v_f = np.gradient(x_f, t, axis=0) if v is None else lowpass(v, fs, cutoff)
-    return x_f, v_f, np.gradient(v_f, t, axis=0), cutoff
-
-
 def record_path(source: str | os.PathLike) -> Path:
     """The table of a source: a run folder's record file (:func:`~ctc.record.files.record_in`), or the file itself.
 
@@ -374,6 +370,7 @@ def read_data(
     *,
     columns: Mapping[str, str] | None = None,
     cutoff_hz: float | None = None,
+    torque_timing: str = DEFAULT_TORQUE_TIMING,
 ) -> IdentificationData:
     """Read a run folder or any CSV of a motion of ``robot`` (module docstring).
 
@@ -382,11 +379,15 @@ def read_data(
         robot: the robot the columns are named after (its ``dof_names``).
         columns: name mapping, ``{"q": "enc_{}"}`` or ``{"q_joint1": "pos_a"}`` (keys t, q, v, a, tau).
         cutoff_hz: low-pass cut-off [Hz] for estimated derivatives; default 10× the motion's bandwidth.
+        torque_timing: "sampled" (τ_k at t_k) or "held" (τ_k over [t_k, t_{k+1}): shifted half a
+            step when the accelerations are estimated); see :mod:`ctc.identification.filtering`.
 
     Raises:
         InvalidData: the file is missing or not a table; no time, position or torque column for a
             joint (the column tried and the joint are named); time not increasing or not uniform.
+        InvalidConfig: an unknown torque timing.
     """
+    timing = check_torque_timing(torque_timing)
     path = record_path(source)
     header, table = record_table(path) if path.suffix.lower() in (".parquet", ".npz") else read_table(path)
     cols = dict(columns or {})
@@ -405,16 +406,22 @@ def read_data(
         )
     v, _ = _column_block(header, table, "v", robot.dof_names, cols)
     a, _ = _column_block(header, table, "a", robot.dof_names, cols)
-    return _assemble(robot, t, x, v, a, tau, where, cutoff_hz)
+    return _assemble(robot, t, x, v, a, tau, where, cutoff_hz, timing)
 
 
-def data_from_result(robot: Robot, result: Any, cutoff_hz: float | None = None) -> IdentificationData:
+def data_from_result(
+    robot: Robot, result: Any, cutoff_hz: float | None = None, torque_timing: str = DEFAULT_TORQUE_TIMING
+) -> IdentificationData:
     """Identification data from a :class:`~ctc.record.result.SimulationResult` (its ``a`` when it records one)."""
-    x = to_coordinates(robot, result.q)
-    if robot.has_continuous_joints:
-        x = np.unwrap(x, axis=0)
+    timing = check_torque_timing(torque_timing)
     a = getattr(result, "a", None)
-    return _assemble(robot, result.t, x, result.v, a, result.tau, "record", cutoff_hz)
+    return _assemble(robot, result.t, _unwrapped(robot, result.q), result.v, a, result.tau, "record", cutoff_hz, timing)
+
+
+def _unwrapped(robot: Robot, q: FloatArray) -> FloatArray:
+    """Trajectory coordinates of configurations (N, nq) → (N, nv), continuous joints' angles unwrapped."""
+    x = to_coordinates(robot, q)
+    return np.unwrap(x, axis=0) if robot.has_continuous_joints else x
 
 
 def _assemble(
@@ -426,25 +433,71 @@ def _assemble(
     tau: FloatArray,
     where: str,
     cutoff_hz: float | None = None,
+    timing: TorqueTiming = DEFAULT_TORQUE_TIMING,
 ) -> IdentificationData:
     """Positions, measured v, a if any, torques → data (derivatives estimated where missing)."""
-    cutoff = None
-    how = "recorded"
-    if v is None or a is None:
-        if len(t) < 20:
-            raise InvalidData(f"{len(t)} rows are too few to estimate velocities and accelerations", path=where)
-        x, v, a, cutoff = estimate_derivatives(t, x, v, cutoff_hz)
-        fs = 1.0 / float(np.median(np.diff(t)))
-        tau = lowpass(tau, fs, cutoff)
-        trim = math.ceil(EDGE_PERIODS * fs / cutoff)
-        if len(t) <= 2 * trim + 10:
-            raise InvalidData(f"{len(t)} rows are too few for a cut-off of {cutoff:.3g} Hz", path=where)
-        keep = slice(trim, len(t) - trim)
-        t, x, v, a, tau = t[keep], x[keep], v[keep], a[keep], tau[keep]
-        how = f"filtered: Butterworth order {FILTER_ORDER}, zero-phase, cut-off {cutoff:.4g} Hz, central differences"
-    q = to_configurations(robot, x)
-    data = IdentificationData.from_arrays(robot, q, v, a, tau, t=t, source=where)
-    return replace(data, derivatives=how, cutoff_hz=cutoff)
+    if v is not None and a is not None:
+        q = to_configurations(robot, x)
+        return _recorded(IdentificationData.from_arrays(robot, q, v, a, tau, t=t, source=where), timing)
+    if len(t) < 20:
+        raise InvalidData(f"{len(t)} rows are too few to estimate velocities and accelerations", path=where)
+    lowpass = LowPass.of(t, x, cutoff_hz)
+    trim = lowpass.edge_samples
+    if len(t) <= 2 * trim + 10:
+        raise InvalidData(f"{len(t)} rows are too few for a cut-off of {lowpass.cutoff_hz:.3g} Hz", path=where)
+    x, v, a = lowpass.derivatives(t, x, v)
+    tau = align_torque(np.asarray(tau, dtype=float), timing)
+    keep = slice(trim, len(t) - trim)
+    data = IdentificationData.from_arrays(
+        robot, to_configurations(robot, x[keep]), v[keep], a[keep], tau[keep], t=t[keep], source=where
+    )
+    how = (
+        f"filtered: Butterworth order {FILTER_ORDER}, zero-phase, {lowpass.describe()}, central differences; "
+        f"regressor and torques filtered alike, 1 sample in {lowpass.decimation} fitted"
+    )
+    shift = 0.5 / lowpass.fs if timing == "held" else 0.0
+    return replace(data, derivatives=how, lowpass=lowpass, torque_timing=timing, torque_shift_s=shift)
+
+
+def _recorded(data: IdentificationData, timing: TorqueTiming) -> IdentificationData:
+    """Data with recorded accelerations: no torque shift under either timing (a warning when "held" was asked)."""
+    if timing == "held":
+        warnings.warn(
+            f"{data.source}: torque timing 'held' makes no shift: the accelerations are recorded, and each "
+            "torque is taken as the one that produced the acceleration of its row",
+            UserWarning,
+            stacklevel=4,
+        )
+    return replace(data, torque_timing=timing)
+
+
+def _from_mapping(
+    robot: Robot, source: Mapping[str, Any], cutoff_hz: float | None, timing: TorqueTiming
+) -> IdentificationData:
+    """A mapping of arrays: q, tau and v, a (t optional), or t, q, tau (v optional): v, a estimated."""
+    missing = [k for k in ("q", "tau") if k not in source]
+    if "v" in source and "a" in source and not missing:
+        data = IdentificationData.from_arrays(
+            robot, source["q"], source["v"], source["a"], source["tau"], t=source.get("t")
+        )
+        return _recorded(data, timing)
+    if "t" not in source:
+        missing.append("t")
+    if missing:
+        raise InvalidData(
+            f"arrays {', '.join(missing)} missing (expected q, v, a, tau and optionally t; or t, q, tau and "
+            "optionally v, with the missing derivatives estimated)"
+        )
+    q = checked_array(robot, "q", source["q"], robot.nq)
+    tau = checked_array(robot, "tau", source["tau"], robot.nv)
+    v = None if source.get("v") is None else checked_array(robot, "v", source["v"], robot.nv)
+    t = np.asarray(source["t"], dtype=float).reshape(-1)
+    if t.shape != (len(q),) or len(tau) != len(q) or (v is not None and len(v) != len(q)):
+        raise InvalidData(f"t, q, tau: expected the same number of rows, got {len(t)}, {len(q)}, {len(tau)}")
+    if not np.all(np.isfinite(t)):
+        raise InvalidData("t: expected finite times [s]", column="t")
+    t = _time(["t"], t[:, None], {}, "arrays")  # increasing and uniform, as a CSV's time column
+    return _assemble(robot, t, _unwrapped(robot, q), v, None, tau, "arrays", cutoff_hz, timing)
 
 
 def as_data(
@@ -453,44 +506,53 @@ def as_data(
     *,
     columns: Mapping[str, str] | None = None,
     cutoff_hz: float | None = None,
+    torque_timing: str = DEFAULT_TORQUE_TIMING,
 ) -> IdentificationData:
     """Any accepted data source as :class:`IdentificationData`.
 
     Args:
         source: IdentificationData; a path (run folder or CSV); a ``SimulationResult``; a mapping
-            with arrays ``q``, ``v``, ``a``, ``tau`` (and optionally ``t``); or a tuple
+            with arrays ``q``, ``v``, ``a``, ``tau`` (and optionally ``t``), or ``t``, ``q``, ``tau``
+            (and optionally ``v``) whose missing derivatives are estimated; or a tuple
             ``(q, v, a, tau)`` or ``(t, q, v, a, tau)``.
         robot: the robot.
         columns: CSV column mapping (:func:`~ctc.identification.data.read_data`).
         cutoff_hz: low-pass cut-off for estimated derivatives [Hz].
+        torque_timing: "sampled" or "held" (:func:`read_data`); IdentificationData keeps its own.
+
+    Raises:
+        InvalidData: unreadable data, missing columns or arrays (named).
+        InvalidConfig: an unknown torque timing.
     """
+    timing = check_torque_timing(torque_timing)
     if isinstance(source, IdentificationData):
         return source
     if isinstance(source, str | os.PathLike):
-        return read_data(source, robot, columns=columns, cutoff_hz=cutoff_hz)
+        return read_data(source, robot, columns=columns, cutoff_hz=cutoff_hz, torque_timing=timing)
     if isinstance(source, tuple | list) and len(source) in (4, 5):  # (q, v, a, tau) or (t, q, v, a, tau)
         t, q, v, a, tau = source if len(source) == 5 else (None, *source)
-        return IdentificationData.from_arrays(robot, q, v, a, tau, t=t)
+        return _recorded(IdentificationData.from_arrays(robot, q, v, a, tau, t=t), timing)
     if isinstance(source, Mapping):
-        missing = [k for k in ("q", "v", "a", "tau") if k not in source]
-        if missing:
-            raise InvalidData(f"arrays {', '.join(missing)} missing (expected q, v, a, tau and optionally t)")
-        return IdentificationData.from_arrays(
-            robot, source["q"], source["v"], source["a"], source["tau"], t=source.get("t")
-        )
+        return _from_mapping(robot, source, cutoff_hz, timing)
     if hasattr(source, "tau") and hasattr(source, "q"):
-        return data_from_result(robot, source, cutoff_hz)
+        return data_from_result(robot, source, cutoff_hz, timing)
     raise InvalidData(f"expected a path, a SimulationResult, arrays or IdentificationData, got {type(source).__name__}")
+
+
+def recorded_plant(source: DataSource) -> dict[str, Any]:
+    """The ``[plant]`` table of a ctc run's ``config.toml`` (empty when the source is not a run or has none)."""
+    if not isinstance(source, str | os.PathLike):
+        return {}
+    try:
+        folder = record_path(source).parent
+        doc = tomllib.loads((folder / "config.toml").read_text())
+    except (CtcError, OSError, ValueError, tomllib.TOMLDecodeError):
+        return {}
+    plant = doc.get("plant")
+    return plant if isinstance(plant, dict) else {}
 
 
 def recorded_smoothing(source: DataSource) -> float | None:
     """The plant's Coulomb smoothing ε of a ctc run (``config.toml`` ``[plant] coulomb_smoothing``), if any."""
-    if not isinstance(source, str | os.PathLike):
-        return None
-    try:
-        folder = record_path(source).parent
-        doc = tomllib.loads((folder / "config.toml").read_text())
-    except (OSError, ValueError, tomllib.TOMLDecodeError):
-        return None
-    value = doc.get("plant", {}).get("coulomb_smoothing") if isinstance(doc.get("plant"), dict) else None
+    value = recorded_plant(source).get("coulomb_smoothing")
     return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None

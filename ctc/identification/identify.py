@@ -6,7 +6,9 @@ The pipeline (eq. 1.a, τ = Y(q, q̇, q̈) Φ):
    (:mod:`ctc.identification.data`; velocities and accelerations filtered from positions when missing);
 2. the stacked regressor, Pinocchio's ``computeJointTorqueRegressor`` plus optional friction columns
    (:mod:`~ctc.regressor`), reduced to the base parameters
-   (:mod:`~ctc.identification.base_parameters`);
+   (:mod:`~ctc.identification.base_parameters`); when the derivatives were filtered, every column of
+   it and the torques pass through the same low-pass and every n_d-th row is kept (parallel
+   filtering and decimation, :mod:`~ctc.identification.filtering`);
 3. OLS or per-joint WLS with standard errors and intervals (:mod:`~ctc.identification.least_squares`);
 4. optionally a physically consistent fit of all standard parameters
    (:mod:`~ctc.identification.consistent`), which gives a model and a URDF.
@@ -31,6 +33,7 @@ from ctc.exceptions import InvalidConfig
 from ctc.identification.base_parameters import BaseParameters, base_parameters
 from ctc.identification.consistent import DEFAULT_REGULARIZATION, ConsistentFit, fit_consistent
 from ctc.identification.data import DataSource, IdentificationData, as_data, recorded_smoothing
+from ctc.identification.filtering import DEFAULT_TORQUE_TIMING
 from ctc.identification.least_squares import METHODS, LeastSquaresFit, fit
 from ctc.regressor import DEFAULT_COULOMB_SMOOTHING, FloatArray, FrictionColumns, Regressor
 from ctc.robot import Robot
@@ -158,7 +161,7 @@ class Identification:
         return tau[0] if single else tau
 
     def validate(self, data: IdentificationData, *, consistent: bool = False) -> Validation:
-        """Torque prediction on another motion (:class:`Validation`)."""
+        """Torque prediction on another motion (:class:`Validation`), against its measured (not low-passed) torques."""
         predicted = self.predict(data.q, data.v, data.a, consistent=consistent)
         err = predicted - data.tau
         return Validation(
@@ -253,12 +256,7 @@ class Identification:
         return {
             "robot": self.robot.name,
             "robot_source": self.robot.source,
-            "data": {
-                "source": self.data.source,
-                "samples": self.data.n,
-                "derivatives": self.data.derivatives,
-                "cutoff_hz": self.data.cutoff_hz,
-            },
+            "data": self.data.to_dict(),
             "method": self.fit.method,
             "friction": list(self.regressor.friction.kinds),
             "coulomb_smoothing": self.regressor.friction.smoothing,
@@ -305,6 +303,7 @@ def identify(
     consistent: bool = True,
     columns: Mapping[str, str] | None = None,
     cutoff_hz: float | None = None,
+    torque_timing: str = DEFAULT_TORQUE_TIMING,
     level: float = 0.95,
     regularization: float = DEFAULT_REGULARIZATION,
     seed: int = 0,
@@ -321,32 +320,40 @@ def identify(
         method: "ols" or "wls" (per-joint noise weights).
         consistent: also fit the physically consistent standard parameters (model, URDF).
         columns: CSV column mapping (see :mod:`ctc.identification.data`).
-        cutoff_hz: low-pass cut-off [Hz] when derivatives are estimated.
+        cutoff_hz: low-pass cut-off [Hz] when derivatives are estimated; default chosen from the
+            data's bandwidth (10× the motion's, at most 0.4 f_s).
+        torque_timing: when a torque sample acts. "sampled" (default): τ_k at t_k, as the positions
+            (torque sensors, currents, ctc's continuous-control records); no shift is made unless
+            asked, since a wrong half-step shift costs as much as a missing one. "held": τ_k applied
+            over [t_k, t_{k+1}), as a sampled controller logs its commands; the torques are delayed
+            half a step, (τ_{k−1} + τ_k)/2, when the accelerations are estimated (with recorded
+            accelerations no shift is made, and a warning says so).
         level: confidence level of the intervals.
         regularization: λ of the consistent fit's pull towards the nominal parameters.
         seed: seed of the random states that find the base parameters.
 
     Raises:
         InvalidData: unreadable data or missing columns (named).
-        InvalidConfig: unknown friction column or method.
+        InvalidConfig: unknown friction column, method or torque timing.
         NotIdentifiable: the motion does not excite every base parameter.
     """
     if method not in METHODS:
         raise InvalidConfig("method", f"unknown least-squares method {method!r}", valid=METHODS)
-    data = as_data(source, robot, columns=columns, cutoff_hz=cutoff_hz)
+    data = as_data(source, robot, columns=columns, cutoff_hz=cutoff_hz, torque_timing=torque_timing)
     kinds = FrictionColumns.parse(friction).kinds if isinstance(friction, str) else tuple(friction)
     eps = coulomb_smoothing if coulomb_smoothing is not None else recorded_smoothing(source)
     regressor = Regressor(robot, FrictionColumns(kinds, DEFAULT_COULOMB_SMOOTHING if eps is None else eps))
     base = base_parameters(regressor, seed=seed)
     w = base.reduce(regressor.stacked(data.q, data.v, data.a))  # (N·nv, r)
     y = (data.tau - regressor.known_torque(data.a)).ravel()  # (N·nv,)
+    w, y = data.fit_rows(w, y)  # filtered derivatives: F W, F y, every n_d-th sample
     result = fit(w, y, robot.nv, method, base.names)
     nominal = base.of(regressor.nominal())
     cons = None
     if consistent:
         from ctc.identification.urdf_export import locked_parts
 
-        weights = np.tile(1.0 / result.noise_std, data.n) if method == "wls" else np.ones_like(y)
+        weights = np.tile(1.0 / result.noise_std, len(y) // robot.nv) if method == "wls" else np.ones_like(y)
         y_rms = float(np.sqrt(np.mean((y * weights) ** 2)))
         cons = fit_consistent(regressor, base, result, y_rms, fixed=locked_parts(robot), regularization=regularization)
     return Identification(

@@ -19,6 +19,10 @@ Standard errors are the square roots of the covariance's diagonal; the 100·leve
 each parameter is :math:`\hat\Phi_{b,j} \pm t_{1-(1-\text{level})/2,\ \text{dof}}\ \mathrm{se}_j`
 (Student's t with dof = N n_v − r degrees of freedom). The fit is solved by SVD, which also gives
 the numeric rank and cond(W).
+
+These formulas assume residuals uncorrelated from row to row. Low-passed rows are not (over
+~f_s / (2 f_c) samples): when the derivatives were filtered, the rows handed here are decimated to
+the filter's noise bandwidth first (:mod:`~ctc.identification.filtering`), which makes them so.
 """
 
 from __future__ import annotations
@@ -44,7 +48,8 @@ class LeastSquaresFit:
         values: Φ̂_b, shape (r,).
         covariance: cov Φ̂_b, shape (r, r).
         std_errors: standard errors, shape (r,).
-        residual: y − W Φ̂_b per sample and joint [N m], shape (N, nv) (unweighted).
+        residual: y − W Φ̂_b per fitted sample and joint [N m], shape (N, nv) (unweighted; for filtered
+            derivatives the low-passed, decimated rows: see :mod:`~ctc.identification.filtering`).
         noise_std: σ̂ per joint [N m], shape (nv,) (OLS: the same σ̂ on every joint).
         dof: degrees of freedom N·nv − r.
         method: "ols" or "wls".

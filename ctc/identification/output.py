@@ -11,6 +11,10 @@ Files (written through :class:`~ctc.runs.folder.RunDir`: staged, then committed 
   (when there is one); load it with the same gravity as the identification;
 - ``torque_fit.png``, ``residuals.png``, ``parameters.png`` (and ``torque_validation.png``).
 
+``ctc identify --payload LINK``: ``payload.json`` (:meth:`PayloadEstimate.to_dict`: mass, centre of
+mass in the link's frame, standard errors, the identifiable combinations with intervals, the
+friction taken as known, the data and filter) plus the robot and its gravity.
+
 ``ctc excite``: ``excitation.toml`` (a run configuration: ``ctc simulate --config`` runs it),
 ``excitation.json`` (cond, the random baseline, limit usage predicted and in closed loop, the
 coefficients), ``record.csv`` (the closed-loop check run) and ``excitation.png``.
@@ -26,8 +30,10 @@ from typing import Any
 import numpy as np
 
 from ctc.controller.spec import ControllerSpec
+from ctc.identification.data import IdentificationData
 from ctc.identification.excitation import Excitation
 from ctc.identification.identify import Identification, Validation
+from ctc.identification.payload import PayloadEstimate
 from ctc.robot import Robot, RobotSpec
 from ctc.runs.folder import RunDir
 from ctc.spec.run_spec import RunSpec, SimulationSpec
@@ -35,6 +41,7 @@ from ctc.spec.run_spec import RunSpec, SimulationSpec
 #: File names of the output folder.
 JSON_FILE = "identified.json"
 URDF_FILE = "identified.urdf"
+PAYLOAD_FILE = "payload.json"
 
 
 def identification_document(ident: Identification, validation: Validation | None = None) -> dict[str, Any]:
@@ -81,12 +88,23 @@ def write_identification(
     return folder.path
 
 
+def data_line(data: IdentificationData) -> str:
+    """The samples, how their derivatives came (the filter, its cut-off and why, the rows fitted), the torque timing."""
+    if data.lowpass is None:
+        held = "; torque timing held: no shift, the accelerations are recorded" if data.torque_timing == "held" else ""
+        return f"{data.n} samples ({data.derivatives}{held})"
+    shift = f", shifted {data.torque_shift_s:.3g} s" if data.torque_shift_s else ""
+    return (
+        f"{data.n} samples ({data.derivatives}: {data.fitted_samples} rows; torque timing {data.torque_timing}{shift})"
+    )
+
+
 def summary_text(ident: Identification, validation: Validation | None = None) -> str:
     """A table of the base parameters and the fit's figures, for the terminal."""
     lo_hi = ident.intervals
     width = max(len(e) for e in ident.expressions)
     lines = [
-        f"ctc identify: {ident.robot.name}, {ident.data.n} samples ({ident.data.derivatives}), "
+        f"ctc identify: {ident.robot.name}, {data_line(ident.data)}, "
         f"{ident.fit.method.upper()}, friction: {', '.join(ident.regressor.friction.kinds) or 'none'}",
         f"base parameters: {ident.base.size} of {len(ident.regressor.names)} standard; "
         f"rank {ident.rank}, cond(W) = {ident.cond:.4g}",
@@ -101,7 +119,8 @@ def summary_text(ident: Identification, validation: Validation | None = None) ->
             f"{'—' if rel != rel else f'{rel:.3g}':>10}"
         )
     rms = ", ".join(f"{x:.3g}" for x in ident.fit.rms_residual())
-    lines.append(f"torque residual RMS per joint [N m]: {rms}")
+    rows = "" if ident.data.lowpass is None else f" (of the {ident.data.fitted_samples} low-passed rows fitted)"
+    lines.append(f"torque residual RMS per joint [N m]{rows}: {rms}")
     if ident.consistent is not None:
         lines.append(
             f"physically consistent fit: misfit {ident.consistent.misfit:.3g} standard errors "
@@ -136,7 +155,7 @@ def identify_to_folder(
         figures: write the figures.
         force: write into a folder with foreign files.
         **options: passed to :func:`~ctc.identification.identify.identify` (friction, method,
-            coulomb_smoothing, consistent, columns, cutoff_hz, level, regularization, seed).
+            coulomb_smoothing, consistent, columns, cutoff_hz, torque_timing, level, regularization, seed).
 
     Returns:
         the identification and the validation (None without ``validate``).
@@ -148,14 +167,91 @@ def identify_to_folder(
         ident = identify(source, robot, **options)
         validation = None
         if validate is not None:
-            held_out = as_data(validate, robot, columns=options.get("columns"), cutoff_hz=options.get("cutoff_hz"))
-            validation = ident.validate(held_out)
+            reading = {k: options[k] for k in ("columns", "cutoff_hz", "torque_timing") if k in options}
+            validation = ident.validate(as_data(validate, robot, **reading))
         write_identification(ident, folder, validation=validation, figures=figures)
     except BaseException:
         folder.abort()
         raise
     folder.commit("completed")
     return ident, validation
+
+
+def payload_document(est: PayloadEstimate, robot: Robot) -> dict[str, Any]:
+    """The content of payload.json: the estimate, the robot it was attached to and its gravity."""
+    return {
+        "robot": robot.name,
+        "robot_source": robot.source,
+        "gravity_m_s2": robot.gravity.tolist(),
+        **est.to_dict(),
+    }
+
+
+def payload_to_folder(
+    source: Any,
+    robot: Robot,
+    out: str | os.PathLike,
+    link: str | None = None,
+    *,
+    force: bool = False,
+    coulomb_smoothing: float | None = None,
+    **options: Any,
+) -> PayloadEstimate:
+    """``ctc identify --payload LINK`` in one call: the payload on ``link``, written to payload.json.
+
+    The robot's own parameters are known: its inertias as loaded and its friction
+    (:func:`~ctc.identification.payload.known_friction`: the URDF's, or the run's ``[plant]``).
+
+    Args:
+        source: the motion carrying the payload (run folder, CSV, record, arrays).
+        robot: the robot without the payload.
+        out: the output folder.
+        link: the link that carries the payload (default the last one).
+        force: write into a folder with files ctc did not write.
+        coulomb_smoothing: ε [rad/s] of the known Coulomb friction (default the run's, else 1 mm/s).
+        **options: passed to :func:`~ctc.identification.payload.identify_payload` (method, columns,
+            cutoff_hz, torque_timing, level, seed).
+
+    Raises:
+        InvalidConfig: an unknown link (the valid ones listed), a link fixed to the world.
+    """
+    from ctc.identification.payload import identify_payload, known_friction
+
+    folder = RunDir(out, force=force)  # refuse a foreign folder before the work
+    try:
+        friction = known_friction(source, robot, coulomb_smoothing)
+        est = identify_payload(source, robot, link, friction=friction, **options)
+        folder.write_text(PAYLOAD_FILE, json.dumps(payload_document(est, robot), indent=2) + "\n")
+    except BaseException:
+        folder.abort()
+        raise
+    folder.commit("completed")
+    return est
+
+
+def payload_summary_text(est: PayloadEstimate) -> str:
+    """The payload's mass and centre of mass with standard errors, and the combinations fitted, for the terminal."""
+
+    def pm(value: float, std: float, unit: str) -> str:
+        return "not identifiable" if value != value else f"{value:.6g} ± {std:.3g} {unit}"
+
+    friction = "none" if est.friction is None else ", ".join(f"{k} {v}" for k, v in est.friction.describe().items())
+    lines = [
+        f"ctc identify --payload {est.link}: {'' if est.data is None else data_line(est.data) + ', '}"
+        f"{est.fit.method.upper()}; known friction: {friction}",
+        f"mass: {pm(est.mass, est.mass_std, 'kg')} (± one standard error)",
+        "centre of mass in the link's frame: "
+        + ", ".join(f"{axis} {pm(c, s, 'm')}" for axis, c, s in zip("xyz", est.com, est.com_std, strict=True)),
+    ]
+    width = max(len(e) for e in est.base.expressions)
+    lo_hi = est.intervals()
+    lines.append(f"{'combination':<{width}}  {'value':>12}  {'std error':>10}  {f'{est.level:.0%} interval':>27}")
+    for b, expr in enumerate(est.base.expressions):
+        lines.append(
+            f"{expr:<{width}}  {est.fit.values[b]:>12.6g}  {est.fit.std_errors[b]:>10.3g}  "
+            f"[{lo_hi[b, 0]:>12.6g}, {lo_hi[b, 1]:>12.6g}]"
+        )
+    return "\n".join(lines)
 
 
 #: Files of the ``ctc excite`` output folder.
