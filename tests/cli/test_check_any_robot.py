@@ -7,9 +7,10 @@ import re
 
 import pytest
 from hypothesis import HealthCheck, given, settings
-from strategies import random_chain_urdf
+from strategies import chain_urdf, random_chain_urdf
 
 from ctc.cli import main
+from ctc.exceptions import InvalidConfig
 from ctc.robot import two_link_urdf_path
 
 FINGERS = "panda_finger_joint1,panda_finger_joint2"
@@ -112,3 +113,25 @@ def test_robots_lists_the_names_that_load(monkeypatch, capsys):
     code, listed = _json(capsys, ["robots"])
     assert code == 0 and listed["warnings"] == []
     assert [r["name"] for r in listed["robots"]] == ["two_link", "double_pendulum_continuous", "ur5"]
+
+
+def test_a_check_that_would_not_fit_in_memory_is_refused_with_the_numbers(tmp_path, capsys, monkeypatch):
+    """A 300-joint chain with a budget of 1 GiB: refused before any matrix is made, naming GiB and --samples to use.
+
+    500 states × 6 matrices × 300² × 8 bytes = 2.0 GiB; 1 GiB holds 248 states. (The 1000-joint chain of the
+    issue grew to 23 GB before this.)
+    """
+    import ctc.checks.suite as suite
+
+    monkeypatch.setattr(suite, "memory_budget", lambda: 2**30)
+    urdf = tmp_path / "chain300.urdf"
+    urdf.write_text(chain_urdf(300))
+    assert main(["check", "--robot", str(urdf)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == (
+        "ctc check: error: config 'samples': 500 sampled states of a robot of 300 joints need about 2.01 GiB for "
+        "their M and C matrices, more than the budget of 1 GiB: use --samples 248 or fewer"
+    )
+    suite.check_memory(248, 300, budget=2**30)  # what it offers fits
+    with pytest.raises(InvalidConfig):
+        suite.check_memory(249, 300, budget=2**30)
