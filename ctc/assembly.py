@@ -144,7 +144,8 @@ def _checked_steps(s: Settings) -> tuple[int, int]:
     """(N, m) of the settings, with the record stride, the delay and the period's length checked.
 
     Raises:
-        InvalidSimulation: a bad step, duration, period, stride or delay, or a period longer than the run.
+        InvalidSimulation: a bad step, duration, period, stride or delay, a period longer than the run, or a
+            delay of as many periods as the run has (none of its commands would act).
     """
     n = steps_for(s.duration, s.dt)
     hold = hold_steps(s.control_period, s.dt)
@@ -162,6 +163,12 @@ def _checked_steps(s: Settings) -> tuple[int, int]:
     if d and not hold:
         raise InvalidSimulation(
             f"delay_periods = {d}: a delay counts control periods, it needs sampled control (give a control period)"
+        )
+    periods = -(-n // hold) if hold else 0  # the control periods the run holds (its buffer would hold d commands)
+    if d >= periods > 0:
+        raise InvalidSimulation(
+            f"delay_periods = {d}: the run has {periods} control periods ({s.duration:g} s of "
+            f"{s.control_period:g} s), so no command would reach the plant; give fewer than {periods}"
         )
     return n, hold
 

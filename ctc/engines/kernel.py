@@ -180,9 +180,11 @@ def engine_choice(
     The note is one line when "auto" could not take the generated dynamics (else None).
 
     "python" stays; "kernel" and "generated" run when they can and raise when they cannot. "auto" is
-    "generated" when the kernel can run the controller and the models' dynamics can be generated and
-    compiled (done here, once per set of model numbers, then cached: 0.07 s for the two-link arm, ~1 s
-    for the Panda), else the kernel (with the reason as the note), else the Python loop (a controller
+    "generated" when the kernel can run the controller and the models' dynamics are in the cache or can
+    be generated and compiled within "auto"'s bound (done here, once per set of model numbers, then cached:
+    0.1 s for the two-link arm, ~1 s for the Panda; at most ``AUTO_MAX_LINES`` lines of C, about 10
+    joints, where a build is repaid within ~10 runs: the rule of :func:`ctc.engines.dynamics_writer.compiled`),
+    else the kernel (with the reason as the note), else the Python loop (a controller
     the kernel does not run: no note, that is what "auto" means). ``generated=False`` leaves generated
     code out of "auto" (sweeps: a sweep over plant parameters would compile per case).
 
@@ -216,7 +218,7 @@ def _compile_reason(controller: LoopController, plant: pin.Model) -> str | None:
 
     try:
         for model in _generated_models(controller, plant):
-            compiled(model)
+            compiled(model, auto=True)
     except KernelUnavailable as err:
         return str(err)
     return None
@@ -303,7 +305,7 @@ def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[L
         threads = usable_cores()
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise InvalidSimulation(f"threads: expected an integer >= 1, got {threads!r}")
-    laws = [_law(inp, f"case {i}: ") for i, inp in enumerate(inputs)]
+    laws = [_law(inp, case_prefix(i, len(inputs))) for i, inp in enumerate(inputs)]
     records = [  # the kernel writes into them
         empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law), inp.record_every)
         for inp, law in zip(inputs, laws, strict=True)
@@ -315,6 +317,11 @@ def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[L
         else _diverged(inp, rec, case)
         for inp, rec, case in zip(inputs, records, outcomes, strict=True)
     ]
+
+
+def case_prefix(index: int, count: int) -> str:
+    """The prefix "case i: " of a message about input i of a batch of several; nothing for a single run."""
+    return f"case {index}: " if count > 1 else ""
 
 
 def _law(inp: LoopInput, where: str = "") -> KernelLaw:
@@ -355,7 +362,9 @@ def run_cases(
     if not inputs:
         return []
     plant, ctrl = _shared_models(inputs, laws)
-    packed = [_pack(inp, law, i) for i, (inp, law) in enumerate(zip(inputs, laws, strict=True))]
+    packed = [
+        _pack(inp, law, case_prefix(i, len(inputs))) for i, (inp, law) in enumerate(zip(inputs, laws, strict=True))
+    ]
     if flags is not None:
         packed[0]["control"] = flags
     raw = cast(ModuleType, _kernel).run_batch(plant, ctrl, packed, list(records), threads)
@@ -363,7 +372,7 @@ def run_cases(
     for i, (rows, code, message, saturated, steps, figures, seconds) in enumerate(raw):
         status = KERNEL_STATUSES[code]
         if status == "error":  # a C++ exception: an input the checks here let through
-            raise InvalidSimulation(f"case {i}: the kernel failed: {message}")
+            raise InvalidSimulation(f"{case_prefix(i, len(inputs))}the kernel failed: {message}")
         stats = LoopStats(steps, *(np.asarray(figures[key], dtype=float) for key in _STATS))
         outcomes.append(Outcome(rows, status, steps, (np.array(saturated, dtype=np.int64), stats, seconds)))
     return outcomes
@@ -432,9 +441,11 @@ def _check_unit_pairs(plant: pin.Model, q: np.ndarray, what: str) -> None:
                 )
 
 
-def _pack(inp: LoopInput, law: KernelLaw, index: int) -> dict[str, Any]:
-    """The kernel's dict of one input, checked (its desired arrays: the very ones, when float64)."""
-    where = f"case {index}: "
+def _pack(inp: LoopInput, law: KernelLaw, where: str) -> dict[str, Any]:
+    """The kernel's dict of one input, checked (its desired arrays: the very ones, when float64).
+
+    ``where``: the input's :func:`case_prefix`, before each message.
+    """
     nq, nv = inp.plant.nq, inp.plant.nv
     _check_settings(inp, where)
     grid = inp.grid

@@ -392,6 +392,17 @@ def test_bad_inputs_raise_errors_that_name_them(two_link):
         kernel.run_loop(replace(inp, controller=ComputedTorque(panda, Gains.from_values(40.0, 12.6, 7))))
 
 
+def test_a_single_runs_message_names_no_case(two_link):
+    """ "case i:" marks an input of a batch of several; a single run's message starts with what is wrong."""
+    inp = make_input(two_link, n_steps=10)
+    bad = replace(inp, v0=np.array([np.nan, 0.0]))
+    with pytest.raises(InvalidSimulation) as single:
+        kernel.run_loop(bad)
+    assert str(single.value).startswith("v0: expected finite numbers")
+    with pytest.raises(InvalidSimulation, match=r"^case 1: v0: expected finite numbers"):
+        kernel.run_batch([inp, bad])
+
+
 def test_kernel_law_refuses_bad_kinds_and_gains(two_link):
     """KernelLaw checks its kind, its model, its gains and M_0, naming them."""
     model, kp = two_link.model, np.eye(2)

@@ -328,6 +328,27 @@ def test_delay_and_difference_velocity_need_sampled_control(two_link):
         simulate(two_link, duration=0.1, sensor=sensor)
 
 
+def test_a_delay_as_long_as_the_run_is_refused_before_its_buffer_is_made(two_link, tmp_path, capsys):
+    """delay_periods = 1e9 in a 0.1-s run at 1 ms (100 periods): one line naming both numbers, no "case 0:".
+
+    It used to allocate a buffer of 1e9 commands (34 s here; std::bad_alloc on a smaller machine, reported as
+    "case 0: the kernel failed" in a plain run).
+    """
+    from ctc.cli import main
+
+    with pytest.raises(InvalidSimulation, match=r"delay_periods = 100: the run has 100 control periods"):
+        simulate(two_link, duration=0.1, control_period=1e-3, delay_periods=100)
+    simulate(two_link, duration=0.1, control_period=1e-3, delay_periods=99)  # the longest delay that acts
+    argv = ["simulate", "--control-period", "0.001", "--delay-periods", "1000000000", "--duration", "0.1",
+            "--out", str(tmp_path / "run")]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "ctc simulate: error: delay_periods = 1000000000: the run has 100 control periods (0.1 s of 0.001 s), "
+        "so no command would reach the plant; give fewer than 100\n"
+    )
+
+
 def test_check_reports_the_bounds_of_friction_and_disturbance(two_link):
     """`check_robot(plant=...)` adds (2.4) f_B = max F_v, k_B ≤ ‖F_c‖ (estimated, holding) and (2.6) d_B."""
     from ctc.checks.suite import check_robot
