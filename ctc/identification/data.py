@@ -188,6 +188,15 @@ def checked_array(robot: Robot, name: str, value: Any, width: int) -> FloatArray
     return arr
 
 
+def _finite_rows(robot: Robot, name: str, arr: FloatArray, where: str) -> None:
+    """Refuse a non-finite entry of a per-joint array (N, nv), naming the array, its first bad row and joint."""
+    bad = np.argwhere(~np.isfinite(arr.reshape(len(arr), -1)))
+    if bad.size:
+        row, col = (int(x) for x in bad[0])
+        joint = robot.dof_names[col] if col < robot.nv else str(col)
+        raise InvalidData(f"{name}: not finite at row {row} ({joint})", path=where, column=name, joint=joint)
+
+
 def to_coordinates(robot: Robot, q: FloatArray) -> FloatArray:
     """Trajectory coordinates x = q ⊖ neutral of configurations (N, nq) → (N, nv) (angles of continuous joints)."""
     neutral = pin.neutral(robot.model)
@@ -320,6 +329,10 @@ def _time(header: Sequence[str], table: FloatArray, columns: Mapping[str, str], 
             column="t",
         )
     t = table[:, i]
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise InvalidData(f"time column {header[i]!r}: not finite at row {int(bad[0])} ({t[bad[0]]})", path=path,
+                          column=header[i])  # fmt: skip
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0))
@@ -435,7 +448,13 @@ def _assemble(
     cutoff_hz: float | None = None,
     timing: TorqueTiming = DEFAULT_TORQUE_TIMING,
 ) -> IdentificationData:
-    """Positions, measured v, a if any, torques → data (derivatives estimated where missing)."""
+    """Positions, measured v, a if any, torques → data (derivatives estimated where missing).
+
+    Every array is checked finite first: the filter would spread one NaN over the whole record.
+    """
+    for name, arr in (("q", x), ("v", v), ("a", a), ("tau", tau)):
+        if arr is not None:
+            _finite_rows(robot, name, np.asarray(arr, dtype=float), where)
     if v is not None and a is not None:
         q = to_configurations(robot, x)
         return _recorded(IdentificationData.from_arrays(robot, q, v, a, tau, t=t, source=where), timing)

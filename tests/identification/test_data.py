@@ -85,3 +85,24 @@ def test_arrays_without_derivatives_need_times(two_link):
     data = exact_data(two_link, 1)
     with pytest.raises(InvalidData, match="arrays t missing"):
         as_data({"q": data.q, "tau": data.tau}, two_link)
+
+
+def _log(path, t, q, tau):
+    header = "t,q_joint1,q_joint2,tau_joint1,tau_joint2"
+    np.savetxt(path, np.column_stack([t, q, tau]), delimiter=",", header=header, comments="")
+    return path
+
+
+@pytest.mark.parametrize(("where", "words"), [("q", "q: not finite at row 50 (joint1)"),
+                                              ("tau", "tau: not finite at row 50 (joint2)"),
+                                              ("t", "time column 't': not finite at row 50")])  # fmt: skip
+def test_a_nan_in_a_log_is_named_at_its_row_before_any_filter(tmp_path, capsys, where, words):
+    """One NaN at row 50 of a positions-and-torques log: named at row 50 (the filter spread it to row 0 before)."""
+    t = np.arange(300) * 0.01
+    q = np.column_stack([np.sin(t), np.cos(t)])
+    tau = 2.0 * q
+    {"q": q[:, 0], "tau": tau[:, 1], "t": t}[where][50] = np.nan
+    log = _log(tmp_path / "log.csv", t, q, tau)
+    assert main(["identify", str(log), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert words in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
