@@ -15,6 +15,7 @@ __all__ = [
     "ENGINES",
     "FORWARD_DYNAMICS",
     "FRICTION_COMPENSATIONS",
+    "GEOMETRY_KINDS",
     "KERNEL_STATUSES",
     "RECORD_EXTRAS",
     "RUN_STATUSES",
@@ -26,6 +27,7 @@ __all__ = [
     "ForwardDynamics",
     "FrictionCompensation",
     "GainValue",
+    "GeometryKind",
     "KernelStatus",
     "PerJoint",
     "RecordExtra",
@@ -83,6 +85,11 @@ KERNEL_STATUSES: tuple[KernelStatus, ...] = get_args(KernelStatus)
 #: estimates Φ̂ (p, see :class:`ctc.engines.contract.Adaptation`).
 RecordExtra = Literal["a", "tau_cmd", "q_meas", "v_meas", "phi"]
 RECORD_EXTRAS: tuple[RecordExtra, ...] = get_args(RecordExtra)
+
+#: What the animation draws of a robot (``--geometry``): the URDF's ``<visual>``, its ``<collision>``, or the
+#: kinematic skeleton (:mod:`ctc.viz.skeleton`); in this order of fallback when one has nothing to show.
+GeometryKind = Literal["visual", "collision", "skeleton"]
+GEOMETRY_KINDS: tuple[GeometryKind, ...] = get_args(GeometryKind)
 
 #: One number for every joint, or one per joint (a run spec's per-joint values: friction, noise, limits).
 PerJoint = float | tuple[float, ...]

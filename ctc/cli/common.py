@@ -178,7 +178,7 @@ def add_robot_args(p: argparse.ArgumentParser, config_help: str = "TOML run spec
     add("--gravity", type=float, help="gravity magnitude along -z [m/s^2]")
     lock_help = "comma-separated joints to lock at their reference value (e.g. the Panda's fingers)"
     add("--lock", type=_lock, help=lock_help)
-    add("--package-dir", action="append", metavar="DIR", help="folder searched for package:// mesh paths (repeatable)")
+    add("--package-dir", action="append", metavar="DIR", help="a mesh package, or the folder holding it (repeatable)")
     balance_help = (
         "nudge principal moments that miss the triangle inequality by <= 1 %% (CAD round-off), with a warning"
     )

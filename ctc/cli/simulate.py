@@ -10,13 +10,13 @@ from ctc.cli.common import (
     EXIT_OK,
     ProgressBar,
     Warnings,
-    add_geometry,
     add_robot_args,
     add_run_args,
     positive_int,
     run_spec,
     say,
 )
+from ctc.cli.view import add_geometry
 
 __all__ = ["add_parser", "run"]
 

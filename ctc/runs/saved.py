@@ -21,13 +21,14 @@ not finite is written as null and named in its ``non_finite`` list.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
 from ctc.atomic import write_atomic
 from ctc.exceptions import CtcError, OutputDirError, SimulationDiverged
-from ctc.names import RUN_STATUSES, RunStatus
+from ctc.names import RUN_STATUSES, GeometryKind, RunStatus
 from ctc.record.files import RECORD_FILES, RecordFormat, record_format, record_in
 from ctc.record.folder import read_record, write_record
 from ctc.record.result import SimulationResult
@@ -100,6 +101,7 @@ def simulate_to_folder(
     force: bool = False,
     record: RecordFormat = "parquet",
     record_every: int = 1,
+    geometry: GeometryKind = "visual",
 ) -> FolderRun:
     """Simulate ``run`` and write its folder with :func:`write_run`: what ``ctc simulate`` does.
 
@@ -118,17 +120,18 @@ def simulate_to_folder(
         force: write into a folder that holds files ctc did not write.
         record: the record file's format, one of :data:`~ctc.record.files.RECORD_FORMATS`.
         record_every: record every n-th step only (see :func:`ctc.simulation.simulate`).
+        geometry: what the animation draws of the robot (see :func:`ctc.viz.geometry.shown_geometry`).
 
     Raises:
         OutputDirError: as for :func:`write_run` (a foreign folder, a bad ``html``: before the run).
-        InvalidConfig: a bad ``rate`` (before the run).
+        InvalidConfig: a bad ``rate`` or ``geometry`` (before the run).
         InvalidSimulation: a bad ``record_every`` (before the run).
         CtcError: matplotlib (figures) or meshcat (``html``) is not installed (before the run).
     """
     out = RunDir(target, force=force)
     diverged = None
     try:
-        rate = check_rate(rate)
+        rate, geometry = check_rate(rate), _check_geometry(geometry)
         record = record_format(record)
         html = None if html is None else html_target(out.path, html)
         if figures:
@@ -142,7 +145,7 @@ def simulate_to_folder(
     except BaseException:
         out.abort()
         raise
-    written = write_run(out, run, result, figures=figures, html=html, rate=rate, record=record)
+    written = write_run(out, run, result, figures=figures, html=html, rate=rate, record=record, geometry=geometry)
     return FolderRun(result=result, written=written, diverged=diverged)
 
 
@@ -156,6 +159,7 @@ def write_run(
     rate: float = 1.0,
     force: bool = False,
     record: RecordFormat = "parquet",
+    geometry: GeometryKind = "visual",
 ) -> WrittenRun:
     """Write a run folder as a whole: record, config, summary, figures and animation.
 
@@ -175,6 +179,7 @@ def write_run(
         rate: playback speed of the animation relative to true time.
         force: write into a folder that holds files ctc did not write (when ``target`` is a path).
         record: the record file's format (``record.parquet``, ``record.csv`` or ``record.npz``).
+        geometry: what the animation draws of the robot (see :func:`ctc.viz.geometry.shown_geometry`).
 
     Returns:
         the folder, the files, the summary, whether Ctrl-C was held, and the warnings.
@@ -184,11 +189,11 @@ def write_run(
             appears during the writing leaves the staged run in place, named), ``html`` is a
             folder or a file of the run, or a file cannot be written (named; the previous run
             there is kept; for an animation outside the folder, the new run is in place).
-        InvalidConfig: a bad ``rate``.
+        InvalidConfig: a bad ``rate`` or ``geometry``.
     """
     out = target if isinstance(target, RunDir) else RunDir(target, force=force)
     try:
-        rate = check_rate(rate)
+        rate, geometry = check_rate(rate), _check_geometry(geometry)
         record = record_format(record)
         final_html = None if html is None or not len(result.t) else html_target(out.path, html)
     except BaseException:
@@ -196,7 +201,9 @@ def write_run(
         raise
     with holding_interrupts() as pressed:
         try:
-            files, info, notes, outside_html = _write_files(out, run, result, figures, final_html, rate, record)
+            files, info, notes, outside_html = _write_files(
+                out, run, result, figures, final_html, rate, record, geometry
+            )
         except BaseException as err:
             out.abort()
             if isinstance(err, OSError) and not isinstance(err, CtcError):  # disk full, permission denied
@@ -239,6 +246,7 @@ def _write_files(
     html: Path | None,
     rate: float,
     fmt: RecordFormat,
+    geometry: GeometryKind,
 ) -> tuple[list[Path], dict[str, Any], list[str], tuple[Path, str] | None]:
     """Stage the run's files in ``out``; return their final paths, the summary, the notes and the outside page."""
     try:
@@ -261,7 +269,7 @@ def _write_files(
     files = [out.path / name for name in names]
     outside = None
     if html is not None:
-        page = _animation(run, result, rate, notes)
+        page = _animation(run, result, rate, notes, geometry)
         if page is not None and html.is_relative_to(out.path):
             rel = html.relative_to(out.path).as_posix()
             try:
@@ -290,12 +298,12 @@ def _stage_figures(out: RunDir, run: Run, result: SimulationResult, notes: list[
     return list(FIGURES)
 
 
-def _animation(run: Run, result: SimulationResult, rate: float, notes: list[str]) -> str | None:
+def _animation(run: Run, result: SimulationResult, rate: float, notes: list[str], geometry: GeometryKind) -> str | None:
     """The animation page, or None (and a note) after a memory error."""
     from ctc.viz.viewer import scene_html
 
     try:
-        return scene_html(run.robot, result.t, result.q, result.q_des, rate=rate)
+        return scene_html(run.robot, result.t, result.q, result.q_des, rate=rate, geometry=geometry)
     except MemoryError:
         notes.append("not enough memory to build the animation: none written")
         return None
@@ -317,11 +325,12 @@ class SavedRun:
     robot: Robot
     result: SimulationResult
 
-    def write_html(self, html: str | os.PathLike[str], *, rate: float = 1.0) -> Path:
+    def write_html(self, html: str | os.PathLike[str], *, rate: float = 1.0, geometry: GeometryKind = "visual") -> Path:
         """Write the animation to ``html``, atomically; a file inside the run folder joins its manifest.
 
         Checked before anything is written: ``html`` may not be a folder or one of the run's files
-        (``record.parquet``, the manifest ...), and ``rate`` must be a finite number > 0.
+        (``record.parquet``, the manifest ...), ``rate`` must be a finite number > 0, and ``geometry``
+        one of :data:`~ctc.names.GEOMETRY_KINDS` (what the animation draws of the robot).
 
         Returns:
             the file written (absolute).
@@ -329,11 +338,11 @@ class SavedRun:
         Raises:
             OutputDirError: a bad ``html``, a run folder without a manifest for a file inside it, or
                 the file cannot be written (named; no partial file is left).
-            InvalidConfig: a bad ``rate``.
+            InvalidConfig: a bad ``rate`` or ``geometry``.
         """
         from ctc.viz.viewer import scene_html
 
-        rate = check_rate(rate)
+        rate, geometry = check_rate(rate), _check_geometry(geometry)
         path = html_target(self.folder, html)
         inside = path.is_relative_to(self.folder)
         if inside and not run_files(self.folder):
@@ -341,7 +350,7 @@ class SavedRun:
                 f"{self.folder} is not a ctc run folder (no valid manifest): write {path.name} elsewhere"
             )
         r = self.result
-        page = scene_html(self.robot, r.t, r.q, r.q_des, rate=rate)
+        page = scene_html(self.robot, r.t, r.q, r.q_des, rate=rate, geometry=geometry)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             write_atomic(path, page)
@@ -351,7 +360,14 @@ class SavedRun:
             adopt_file(self.folder, path.relative_to(self.folder).as_posix())
         return path
 
-    def view(self, *, html: str | os.PathLike[str] | None = None, live: bool = False, rate: float = 1.0) -> Path | None:
+    def view(
+        self,
+        *,
+        html: str | os.PathLike[str] | None = None,
+        live: bool = False,
+        rate: float = 1.0,
+        geometry: GeometryKind = "visual",
+    ) -> Path | None:
         """Write the animation to ``html`` (:meth:`write_html`) and/or show it live.
 
         Without ``html`` the run is shown live (:func:`ctc.viz.viewer.view_arrays`).
@@ -361,16 +377,20 @@ class SavedRun:
         """
         from ctc.viz.viewer import view_arrays
 
-        rate = check_rate(rate)
-        written = None if html is None else self.write_html(html, rate=rate)
+        rate, geometry = check_rate(rate), _check_geometry(geometry)
+        written = None if html is None else self.write_html(html, rate=rate, geometry=geometry)
         if written is None or live:
             r = self.result
-            view_arrays(self.robot, r.t, r.q, r.q_des, live=True, rate=rate)
+            view_arrays(self.robot, r.t, r.q, r.q_des, live=True, rate=rate, geometry=geometry)
         return written
 
 
-def load_run(folder: str | os.PathLike[str]) -> SavedRun:
+def load_run(folder: str | os.PathLike[str], package_dirs: Sequence[str | os.PathLike[str]] = ()) -> SavedRun:
     """Read a run folder written by :func:`write_run`: its config, then the robot, then the record.
+
+    Args:
+        folder: the run folder.
+        package_dirs: mesh folders searched before those of the saved ``[robot]`` (``ctc view --package-dir``).
 
     Raises:
         CtcError: the folder holds no record file (``record.parquet``, ``.csv``, ``.npz``), or the record does not
@@ -382,7 +402,8 @@ def load_run(folder: str | os.PathLike[str]) -> SavedRun:
     if record_in(path) is None:
         raise CtcError(f"{path}: not a ctc result folder (no {', '.join(RECORD_FILES.values())})")
     spec = RunSpec.load(path / CONFIG_FILE)
-    robot = spec.robot.load()
+    dirs = tuple(os.fspath(d) for d in package_dirs)
+    robot = (replace(spec.robot, package_dirs=(*dirs, *spec.robot.package_dirs)) if dirs else spec.robot).load()
     result = read_record(path, status=_saved_status(path))
     for what, got, size in (("positions", result.q.shape[1], "nq"), ("velocities", result.v.shape[1], "nv")):
         if got != getattr(robot, size):
@@ -390,6 +411,13 @@ def load_run(folder: str | os.PathLike[str]) -> SavedRun:
                 f"{path}: the record has {got} {what}, robot {robot.name!r} has {size} = {getattr(robot, size)}"
             )
     return SavedRun(folder=path, spec=spec, robot=robot, result=result)
+
+
+def _check_geometry(geometry: object) -> GeometryKind:
+    """``geometry`` checked (:func:`ctc.viz.geometry.check_geometry`), before anything is simulated or written."""
+    from ctc.viz.geometry import check_geometry
+
+    return check_geometry(geometry)
 
 
 def _saved_status(folder: Path) -> RunStatus:
@@ -414,6 +442,7 @@ def run(
     force: bool = False,
     record: RecordFormat = "parquet",
     record_every: int = 1,
+    geometry: GeometryKind = "visual",
 ) -> SimulationResult:
     """Build and simulate a run spec; with ``out``, write its run folder too (what ``ctc simulate`` does).
 
@@ -433,6 +462,7 @@ def run(
         force: write into a folder that holds files ctc did not write.
         record: the record file's format.
         record_every: record every n-th step only.
+        geometry: what the animation draws of the robot (with ``html``).
 
     Returns:
         the record.
@@ -449,7 +479,7 @@ def run(
         return built.simulate(progress=progress, record_every=record_every)
     done = simulate_to_folder(
         built, out, progress=progress, figures=figures, html=html, rate=rate, force=force, record=record,
-        record_every=record_every,
+        record_every=record_every, geometry=geometry,
     )  # fmt: skip
     if done.diverged is not None:
         raise done.diverged

@@ -1,9 +1,15 @@
-"""Where a URDF's mesh files are: the folders to search, and one filename resolved in them.
+"""Where a URDF's mesh files are: the folders to search, one filename resolved in them, and the warning when not found.
 
 Paths are resolved as Pinocchio does, plus the URDF's own folder (which
 :func:`mesh_package_dirs` puts among the folders): ``package://pkg/rest`` as
 ``DIR/pkg/rest`` for each ``DIR`` of the folders; a relative path against each
 ``DIR``; ``file://`` and absolute paths as they are; other URLs not at all.
+
+A folder given for a package may be the folder that holds the package (``.../src``,
+holding ``panda_description/``: Pinocchio's own rule) or the package's folder itself
+(``.../src/panda_description``, named like the package, as ROS finds it): for the latter,
+:func:`mesh_package_dirs` adds its parent, so that Pinocchio finds the same files, and
+:func:`resolve_mesh` looks there too.
 """
 
 from __future__ import annotations
@@ -33,19 +39,27 @@ def _mesh_packages(urdf: Path) -> list[str]:
 
 
 def mesh_package_dirs(urdf: Path, extra: Sequence[str] = ()) -> tuple[str, ...]:
-    """Folders to search for the meshes of a URDF file.
+    """Folders to search for the meshes of a URDF file, each once.
 
-    In order: the ``extra`` folders (``--package-dir``), the URDF's folder (for
-    relative mesh paths), then for each ``package://NAME`` the nearest ancestor of the
-    URDF holding a folder NAME (the usual ``NAME/urdf/robot.urdf`` layout).
+    In order: the ``extra`` folders (``--package-dir``), each followed by its parent when it is
+    named like a ``package://NAME`` of the URDF (it is the package itself; Pinocchio looks for
+    ``DIR/NAME/...``), the URDF's folder (for relative mesh paths), then for each
+    ``package://NAME`` the nearest ancestor of the URDF holding a folder NAME (the usual
+    ``NAME/urdf/robot.urdf`` layout).
 
     Args:
         urdf: the URDF file.
         extra: folders given by the user, searched first.
     """
-    dirs = [os.fspath(Path(d).expanduser().resolve()) for d in extra]
+    packages = _mesh_packages(urdf)
+    dirs: list[str] = []
+    for d in extra:
+        folder = Path(d).expanduser().resolve()
+        dirs.append(os.fspath(folder))
+        if folder.name in packages:
+            dirs.append(os.fspath(folder.parent))
     dirs.append(os.fspath(urdf.parent))
-    for name in _mesh_packages(urdf):
+    for name in packages:
         for ancestor in urdf.parents:
             if (ancestor / name).is_dir():
                 dirs.append(os.fspath(ancestor))
@@ -56,7 +70,9 @@ def mesh_package_dirs(urdf: Path, extra: Sequence[str] = ()) -> tuple[str, ...]:
 def resolve_mesh(filename: str, dirs: Sequence[Path]) -> Path | None:
     """The mesh file, resolved as described in the module docstring, or None (used by the URDF check and the viewer)."""
     if filename.startswith("package://"):
-        candidates = [d / filename.removeprefix("package://").lstrip("/") for d in dirs]
+        rest = filename.removeprefix("package://").lstrip("/")
+        name = rest.split("/", 1)[0]
+        candidates = [d / rest for d in dirs] + [d.parent / rest for d in dirs if d.name == name]
     elif filename.startswith("file://"):
         candidates = [Path(filename.removeprefix("file://"))]
     elif "://" in filename:
@@ -68,21 +84,37 @@ def resolve_mesh(filename: str, dirs: Sequence[Path]) -> Path | None:
     return next((c for c in candidates if c.is_file()), None)
 
 
-def missing_mesh_warning(link: str, filename: str, dirs: Sequence[Path]) -> str:
-    """The warning for a mesh not found: the link, the file, the folders searched, and a hint if one is the package.
-
-    A folder named like the package of a ``package://NAME/rest`` path is the package
-    itself; the folder to give is its parent (which holds ``NAME/``).
-    """
-    searched = ", ".join(str(d) for d in dirs) or "no folder"
-    hint = ""
+def _package_dir_hint(filename: str) -> str:
+    """What to give ``--package-dir`` so that ``filename`` resolves."""
     if filename.startswith("package://"):
-        name, _, rest = filename.removeprefix("package://").lstrip("/").partition("/")
-        inside = next((d for d in dirs if d.name == name and not (d / name).is_dir()), None)
-        if inside is not None:
-            found = " (the mesh is there)" if (inside / rest).is_file() else ""
-            hint = (
-                f"; {inside} is the package {name!r} itself{found}: give its parent folder, {inside.parent}, "
-                "which holds the package"
-            )
-    return f"link {link!r}: mesh {filename!r} not found (searched {searched}){hint}; its visuals will be skipped"
+        name = filename.removeprefix("package://").lstrip("/").split("/", 1)[0]
+        return f"give --package-dir DIR, DIR being the package folder {name!r} itself or the folder that holds it"
+    if filename.startswith("file://") or Path(filename).is_absolute():
+        return "the path is absolute: --package-dir cannot help, fix the path in the URDF"
+    if "://" in filename:
+        return "only package://, file:// and plain paths are read: fix the path in the URDF"
+    return f"give --package-dir DIR, a folder that holds {filename}"
+
+
+def missing_meshes_warning(
+    missing: Sequence[tuple[str, str]], dirs: Sequence[Path], kind: str = "visual", consequence: str = ""
+) -> str:
+    """One line for all the meshes of a URDF that are not found: how many, the first, the folders searched, a hint.
+
+    ``link 'l1': mesh 'package://ghost/x.stl' and 2 other visual meshes not found (searched A, B);
+    give --package-dir DIR, ...; their visuals will be skipped``
+
+    Args:
+        missing: (link, filename) of each mesh not found, in the URDF's order (at least one).
+        dirs: the folders searched (each named once, in order).
+        kind: "visual" or "collision" (the URDF element).
+        consequence: the last clause (default: the loader's "its/their visuals will be skipped").
+    """
+    link, filename = missing[0]
+    searched = ", ".join(dict.fromkeys(str(d) for d in dirs)) or "no folder"
+    others = len(missing) - 1
+    what = "mesh" if kind == "visual" else f"{kind} mesh"
+    more = f" and {others} other {kind} mesh{'es' if others > 1 else ''}" if others else ""
+    tail = consequence or f"{'their' if others else 'its'} {kind}s will be skipped"
+    hint = _package_dir_hint(filename)
+    return f"link {link!r}: {what} {filename!r}{more} not found (searched {searched}); {hint}; {tail}"

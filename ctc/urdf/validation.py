@@ -49,12 +49,12 @@ file itself with lxml, independent of Pinocchio, and refuses with a
   singular at the random samples is singular everywhere with probability 1;
   singular at q = 0 only gives a warning instead.
 
-Mesh files are not an error: a visual ``<mesh filename>`` that cannot be resolved
-gives a warning naming the link, the file and the folders searched (its visuals will
-be skipped), with a hint when a folder given is the package itself, not its parent.
+Mesh files are not an error: visual ``<mesh filename>`` paths that cannot be resolved
+give one warning (:func:`ctc.urdf.meshes.missing_meshes_warning`) naming how many, the
+first one's link and file, the folders searched and what to give ``--package-dir``.
 Paths are resolved by :func:`ctc.urdf.meshes.resolve_mesh` (as Pinocchio does) in the
-URDF's folder and ``package_dirs``. Collision meshes are not checked (ctc does
-not use them).
+URDF's folder and ``package_dirs``. Collision meshes are not checked here (the
+viewer, which may show them, names those it cannot load).
 
 The file is read by :mod:`ctc.urdf.parse` (which makes the item checks) and M(q)
 checked by :mod:`ctc.urdf.mass_matrix`, the tree by :mod:`ctc.urdf.tree`; this module is
@@ -72,7 +72,7 @@ from pathlib import Path
 from ctc.exceptions import RobotFileError
 from ctc.urdf.bodies import root_welded
 from ctc.urdf.mass_matrix import check_mass_matrix
-from ctc.urdf.meshes import missing_mesh_warning, resolve_mesh
+from ctc.urdf.meshes import missing_meshes_warning, resolve_mesh
 from ctc.urdf.parse import Urdf, file_error, parse_urdf
 from ctc.urdf.tree import check_tree
 
@@ -196,9 +196,9 @@ def check_urdf_text(
     warnings = [*urdf.notes, *_settle_inertials(urdf)]
     warnings += check_mass_matrix(urdf)
     dirs = ([Path(base_dir)] if base_dir is not None else []) + [Path(d) for d in package_dirs]
-    for link, filename in urdf.meshes:
-        if resolve_mesh(filename, dirs) is None:
-            warnings.append(f"{source}: {missing_mesh_warning(link, filename, dirs)}")
+    missing = [(link, filename) for link, filename in urdf.meshes if resolve_mesh(filename, dirs) is None]
+    if missing:
+        warnings.append(f"{source}: {missing_meshes_warning(missing, dirs)}")
     return UrdfCheck(urdf, warnings)
 
 

@@ -1,19 +1,28 @@
-"""What the viewer needs from a robot: its visual geometry, its end-effector path and a camera.
+"""What the viewer draws of a robot: its URDF's visual or collision geometry, or its kinematic skeleton.
 
 No meshcat here: these are Pinocchio computations on a :class:`ctc.robot.Robot`.
 
-Visual geometry is built against the robot's own (possibly reduced) model with
-``pin.buildGeomFromUrdf``. A mesh that cannot be found or read is dropped, with a warning
-naming its link and file; the rest of the robot is kept. Meshes are handed to meshcat as the
-triangles Pinocchio loaded (compact binary, colorable for the ghost), so the ``meshScale``
-that those triangles already include is reset to 1. glTF meshes (``.gltf``, ``.glb``) are
-+Y up (glTF 2.0 spec, "Coordinate System and Units") where URDF frames are +Z up: they are
-turned by +90° about x (:data:`GLTF_TO_URDF`), as Drake does, so that Drake's iiwa14 and Jaco
-stand up.
+:func:`shown_geometry` makes the choice of ``--geometry`` (:data:`ctc.names.GEOMETRY_KINDS`):
+``visual`` (the default) falls back to ``collision`` when no ``<visual>`` loads (none in the URDF,
+or all their meshes missing or unreadable), and ``collision`` to the ``skeleton``
+(:mod:`ctc.viz.skeleton`) when no ``<collision>`` loads either; a robot without a URDF shows its
+skeleton. A fallback is said in one warning line naming the geometry shown. A geometry that loads
+in part is shown as it loads (the links whose meshes are missing show nothing).
+
+The URDF's geometry is built against the robot's own (possibly reduced) model with
+``pin.buildGeomFromUrdf``. A mesh that cannot be found or read is dropped, with a warning; the
+rest of the robot is kept. All the meshes not found make one warning line (how many, the first,
+the folders searched, what to give ``--package-dir``: :func:`ctc.urdf.meshes.missing_meshes_warning`);
+a mesh that cannot be read, one line each. Meshes are handed to meshcat as the triangles Pinocchio
+loaded (compact binary, colorable for the ghost), so the ``meshScale`` that those triangles already
+include is reset to 1. glTF meshes (``.gltf``, ``.glb``) are +Y up (glTF 2.0 spec, "Coordinate
+System and Units") where URDF frames are +Z up: they are turned by +90° about x
+(:data:`GLTF_TO_URDF`), as Drake does, so that Drake's iiwa14 and Jaco stand up. Collision
+geometry, which has no colour in URDF, is drawn in :data:`COLLISION_RGBA`.
 
 Warnings go to a ``warn(message)`` callable when one is given (the CLI prints them in its
-format), else to Python's :func:`warnings.warn` as ``UserWarning``. A missing mesh that the
-robot's load-time check already named (in ``robot.warnings``) is reported with that same
+format), else to Python's :func:`warnings.warn` as ``UserWarning``. Missing visual meshes that the
+robot's load-time check already named (in ``robot.warnings``) are reported with that same
 message, so a caller that prints each distinct message once prints it once.
 """
 
@@ -23,31 +32,54 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from ctc.exceptions import InvalidConfig
+from ctc.names import GEOMETRY_KINDS, GeometryKind
+
 if TYPE_CHECKING:
     from ctc.robot import Robot
 
-#: Vertical field of view of meshcat's default camera [deg], and the picture's aspect (width / height).
-CAMERA_FOV_DEG = 75.0
-CAMERA_ASPECT = 4.0 / 3.0
-
 #: Where the viewer's warnings go: a callable taking one line of text.
 Warn = Callable[[str], None]
+#: The URDF elements that hold geometry.
+UrdfKind = Literal["visual", "collision"]
 
 #: Mesh file suffixes in glTF's +Y-up convention.
 GLTF_SUFFIXES = (".gltf", ".glb")
 #: Placement of a glTF mesh's frame in the URDF's mesh frame: +90° about x, so glTF +Y is URDF +Z
 #: and glTF +Z is URDF −Y ((x, y, z)_glTF -> (x, −z, y)_URDF).
 GLTF_TO_URDF = pin.SE3(np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]), np.zeros(3))
+#: The colour (RGBA in [0, 1]) of collision geometry.
+COLLISION_RGBA = (0.45, 0.55, 0.72, 1.0)
+
+#: The URDF geometries tried, in order, for each ``--geometry`` (the skeleton comes after them).
+_TRIED: dict[GeometryKind, tuple[UrdfKind, ...]] = {
+    "visual": ("visual", "collision"),
+    "collision": ("collision",),
+    "skeleton": (),
+}
+_SHOWN = {"collision": "the <collision> geometry", "skeleton": "the kinematic skeleton"}
 
 
 def python_warning(message: str) -> None:
     """The default ``warn``: a ``UserWarning`` through Python's :mod:`warnings`."""
     warnings.warn(message, UserWarning, stacklevel=3)
+
+
+def check_geometry(geometry: object) -> GeometryKind:
+    """``geometry`` as one of :data:`~ctc.names.GEOMETRY_KINDS`.
+
+    Raises:
+        InvalidConfig: anything else (key ``geometry``, the valid values listed).
+    """
+    for kind in GEOMETRY_KINDS:
+        if geometry == kind:
+            return kind
+    raise InvalidConfig("geometry", f"expected what the animation draws, got {geometry!r}", GEOMETRY_KINDS)
 
 
 def _loader_reason(err: Exception) -> str:
@@ -59,7 +91,7 @@ def _loader_reason(err: Exception) -> str:
     return lines[-1] if lines else type(err).__name__
 
 
-def _mesh_problem(filename: str, found: Path | None, scale: str | None) -> str | None:
+def _mesh_problem(found: Path | None, scale: str | None) -> str | None:
     """Why the viewer cannot show this mesh ("not found", "cannot be read (...)"), or None when it loads."""
     import coal
 
@@ -73,33 +105,60 @@ def _mesh_problem(filename: str, found: Path | None, scale: str | None) -> str |
     return None
 
 
-def _urdf_without_bad_meshes(robot: Robot, urdf: Path, dirs: list[Path], warn: Warn) -> str:
-    """The URDF text with mesh paths made absolute and the visuals whose mesh is missing or unreadable removed."""
+def _missing_line(robot: Robot, urdf: Path, missing: list[tuple[str, str]], dirs: list[Path], kind: UrdfKind) -> str:
+    """The one line for the meshes not found: the load-time check's, when it said it, else the viewer's."""
+    from ctc.urdf.meshes import missing_meshes_warning
+
+    link, filename = missing[0]
+    if kind == "visual":
+        fact = f"link {link!r}: mesh {filename!r}"
+        known = next((w for w in robot.warnings if fact in w and " not found (searched " in w), None)
+        if known is not None:
+            return known
+    links = "those links" if len({name for name, _ in missing}) > 1 else "that link"
+    consequence = f"the viewer shows {links} without {'them' if len(missing) > 1 else 'it'}"
+    return f"{urdf}: {missing_meshes_warning(missing, dirs, kind, consequence)}"
+
+
+def _urdf_without_bad_meshes(robot: Robot, urdf: Path, dirs: list[Path], kind: UrdfKind, warn: Warn) -> tuple[str, int]:
+    """The URDF text with mesh paths made absolute, and the ``kind`` elements whose mesh is missing or unreadable out.
+
+    Returns:
+        the text, and how many elements were removed.
+    """
     from lxml import etree
 
     from ctc.urdf.meshes import resolve_mesh
 
     tree = etree.parse(str(urdf))
+    missing: list[tuple[str, str]] = []
+    removed = 0
+    what = "mesh" if kind == "visual" else "collision mesh"
     for link in tree.getroot().iter("link"):
-        for visual in link.findall("visual"):
-            mesh = visual.find("geometry/mesh")
+        for element in link.findall(kind):
+            mesh = element.find("geometry/mesh")
             if mesh is None:
                 continue
             filename = mesh.get("filename", "")
             found = resolve_mesh(filename, dirs)
-            problem = _mesh_problem(filename, found, mesh.get("scale"))
-            if problem is not None:
-                fact = f"link {link.get('name')!r}: mesh {filename!r} {problem}"
-                known = next((w for w in robot.warnings if fact in w), None)  # the load-time check's words
-                warn(known or f"{urdf}: {fact}; the viewer shows that link without it")
-                link.remove(visual)
-            else:
+            problem = _mesh_problem(found, mesh.get("scale"))
+            if problem is None:
                 mesh.set("filename", str(found))
-    return etree.tostring(tree, encoding="unicode")
+                continue
+            if found is None:
+                missing.append((str(link.get("name")), filename))
+            else:
+                fact = f"link {link.get('name')!r}: {what} {filename!r} {problem}"
+                warn(f"{urdf}: {fact}; the viewer shows that link without it")
+            link.remove(element)
+            removed += 1
+    if missing:
+        warn(_missing_line(robot, urdf, missing, dirs, kind))
+    return etree.tostring(tree, encoding="unicode"), removed
 
 
-def _binary_meshes(geom: pin.GeometryModel) -> pin.GeometryModel:
-    """Copy with mesh files replaced by Pinocchio's loaded triangles (already scaled), glTF turned Z up."""
+def _binary_meshes(geom: pin.GeometryModel, rgba: tuple[float, ...] | None = None) -> pin.GeometryModel:
+    """Copy with mesh files replaced by Pinocchio's loaded triangles (already scaled), glTF turned Z up, in ``rgba``."""
     import coal
 
     out = pin.GeometryModel()
@@ -110,122 +169,117 @@ def _binary_meshes(geom: pin.GeometryModel) -> pin.GeometryModel:
                 obj.placement = obj.placement * GLTF_TO_URDF
             obj.meshPath = ""
             obj.meshScale = np.ones(3)
+        if rgba is not None:
+            obj.meshColor = np.array(rgba)
         out.addGeometryObject(obj)
     return out
 
 
-def visual_model(robot: Robot, warn: Warn | None = None) -> pin.GeometryModel:
-    """The robot's visual geometry for meshcat, attached to ``robot.model``'s joints.
+class UrdfGeometry(NamedTuple):
+    """The URDF's geometry of one kind as the viewer shows it.
 
-    Never raises for missing or unreadable meshes or a missing URDF: it reports each problem
-    once to ``warn`` and returns what could be loaded (possibly nothing).
+    Attributes:
+        model: the geometry that loads, on ``robot.model``'s joints.
+        dropped: how many ``<visual>`` (``<collision>``) elements were left out (mesh missing or unreadable);
+            -1 when the geometry could not be loaded at all (or there is no URDF).
+    """
+
+    model: pin.GeometryModel
+    dropped: int
+
+
+def urdf_geometry(robot: Robot, kind: UrdfKind = "visual", warn: Warn | None = None) -> UrdfGeometry:
+    """The robot's ``<visual>`` or ``<collision>`` geometry for meshcat, attached to ``robot.model``'s joints.
+
+    Never raises for missing or unreadable meshes or a missing URDF: it reports the problems
+    to ``warn`` (all the meshes not found in one line) and returns what could be loaded (possibly nothing).
 
     Args:
         robot: the robot.
+        kind: "visual" or "collision".
         warn: where the warnings go, one line each (None: Python's ``warnings.warn``).
     """
     from ctc.exceptions import RobotFileError
 
     warn = python_warning if warn is None else warn
+    rgba = COLLISION_RGBA if kind == "collision" else None
     if robot.urdf_path is None:
-        warn(f"robot {robot.name!r} has no URDF file: the viewer shows no robot geometry")
-        return pin.GeometryModel()
+        warn(f"robot {robot.name!r} has no URDF file: no {kind} geometry to show")
+        return UrdfGeometry(pin.GeometryModel(), -1)
     try:
-        geom = robot.geometry_model("visual")
+        return UrdfGeometry(_binary_meshes(robot.geometry_model(kind), rgba), 0)
     except RobotFileError:  # a mesh Pinocchio cannot find or read: drop it, keep the rest
-        urdf, dirs = Path(robot.urdf_path), [Path(d) for d in robot.package_dirs]
-        try:
-            text = _urdf_without_bad_meshes(robot, urdf, dirs, warn)
-            geom = pin.buildGeomFromUrdfString(
-                robot.model, text, pin.GeometryType.VISUAL, package_dirs=list(robot.package_dirs)
-            )
-        except (ValueError, RuntimeError, OSError) as err:
-            warn(f"{urdf}: cannot load the visual geometry ({_loader_reason(err)}); the viewer shows none")
-            return pin.GeometryModel()
-    return _binary_meshes(geom)
+        pass
+    urdf, dirs = Path(robot.urdf_path), [Path(d) for d in robot.package_dirs]
+    types = {"visual": pin.GeometryType.VISUAL, "collision": pin.GeometryType.COLLISION}
+    try:
+        text, dropped = _urdf_without_bad_meshes(robot, urdf, dirs, kind, warn)
+        geom = pin.buildGeomFromUrdfString(robot.model, text, types[kind], package_dirs=list(robot.package_dirs))
+    except (ValueError, RuntimeError, OSError) as err:
+        warn(f"{urdf}: cannot load the {kind} geometry ({_loader_reason(err)}); the viewer shows none")
+        return UrdfGeometry(pin.GeometryModel(), -1)
+    return UrdfGeometry(_binary_meshes(geom, rgba), dropped)
 
 
-def tool_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """World positions of the end effector along a motion [m], shape (K, 3).
-
-    Args:
-        robot: the robot.
-        q: joint positions, shape (K, nq).
-
-    The end effector is ``robot.tool_frame``, or the last joint when the robot names none.
-    """
-    model, data = robot.model, robot.data()
-    fid = model.getFrameId(robot.tool_frame) if robot.tool_frame else None
-    out = np.empty((len(q), 3))
-    for k, qk in enumerate(q):
-        pin.forwardKinematics(model, data, qk)
-        if fid is not None:
-            out[k] = pin.updateFramePlacement(model, data, fid).translation
-        else:
-            out[k] = data.oMi[model.njoints - 1].translation
-    return out
-
-
-def _key_points(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """Joint origins and end effector over a motion [m], shape (M, 3)."""
-    model, data = robot.model, robot.data()
-    points = [tool_positions(robot, q)]
-    for qk in q:
-        pin.forwardKinematics(model, data, qk)
-        points.append(np.array([data.oMi[j].translation for j in range(model.njoints)]))
-    return np.vstack(points)
+def visual_model(robot: Robot, warn: Warn | None = None) -> pin.GeometryModel:
+    """The robot's visual geometry for meshcat (:func:`urdf_geometry` of ``<visual>``)."""
+    return urdf_geometry(robot, "visual", warn).model
 
 
 @dataclass(frozen=True)
-class Camera:
-    """A camera looking at ``target`` from ``position`` (world frame [m], z up), each shape (3,).
+class ShownGeometry:
+    """What the animation draws of a robot, and what its ghost draws.
 
-    ``extent`` [m] is the largest distance of a framed point from ``target``.
+    Attributes:
+        kind: the geometry shown (after any fallback).
+        requested: the geometry asked for.
+        model: its objects, on ``robot.model``'s joints.
+        ghost: the objects of the desired motion's ghost (for the skeleton: its bones and tips only).
     """
 
-    target: np.ndarray
-    position: np.ndarray
-    extent: float = 1.0
+    kind: GeometryKind
+    requested: GeometryKind
+    model: pin.GeometryModel
+    ghost: pin.GeometryModel
 
 
-def _view_direction(points: np.ndarray) -> np.ndarray:
-    """Unit vector from the target towards the camera: across the plane of least motion, slightly from above."""
-    centered = points - points.mean(axis=0)
-    _, vecs = np.linalg.eigh(centered.T @ centered)  # (3, 3), ascending variance
-    normal = vecs[:, 0]
-    horizontal = np.array([normal[0], normal[1], 0.0])
-    if np.linalg.norm(horizontal) < 0.5:  # motion mostly horizontal: look from an oblique corner
-        return np.array([1.0, -1.0, 1.2]) / np.linalg.norm([1.0, -1.0, 1.2])
-    horizontal /= np.linalg.norm(horizontal)
-    if horizontal @ np.array([1.0, -1.0, 0.0]) < 0:  # prefer the camera on the -y / +x side
-        horizontal = -horizontal
-    d = horizontal + np.array([0.0, 0.0, 0.35])
-    return d / np.linalg.norm(d)
+def _nothing_of(kind: UrdfKind, got: UrdfGeometry) -> str:
+    """Why ``got`` shows nothing: "no <visual> in the URDF", "none of its 3 <visual> loads"..."""
+    if got.dropped < 0:
+        return f"its <{kind}> geometry cannot be loaded"
+    if got.dropped == 0:
+        return f"no <{kind}> in the URDF"
+    return f"its only <{kind}> does not load" if got.dropped == 1 else f"none of its {got.dropped} <{kind}> loads"
 
 
-def camera_for(robot: Robot, q: np.ndarray, q_des: np.ndarray | None = None, margin: float = 1.2) -> Camera:
-    """A camera that frames every joint and end-effector position of the motion(s).
+def shown_geometry(robot: Robot, geometry: GeometryKind = "visual", warn: Warn | None = None) -> ShownGeometry:
+    """The geometry the animation draws: ``geometry``, or its fallback (see the module docstring).
 
     Args:
         robot: the robot.
-        q: joint positions, shape (K, nq).
-        q_des: desired joint positions, shape (K, nq), or None.
-        margin: factor >= 1 on the tight framing.
+        geometry: "visual", "collision" or "skeleton".
+        warn: receives the mesh warnings and, on a fallback, one line naming what is shown instead
+            (None: Python's ``warnings.warn``).
 
-    The picture (vertical field of view :data:`CAMERA_FOV_DEG`, aspect :data:`CAMERA_ASPECT`)
-    holds all those points with ``margin`` to spare, plus room for the link thickness.
+    Raises:
+        InvalidConfig: ``geometry`` is none of :data:`~ctc.names.GEOMETRY_KINDS`.
     """
-    points = _key_points(robot, q if q_des is None else np.vstack([q, q_des]))
-    center = 0.5 * (points.min(axis=0) + points.max(axis=0))
-    d = _view_direction(points)
-    right = np.cross(-d, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, -d)
-    rel = points - center
-    half_w = np.abs(rel @ right).max() + 0.05
-    half_h = np.abs(rel @ up).max() + 0.05
-    depth = np.abs(rel @ d).max()
-    tan_v = np.tan(np.radians(CAMERA_FOV_DEG) / 2)
-    dist = margin * max(half_h / tan_v, half_w / (tan_v * CAMERA_ASPECT)) + depth
-    extent = float(np.linalg.norm(rel, axis=1).max())
-    return Camera(target=center, position=center + dist * d, extent=extent)
+    from ctc.viz.skeleton import GHOST_PARTS, skeleton_model
+
+    requested = check_geometry(geometry)
+    warn = python_warning if warn is None else warn
+    reasons: list[str] = []
+    if robot.urdf_path is None and requested != "skeleton":
+        reasons.append(f"robot {robot.name!r} has no URDF file")
+    else:
+        for kind in _TRIED[requested]:
+            got = urdf_geometry(robot, kind, warn)
+            if got.model.ngeoms > 0:
+                if reasons:
+                    warn(f"{robot.urdf_path}: {' and '.join(reasons)}: the animation shows {_SHOWN[kind]} instead")
+                return ShownGeometry(kind, requested, got.model, got.model.copy())
+            reasons.append(_nothing_of(kind, got))
+    if reasons:
+        where = "" if robot.urdf_path is None else f"{robot.urdf_path}: "
+        warn(f"{where}{' and '.join(reasons)}: the animation shows {_SHOWN['skeleton']} instead")
+    return ShownGeometry("skeleton", requested, skeleton_model(robot), skeleton_model(robot, GHOST_PARTS))

@@ -13,9 +13,12 @@ which the browser plays at true speed times ``rate`` (its "Animations" panel can
       from ctc.viz.viewer import show_inline
       show_inline(robot, result.t, result.q, result.q_des)   # last line of the cell
 
-Every function that builds a scene takes ``warn``, a callable that receives each warning once, as one
-line (a mesh that cannot be found or read, geometry Pinocchio cannot show); without it they go to
-Python's :func:`warnings.warn`. Nothing here prints a warning itself.
+Every function that builds a scene takes ``geometry``, what is drawn of the robot: ``"visual"`` (the
+default), ``"collision"`` or ``"skeleton"``, with the fallbacks of :func:`ctc.viz.geometry.shown_geometry`
+(a robot without meshes shows its collision geometry or its kinematic skeleton, never nothing); and
+``warn``, a callable that receives each warning once, as one line (the meshes that cannot be found or
+read, a fallback taken, geometry Pinocchio cannot show); without it they go to Python's
+:func:`warnings.warn`. Nothing here prints a warning itself.
 
 meshcat is imported only when a scene is built, never when this module is imported.
 """
@@ -34,7 +37,9 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ctc.exceptions import InvalidConfig
-from ctc.viz.geometry import Camera, Warn, camera_for, python_warning, tool_positions, visual_model
+from ctc.names import GeometryKind
+from ctc.viz.camera import Camera, camera_for, tool_positions
+from ctc.viz.geometry import Warn, check_geometry, python_warning, shown_geometry
 from ctc.viz.record import check_record, frame_indices
 from ctc.viz.server import LocalScene, LoopbackServer, import_meshcat
 
@@ -212,6 +217,7 @@ def build_scene(
     *,
     fps: float = 30.0,
     rate: float = 1.0,
+    geometry: GeometryKind = "visual",
     warn: Warn | None = None,
 ) -> None:
     """Fill a meshcat visualizer with the robot, the ghost, the paths, the camera and the animation.
@@ -224,24 +230,26 @@ def build_scene(
         q_des: desired joint positions, shape (N, nq), or None (no ghost, no desired path).
         fps: animation frames per second of record time [1/s].
         rate: playback speed relative to true time (0.5 = slow motion).
+        geometry: what is drawn of the robot, "visual", "collision" or "skeleton", with the fallbacks of
+            :func:`ctc.viz.geometry.shown_geometry` (a fallback is said to ``warn``).
         warn: receives each warning once, one line (None: Python's ``warnings.warn``).
 
     Raises:
         InvalidTrajectory: the arrays have wrong shapes, non-finite values or times that do not increase
             (the message names the first bad sample, see :func:`ctc.viz.record.check_record`).
-        InvalidConfig: fps or rate is not a finite number > 0.
+        InvalidConfig: fps or rate is not a finite number > 0, or ``geometry`` is none of the three.
     """
     import meshcat.animation
 
     times, qs_actual, qs_des = check_record(robot, t, q, q_des)
     fps, rate = _check_positive("fps", fps), _check_positive("rate", rate)
-    warn = _once(warn)
+    geometry, warn = check_geometry(geometry), _once(warn)
     idx = frame_indices(times, fps)  # (K,)
-    geom = visual_model(robot, warn)
+    shown = shown_geometry(robot, geometry, warn)
     style_scene(vis)
-    viz = {"robot": (_robot_visualizer(vis, robot, geom, "robot", warn), qs_actual)}
+    viz = {"robot": (_robot_visualizer(vis, robot, shown.model, "robot", warn), qs_actual)}
     if qs_des is not None:
-        viz["desired"] = (_robot_visualizer(vis, robot, geom.copy(), "desired", warn, GHOST_RGBA), qs_des)
+        viz["desired"] = (_robot_visualizer(vis, robot, shown.ghost, "desired", warn, GHOST_RGBA), qs_des)
         _add_path(vis, "desired", tool_positions(robot, qs_des[idx]), DESIRED_PATH_RGB)
     _add_path(vis, "actual", tool_positions(robot, qs_actual[idx]), ACTUAL_PATH_RGB)
     set_camera(vis, camera_for(robot, qs_actual[idx], None if qs_des is None else qs_des[idx]))
@@ -265,6 +273,7 @@ def scene_html(
     *,
     fps: float = 30.0,
     rate: float = 1.0,
+    geometry: GeometryKind = "visual",
     warn: Warn | None = None,
 ) -> str:
     """The self-contained HTML page of the animated scene (meshcat's ``static_html()``), as text.
@@ -272,7 +281,7 @@ def scene_html(
     Arguments as for :func:`build_scene`.
     """
     vis = import_meshcat().Visualizer(window=LocalScene())
-    build_scene(vis, robot, t, q, q_des, fps=fps, rate=rate, warn=warn)
+    build_scene(vis, robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn)
     return vis.static_html()
 
 
@@ -285,6 +294,7 @@ def export_html(
     *,
     fps: float = 30.0,
     rate: float = 1.0,
+    geometry: GeometryKind = "visual",
     warn: Warn | None = None,
 ) -> Path:
     """Write the animation as one HTML file that opens offline (no server, no network).
@@ -295,7 +305,7 @@ def export_html(
         the absolute path written.
     """
     out = Path(path).expanduser().resolve()
-    html = scene_html(robot, t, q, q_des, fps=fps, rate=rate, warn=warn)
+    html = scene_html(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(html, encoding="utf-8")
     return out
@@ -310,6 +320,7 @@ def show_inline(
     fps: float = 30.0,
     rate: float = 1.0,
     height: int = 400,
+    geometry: GeometryKind = "visual",
     warn: Warn | None = None,
 ) -> HTML:
     """The animation as an IPython HTML object for a notebook cell (no server needed).
@@ -319,7 +330,7 @@ def show_inline(
     from IPython.display import HTML
     from meshcat.visualizer import srcdoc_escape
 
-    page = srcdoc_escape(scene_html(robot, t, q, q_des, fps=fps, rate=rate, warn=warn))
+    page = srcdoc_escape(scene_html(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn))
     return HTML(
         f'<div style="height: {int(height)}px; width: 100%; overflow: hidden; resize: both">'
         f'<iframe srcdoc="{page}" style="width: 100%; height: 100%; border: none"></iframe></div>'
@@ -359,6 +370,7 @@ class LiveViewer:
         *,
         fps: float = 30.0,
         rate: float = 1.0,
+        geometry: GeometryKind = "visual",
         warn: Warn | None = None,
     ) -> None:
         """Replace the scene with this run and start its animation (arguments as for :func:`build_scene`).
@@ -369,7 +381,7 @@ class LiveViewer:
         if self.vis is None:
             raise RuntimeError("LiveViewer.show: the viewer is closed")
         self.vis.delete()
-        build_scene(self.vis, robot, t, q, q_des, fps=fps, rate=rate, warn=warn)
+        build_scene(self.vis, robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn)
 
     def close(self) -> None:
         """Stop the server process and close the connection (idempotent)."""
@@ -393,12 +405,13 @@ def play(
     *,
     fps: float = 30.0,
     rate: float = 1.0,
+    geometry: GeometryKind = "visual",
     warn: Warn | None = None,
 ) -> LiveViewer:
     """Start a :class:`LiveViewer`, print its URL and show the run; the caller closes it."""
     viewer = LiveViewer()
     try:
-        viewer.show(robot, t, q, q_des, fps=fps, rate=rate, warn=warn)
+        viewer.show(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn)
     except BaseException:
         viewer.close()
         raise
@@ -420,6 +433,7 @@ def view_arrays(
     fps: float = 30.0,
     rate: float = 1.0,
     wait: Callable[[], Any] = _wait_for_enter,
+    geometry: GeometryKind = "visual",
     warn: Warn | None = None,
 ) -> Path | None:
     """What the CLI calls: write ``html`` if given, and/or show the run live until ``wait()`` returns.
@@ -435,6 +449,7 @@ def view_arrays(
         fps: animation frames per second of record time [1/s].
         rate: playback speed relative to true time.
         wait: the blocking call of the live mode.
+        geometry: what is drawn of the robot (see :func:`build_scene`).
         warn: receives each warning once, one line (None: Python's ``warnings.warn``).
 
     Returns:
@@ -442,15 +457,18 @@ def view_arrays(
 
     Raises:
         InvalidTrajectory: a bad record (see :func:`ctc.viz.record.check_record`), before any file or server.
-        InvalidConfig: fps or rate is not a finite number > 0.
+        InvalidConfig: fps or rate is not a finite number > 0, or a bad ``geometry``, before any file or server.
     """
     t, q, q_des = check_record(robot, t, q, q_des)
     fps, rate, warn = _check_positive("fps", fps), _check_positive("rate", rate), _once(warn)
-    written = export_html(robot, t, q, q_des, html, fps=fps, rate=rate, warn=warn) if html is not None else None
+    geometry = check_geometry(geometry)
+    written = None
+    if html is not None:
+        written = export_html(robot, t, q, q_des, html, fps=fps, rate=rate, geometry=geometry, warn=warn)
     if written is not None:
         print(f"animation written to {written}")
     if live:
-        with play(robot, t, q, q_des, fps=fps, rate=rate, warn=warn):
+        with play(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn):
             try:
                 wait()
             except (KeyboardInterrupt, EOFError):

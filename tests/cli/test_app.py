@@ -41,6 +41,7 @@ def test_simulate_and_compare_share_one_set_of_run_flags():
     parsers = subparsers()
     simulate, compare = flags(parsers["simulate"]), flags(parsers["compare"])
     own_simulate = {"--controller", "--record", "--record-every", "--html", "--view", "--rate", "--progress"}
+    own_simulate.add("--geometry")  # an animation flag, as --html and --rate
     own_compare = {"--controllers"}
     assert simulate - own_simulate == compare - own_compare
     assert {"--engine", "--seed", "--payload", "--kp", "--wn", "--control-period"} <= compare

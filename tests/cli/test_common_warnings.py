@@ -57,15 +57,19 @@ def test_python_warnings_are_printed_once_in_ctcs_format(tmp_path, capsys, monke
 
 
 def test_the_same_mesh_warning_of_loader_and_viewer_is_printed_once(mesh_robot, tmp_path, capsys):
-    """A missing mesh, reported by the loader and again by the viewer (--html): one warning line."""
+    """A missing mesh, reported by the loader and again by the viewer (--html): one warning line about it.
+
+    (The other line says what the animation shows instead: no <visual> loads.)
+    """
     out = tmp_path / "out"
     argv = ["--robot", str(mesh_robot), "--duration", "0.05", "--no-figures", "--out", str(out)]
     code, _, err = cli(capsys, "simulate", *argv, "--html", str(out / "a.html"))
     assert code == 0
-    (line,) = err.splitlines()
+    (line,) = [line for line in err.splitlines() if "gone.stl" in line]
     assert line.startswith("ctc simulate: warning: ") and "'meshes/gone.stl' not found" in line
     code, _, err = cli(capsys, "view", str(out), "--html", str(out / "b.html"))
-    assert code == 0 and len(err.splitlines()) == 1 and err.startswith("ctc view: warning: ")
+    assert code == 0 and len([line for line in err.splitlines() if "gone.stl" in line]) == 1
+    assert all(line.startswith("ctc view: warning: ") for line in err.splitlines())
     assert cli(capsys, "view", str(out), "--html", str(out / "b.html"), "--quiet")[::2] == (0, "")
 
 

@@ -379,17 +379,17 @@ def test_missing_mesh_is_a_warning_naming_link_and_file(tmp_path):
     assert f"(searched {tmp_path})" in warning
 
 
-def test_a_package_dir_that_is_the_package_itself_gets_a_hint(tmp_path):
-    """--package-dir .../mypkg for package://mypkg/...: the warning says to give its parent, which holds mypkg."""
+def test_a_package_dir_may_be_the_package_itself_or_its_parent(tmp_path):
+    """--package-dir .../mypkg (the package itself) or its parent: package://mypkg/... resolves either way."""
     (tmp_path / "mypkg" / "meshes").mkdir(parents=True)
     (tmp_path / "mypkg" / "meshes" / "a.stl").write_bytes(b"solid a\nendsolid a\n")
     path = tmp_path / "elsewhere" / "r.urdf"
     path.parent.mkdir()
     path.write_text(with_mesh("package://mypkg/meshes/a.stl"))
-    (warning,) = validate_urdf_file(path, package_dirs=[str(tmp_path / "mypkg")])
-    assert f"{tmp_path / 'mypkg'} is the package 'mypkg' itself (the mesh is there)" in warning
-    assert f"give its parent folder, {tmp_path}" in warning
+    assert validate_urdf_file(path, package_dirs=[str(tmp_path / "mypkg")]) == []
     assert validate_urdf_file(path, package_dirs=[str(tmp_path)]) == []
+    (warning,) = validate_urdf_file(path)
+    assert "give --package-dir DIR, DIR being the package folder 'mypkg' itself or the folder that holds it" in warning
 
 
 def test_relative_and_package_meshes_resolve(tmp_path):

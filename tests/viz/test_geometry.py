@@ -15,7 +15,8 @@ from visual_arms import BAR_RGB, BOX_RGB, arm_urdf, visual
 
 from ctc.robot import load_robot
 from ctc.viz import viewer
-from ctc.viz.geometry import Camera, visual_model
+from ctc.viz.camera import Camera
+from ctc.viz.geometry import visual_model
 from ctc.viz.server import LocalScene, import_meshcat
 
 

@@ -22,7 +22,8 @@ from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.robot import Robot, load_robot
 from ctc.two_link.params import TABLE1
 from ctc.viz import viewer
-from ctc.viz.geometry import CAMERA_ASPECT, CAMERA_FOV_DEG, camera_for, tool_positions, visual_model
+from ctc.viz.camera import CAMERA_ASPECT, CAMERA_FOV_DEG, camera_for, tool_positions
+from ctc.viz.geometry import visual_model
 from ctc.viz.record import frame_indices
 from ctc.viz.server import BRIDGE_SCRIPT, LocalScene, import_meshcat
 
@@ -294,7 +295,7 @@ def test_notebook_cell_holds_the_page(two_link):
 
 def test_importing_the_viewer_does_not_import_meshcat():
     """The viewer modules import meshcat only when a scene is built."""
-    modules = "ctc.viz.viewer, ctc.viz.geometry, ctc.viz.server"
+    modules = "ctc.viz.viewer, ctc.viz.geometry, ctc.viz.camera, ctc.viz.skeleton, ctc.viz.server"
     code = f"import sys, {modules}; print([m for m in sys.modules if m.startswith('meshcat')])"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
@@ -424,8 +425,8 @@ def test_missing_mesh_warns_and_keeps_the_rest(tmp_path):
         assert viewer.export_html(robot, t, np.zeros((11, 2)), path=tmp_path / "a.html").is_file()
 
 
-def test_robot_without_urdf_warns_and_exports_paths_only(two_link, tmp_path):
-    """No URDF behind the model: a warning, no robot geometry, the page is still written."""
+def test_robot_without_urdf_warns_and_exports(two_link, tmp_path):
+    """No URDF behind the model: a warning, the page is still written (with the skeleton, see test_geometry_choice)."""
     robot = Robot(model=two_link.model, name="bare", source="memory", tool_frame="tool")
     with pytest.warns(UserWarning, match="no URDF"):
         assert viewer.export_html(robot, np.array([0.0, 1.0]), np.zeros((2, 2)), path=tmp_path / "b.html").is_file()
