@@ -133,6 +133,20 @@ class KernelUnavailable(CtcError, ImportError):
         self.joint = joint
 
 
+class CacheEntryDamaged(KernelUnavailable):
+    """A compiled model in the cache that fails its check (no record, other bytes, truncated, no functions).
+
+    Engine "generated" builds it again, once, instead of loading it.
+
+    Attributes:
+        path: the file concerned.
+    """
+
+    def __init__(self, message: object, *, path: str | None = None) -> None:
+        super().__init__(message)
+        self.path = path
+
+
 class OutputDirError(CtcError, FileExistsError):
     """An output folder that holds files ctc did not write (use ``--force``)."""
 

@@ -1,9 +1,9 @@
 """The ``ctc`` command: a thin layer that parses, calls the library, prints and writes.
 
 One module per command (:mod:`.check`, :mod:`.gains`, :mod:`.simulate`, :mod:`.compare`, :mod:`.derive`,
-:mod:`.identify`, :mod:`.excite`, :mod:`.sweep`, :mod:`.view`, :mod:`.robots`, :mod:`.bench`), each with
-``add_parser(sub)`` and ``run(args, warn)``; the flags they share, and the one road from flags to a run
-spec and a robot, in :mod:`.common`; the parser and :func:`main` in :mod:`.app`.
+:mod:`.identify`, :mod:`.excite`, :mod:`.sweep`, :mod:`.view`, :mod:`.robots`, :mod:`.bench`, :mod:`.cache`),
+each with ``add_parser(sub)`` and ``run(args, warn)``; the flags they share, and the one road from flags to
+a run spec and a robot, in :mod:`.common`; the parser and :func:`main` in :mod:`.app`.
 
 Exit codes: 0 success, 1 a check or run that failed on its own terms (a diverged
 run: its partial record is written), 2 bad input (any :class:`ctc.exceptions.CtcError`,

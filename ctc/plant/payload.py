@@ -46,8 +46,9 @@ class Payload:
 
     Raises:
         InvalidConfig: an empty link name, a mass that is negative or not finite, a centre of mass or an
-            inertia of the wrong length or not finite, an inertia that is not positive semi-definite (the
-            key named: ``mass``, ``com``, ``inertia``).
+            inertia of the wrong length or not finite, an inertia that is not positive semi-definite, a mass
+            and centre of mass whose inertia about the link's origin overflows (the key named: ``mass``,
+            ``com``, ``inertia``).
     """
 
     link: str
@@ -66,6 +67,14 @@ class Payload:
             raise InvalidConfig("mass", f"expected a mass >= 0 [kg], got {m!r}")
         object.__setattr__(self, "mass", float(m))
         object.__setattr__(self, "com", _vector(self.com, 3, "com"))
+        c = np.array(self.com)
+        with np.errstate(over="ignore", invalid="ignore"):  # what the origin's inertia adds: m c, m (|c|² 1 − c cᵀ)
+            about_origin = m * c, m * (float(c @ c) * np.eye(3) - np.outer(c, c))
+        if not all(np.all(np.isfinite(x)) for x in about_origin):
+            raise InvalidConfig(
+                "mass", f"mass {m:g} kg at com {list(self.com)} m has an inertia about the link's origin that is not "
+                "finite (m |c|^2 overflows)"
+            )  # fmt: skip
         if self.inertia is not None:
             object.__setattr__(self, "inertia", _vector(self.inertia, 6, "inertia"))
             moments = np.linalg.eigvalsh(self.inertia_matrix())
@@ -121,8 +130,9 @@ def with_payloads(model: pin.Model, payloads: Sequence[Payload]) -> pin.Model:
     """A copy of ``model`` with the payloads added to the inertias of the joints that carry their links.
 
     Raises:
-        InvalidConfig: a link that the model does not have (the links are listed), or a link fixed to
-            the world (a payload there never moves: it cannot change the dynamics).
+        InvalidConfig: a link that the model does not have (the links are listed), a link fixed to the
+            world (a payload there never moves: it cannot change the dynamics), or a joint whose inertia
+            with the payloads is not finite (``plant.payload``).
     """
     out = model.copy()
     for p in payloads:
@@ -135,4 +145,9 @@ def with_payloads(model: pin.Model, payloads: Sequence[Payload]) -> pin.Model:
             )
         body = pin.Inertia(p.mass, np.array(p.com), p.inertia_matrix())  # about the link's origin, in its frame
         out.inertias[frame.parentJoint] = out.inertias[frame.parentJoint] + frame.placement.act(body)
+        if not np.all(np.isfinite(out.inertias[frame.parentJoint].toDynamicParameters())):
+            raise InvalidConfig(
+                "plant.payload", f"the inertia of joint {out.names[frame.parentJoint]!r} with the payloads on "
+                f"{p.link!r} is not finite (masses {p.mass:g} kg and up overflow)"
+            )  # fmt: skip
     return out

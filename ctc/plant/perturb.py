@@ -89,7 +89,8 @@ def perturbed(model: pin.Model, percent: float, seed: int) -> pin.Model:
         seed: the random seed.
 
     Raises:
-        InvalidConfig: a percent outside [0, 100) or a seed that is not an integer ≥ 0.
+        InvalidConfig: a percent outside [0, 100) or a seed that is not an integer ≥ 0, or a body whose
+            perturbed inertia is not finite (numbers near the float range: ``plant.perturb``).
     """
     if isinstance(percent, bool) or not isinstance(percent, int | float) or not (0 <= percent < 100):
         raise InvalidConfig("plant.perturb.percent", f"expected a number in [0, 100) [%], got {percent!r}")
@@ -105,6 +106,21 @@ def perturbed(model: pin.Model, percent: float, seed: int) -> pin.Model:
         params = np.asarray(out.inertias[i].toDynamicParameters(), dtype=float)
         if params[0] <= 0 or not math.isfinite(params[0]):
             continue  # a massless body: nothing to perturb
-        root = square_root(pseudo_inertia(params)) * (1.0 + p * u)
-        out.inertias[i] = pin.Inertia.FromDynamicParameters(dynamic_parameters(root @ root.T))
+        out.inertias[i] = pin.Inertia.FromDynamicParameters(_perturbed_parameters(params, p, u, out.names[i]))
+    return out
+
+
+def _perturbed_parameters(params: FloatArray, p: float, u: FloatArray, joint: str) -> FloatArray:
+    """One body's perturbed parameters (module docstring); refused when they are not finite."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        try:
+            root = square_root(pseudo_inertia(params)) * (1.0 + p * u)
+            out = dynamic_parameters(root @ root.T)
+        except np.linalg.LinAlgError:  # J itself overflowed
+            out = np.full(10, math.nan)
+    if not np.all(np.isfinite(out)):
+        raise InvalidConfig(
+            "plant.perturb", f"the perturbed inertia of joint {joint!r} is not finite (its parameters reach "
+            f"{float(np.max(np.abs(params))):.3g}, too near the largest float)"
+        )  # fmt: skip
     return out

@@ -27,6 +27,7 @@ import math
 import os
 import resource
 import time
+import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
@@ -36,7 +37,7 @@ from ctc.sweeps.cases import SEED_KEY, CaseSet
 from ctc.sweeps.chunk import ChunkTask, context_for, run_chunk
 from ctc.sweeps.executors import Executor, make_executor
 from ctc.sweeps.folder import RESULTS, SUMMARY, SweepFolder
-from ctc.sweeps.prepare import prepare
+from ctc.sweeps.prepare import PreparedCase, prepare
 from ctc.sweeps.progress import SweepProgress
 from ctc.sweeps.result import SweepResult
 from ctc.sweeps.spec import SweepSpec, as_spec
@@ -63,7 +64,9 @@ def spec_digest(spec: SweepSpec) -> str:
 def check_cases(spec: SweepSpec, cases: CaseSet) -> None:
     """Build every axis value into a case's input (the other axes at their first case's values), running nothing.
 
-    Grid and choice axes are tried at every value, distributions at both bounds.
+    Grid and choice axes are tried at every value, distributions at both bounds. On engine "generated",
+    a UserWarning names the axes whose values change the plant's or the controller's model (each such case
+    compiles its own library).
 
     Raises:
         InvalidConfig: the first refused value, named as ``[sweep] "key" = value`` with the reason; a
@@ -74,16 +77,40 @@ def check_cases(spec: SweepSpec, cases: CaseSet) -> None:
     first = cases[0]
     failures: list[tuple[str, Any, Exception]] = []
     passed: set[str] = set()
+    models: dict[str, set[tuple[str, ...]]] = {}  # engine "generated": the models each axis's values give
     for axis in spec.axes:
         for value in axis.extremes():
             try:
-                prepare(base.with_values({**first.values, axis.key: value, SEED_KEY: first.seed}), memo)
+                case = prepare(base.with_values({**first.values, axis.key: value, SEED_KEY: first.seed}), memo)
                 passed.add(axis.key)
+                if case.engine == "generated":
+                    models.setdefault(axis.key, set()).add(_generated_keys(case))
             except CtcError as err:
                 failures.append((axis.key, value, err))
     if failures:
         key, value, cause = next((f for f in failures if f[0] in passed), failures[0])
         raise InvalidConfig(f'[sweep] "{key}" = {value!r}', str(cause)) from cause
+    _warn_compiling(spec, sorted(key for key, found in models.items() if len(found) > 1))
+
+
+def _generated_keys(case: PreparedCase) -> tuple[str, ...]:
+    """The model keys engine "generated" compiles for a case: the plant's and the controller model's."""
+    from ctc.engines.dynamics_writer import model_key
+
+    robot = getattr(case.inp.controller, "robot", None)
+    return (model_key(case.inp.plant), model_key(robot.model) if robot is not None else "")
+
+
+def _warn_compiling(spec: SweepSpec, axes: list[str]) -> None:
+    """Warn when engine "generated" would compile the dynamics of (nearly) every case: axes that change a model."""
+    if axes:
+        keys = ", ".join(repr(a) for a in axes)
+        warnings.warn(
+            f"engine 'generated': the sweep's {keys} change the robot's dynamics, so its cases compile their own "
+            f"libraries (up to {spec.n}, 0.1 s to tens of seconds of the C compiler each, kept up to the cache's "
+            'size cap); engine = "kernel" runs them without compiling',
+            stacklevel=3,
+        )
 
 
 def chunk_size_for(spec: SweepSpec, todo: int, workers: int) -> int:

@@ -113,6 +113,7 @@ JSON_ERRORS = {
     "gains": ["gains", "--wn", "6", "--json"],  # --wn without --zeta
     "robots": ["robots", "--json", "--no-such-flag"],
     "bench": ["bench", "--json", "--threads", "0"],
+    "cache": ["cache", "empty", "--json"],  # no such action
 }
 
 

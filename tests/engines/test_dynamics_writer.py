@@ -281,8 +281,8 @@ def test_a_library_in_the_cache_is_loaded_without_the_compiler(tmp_path):
 def test_two_processes_compiling_the_same_model_at_once_both_succeed(tmp_path):
     """Two processes compile the same model at the same moment (a $CC that waits for both): both load it.
 
-    Each compiles in its own temporary folder and moves its library into place atomically; no temporary
-    folder is left behind.
+    Each compiles in its own temporary folder and moves its library and its record into place atomically; no
+    temporary folder is left behind.
     """
     arrived = tmp_path / "arrived"
     arrived.mkdir()
@@ -298,9 +298,11 @@ def test_two_processes_compiling_the_same_model_at_once_both_succeed(tmp_path):
     assert [p.returncode for p in runs] == [0, 0], [e for _, e in outputs]
     assert all('"compiled_now": true' in out for out, _ in outputs)
     assert len(list(arrived.iterdir())) == 2
-    assert [p.name for p in (tmp_path / "cache" / "generated").iterdir()] == [
-        f"ctc_dynamics_{generated.model_key(load_robot('two_link').model)}.so"
-    ]
+    key = generated.model_key(load_robot("two_link").model)
+    assert sorted(p.name for p in (tmp_path / "cache" / "generated").iterdir()) == [
+        f"ctc_dynamics_{key}.json",
+        f"ctc_dynamics_{key}.so",
+    ]  # the library and its integrity record
 
 
 def _spherical_model() -> pin.Model:
@@ -356,7 +358,9 @@ def test_a_sweep_on_engine_generated_gives_the_kernels_rows(tmp_path, monkeypatc
     monkeypatch.setenv("CTC_CACHE", str(tmp_path))
     spec = {"duration": 0.2, "plant": {"payload": {"link": "link2", "mass": 0.0}},
             "sweep": {"controller.kp": [10, 160], "plant.payload.mass": [0.0, 0.8]}}  # fmt: skip
-    ours, base = (sweep({**spec, "engine": e}, workers=1).table.to_pylist() for e in ("generated", "kernel"))
+    with pytest.warns(UserWarning, match="'plant.payload.mass' change the robot's dynamics"):  # a library per mass
+        ours = sweep({**spec, "engine": "generated"}, workers=1).table.to_pylist()
+    base = sweep({**spec, "engine": "kernel"}, workers=1).table.to_pylist()
     assert len(ours) == len(base) == 4
     for a, b in zip(ours, base, strict=True):
         assert a["status"] == b["status"] == "completed"

@@ -7,13 +7,25 @@ the laws that call it (ctc, feedforward, pd_gravity; pd calls none). The adaptiv
 plant's forward dynamics are generated.
 
 - :mod:`ctc.engines.dynamics_writer.writer`: the C writer (:func:`c_source`), the joints it writes
-  (:func:`unsupported_joint`).
-- :mod:`ctc.engines.dynamics_writer.library`: compiling and the cache (:func:`compiled`, :func:`model_key`).
+  (:func:`unsupported_joint`), the numbers it refuses (:func:`non_finite`).
+- :mod:`ctc.engines.dynamics_writer.library`: compiling, its bounds, and loading (:func:`compiled`, :func:`model_key`).
+- :mod:`ctc.engines.dynamics_writer.trust`: what may be loaded (private folders, the user's own files,
+  integrity records, whole ELF libraries).
+- :mod:`ctc.engines.dynamics_writer.cache`: the cache on disk: its entries, size cap and eviction, ``ctc cache``.
 """
 
 from __future__ import annotations
 
-from ctc.engines.dynamics_writer.library import GeneratedDynamics, cache_folder, compiled, model_key
-from ctc.engines.dynamics_writer.writer import c_source, unsupported_joint
+from ctc.engines.dynamics_writer.cache import cache_folder
+from ctc.engines.dynamics_writer.library import GeneratedDynamics, compiled, model_key
+from ctc.engines.dynamics_writer.writer import c_source, non_finite, unsupported_joint
 
-__all__ = ["GeneratedDynamics", "c_source", "cache_folder", "compiled", "model_key", "unsupported_joint"]
+__all__ = [
+    "GeneratedDynamics",
+    "c_source",
+    "cache_folder",
+    "compiled",
+    "model_key",
+    "non_finite",
+    "unsupported_joint",
+]

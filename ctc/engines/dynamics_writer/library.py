@@ -1,39 +1,91 @@
-"""The compiled library of one model's generated dynamics: compiled once, cached on disk by the model's hash.
+"""The compiled library of one model's generated dynamics: built once, checked, cached on disk by the model's hash.
 
 :func:`compiled` writes the model's C (:func:`ctc.engines.dynamics_writer.writer.c_source`), compiles it with
-the C compiler (``$CC``, else ``cc`` or ``gcc``; ``-O2``, no fast-math, no FMA contraction) into the
-cache folder (``$CTC_CACHE/generated``, else ``~/.cache/ctc/generated``) under a name holding
-:func:`model_key`, and loads it with :mod:`ctypes`. A library already in the cache is loaded without
-compiling; one loaded in this process is reused. Two processes that compile the same model at once
-both succeed: each compiles in its own temporary folder inside the cache folder and moves its library
-into place with :func:`os.replace` (atomic on one file system), so a reader sees a whole library or none.
+the C compiler (``$CC``, else ``cc`` or ``gcc``; ``-O2``, no fast-math, no FMA contraction) into the cache
+folder (:mod:`ctc.engines.dynamics_writer.cache`) under a name holding :func:`model_key`, with an integrity
+record beside it, and loads it with :mod:`ctypes`. A library already in the cache is loaded without
+compiling once it passes the checks of :mod:`ctc.engines.dynamics_writer.trust` (private folder, the user's
+own files, the bytes of the record, a whole ELF library with both functions); one that fails them is built
+again, once; a folder or file that is not the user's own is refused. One loaded in this process is reused.
+
+Bounds (each refusal is a :class:`~ctc.exceptions.KernelUnavailable`: engine "auto" then runs the kernel
+and says why in one line):
+
+- the C: at most :data:`MAX_SOURCE_LINES` lines (written until the bound, never past it): gcc took 18–25 s
+  and 490 MB here for a 30-joint chain's 13 536 lines (about where generated code stops paying), 9 s and
+  330 MB for 25 joints' 9 722, and 402 s and 2.9 GB for 60 joints' 27 703;
+- the compiler: at most ``$CTC_COMPILE_TIMEOUT`` seconds (default :data:`COMPILE_TIMEOUT_S`), then it and
+  every process it started are killed;
+- engine "auto" builds only models of at most :data:`AUTO_MAX_LINES` lines of C (see :func:`compiled`);
+- the cache: the size cap of :mod:`ctc.engines.dynamics_writer.cache`, least recently used entries
+  evicted after each build.
+
+Two processes that compile the same model at once both succeed: each compiles in its own temporary folder
+inside the cache folder, loads what it built from there, and moves the library and its record into place
+with :func:`os.replace` (atomic on one file system). A build that fails, times out or is interrupted
+leaves nothing: its temporary folder is removed (a killed one is removed by a later build once stale).
 """
 
 from __future__ import annotations
 
 import ctypes
 import hashlib
+import math
 import os
+import re
 import shlex
 import shutil
+import signal
 import subprocess
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from ctc.engines.dynamics_writer import cache
+from ctc.engines.dynamics_writer.trust import (
+    Loaded,
+    load_checked,
+    private_folder,
+    read_checked,
+    read_library,
+    write_record,
+)
 from ctc.engines.dynamics_writer.writer import c_source, joint_kind
-from ctc.exceptions import KernelUnavailable
+from ctc.exceptions import CacheEntryDamaged, InvalidConfig, KernelUnavailable
 
-__all__ = ["GENERATOR_VERSION", "GeneratedDynamics", "cache_folder", "compile_library", "compiled", "model_key"]
+__all__ = [
+    "AUTO_MAX_LINES",
+    "COMPILE_TIMEOUT_S",
+    "GENERATOR_VERSION",
+    "MAX_SOURCE_LINES",
+    "TIMEOUT_VARIABLE",
+    "GeneratedDynamics",
+    "compile_library",
+    "compile_timeout",
+    "compiled",
+    "model_key",
+]
 
 #: Part of every model key: a change of the C writer that changes its output bumps it (old libraries stay unused).
 GENERATOR_VERSION = "2"
 
 #: The compiler's flags: optimised, no errno from sqrt (pure functions), IEEE arithmetic kept (no FMA contraction).
 CFLAGS = ("-O2", "-shared", "-fPIC", "-fno-math-errno", "-ffp-contract=off")
+
+#: The most lines of C written for a model: about a 30-joint chain (13 536 lines: 18–25 s and 490 MB of gcc
+#: here), where generated code stops being faster than Pinocchio's.
+MAX_SOURCE_LINES = 15_000
+#: The most lines of C engine "auto" compiles: 10 joints of mixed axes (1 897 lines, 1.7–3.5 s of gcc here)
+#: or 14 parallel ones (1 943); the Panda's 1 305 lines take ~1 s, the two-link arm's 104 lines 0.1 s.
+AUTO_MAX_LINES = 2_000
+#: The compiler's time bound where ``$CTC_COMPILE_TIMEOUT`` is not set [s].
+COMPILE_TIMEOUT_S = 120.0
+#: The environment variable of the compiler's time bound [s].
+TIMEOUT_VARIABLE = "CTC_COMPILE_TIMEOUT"
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,72 +131,207 @@ def model_key(model: pin.Model) -> str:
     return digest.hexdigest()[:32]
 
 
-def cache_folder() -> Path:
-    """Where compiled models are kept: ``$CTC_CACHE/generated`` or ``~/.cache/ctc/generated``."""
-    root = os.environ.get("CTC_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "ctc")
-    return Path(root) / "generated"
-
-
-def compiled(model: pin.Model) -> GeneratedDynamics:
+def compiled(model: pin.Model, *, auto: bool = False) -> GeneratedDynamics:
     """The model's generated dynamics, compiled on first use and cached by :func:`model_key` (on disk and here).
 
+    Args:
+        model: the model to generate.
+        auto: for engine "auto": build only a model of at most :data:`AUTO_MAX_LINES` lines of C. The rule:
+            the build is paid once per model and every later run loads the library, while generated code
+            saves 7–30 µs a step here (two-link 10.4 → 3.6 µs, 7 joints 15.3 → 4.2, 20 joints 67 → 37): a
+            default 10 s run saves 0.07–0.3 s, so a build of ≤ ~2 s (≤ 2 000 lines) is repaid within about
+            ten runs, a 20-joint build (6.5 s) only after twenty, a 30-joint one (25 s) never. A library
+            already in the cache is loaded whatever its size (nothing to pay).
+
     Raises:
-        KernelUnavailable: an unsupported joint (named in ``joint``), no C compiler, a compiler error
-            (its message), or a cache folder that cannot be written.
+        KernelUnavailable: an unsupported joint (named in ``joint``) or a non-finite number in the model, C
+            longer than the bound, no C compiler, a compiler error or timeout, a cache folder that cannot be
+            written or is not private, a library there that is not the user's own.
+        InvalidConfig: ``$CTC_COMPILE_TIMEOUT`` or ``$CTC_CACHE_MAX_BYTES`` is no valid value.
     """
     key = model_key(model)
     if key in _LOADED:
         return _LOADED[key]
-    library = cache_folder() / f"ctc_dynamics_{key}.so"
-    compiled_now = not library.is_file()
-    if compiled_now:
-        try:
-            compile_library(model, library)
-        except OSError as err:  # the cache folder cannot be made or written
-            raise KernelUnavailable(
-                f"generated dynamics: cannot write the compiled model in {library.parent} ({err.strerror or err}); "
-                "set CTC_CACHE to a writable folder"
-            ) from err
-    lib = ctypes.CDLL(str(library))
-    rnea, forward = (ctypes.cast(getattr(lib, name), ctypes.c_void_p).value for name in ("ctc_rnea", "ctc_forward"))
-    out = GeneratedDynamics(library, int(rnea or 0), int(forward or 0), lib, compiled_now)
+    folder = private_folder(cache.cache_root(), cache.cache_folder())
+    library = cache.library_path(folder, key)
+    loaded = _from_disk(library, key)
+    compiled_now = loaded is None
+    if loaded is None:
+        cap = cache.max_bytes()
+        loaded = _build(model, library, AUTO_MAX_LINES if auto else MAX_SOURCE_LINES, auto)
+        cache.evict(folder, key, cap)
+    out = GeneratedDynamics(library, loaded.rnea, loaded.forward, loaded.library, compiled_now)
     _LOADED[key] = out
     return out
+
+
+def _from_disk(library: Path, key: str) -> Loaded | None:
+    """The cached library, checked and loaded (and marked used); None when absent or damaged (built again)."""
+    if not os.path.lexists(library):
+        return None
+    record = cache.record_path(library)
+    try:
+        _, st = read_checked(library, record, key)
+        loaded = load_checked(library, st)
+    except CacheEntryDamaged:
+        return None
+    try:
+        os.utime(record)  # the entry's last use, for eviction
+    except OSError:
+        pass  # evicted meanwhile by another process: the library is loaded all the same
+    return loaded
+
+
+def compile_library(model: pin.Model, library: Path, *, max_lines: int = MAX_SOURCE_LINES) -> Loaded:
+    """Write the model's C and compile it into ``library`` with its record (the first use's cost, once per model).
+
+    ``library``'s folder must be private (:func:`~ctc.engines.dynamics_writer.trust.private_folder`).
+
+    Raises:
+        KernelUnavailable: an unsupported joint, C beyond ``max_lines``, no C compiler, a compiler error or
+            timeout, or what it built is no loadable library with both functions.
+    """
+    private_folder(library.parent)
+    return _build(model, library, max_lines, auto=False)
+
+
+def _size_bound(auto: bool) -> str:
+    if auto:
+        return (
+            f"more than engine 'auto' builds ({AUTO_MAX_LINES}: its build would cost more than runs save; "
+            "engine 'generated' builds it)"
+        )
+    return f"the bound of generated code ({MAX_SOURCE_LINES}: ~30 joints, where it stops being faster)"
+
+
+def _build(model: pin.Model, library: Path, max_lines: int, auto: bool) -> Loaded:
+    """Compile the model into a private temporary folder beside ``library``, load it there, move it into place.
+
+    Raises:
+        KernelUnavailable: see :func:`compile_library`; also a folder that cannot be written (named).
+    """
+    source = c_source(model, max_lines=max_lines, bound=_size_bound(auto))
+    command, timeout = _compiler(), compile_timeout()
+    start = time.perf_counter()
+    try:
+        with tempfile.TemporaryDirectory(
+            dir=library.parent, prefix=cache.BUILD_PREFIX, ignore_cleanup_errors=True
+        ) as tmp:
+            build = Path(tmp)
+            (build / "dynamics.c").write_text(source)
+            _run_compiler(command, build, library.name, timeout)
+            data, loaded = _load_built(build / library.name, command[0])
+            facts = {
+                "robot": model.name, "nq": model.nq, "nv": model.nv, "source_lines": source.count("\n"),
+                "build_s": round(time.perf_counter() - start, 3),
+            }  # fmt: skip
+            record = build / cache.record_path(library).name
+            write_record(record, model_key(model), data, facts)
+            os.replace(build / library.name, library)  # atomic: another process may compile the same model meanwhile
+            os.replace(record, cache.record_path(library))
+    except OSError as err:  # the folder cannot be written (full, read-only ...)
+        raise KernelUnavailable(
+            f"generated dynamics: cannot write the compiled model in {library.parent} ({err.strerror or err}); "
+            "set CTC_CACHE to a writable folder"
+        ) from err
+    return loaded
+
+
+def _load_built(built: Path, compiler: str) -> tuple[bytes, Loaded]:
+    """What the compiler made, as bytes and loaded (before it is moved into the cache)."""
+    try:
+        os.chmod(built, 0o600)  # the compiler's umask may leave it group-writable
+        data, st = read_library(built)
+        return data, load_checked(built, st)
+    except (CacheEntryDamaged, OSError) as err:
+        raise KernelUnavailable(
+            f"generated dynamics: the C compiler {compiler!r} made no usable library: {err}"
+        ) from err
 
 
 def _compiler() -> list[str]:
     """The C compiler's command: ``$CC`` (split as a shell would), else ``cc`` or ``gcc`` on the PATH."""
     cc = os.environ.get("CC")
-    if cc:
-        return shlex.split(cc)
-    found = shutil.which("cc") or shutil.which("gcc")
-    if not found:
-        raise KernelUnavailable("generated dynamics: no C compiler (cc or gcc on the PATH; or set CC)")
-    return [found]
+    try:
+        command = shlex.split(cc) if cc else []
+    except ValueError as err:
+        raise KernelUnavailable(f"generated dynamics: $CC = {cc!r} is no command ({err})") from err
+    if not command:
+        found = shutil.which("cc") or shutil.which("gcc")
+        if not found:
+            raise KernelUnavailable("generated dynamics: no C compiler (cc or gcc on the PATH; or set CC)")
+        return [found]
+    if os.sep in command[0]:  # the compiler runs in the build folder: a relative path from here
+        command[0] = os.path.abspath(command[0])
+    return command
 
 
-def compile_library(model: pin.Model, library: Path) -> None:
-    """Write the model's C and compile it into ``library`` (the first use's cost, paid once per model).
-
-    The compiler writes into a private temporary folder beside ``library``; the result is moved into place
-    with :func:`os.replace`.
+def compile_timeout() -> float:
+    """The compiler's time bound [s]: ``$CTC_COMPILE_TIMEOUT``, else :data:`COMPILE_TIMEOUT_S`.
 
     Raises:
-        KernelUnavailable: an unsupported joint, no C compiler, or a compiler error.
+        InvalidConfig: a value that is not a number of seconds > 0.
     """
-    source = c_source(model)
-    command = _compiler()
-    library.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as tmp:
-        c_file, built = Path(tmp) / "dynamics.c", Path(tmp) / library.name
-        c_file.write_text(source)
-        try:
-            done = subprocess.run(
-                [*command, *CFLAGS, "-o", str(built), str(c_file), "-lm"], capture_output=True, text=True
-            )
-        except OSError as err:
-            raise KernelUnavailable(f"generated dynamics: cannot run the C compiler {command[0]!r}: {err}") from err
-        if done.returncode != 0 or not built.is_file():
-            message = (done.stderr or done.stdout).strip()[-500:]
-            raise KernelUnavailable(f"generated dynamics: the C compiler {command[0]!r} failed: {message}")
-        os.replace(built, library)  # atomic: another process may compile the same model meanwhile
+    text = os.environ.get(TIMEOUT_VARIABLE, "").strip()
+    if not text:
+        return COMPILE_TIMEOUT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise InvalidConfig(TIMEOUT_VARIABLE, f"expected a number of seconds > 0, got {text!r}")
+    return value
+
+
+def _run_compiler(command: list[str], build: Path, output: str, timeout: float) -> None:
+    """Run the compiler in ``build`` (its own process group), at most ``timeout`` seconds.
+
+    Raises:
+        KernelUnavailable: it cannot start, fails, makes no file, or runs too long (then it and its children
+            are killed); Ctrl-C kills them too and is raised again.
+    """
+    argv = [*command, *CFLAGS, "-o", output, "dynamics.c", "-lm"]
+    try:
+        proc = subprocess.Popen(
+            argv, cwd=build, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True, errors="replace", start_new_session=True,
+        )  # fmt: skip
+    except OSError as err:
+        raise KernelUnavailable(f"generated dynamics: cannot run the C compiler {command[0]!r}: {err}") from err
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _stop(proc)
+        raise KernelUnavailable(
+            f"generated dynamics: the C compiler {command[0]!r} ran longer than {timeout:g} s "
+            f"(${TIMEOUT_VARIABLE}) and was stopped; nothing was kept"
+        ) from None
+    except BaseException:  # Ctrl-C: the compiler, in its own session, did not get it
+        _stop(proc)
+        raise
+    if proc.returncode != 0 or not (build / output).is_file():
+        raise KernelUnavailable(
+            f"generated dynamics: the C compiler {command[0]!r} failed: {_one_line(stderr or stdout)}"
+        )
+
+
+def _stop(proc: subprocess.Popen[str]) -> None:
+    """Kill the compiler's process group and reap it, without reading pipes a straggler may hold open."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except OSError:
+        proc.kill()  # the group is gone already
+    proc.wait()
+    for pipe in (proc.stdout, proc.stderr):
+        if pipe is not None:
+            pipe.close()
+
+
+_ESCAPES = re.compile(r"\x1b\[[0-?]*[ -/]*[@-~]|\x1b\][^\x07\x1b]*(?:\x07|\x1b\\)?|[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def _one_line(text: str) -> str:
+    """The compiler's output as one printable line: terminal escapes and control characters removed, last 500."""
+    lines = [line.strip() for line in _ESCAPES.sub("", text.replace("\r", "\n")).splitlines()]
+    return " | ".join(line for line in lines if line)[-500:] or "(no message)"

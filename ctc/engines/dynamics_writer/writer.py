@@ -15,10 +15,16 @@ bodies that do not move with joint j vanish at generation time). Conventions are
 (spatial motion = (linear, angular) in the joint frame, ``jointPlacements`` from the parent joint;
 a continuous joint's (cos θ, sin θ) used as given, as Pinocchio does). ``model.armature`` is in both,
 as in Pinocchio's RNEA and ABA; ``model.rotorInertia`` is in neither (Pinocchio's RNEA ignores it).
+
+Every constant written is a finite number: a model with a number that is not (a placement, inertia,
+armature or gravity; named by joint), or whose constants overflow when folded, is refused, never
+written as ``inf`` or ``nan``. The C grows as nv² (104 lines for the two-link arm, 1 305 for the Panda,
+13 536 for a 30-joint chain): ``max_lines`` stops the writer at a bound instead of writing past it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +32,7 @@ import pinocchio as pin
 
 from ctc.exceptions import KernelUnavailable
 
-__all__ = ["JointKind", "c_source", "joint_kind", "unsupported_joint"]
+__all__ = ["JointKind", "c_source", "joint_kind", "non_finite", "unsupported_joint"]
 
 #: Pinocchio's joint models the generator writes (``shortname()`` without "JointModel"), by kind:
 #: "R" revolute (nq = 1), "C" continuous (revolute unbounded, nq = 2), "P" prismatic.
@@ -76,17 +82,24 @@ def unsupported_joint(model: pin.Model) -> tuple[str, str] | None:
     return None
 
 
+class _TooLong(Exception):
+    """The C being written has passed its bound of lines."""
+
+
 class _Code:
     """Straight-line C: scalars fold at generation time, intermediate results go to named temporaries."""
 
-    def __init__(self) -> None:
+    def __init__(self, max_lines: float = math.inf) -> None:
         self.lines: list[str] = []
         self._count = 0
+        self.max_lines = max_lines
 
     def let(self, value: Scalar) -> Scalar:
         """``value`` as a constant or a variable (an expression is assigned to a new temporary)."""
         if isinstance(value, float) or value.isidentifier() or value.replace("[", "").replace("]", "").isidentifier():
             return value
+        if len(self.lines) >= self.max_lines:
+            raise _TooLong
         name = f"t{self._count}"
         self._count += 1
         self.lines.append(f"  const double {name} = {value};")
@@ -98,6 +111,11 @@ class _Code:
 
 def _lit(x: Scalar) -> str:
     if isinstance(x, float):
+        if not math.isfinite(x):  # the model's numbers are finite (checked): a product of them overflowed
+            raise KernelUnavailable(
+                f"generated dynamics: a constant of the model's C is {x!r} (a product of the model's numbers "
+                "overflows): not written as C"
+            )
         text = repr(x)
         return f"({text})" if x < 0 else text
     return x
@@ -281,43 +299,91 @@ def _inertia_times(jt: _Joint, v: list[Scalar], w: list[Scalar], code: _Code) ->
     return lin, code.vec(_vadd(_matvec(jt.inertia, w), _cross(jt.lever, lin)))
 
 
-def c_source(model: pin.Model) -> str:
+def non_finite(model: pin.Model) -> tuple[str, str] | None:
+    """The first joint with a number that is not finite, and which (joint name, what); None when all are finite.
+
+    Checked: each joint's placement in its parent, its body's inertia (mass, centre of mass, rotational
+    inertia), its armature; gravity (named "gravity").
+    """
+    if not np.all(np.isfinite(model.gravity.linear)):
+        return "gravity", f"gravity {np.asarray(model.gravity.linear).tolist()}"
+    for i in range(1, model.njoints):
+        inertia, iv, nv_i = model.inertias[i], model.joints[i].idx_v, model.joints[i].nv
+        parts = {
+            "placement": model.jointPlacements[i].homogeneous,
+            "inertia": inertia.toDynamicParameters(),
+            "armature": np.asarray(model.armature)[iv : iv + nv_i],
+        }
+        for what, x in parts.items():
+            if not np.all(np.isfinite(x)):
+                return model.names[i], f"{what} {np.asarray(x).ravel().tolist()}"
+    return None
+
+
+def c_source(model: pin.Model, *, max_lines: int | None = None, bound: str = "") -> str:
     """The C file: ``ctc_rnea(q, v, a, tau)`` and ``ctc_forward(q, v, u, acc)`` for this model.
 
     ``q`` has nq entries, ``v``, ``a``, ``tau``, ``u`` and ``acc`` nv; both functions are pure (no state, no
     allocation), so the kernel's threads may call them at once.
 
+    Args:
+        model: the model to write.
+        max_lines: the most lines of C to write (None: no bound); the writer stops once past it.
+        bound: what the bound is, for the message (e.g. "the bound of generated code (15000)").
+
     Raises:
-        KernelUnavailable: the model has a joint the generator does not write (see :func:`unsupported_joint`).
+        KernelUnavailable: the model has a joint the generator does not write (see :func:`unsupported_joint`),
+            a number that is not finite (:func:`non_finite`; the joint named) or constants that overflow, or
+            its C is longer than ``max_lines``.
     """
     bad = unsupported_joint(model)
     if bad is not None:
         raise KernelUnavailable(f"generated dynamics: {bad[1]}", joint=bad[0])
+    wrong = non_finite(model)
+    if wrong is not None:
+        where = "the model's" if wrong[0] == "gravity" else f"joint {wrong[0]!r}'s"
+        raise KernelUnavailable(
+            f"generated dynamics: {where} {wrong[1]} is not finite: not written as C",
+            joint=None if wrong[0] == "gravity" else wrong[0],
+        )
+    limit = math.inf if max_lines is None else max_lines
+    try:
+        lines = _functions(model, limit)
+    except _TooLong:
+        lines = None
+    if lines is None or len(lines) > limit:
+        tail = f", {bound}" if bound else ""
+        raise KernelUnavailable(
+            f"generated dynamics: the model's C (nv = {model.nv}) is longer than {max_lines} lines{tail}"
+        )
+    return "\n".join(lines)
+
+
+def _functions(model: pin.Model, limit: float) -> list[str]:
+    """The file's lines (raises _TooLong once a function's body passes ``limit`` lines)."""
     nv = model.nv
     gravity = _consts(model.gravity.linear)
-    rnea = _Code()
+    rnea = _Code(limit)
     tau = _rnea(_joints(model, rnea), rnea, [f"v[{k}]" for k in range(nv)], [f"a[{k}]" for k in range(nv)], gravity)
     body = [*rnea.lines, *(f"  tau[{k}] = {_lit(t)};" for k, t in enumerate(tau))]
-    fwd = _Code()
+    fwd = _Code(limit - len(body))
     joints = _joints(model, fwd)
     h = _rnea(joints, fwd, [f"v[{k}]" for k in range(nv)], [0.0] * nv, gravity)
     columns = [_rnea(joints, fwd, None, [1.0 if k == j else 0.0 for k in range(nv)], [0.0] * 3) for j in range(nv)]
     lines = [*fwd.lines, *_cholesky_solve(columns, h, nv)]
-    return "\n".join(
-        [
-            "/* Generated by ctc.engines.dynamics_writer: RNEA and forward dynamics of one model (do not edit). */",
-            "#include <math.h>",
-            "",
-            "void ctc_rnea(const double* q, const double* v, const double* a, double* tau) {",
-            *body,
-            "}",
-            "",
-            "void ctc_forward(const double* q, const double* v, const double* u, double* acc) {",
-            *lines,
-            "}",
-            "",
-        ]
-    )
+    return [
+        "/* Generated by ctc.engines.dynamics_writer: RNEA and forward dynamics of one model (do not edit). */",
+        "#include <math.h>",
+        "",
+        "void ctc_rnea(const double* q, const double* v, const double* a, double* tau) {",
+        *body,
+        "}",
+        "",
+        "void ctc_forward(const double* q, const double* v, const double* u, double* acc) {",
+        *lines,
+        "}",
+        "",
+    ]
 
 
 def _cholesky_solve(columns: list[list[Scalar]], h: list[Scalar], nv: int) -> list[str]:
