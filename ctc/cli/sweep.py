@@ -19,10 +19,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add("spec", metavar="SPEC.toml", help="the sweep spec: base run spec, overrides, [sweep] kind and axes")
     add("--out", default="sweep", metavar="DIR", help="the sweep's folder (default sweep/); with --replay, the run's")
     add("--executor", choices=EXECUTORS, default="threads", help="where the cases run (default threads)")
-    add("--scheduler", metavar="tcp://HOST:PORT", help="an existing dask cluster (--executor dask)")
+    scheduler_help = (
+        "an existing dask cluster (--executor dask); it is trusted with pickles: its scheduler and workers run "
+        "the code ctc sends and ctc unpickles what they return, so give only a cluster you trust (tls:// on a "
+        "shared network)"
+    )
+    add("--scheduler", metavar="tcp://HOST:PORT", help=scheduler_help)
     add("--workers", type=positive_int, help="threads, processes or LocalCluster workers (default: all cores)")
     add("--replay", metavar="CASE", help="run one case (id, unique id prefix or index) and write its run folder")
-    add("--force", action="store_true", help="start anew a folder of another spec (or of foreign files)")
+    force_help = (
+        "start anew a folder of another sweep's spec, or write beside files no sweep wrote (never over "
+        "files of a sweep's names: summary.json, results.parquet, spec.json, parts/, the figures)"
+    )
+    add("--force", action="store_true", help=force_help)
     add("--no-figures", action="store_true", help="no heat map / CDF / scatter figures")
     add("--quiet", action="store_true", help="no progress, no summary, no warnings")
     p.set_defaults(func=run)

@@ -323,10 +323,12 @@ def excitation(
         seed: seed of the random series.
 
     Raises:
-        InvalidConfig: harmonics < 2, a period that is not positive, a margin outside (0, 1], or
-            limits that leave no feasible motion.
+        InvalidConfig: harmonics < 2, a period that is not positive, a margin outside (0, 1], a grid
+            and constraints beyond the memory budget (:func:`excitation_bytes`), or limits that leave no
+            feasible motion.
     """
     _check(harmonics, period, margin, random_trials, starts)
+    _check_memory(harmonics, robot.nv)
     regressor = Regressor(robot, FrictionColumns(tuple(friction)))
     base = base_parameters(regressor, seed=seed)
     basis = FourierBasis.on_grid(
@@ -364,6 +366,36 @@ def _check(harmonics: int, period: float, margin: float, trials: int, starts: in
         raise InvalidConfig(
             "random_trials", f"expected at least one random trial and one start, got {trials}, {starts}"
         )
+
+
+def excitation_bytes(harmonics: int, nv: int) -> float:
+    """The estimated memory of the optimisation [bytes]: ~ 160 H² (11 + 32 nv²) for N = 20 H samples.
+
+    The basis holds ~11 N H numbers while it is built (sines, cosines, their derivatives, the three maps);
+    the linear constraints stack [G_q ⊗ I; −G_q ⊗ I; G_v ⊗ I; −G_v ⊗ I], (4 N nv, (2H − 1) nv), and SLSQP
+    holds their Jacobian and its own copies: ~16 N (2H − 1) nv² numbers.
+    """
+    n = SAMPLES_PER_HARMONIC * float(harmonics)
+    return 8.0 * n * (11.0 * harmonics + 16.0 * (2.0 * harmonics - 1.0) * nv * nv)
+
+
+def _check_memory(harmonics: int, nv: int) -> None:
+    """Refuse harmonics whose optimisation would not fit in the memory budget (before anything is built)."""
+    from ctc.budget import memory_budget
+
+    need, budget = excitation_bytes(harmonics, nv), memory_budget()
+    if need <= budget:
+        return
+    per_h2 = excitation_bytes(2, nv) / 4  # the estimate grows as H²
+    fit = max(2, int(math.sqrt(budget / per_h2)))
+    while fit > 2 and excitation_bytes(fit, nv) > budget:
+        fit -= 1
+    raise InvalidConfig(
+        "harmonics",
+        f"{harmonics} harmonics for {nv} joints need about {need / 2**30:.3g} GiB for the optimisation's grid of "
+        f"{SAMPLES_PER_HARMONIC * harmonics} samples and its constraints, more than the memory budget of "
+        f"{budget / 2**30:.3g} GiB: take at most {fit} harmonics",
+    )
 
 
 def _optimise(

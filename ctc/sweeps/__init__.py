@@ -5,9 +5,9 @@ A spec (:mod:`.spec`) names a base run config, overrides for every case, and axe
 cases' inputs are built on shared models (:mod:`.loop_inputs`), run in chunks as kernel batches
 (:mod:`.chunk`) on an executor (:mod:`.executors`: threads, processes, dask), and only their figures
 are kept (:mod:`.metrics`, :mod:`.table`); a folder (:mod:`.folder`) makes a sweep resumable, with
-its summary (:mod:`.summary`) and figures (:mod:`.figures`). :func:`sweep` (:mod:`.runner`) is the
-entry, :class:`SweepResult` (:mod:`.result`) its result, :func:`replay` (:mod:`.replay`) runs one case
-again with its full record.
+its summary (:mod:`.summary`) and figures (:mod:`.figures`); its memory is estimated before it starts
+(:mod:`.memory`). :func:`sweep` (:mod:`.runner`) is the entry, :class:`SweepResult` (:mod:`.result`)
+its result, :func:`replay` (:mod:`.replay`) runs one case again with its full record.
 
 pyarrow, dask and tqdm come with ``pip install 'ctc[sweep]'``; they are imported when used.
 

@@ -36,17 +36,23 @@ from ctc.exceptions import InvalidConfig
 __all__ = [
     "DESIGNS",
     "DISTRIBUTIONS",
+    "INT64_MAX",
+    "INT64_MIN",
     "Axis",
     "Design",
     "Distribution",
     "axis_from_value",
     "design_matrix",
     "grid_size",
+    "json_problem",
 ]
 
 #: How a sweep combines its axes into cases (``[sweep] kind``).
 Design = Literal["grid", "random", "lhs"]
 DESIGNS: tuple[Design, ...] = get_args(Design)
+
+#: The range of an int64 column (an axis of whole numbers is one; the kernel's integers are too).
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 
 #: What a random or Latin-hypercube axis draws from.
 Distribution = Literal["values", "uniform", "loguniform", "integers", "choice"]
@@ -83,17 +89,70 @@ class Axis:
         if self.kind in ("values", "choice"):
             k = len(self.values)
             return [self.values[min(int(x * k), k - 1)] for x in u]
-        lo, hi = (float(x) for x in self.values)
-        if self.kind == "uniform":
-            return [float(v) for v in lo + u * (hi - lo)]
-        if self.kind == "loguniform":
-            return [float(v) for v in lo * np.exp(u * math.log(hi / lo))]
-        span = int(hi) - int(lo) + 1  # integers
+        if self.kind in ("uniform", "loguniform"):
+            return self.draws(u).tolist()
+        lo, hi = self.values  # integers (whole numbers within int64)
+        span = int(hi) - int(lo) + 1
         return [int(lo) + min(int(x * span), span - 1) for x in u]
+
+    def draws(self, u: np.ndarray) -> np.ndarray:
+        """The values of a uniform or log-uniform axis at ``u``, shape (len(u),) (inf where they overflow)."""
+        lo, hi = (float(x) for x in self.values)
+        with np.errstate(over="ignore", invalid="ignore"):
+            if self.kind == "uniform":
+                return lo + u * (hi - lo)
+            return lo * np.exp(u * math.log(hi / lo))
+
+    def check_draws(self, values: np.ndarray) -> None:
+        """Refuse drawn values that are not finite numbers (bounds near the float range's end).
+
+        Args:
+            values: the values :meth:`draws` gave, shape (n,), case by case.
+
+        Raises:
+            InvalidConfig: the first case whose value is not finite, named with the bounds.
+        """
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            i = int(bad[0])
+            raise InvalidConfig(
+                f'[sweep] "{self.key}"',
+                f"{self.kind} = {list(self.values)!r} draws {float(values[i])!r} for case {i} "
+                f"({bad.size} of {len(values)} cases): give bounds whose draws stay finite",
+            )
 
 
 def _finite_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if isinstance(value, int) and not isinstance(value, bool):
+        return INT64_MIN <= value <= INT64_MAX
+    return isinstance(value, float) and math.isfinite(value)
+
+
+def json_problem(value: Any, path: str = "") -> tuple[str, str] | None:
+    """Where and why a value has no JSON form a case can be known by; None when it has one.
+
+    A case's id hashes its values as JSON and its table stores them: numbers must be finite, whole
+    numbers within int64, and the rest strings, booleans, lists and tables of these (or null).
+
+    Returns:
+        ``(path, reason)``: the dotted path inside ``value`` (``""`` for itself, ``"[1].mass"``) and why.
+    """
+    if value is None or isinstance(value, bool | str):
+        return None
+    if isinstance(value, int):
+        inside = INT64_MIN <= value <= INT64_MAX
+        return None if inside else (path, f"a whole number of {len(str(abs(value)))} digits, outside int64")
+    if isinstance(value, float):
+        return None if math.isfinite(value) else (path, "not a finite number")
+    if isinstance(value, list | tuple):
+        found = (json_problem(v, f"{path}[{k}]") for k, v in enumerate(value))
+    elif isinstance(value, Mapping):
+        if not all(isinstance(k, str) for k in value):
+            return path, "a table with keys that are not strings"
+        found = (json_problem(v, f"{path}.{k}" if path else k) for k, v in value.items())
+    else:
+        return path, f"a {type(value).__name__}, not a number, string, boolean, list or table"
+    return next((p for p in found if p is not None), None)
 
 
 def axis_from_value(key: str, value: Any, design: Design) -> Axis:
@@ -107,6 +166,7 @@ def axis_from_value(key: str, value: Any, design: Design) -> Axis:
     if isinstance(value, list):
         if not value:
             raise InvalidConfig(where, "expected at least one value, got an empty list")
+        _check_values(where, value)
         if design != "grid":
             return axis_from_value(key, {"choice": value}, design)
         seen: list[Any] = []
@@ -127,14 +187,38 @@ def axis_from_value(key: str, value: Any, design: Design) -> Axis:
     if not isinstance(params, list) or not params:
         raise InvalidConfig(where, f"expected {kind} = [...] with a list, got {params!r}")
     if kind == "choice":
+        _check_values(where, params)
         return Axis(key, "choice", tuple(params))
+    _check_values(where, params)
     if len(params) != 2 or not all(map(_finite_number, params)) or params[0] > params[1]:
         raise InvalidConfig(where, f"expected {kind} = [lo, hi] with finite numbers lo <= hi, got {params!r}")
     if kind == "loguniform" and params[0] <= 0:
         raise InvalidConfig(where, f"expected loguniform bounds > 0, got {params!r}")
     if kind == "integers" and not all(isinstance(p, int) for p in params):
         raise InvalidConfig(where, f"expected integers = [lo, hi] with whole numbers, got {params!r}")
+    lo, hi = (float(p) for p in params)
+    with np.errstate(over="ignore"):
+        spread = hi - lo if kind == "uniform" else hi / lo if kind == "loguniform" else 0.0
+    if not math.isfinite(spread):
+        what = "hi - lo" if kind == "uniform" else "hi / lo"
+        raise InvalidConfig(
+            where, f"{kind} = {params!r}: {what} overflows the float range: the draws would not be finite"
+        )
     return Axis(key, kind, tuple(params))
+
+
+def _check_values(where: str, values: list[Any]) -> None:
+    """Refuse listed values (or bounds) without a JSON form (:func:`json_problem`), naming the first."""
+    for item in values:
+        found = json_problem(item)
+        if found is not None:
+            path, reason = found
+            raise InvalidConfig(where, f"the value {_short(item)} is {reason}" + (f" (at {path})" if path else ""))
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:40]}...({len(text)} characters)"
 
 
 def _same(a: Any, b: Any) -> bool:

@@ -30,7 +30,10 @@ from ctc.sweeps.cases import Case
 from ctc.sweeps.metrics import CaseStatus, failed_row, metrics_of_output
 from ctc.sweeps.prepare import PreparedCase, prepare
 
-__all__ = ["ChunkTask", "context_for", "run_chunk"]
+__all__ = ["CHUNK_BYTES", "MAX_CHUNK", "ChunkTask", "context_for", "run_chunk"]
+
+#: The most cases in one chunk, and the record memory one chunk may take [bytes].
+MAX_CHUNK, CHUNK_BYTES = 128, 64 * 2**20
 
 
 @dataclass(frozen=True)
@@ -113,7 +116,7 @@ def _run_batch(
     start = time.perf_counter()
     try:
         outputs: list[LoopOutput | Exception] = list(_outputs(engine, prepared, threads))
-    except CtcError:  # one input the kernel refuses: run them one by one to fail that one alone
+    except Exception:  # one input the kernel refuses (or cannot convert): run them one by one to fail that one alone
         outputs = []
         for p in prepared:
             try:

@@ -40,6 +40,14 @@ class SweepProgress:
                 self._bar = tqdm(total=total, initial=done, unit="case", file=self.stream, dynamic_ncols=True)
                 self._bar.set_postfix(diverged=0)
 
+    def resumed(self, cases: int) -> None:
+        """``cases`` more found done by an earlier run (counted as done, not in the rate, no line printed)."""
+        self.done += cases
+        self._start_done += cases
+        self._tenth = 10 * self.done // max(self.total, 1)
+        if self.enabled and self._bar is not None:
+            self._bar.update(cases)
+
     def update(self, cases: int, diverged: int) -> None:
         """``cases`` more done, ``diverged`` of them diverged."""
         self.done += cases

@@ -7,13 +7,18 @@
     result.table            # pyarrow Table, one row per case; result.to_pandas()
     result.replay(result.best["id"], out="best_run")
 
-The order of work: the spec is checked and resolved (:mod:`ctc.sweeps.spec`); every axis value is
-built into a case's input before anything runs (a refused value names its axis and value); the
-folder is opened (resumed when the same spec started it); the cases not yet done are ordered so that
-cases on the same models are neighbours, cut into chunks and handed to the executor; each finished
-chunk's rows are written to ``parts/`` within a second (a part every :data:`PART_ROWS` rows or
-:data:`PART_SECONDS`); when all are done the table is assembled, sorted by
-id, and the summary and figures are written.
+The order of work: the spec is checked and resolved (:mod:`ctc.sweeps.spec`: every listed value and
+bound has a JSON form, whole numbers within int64); the executor's settings are checked (a scheduler's
+address by its form); the sweep's memory is estimated and refused beyond the budget
+(:mod:`ctc.sweeps.memory`); a random design is drawn and its values checked finite; every axis value
+is built into a case's input, and the trajectory of every case (up to :data:`TRAJECTORY_CHECKS`
+distinct ones), before anything runs (a refused value names its axis and value); the folder is opened
+(resumed when the same spec started it; unreadable parts set aside); then the cases are made as the
+executor asks for chunks — ordered so that cases on the same models are neighbours, those already
+done skipped — so the first chunk runs at once, whatever the number of cases. The first chunk's rows
+are written to ``parts/`` as soon as they come, the next within a second (a part every
+:data:`PART_ROWS` rows or :data:`PART_SECONDS`); when all are done the table is assembled (rows of
+ids that are not the spec's cases left out), sorted by id, and the summary and figures are written.
 
 Memory stays bounded: only a chunk's records exist at a time per worker (dropped once its figures are
 taken), at most ``2 workers + 1`` chunks are in flight, and finished rows are on disk. Measured here
@@ -23,20 +28,27 @@ named in the README's "Sweeps" section.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import resource
 import time
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import Any
 
+import numpy as np
+
 from ctc.exceptions import CtcError, InvalidConfig
+from ctc.memo import Memo
 from ctc.runs import strict_json
-from ctc.sweeps.cases import SEED_KEY, CaseSet
-from ctc.sweeps.chunk import ChunkTask, context_for, run_chunk
-from ctc.sweeps.executors import Executor, make_executor
+from ctc.spec.paths import parse_path
+from ctc.spec.run_spec import RunSpec
+from ctc.sweeps.cases import SEED_KEY, Case, CaseSet, id_number
+from ctc.sweeps.chunk import CHUNK_BYTES, MAX_CHUNK, ChunkTask, context_for, run_chunk
+from ctc.sweeps.executors import Executor, check_executor, make_executor
 from ctc.sweeps.folder import RESULTS, SUMMARY, SweepFolder
+from ctc.sweeps.memory import check_sweep_size
 from ctc.sweeps.prepare import PreparedCase, prepare
 from ctc.sweeps.progress import SweepProgress
 from ctc.sweeps.result import SweepResult
@@ -44,12 +56,14 @@ from ctc.sweeps.spec import SweepSpec, as_spec
 from ctc.sweeps.summary import sweep_summary
 from ctc.sweeps.table import pyarrow_module, rows_to_table, schema, sorted_by_id
 
-__all__ = ["check_cases", "chunk_size_for", "spec_digest", "sweep"]
+__all__ = ["CaseStream", "check_cases", "chunk_size_for", "spec_digest", "sweep"]
 
-#: The most cases in one chunk, and the record memory one chunk may take [bytes].
-MAX_CHUNK, CHUNK_BYTES = 128, 64 * 2**20
-#: Finished rows are written as a part once this many have come, or this long [s] after the last part.
+#: Finished rows are written as a part once this many have come, or this long [s] after the last part
+#: (the first chunk's rows at once).
 PART_ROWS, PART_SECONDS = 2048, 1.0
+#: The most distinct trajectories checked before a sweep runs (about 0.2 ms each); beyond, each case's
+#: trajectory is checked when the case is built (a refused one fails that case alone, with its message).
+TRAJECTORY_CHECKS = 4096
 
 
 def spec_digest(spec: SweepSpec) -> str:
@@ -61,10 +75,17 @@ def spec_digest(spec: SweepSpec) -> str:
     return hashlib.sha256(canonical_json(spec.canonical()).encode()).hexdigest()[:16]
 
 
+def _named(where: str, err: Exception) -> InvalidConfig:
+    """A refused value as one error naming it (an error of ctc's with its reason, any other with its type)."""
+    reason = str(err) if isinstance(err, CtcError) else f"{type(err).__name__}: {err}"
+    return InvalidConfig(where, reason)
+
+
 def check_cases(spec: SweepSpec, cases: CaseSet) -> None:
     """Build every axis value into a case's input (the other axes at their first case's values), running nothing.
 
-    Grid and choice axes are tried at every value, distributions at both bounds. On engine "generated",
+    Grid and choice axes are tried at every value, distributions at both bounds; the trajectory of every
+    case is built too (its distinct trajectories, up to :data:`TRAJECTORY_CHECKS`). On engine "generated",
     a UserWarning names the axes whose values change the plant's or the controller's model (each such case
     compiles its own library).
 
@@ -85,11 +106,12 @@ def check_cases(spec: SweepSpec, cases: CaseSet) -> None:
                 passed.add(axis.key)
                 if case.engine == "generated":
                     models.setdefault(axis.key, set()).add(_generated_keys(case))
-            except CtcError as err:
+            except Exception as err:  # any error building a case is a refused value, named
                 failures.append((axis.key, value, err))
     if failures:
         key, value, cause = next((f for f in failures if f[0] in passed), failures[0])
-        raise InvalidConfig(f'[sweep] "{key}" = {value!r}', str(cause)) from cause
+        raise _named(f'[sweep] "{key}" = {value!r}', cause) from cause
+    _check_trajectories(spec, cases, base, first)
     _warn_compiling(spec, sorted(key for key, found in models.items() if len(found) > 1))
 
 
@@ -113,6 +135,29 @@ def _warn_compiling(spec: SweepSpec, axes: list[str]) -> None:
         )
 
 
+def _check_trajectories(spec: SweepSpec, cases: CaseSet, base: RunSpec, first: Case) -> None:
+    """Build the trajectory of every case: each distinct combination of the trajectory axes' values."""
+    keys = [a.key for a in spec.axes if parse_path(a.key, RunSpec).section == "trajectory"]
+    if not keys:
+        return
+    combos: Iterable[tuple[Any, ...]]
+    if spec.design == "grid":
+        lists = [a.values for a in spec.axes if a.key in keys]
+        if math.prod(map(len, lists)) > TRAJECTORY_CHECKS:
+            return
+        combos = itertools.product(*lists)
+    elif spec.n <= TRAJECTORY_CHECKS:
+        combos = {tuple(c.values[k] for k in keys): None for c in cases}  # distinct, in case order
+    else:
+        return
+    for combo in combos:
+        values = dict(zip(keys, combo, strict=True))
+        try:
+            base.with_values({**first.values, **values, SEED_KEY: first.seed})
+        except Exception as err:
+            raise _named("[sweep] " + ", ".join(f'"{k}" = {v!r}' for k, v in values.items()), err) from err
+
+
 def chunk_size_for(spec: SweepSpec, todo: int, workers: int) -> int:
     """Cases per chunk: about 16 chunks per worker, at most :data:`MAX_CHUNK` and :data:`CHUNK_BYTES` of records."""
     steps = max(1, round(spec.base.simulation.duration / spec.base.simulation.dt)) + 1
@@ -121,10 +166,50 @@ def chunk_size_for(spec: SweepSpec, todo: int, workers: int) -> int:
     return max(1, min(MAX_CHUNK, by_memory, math.ceil(todo / (16 * workers))))
 
 
-def _tasks(spec: SweepSpec, cases: CaseSet, order: Sequence[int], size: int) -> Iterator[ChunkTask]:
-    digest, base = spec_digest(spec), spec.canonical()["base"]
-    for start in range(0, len(order), size):
-        yield ChunkTask(digest, base, tuple(cases[i] for i in order[start : start + size]))
+class CaseStream:
+    """The chunks of a sweep's cases not yet done, made as they are asked for, in batch order.
+
+    Each case's id is computed as its chunk is made; those in ``done`` are skipped. Meanwhile every
+    case's id number is recorded in :attr:`known` by index (what the final table is checked against).
+
+    Args:
+        spec: the spec.
+        cases: its cases.
+        done: the id numbers of the cases already finished, sorted (:meth:`SweepFolder.done_ids`).
+        on_skip: called with the number of cases found done, as they are found.
+    """
+
+    def __init__(
+        self, spec: SweepSpec, cases: CaseSet, done: np.ndarray, on_skip: Callable[[int], None] | None = None
+    ) -> None:
+        self.spec, self.cases, self.done, self.on_skip = spec, cases, done, on_skip
+        self.known = np.zeros(len(cases), dtype=np.uint64)
+        self.handed = self.skipped = 0
+
+    def tasks(self, size: int) -> Iterator[ChunkTask]:
+        """Chunks of at most ``size`` cases, each made when the executor asks for it."""
+        digest, base = spec_digest(self.spec), self.spec.canonical()["base"]
+        order = iter(self.cases.batch_order())
+        chunk: list[Case] = []
+        while block := [int(i) for i in itertools.islice(order, size)]:
+            made = self.cases.cases_at(block)
+            numbers = np.fromiter((id_number(c.id) for c in made), dtype=np.uint64, count=len(made))
+            self.known[block] = numbers
+            fresh = ~np.isin(numbers, self.done) if self.done.size else np.ones(len(made), dtype=bool)
+            skipped = len(made) - int(fresh.sum())
+            self.skipped += skipped
+            if skipped and self.on_skip is not None:
+                self.on_skip(skipped)
+            for case, new in zip(made, fresh, strict=True):
+                if new:
+                    chunk.append(case)
+                if len(chunk) == size:
+                    self.handed += size
+                    yield ChunkTask(digest, base, tuple(chunk))
+                    chunk = []
+        if chunk:
+            self.handed += len(chunk)
+            yield ChunkTask(digest, base, tuple(chunk))
 
 
 def _cpu_seconds() -> float:
@@ -154,15 +239,19 @@ def sweep(
         executor: "threads" (default), "processes", "dask", or an :class:`~ctc.sweeps.executors.base.Executor`.
         workers: threads, processes or LocalCluster workers (default: the cores this process may use).
         scheduler: a dask scheduler's address, ``tcp://HOST:PORT`` (dask only; None: a LocalCluster).
-        force: start anew a folder started by another spec.
+        force: start anew a folder started by another spec; write beside files no sweep wrote (never over
+            files of a sweep's names: :data:`~ctc.sweeps.folder.SWEEP_NAMES`).
         progress: show the progress on stderr (:class:`~ctc.sweeps.progress.SweepProgress`).
         figures: draw the figures into the folder (:mod:`ctc.sweeps.figures`).
         chunk_size: cases per chunk (default: :func:`chunk_size_for`); the results do not depend on it.
 
     Raises:
-        InvalidConfig: a bad spec, axis key or value (before anything runs).
-        OutputDirError: a folder of another spec (the differing keys named) or of foreign files.
-        CtcError: pyarrow (or matplotlib, for figures) missing; an executor that cannot start.
+        InvalidConfig: a bad spec, axis key or value, a scheduler address not of the form tcp://HOST:PORT,
+            or a sweep whose memory estimate exceeds the budget (:mod:`ctc.sweeps.memory`), before anything runs.
+        OutputDirError: a folder of another spec (the differing keys named) or of foreign files (with
+            ``force``, foreign files of a sweep's names), or a link for ``parts/``.
+        CtcError: pyarrow (or matplotlib, for figures) missing; an executor that cannot start (a scheduler
+            that does not answer as one within :data:`~ctc.sweeps.executors.dask.CONNECT_TIMEOUT`).
         KeyboardInterrupt: Ctrl-C; the finished chunks are in the folder, and the same call resumes.
     """
     spec = as_spec(spec)
@@ -171,22 +260,28 @@ def sweep(
         from ctc.runs.targets import require
 
         require("figures", "leave them out (figures=False, --no-figures)")
+    if isinstance(executor, str):
+        check_executor(executor, workers=workers, scheduler=scheduler)
+    base, memo = context_for(spec_digest(spec), spec.canonical()["base"])
+    check_sweep_size(spec, _robot_nv(base, memo), _workers(executor, workers))
     cases = CaseSet(spec)
     check_cases(spec, cases)
-    folder = None if out is None else SweepFolder(out, spec.canonical(), force=force)
-    done = folder.done_ids() if folder is not None else set()
-    ids = cases.ids
-    order = [i for i in cases.batch_order() if ids[i] not in done]
+    folder = None if out is None else SweepFolder(out, spec.canonical(), schema(spec), force=force)
+    done = folder.done_ids() if folder is not None else np.zeros(0, dtype=np.uint64)
+    bar = SweepProgress(len(cases), 0, enabled=progress)
+    stream = CaseStream(spec, cases, done, on_skip=bar.resumed)
     start_wall, start_cpu = time.perf_counter(), _cpu_seconds()
     owned = isinstance(executor, str)
-    runner = make_executor(executor, workers=workers, scheduler=scheduler) if isinstance(executor, str) else executor
+    runner: Executor | None = None
     tables: list = []
     pending: list = []  # rows not yet in a part
-    last_part = time.perf_counter()
-    bar = SweepProgress(len(cases), len(cases) - len(order), enabled=progress)
+    last_part = -math.inf  # the first chunk's rows are a part at once
     try:
-        size = chunk_size or chunk_size_for(spec, len(order), runner.workers)
-        for rows in runner.run(run_chunk, _tasks(spec, cases, order, size)):
+        runner = (
+            make_executor(executor, workers=workers, scheduler=scheduler) if isinstance(executor, str) else executor
+        )
+        size = chunk_size or chunk_size_for(spec, max(1, len(cases) - len(done)), runner.workers)
+        for rows in runner.run(run_chunk, stream.tasks(size)):
             pending += rows
             bar.update(len(rows), sum(r["status"] == "diverged" for r in rows))
             if folder is None or len(pending) >= PART_ROWS or time.perf_counter() - last_part >= PART_SECONDS:
@@ -194,18 +289,38 @@ def sweep(
                 last_part = time.perf_counter()
     finally:
         bar.close()
-        if owned:
+        if owned and runner is not None:
             runner.close()
         _flush(spec, folder, pending, tables)  # what finished before an interrupt is kept
     facts = {
         "executor": executor if isinstance(executor, str) else type(executor).__name__,
         "workers": runner.workers,
-        "cases_run": len(order),
-        "cases_resumed": len(cases) - len(order),
+        "cases_run": stream.handed,
+        "cases_resumed": len(cases) - stream.handed,
         "wall_time_s": time.perf_counter() - start_wall,
         "cpu_time_s": _cpu_seconds() - start_cpu,
     }
-    return _finish(spec, folder, tables, figures, facts)
+    return _finish(spec, folder, tables, figures, facts, stream.known)
+
+
+#: The velocities the memory estimate takes when the base's robot does not load alone (its axes complete it).
+_FALLBACK_NV = 7
+
+
+def _robot_nv(base: RunSpec, memo: Memo) -> int:
+    """The velocities of the base's robot (loaded once: the cases' memo keeps it, as ``build_run`` does)."""
+    try:
+        return int(memo.get("robot", base.robot, base.robot.load).nv)
+    except Exception:  # the cases' check names what is wrong, by axis
+        return _FALLBACK_NV
+
+
+def _workers(executor: str | Executor, workers: int | None) -> int:
+    if not isinstance(executor, str):
+        return max(1, int(getattr(executor, "workers", 1)))
+    from ctc.engines.kernel import usable_cores
+
+    return workers or usable_cores()
 
 
 def _flush(spec: SweepSpec, folder: SweepFolder | None, pending: list, tables: list) -> None:
@@ -221,13 +336,13 @@ def _flush(spec: SweepSpec, folder: SweepFolder | None, pending: list, tables: l
 
 
 def _finish(
-    spec: SweepSpec, folder: SweepFolder | None, tables: list, figures: bool, facts: dict[str, Any]
+    spec: SweepSpec, folder: SweepFolder | None, tables: list, figures: bool, facts: dict[str, Any], known: np.ndarray
 ) -> SweepResult:
-    """Assemble the table; write results, summary and figures to the folder."""
+    """Assemble the table (only the spec's cases: ``known``, each case's id number); write results, summary, figures."""
     pa = pyarrow_module()
     sch = schema(spec)
     if folder is not None:
-        table = folder.results(sch)
+        table = folder.results(known)
     else:
         table = sorted_by_id(pa.concat_tables(tables) if tables else sch.empty_table())
     if table.num_rows != spec.n:

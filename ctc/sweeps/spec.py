@@ -41,7 +41,7 @@ from ctc.exceptions import InvalidConfig
 from ctc.spec.paths import parse_path
 from ctc.spec.run_spec import RunSpec, read_toml
 from ctc.spec.schema import field_types, reason_of
-from ctc.sweeps.axes import DESIGNS, Axis, Design, axis_from_value, grid_size
+from ctc.sweeps.axes import DESIGNS, Axis, Design, axis_from_value, grid_size, json_problem
 
 __all__ = [
     "CRITERIA",
@@ -143,6 +143,9 @@ def spec_from_dict(data: Mapping[str, Any], root: str | os.PathLike[str] = ".", 
     if not isinstance(table, Mapping):
         raise InvalidConfig("sweep", "expected a [sweep] table with kind and the axes")
     base = _base(data, Path(root))
+    found = json_problem(base.to_dict())  # what every case carries: its JSON form (and the kernel's integers)
+    if found is not None:
+        raise InvalidConfig(found[0] or "base", found[1])
     design = table.get("kind", "grid")
     if design not in DESIGNS:
         raise InvalidConfig("sweep.kind", f"unknown design {design!r}", DESIGNS)
@@ -154,6 +157,8 @@ def spec_from_dict(data: Mapping[str, Any], root: str | os.PathLike[str] = ".", 
                 base.with_values({**others, axis.key: value})
             except InvalidConfig as err:
                 raise InvalidConfig(f'[sweep] "{axis.key}" = {value!r}', reason_of(err), err.valid) from None
+            except Exception as err:  # a section's constructor that overflows (a trapezoid's 1e308 distance)
+                raise InvalidConfig(f'[sweep] "{axis.key}" = {value!r}', f"{type(err).__name__}: {err}") from None
     n = _count(table, design, axes)
     seed = table.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:

@@ -13,6 +13,8 @@ import os
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from ctc.exceptions import CtcError
 from ctc.memo import canonical_json
 from ctc.sweeps.axes import Axis
@@ -22,7 +24,7 @@ from ctc.sweeps.spec import SweepSpec
 if TYPE_CHECKING:
     import pyarrow as pa
 
-__all__ = ["axis_type", "pyarrow_module", "rows_to_table", "schema", "sorted_by_id", "write_parquet"]
+__all__ = ["axis_type", "id_numbers", "pyarrow_module", "rows_to_table", "schema", "sorted_by_id", "write_parquet"]
 
 
 def pyarrow_module() -> Any:
@@ -127,6 +129,40 @@ def sorted_by_id(table: pa.Table) -> pa.Table:
             keep = pyarrow_module().concat_arrays([pyarrow_module().array([True]), pc.invert(repeated)])
             table = table.filter(keep).combine_chunks()
     return table
+
+
+#: Each hex digit's value by its ASCII code (255: not a lower-case hex digit, as ``case_id`` writes them).
+_HEX = np.full(256, 255, dtype=np.uint8)
+_HEX[np.frombuffer(b"0123456789abcdef", dtype=np.uint8)] = np.arange(16, dtype=np.uint8)
+
+
+def id_numbers(ids: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The case ids of a column as 64-bit numbers (:func:`~ctc.sweeps.cases.id_number`), without a list of strings.
+
+    Args:
+        ids: a pyarrow string array or chunked array (a table's ``id`` column).
+
+    Returns:
+        ``(numbers, valid)``, both shape (rows,): uint64 numbers, and True where the row holds 16 hex
+        digits (nulls and other text are False, their number 0).
+    """
+    pa, pc = pyarrow_module(), _compute()
+    column = ids.combine_chunks() if hasattr(ids, "combine_chunks") else ids
+    n = len(column)
+    if n == 0:
+        return np.zeros(0, dtype=np.uint64), np.zeros(0, dtype=bool)
+    column = column.cast(pa.string())
+    valid = pc.fill_null(pc.equal(pc.binary_length(column), 16), False)
+    digits = pc.if_else(valid, column, pa.scalar("0" * 16)).cast(pa.binary())  # every row 16 bytes, contiguous
+    offsets = np.frombuffer(digits.buffers()[1], dtype=np.int32)[digits.offset : digits.offset + n + 1]
+    raw = np.frombuffer(digits.buffers()[2], dtype=np.uint8)[offsets[0] : offsets[0] + 16 * n]
+    nibbles = _HEX[raw].reshape(n, 16)
+    ok = valid.to_numpy(zero_copy_only=False) & (nibbles != 255).all(axis=1)
+    numbers = np.zeros(n, dtype=np.uint64)
+    for j in range(16):
+        numbers = (numbers << np.uint64(4)) | nibbles[:, j].astype(np.uint64)
+    numbers[~ok] = 0
+    return numbers, ok
 
 
 def _compute() -> Any:

@@ -17,11 +17,30 @@ from typing import Literal, get_args
 from ctc.exceptions import InvalidConfig
 from ctc.sweeps.executors.base import Executor
 
-__all__ = ["EXECUTORS", "Executor", "ExecutorName", "make_executor"]
+__all__ = ["EXECUTORS", "Executor", "ExecutorName", "check_executor", "make_executor"]
 
 #: The executors by name (``ctc sweep --executor``).
 ExecutorName = Literal["threads", "processes", "dask"]
 EXECUTORS: tuple[ExecutorName, ...] = get_args(ExecutorName)
+
+
+def check_executor(name: str, *, workers: int | None = None, scheduler: str | None = None) -> None:
+    """Check an executor's settings, starting nothing (a sweep does it before it opens its folder).
+
+    Raises:
+        InvalidConfig: an unknown name, a scheduler for another executor or not of the form
+            ``tcp://HOST:PORT`` (:func:`~ctc.sweeps.executors.address.check_address`), or workers < 1.
+    """
+    from ctc.sweeps.executors.address import check_address
+
+    if name not in EXECUTORS:
+        raise InvalidConfig("executor", f"unknown executor {name!r}", EXECUTORS)
+    if scheduler is not None and name != "dask":
+        raise InvalidConfig("scheduler", f"a scheduler address is for the dask executor, not {name!r}")
+    if scheduler is not None:
+        check_address(scheduler)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InvalidConfig("workers", f"expected a whole number >= 1, got {workers!r}")
 
 
 def make_executor(name: str, *, workers: int | None = None, scheduler: str | None = None) -> Executor:
@@ -33,14 +52,10 @@ def make_executor(name: str, *, workers: int | None = None, scheduler: str | Non
         scheduler: the dask scheduler's address (``tcp://HOST:PORT``); dask only.
 
     Raises:
-        InvalidConfig: an unknown name, a scheduler for another executor, or workers < 1.
+        InvalidConfig: what :func:`check_executor` refuses.
+        CtcError: an executor that cannot start (a scheduler that does not answer as one in time).
     """
-    if name not in EXECUTORS:
-        raise InvalidConfig("executor", f"unknown executor {name!r}", EXECUTORS)
-    if scheduler is not None and name != "dask":
-        raise InvalidConfig("scheduler", f"a scheduler address is for the dask executor, not {name!r}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InvalidConfig("workers", f"expected a whole number >= 1, got {workers!r}")
+    check_executor(name, workers=workers, scheduler=scheduler)
     if name == "threads":
         from ctc.sweeps.executors.threads import ThreadExecutor
 
