@@ -8,8 +8,8 @@
   round trip), written :data:`CSV_CHUNK_ROWS` rows at a time (never held as one string). Any
   spreadsheet or ``numpy.loadtxt(path, delimiter=",", skiprows=1)`` reads it, at ~50× the cost.
 - **npz** (``record.npz``): NumPy's uncompressed archive of one array per field (``q`` of shape
-  (rows, nq) ...), with ``q_names``, ``v_names``, ``q_units``, ``prismatic``; ``numpy.load`` reads it
-  (no pickles). The fallback when the memory runs out while writing the CSV.
+  (rows, nq) ...), with ``q_names``, ``v_names``, ``q_units``, ``prismatic`` (:mod:`ctc.record.npz`);
+  ``numpy.load`` reads it (no pickles). The fallback when the memory runs out while writing the CSV.
 
 A file's format is its suffix. Every reader of a record (``ctc view``, ``ctc identify``,
 :meth:`ctc.record.result.SimulationResult.load`) goes through :func:`read_record_file`.
@@ -19,15 +19,18 @@ from __future__ import annotations
 
 import csv
 import io
+import os
+import stat
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
-from typing import IO, Any, Literal, get_args
+from typing import IO, Literal, get_args
 
 import numpy as np
 
 from ctc.exceptions import CtcError
-from ctc.record.layout import FIELDS, OPTIONAL_FIELDS, RecordLayout, layout_from_header, record_columns
+from ctc.record.layout import RecordLayout, layout_from_header, record_columns
+from ctc.record.npz import read_npz, write_npz
 from ctc.record.parquet import read_parquet, write_parquet
 
 __all__ = [
@@ -103,10 +106,7 @@ def write_record_file(
         text.flush()
         text.detach()  # the caller's stream stays open
     else:
-        names = {"q_names": np.array(layout.q_names, dtype=str), "v_names": np.array(layout.v_names, dtype=str)}
-        units = {"q_units": np.array(layout.q_units, dtype=str), "prismatic": np.array(layout.prismatic, dtype=bool)}
-        members: dict[str, Any] = {"t": arrays["t"], **{f[0]: arrays[f[0]] for f in layout.fields}, **names, **units}
-        np.savez(file, **members)
+        write_npz(file, layout, arrays)
 
 
 def write_csv(stream: IO[str], layout: RecordLayout, arrays: Arrays) -> None:
@@ -127,13 +127,20 @@ def read_record_file(
 ) -> tuple[RecordLayout, dict[str, np.ndarray], dict[str, str]]:
     """The layout, arrays and metadata of a record file of format ``fmt`` (default: by its suffix).
 
+    Only a regular file is read (a FIFO, device or folder is refused unopened). Binary records
+    are sized from their own headers before anything is allocated: a table beyond the file's bytes
+    or the memory budget is refused (:func:`ctc.record.parquet.read_parquet`, :func:`ctc.record.npz.read_npz`).
+
     Raises:
-        CtcError: the file is missing, of another suffix, or not a ctc record (the reason named).
+        CtcError: the file is missing, not a regular file, of another suffix, too large, or not a
+            ctc record (the reason named, on one line).
     """
     fmt = format_of(path) if fmt is None else fmt
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise CtcError(f"{path}: not a regular file")
         if fmt == "npz":
-            return (*_read_npz(path), {})
+            return (*read_npz(path), {})
         if fmt == "csv":
             with open(path, newline="", encoding="utf-8") as f:
                 layout = layout_from_header(next(csv.reader(f), []))
@@ -144,8 +151,12 @@ def read_record_file(
         names, columns, metadata = read_parquet(path)
         layout = layout_from_header(names)
         return layout, _split(layout, columns, path), metadata
-    except (OSError, UnicodeDecodeError, csv.Error, ValueError, KeyError) as err:  # ParquetError is a ValueError
-        raise CtcError(f"{path}: not a readable ctc record ({err})") from err
+    except CtcError:
+        raise  # names the file already (ParquetError included)
+    except MemoryError:
+        raise CtcError(f"{path}: the record does not fit in this machine's memory") from None
+    except (OSError, UnicodeDecodeError, csv.Error, ValueError, KeyError) as err:
+        raise CtcError(f"{path}: not a readable ctc record ({' '.join(str(err).split())})") from err
 
 
 def _split(layout: RecordLayout, table: np.ndarray | list[np.ndarray], path: Path) -> dict[str, np.ndarray]:
@@ -170,14 +181,3 @@ def _split(layout: RecordLayout, table: np.ndarray | list[np.ndarray], path: Pat
         arrays[name] = table[:, col : col + widths[dim]]
         col += widths[dim]
     return arrays
-
-
-def _read_npz(path: Path) -> tuple[RecordLayout, dict[str, np.ndarray]]:
-    with np.load(path, allow_pickle=False) as data:
-        arrays = {name: np.array(data[name], dtype=float) for name in ("t", *(f[0] for f in FIELDS))}
-        optional = tuple(f for f in OPTIONAL_FIELDS if f[0] in data.files)
-        arrays.update({f[0]: np.array(data[f[0]], dtype=float) for f in optional})
-        q_names, v_names = ([str(n) for n in data[k]] for k in ("q_names", "v_names"))
-        q_units = [str(u) for u in data["q_units"]] if "q_units" in data.files else ["rad"] * len(q_names)
-        prismatic = [bool(p) for p in data["prismatic"]] if "prismatic" in data.files else [False] * len(v_names)
-    return RecordLayout(q_names, v_names, q_units, prismatic, FIELDS + optional), arrays

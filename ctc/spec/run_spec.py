@@ -49,12 +49,14 @@ import dataclasses
 import functools
 import json
 import os
+import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ctc.budget import TOML_FILE_LIMIT, format_bytes
 from ctc.controller.spec import ControllerSpec
 from ctc.exceptions import InvalidConfig
 from ctc.names import EngineName
@@ -367,19 +369,50 @@ def _no_none(value: Any, key: str) -> None:
 
 
 def read_toml(path: Path, what: str) -> dict[str, Any]:
-    """A TOML file's document.
+    """A TOML file's document: the one reader of run configs, sweep specs and their base configs.
+
+    Only a regular file is read (a FIFO, a device such as ``/dev/zero`` or a folder is refused,
+    opened without waiting and never read), and at most :data:`ctc.budget.TOML_FILE_LIMIT` bytes
+    of it; the text is UTF-8, as TOML requires.
 
     Raises:
-        InvalidConfig: a missing or unreadable file, or TOML syntax errors (the file named).
+        InvalidConfig: a missing, unreadable, non-regular or oversized file, or TOML syntax errors
+            (the file named).
     """
     try:
-        return tomllib.loads(path.read_text())
+        data = _read_regular(path, what)
     except FileNotFoundError:
         raise InvalidConfig(str(path), f"no such {what} file") from None
-    except (OSError, UnicodeDecodeError) as err:
+    except OSError as err:
         raise InvalidConfig(str(path), f"cannot read it: {err}") from None
+    try:
+        return tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as err:
+        raise InvalidConfig(str(path), f"cannot read it: not UTF-8 text ({err})") from None
     except tomllib.TOMLDecodeError as err:
         raise InvalidConfig(str(path), f"not valid TOML: {err}") from None
+
+
+def _read_regular(path: Path, what: str) -> bytes:
+    """The bytes of a regular file of at most :data:`~ctc.budget.TOML_FILE_LIMIT` bytes (never more are read).
+
+    Raises:
+        InvalidConfig: another kind of file, or a longer one.
+        OSError: the file cannot be opened or read.
+    """
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO opens at once, to be refused
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise InvalidConfig(str(path), f"not a regular file (a {what} file is a TOML text file)")
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            data = f.read(TOML_FILE_LIMIT + 1) if info.st_size <= TOML_FILE_LIMIT else b""
+    finally:
+        os.close(fd)
+    if info.st_size > TOML_FILE_LIMIT or len(data) > TOML_FILE_LIMIT:  # grown meanwhile: still read no further
+        size, limit = max(info.st_size, len(data)), f"{TOML_FILE_LIMIT} bytes ({format_bytes(TOML_FILE_LIMIT)})"
+        raise InvalidConfig(str(path), f"{size} bytes, more than the {limit} a {what} file may hold")
+    return data
 
 
 def _named(err: InvalidConfig, given: Mapping[str, Any]) -> str:

@@ -8,6 +8,10 @@ values for every flag (numbers, garbage, hostile paths).
 Runs are kept short by a small memory budget (:mod:`ctc.budget`): a random duration or step
 that asks for more than about 7 000 steps is refused up front, as a huge one is in real use.
 
+Record files (hardening round three, items 6-7) get damaged bytes, random Thrift footers and
+lying ``.npy`` headers: the readers return a record or raise one ``CtcError`` of one line, within
+the same 2 MiB budget (a claim beyond it is refused before it is allocated).
+
 CI replays the same examples (the "ci" profile of conftest.py, derandomized). For more examples
 locally: ``CTC_FUZZ_EXAMPLES=2000 python -m pytest tests/cli/test_fuzz.py``.
 """
@@ -25,6 +29,8 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+import hostile_records as hostile
+import numpy as np
 import pytest
 import tomli_w
 from hypothesis import HealthCheck, assume, event, given, settings
@@ -32,6 +38,9 @@ from hypothesis import strategies as st
 
 import ctc.budget
 from ctc.cli import main
+from ctc.exceptions import CtcError
+from ctc.record.files import read_record_file
+from ctc.record.result import SimulationResult
 from ctc.runs.folder import MANIFEST, read_manifest
 from ctc.runs.saved import load_run
 
@@ -376,3 +385,145 @@ def test_gains_of_a_vanishing_damping_ratio_end_at_once(zeta):
     except subprocess.TimeoutExpired:
         pytest.fail("ctc gains did not end within 120 s")
     assert proc.returncode in (0, 2) and "Traceback" not in proc.stderr
+
+
+# ------------------------------------------------------------ record files (hardening round three, items 6-7)
+
+
+@pytest.fixture(scope="module")
+def records(saved_run, tmp_path_factory) -> dict[str, bytes]:
+    """The saved run's record as ctc writes it in Parquet and in npz (51 rows, two joints)."""
+    npz = SimulationResult.load(saved_run).save(tmp_path_factory.mktemp("records") / "record.npz")
+    return {"parquet": (saved_run / "record.parquet").read_bytes(), "npz": npz.read_bytes()}
+
+
+@pytest.fixture(scope="module")
+def columns(saved_run) -> list[str]:
+    """The saved run's record columns ("t [s]", "q_joint1 [rad]" ...)."""
+    return SimulationResult.load(saved_run).columns()
+
+
+def check_read(data: bytes, suffix: str) -> None:
+    """The readers' contract: a record, or one CtcError of one line naming the file; nothing else."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"record.{suffix}"
+        path.write_bytes(data)
+        try:
+            read_record_file(path)
+        except CtcError as err:
+            assert "\n" not in str(err) and str(path) in str(err), str(err)
+            event("refused")
+        else:
+            event("read")
+
+
+@st.composite
+def damaged(draw, data: bytes, tail: int) -> bytes:
+    """``data`` with a few bytes overwritten (often in its last ``tail`` bytes), cut short or lengthened."""
+    out = bytearray(data)
+    for _ in range(draw(st.integers(1, 4))):
+        near_end = draw(st.booleans())
+        at = draw(st.integers(max(0, len(out) - tail), len(out) - 1) if near_end else st.integers(0, len(out) - 1))
+        patch = draw(st.binary(min_size=1, max_size=8))
+        out[at : at + len(patch)] = patch
+    cut = draw(st.sampled_from([None, None, 0, 4, 12, len(out) // 2, len(out) - 1]))
+    return bytes(out[:cut] if cut is not None else out) + draw(st.sampled_from([b"", b"PAR1", b"\x00" * 9]))
+
+
+#: Any Thrift value: (compact type, encoded bytes), leaves of every type, lists of one type and structs.
+_THRIFT_LEAVES = st.one_of(
+    st.integers(-(2**63), 2**63 - 1).map(lambda n: (hostile.I64, hostile.i(n))),
+    st.binary(max_size=12).map(lambda b: (hostile.BINARY, hostile.text(b))),
+    st.floats().map(lambda x: (hostile.DOUBLE, np.float64(x).tobytes())),
+    st.sampled_from([(hostile.STRUCT, b"\x00"), (hostile.LIST, bytes([hostile.I32])), (hostile.MAP, b"\x00")]),
+)
+ANY_THRIFT = st.recursive(
+    _THRIFT_LEAVES,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=4).map(
+            lambda items: (
+                (hostile.LIST, hostile.lst(items[0][0], [b for t, b in items if t == items[0][0]]))
+                if items
+                else (hostile.LIST, hostile.lst(hostile.I32, []))
+            )
+        ),
+        st.lists(st.tuples(st.integers(1, 20), inner), max_size=5).map(lambda fields: (hostile.STRUCT, thrift(fields))),
+    ),
+    max_leaves=12,
+)
+
+
+def thrift(fields: list[tuple[int, tuple[int, bytes]]]) -> bytes:
+    """A struct of (field id, (type, encoded value)) pairs."""
+    return hostile.struct(*((fid, ctype, value) for fid, (ctype, value) in fields))
+
+
+#: Any Thrift struct (a random footer).
+ANY_STRUCT = st.lists(st.tuples(st.integers(1, 20), ANY_THRIFT), max_size=6).map(thrift)
+_COUNTS = st.sampled_from([0, 1, 10, 51, -1, 2**31, 10**12, 2**63 - 1])
+
+
+@st.composite
+def footers(draw, names: list[str]) -> bytes:
+    """A FileMetaData near a valid one (one page of 51 doubles per column, in order) or any Thrift struct."""
+    if draw(st.integers(0, 4)) == 0:
+        return draw(ANY_STRUCT)
+    page = len(hostile.page(np.zeros(51)))
+    rows = draw(st.one_of(st.just(51), _COUNTS))
+    width = draw(st.one_of(st.just(len(names)), st.integers(0, len(names))))
+    chunks = [
+        hostile.chunk(
+            draw(st.one_of(st.just(4 + k * page), _COUNTS)), draw(st.one_of(st.just(page), _COUNTS)), rows, name
+        )
+        for k, name in enumerate(names[:width])
+    ]
+    groups = [hostile.row_group(chunks, rows)] * draw(st.sampled_from([1, 1, 0, 2]))
+    fields = [
+        (2, hostile.LIST, hostile.schema(names[: draw(st.one_of(st.just(width), st.integers(0, len(names))))])),
+        (3, hostile.I64, hostile.i(rows)),
+        (4, hostile.LIST, hostile.lst(hostile.STRUCT, groups)),
+    ]
+    if draw(st.booleans()):  # one field of another type
+        k = draw(st.integers(0, len(fields) - 1))
+        fields[k] = (fields[k][0], *draw(ANY_THRIFT))
+    return hostile.struct((1, hostile.I32, hostile.i(1)), *fields)
+
+
+@FUZZ
+@given(data=st.data())
+def test_damaged_and_hostile_parquet_records_are_read_or_refused_in_one_line(records, columns, data):
+    """The Parquet record ctc wrote, bytes damaged (often the footer), or a random footer: a record or one CtcError."""
+    good = records["parquet"]
+    if data.draw(st.booleans()):
+        check_read(data.draw(damaged(good, int.from_bytes(good[-8:-4], "little") + 8)), "parquet")
+        return
+    body = b"".join(hostile.page(np.linspace(0.0, 0.05, 51)) for _ in columns)
+    check_read(hostile.parquet_file(body, data.draw(footers(columns))), "parquet")
+
+
+@st.composite
+def npy_headers(draw) -> bytes:
+    """A ``.npy`` member whose header claims a random shape and dtype over a few bytes of data."""
+    shape = tuple(draw(st.lists(st.sampled_from([0, 1, 2, 51, -1, 10**6, 2**40]), max_size=3)))
+    descr = draw(st.sampled_from(["<f8", ">f8", "<i4", "|b1", "<U8", "|S4", "<c16", "|V8", "<U100000000", "|O"]))
+    try:
+        return hostile.npy(shape, descr, draw(st.binary(max_size=64)))
+    except (TypeError, ValueError):  # a header numpy itself refuses to write
+        return b"\x93NUMPY\x01\x00" + draw(st.binary(max_size=40))
+
+
+@FUZZ
+@given(data=st.data())
+def test_damaged_and_hostile_npz_records_are_read_or_refused_in_one_line(records, data):
+    """The npz record ctc wrote, bytes damaged, or members replaced by lying .npy headers: a record or one CtcError."""
+    good = records["npz"]
+    if data.draw(st.booleans()):
+        check_read(data.draw(damaged(good, 200)), "npz")
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "good.npz").write_bytes(good)
+        members = hostile.npz_members(Path(tmp) / "good.npz")
+        for name in data.draw(st.lists(st.sampled_from(sorted(members)), min_size=1, max_size=3, unique=True)):
+            members[name] = data.draw(npy_headers())
+        archive = hostile.npz(Path(tmp) / "x.npz", members, deflate=data.draw(st.booleans()))
+        check_read(archive.read_bytes(), "npz")

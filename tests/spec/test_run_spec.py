@@ -8,14 +8,20 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import os
+import resource
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 import ctc
+from ctc.budget import TOML_FILE_LIMIT
 from ctc.cli import main
 from ctc.exceptions import InvalidConfig
 from ctc.plant.perturb import Perturbation
+from ctc.sweeps import load_spec
 from ctc.trajectories import Quintic
 
 ARRAYS = ("t", "q", "v", "tau", "e", "q_des")
@@ -170,3 +176,75 @@ def test_result_info_is_typed_and_its_warnings_one_list(two_link):
     assert result.info.saturated_share is not None and max(result.info.saturated_share) > 0
     assert result.warnings == list(result.info.warnings)
     assert result.info.as_dict()["engine"] == "python"
+
+
+# ------------------------------------------------------------ the TOML files read (hardening round three, item 8)
+
+
+def ctc_capped(*argv: str, cwd) -> subprocess.CompletedProcess:
+    """``ctc ARGV`` in a child capped at 3 GiB of address space and 120 s: a reader that never stops fails fast."""
+
+    def cap() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, 3 * 2**30))
+
+    try:
+        return subprocess.run(
+            [sys.executable, "-m", "ctc.cli", *argv], capture_output=True, text=True, timeout=120, preexec_fn=cap,
+            cwd=cwd,
+        )  # fmt: skip
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"ctc {' '.join(argv)} did not end within 120 s")
+
+
+def refused_in_one_line(proc: subprocess.CompletedProcess, path: str) -> str:
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
+    assert proc.stderr.count("\n") == 1 and repr(path) in proc.stderr, proc.stderr
+    return proc.stderr
+
+
+@pytest.mark.parametrize("kind", ["/dev/zero", "fifo"])
+def test_a_config_that_is_a_device_or_a_fifo_is_refused_in_one_line(tmp_path, kind):
+    """`ctc simulate --config /dev/zero` (read until MemoryError before) or a FIFO (waited for a writer): exit 2."""
+    path = kind
+    if kind == "fifo":
+        path = str(tmp_path / "run.toml")
+        os.mkfifo(path)
+    proc = ctc_capped("simulate", "--config", path, "--out", str(tmp_path / "out"), "--quiet", cwd=tmp_path)
+    assert "not a regular file (a config file is a TOML text file)" in refused_in_one_line(proc, path)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_sweep_whose_base_is_dev_zero_is_refused_in_one_line(tmp_path):
+    """A sweep spec with `base = "/dev/zero"`: `ctc sweep` exits 2 with one line naming it, nothing written."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text('base = "/dev/zero"\n[sweep]\n"controller.kp" = [10, 20]\n')
+    proc = ctc_capped("sweep", str(spec), "--out", str(tmp_path / "sweep"), "--quiet", cwd=tmp_path)
+    assert "not a regular file (a base config file is a TOML text file)" in refused_in_one_line(proc, "/dev/zero")
+    assert not (tmp_path / "sweep").exists()
+
+
+def test_a_toml_file_of_the_bound_is_read_and_one_byte_more_is_refused_unread(tmp_path):
+    """8 MiB (TOML_FILE_LIMIT) of comment loads as an empty spec; 8 MiB + 1 byte is refused naming both sizes."""
+    path = tmp_path / "run.toml"
+    path.write_bytes(b"#" + b" " * (TOML_FILE_LIMIT - 2) + b"\n")
+    assert ctc.RunSpec.load(path) == ctc.RunSpec()
+    with open(path, "r+b") as f:
+        f.truncate(TOML_FILE_LIMIT + 1)
+    with pytest.raises(InvalidConfig) as info:
+        ctc.RunSpec.load(path)
+    assert info.value.key == str(path)
+    assert f"{TOML_FILE_LIMIT + 1} bytes, more than the {TOML_FILE_LIMIT} bytes (8 MiB) a config file may hold" in str(
+        info.value
+    )
+
+
+def test_a_folder_as_config_or_base_is_not_a_regular_file(tmp_path):
+    """A folder given as the config, the sweep spec or its base: InvalidConfig naming it, "not a regular file"."""
+    folder = tmp_path / "run.toml"
+    folder.mkdir()
+    spec = tmp_path / "spec.toml"
+    spec.write_text('base = "run.toml"\n[sweep]\n"controller.kp" = [10, 20]\n')
+    for load, path in ((ctc.RunSpec.load, folder), (load_spec, spec), (load_spec, folder)):
+        with pytest.raises(InvalidConfig, match="not a regular file") as info:
+            load(path)
+        assert info.value.key == str(folder)
