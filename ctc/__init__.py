@@ -50,6 +50,7 @@ if TYPE_CHECKING:
     from ctc.sweeps import SweepResult, sweep
     from ctc.trajectories import (
         Fourier,
+        FunctionTrajectory,
         Quintic,
         Sinusoid,
         Trajectory,
@@ -59,6 +60,7 @@ if TYPE_CHECKING:
         paper_trajectory,
         random_reach,
         trajectory_from_dict,
+        trajectory_from_samples,
     )
     from ctc.two_link.params import PAPER_GRAVITY, TABLE1, TwoLinkParams
     from ctc.version import __version__
@@ -80,6 +82,7 @@ _HOME: dict[str, str] = {
     "Excitation": "ctc.identification",
     "excitation": "ctc.identification.excitation",
     "Fourier": "ctc.trajectories",
+    "FunctionTrajectory": "ctc.trajectories",
     "Gains": "ctc.gains",
     "gains_from_bandwidth": "ctc.gains",
     "gains_from_overshoot_settling": "ctc.gains",
@@ -130,6 +133,7 @@ _HOME: dict[str, str] = {
     "TABLE1": "ctc.two_link.params",
     "Trajectory": "ctc.trajectories",
     "trajectory_from_dict": "ctc.trajectories",
+    "trajectory_from_samples": "ctc.trajectories",
     "TrajectorySample": "ctc.trajectories",
     "Trapezoid": "ctc.trajectories",
     "TwoLinkParams": "ctc.two_link.params",
@@ -168,6 +172,7 @@ __all__ = [
     "Disturbance",
     "Excitation",
     "Fourier",
+    "FunctionTrajectory",
     "Gains",
     "Identification",
     "IdentificationData",
@@ -223,4 +228,5 @@ __all__ = [
     "simulate",
     "sweep",
     "trajectory_from_dict",
+    "trajectory_from_samples",
 ]

@@ -217,7 +217,7 @@ def simulate(
     """
     plant = robot if isinstance(robot, Plant) else Plant.of(robot)
     controller = controller or default_controller(plant.nominal, plant.friction.smoothing)
-    trajectory = trajectory or default_trajectory(plant.nominal)
+    trajectory = (trajectory or default_trajectory(plant.nominal)).for_robot(plant.nominal)  # columns, timing
     settings = Settings(
         duration=duration, dt=dt, control_period=control_period, q0=q0, v0=v0, initial_error=initial_error,
         allow_limits=allow_limits, engine=engine, max_speed=max_speed, delay_periods=delay_periods,

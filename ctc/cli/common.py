@@ -202,6 +202,7 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
     add("--dt", type=float, help="RK4 step [s] (default 0.001)")
     add("--control-period", type=float, metavar="S", help="sampled control with this period [s]")
     add("--initial-error", type=float, metavar="RAD", help="start off the trajectory by RAD on every joint")
+    add("--trajectory", metavar="FILE", help="desired motion: a TOML [trajectory] table or a .csv/.parquet data file")
     engine_help = (
         "closed loop in the compiled kernel, the kernel on the model's generated C dynamics (compiled once per "
         "model), or Python (default auto: built-in controllers on generated dynamics where they compile, else "
@@ -264,6 +265,7 @@ def run_spec(args: argparse.Namespace) -> RunSpec:
     """The ``--config`` spec (or the defaults) with the robot and run flags the user gave over it, by dotted path."""
     from ctc.plant.disturbance import Disturbance
     from ctc.plant.payload import parse_payload_flag
+    from ctc.trajectories.flag import trajectory_file
 
     d = args.disturbance
     values = {
@@ -292,5 +294,6 @@ def run_spec(args: argparse.Namespace) -> RunSpec:
         "plant.disturbance": None if d is None else [Disturbance("constant", value=d[0] if len(d) == 1 else tuple(d))],
         "plant.torque_limit": _torque_limit(args.torque_limit),
         "sensor.position_noise": _one_or_list(args.position_noise),
+        "trajectory": trajectory_file(args.trajectory),
     }
     return spec_of(args).with_values(values)

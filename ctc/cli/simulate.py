@@ -25,8 +25,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """The parser of ``ctc simulate``."""
     from ctc.controller import CONTROLLERS
     from ctc.record.files import RECORD_FORMATS
+    from ctc.trajectories import TRAJECTORY_KINDS
 
-    p = sub.add_parser("simulate", help="simulate the closed loop (default: the paper's run) and write results")
+    motion = (
+        "The desired motion: --trajectory FILE (a TOML [trajectory] table, or a .csv/.parquet table of t [s] and "
+        "q_<joint> [rad] columns: a ctc record is one), or the [trajectory] of --config; default the paper's on "
+        f"the two-link arm, a seeded reach on others. Kinds: {', '.join(TRAJECTORY_KINDS)}; waypoints and data "
+        "paths take timing = time_optimal (TOPP-RA) or jerk_limited (Ruckig, waypoints). Every kind's keys, "
+        "units and a TOML example: README.md, section 'Trajectories'."
+    )
+    p = sub.add_parser(
+        "simulate", help="simulate the closed loop (default: the paper's run) and write results", epilog=motion
+    )
     add_robot_args(p)
     add = p.add_argument  # a setting a spec file can hold defaults to None: the file's value stands
     add("--out", default="results", metavar="DIR", help="output folder (default results/)")

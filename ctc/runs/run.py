@@ -194,11 +194,11 @@ def _trajectory(spec: RunSpec, robot: Robot, memo: Memo | None) -> Trajectory:
 
     def make() -> Trajectory:
         try:
-            return trajectory_for(t, robot.nv)
+            return trajectory_for(t, robot)
         except InvalidTrajectory as err:
             raise InvalidTrajectory(f"config 'trajectory': {err}") from err
 
-    return remember(memo, "trajectory", lambda: (canonical_json(t.to_dict()), robot.nv), make)
+    return remember(memo, "trajectory", lambda: (canonical_json(t.to_dict()), id(robot)), make, keep=(robot,))
 
 
 def build_run(spec: RunSpec, memo: Memo | None = None) -> Run:

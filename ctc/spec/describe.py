@@ -171,9 +171,12 @@ def trajectory_section(trajectory: Trajectory | None) -> Trajectory | None:
         InvalidConfig: a trajectory of a kind the spec does not know.
     """
     from ctc.trajectories.config import TRAJECTORY_KINDS
+    from ctc.trajectories.function import FunctionTrajectory
 
     if trajectory is None:
         return None
+    if isinstance(trajectory, FunctionTrajectory):
+        trajectory.to_dict()  # refused, naming the function
     kind = getattr(trajectory, "kind", None)
     if (
         not isinstance(trajectory, Trajectory)

@@ -11,12 +11,15 @@ from __future__ import annotations
 import abc
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctc.exceptions import InvalidTrajectory
+
+if TYPE_CHECKING:
+    from ctc.robot import Robot
 
 _Number = TypeVar("_Number", float, np.ndarray)
 
@@ -85,6 +88,14 @@ class Trajectory(abc.ABC):
     def to_toml(self) -> dict[str, Any]:
         """The trajectory as a ``[trajectory]`` table (:meth:`to_dict`)."""
         return self.to_dict()
+
+    def for_robot(self, robot: Robot) -> Trajectory:
+        """The motion for ``robot``: itself, unless the kind needs the robot.
+
+        A data table's columns are matched to the robot's joints, a timing is computed from its limits and
+        dynamics; the result's :meth:`to_dict` is this one's, so a run spec saves what it was made from.
+        """
+        return self
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):

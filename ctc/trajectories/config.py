@@ -4,31 +4,116 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from numbers import Real
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.trajectories.base import Trajectory
+from ctc.trajectories.data import DataTrajectory
 from ctc.trajectories.fourier import Fourier
 from ctc.trajectories.quintic import Quintic
 from ctc.trajectories.sinusoid import Sinusoid, paper_trajectory
+from ctc.trajectories.spline import INTERPOLATIONS, WaypointSpline
+from ctc.trajectories.timing import LIMIT_KEYS, TIMINGS, Timing
 from ctc.trajectories.trapezoid import Trapezoid
 from ctc.trajectories.waypoints import Waypoints
 
+if TYPE_CHECKING:
+    from ctc.robot import Robot
+
 # What each kind's keys hold: "number", "joint" (a number or n numbers), "times" (K numbers),
-# "rows" (K rows, each a number or n numbers). Required keys first, then (after "?") optional ones.
+# "rows" (K rows, each a number or n numbers), "text" (a string), "limit" ("urdf", a number or n numbers).
+# Required keys first, then (after "?") optional ones.
+_TIMING_KEYS = {"timing?": "text", **{f"{key}?": "limit" for key in LIMIT_KEYS}}
 _SCHEMAS: dict[str, dict[str, str]] = {
     "quintic": {"q_start": "joint", "q_end": "joint", "duration": "number", "t_start?": "number"},
     "trapezoid": {"q_start": "joint", "q_end": "joint", "v_max": "joint", "a_max": "joint", "t_start?": "number"},
     "sinusoid": {"amplitude": "joint", "frequency_hz": "joint", "phase?": "joint", "offset?": "joint"},
-    "waypoints": {"times": "times", "positions": "rows", "velocities?": "rows"},
+    "waypoints": {
+        "positions": "rows", "times?": "times", "interpolation?": "text", "velocities?": "rows", **_TIMING_KEYS,
+    },
+    "data": {
+        "file?": "text", "sha256?": "text", "t?": "times", "q?": "rows", "v?": "rows", "a?": "rows",
+        "smoothing?": "number", **_TIMING_KEYS,
+    },
     "fourier": {"period": "number", "sine": "rows", "cosine": "rows", "offset?": "joint"},
     "paper": {},
-}
+}  # fmt: skip
+
+
+def _timing(kind: str | None, limits: dict[str, Any]) -> Timing | None:
+    """The timing of a table's ``timing`` and limit keys (limits without a timing refused by key)."""
+    if kind is None:
+        for key, value in limits.items():
+            if value is not None:
+                raise InvalidConfig(f"trajectory.{key}", "a limit times a path: give timing too", valid=TIMINGS)
+        return None
+    if kind not in TIMINGS:
+        raise InvalidConfig("trajectory.timing", f"unknown timing {kind!r}", valid=TIMINGS)
+    return Timing.of(kind, **limits)
+
+
+def _waypoints(
+    positions: Any,
+    times: Any = None,
+    interpolation: str | None = None,
+    velocities: Any = None,
+    timing: str | None = None,
+    **limits: Any,
+) -> Trajectory:
+    """Waypoints: the C² spline by default; the quintic pieces by name, or for a table with velocities.
+
+    A table ctc wrote before ``interpolation`` existed always holds ``velocities`` (it saved the quintic pieces'
+    knot velocities): it keeps meaning the quintic pieces.
+    """
+    if interpolation is None:
+        interpolation = "quintic_pieces" if velocities is not None else INTERPOLATIONS[0]
+    if interpolation not in INTERPOLATIONS:
+        raise InvalidConfig(
+            "trajectory.interpolation", f"unknown interpolation {interpolation!r}", valid=INTERPOLATIONS
+        )
+    if interpolation == "quintic_pieces":
+        if timing is not None:
+            raise InvalidConfig("trajectory.timing", "the quintic pieces stop at every waypoint; a timing takes "
+                                "interpolation 'spline' (the default)")  # fmt: skip
+        _timing(None, limits)
+        if times is None:
+            raise InvalidConfig("trajectory.times", "missing, required for the quintic pieces")
+        return Waypoints(times, positions, velocities)
+    if velocities is not None:
+        raise InvalidConfig("trajectory.velocities", f"waypoint velocities are the quintic pieces' (interpolation "
+                            f"'quintic_pieces'); the {interpolation} chooses its own")  # fmt: skip
+    return WaypointSpline(times, positions, interpolation, _timing(timing, limits))
+
+
+def _data(
+    file: str | None = None,
+    sha256: str | None = None,
+    t: Any = None,
+    q: Any = None,
+    v: Any = None,
+    a: Any = None,
+    smoothing: float | None = None,
+    timing: str | None = None,
+    **limits: Any,
+) -> Trajectory:
+    """Data: a table file (``file``, ``sha256``) or inline samples (``t``, ``q``, ``v``, ``a``)."""
+    if (file is None) == (q is None):
+        raise InvalidConfig("trajectory.file", "give a table file, or the samples t and q (not both)")
+    if file is not None:
+        for key, value in (("t", t), ("v", v), ("a", a)):
+            if value is not None:
+                raise InvalidConfig(f"trajectory.{key}", "samples come from the file: leave this key out")
+    elif sha256 is not None:
+        raise InvalidConfig("trajectory.sha256", "the hash of a table file: give file too")
+    return DataTrajectory(t, q, v, a, smoothing=smoothing, timing=_timing(timing, limits), file=file, sha256=sha256)
+
+
 _BUILDERS: dict[str, Callable[..., Trajectory]] = {
     "quintic": Quintic,
     "trapezoid": Trapezoid,
     "sinusoid": Sinusoid,
-    "waypoints": Waypoints,
+    "waypoints": _waypoints,
+    "data": _data,
     "fourier": Fourier,
 }
 
@@ -80,6 +165,18 @@ def _rows(key: str, x: Any, n: int | None) -> list[list[float]]:
     return [row if isinstance(row, list) else [row] for row in rows]  # n None: a number is a row of one joint
 
 
+def _text(key: str, x: Any) -> str:
+    if not isinstance(x, str):
+        raise InvalidConfig(key, f"expected a string, got {type(x).__name__} {x!r}")
+    return x
+
+
+def _limit(key: str, x: Any, n: int | None) -> str | float | list[float]:
+    if isinstance(x, str):
+        return x  # "urdf", or refused by name (Timing)
+    return _joint(key, x, None if n is None or _is_number(x) else n)
+
+
 def _read(key: str, kind: str, x: Any, n: int | None) -> Any:
     if kind == "number":
         return _number(key, x)
@@ -87,6 +184,10 @@ def _read(key: str, kind: str, x: Any, n: int | None) -> Any:
         return _joint(key, x, n)
     if kind == "times":
         return _times(key, x)
+    if kind == "text":
+        return _text(key, x)
+    if kind == "limit":
+        return _limit(key, x, n)
     return _rows(key, x, n)
 
 
@@ -111,11 +212,14 @@ def trajectory_from_toml(value: Any, key: str = "trajectory") -> Trajectory:
 def trajectory_from_dict(d: Mapping[str, Any], n: int | None, key: str = "trajectory") -> Trajectory:
     """Build a trajectory from plain parameters, as written by ``Trajectory.to_dict`` or in a TOML table.
 
-    ``d["kind"]`` is one of ``quintic``, ``trapezoid``, ``sinusoid``, ``waypoints``, ``fourier`` (the
-    keys are the constructor's arguments) or ``paper`` (:func:`paper_trajectory`, no other key,
-    n = 2). A per-joint value is a number (broadcast to the n joints) or a list of n numbers;
-    waypoint ``positions`` and ``velocities``, and Fourier ``sine`` and ``cosine`` (one row per
-    harmonic), are lists of such rows.
+    ``d["kind"]`` is one of ``quintic``, ``trapezoid``, ``sinusoid``, ``fourier`` (the keys are the
+    constructor's arguments), ``waypoints`` (:class:`~ctc.trajectories.spline.WaypointSpline` by default,
+    :class:`~ctc.trajectories.waypoints.Waypoints` for ``interpolation = "quintic_pieces"`` or a table with
+    ``velocities``), ``data`` (:class:`~ctc.trajectories.data.DataTrajectory`: a ``file`` or samples ``t``,
+    ``q``) or ``paper`` (:func:`paper_trajectory`, no other key, n = 2). A per-joint value is a number
+    (broadcast to the n joints) or a list of n numbers; waypoint ``positions`` and ``velocities``, and
+    Fourier ``sine`` and ``cosine`` (one row per harmonic), are lists of such rows. ``timing`` and the
+    ``*_limit`` keys time a waypoint or data path (:class:`~ctc.trajectories.timing.Timing`).
 
     Args:
         d: the parameters.
@@ -177,25 +281,40 @@ def _squeeze(kind: str, table: dict[str, Any]) -> dict[str, Any]:
         key = name.rstrip("?")
         if key not in out:
             continue
-        if typ == "joint":
+        if typ == "joint" or (typ == "limit" and isinstance(out[key], list)):
             out[key] = out[key][0]
         elif typ == "rows":
             out[key] = [row[0] for row in out[key]]
     return out
 
 
-def trajectory_for(trajectory: Trajectory, nv: int) -> Trajectory:
-    """The trajectory for a robot of nv joints: itself, or a one-joint trajectory's values on every joint.
-
-    Raises:
-        InvalidSimulation: a trajectory of another number of joints.
-    """
+def _spread(trajectory: Trajectory, nv: int) -> Trajectory:
+    """Itself, or a one-joint trajectory's values on every joint (a data table's joints are its own)."""
     from ctc.exceptions import InvalidSimulation
 
-    if trajectory.n == nv:
+    if trajectory.kind == "data" or trajectory.n == nv:
         return trajectory
     if trajectory.n == 1 and trajectory.kind in _BUILDERS:
         return trajectory_from_dict(_squeeze(trajectory.kind, trajectory.to_dict()), nv)
     if trajectory.kind in _BUILDERS:
         trajectory_from_dict(trajectory.to_dict(), nv)  # names the first per-joint key of another length
     raise InvalidSimulation(f"trajectory has {trajectory.n} joints, the robot has nv = {nv}")
+
+
+def trajectory_for(trajectory: Trajectory, robot: Robot) -> Trajectory:
+    """The trajectory for ``robot``: a one-joint trajectory's values on every joint, then built for the robot.
+
+    Building (:meth:`Trajectory.for_robot`) matches a data table's columns to the robot's joints and times a path
+    for its limits; the other kinds are themselves.
+
+    Raises:
+        InvalidSimulation: a trajectory of another number of joints.
+        InvalidData: a data table whose columns do not fit the robot (file and column named).
+        InvalidTrajectory: limits a timed path cannot keep.
+    """
+    from ctc.exceptions import InvalidSimulation
+
+    built = _spread(trajectory, robot.nv).for_robot(robot)
+    if built.n != robot.nv:
+        raise InvalidSimulation(f"trajectory has {built.n} joints, the robot has nv = {robot.nv}")
+    return built

@@ -1,4 +1,9 @@
-"""Piecewise quintic motion through time-stamped waypoints."""
+"""Piecewise quintic motion through time-stamped waypoints, at rest in acceleration at every one.
+
+``interpolation = "quintic_pieces"`` of ``kind = "waypoints"`` (the default is the C² spline of
+:mod:`ctc.trajectories.spline`); a table with ``velocities`` and no ``interpolation`` (as ctc saved waypoints
+before) means these pieces too.
+"""
 
 from __future__ import annotations
 
@@ -120,9 +125,10 @@ class Waypoints(Trajectory):
         return TrajectorySample(t=ts, q=q, v=qd, a=qdd)
 
     def to_dict(self) -> dict[str, Any]:
-        """``{"kind": "waypoints", "times", "positions", "velocities"}`` (velocities as stored)."""
+        """``{"kind": "waypoints", "interpolation": "quintic_pieces", "times", "positions", "velocities"}``."""
         return {
             "kind": self.kind,
+            "interpolation": "quintic_pieces",
             "times": self.times.tolist(),
             "positions": self.positions.tolist(),
             "velocities": self.velocities.tolist(),

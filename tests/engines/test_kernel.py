@@ -393,7 +393,7 @@ def test_bad_inputs_raise_errors_that_name_them(two_link):
 
 
 def test_a_single_runs_message_names_no_case(two_link):
-    """ "case i:" marks an input of a batch of several; a single run's message starts with what is wrong."""
+    """The prefix "case i:" marks an input of a batch of several; a single run's message starts with the error."""
     inp = make_input(two_link, n_steps=10)
     bad = replace(inp, v0=np.array([np.nan, 0.0]))
     with pytest.raises(InvalidSimulation) as single:

@@ -59,6 +59,9 @@ def test_a_config_toml_written_before_runs_the_same(folder):
 
 
 INPUTS = sorted((FIXTURES / "inputs").glob("*.toml"))
+#: Hand-written waypoints without velocities: kind "waypoints" now defaults to the C² spline (issue 22), so these
+#: name the old default, "quintic_pieces" (a config.toml ctc wrote holds the velocities: it keeps its meaning).
+OLD_WAYPOINTS_DEFAULT = {"16_waypoints_step"}
 
 
 @pytest.mark.parametrize("path", INPUTS, ids=[p.stem for p in INPUTS])
@@ -66,6 +69,8 @@ def test_a_config_the_old_version_accepted_resolves_to_the_run_it_wrote(path):
     """A hand-written config of the old version loads and resolves to the very spec of the folder it made."""
     written = FIXTURES / "runs" / path.stem / "config.toml"
     given = ctc.RunSpec.load(path).with_values({"simulation.duration": 0.2})  # the fixtures ran 0.2 s
+    if path.stem in OLD_WAYPOINTS_DEFAULT:
+        given = given.with_values({"trajectory.interpolation": "quintic_pieces"})
     assert build_run(given).resolved_spec() == build_run(ctc.RunSpec.load(written)).resolved_spec()
 
 
