@@ -211,10 +211,11 @@ def _saved_result(folder: Path) -> SimulationResult:
     from ctc.names import RUN_STATUSES
     from ctc.record.folder import read_record
     from ctc.record.info import RunInfo
+    from ctc.spec.run_spec import read_regular
 
     try:
-        facts = json.loads((folder / "summary.json").read_text())
-    except (OSError, ValueError):
+        facts = json.loads(read_regular(folder / "summary.json", "summary"))  # at most 8 MiB, never a FIFO
+    except (CtcError, OSError, ValueError):
         facts = None
     facts = facts if isinstance(facts, dict) else {}
     status: RunStatus = next((s for s in RUN_STATUSES if s == facts.get("status")), "completed")

@@ -7,7 +7,8 @@ a run spec and a robot, in :mod:`.common`; the parser and :func:`main` in :mod:`
 
 Exit codes: 0 success, 1 a check or run that failed on its own terms (a diverged
 run: its partial record is written), 2 bad input (any :class:`ctc.exceptions.CtcError`,
-printed as one line, no traceback), 130 interrupted by Ctrl-C or SIGTERM (what was done is written).
+printed as one line, no traceback), 130 interrupted by Ctrl-C or SIGTERM (what was done is written),
+141 stdout closed by its reader (``ctc ... --json | head``: no traceback).
 
 Warnings (the robot's, the run's, and Python warnings raised meanwhile) are printed once each
 as ``ctc COMMAND: warning: ...`` on stderr, none with ``--quiet``. ``--json`` means the same in every

@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 from ctc.cli import bench, cache, check, compare, derive, excite, gains, identify, robots, simulate, sweep, view
-from ctc.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Warnings
+from ctc.cli.common import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_USAGE, Warnings
 from ctc.exceptions import CtcError
 
 __all__ = ["build_parser", "main"]
@@ -88,3 +88,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         if as_json:
             _json_error("interrupted", EXIT_INTERRUPTED, warn)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # stdout's reader left (`ctc ... --json | head`): stop quietly, as a killed writer would
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's last flush does not report the broken pipe again."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)

@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from ctc.spec.run_spec import RunSpec
 
 __all__ = [
+    "EXIT_BROKEN_PIPE",
     "EXIT_FAIL",
     "EXIT_INTERRUPTED",
     "EXIT_OK",
@@ -39,6 +40,8 @@ __all__ = [
 ]
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+#: stdout closed by its reader (a pipe into ``head``): 128 + SIGPIPE, what a shell shows for a writer the pipe killed.
+EXIT_BROKEN_PIPE = 141
 
 
 class Warnings:

@@ -560,11 +560,13 @@ def as_data(
 
 def recorded_plant(source: DataSource) -> dict[str, Any]:
     """The ``[plant]`` table of a ctc run's ``config.toml`` (empty when the source is not a run or has none)."""
+    from ctc.spec.run_spec import read_toml
+
     if not isinstance(source, str | os.PathLike):
         return {}
     try:
         folder = record_path(source).parent
-        doc = tomllib.loads((folder / "config.toml").read_text())
+        doc = read_toml(folder / "config.toml", "config")  # a regular file of at most 8 MiB
     except (CtcError, OSError, ValueError, tomllib.TOMLDecodeError):
         return {}
     plant = doc.get("plant")

@@ -424,9 +424,11 @@ def _saved_status(folder: Path) -> RunStatus:
     """The run status in the folder's summary.json ("completed" when it cannot be read)."""
     import json
 
+    from ctc.spec.run_spec import read_regular
+
     try:
-        status = json.loads((folder / SUMMARY_FILE).read_text()).get("status")
-    except (OSError, ValueError, AttributeError):
+        status = json.loads(read_regular(folder / SUMMARY_FILE, "summary")).get("status")  # ≤ 8 MiB, never a FIFO
+    except (CtcError, OSError, ValueError, AttributeError):
         return "completed"
     return next((s for s in RUN_STATUSES if s == status), "completed")
 

@@ -380,7 +380,7 @@ def read_toml(path: Path, what: str) -> dict[str, Any]:
             (the file named).
     """
     try:
-        data = _read_regular(path, what)
+        data = read_regular(path, what)
     except FileNotFoundError:
         raise InvalidConfig(str(path), f"no such {what} file") from None
     except OSError as err:
@@ -393,8 +393,10 @@ def read_toml(path: Path, what: str) -> dict[str, Any]:
         raise InvalidConfig(str(path), f"not valid TOML: {err}") from None
 
 
-def _read_regular(path: Path, what: str) -> bytes:
+def read_regular(path: Path, what: str) -> bytes:
     """The bytes of a regular file of at most :data:`~ctc.budget.TOML_FILE_LIMIT` bytes (never more are read).
+
+    The one reader of small text files: configs, sweep specs, trajectory tables, summary.json.
 
     Raises:
         InvalidConfig: another kind of file, or a longer one.

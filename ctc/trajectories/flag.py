@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -43,14 +42,9 @@ def trajectory_file(path: str | None) -> Trajectory | None:
 
 
 def _table(file: Path) -> dict[str, Any]:
-    try:
-        doc = tomllib.loads(file.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InvalidConfig(str(file), "no such trajectory file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InvalidConfig(str(file), f"cannot read it: {err}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise InvalidConfig(str(file), f"not valid TOML: {err}") from None
+    from ctc.spec.run_spec import read_toml
+
+    doc = read_toml(file, "trajectory")  # a regular file of at most 8 MiB
     table = doc.get("trajectory", doc)
     if not isinstance(table, dict) or "kind" not in table:
         raise InvalidConfig(str(file), "expected a [trajectory] table with its kind (or kind = ... at the top)")

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ctc.exceptions import InvalidTrajectory
 from ctc.trajectories.base import (
     Trajectory,
     TrajectorySample,
@@ -17,6 +18,9 @@ from ctc.trajectories.base import (
     joint_vector,
     positive,
 )
+
+#: The longest motion time [s] a trapezoid is timed over (T² and the distances stay far inside double range).
+MAX_DURATION = 1e100
 
 
 def time_optimal_durations(distance: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> np.ndarray:
@@ -82,9 +86,16 @@ class Trapezoid(Trajectory):
         object.__setattr__(self, "v_max", positive("v_max", joint_vector("v_max", v_max, n), "rad/s"))
         object.__setattr__(self, "a_max", positive("a_max", joint_vector("a_max", a_max, n), "rad/s²"))
         object.__setattr__(self, "t_start", finite_scalar("t_start", t_start))
-        dist = np.abs(self.q_end - self.q_start)  # (n,)
-        t_opt = time_optimal_durations(dist, self.v_max, self.a_max)  # (n,)
+        with np.errstate(over="ignore", invalid="ignore"):
+            dist = np.abs(self.q_end - self.q_start)  # (n,)
+            t_opt = time_optimal_durations(dist, self.v_max, self.a_max)  # (n,)
         T = float(np.max(t_opt))
+        if not (np.all(np.isfinite(dist)) and T <= MAX_DURATION):
+            raise InvalidTrajectory(
+                f"trapezoid: q_start {self.q_start.tolist()}, q_end {self.q_end.tolist()}, "
+                f"v_max {self.v_max.tolist()}, a_max {self.a_max.tolist()} give a motion time of {T:.3g} s: "
+                f"more than {MAX_DURATION:.0e} s"
+            )
         # The slowest joint(s) keep their own optimal profile; computing it from the root below
         # would lose half the digits (the square root of a rounding error) in the triangular case.
         own = np.minimum(self.v_max, np.sqrt(self.a_max * dist))

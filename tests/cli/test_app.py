@@ -139,3 +139,24 @@ def test_with_json_an_error_is_json_too(command, capsys):
     assert code == 2 and "error:" in err
     doc = json.loads(out)
     assert set(doc) == {"error", "exit_code", "warnings"} and doc["exit_code"] == 2 and doc["error"]
+
+
+def test_a_reader_that_leaves_the_pipe_gets_no_traceback():
+    """`ctc gains --json | head -c0`: the reader is gone before ctc writes; exit 141, nothing on stderr.
+
+    (Was a BrokenPipeError traceback and 'Exception ignored ... BrokenPipeError' at exit.)
+    """
+    import os
+    import subprocess
+    import sys
+
+    read, write = os.pipe()
+    os.close(read)  # the reader has left before the command writes a byte
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "ctc.cli", "gains", "--wn", "6.3", "--zeta", "1", "--json"],
+            stdout=write, stderr=subprocess.PIPE, text=True, timeout=600,
+        )  # fmt: skip
+    finally:
+        os.close(write)
+    assert proc.returncode == 141 and proc.stderr == "", proc.stderr

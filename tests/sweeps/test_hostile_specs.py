@@ -234,8 +234,12 @@ def _rss_bytes(pid: int) -> int:
 
 
 @pytest.mark.slow
-def test_a_grid_of_1e7_cases_writes_its_first_part_within_60_s_in_bounded_memory(tmp_path):
-    """A 10⁷-case grid: its first part is on disk within 60 s (today none in 120 s), the process under 1 GiB."""
+def test_a_grid_of_1e7_cases_writes_its_first_part_in_bounded_memory(tmp_path):
+    """A 10⁷-case grid streams: its first part is on disk while the process is under 1 GiB.
+
+    (The 10⁷ cases built first need several GiB and, before, wrote nothing in 120 s.) 600 s only guards against a
+    hang: alone the part is there within a few seconds.
+    """
     (tmp_path / "grid.toml").write_text(GRID_1E7)
     argv = ["sweep", "grid.toml", "--out", "out", "--quiet", "--no-figures", "--workers", "1"]
     proc = subprocess.Popen(
@@ -244,9 +248,9 @@ def test_a_grid_of_1e7_cases_writes_its_first_part_within_60_s_in_bounded_memory
     )  # fmt: skip
     try:
         assert proc.stdout is not None
-        ready, _, _ = select.select([proc.stdout], [], [], 60.0)  # woken by the child's line (or its end)
+        ready, _, _ = select.select([proc.stdout], [], [], 600.0)  # woken by the child's line (or its end)
         line = proc.stdout.readline().decode() if ready else ""
-        assert line.startswith("FIRST "), f"no part within 60 s: {line!r}"
+        assert line.startswith("FIRST "), f"no part within 600 s: {line!r}"
         assert list((tmp_path / "out" / "parts").glob("part-*.arrow"))
         assert _rss_bytes(proc.pid) < 2**30
     finally:

@@ -518,3 +518,16 @@ def test_limit_violations_empty_when_inside_and_checks_lengths():
     assert limit_violations(s, lower=-np.inf, upper=np.inf, v_limit=[1.6, 3.1]) == []
     with pytest.raises(InvalidTrajectory, match=r"upper.*expected a scalar or 2"):
         limit_violations(s, lower=0.0, upper=[1.0, 2.0, 3.0], v_limit=np.inf)
+
+
+@pytest.mark.parametrize(
+    ("q_end", "v_max", "a_max"),
+    [([1e308, -1e308], [1e-300, 1.0], [1e-300, 1.0]), ([1.0, 1.0], [1e308, 1.0], [1e-308, 1.0])],
+)
+def test_a_trapezoid_whose_motion_time_overflows_is_refused_naming_its_limits(q_end, v_max, a_max):
+    """Finite limits whose motion time (or its square) leaves double range: one InvalidTrajectory naming them.
+
+    (Was an OverflowError traceback, or a joint silently left still.)
+    """
+    with pytest.raises(InvalidTrajectory, match=r"trapezoid: .*v_max .*a_max .*motion time"):
+        Trapezoid([0.0, 0.0], q_end, v_max, a_max)
