@@ -39,9 +39,7 @@ __all__ = [
     "spec_of",
 ]
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
-#: stdout closed by its reader (a pipe into ``head``): 128 + SIGPIPE, what a shell shows for a writer the pipe killed.
-EXIT_BROKEN_PIPE = 141
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 0, 1, 2, 130, 141
 
 
 class Warnings:

@@ -1,0 +1,42 @@
+r"""The control law as a C library: ``ctc export`` writes it, a replay proves it equal to ctc's own.
+
+An export folder holds ``ctc_law.h`` (the ABI: ``ctc_law_state_size``, ``ctc_law_init``,
+``ctc_law_step``, ``ctc_law_torque``), ``ctc_law.c`` (C99, libm only, no allocation, no global
+mutable state), ``CMakeLists.txt`` and ``README.md`` (the law, units, joint order, provenance)::
+
+    law = law_of_run(build_run(RunSpec.load("run.toml")))   # or law_of_controller(controller, period=0.001)
+    write_export(law, "law/")
+    compiled = compile_export("law/")                        # gcc -std=c99 -Wall -Wextra -Werror -pedantic
+    check = check_run("results/")                            # the record replayed through ctc_law_step
+
+- :mod:`.law`: :class:`ExportedLaw`, what the C computes (the controller's law, its period, the
+  sensor-side velocity estimate, the delay), and the provenance of its model;
+- :mod:`.c_code`: the C (the controller model's RNEA from :mod:`ctc.engines.dynamics_writer`);
+- :mod:`.c_regressor`: the adaptive law's regressor products in C;
+- :mod:`.readme`: README.md and CMakeLists.txt;
+- :mod:`.build`: writing, compiling with the strict flags, calling through ctypes;
+- :mod:`.replay`: ``ctc export --check``.
+"""
+
+from __future__ import annotations
+
+from ctc.export.build import EXPORT_FILES, STRICT_FLAGS, CompiledLaw, LawStepError, compile_export, write_export
+from ctc.export.law import EXPORTED_KINDS, ExportedLaw, Provenance, law_of_controller, law_of_run
+from ctc.export.replay import ReplayCheck, check_run, replay_record
+
+__all__ = [
+    "EXPORTED_KINDS",
+    "EXPORT_FILES",
+    "STRICT_FLAGS",
+    "CompiledLaw",
+    "ExportedLaw",
+    "LawStepError",
+    "Provenance",
+    "ReplayCheck",
+    "check_run",
+    "compile_export",
+    "law_of_controller",
+    "law_of_run",
+    "replay_record",
+    "write_export",
+]
