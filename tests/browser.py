@@ -46,15 +46,21 @@ def chromium() -> str:
 BROWSER_TIMEOUT_S = 600
 
 
-def screenshot(url: str, tmp_path: Path, name: str, budget_ms: int, offline: bool = True) -> np.ndarray:
-    """Load ``url`` in headless Chromium for ``budget_ms`` of virtual time; the picture, shape (600, 800, 3)."""
+def screenshot(url: str, tmp_path: Path, name: str, budget_ms: int | None, offline: bool = True) -> np.ndarray:
+    """Load ``url`` in headless Chromium for ``budget_ms`` of virtual time; the picture, shape (600, 800, 3).
+
+    ``budget_ms=None``: the picture once the page has loaded (its first frames drawn), in real time. A large
+    page needs it: with a virtual-time budget, Chromium 156 waits for ever on the 7.6 MB Panda page when the
+    machine's cores are busy (seen with two busy loops on 2 cores: asleep past 300 s; 15 s without the budget).
+    """
     from PIL import Image
 
     out = tmp_path / f"{name}.png"
     flags = [*CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / ('profile-' + name)}"]
     if offline:  # any http(s) request goes to a closed port and fails
         flags += ["--proxy-server=http://127.0.0.1:9", "--proxy-bypass-list=<-loopback>"]
-    cmd = [chromium(), *flags, f"--virtual-time-budget={budget_ms}", f"--screenshot={out}", url]
+    budget = [] if budget_ms is None else [f"--virtual-time-budget={budget_ms}"]
+    cmd = [chromium(), *flags, *budget, f"--screenshot={out}", url]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=BROWSER_TIMEOUT_S)
     assert proc.returncode == 0 and out.is_file(), f"chromium failed ({proc.returncode}): {proc.stderr[-2000:]}"
     return np.asarray(Image.open(out).convert("RGB"), dtype=int)

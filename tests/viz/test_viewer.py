@@ -391,8 +391,8 @@ def test_panda_page_renders_in_the_browser(tmp_path):
     q = q_des + 0.3 * np.exp(-2 * t)[:, None]
     page = viewer.export_html(robot, t, q, q_des, tmp_path / "panda.html")
     assert page.stat().st_size < 15e6
-    img = screenshot(page.as_uri(), tmp_path, "panda", 1000)
-    empty = screenshot(empty_scene_html(tmp_path / "e.html", robot, q, q_des).as_uri(), tmp_path, "pe", 300)
+    img = screenshot(page.as_uri(), tmp_path, "panda", None)  # at load: a virtual-time budget hangs under load
+    empty = screenshot(empty_scene_html(tmp_path / "e.html", robot, q, q_des).as_uri(), tmp_path, "pe", None)
     assert changed_fraction(img, empty) > 0.02
 
 
