@@ -17,7 +17,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ctc.engines.contract import DesiredGrid, LoopController, LoopInput, PlantTerms, SensorTerms, adaptation_of
+from ctc.engines.contract import (
+    DesiredGrid,
+    LoopController,
+    LoopInput,
+    PlantTerms,
+    SensorTerms,
+    TaskGrid,
+    adaptation_of,
+)
 from ctc.exceptions import InvalidSimulation, InvalidTrajectory
 from ctc.memo import Memo, remember
 from ctc.names import EngineName, RecordExtra
@@ -38,6 +46,7 @@ __all__ = [
     "hold_steps",
     "initial_state",
     "steps_for",
+    "with_task",
 ]
 
 #: Default integration step [s] (the paper's run: 10 s at 1 ms).
@@ -247,6 +256,46 @@ def initial_state(
     return q, v
 
 
+def with_task(controller: LoopController, trajectory: Trajectory, grid: DesiredGrid, q0: np.ndarray) -> DesiredGrid:
+    """The grid of a task-space run: the frame's desired motion from its pose at q0, the posture q0 at rest.
+
+    A joint-space run's grid is returned as it is.
+
+    Raises:
+        InvalidConfig: a task-space controller with a joint trajectory, or a task trajectory with a joint-space
+            controller.
+        InvalidTrajectory: a pose of the path out of the frame's reach.
+    """
+    from ctc.controller.task_space import TaskSpace
+    from ctc.exceptions import InvalidConfig
+    from ctc.trajectories.task import TaskTrajectory
+
+    task_law, task_path = isinstance(controller, TaskSpace), isinstance(trajectory, TaskTrajectory)
+    if not task_law and not task_path:
+        return grid
+    if not task_law:
+        raise InvalidConfig(
+            "trajectory.kind", f"a {trajectory.kind} trajectory moves a frame: it takes controller kind 'task_space'"
+        )
+    if not task_path:
+        raise InvalidConfig(
+            "controller.kind", f"a task_space controller follows a task trajectory (task_line, task_circle, "
+            f"task_waypoints, task_data), got {trajectory.kind!r}"
+        )  # fmt: skip
+    assert isinstance(controller, TaskSpace) and isinstance(trajectory, TaskTrajectory)
+    current = controller.frame_pose(q0)
+    controller.check_reach(trajectory.waypoints(current), q0)
+    x = trajectory.task_sample(grid.t, current)
+    for name in ("p", "rot", "v", "a"):
+        if not np.all(np.isfinite(getattr(x, name))):
+            raise InvalidTrajectory(f"the frame's desired {name} is not finite over [0, {grid.t[-1]:g}] s")
+    rows = len(grid.t)
+    task = TaskGrid(x.p, np.ascontiguousarray(x.rot.reshape(rows, 9)), x.v, x.a)
+    posture = np.ascontiguousarray(np.broadcast_to(q0, (rows, q0.shape[0])))
+    rest = np.zeros((rows, grid.v.shape[1]))
+    return DesiredGrid(grid.t, posture, rest, rest.copy(), grid.warnings, grid.half_steps, task)
+
+
 def sensor_terms_of(sensor: Sensor | None, robot: Robot, n: int, hold: int, dt: float) -> SensorTerms | None:
     """The sensor's terms on the half-step grid of N steps (None for the true state).
 
@@ -375,6 +424,7 @@ def assemble(
         keep=(plant.nominal, trajectory),
     )  # fmt: skip  # sampled control reads the steps alone
     q0, v0 = initial_state(robot, grid, s.q0, s.v0, s.initial_error)
+    grid = with_task(controller, trajectory, grid, q0)
     engine, note = engine_choice(s.engine, controller, robot.model, generated=s.auto_generated)
     sensor_terms = sensor_terms_of(sensor, robot, n, hold, s.dt)
     cancelled = cancelled_friction(controller, hold, sensor_terms)

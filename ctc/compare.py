@@ -54,10 +54,19 @@ class Comparison:
         for name, r in self.results.items():
             empty = len(r.t) == 0
             effort = float(np.trapezoid(np.einsum("ij,ij->i", r.tau, r.tau), r.t)) if len(r.t) > 1 else 0.0
+            task = None if r.ex is None or empty else np.abs(r.ex[:, _task_columns(r)])
             out.append(
                 {
                     self.what: name,
                     "status": self.statuses.get(name, r.status),
+                    **(
+                        {}
+                        if task is None
+                        else {
+                            "max_abs_task_error": task.max(axis=0).tolist(),
+                            "rms_task_error": np.sqrt(np.mean(task**2, axis=0)).tolist(),
+                        }
+                    ),
                     "engine": r.info.engine,
                     "max_abs_error": None if empty else r.max_abs_error().tolist(),
                     "rms_error": None if empty else r.rms_error().tolist(),
@@ -70,14 +79,16 @@ class Comparison:
 
     def table(self) -> str:
         """The rows as a plain-text table (the worst joint of each figure)."""
+        rows = self.rows()
+        task = any("max_abs_task_error" in row for row in rows)  # a task-space comparison: the frame's errors too
         lines = [
             f"{self.what:<14} {'status':<11} {'max |e|':>11} {'rms e':>11} {'peak |tau|':>11} "
-            f"{'int tau^T tau dt':>17} {'saturated':>10}"
+            f"{'int tau^T tau dt':>17} {'saturated':>10}" + (f" {'max |ex|':>11} {'rms ex':>11}" if task else "")
         ]
-        for row in self.rows():
+        for row in rows:
 
             def worst(key: str, row: dict[str, Any] = row) -> str:
-                value = row[key]
+                value = row.get(key)
                 return "—" if not value else f"{max(value):.4g}"
 
             sat = row["saturated_share"]
@@ -85,6 +96,7 @@ class Comparison:
                 f"{row[self.what]:<14} {row['status']:<11} {worst('max_abs_error'):>11} {worst('rms_error'):>11} "
                 f"{worst('max_abs_torque'):>11} {row['effort_integral']:>17.4g} "
                 f"{'—' if sat is None else f'{100 * max(sat):.1f} %':>10}"
+                + (f" {worst('max_abs_task_error'):>11} {worst('rms_task_error'):>11}" if task else "")
             )
         return "\n".join(lines)
 
@@ -119,6 +131,14 @@ class Comparison:
         return list(COMPARE_FIGURES)
 
 
+def _task_columns(result: SimulationResult) -> list[int]:
+    """The columns of ``ex`` on the run's task axes (all six when its info does not say)."""
+    from ctc.record.layout import POSE_AXES
+
+    names = [a for a, _ in POSE_AXES]
+    return [names.index(a) for a in (result.info.task or {}).get("axes") or names]
+
+
 def _finite(value: Any) -> Any:
     if isinstance(value, float):
         return value if math.isfinite(value) else None
@@ -148,13 +168,69 @@ def parse_controllers(text: str | Sequence[str]) -> list[str]:
 
 
 def compare_run(run: Run, kinds: Sequence[str]) -> Comparison:
-    """The run's plant, trajectory, sensor and settings under each controller kind (its gains, its model)."""
-    from ctc.runs.run import build_controller
+    """The run's plant, trajectory, sensor and settings under each controller kind (its gains, its model).
 
+    A task-space run (:func:`compare_task_run`) compares its law with joint-space laws on the same motion.
+    """
+    from ctc.runs.run import build_controller
+    from ctc.trajectories.task import TaskTrajectory
+
+    if isinstance(run.trajectory, TaskTrajectory):
+        return compare_task_run(run, kinds)
     controllers = {
         kind: build_controller(run.spec.with_values({"controller.kind": kind}), run.robot, run.plant) for kind in kinds
     }
     return compare(controllers, lambda c: run.simulate(controller=c))
+
+
+#: Rows of the task grid between two samples of the inverse kinematics of :func:`compare_task_run` (10 ms at 1 ms).
+IK_EVERY = 20
+
+
+def compare_task_run(run: Run, kinds: Sequence[str]) -> Comparison:
+    """A task-space run's law beside joint-space laws following the same motion turned into joints.
+
+    Kind "task_space" runs the run as it is; every other kind follows the frame's path turned into joints by
+    inverse kinematics at the samples (every 10 ms at 1 ms steps: :func:`ctc.controller.task_space.joint_motion`,
+    a spline through them), with the task's K_p, K_d on every joint (the mean of their diagonals when they
+    differ per axis). Every record gets the frame's desired and actual pose and its error (``x_des``, ``x``,
+    ``ex``) against the same path, so the rows compare task errors too.
+
+    Raises:
+        InvalidTrajectory: the path out of reach at a sample (its time named).
+    """
+    from ctc.controller import make_controller
+    from ctc.controller.task_kinematics import joint_motion
+    from ctc.controller.task_record import fill_task_columns
+    from ctc.controller.task_space import TaskSpace
+    from ctc.gains import Gains
+
+    task_ctrl = run.controller
+    assert isinstance(task_ctrl, TaskSpace)
+    asm = run.assemble()
+    grid, task = asm.inp.grid, asm.inp.grid.task
+    assert task is not None
+    every = IK_EVERY if grid.half_steps else IK_EVERY // 2
+    motion = joint_motion(task_ctrl.robot, task_ctrl.frame_id, task_ctrl.rows, grid.t, task, asm.inp.q0, every)
+    joints = dataclasses.replace(run, trajectory=motion)
+    kp, kd = (float(np.mean(np.diag(k))) for k in (task_ctrl.gains.kp, task_ctrl.gains.kd))
+    gains = Gains.from_values(kp, kd, run.robot.nv)
+    controllers: dict[str, Controller] = {
+        kind: task_ctrl if kind == "task_space" else make_controller(kind, run.robot, gains) for kind in kinds
+    }
+    steps = grid.at_steps()
+
+    def simulate_one(controller: Controller) -> SimulationResult:
+        if controller is task_ctrl:
+            return run.simulate()
+        result = joints.simulate(controller=controller)
+        rows = len(result.t)
+        fill_task_columns(task_ctrl, result, task.p[steps][:rows], task.rot[steps][:rows])
+        facts = {"frame": task_ctrl.frame, "task": task_ctrl.task, "axes": task_ctrl.axis_names}
+        result.info = result.info.replace(task=facts)
+        return result
+
+    return compare(controllers, simulate_one)
 
 
 def write_comparison(

@@ -16,6 +16,7 @@ __all__ = [
     "FORWARD_DYNAMICS",
     "FRICTION_COMPENSATIONS",
     "GEOMETRY_KINDS",
+    "JOINT_SPACE_KINDS",
     "KERNEL_STATUSES",
     "RECORD_EXTRAS",
     "RUN_STATUSES",
@@ -32,6 +33,7 @@ __all__ = [
     "PerJoint",
     "RecordExtra",
     "RunStatus",
+    "TaskKind",
     "VelocityEstimate",
 ]
 
@@ -42,10 +44,15 @@ EngineName = Literal["auto", "python", "kernel", "generated"]
 ENGINES: tuple[EngineName, ...] = get_args(EngineName)
 
 #: Controllers with a compiled law: computed torque (eqs. 2, 4), its feed-forward variant evaluated on the
-#: desired state, the two PD baselines and adaptive computed torque (Slotine & Li 1987), in the order of the
-#: C++ enum.
-ControllerKind = Literal["ctc", "feedforward", "pd", "pd_gravity", "adaptive"]
+#: desired state, the two PD baselines, adaptive computed torque (Slotine & Li 1987) and computed torque in
+#: task space (issue 23), in the order of the C++ enum.
+ControllerKind = Literal["ctc", "feedforward", "pd", "pd_gravity", "adaptive", "task_space"]
 CONTROLLER_KINDS: tuple[ControllerKind, ...] = get_args(ControllerKind)
+#: The kinds that follow a joint trajectory (all but "task_space", which follows a frame's motion).
+JOINT_SPACE_KINDS: tuple[ControllerKind, ...] = tuple(k for k in CONTROLLER_KINDS if k != "task_space")
+
+#: The tasks of a task-space controller: the frame's position (3 axes) or its pose (6).
+TaskKind = Literal["position", "pose"]
 
 #: What a controller adds of its model's friction F̂: F̂ at the measured velocity ("model"), at the desired
 #: velocity ("desired"), or nothing ("none": the paper's eq. (2) literally).

@@ -275,6 +275,10 @@ def run_assembly(asm: Assembly, progress: ProgressFn | None = None) -> Simulatio
     result.info = info.replace(
         limits=limit_usage(plant.robot, result), limit_exceedances=tuple(limit_exceedances(plant.robot, result, plant))
     )
+    if inp.grid.task is not None:  # a task-space run: the frame's motion, its errors, where the damping acted
+        from ctc.controller.task_record import task_record
+
+        task_record(result, controller, inp)
     if out.divergence is not None:
         raise _diverged(inp, out.divergence, result)
     return result
@@ -310,6 +314,8 @@ def record_error_bound(gains: object, result: SimulationResult, sampled: bool) -
     ``info.error_bound_rad`` and a sweep's ``error_bound_rad`` column are this.
     """
     if sampled or result.a is None or not isinstance(gains, Gains) or len(result.t) == 0:
+        return None
+    if gains.kp.shape[0] != result.e.shape[1]:  # a task-space law's gains act on its axes, not on the joints
         return None
     rows = len(result.t)
     with np.errstate(over="ignore", invalid="ignore"):

@@ -97,7 +97,10 @@ def run(args: argparse.Namespace, warn: Warnings) -> int:
             print(hint)
         print("wrote " + ", ".join(str(p) for p in written.files))
     if args.view and len(result.t):
-        from ctc.viz.viewer import view_arrays
+        from ctc.viz.viewer import desired_of, view_arrays
 
-        view_arrays(built.robot, result.t, result.q, result.q_des, live=True, rate=args.rate, geometry=args.geometry)
+        q_des, target = desired_of(result)
+        view_arrays(
+            built.robot, result.t, result.q, q_des, live=True, rate=args.rate, geometry=args.geometry, target=target
+        )
     return status

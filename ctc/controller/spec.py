@@ -14,6 +14,15 @@
     delay_periods = 0            # sampled control: the command of period p applied from period p + d
 
 Without gains, the paper's K_p = 40, K_d = 12.6 on every joint.
+
+Kind "task_space" (:mod:`ctc.controller.task_space`) takes its gains per task axis, and these keys::
+
+    frame = "tool0"              # a link or any frame of the model (default: the robot's tool frame)
+    task = "pose"                # or "position" (the default)
+    axes = ["x", "z"]            # a subset of x, y, z (rx, ry, rz for a pose); default all of the task's
+    posture_kp = 10.0            # the null-space posture's K_p,0 [1/s²] (a number or one per joint)
+    posture_kd = 6.3             # and K_d,0 [1/s]
+    singular_threshold = 1e-3    # σ_min of the task Jacobian below which its pseudo-inverse is damped
 """
 
 from __future__ import annotations
@@ -24,9 +33,9 @@ from ctc import gains as gain_specs
 from ctc.controller.base import PAPER_KD, PAPER_KP
 from ctc.exceptions import InvalidConfig
 from ctc.gains import Gains
-from ctc.names import ControllerKind, FrictionCompensation, GainValue, PerJoint
+from ctc.names import ControllerKind, FrictionCompensation, GainValue, PerJoint, TaskKind
 
-__all__ = ["GAIN_PAIRS", "ControllerSpec", "gain_keys_problem", "kept_gain_keys"]
+__all__ = ["GAIN_PAIRS", "TASK_KEYS", "ControllerSpec", "gain_keys_problem", "kept_gain_keys"]
 
 #: The ways to give the PD gains: K_p and K_d, or one pair of specs of eq. (5), each with its ctc.gains function.
 GAIN_PAIRS: dict[tuple[str, str], str | None] = {
@@ -62,6 +71,10 @@ def _what(text: str) -> dict[str, str]:
     return {"what": text}
 
 
+#: The keys of kind "task_space" alone.
+TASK_KEYS = ("frame", "task", "axes", "posture_kp", "posture_kd", "singular_threshold")
+
+
 @dataclass(frozen=True)
 class ControllerSpec:
     """How the controller is made (see the module docstring).
@@ -80,9 +93,16 @@ class ControllerSpec:
             with the same joints (model mismatch).
         friction_compensation: what the law adds of its model's friction (None: the kind's default).
         delay_periods: sampled control: each command applied this many control periods later (>= 0).
+        frame: kind "task_space": the frame (None: the robot's tool frame).
+        task: kind "task_space": "position" (None: the default) or "pose".
+        axes: kind "task_space": the task axes (None: all of the task's); the gains are per task axis.
+        posture_kp: kind "task_space": K_p,0 of the null-space posture [1/s²] (None: 10).
+        posture_kd: kind "task_space": K_d,0 [1/s] (None: 2√10).
+        singular_threshold: kind "task_space": ε of the damped pseudo-inverse (None: 1e-3).
 
     Raises:
-        InvalidConfig: kp/kd given with wn/zeta, wn without zeta or the reverse, a negative delay.
+        InvalidConfig: kp/kd given with wn/zeta, wn without zeta or the reverse, a negative delay, a task_space
+            key with another kind.
     """
 
     kind: ControllerKind = "ctc"
@@ -97,6 +117,12 @@ class ControllerSpec:
     model: str | None = field(default=None, metadata=_what('"nominal", a URDF path or a robot name'))
     friction_compensation: FrictionCompensation | None = None
     delay_periods: int = field(default=0, metadata=_what("a whole number of control periods"))
+    frame: str | None = field(default=None, metadata=_what("a frame of the robot's model"))
+    task: TaskKind | None = None
+    axes: tuple[str, ...] | None = field(default=None, metadata=_what("a list of x, y, z, rx, ry, rz"))
+    posture_kp: PerJoint | None = field(default=None, metadata=_what("a number or a list per joint [1/s^2]"))
+    posture_kd: PerJoint | None = field(default=None, metadata=_what("a number or a list per joint [1/s]"))
+    singular_threshold: float | None = field(default=None, metadata=_what("a number > 0"))
 
     def __post_init__(self) -> None:
         """One kind of gains, a delay >= 0.
@@ -109,6 +135,10 @@ class ControllerSpec:
         d = self.delay_periods
         if isinstance(d, bool) or not isinstance(d, int) or d < 0:
             raise InvalidConfig("controller.delay_periods", f"expected a whole number >= 0, got {d!r}")
+        if self.kind != "task_space":
+            for key in TASK_KEYS:
+                if getattr(self, key) is not None:
+                    raise InvalidConfig(f"controller.{key}", f"a key of kind 'task_space', the kind is {self.kind!r}")
 
     def gains(self, nv: int) -> Gains:
         """K_p, K_d for nv joints: the kp/kd given, those of a pair of specs (``ctc gains``), or the paper's 40/12.6.

@@ -18,6 +18,11 @@
 //   adaptive:    s = e_dot + L e, v_r = v_des[j] + L e, a_r = a_des[j] + L e_dot (Slotine & Li 1987),
 //                tau = Y(q_m, v_m, v_r, a_r) phi + armature a_r + K_D s, phi_dot = Gamma Y^T s; phi a state:
 //                RK4 with (q, v) under continuous control, forward Euler over the period under sampled control
+//   task_space:  e = S (p_des - p, log3(R_des R^T)), e_dot = S (nu_des - nu), a* = S dnu_des + kd_x e_dot + kp_x e
+//                (the frame's pose, LOCAL_WORLD_ALIGNED velocity nu = J v, classical acceleration J v_dot + Jdot v),
+//                qdd0 = a_des[j] + kd (v_des[j] - v_m) + kp (q_des[j] - q_m) (the posture, in the null space),
+//                tau = rnea(Mc, q_m, v_m, J+ (a* - S Jdot v - J qdd0) + qdd0), J+ = J^T (J J^T + lambda^2 I)^-1 with
+//                lambda^2 = eps^2 - sigma_min^2 below the threshold eps, else 0 (ctc/controller/task_space.py)
 //   + F_c(v_m) or F_c(v_des[j]) (friction compensation "model" / "desired"; "none": nothing)
 //   sampled control: the command of period p applied from period p + delay; clamped to the torque limit
 //   plant (eq. 1): qdot = v, vdot = aba(P, q, v, tau_a - F(v) - tau_d), tau_a the (lagged) applied torque
@@ -31,9 +36,13 @@
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/spatial/explog.hpp>
 
 #include <Eigen/Eigenvalues>
 
@@ -71,8 +80,8 @@ using RowMapOut = Eigen::Map<RowMat>;     // a numpy array written in place
 // The tables of names, exported to Python next to each other; ctc/engines/kernel.py checks at import that they
 // equal the tables of ctc/engines/contract.py (CONTROLLER_KINDS, FRICTION_COMPENSATIONS, VELOCITY_ESTIMATES,
 // KERNEL_STATUSES).
-enum Controller { CTC = 0, FEEDFORWARD = 1, PD = 2, PD_GRAVITY = 3, ADAPTIVE = 4 };
-const char* const CONTROLLER_KINDS[] = {"ctc", "feedforward", "pd", "pd_gravity", "adaptive"};
+enum Controller { CTC = 0, FEEDFORWARD = 1, PD = 2, PD_GRAVITY = 3, ADAPTIVE = 4, TASK_SPACE = 5 };
+const char* const CONTROLLER_KINDS[] = {"ctc", "feedforward", "pd", "pd_gravity", "adaptive", "task_space"};
 enum Compensation { COMP_MODEL = 0, COMP_DESIRED = 1, COMP_NONE = 2 };
 const char* const FRICTION_COMPENSATIONS[] = {"model", "desired", "none"};
 enum Velocity { VEL_EXACT = 0, VEL_DIFFERENCE = 1 };
@@ -87,6 +96,16 @@ const char* const STATUS_NAMES[] = {"completed", "non_finite", "tau_bound", "v_b
 const double STICK_BAND = 4.0;
 
 using VecRef = Eigen::Ref<const Vec>;
+using Vec3 = Eigen::Vector3d;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Mat3 = Eigen::Matrix3d;
+
+// A frame's desired motion at one stage (task_space): position [m], rotation, velocity and acceleration (world-aligned).
+struct TaskTarget {
+  Vec3 p;
+  Mat3 rot;
+  Vec6 nu, dnu;
+};
 
 // A model's generated dynamics (ctc/engines/dynamics_writer.py): ctc_rnea(q, v, a, tau) and ctc_forward(q, v, u, acc), arrays
 // of nv doubles; null: Pinocchio's algorithms.
@@ -114,6 +133,12 @@ struct LawSpec {
   Mat lambda, damping, gamma;
   Vec phi0;
   bool project = false;  // project each body's pseudo-inertia onto the PSD cone at every control instant
+  // The task (kind TASK_SPACE; kp, kd are then the posture's): frame id, task axes among (x, y, z, rx, ry, rz),
+  // K_p, K_d of the task (m, m) and the singular-value threshold of the damping.
+  long frame = 0;
+  std::vector<long> rows;
+  Mat task_kp, task_kd;
+  double threshold = 0.0;
 };
 
 // Each body's pseudo-inertia J = [[tr(I)/2 1 - I, h], [h^T, m]] of phi (10 per body: m, h, Ixx, Ixy, Iyy, Ixz,
@@ -172,6 +197,9 @@ struct Case {
   bool half;             // the desired arrays are on the half-step grid (2N+1 rows), else on the whole steps (N+1)
   DynFn plant_forward;   // the plant's generated forward dynamics, or null
   DynFn law_rnea;        // the controller model's generated RNEA, or null
+  // task_space: the frame's desired position (rows, 3), rotation (rows, 9, row-major), velocity and acceleration
+  // (rows, 6) on the rows of q_des; no rows for the other laws.
+  RowMap x_p, x_rot, x_v, x_a;
 
   long des_row(long k) const { return half ? 2 * k : k; }  // the desired sample of step k
 };
@@ -227,9 +255,15 @@ class Law {
   Law(const Model& model, const LawSpec& spec)
       : model_(model), data_(model), spec_(spec), e_(model.nv), e_dot_(model.nv), y_(model.nv), s_(model.nv),
         vr_(model.nv), ar_(model.nv), vpm_(model.nv), zero_(Vec::Zero(model.nv)), armature_(model.armature),
-        ys_(spec.phi0.size()), rate_(spec.phi0.size()) {}
+        ys_(spec.phi0.size()), rate_(spec.phi0.size()), jac6_(6, model.nv) {
+    const long m = static_cast<long>(spec.rows.size());
+    jac_.resize(m, model.nv);
+    jjt_.resize(m, m);
+    for (Vec* x : {&te_, &ted_, &astar_, &rhs_, &sol_}) x->resize(m);
+  }
 
   bool adaptive() const { return spec_.kind == ADAPTIVE; }
+  bool task_space() const { return spec_.kind == TASK_SPACE; }
   const LawSpec& spec() const { return spec_; }
   // The controller model's generated RNEA in place of Pinocchio's (kinds ctc, feedforward, pd_gravity).
   void use_generated(DynFn rnea) { rnea_fn_ = rnea; }
@@ -241,6 +275,8 @@ class Law {
       adaptive(q, v, q_des, v_des, a_des, spec_.phi0, tau, rate_);
       return;
     }
+    if (spec_.kind == TASK_SPACE)
+      throw std::invalid_argument("a task_space law takes the frame's desired motion: the loop calls it (task)");
     pinocchio::difference(model_, q, q_des, e_);  // (nv,) q_des - q
     e_dot_ = v_des - v;                            // (nv,)
     // Products accumulate in place (noalias: no temporaries in the loop), in the order written in the comments.
@@ -304,6 +340,56 @@ class Law {
     phi_dot.noalias() = spec_.gamma * ys_;   // Gamma Y^T s
   }
 
+  // The task-space law at the measured state, the posture (q_des, v_des, a_des) and the frame's target x, in the order
+  // of ctc/controller/task_space.py's task_torque.
+  void task(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
+            const TaskTarget& x, Vec& tau) {
+    const auto fid = static_cast<pinocchio::FrameIndex>(spec_.frame);
+    const auto lwa = pinocchio::LOCAL_WORLD_ALIGNED;
+    pinocchio::computeJointJacobians(model_, data_, q);
+    pinocchio::forwardKinematics(model_, data_, q, v, zero_);
+    const pinocchio::SE3& oMf = pinocchio::updateFramePlacement(model_, data_, fid);
+    jac6_.setZero();
+    pinocchio::getFrameJacobian(model_, data_, fid, lwa, jac6_);  // (6, nv)
+    const Vec6 nu = pinocchio::getFrameVelocity(model_, data_, fid, lwa).toVector();
+    const Vec6 bias = pinocchio::getFrameClassicalAcceleration(model_, data_, fid, lwa).toVector();  // Jdot v
+    Vec6 err;
+    err.head<3>() = x.p - oMf.translation();
+    const Mat3 rel = x.rot * oMf.rotation().transpose();
+    err.tail<3>() = pinocchio::log3(rel);
+    const Vec6 nu_err = x.nu - nu;
+    const long m = static_cast<long>(spec_.rows.size());
+    for (long i = 0; i < m; ++i) {
+      const long r = spec_.rows[i];
+      jac_.row(i) = jac6_.row(r);
+      te_[i] = err[r];
+      ted_[i] = nu_err[r];
+      astar_[i] = x.dnu[r];
+    }
+    astar_.noalias() += spec_.task_kd * ted_;  // a* = (dnu_des + kd e_dot) + kp e
+    astar_.noalias() += spec_.task_kp * te_;
+    pinocchio::difference(model_, q, q_des, e_);  // the posture's q_des - q
+    e_dot_ = v_des - v;
+    y_ = a_des;  // qdd0 = (a_des + kd e_dot) + kp e
+    y_.noalias() += spec_.kd * e_dot_;
+    y_.noalias() += spec_.kp * e_;
+    jjt_.noalias() = jac_ * jac_.transpose();  // (m, m)
+    const double sigma2 = std::max(Eigen::SelfAdjointEigenSolver<Mat>(jjt_, Eigen::EigenvaluesOnly).eigenvalues()[0], 0.0);
+    const double eps2 = spec_.threshold * spec_.threshold;
+    const double lam = sigma2 < eps2 ? eps2 - sigma2 : 0.0;
+    for (long i = 0; i < m; ++i) rhs_[i] = astar_[i] - bias[spec_.rows[i]];
+    rhs_.noalias() -= jac_ * y_;
+    jjt_.diagonal().array() += lam;
+    sol_ = jjt_.partialPivLu().solve(rhs_);
+    ar_.noalias() = jac_.transpose() * sol_;  // J+ (a* - Jdot v - J qdd0) + qdd0
+    ar_ += y_;
+    if (rnea_fn_)
+      rnea_fn_(q.data(), v.data(), ar_.data(), tau.data());
+    else
+      tau = pinocchio::rnea(model_, data_, q, v, ar_);
+    compensate(v, v_des, tau);
+  }
+
   const Model& model() const { return model_; }
 
  private:
@@ -321,6 +407,8 @@ class Law {
   const Vec zero_, armature_;
   Vec ys_, rate_;
   Mat y_acc_, y_plus_, y_reg_;
+  Mat jac6_, jac_, jjt_;  // task_space: the frame's Jacobian (6, nv), its task rows (m, nv), J J^T (m, m)
+  Vec te_, ted_, astar_, rhs_, sol_;  // (m,)
   DynFn rnea_fn_ = nullptr;
 };
 
@@ -335,7 +423,8 @@ class Loop {
  public:
   Loop(const Model& plant, const Model& controller, const Case& c)
       : c_(c), model_(plant), data_(plant), law_(controller, c.law), nv_(plant.nv), lag_(c.lag > 0),
-        adaptive_(law_.adaptive()), integrate_phi_(adaptive_ && c.hold == 0), project_(adaptive_ && c.law.project) {
+        adaptive_(law_.adaptive()), integrate_phi_(adaptive_ && c.hold == 0), project_(adaptive_ && c.law.project),
+        task_(law_.task_space()) {
     const long np = c.law.phi0.size();
     for (Vec* x : {&phi_, &phi2_, &phi3_, &phi4_, &phi_cmd_, &dphi1_, &dphi2_, &dphi3_, &dphi4_}) x->setZero(np);
     const long nq = plant.nq;
@@ -444,26 +533,59 @@ class Loop {
     phi_cmd_ = phi_;
     if (c_.hold == 0) {
       law(qm_, v, c_.q_des.row(jd).transpose(), c_.v_des.row(jd).transpose(), c_.a_des.row(jd).transpose(), phi_, cmd_,
-          dphi1_);
+          dphi1_, {jd, 0.0});
       applied_cmd_ = cmd_;
     } else {
       const long period = k / c_.hold;
       estimate_velocity(period, v);
       law(qm_, vm_, c_.q_des.row(jd).transpose(), c_.v_des.row(jd).transpose(), c_.a_des.row(jd).transpose(), phi_,
-          cmd_, dphi1_);
+          cmd_, dphi1_, {jd, 0.0});
       if (adaptive_) phi_ += (c_.hold * c_.dt) * dphi1_;  // forward Euler over the period
       delayed(period);
     }
     saturate(applied_cmd_, tin_);
   }
 
-  // The law at a measured state and desired sample: tau, and an adaptive law's estimates' rate at phi.
+  // The law at a measured state and desired sample: tau, and an adaptive law's estimates' rate at phi; a task-space
+  // law's frame target at grid position p.
   void law(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
-           const Vec& phi, Vec& tau, Vec& dphi) {
-    if (adaptive_)
+           const Vec& phi, Vec& tau, Vec& dphi, GridPos p) {
+    if (adaptive_) {
       law_.adaptive(q, v, q_des, v_des, a_des, phi, tau, dphi);
-    else
+    } else if (task_) {
+      task_at(p, target_);
+      law_.task(q, v, q_des, v_des, a_des, target_, tau);
+    } else {
       law_.torque(q, v, q_des, v_des, a_des, tau);
+    }
+  }
+
+  // The frame's target at grid position p: row i, or between rows by cubic Hermite interpolation (as python_loop.py's
+  // task_at): p from p and pdot, R = exp3(h10 hs w_i + h01 log3(R_i+1 R_i^T) + h11 hs w_i+1) R_i, nu from nu and
+  // dnu; dnu linear.
+  void task_at(GridPos p, TaskTarget& x) const {
+    const long i = p.i;
+    const Vec6 v0 = c_.x_v.row(i).transpose(), a0 = c_.x_a.row(i).transpose();
+    const Mat3 r0 = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(c_.x_rot.row(i).data());
+    const Vec3 p0 = c_.x_p.row(i).transpose();
+    if (p.w == 0.0) {
+      x.p = p0;
+      x.rot = r0;
+      x.nu = v0;
+      x.dnu = a0;
+      return;
+    }
+    const double w = p.w, w2 = w * w, w3 = w * w * w, hs = 0.5 * c_.dt;
+    const double h00 = 2.0 * w3 - 3.0 * w2 + 1.0, h10 = w3 - 2.0 * w2 + w, h01 = -2.0 * w3 + 3.0 * w2, h11 = w3 - w2;
+    const Vec6 v1 = c_.x_v.row(i + 1).transpose(), a1 = c_.x_a.row(i + 1).transpose();
+    const Mat3 r1 = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(c_.x_rot.row(i + 1).data());
+    const Vec3 p1 = c_.x_p.row(i + 1).transpose();
+    x.p = p0 + (((h10 * hs) * v0.head<3>() + h01 * (p1 - p0)) + (h11 * hs) * v1.head<3>());
+    const Mat3 rel = r1 * r0.transpose();
+    const Vec3 turn = ((h10 * hs) * v0.tail<3>() + h01 * pinocchio::log3(rel)) + (h11 * hs) * v1.tail<3>();
+    x.rot = pinocchio::exp3(turn) * r0;
+    x.nu = ((h00 * v0 + (h10 * hs) * a0) + h01 * v1) + (h11 * hs) * a1;
+    x.dnu = a0 + w * (a1 - a0);
   }
 
   // The measured configuration at grid position p: q + noise(p), quantised to the encoder steps.
@@ -529,7 +651,7 @@ class Loop {
     measure_q(q, p, qm_);
     if (p.w == 0.0) {
       law(qm_, v, c_.q_des.row(p.i).transpose(), c_.v_des.row(p.i).transpose(), c_.a_des.row(p.i).transpose(), phi,
-          raw_, dphi);
+          raw_, dphi, p);
     } else {
       // Cubic Hermite between the grid rows: q_des from q_des, v_des (on the manifold), v_des from v_des, a_des.
       const double w = p.w, w2 = w * w, w3 = w * w * w, hs = 0.5 * c_.dt;
@@ -542,7 +664,7 @@ class Loop {
       pinocchio::integrate(model_, q0, dqd_, qd_);
       vd_ = h00 * v0 + (h10 * hs) * a0 + h01 * v1 + (h11 * hs) * a1;
       sample(c_.a_des, p, ad_);
-      law(qm_, v, qd_, vd_, ad_, phi, raw_, dphi);
+      law(qm_, v, qd_, vd_, ad_, phi, raw_, dphi, p);
     }
     saturate(raw_, out);
     return out;
@@ -644,6 +766,8 @@ class Loop {
   const long nv_;
   const bool lag_;
   const bool adaptive_, integrate_phi_, project_;  // the law has estimates; RK4 on them; project them
+  const bool task_;                                  // a task-space law (its target read from the task arrays)
+  TaskTarget target_;
   std::vector<Encoder> encoders_;
   Eigen::LLT<Mat> llt_;
   RowMat ring_;
@@ -739,6 +863,14 @@ LawSpec law_from_dict(const bp::dict& d) {
     spec.phi0 = bp::extract<Vec>(d["phi0"]);
     spec.project = bp::extract<bool>(d["project"]);
   }
+  if (spec.kind == TASK_SPACE) {  // the task, checked by ctc/engines/contract.py's KernelLaw
+    spec.frame = bp::extract<long>(d["frame"]);
+    const bp::object rows = d["rows"];
+    for (long i = 0; i < bp::len(rows); ++i) spec.rows.push_back(bp::extract<long>(rows[i]));
+    spec.task_kp = bp::extract<Mat>(d["task_kp"]);
+    spec.task_kd = bp::extract<Mat>(d["task_kd"]);
+    spec.threshold = bp::extract<double>(d["threshold"]);
+  }
   return spec;
 }
 
@@ -781,7 +913,11 @@ Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
               bp::extract<long>(d["record_every"]),
               half,
               function_at(d["plant_forward"]),
-              function_at(d["law_rnea"])};
+              function_at(d["law_rnea"]),
+              optional_read(views, d["x_p"], des_rows, 3, "x_p"),
+              optional_read(views, d["x_rot"], des_rows, 9, "x_rot"),
+              optional_read(views, d["x_v"], des_rows, 6, "x_v"),
+              optional_read(views, d["x_a"], des_rows, 6, "x_a")};
 }
 
 RowMapOut optional_write(Views& views, const bp::dict& d, const char* key, long rows, long cols) {

@@ -65,6 +65,46 @@ def engine_name(value: object) -> EngineName:
 ProgressFn = Callable[[int, int], None]
 
 
+@dataclass(frozen=True, eq=False)
+class TaskGrid:
+    """A frame's desired motion on the rows of a :class:`DesiredGrid` (world frame, ``LOCAL_WORLD_ALIGNED``).
+
+    Attributes:
+        p: positions p_des [m], shape (rows, 3).
+        rot: orientations R_des, row-major, shape (rows, 9).
+        v: velocities (ṗ_des [m/s], ω_des [rad/s]), shape (rows, 6).
+        a: accelerations (p̈_des [m/s²], ω̇_des [rad/s²]), shape (rows, 6).
+    """
+
+    p: np.ndarray
+    rot: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+    def rows(self, j: slice) -> TaskGrid:
+        """The rows j (views)."""
+        return TaskGrid(self.p[j], self.rot[j], self.v[j], self.a[j])
+
+
+@dataclass(frozen=True, eq=False)
+class TaskLaw:
+    """The task part of a task-space law (see :mod:`ctc.controller.task_space`): frame, axes, gains, threshold.
+
+    Attributes:
+        frame: the frame's id in the controller's model.
+        rows: the task axes among (x, y, z, rx, ry, rz), increasing (m of them).
+        kp: K_p of the task [1/s²], shape (m, m).
+        kd: K_d of the task [1/s], shape (m, m).
+        threshold: ε, the smallest singular value of J_S below which the pseudo-inverse is damped (> 0).
+    """
+
+    frame: int
+    rows: tuple[int, ...]
+    kp: np.ndarray
+    kd: np.ndarray
+    threshold: float
+
+
 @dataclass(frozen=True)
 class DesiredGrid:
     """The desired motion on the half-step grid t_j = j·dt/2, j = 0..2N (RK4's stage times), or on the steps.
@@ -79,6 +119,8 @@ class DesiredGrid:
         a: desired accelerations [rad/s²], shape (2N+1, nv) (or (N+1, nv)).
         warnings: the joint limits the motion leaves (when allowed).
         half_steps: True for the half-step grid, False for the steps alone.
+        task: a task-space law's desired frame motion on the same rows (None for a joint-space law, whose
+            q, v, a then are the posture it holds in the task's null space).
     """
 
     t: np.ndarray
@@ -87,6 +129,7 @@ class DesiredGrid:
     a: np.ndarray
     warnings: tuple[str, ...] = ()
     half_steps: bool = True
+    task: TaskGrid | None = None
 
     @property
     def per_step(self) -> int:
@@ -101,7 +144,8 @@ class DesiredGrid:
         """The samples of steps k0..k0+steps (on the half-step grid j = 2·k0..2·(k0+steps)); views, no copy."""
         s = self.per_step
         j = slice(s * k0, s * (k0 + steps) + 1)
-        return DesiredGrid(self.t[j], self.q[j], self.v[j], self.a[j], self.warnings, self.half_steps)
+        task = None if self.task is None else self.task.rows(j)
+        return DesiredGrid(self.t[j], self.q[j], self.v[j], self.a[j], self.warnings, self.half_steps, task)
 
     def at_steps(self, every: int = 1) -> slice:
         """The rows of steps k = 0, every, 2·every, ... (a slice: indexing with it gives views)."""
@@ -184,6 +228,9 @@ class KernelLaw:
 
         \text{adaptive: } \tau = Y_c(q, v, \dot q_r, \ddot q_r)\,\hat\Phi + K_D s \quad \text{(see :class:`Adaptation`)}
 
+        \text{task\_space: } \tau = \mathrm{RNEA}_c\big(q, v, J^+(a^* - \dot J v - J\ddot q_0) + \ddot q_0\big)
+        \quad \text{(see :class:`TaskLaw`, :mod:`ctc.controller.task_space`)}
+
     plus :math:`\hat F(v)` (compensation "model") or :math:`\hat F(v_{des})` ("desired"), the
     controller model's friction.
 
@@ -196,6 +243,7 @@ class KernelLaw:
         compensation: one of :data:`FRICTION_COMPENSATIONS`.
         friction: the controller model's friction F̂ (used unless compensation is "none").
         adaptation: the adaptation of kind "adaptive" (None for every other kind).
+        task: the task of kind "task_space" (None for every other kind); kp, kd are then the posture's.
 
     Raises:
         InvalidSimulation: an unknown kind, a model that is not a ``pin.Model``, gains that are not numbers,
@@ -212,6 +260,7 @@ class KernelLaw:
     compensation: FrictionCompensation = "none"
     friction: Friction | None = None
     adaptation: Adaptation | None = None
+    task: TaskLaw | None = None
 
     def __post_init__(self) -> None:
         """Check the kind, the model and the matrices; store them as float64 arrays."""
@@ -230,6 +279,26 @@ class KernelLaw:
         elif self.friction.nv != self.model.nv:
             raise InvalidSimulation(f"friction: expected {self.model.nv} joints, got {self.friction.nv}")
         self._check_adaptation()
+        self._check_task()
+
+    def _check_task(self) -> None:
+        """A task exactly for kind "task_space": a frame of the model, axes of (x .. rz), gains (m, m), ε > 0."""
+        if (self.kind == "task_space") != (self.task is not None):
+            raise InvalidSimulation(
+                f"task: kind {self.kind!r} {'needs a' if self.kind == 'task_space' else 'takes no'} task"
+            )
+        t = self.task
+        if t is None:
+            return
+        if not 0 <= t.frame < self.model.nframes:
+            raise InvalidSimulation(f"task: frame {t.frame} is not a frame of the model ({self.model.nframes})")
+        rows = tuple(int(r) for r in t.rows)
+        if not rows or list(rows) != sorted(set(rows)) or rows[0] < 0 or rows[-1] > 5 or len(rows) > self.model.nv:
+            raise InvalidSimulation(f"task: rows must be increasing axes of 0..5, at most nv, got {t.rows}")
+        if not (math.isfinite(t.threshold) and t.threshold > 0):
+            raise InvalidSimulation(f"task: threshold must be > 0, got {t.threshold!r}")
+        kp, kd = _gain(t.kp, len(rows), "task kp"), _gain(t.kd, len(rows), "task kd")
+        object.__setattr__(self, "task", TaskLaw(int(t.frame), rows, kp, kd, float(t.threshold)))
 
     def _check_adaptation(self) -> None:
         """An adaptation exactly for kind "adaptive", sized for the model (nv joints, 10 parameters per body)."""
@@ -363,6 +432,23 @@ class AdaptiveLoopController(LoopController, Protocol):
 
     def project(self, phi: np.ndarray) -> np.ndarray:
         """Φ̂ (p,) made physically consistent (see :attr:`Adaptation.project`)."""
+        ...
+
+
+@runtime_checkable
+class TaskLoopController(LoopController, Protocol):
+    """A task-space controller: the engines call :meth:`task_torque` with the frame's desired motion."""
+
+    def task_torque(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_des: np.ndarray,
+        v_des: np.ndarray,
+        a_des: np.ndarray,
+        x_des: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    ) -> np.ndarray:
+        """τ [N m] (nv,) at the measured state, the posture (q_des, v_des, a_des) and x_des = (p, R (3, 3), ν, ν̇)."""
         ...
 
 

@@ -22,6 +22,9 @@ Control laws (:class:`~ctc.engines.contract.KernelLaw`), with :math:`e = q_{des}
     \text{adaptive:}\quad \tau = Y_c(q, v, \dot q_r, \ddot q_r)\,\hat\Phi + K_D s,\quad
         \dot{\hat\Phi} = \Gamma Y_c^\top s \qquad \text{(Slotine \& Li 1987, see :mod:`ctc.controller.adaptive`)}
 
+    \text{task\_space:}\quad \tau = \mathrm{RNEA}_c\big(q, v, J^+(a^* - \dot J v - J \ddot q_0) + \ddot q_0\big)
+        \qquad \text{(the frame's error, see :mod:`ctc.controller.task_space`)}
+
 Plant: :math:`\dot q = v`, :math:`\dot v = \mathrm{ABA}_P(q, v, \tau)`, classical RK4
 on the configuration manifold (``pin.integrate``). In continuous control (``hold`` 0) each RK4
 stage evaluates the controller; in sampled control the torque computed at step
@@ -152,7 +155,7 @@ def unavailable_reason(controller: LoopController | None = None) -> str | None:
 
 #: The laws that call the controller model's RNEA, which engine "generated" runs as generated code (pd calls
 #: none; the adaptive law's regressor stays Pinocchio's).
-GENERATED_LAW_KINDS = ("ctc", "feedforward", "pd_gravity")
+GENERATED_LAW_KINDS = ("ctc", "feedforward", "pd_gravity", "task_space")
 
 
 def _generated_models(controller: LoopController, plant: pin.Model) -> list[pin.Model]:
@@ -491,6 +494,26 @@ def _pack(inp: LoopInput, law: KernelLaw, where: str) -> dict[str, Any]:
         "control": None,
         "forward_dynamics": FORWARD_DYNAMICS.index(inp.forward_algorithm),
         **_generated(inp, law),
+        **_task_arrays(inp, law, rows, where),
+    }
+
+
+def _task_arrays(inp: LoopInput, law: KernelLaw, rows: int, where: str) -> dict[str, np.ndarray | None]:
+    """A task-space law's desired frame motion on the grid's rows: "x_p" (rows, 3), "x_rot" (rows, 9), "x_v", "x_a".
+
+    Raises:
+        InvalidSimulation: a task-space law without the frame's motion on the grid, or such a motion for another law.
+    """
+    task = inp.grid.task
+    if (law.task is None) != (task is None):
+        raise InvalidSimulation(
+            f"{where}grid: a task_space law needs the frame's desired motion on the grid (and no other law takes it)"
+        )
+    if task is None:
+        return {"x_p": None, "x_rot": None, "x_v": None, "x_a": None}
+    return {
+        f"x_{name}": _array(getattr(task, name), (rows, width), f"{where}task {name}", InvalidTrajectory)
+        for name, width in (("p", 3), ("rot", 9), ("v", 6), ("a", 6))
     }
 
 
@@ -520,6 +543,9 @@ def law_dict(law: KernelLaw) -> dict[str, Any]:
     if law.adaptation is not None:  # sizes checked by KernelLaw against its model
         a = law.adaptation
         out.update({"lambda": a.lambda_, "damping": a.damping, "gamma": a.gamma, "phi0": a.phi0, "project": a.project})
+    if law.task is not None:  # checked by KernelLaw against its model
+        t = law.task
+        out.update({"frame": t.frame, "rows": list(t.rows), "task_kp": t.kp, "task_kd": t.kd, "threshold": t.threshold})
     return out
 
 

@@ -44,6 +44,12 @@ to the state, with the rate :math:`\dot{\hat\Phi} = \Gamma Y^\top s` its law ret
 
 The record's "phi" row k is the Φ̂ the newest command used (continuous: Φ̂(t_k)).
 
+A task-space controller (:class:`~ctc.engines.contract.TaskLoopController`, the grid holding the frame's
+desired motion in ``grid.task``) is called as ``task_torque(q, v, q_0, 0, 0, x_des)`` with x_des = (p, R, ν,
+ν̇) of the stage: the grid row, or between rows (sub-steps) the cubic Hermite interpolation of p from (p, ṗ),
+of R on SO(3), R = exp₃(h10·hs·ω_i + h01·log₃(R_{i+1}R_iᵀ) + h11·hs·ω_{i+1}) R_i, of ν from (ν, ν̇), ν̇
+linearly (:meth:`ReferenceLoop.task_at`); its joint grid is the posture q_0 at rest.
+
 With ``record_every`` r > 1 the rows of steps k = 0, r, 2r, ... are recorded (and a failing step's);
 the :class:`~ctc.engines.contract.LoopStats` count every healthy step, in the kernel's order. A grid on
 the steps alone (``half_steps`` False, sampled control) is read at row k for step k.
@@ -69,6 +75,7 @@ from ctc.engines.contract import (
     LoopOutput,
     LoopStats,
     ProgressFn,
+    TaskLoopController,
     divergence,
     empty_record,
     unhealthy,
@@ -83,6 +90,9 @@ __all__ = ["STICK_BAND", "ReferenceLoop", "grid_pos", "hermite", "run_loop"]
 STICK_BAND = 4.0
 
 _NO_RATE = np.zeros(0)  # Φ̂ and its rate of a controller without a state (never written to)
+
+#: A frame's desired motion at one stage: p [m] (3,), R (3, 3), ν [m/s, rad/s] (6,), ν̇ (6,).
+TaskSampleRow = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 def grid_pos(k: int, s: int, m: int, c: int) -> tuple[int, float]:
@@ -132,8 +142,8 @@ class ReferenceLoop:
         "dphi", "dt", "est", "every", "failed", "friction", "has_friction", "hold", "hs", "inp", "integrate_phi", "lag",
         "lag_t", "limit", "mimic", "model", "n", "noise", "per_step", "period_s", "phi", "phi_cmd", "project", "q",
         "q_des", "q_prev", "rec", "rec_a", "rec_cmd", "rec_phi", "rec_qm", "rec_vm", "resolution", "rigid", "ring",
-        "rows", "saturated", "sensor", "start", "stats", "steps", "ta", "tau_bound", "terms", "tin", "torque", "v",
-        "v_bound", "v_des", "vm"
+        "rows", "saturated", "sensor", "start", "stats", "steps", "ta", "task", "task_torque", "tau_bound", "terms",
+        "tin", "torque", "v", "v_bound", "v_des", "vm"
     )  # fmt: skip
 
     def __init__(self, inp: LoopInput) -> None:
@@ -158,6 +168,8 @@ class ReferenceLoop:
         self.project = adaptation is not None and adaptation.project
         self.integrate_phi = self.adaptive and inp.hold == 0  # RK4 on Φ̂ (continuous control); else held
         self.torque = inp.controller.torque
+        self.task = inp.grid.task  # a task-space law's desired frame motion (None: a joint-space law)
+        self.task_torque = cast(TaskLoopController, inp.controller).task_torque if self.task is not None else None
         self.adaptive_ctrl = cast(AdaptiveLoopController, inp.controller)  # used only when adaptive
         self.rec = rec = empty_record(model, inp.n_steps, inp.extras, inp.parameters, inp.record_every)
         self.rec_a, self.rec_cmd, self.rec_qm, self.rec_vm, self.rec_phi = (
@@ -219,24 +231,61 @@ class ReferenceLoop:
             self.phi = self.adaptive_ctrl.project(self.phi)
         self.phi_cmd = self.phi
         if self.hold == 0:
-            self.cmd, self.dphi = self.law(qm, self.v, self.q_des[jd], self.v_des[jd], self.a_des[jd], self.phi)
+            self.cmd, self.dphi = self.law(
+                qm, self.v, self.q_des[jd], self.v_des[jd], self.a_des[jd], self.phi, self.task_at(jd, 0.0)
+            )
             self.applied_cmd = self.cmd
         else:
             period = k // self.hold
             vm = self.estimate_velocity(period, qm)
-            self.cmd, self.dphi = self.law(qm, vm, self.q_des[jd], self.v_des[jd], self.a_des[jd], self.phi)
+            self.cmd, self.dphi = self.law(
+                qm, vm, self.q_des[jd], self.v_des[jd], self.a_des[jd], self.phi, self.task_at(jd, 0.0)
+            )
             if self.adaptive:
                 self.phi = self.phi + self.period_s * self.dphi  # forward Euler over the period
             self.applied_cmd = self.delayed(period)
         self.tin = self.saturate(self.applied_cmd)
 
     def law(
-        self, q: np.ndarray, v: np.ndarray, q_des: np.ndarray, v_des: np.ndarray, a_des: np.ndarray, phi: np.ndarray
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_des: np.ndarray,
+        v_des: np.ndarray,
+        a_des: np.ndarray,
+        phi: np.ndarray,
+        x_des: TaskSampleRow | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The law at a measured state (q (nq,), v [rad/s] (nv,)) and desired sample: (τ [N m] (nv,), Φ̂̇ (p,)) at Φ̂."""
+        """The law at a measured state (q (nq,), v [rad/s] (nv,)) and desired sample: (τ [N m] (nv,), Φ̂̇ (p,)) at Φ̂.
+
+        A task-space law also takes the frame's desired motion ``x_des`` (:meth:`task_at`).
+        """
         if self.adaptive:
             return self.adaptive_ctrl.adaptive_torque(q, v, q_des, v_des, a_des, phi)
+        if self.task_torque is not None and x_des is not None:
+            return self.task_torque(q, v, q_des, v_des, a_des, x_des), _NO_RATE
         return self.torque(q, v, q_des, v_des, a_des), _NO_RATE
+
+    def task_at(self, i: int, w: float) -> TaskSampleRow | None:
+        """The frame's desired (p [m] (3,), R (3, 3), ν (6,), ν̇ (6,)) at grid position (i, w) (None: no task).
+
+        Between rows (w > 0) by cubic Hermite interpolation as the joints' (:meth:`stage_torque`): p from p and ṗ,
+        R = exp₃(h10 hs ω_i + h01 log₃(R_{i+1} R_iᵀ) + h11 hs ω_{i+1}) R_i on the rotations, ν from ν and ν̇;
+        ν̇ linear.
+        """
+        task = self.task
+        if task is None:
+            return None
+        if w == 0.0:
+            return task.p[i], task.rot[i].reshape(3, 3), task.v[i], task.a[i]
+        h00, h10, h01, h11 = hermite(w)
+        hs = self.hs
+        v0, v1, a0, a1 = task.v[i], task.v[i + 1], task.a[i], task.a[i + 1]
+        r0, r1 = task.rot[i].reshape(3, 3), task.rot[i + 1].reshape(3, 3)
+        p = task.p[i] + ((h10 * hs) * v0[:3] + h01 * (task.p[i + 1] - task.p[i]) + (h11 * hs) * v1[:3])
+        rot = pin.exp3((h10 * hs) * v0[3:] + h01 * pin.log3(r1 @ r0.T) + (h11 * hs) * v1[3:]) @ r0
+        nu = h00 * v0 + (h10 * hs) * a0 + h01 * v1 + (h11 * hs) * a1
+        return p, rot, nu, a0 + w * (a1 - a0)
 
     def measure_q(self, q: np.ndarray, i: int, w: float) -> np.ndarray:
         """The measured configuration (nq,) at grid position (i, w): q ⊕ noise, quantised to the encoder steps."""
@@ -287,7 +336,7 @@ class ReferenceLoop:
             return held, _NO_RATE
         qm = self.measure_q(q, i, w)
         if w == 0.0:
-            tau, rate = self.law(qm, v, self.q_des[i], self.v_des[i], self.a_des[i], phi)
+            tau, rate = self.law(qm, v, self.q_des[i], self.v_des[i], self.a_des[i], phi, self.task_at(i, 0.0))
             return self.saturate(tau), rate
         q_des, v_des, a_des = self.q_des, self.v_des, self.a_des
         h00, h10, h01, h11 = hermite(w)
@@ -295,7 +344,7 @@ class ReferenceLoop:
         d = pin.difference(model, q_des[i], q_des[i + 1])  # (nv,)
         qd = pin.integrate(model, q_des[i], (h10 * hs) * v_des[i] + h01 * d + (h11 * hs) * v_des[i + 1])
         vd = h00 * v_des[i] + (h10 * hs) * a_des[i] + h01 * v_des[i + 1] + (h11 * hs) * a_des[i + 1]
-        tau, rate = self.law(qm, v, qd, vd, _sample(a_des, i, w), phi)
+        tau, rate = self.law(qm, v, qd, vd, _sample(a_des, i, w), phi, self.task_at(i, w))
         return self.saturate(tau), rate
 
     def derivative(

@@ -29,7 +29,7 @@ from typing import IO, Literal, get_args
 import numpy as np
 
 from ctc.exceptions import CtcError
-from ctc.record.layout import RecordLayout, layout_from_header, record_columns
+from ctc.record.layout import POSE_AXES, RecordLayout, layout_from_header, record_columns
 from ctc.record.npz import read_npz, write_npz
 from ctc.record.parquet import read_parquet, write_parquet
 
@@ -161,7 +161,7 @@ def read_record_file(
 
 def _split(layout: RecordLayout, table: np.ndarray | list[np.ndarray], path: Path) -> dict[str, np.ndarray]:
     """The arrays of a table (a 2-D array, or a list of columns) by field, checked against the layout's width."""
-    widths = {"q": len(layout.q_names), "v": len(layout.v_names)}
+    widths = {"q": len(layout.q_names), "v": len(layout.v_names), "x": len(POSE_AXES)}
     width = 1 + sum(widths[dim] for _, dim, _ in layout.fields)
     got = len(table) if isinstance(table, list) else table.shape[1] if table.size else width
     if got != width:

@@ -48,6 +48,8 @@ class RunInfo:
         limit_exceedances: the joints whose applied torque or speed went past their URDF limits.
         saturated_share: per joint, the share of steps the torque limit clamped (None without a limit).
         error_bound_rad: the bound of max |e| from the unmodelled acceleration (:func:`ctc.error_dynamics.error_bound`).
+        task: a task-space run's frame, task and axes (:mod:`ctc.controller.task_space`), None for a joint-space run.
+        task_warnings: where a task-space law's pseudo-inverse was damped near a singularity (with the time).
     """
 
     robot: str | None = None
@@ -75,13 +77,15 @@ class RunInfo:
     limit_exceedances: tuple[str, ...] = ()
     saturated_share: list[float] | None = None
     error_bound_rad: list[float] | None = None
+    task: dict[str, Any] | None = None
+    task_warnings: tuple[str, ...] = ()
 
     @property
     def warnings(self) -> list[str]:
         """What a user should hear of the run, one sentence each: the engine's note, the limits left or exceeded."""
         out = [self.engine_note] if self.engine_note else []
         out += [f"desired motion outside the limits (--allow-limits): {w}" for w in self.limit_warnings]
-        return out + list(self.limit_exceedances)
+        return out + list(self.limit_exceedances) + list(self.task_warnings)
 
     def unmodelled(self) -> list[str]:
         """What the plant holds that the controller does not know, a short phrase each (none: an exact model).

@@ -5,11 +5,13 @@ same columns: ``t [s]``; ``q_*`` (nq configuration entries); ``v_*``, then ``q_d
 ``v_des_*``, ``a_des_*``, ``tau_*``, ``e_*``, ``e_dot_*`` (nv each); then, when the run has them,
 ``a_*`` (the plant's acceleration), ``tau_cmd_*`` (the controller's command, where limits, a lag or
 a delay make it differ from the applied ``tau_*``), ``q_meas_*`` and ``v_meas_*`` (what a sensor
-model measured); and, for a robot with continuous joints, ``position_*`` and ``position_des_*``
+model measured); for a robot with continuous joints, ``position_*`` and ``position_des_*``
 (one position per degree of freedom, a continuous joint's the angle atan2(sin, cos) unwrapped
-along the run: :func:`dof_positions`). Units follow each joint: rad, rad/s, rad/s^2, N m for revolute and continuous
-joints; m, m/s, m/s^2, N for prismatic ones; a continuous joint's two configuration entries
-(``cos``, ``sin``: ``q_name[0]``, ``q_name[1]``) are unitless (``[1]``).
+along the run: :func:`dof_positions`); and for a task-space run the frame's desired and actual pose
+and its error, ``x_des_*``, ``x_*``, ``ex_*`` (x, y, z [m]; rx, ry, rz [rad]: :data:`POSE_AXES`).
+Units follow each joint: rad, rad/s, rad/s^2, N m for revolute and continuous joints; m, m/s, m/s^2,
+N for prismatic ones; a continuous joint's two configuration entries (``cos``, ``sin``: ``q_name[0]``,
+``q_name[1]``) are unitless (``[1]``).
 
 :func:`layout_from_header` takes the joint names from a header's ``q_*`` and ``v_*`` blocks and
 then requires every column to be exactly the one :func:`record_columns` makes, so a joint named
@@ -45,6 +47,20 @@ OPTIONAL_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("v_meas", "v", "velocity"),
     ("position", "v", "position"),
     ("position_des", "v", "position"),
+    ("x_des", "x", "pose"),
+    ("x", "x", "pose"),
+    ("ex", "x", "pose"),
+)
+
+#: The columns of a frame's pose (a task-space run's ``x_des_*``, ``x_*``, ``ex_*``): position [m], rotation
+#: vector [rad] (the error ``ex``: p_des − p and log₃(R_des Rᵀ), world frame).
+POSE_AXES: tuple[tuple[str, str], ...] = (
+    ("x", "m"),
+    ("y", "m"),
+    ("z", "m"),
+    ("rx", "rad"),
+    ("ry", "rad"),
+    ("rz", "rad"),
 )
 
 #: The unit of each quantity for a revolute (or continuous) and a prismatic degree of freedom.
@@ -76,7 +92,9 @@ def record_columns(
     prismatic = list(prismatic) if prismatic is not None else [False] * len(v_names)
     cols = ["t [s]"]
     for name, dim, quantity in fields:
-        if dim == "q":
+        if dim == "x":
+            cols += [f"{name}_{axis} [{unit}]" for axis, unit in POSE_AXES]
+        elif dim == "q":
             cols += [f"{name}_{n} [{u}]" for n, u in zip(q_names, q_units, strict=True)]
         else:
             cols += [f"{name}_{n} [{UNITS[quantity][p]}]" for n, p in zip(v_names, prismatic, strict=True)]
@@ -126,7 +144,9 @@ def layout_from_header(header: Sequence[str]) -> RecordLayout:
     for mask in range(1 << len(OPTIONAL_FIELDS)):
         fields = FIELDS + tuple(f for i, f in enumerate(OPTIONAL_FIELDS) if mask >> i & 1)
         n_q_fields = sum(1 for f in fields if f[1] == "q")
-        nv, rest = divmod(len(header) - 1 - n_q_fields * nq, len(fields) - n_q_fields)
+        n_x_fields = sum(1 for f in fields if f[1] == "x")
+        columns = len(header) - 1 - n_q_fields * nq - n_x_fields * len(POSE_AXES)
+        nv, rest = divmod(columns, len(fields) - n_q_fields - n_x_fields)
         if rest or nv <= 0:
             continue
         try:

@@ -25,7 +25,7 @@ from numpy.lib import format as npy_format
 
 from ctc.budget import format_bytes, over_budget
 from ctc.exceptions import CtcError
-from ctc.record.layout import FIELDS, OPTIONAL_FIELDS, RecordLayout
+from ctc.record.layout import FIELDS, OPTIONAL_FIELDS, POSE_AXES, RecordLayout
 
 __all__ = ["read_npz", "write_npz"]
 
@@ -168,7 +168,7 @@ def _npz_record(
 
     q_names = [str(n) for n in member("q_names", _TEXT, (raw["q_names"].size,))]
     v_names = [str(n) for n in member("v_names", _TEXT, (raw["v_names"].size,))]
-    widths = {"q": len(q_names), "v": len(v_names)}
+    widths = {"q": len(q_names), "v": len(v_names), "x": len(POSE_AXES)}
     rows = len(member("t", _NUMBERS, (raw["t"].size,)))
     arrays = {"t": np.asarray(raw["t"], dtype=float)}
     for name, dim, _ in fields:

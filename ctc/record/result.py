@@ -69,6 +69,10 @@ class SimulationResult:
             in the order of its ``parameter_names`` (not written to the record file).
         stats: the run's figures over every step (max |q̇|, |τ|, |e|, Σe², q's range), when the engine
             gave them: a record of every r-th step (``info.record_every``) leaves steps out, they do not.
+        x_des, x: a task-space run's desired and actual pose of its frame, rows (x, y, z [m], rx, ry, rz [rad]:
+            the rotation vector), shape (N, 6) (None for a joint-space run).
+        ex: the frame's error (p_des − p [m], log₃(R_des Rᵀ) [rad]), shape (N, 6), on every axis (the task's
+            are ``info.task["axes"]``).
 
     Units are those of revolute joints; a prismatic joint's are m, m/s, m/s², N.
     """
@@ -96,6 +100,9 @@ class SimulationResult:
     prismatic: list[bool] | None = None
     phi: np.ndarray | None = None
     stats: LoopStats | None = None
+    x_des: np.ndarray | None = None
+    x: np.ndarray | None = None
+    ex: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         """Derive ``position`` and ``position_des`` of a robot with continuous joints from q and q_des."""

@@ -137,4 +137,77 @@ def save_figures(
         path = path_for(name)
         fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})  # fast zlib: the encoder is 1/5 of the time
         paths.append(path)
+    if result.ex is not None and result.x is not None and result.x_des is not None:  # a task-space run
+        for name, draw in (("task_errors.png", task_error_figure), ("path.png", path_figure)):
+            path = path_for(name)
+            draw(result).savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
+            paths.append(path)
     return paths
+
+
+#: A task-space run's figures: its frame's error per task axis, and its path seen from above and from the side.
+TASK_FIGURES = ("task_errors.png", "path.png")
+
+
+def task_error_figure(result: SimulationResult):
+    """The frame's error ex (p_des − p [m], log₃(R_des Rᵀ) [rad]) on each task axis against time."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from ctc.record.layout import POSE_AXES
+
+    assert result.ex is not None
+    task = result.info.task or {}
+    names = [a for a, _ in POSE_AXES]
+    axes_names = task.get("axes") or names
+    cols = [names.index(a) for a in axes_names]
+    rows, ncols = _grid(len(cols))
+    width, height = (8 if ncols == 1 else 11), 1.2 + 2.0 * rows
+    fig = Figure(figsize=(width, height), dpi=DPI)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, ncols, squeeze=False, sharex=True)
+    t, drawn = envelope(result.t, result.ex[:, cols])
+    for i, ax in enumerate(axes.flat):
+        if i >= len(cols):
+            ax.set_visible(False)
+            continue
+        axis, unit = POSE_AXES[cols[i]]
+        ax.plot(t, drawn[:, i], color="C0", label=f"ex_{axis}")
+        ax.set_ylabel(f"task error [{unit}]", fontsize=8)
+        ax.set_title(axis, fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.locator_params(nbins=5)
+    for col in range(ncols):
+        lowest = max(r for r in range(rows) if axes[r, col].get_visible())
+        axes[lowest, col].set_xlabel("time t [s]")
+        axes[lowest, col].tick_params(labelbottom=True)
+    frame = task.get("frame", "")
+    fig.suptitle(f"{result.info.robot or ''}: task error of frame {frame!r}", fontsize=10, parse_math=False)
+    fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.55 / height, top=1 - 0.5 / height,
+                        hspace=0.3, wspace=0.25)  # fmt: skip
+    return fig
+
+
+def path_figure(result: SimulationResult):
+    """The frame's desired and actual path [m], seen from above (x-y) and from the side (x-z)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    assert result.x is not None and result.x_des is not None
+    fig = Figure(figsize=(11, 5), dpi=DPI)
+    FigureCanvasAgg(fig)
+    above, side = fig.subplots(1, 2, squeeze=True)
+    step = max(1, len(result.t) // (4 * PIXEL_COLUMNS))
+    for ax, (i, j), title in ((above, (0, 1), "from above (x-y)"), (side, (0, 2), "from the side (x-z)")):
+        ax.plot(result.x_des[::step, i], result.x_des[::step, j], "--", color="C1", label="desired")
+        ax.plot(result.x[::step, i], result.x[::step, j], color="C0", label="actual")
+        ax.plot(result.x[:1, i], result.x[:1, j], "o", color="C0", label="start")
+        ax.set_xlabel(f"{'xyz'[i]} [m]")
+        ax.set_ylabel(f"{'xyz'[j]} [m]")
+        ax.set_title(title, fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    frame = (result.info.task or {}).get("frame", "")
+    fig.suptitle(f"{result.info.robot or ''}: path of frame {frame!r}", fontsize=10, parse_math=False)
+    return fig

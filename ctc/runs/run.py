@@ -165,11 +165,20 @@ def build_controller(spec: RunSpec, robot: Robot, plant: Plant, memo: Memo | Non
     Its friction F̂ is its model's URDF ``<dynamics>`` with the plant's dry-friction smoothing ε.
     """
     c = spec.controller
-    gains: Gains = remember(memo, "gains", lambda: (id(robot), c.kp, c.kd, c.wn, c.zeta), lambda: c.gains(robot.nv))
+    task = c.kind == "task_space"  # gains per task axis (ctc.controller.task_space)
+    gains: Gains | None = (
+        None
+        if task
+        else remember(memo, "gains", lambda: (id(robot), c.kp, c.kd, c.wn, c.zeta), lambda: c.gains(robot.nv))
+    )
     smoothing = plant.friction.smoothing
 
     def make(own: Robot, copy_model: bool) -> Controller:
         friction = friction_of_model(own.model, smoothing)
+        if gains is None:
+            from ctc.controller.task_space import task_space_from_spec
+
+            return task_space_from_spec(c, own, friction=friction, copy_model=copy_model)
         return make_controller(
             c.kind, own, gains, friction_compensation=c.friction_compensation, friction=friction, copy_model=copy_model
         )
@@ -183,7 +192,7 @@ def build_controller(spec: RunSpec, robot: Robot, plant: Plant, memo: Memo | Non
 
     if spec.simulation.engine == "python" or not kernel.available():
         return make(own, False)  # the Python loop uses the controller's own data: one per case
-    key = (id(own), c.kind, id(gains), c.friction_compensation, smoothing)
+    key = (id(own), c.kind, c if gains is None else id(gains), c.friction_compensation, smoothing)
     return memo.get("controller", key, lambda: make(own, False), keep=(own, gains))
 
 
@@ -228,5 +237,7 @@ def ideal_error(run: Run, result: SimulationResult) -> np.ndarray | None:
     if not np.any(result.e[0]) and not np.any(result.e_dot[0]):
         return None
     g = run.controller.gains
+    if g.kp.shape[0] != result.e.shape[1]:  # a task-space law: its gains act on the task's axes, not the joints
+        return None
     e, _ = ideal_error_response(g.kp, g.kd, result.e[0], result.e_dot[0], result.t - result.t[0])
     return e

@@ -285,25 +285,26 @@ def _write_files(
 
 def _stage_figures(out: RunDir, run: Run, result: SimulationResult, notes: list[str]) -> list[str]:
     """Draw the figures into staging; none (and a note) after a memory error."""
-    from ctc.runs.plots import FIGURES, save_figures
+    from ctc.runs.plots import FIGURES, TASK_FIGURES, save_figures
 
     try:
-        save_figures(result, out.path_for, ideal_error(run, result))
+        written = save_figures(result, out.path_for, ideal_error(run, result))
     except MemoryError:
-        for name in FIGURES:
+        for name in (*FIGURES, *TASK_FIGURES):
             with_path = out.staging / name
             with_path.unlink(missing_ok=True)
         notes.append("not enough memory to draw the figures: none written")
         return []
-    return list(FIGURES)
+    return [Path(p).name for p in written]  # FIGURES, and a task-space run's TASK_FIGURES
 
 
 def _animation(run: Run, result: SimulationResult, rate: float, notes: list[str], geometry: GeometryKind) -> str | None:
     """The animation page, or None (and a note) after a memory error."""
-    from ctc.viz.viewer import scene_html
+    from ctc.viz.viewer import desired_of, scene_html
 
     try:
-        return scene_html(run.robot, result.t, result.q, result.q_des, rate=rate, geometry=geometry)
+        q_des, target = desired_of(result)
+        return scene_html(run.robot, result.t, result.q, q_des, rate=rate, geometry=geometry, target=target)
     except MemoryError:
         notes.append("not enough memory to build the animation: none written")
         return None
@@ -340,7 +341,7 @@ class SavedRun:
                 the file cannot be written (named; no partial file is left).
             InvalidConfig: a bad ``rate`` or ``geometry``.
         """
-        from ctc.viz.viewer import scene_html
+        from ctc.viz.viewer import desired_of, scene_html
 
         rate, geometry = check_rate(rate), _check_geometry(geometry)
         path = html_target(self.folder, html)
@@ -350,7 +351,8 @@ class SavedRun:
                 f"{self.folder} is not a ctc run folder (no valid manifest): write {path.name} elsewhere"
             )
         r = self.result
-        page = scene_html(self.robot, r.t, r.q, r.q_des, rate=rate, geometry=geometry)
+        q_des, target = desired_of(r)
+        page = scene_html(self.robot, r.t, r.q, q_des, rate=rate, geometry=geometry, target=target)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             write_atomic(path, page)
@@ -375,13 +377,14 @@ class SavedRun:
         Returns:
             the HTML file written, or None.
         """
-        from ctc.viz.viewer import view_arrays
+        from ctc.viz.viewer import desired_of, view_arrays
 
         rate, geometry = check_rate(rate), _check_geometry(geometry)
         written = None if html is None else self.write_html(html, rate=rate, geometry=geometry)
         if written is None or live:
             r = self.result
-            view_arrays(self.robot, r.t, r.q, r.q_des, live=True, rate=rate, geometry=geometry)
+            q_des, target = desired_of(r)
+            view_arrays(self.robot, r.t, r.q, q_des, live=True, rate=rate, geometry=geometry, target=target)
         return written
 
 

@@ -57,7 +57,25 @@ def summary_table(info: dict[str, Any], names: Sequence[str]) -> str:
         shown = repr(name)[1:-1] if not name.isprintable() else name  # a line break in a name stays on its line
         cells = (_number(e_max, ".3e") + e_unit, _number(e_rms, ".3e") + e_unit, _torque(tau) + tau_unit)
         lines.append(f"{shown:<24} {cells[0]:>14} {cells[1]:>14} {cells[2]:>16}")
-    return "\n".join(lines)
+    return "\n".join(lines + task_table(info))
+
+
+def task_table(info: dict[str, Any]) -> list[str]:
+    """A task-space run's lines: per task axis max |ex| and rms ex [m | rad] (none for a joint-space run).
+
+    Its joint errors e are then the posture's, q_0 ⊖ q, which the null-space task holds as it can.
+    """
+    task = info.get("task")
+    if not task or task.get("max_abs_task_error") is None:
+        return []
+    lines = [
+        f"(task space: e above is the posture's q_0 - q; the frame {task['frame']!r} follows its path on these axes)",
+        f"{'task axis':<24} {'max |ex|':>14} {'rms ex':>14}",
+    ]
+    for axis, e_max, e_rms in zip(task["axes"], task["max_abs_task_error"], task["rms_task_error"], strict=True):
+        unit = "rad" if axis.startswith("r") else "m"
+        lines.append(f"{axis + ' [' + unit + ']':<24} {_number(e_max, '.3e'):>14} {_number(e_rms, '.3e'):>14}")
+    return lines
 
 
 def _number(x: float | None, fmt: str) -> str:

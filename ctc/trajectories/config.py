@@ -13,6 +13,7 @@ from ctc.trajectories.fourier import Fourier
 from ctc.trajectories.quintic import Quintic
 from ctc.trajectories.sinusoid import Sinusoid, paper_trajectory
 from ctc.trajectories.spline import INTERPOLATIONS, WaypointSpline
+from ctc.trajectories.task import TASK_TRAJECTORIES, TaskTrajectory
 from ctc.trajectories.timing import LIMIT_KEYS, TIMINGS, Timing
 from ctc.trajectories.trapezoid import Trapezoid
 from ctc.trajectories.waypoints import Waypoints
@@ -22,6 +23,7 @@ if TYPE_CHECKING:
 
 # What each kind's keys hold: "number", "joint" (a number or n numbers), "times" (K numbers),
 # "rows" (K rows, each a number or n numbers), "text" (a string), "limit" ("urdf", a number or n numbers).
+# Task kinds: "pose" (3 or 6 numbers), "start" ("current" or a pose), "poses" (a list of poses).
 # Required keys first, then (after "?") optional ones.
 _TIMING_KEYS = {"timing?": "text", **{f"{key}?": "limit" for key in LIMIT_KEYS}}
 _SCHEMAS: dict[str, dict[str, str]] = {
@@ -37,6 +39,14 @@ _SCHEMAS: dict[str, dict[str, str]] = {
     },
     "fourier": {"period": "number", "sine": "rows", "cosine": "rows", "offset?": "joint"},
     "paper": {},
+    # task space (ctc.trajectories.task): poses [x, y, z(, rx, ry, rz)], start "current" or a pose
+    "task_line": {"end": "pose", "duration": "number", "start?": "start", "t_start?": "number"},
+    "task_circle": {
+        "center": "pose", "normal": "pose", "radius": "number", "duration": "number", "turns?": "number",
+        "start?": "start", "t_start?": "number",
+    },
+    "task_waypoints": {"poses": "poses", "times": "times", "start?": "start"},
+    "task_data": {"file?": "text", "t?": "times", "poses?": "poses"},
 }  # fmt: skip
 
 
@@ -115,6 +125,7 @@ _BUILDERS: dict[str, Callable[..., Trajectory]] = {
     "waypoints": _waypoints,
     "data": _data,
     "fourier": Fourier,
+    **TASK_TRAJECTORIES,
 }
 
 #: The accepted values of the "kind" key.
@@ -177,7 +188,21 @@ def _limit(key: str, x: Any, n: int | None) -> str | float | list[float]:
     return _joint(key, x, None if n is None or _is_number(x) else n)
 
 
+def _pose(key: str, x: Any) -> list[float]:
+    if not isinstance(x, list | tuple) or not all(_is_number(e) for e in x):
+        raise InvalidConfig(key, f"expected a pose [x, y, z] or [x, y, z, rx, ry, rz] ([m], [rad]), got {x!r}")
+    return [_float(key, e) for e in x]
+
+
 def _read(key: str, kind: str, x: Any, n: int | None) -> Any:
+    if kind == "pose":
+        return _pose(key, x)
+    if kind == "start":
+        return x if isinstance(x, str) else _pose(key, x)
+    if kind == "poses":
+        if not isinstance(x, list | tuple):
+            raise InvalidConfig(key, f"expected a list of poses, got {x!r}")
+        return [_pose(f"{key}[{k}]", row) for k, row in enumerate(x)]
     if kind == "number":
         return _number(key, x)
     if kind == "joint":
@@ -292,7 +317,7 @@ def _spread(trajectory: Trajectory, nv: int) -> Trajectory:
     """Itself, or a one-joint trajectory's values on every joint (a data table's joints are its own)."""
     from ctc.exceptions import InvalidSimulation
 
-    if trajectory.kind == "data" or trajectory.n == nv:
+    if trajectory.kind == "data" or trajectory.n == nv or isinstance(trajectory, TaskTrajectory):
         return trajectory
     if trajectory.n == 1 and trajectory.kind in _BUILDERS:
         return trajectory_from_dict(_squeeze(trajectory.kind, trajectory.to_dict()), nv)

@@ -36,7 +36,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ctc.exceptions import InvalidConfig
+from ctc.exceptions import InvalidConfig, InvalidTrajectory
 from ctc.names import GeometryKind
 from ctc.viz.camera import Camera, camera_for, tool_positions
 from ctc.viz.geometry import Warn, check_geometry, python_warning, shown_geometry
@@ -49,12 +49,14 @@ if TYPE_CHECKING:
     from meshcat.geometry import MeshPhongMaterial
     from pinocchio.visualize import MeshcatVisualizer
 
+    from ctc.record.result import SimulationResult
     from ctc.robot import Robot
 
 __all__ = [
     "Camera",
     "LiveViewer",
     "Warn",
+    "desired_of",
     "export_html",
     "play",
     "scene_html",
@@ -219,6 +221,7 @@ def build_scene(
     rate: float = 1.0,
     geometry: GeometryKind = "visual",
     warn: Warn | None = None,
+    target: ArrayLike | None = None,
 ) -> None:
     """Fill a meshcat visualizer with the robot, the ghost, the paths, the camera and the animation.
 
@@ -233,6 +236,9 @@ def build_scene(
         geometry: what is drawn of the robot, "visual", "collision" or "skeleton", with the fallbacks of
             :func:`ctc.viz.geometry.shown_geometry` (a fallback is said to ``warn``).
         warn: receives each warning once, one line (None: Python's ``warnings.warn``).
+        target: a task-space run's desired frame poses ``x_des``, shape (N, 6) (x, y, z [m], rotation vector
+            [rad]), or None: its path is drawn as the desired path and a triad follows the target frame (give
+            ``q_des`` None: a task-space run's q_des is the posture, not a motion).
 
     Raises:
         InvalidTrajectory: the arrays have wrong shapes, non-finite values or times that do not increase
@@ -252,9 +258,15 @@ def build_scene(
         viz["desired"] = (_robot_visualizer(vis, robot, shown.ghost, "desired", warn, GHOST_RGBA), qs_des)
         _add_path(vis, "desired", tool_positions(robot, qs_des[idx]), DESIRED_PATH_RGB)
     _add_path(vis, "actual", tool_positions(robot, qs_actual[idx]), ACTUAL_PATH_RGB)
+    poses = None if target is None else _target_poses(target, len(times))
+    if poses is not None:
+        _add_path(vis, "desired", poses[idx, :3, 3], DESIRED_PATH_RGB)
+        _add_target(vis, camera_for(robot, qs_actual[idx], None).extent)
     set_camera(vis, camera_for(robot, qs_actual[idx], None if qs_des is None else qs_des[idx]))
     for v, qs in viz.values():
         v.display(qs[idx[0]])
+    if poses is not None:
+        vis["target"].set_transform(poses[idx[0]])
     anim = meshcat.animation.Animation(default_framerate=fps * rate)
     for k, i in enumerate(idx):
         with anim.at_frame(vis, k) as frame:
@@ -262,7 +274,36 @@ def build_scene(
                 v.viewer = frame
                 v.display(qs[i])
                 v.viewer = vis
+            if poses is not None:
+                frame["target"].set_transform(poses[i])
     vis.set_animation(anim, play=True, repetitions=1)
+
+
+def desired_of(result: SimulationResult) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The desired motion to animate: (q_des, None), or for a task-space run (None, x_des) (q_des: its posture)."""
+    return (result.q_des, None) if result.x_des is None else (None, result.x_des)
+
+
+def _target_poses(target: ArrayLike, rows: int) -> np.ndarray:
+    """Homogeneous transforms (rows, 4, 4) of desired frame poses (rows, 6): position [m], rotation vector [rad].
+
+    Raises:
+        InvalidTrajectory: another shape or values that are not finite.
+    """
+    x = np.asarray(target, dtype=float)
+    if x.shape != (rows, 6) or not np.all(np.isfinite(x)):
+        raise InvalidTrajectory(f"target: expected finite poses of shape ({rows}, 6), got {x.shape}")
+    out = np.tile(np.eye(4), (rows, 1, 1))
+    out[:, :3, 3] = x[:, :3]
+    out[:, :3, :3] = np.array([pin.exp3(r) for r in x[:, 3:]]).reshape(rows, 3, 3)
+    return out
+
+
+def _add_target(vis: Visualizer, extent: float) -> None:
+    """The target frame: a triad (x red, y green, z blue) a tenth of the scene's size."""
+    import meshcat.geometry as mg
+
+    vis["target"].set_object(mg.triad(scale=max(0.1 * extent, 0.02)))
 
 
 def scene_html(
@@ -275,13 +316,14 @@ def scene_html(
     rate: float = 1.0,
     geometry: GeometryKind = "visual",
     warn: Warn | None = None,
+    target: ArrayLike | None = None,
 ) -> str:
     """The self-contained HTML page of the animated scene (meshcat's ``static_html()``), as text.
 
     Arguments as for :func:`build_scene`.
     """
     vis = import_meshcat().Visualizer(window=LocalScene())
-    build_scene(vis, robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn)
+    build_scene(vis, robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn, target=target)
     return vis.static_html()
 
 
@@ -296,6 +338,7 @@ def export_html(
     rate: float = 1.0,
     geometry: GeometryKind = "visual",
     warn: Warn | None = None,
+    target: ArrayLike | None = None,
 ) -> Path:
     """Write the animation as one HTML file that opens offline (no server, no network).
 
@@ -305,7 +348,7 @@ def export_html(
         the absolute path written.
     """
     out = Path(path).expanduser().resolve()
-    html = scene_html(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn)
+    html = scene_html(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn, target=target)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(html, encoding="utf-8")
     return out
@@ -322,6 +365,7 @@ def show_inline(
     height: int = 400,
     geometry: GeometryKind = "visual",
     warn: Warn | None = None,
+    target: ArrayLike | None = None,
 ) -> HTML:
     """The animation as an IPython HTML object for a notebook cell (no server needed).
 
@@ -330,7 +374,9 @@ def show_inline(
     from IPython.display import HTML
     from meshcat.visualizer import srcdoc_escape
 
-    page = srcdoc_escape(scene_html(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn))
+    page = srcdoc_escape(
+        scene_html(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn, target=target)
+    )
     return HTML(
         f'<div style="height: {int(height)}px; width: 100%; overflow: hidden; resize: both">'
         f'<iframe srcdoc="{page}" style="width: 100%; height: 100%; border: none"></iframe></div>'
@@ -372,6 +418,7 @@ class LiveViewer:
         rate: float = 1.0,
         geometry: GeometryKind = "visual",
         warn: Warn | None = None,
+        target: ArrayLike | None = None,
     ) -> None:
         """Replace the scene with this run and start its animation (arguments as for :func:`build_scene`).
 
@@ -381,7 +428,7 @@ class LiveViewer:
         if self.vis is None:
             raise RuntimeError("LiveViewer.show: the viewer is closed")
         self.vis.delete()
-        build_scene(self.vis, robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn)
+        build_scene(self.vis, robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn, target=target)
 
     def close(self) -> None:
         """Stop the server process and close the connection (idempotent)."""
@@ -407,11 +454,12 @@ def play(
     rate: float = 1.0,
     geometry: GeometryKind = "visual",
     warn: Warn | None = None,
+    target: ArrayLike | None = None,
 ) -> LiveViewer:
     """Start a :class:`LiveViewer`, print its URL and show the run; the caller closes it."""
     viewer = LiveViewer()
     try:
-        viewer.show(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn)
+        viewer.show(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn, target=target)
     except BaseException:
         viewer.close()
         raise
@@ -435,6 +483,7 @@ def view_arrays(
     wait: Callable[[], Any] = _wait_for_enter,
     geometry: GeometryKind = "visual",
     warn: Warn | None = None,
+    target: ArrayLike | None = None,
 ) -> Path | None:
     """What the CLI calls: write ``html`` if given, and/or show the run live until ``wait()`` returns.
 
@@ -451,6 +500,7 @@ def view_arrays(
         wait: the blocking call of the live mode.
         geometry: what is drawn of the robot (see :func:`build_scene`).
         warn: receives each warning once, one line (None: Python's ``warnings.warn``).
+        target: a task-space run's desired frame poses (N, 6) (see :func:`build_scene`), or None.
 
     Returns:
         the HTML file written, or None.
@@ -464,11 +514,11 @@ def view_arrays(
     geometry = check_geometry(geometry)
     written = None
     if html is not None:
-        written = export_html(robot, t, q, q_des, html, fps=fps, rate=rate, geometry=geometry, warn=warn)
+        written = export_html(robot, t, q, q_des, html, fps=fps, rate=rate, geometry=geometry, warn=warn, target=target)
     if written is not None:
         print(f"animation written to {written}")
     if live:
-        with play(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn):
+        with play(robot, t, q, q_des, fps=fps, rate=rate, geometry=geometry, warn=warn, target=target):
             try:
                 wait()
             except (KeyboardInterrupt, EOFError):

@@ -9,7 +9,7 @@ import pytest
 from ctc.controller import CONTROLLERS, PD, ComputedTorque, PDGravity, is_builtin, make_controller
 from ctc.exceptions import InvalidConfig
 from ctc.gains import Gains
-from ctc.names import CONTROLLER_KINDS
+from ctc.names import CONTROLLER_KINDS, JOINT_SPACE_KINDS
 from ctc.two_link import closed_form
 
 
@@ -92,13 +92,14 @@ def test_registry_follows_the_table_of_kinds(two_link, paper_gains):
     class Mine(PD):
         """A user's variant."""
 
-    assert all(is_builtin(make_controller(kind, two_link, paper_gains)) for kind in CONTROLLER_KINDS)
+    assert all(is_builtin(make_controller(kind, two_link, paper_gains)) for kind in JOINT_SPACE_KINDS)
+    assert is_builtin(make_controller("task_space", two_link, paper_gains, axes=("x", "z")))
     assert not is_builtin(Mine(two_link, paper_gains)) and not is_builtin(object())
 
 
 def test_builtins_hand_the_kernel_their_law_and_subclasses_none(two_link, paper_gains):
     """kernel_law() is the kind, the controller's own model, its gains and (PD laws) its M_0; None for a subclass."""
-    for kind in CONTROLLER_KINDS:
+    for kind in JOINT_SPACE_KINDS:  # task_space: tests/controller/test_task_space.py
         ctrl = make_controller(kind, two_link, paper_gains)
         law = ctrl.kernel_law()
         assert law is not None and law.kind == kind and law.model is ctrl.robot.model

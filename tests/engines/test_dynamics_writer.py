@@ -25,7 +25,7 @@ from ctc.controller import make_controller
 from ctc.engines import dynamics_writer as generated
 from ctc.exceptions import KernelUnavailable
 from ctc.gains import Gains
-from ctc.names import CONTROLLER_KINDS
+from ctc.names import JOINT_SPACE_KINDS
 from ctc.plant.disturbance import Disturbance
 from ctc.plant.payload import parse_payload_flag
 from ctc.plant.perturb import Perturbation
@@ -134,7 +134,7 @@ def assert_same_record(a, b, tol: float = 1e-12) -> None:
 
 
 @pytest.mark.parametrize("period", [None, 1e-3], ids=["continuous", "sampled"])
-@pytest.mark.parametrize("kind", CONTROLLER_KINDS)
+@pytest.mark.parametrize("kind", JOINT_SPACE_KINDS)  # task_space: tests/controller/test_task_space.py
 @pytest.mark.parametrize("name", [*ROBOTS, "mixed"])
 def test_generated_engine_gives_the_kernels_record(name, kind, period):
     """engine="generated": the record of the kernel on Pinocchio (≤ 1e-12 relative), every controller kind."""
@@ -191,7 +191,7 @@ def full_plant(target: Robot, payload_link: str):
 
 
 @pytest.mark.parametrize("compensation", ["model", "desired", "none"])
-@pytest.mark.parametrize("kind", CONTROLLER_KINDS)
+@pytest.mark.parametrize("kind", JOINT_SPACE_KINDS)  # task_space: tests/controller/test_task_space.py
 @pytest.mark.parametrize("period", [None, 2e-3], ids=["continuous", "sampled"])
 def test_generated_engine_with_every_plant_term(two_link_with_friction, kind, compensation, period):
     """Friction, payload, limits, lag (and sensor noise, encoder, filter, a delay when sampled): = the kernel."""

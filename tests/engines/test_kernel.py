@@ -15,7 +15,14 @@ from ctc.engines import kernel
 from ctc.engines.contract import RECORD_FIELDS, DesiredGrid, KernelLaw, LoopInput, LoopOutput, PlantTerms
 from ctc.exceptions import InvalidGain, InvalidSimulation, InvalidTrajectory, KernelUnavailable
 from ctc.gains import Gains
-from ctc.names import CONTROL_MODES, CONTROLLER_KINDS, FRICTION_COMPENSATIONS, KERNEL_STATUSES, VELOCITY_ESTIMATES
+from ctc.names import (
+    CONTROL_MODES,
+    CONTROLLER_KINDS,
+    FRICTION_COMPENSATIONS,
+    JOINT_SPACE_KINDS,
+    KERNEL_STATUSES,
+    VELOCITY_ESTIMATES,
+)
 from ctc.plant.friction import friction_of_model
 from ctc.robot import Robot, load_robot
 
@@ -209,7 +216,9 @@ def test_kernel_tables_equal_the_contract():
     """The C++ module's controller kinds, compensations, velocity estimates and statuses are the contract's tables."""
     ext = kernel.extension()
     assert ext is not None
-    assert ext.CONTROLLER_KINDS == CONTROLLER_KINDS == ("ctc", "feedforward", "pd", "pd_gravity", "adaptive")
+    assert (
+        ext.CONTROLLER_KINDS == CONTROLLER_KINDS == ("ctc", "feedforward", "pd", "pd_gravity", "adaptive", "task_space")
+    )
     assert ext.FRICTION_COMPENSATIONS == FRICTION_COMPENSATIONS == ("model", "desired", "none")
     assert ext.VELOCITY_ESTIMATES == VELOCITY_ESTIMATES == ("exact", "difference")
     assert (
@@ -245,7 +254,7 @@ def test_other_pin_version_disables_the_kernel(monkeypatch, two_link):
 
 
 @pytest.mark.parametrize("control", CONTROL_MODES)
-@pytest.mark.parametrize("controller", CONTROLLER_KINDS)
+@pytest.mark.parametrize("controller", JOINT_SPACE_KINDS)  # task_space: tests/controller/test_task_space.py
 def test_kernel_equals_python_loop(robot, controller, control):
     """Every built-in controller in both control modes: kernel record = plain-Python RK4 loop to 1e-12."""
     inp = make_input(robot, controller, control)
@@ -407,7 +416,8 @@ def test_kernel_law_refuses_bad_kinds_and_gains(two_link):
     """KernelLaw checks its kind, its model, its gains and M_0, naming them."""
     model, kp = two_link.model, np.eye(2)
     with pytest.raises(
-        InvalidSimulation, match=r"kind: expected one of ctc, feedforward, pd, pd_gravity, adaptive, got 'lqr'"
+        InvalidSimulation,
+        match=r"kind: expected one of ctc, feedforward, pd, pd_gravity, adaptive, task_space, got 'lqr'",
     ):
         KernelLaw("lqr", model, kp, kp, kp)  # type: ignore[arg-type]
     with pytest.raises(InvalidGain, match=r"m0.*expected finite numbers"):

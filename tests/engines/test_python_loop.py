@@ -14,7 +14,7 @@ from ctc.engines import kernel, python_loop
 from ctc.engines.contract import RECORD_FIELDS, LoopInput, empty_record
 from ctc.exceptions import InvalidSimulation, KernelUnavailable, SimulationDiverged
 from ctc.gains import Gains
-from ctc.names import CONTROLLER_KINDS
+from ctc.names import JOINT_SPACE_KINDS
 from ctc.robot import Robot, load_robot
 from ctc.simulation import simulate, tracking_errors
 
@@ -35,7 +35,7 @@ def _controller(robot: Robot, kind: str) -> Controller:
 
 
 @pytest.mark.parametrize("period", [None, 5e-3], ids=["continuous", "sampled"])
-@pytest.mark.parametrize("kind", CONTROLLER_KINDS)
+@pytest.mark.parametrize("kind", JOINT_SPACE_KINDS)  # task_space: tests/controller/test_task_space.py
 def test_kernel_equals_python(robot, kind, period):
     """Same robot, controller, mode and start off the trajectory: records agree to ≤ 1e-12."""
     ctrl = _controller(robot, kind)

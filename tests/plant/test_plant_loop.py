@@ -12,7 +12,7 @@ from ctc.engines import kernel
 from ctc.error_dynamics import expm, state_matrix
 from ctc.exceptions import InvalidSimulation
 from ctc.gains import Gains
-from ctc.names import CONTROLLER_KINDS
+from ctc.names import JOINT_SPACE_KINDS
 from ctc.plant.disturbance import Disturbance
 from ctc.plant.payload import parse_payload_flag
 from ctc.plant.perturb import Perturbation
@@ -67,7 +67,7 @@ def assert_same_record(a, b, tol: float = 1e-12) -> None:
 
 
 @needs_kernel
-@pytest.mark.parametrize("kind", CONTROLLER_KINDS)
+@pytest.mark.parametrize("kind", JOINT_SPACE_KINDS)  # task_space: tests/controller/test_task_space.py
 @pytest.mark.parametrize("compensation", ["model", "desired", "none"])
 @pytest.mark.parametrize("period", [None, 2e-3])
 def test_kernel_equals_python_with_every_plant_term(two_link_with_friction, kind, compensation, period):

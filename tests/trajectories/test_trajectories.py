@@ -282,7 +282,8 @@ def test_round_trip_through_toml_for_every_kind():
         assert back == traj
         assert back != Quintic([9.0, 9.0], [8.0, 8.0], 1.0)
     assert trajectory_from_dict({"kind": "paper"}, 2) == paper_trajectory()
-    assert set(TRAJECTORY_KINDS) == {"quintic", "trapezoid", "sinusoid", "waypoints", "data", "fourier", "paper"}
+    joint_kinds = {"quintic", "trapezoid", "sinusoid", "waypoints", "data", "fourier", "paper"}
+    assert set(TRAJECTORY_KINDS) == joint_kinds | {"task_line", "task_circle", "task_waypoints", "task_data"}
 
 
 finite = st.floats(-10, 10)
