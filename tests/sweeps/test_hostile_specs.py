@@ -109,13 +109,13 @@ def test_the_base_values_of_every_case_are_checked_for_int64():
 
 
 def test_trajectories_are_checked_for_every_case_not_only_the_first(capsys, tmp_path):
-    """q_end = 1e150 and v_max = 1e-150 are each fine with the other's first value; together they overflow."""
+    """q_end = 1e80 and v_max = 1e-30 are each fine with the other's first value; together they take 1e110 s."""
     spec = (
         'duration = 0.05\n[trajectory]\nkind = "trapezoid"\nq_start = 0.0\nq_end = 1.0\nv_max = 1.0\na_max = 1.0\n'
-        '[sweep]\n"trajectory.q_end" = [1.0, 1e150]\n"trajectory.v_max" = [1.0, 1e-150]\n'
+        '[sweep]\n"trajectory.q_end" = [1.0, 1e80]\n"trajectory.v_max" = [1.0, 1e-30]\n'
     )
     err = refused(capsys, tmp_path, spec)
-    assert '"trajectory.q_end" = 1e+150, "trajectory.v_max" = 1e-150' in err and "OverflowError" in err
+    assert '"trajectory.q_end" = 1e+80, "trajectory.v_max" = 1e-30' in err and "motion time of 1e+110 s" in err
 
 
 def test_a_trajectory_constructor_error_at_one_value_is_named(capsys, tmp_path):
