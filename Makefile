@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: demo test test-fast bench lint types urdf clean browser
+.PHONY: demo test test-fast bench lint types urdf clean browser docs figures notebooks
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -51,11 +51,24 @@ lint: $(VENV)/.test-installed
 types: $(VENV)/.test-installed
 	$(BIN)/mypy
 
+# The site (MkDocs + Material, offline, strict: a broken link or reference fails) into site/; open site/index.html.
+docs: $(VENV)/.test-installed
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# The figures the site shows: every example run with its figures written into docs/figures/<example>/.
+figures: $(VENV)/.test-installed
+	for example in examples/*.py; do CTC_EXAMPLES_OUT=docs/figures MPLBACKEND=Agg $(BIN)/python $$example || exit 1; done
+	find docs/figures -mindepth 1 ! -name '*.png' ! -type d -delete && find docs/figures -mindepth 1 -type d -empty -delete
+
+# The notebooks: examples/*.ipynb from the scripts (jupytext pairs; edit the .py, then run this).
+notebooks: $(VENV)/.test-installed
+	$(BIN)/jupytext --sync examples/*.py
+
 urdf: $(VENV)/.test-installed
 	$(BIN)/python scripts/make_two_link_urdf.py
 
 clean:
-	rm -rf $(VENV) $(OUT) build *.egg-info
+	rm -rf $(VENV) $(OUT) build site examples_out *.egg-info
 
 # Debian's headless Chromium for the browser tests (tests/test_viewer.py renders the exported animation).
 # A system package: installed with apt-get, as root, only if missing. CI runs it before `make test`.

@@ -139,7 +139,9 @@ class TaskSpace(Controller, builtin=True):
             arm takes the two axes of its plane (the paper's arm, in the x-z plane: ``("x", "z")``).
         posture_gains: K_p,0 [1/s²], K_d,0 [1/s] of the null-space posture, (nv, nv) (default 10 and 2√10).
         singular_threshold: ε, the smallest singular value of J_S below which the pseudo-inverse is damped (> 0).
-        friction_compensation, friction, copy_model: as for :class:`~ctc.controller.base.Controller`.
+        friction_compensation: as for :class:`~ctc.controller.base.Controller`.
+        friction: as for :class:`~ctc.controller.base.Controller`.
+        copy_model: as for :class:`~ctc.controller.base.Controller`.
 
     Raises:
         InvalidConfig: an unknown frame, task or axis; more task axes than joints; a threshold that is not > 0.

@@ -1,4 +1,4 @@
-"""Every ```python block of the README and of docs/*.md runs, in order, as a reader would run it.
+"""Every ```python block of the README and of the site's pages (docs/**/*.md) runs, in order, as a reader would.
 
 A block may need files a command makes first: the ``<!-- before: ctc ...; ctc ... -->`` comment right
 above it (invisible on the rendered page) names those commands, which run through ``ctc.cli.main``
@@ -19,7 +19,7 @@ import pytest
 from ctc.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
-DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 BLOCK = re.compile(r"^([ \t]*)```python\n(.*?)^\1```", re.S | re.M)
 BEFORE = re.compile(r"<!-- before: (.*?) -->")
 
@@ -44,7 +44,7 @@ def test_every_document_with_python_has_its_blocks_found():
         assert len(blocks(text)) == text.count("```python"), doc.name
 
 
-@pytest.mark.parametrize("doc", [d for d in DOCUMENTS if "```python" in d.read_text()], ids=lambda d: d.name)
+@pytest.mark.parametrize("doc", [d for d in DOCUMENTS if "```python" in d.read_text()], ids=lambda d: d.relative_to(ROOT).as_posix())
 def test_every_python_block_runs(doc, tmp_path, monkeypatch, capsys):
     """Each block runs after the ones before it and its `before` commands (each exits 0)."""
     shutil.copytree(ROOT / "docs", tmp_path / "docs")

@@ -1,25 +1,27 @@
-"""The README's library example runs as written."""
+"""The README's quick start, and the library guide's example (docs/guides/library.md), run as written."""
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+ROOT = Path(__file__).resolve().parents[2]
+README = ROOT / "README.md"
+LIBRARY = ROOT / "docs" / "guides" / "library.md"
 
 
 def library_blocks() -> list[str]:
-    """The ```python blocks of "The library" section, in order."""
-    text = README.read_text()
-    section = text[text.index("## The library") :]
-    section = section[: section.index("\n## ", 1)]
-    return re.findall(r"```python\n(.*?)```", section, re.S)
+    """The ```python blocks of the library guide's first part (up to its first sub-heading), in order."""
+    text = LIBRARY.read_text()
+    section = text[text.index("# The library") :]
+    end = section.find("\n## ", 1)
+    return re.findall(r"```python\n(.*?)```", section if end < 0 else section[:end], re.S)
 
 
 def test_readme_library_example_runs():
     """The first ```python block of "The library" runs and its result tracks within the 1 ms-hold error."""
     scope: dict = {}
-    exec(compile(library_blocks()[0], str(README), "exec"), scope)
+    exec(compile(library_blocks()[0], str(LIBRARY), "exec"), scope)
     result = scope["result"]
     assert result.status == "completed" and result.info.engine in ("generated", "kernel", "python")
     assert 1e-5 < result.max_abs_error().max() < 1e-2
@@ -36,7 +38,7 @@ def test_readme_library_blocks_run_in_turn_with_the_public_names(tmp_path, monke
     assert len(blocks) >= 3
     for code in blocks:
         assert "ctc.plant." not in code and "ctc.simulation." not in code  # no module paths: the public names
-        exec(compile(code, str(README), "exec"), scope)
+        exec(compile(code, str(LIBRARY), "exec"), scope)
     spec, again = scope["spec"], scope["again"]
     direct = scope["ctc"].simulate(scope["plant"], scope["adaptive"], scope["ctc"].paper_trajectory(), duration=2.0)
     assert (tmp_path / "adaptive.toml").is_file() and (tmp_path / "runs/adaptive/config.toml").is_file()
