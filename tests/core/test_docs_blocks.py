@@ -44,7 +44,10 @@ def test_every_document_with_python_has_its_blocks_found():
         assert len(blocks(text)) == text.count("```python"), doc.name
 
 
-@pytest.mark.parametrize("doc", [d for d in DOCUMENTS if "```python" in d.read_text()], ids=lambda d: d.relative_to(ROOT).as_posix())
+WITH_PYTHON = [d for d in DOCUMENTS if "```python" in d.read_text()]
+
+
+@pytest.mark.parametrize("doc", WITH_PYTHON, ids=lambda d: d.relative_to(ROOT).as_posix())
 def test_every_python_block_runs(doc, tmp_path, monkeypatch, capsys):
     """Each block runs after the ones before it and its `before` commands (each exits 0)."""
     shutil.copytree(ROOT / "docs", tmp_path / "docs")
