@@ -7,14 +7,44 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import NoReturn
 
-from ctc.cli import bench, cache, check, compare, derive, excite, export, gains, identify, robots, simulate, sweep, view
+from ctc.cli import (
+    analyze,
+    bench,
+    cache,
+    check,
+    compare,
+    derive,
+    excite,
+    export,
+    gains,
+    identify,
+    robots,
+    simulate,
+    sweep,
+    view,
+)
 from ctc.cli.common import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_USAGE, Warnings
 from ctc.exceptions import CtcError
 
 __all__ = ["build_parser", "main"]
 
 #: The commands in the order ``ctc --help`` lists them.
-COMMANDS = (check, gains, simulate, compare, derive, export, identify, excite, sweep, view, robots, bench, cache)
+COMMANDS = (
+    check,
+    gains,
+    simulate,
+    analyze,
+    compare,
+    derive,
+    export,
+    identify,
+    excite,
+    sweep,
+    view,
+    robots,
+    bench,
+    cache,
+)
 
 
 class _UsageError(Exception):

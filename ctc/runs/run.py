@@ -83,16 +83,24 @@ class Run:
         return run_assembly(run.assemble(record_every=record_every), progress)
 
     def stability_warnings(self) -> list[str]:
-        """Gains too fast for RK4 at this step, or a sampled loop they make unstable (one line per joint)."""
+        """Gains too fast for RK4 at this step, or a sampled loop they make unstable (one line per joint).
+
+        Sampled control: the exact discrete loop of :mod:`ctc.analysis.loop` (the delay, the actuator lag, the
+        velocity estimate and the gravity stiffness at the start included).
+        """
         from ctc.error_dynamics import stability_warnings
 
         s = self.spec.simulation
         try:
-            steps_for(s.duration, s.dt)
+            steps = steps_for(s.duration, s.dt)
             hold = hold_steps(s.control_period, s.dt)
         except InvalidSimulation:
             return []  # the settings themselves are refused, by name, when the run starts
         gains = self.controller.gains
+        if hold and isinstance(gains, Gains):  # the exact sampled loop: hold, delay, lag, estimate, gravity
+            from ctc.analysis.linearise import warnings_of_run
+
+            return warnings_of_run(self, hold * s.dt, steps // hold)
         return stability_warnings(gains.kp, gains.kd, s.dt, hold, self.robot.dof_names)
 
     def resolved_spec(self) -> RunSpec:

@@ -30,7 +30,7 @@ from ctc.sweeps.cases import Case
 from ctc.sweeps.metrics import CaseStatus, failed_row, metrics_of_output
 from ctc.sweeps.prepare import PreparedCase, prepare
 
-__all__ = ["CHUNK_BYTES", "MAX_CHUNK", "ChunkTask", "context_for", "run_chunk"]
+__all__ = ["CHUNK_BYTES", "MAX_CHUNK", "ChunkTask", "context_for", "run_chunk", "stable_predicted"]
 
 #: The most cases in one chunk, and the record memory one chunk may take [bytes].
 MAX_CHUNK, CHUNK_BYTES = 128, 64 * 2**20
@@ -78,6 +78,7 @@ def _row(case: Case, status: CaseStatus, message: str | None, figures: dict[str,
         "status": status,
         "message": message,
         "diverged_at_s": None,
+        "stable_predicted": None,
         **figures,
         "wall_time_s": None,
     }
@@ -91,7 +92,8 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     """Run a chunk's cases; one row per case, in the chunk's order.
 
     A row holds ``id``, ``index``, ``seed``, ``values`` (the axis values), ``status``, ``message``,
-    ``diverged_at_s``, the figures of :mod:`ctc.sweeps.metrics` and ``wall_time_s``. A case whose
+    ``diverged_at_s``, ``stable_predicted`` (:func:`stable_predicted`), the figures of
+    :mod:`ctc.sweeps.metrics` and ``wall_time_s``. A case whose
     configuration or input is refused, or whose run raises, is "failed" with the error's message.
     """
     base, memo = context_for(task.digest, task.base)
@@ -131,6 +133,7 @@ def _run_batch(
             out_rows.append((k, _row(case, "failed", _failure(out), failed_row())))
             continue
         row = _row(case, "completed", None, metrics_of_output(p, out))
+        row["stable_predicted"] = stable_predicted(p)
         if out.status != "completed" and out.divergence is not None:
             d, inp = out.divergence, p.inp
             row.update(
@@ -141,6 +144,33 @@ def _run_batch(
         row["wall_time_s"] = wall * p.inp.n_steps / steps
         out_rows.append((k, row))
     return out_rows
+
+
+def stable_predicted(case: PreparedCase) -> bool | None:
+    """Whether the exact sampled loop (:mod:`ctc.analysis.loop`) predicts the case stable.
+
+    Its joints coupled by the gravity stiffness at the desired start, as the pre-run warning of ``ctc simulate``
+    sees them.
+
+    None under continuous control, for a controller that is not computed torque (``kind`` "ctc"), or for a
+    loop it cannot analyse (a delay of thousands of periods, a singular M); it never raises.
+    """
+    inp = case.inp
+    if not inp.hold or case.gains is None or getattr(inp.controller, "kind", None) != "ctc":
+        return None
+    from ctc.analysis.loop import MAX_STATES, CoupledLoop, Sampling, gravity_stiffness
+
+    terms, sensor = inp.plant_terms, inp.sensor_terms
+    try:
+        sampling = Sampling(
+            inp.hold * inp.dt, inp.delay, terms.actuator_time_constant, sensor.velocity, sensor.filter_gain
+        )
+        if sampling.states(inp.plant.nv) > MAX_STATES:
+            return None
+        stiffness = gravity_stiffness(inp.plant, inp.grid.q[0])
+        return CoupledLoop(np.diag(case.gains.kp), np.diag(case.gains.kd), stiffness, sampling).stable
+    except (ValueError, np.linalg.LinAlgError):  # a model or gains the analysis cannot take: no prediction
+        return None
 
 
 def _outputs(engine: str, prepared: Sequence[PreparedCase], threads: int) -> list[LoopOutput]:

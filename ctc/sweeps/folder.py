@@ -266,8 +266,25 @@ def read_part(path: Path, schema: pa.Schema) -> pa.Table:
         table.validate(full=True)
     except Exception as err:  # a damaged file: whatever Arrow says of it
         raise PartUnreadable(f"not a whole Arrow file ({type(err).__name__}: {str(err)[:120]})") from None
+    table = _with_added_columns(table, schema)
     if not table.schema.equals(schema):
         raise PartUnreadable(f"another layout (columns {', '.join(table.schema.names[:6])}...)")
+    return table
+
+
+#: Columns later versions added to the results table: a part written before them reads with them empty (null),
+#: so a sweep folder of the older version resumes without running its cases again.
+ADDED_COLUMNS = ("stable_predicted",)
+
+
+def _with_added_columns(table: pa.Table, schema: pa.Schema) -> pa.Table:
+    """``table`` with the :data:`ADDED_COLUMNS` it lacks inserted as nulls where ``schema`` has them."""
+    pa = pyarrow_module()
+    missing = [f for f in schema if f.name not in table.schema.names]
+    if not missing or any(f.name not in ADDED_COLUMNS for f in missing):
+        return table
+    for f in missing:
+        table = table.add_column(schema.get_field_index(f.name), f, pa.nulls(table.num_rows, f.type))
     return table
 
 

@@ -11,6 +11,8 @@ One row per case (the columns of ``results.parquet``, :mod:`ctc.sweeps.table`):
 ``message``         what stopped a diverged case, the error of a failed one (null otherwise)
 ``steps``           steps recorded (rows − 1; the rows before the divergence)
 ``diverged_at_s``   when it diverged [s] (null otherwise)
+``stable_predicted`` the exact sampled loop's verdict, every joint (:func:`ctc.sweeps.chunk.stable_predicted`;
+                    null under continuous control or for a controller other than "ctc")
 ``peak_abs_error``  max over joints and time of |e| [rad]
 ``max_abs_error``   per joint, max |e| [rad]  (list, nv)
 ``rms_error``       per joint, RMS e [rad]  (list, nv)
@@ -101,4 +103,4 @@ def metrics_of_output(case: PreparedCase, out: LoopOutput) -> dict[str, Any]:
 
 def failed_row() -> dict[str, Any]:
     """The metric columns of a case that did not run (all null)."""
-    return {"steps": None, "peak_abs_error": None, **dict.fromkeys(JOINT_METRICS)}
+    return {"steps": None, "peak_abs_error": None, "stable_predicted": None, **dict.fromkeys(JOINT_METRICS)}

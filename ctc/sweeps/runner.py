@@ -45,7 +45,7 @@ from ctc.runs import strict_json
 from ctc.spec.paths import parse_path
 from ctc.spec.run_spec import RunSpec
 from ctc.sweeps.cases import SEED_KEY, Case, CaseSet, id_number
-from ctc.sweeps.chunk import CHUNK_BYTES, MAX_CHUNK, ChunkTask, context_for, run_chunk
+from ctc.sweeps.chunk import CHUNK_BYTES, MAX_CHUNK, ChunkTask, context_for, run_chunk, stable_predicted
 from ctc.sweeps.executors import Executor, check_executor, make_executor
 from ctc.sweeps.folder import RESULTS, SUMMARY, SweepFolder
 from ctc.sweeps.memory import check_sweep_size
@@ -99,11 +99,14 @@ def check_cases(spec: SweepSpec, cases: CaseSet) -> None:
     failures: list[tuple[str, Any, Exception]] = []
     passed: set[str] = set()
     models: dict[str, set[tuple[str, ...]]] = {}  # engine "generated": the models each axis's values give
+    unstable: list[str] = []  # axis values whose sampled loop ctc.analysis predicts unstable
     for axis in spec.axes:
         for value in axis.extremes():
             try:
                 case = prepare(base.with_values({**first.values, axis.key: value, SEED_KEY: first.seed}), memo)
                 passed.add(axis.key)
+                if stable_predicted(case) is False:
+                    unstable.append(f"{axis.key} = {value!r}")
                 if case.engine == "generated":
                     models.setdefault(axis.key, set()).add(_generated_keys(case))
             except Exception as err:  # any error building a case is a refused value, named
@@ -112,6 +115,13 @@ def check_cases(spec: SweepSpec, cases: CaseSet) -> None:
         key, value, cause = next((f for f in failures if f[0] in passed), failures[0])
         raise _named(f'[sweep] "{key}" = {value!r}', cause) from cause
     _check_trajectories(spec, cases, base, first)
+    if unstable:
+        warnings.warn(
+            f"the sampled loop is predicted unstable at {', '.join(unstable[:3])}"
+            + (f" and {len(unstable) - 3} more axis values" if len(unstable) > 3 else "")
+            + " (the others at the first case's values); see the column stable_predicted and `ctc analyze`",
+            stacklevel=2,
+        )
     _warn_compiling(spec, sorted(key for key, found in models.items() if len(found) > 1))
 
 

@@ -86,6 +86,7 @@ def schema(spec: SweepSpec) -> pa.Schema:
         ("message", pa.string()),
         ("steps", pa.int64()),
         ("diverged_at_s", pa.float64()),
+        ("stable_predicted", pa.bool_()),
         ("peak_abs_error", pa.float64()),
         *((name, pa.list_(pa.float64())) for name in JOINT_METRICS),
         ("wall_time_s", pa.float64()),

@@ -58,7 +58,7 @@ def test_compare_runs_on_the_engine_asked_for(tmp_path):
     assert [r["engine"] for r in json.loads((out / "compare.json").read_text())["rows"]] == ["kernel", "kernel"]
 
 
-ROBOT_COMMANDS = ["check", "simulate", "compare", "derive", "identify", "excite", "gains", "export"]
+ROBOT_COMMANDS = ["check", "simulate", "compare", "derive", "identify", "excite", "gains", "export", "analyze"]
 
 
 def test_every_command_that_takes_a_robot_takes_config():
@@ -83,7 +83,7 @@ def test_the_robot_of_config_is_the_one_loaded(command, tmp_path, capsys):
     assert f"ctc {command}: error:" in err and "no_such_arm.urdf" in err and len(err.strip().splitlines()) == 1
 
 
-SEED_COMMANDS = ["check", "simulate", "compare", "excite", "export"]
+SEED_COMMANDS = ["check", "simulate", "compare", "excite", "export", "analyze"]
 
 
 def test_every_seed_flag_is_read_by_one_type():
@@ -110,6 +110,7 @@ def test_a_negative_seed_is_refused_alike_everywhere(command, capsys):
 
 JSON_ERRORS = {
     "check": ["check", "--robot", "no_such_arm.urdf", "--json"],
+    "analyze": ["analyze", "--robot", "no_such_arm.urdf", "--json"],
     "gains": ["gains", "--wn", "6", "--json"],  # --wn without --zeta
     "robots": ["robots", "--json", "--no-such-flag"],
     "bench": ["bench", "--json", "--threads", "0"],

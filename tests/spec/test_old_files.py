@@ -79,13 +79,17 @@ def table_without_times(path: Path):
     return table.drop_columns(["wall_time_s"])
 
 
+#: Columns of the results table added since the old version (issue 24: the sampled loop's verdict per case).
+ADDED = ["stable_predicted"]
+
+
 @pytest.mark.parametrize("name", ["sweep", "sweep_random"])
 def test_a_sweep_spec_of_the_old_version_gives_the_same_table(name):
     """The old sweep spec loads and its cases give the old results table (wall times aside)."""
     result = ctc.sweep(FIXTURES / "sweeps" / f"{name}.toml", workers=1, progress=False)
     old = table_without_times(FIXTURES / "sweeps" / name / "results.parquet")
     new = result.table.drop_columns(["wall_time_s"])
-    assert new.column_names == old.column_names and new.num_rows == old.num_rows > 0
+    assert [c for c in new.column_names if c not in ADDED] == old.column_names and new.num_rows == old.num_rows > 0
     columns = old.column_names
     if result.spec.base.simulation.control_period is not None:  # sampled: no error bound is reported any more
         assert set(new.column("error_bound_rad").to_pylist()) == {None}
@@ -106,4 +110,5 @@ def test_a_sweep_folder_of_the_old_version_resumes_as_the_same_spec(tmp_path):
     result = ctc.sweep(FIXTURES / "sweeps" / "sweep.toml", out=folder, workers=1, progress=False, figures=False)
     assert sorted(p.name for p in (folder / "parts").iterdir()) == parts  # nothing ran again
     old = table_without_times(FIXTURES / "sweeps" / "sweep" / "results.parquet")
-    assert result.table.drop_columns(["wall_time_s"]).equals(old)
+    assert set(result.table.column("stable_predicted").to_pylist()) == {None}  # a column the old version had not
+    assert result.table.drop_columns(["wall_time_s", *ADDED]).equals(old)
