@@ -45,6 +45,7 @@ nav:
       - Trajectories: guides/trajectories.md
       - Task space: guides/task-space.md
       - The plant and sensors: guides/plant.md
+      - Gains and the sampled loop: guides/analysis.md
       - The library (Python): guides/library.md
       - Sweeps: guides/sweeps.md
       - Identification and adaptive control: guides/identification.md

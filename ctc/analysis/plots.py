@@ -87,10 +87,10 @@ def region_figure(joint: JointAnalysis, n: int = 61) -> Any:
     plt = _pyplot()
     region = stability_region(joint.loop, n=n)
     fig, ax = plt.subplots(figsize=(7, 5))
-    rho = np.minimum(region.spectral_radius, 2.0)
-    mesh = ax.pcolormesh(region.kp, region.kd, rho, shading="auto", cmap="viridis", vmin=0.0, vmax=2.0)
-    fig.colorbar(mesh, ax=ax, label="spectral radius ρ (clipped at 2)")
-    ax.contour(region.kp, region.kd, region.spectral_radius, levels=[1.0], colors="white", linewidths=2)
+    rho = np.clip(region.spectral_radius, 0.8, 1.2)  # blue: decays per period, red: grows; white at ρ = 1
+    mesh = ax.pcolormesh(region.kp, region.kd, rho, shading="auto", cmap="RdBu_r", vmin=0.8, vmax=1.2)
+    fig.colorbar(mesh, ax=ax, label="spectral radius ρ (clipped to 0.8 … 1.2)")
+    ax.contour(region.kp, region.kd, region.spectral_radius, levels=[1.0], colors="k", linewidths=2)
     ax.plot(
         [joint.loop.kp],
         [joint.loop.kd],
@@ -99,12 +99,12 @@ def region_figure(joint: JointAnalysis, n: int = 61) -> Any:
         label=f"run: K_p {joint.loop.kp:.4g}, K_d {joint.loop.kd:.4g}",
     )
     if math.isfinite(joint.kp_limit):
-        ax.plot([joint.kp_limit], [joint.loop.kd], "wx", markersize=10, label=f"K_p limit {joint.kp_limit:.4g}")
+        ax.plot([joint.kp_limit], [joint.loop.kd], "kx", markersize=10, label=f"K_p limit {joint.kp_limit:.4g}")
     loop = joint.loop
     ax.set_xlabel("K_p [1/s²]")
     ax.set_ylabel("K_d [1/s]")
     ax.set_title(
-        f"{joint.joint}: stable where ρ < 1 (white line); T = {loop.period:g} s, d = {loop.delay_periods}, "
+        f"{joint.joint}: stable where ρ < 1 (inside the black line); T = {loop.period:g} s, d = {loop.delay_periods}, "
         f"T_a = {loop.actuator_time_constant:g} s, {loop.velocity}",
         fontsize=9,
     )

@@ -28,6 +28,7 @@ STORIES = {
     "adaptive": ["adaptive_hold.png"],
     "task_space": ["task_space_line.png"],
     "export": ["export_replay.png"],
+    "analysis": ["analysis_errors.png", "analysis_region.png", "joint1_bode.png", "joint1_nyquist.png"],
 }
 
 
