@@ -13,18 +13,22 @@ __all__ = [
     "CONTROLLER_KINDS",
     "CONTROL_MODES",
     "ENGINES",
+    "EXECUTORS",
     "FORWARD_DYNAMICS",
     "FRICTION_COMPENSATIONS",
     "GEOMETRY_KINDS",
     "JOINT_SPACE_KINDS",
     "KERNEL_STATUSES",
     "RECORD_EXTRAS",
+    "RECORD_FORMATS",
     "RUN_STATUSES",
+    "TRAJECTORY_KINDS",
     "VELOCITY_ESTIMATES",
     "ControlMode",
     "ControllerKind",
     "DivergenceCause",
     "EngineName",
+    "ExecutorName",
     "ForwardDynamics",
     "FrictionCompensation",
     "GainValue",
@@ -32,8 +36,10 @@ __all__ = [
     "KernelStatus",
     "PerJoint",
     "RecordExtra",
+    "RecordFormat",
     "RunStatus",
     "TaskKind",
+    "TrajectoryKind",
     "VelocityEstimate",
 ]
 
@@ -102,3 +108,18 @@ GEOMETRY_KINDS: tuple[GeometryKind, ...] = get_args(GeometryKind)
 PerJoint = float | tuple[float, ...]
 #: A gain: one number for every joint, one per joint (a diagonal), or a matrix (nv rows of nv).
 GainValue = float | tuple[float, ...] | tuple[tuple[float, ...], ...]
+
+#: Record file formats; the first is the default (``ctc.record.files``).
+RecordFormat = Literal["parquet", "csv", "npz"]
+RECORD_FORMATS: tuple[RecordFormat, ...] = get_args(RecordFormat)
+
+#: The sweep executors by name (``ctc sweep --executor``, ``ctc.sweeps.executors``).
+ExecutorName = Literal["threads", "processes", "dask"]
+EXECUTORS: tuple[ExecutorName, ...] = get_args(ExecutorName)
+
+#: The trajectory kinds of a ``[trajectory]`` table (``ctc.trajectories.config`` holds their keys; checked there).
+TrajectoryKind = Literal[
+    "quintic", "trapezoid", "sinusoid", "waypoints", "data", "fourier", "paper",
+    "task_line", "task_circle", "task_waypoints", "task_data",
+]  # fmt: skip
+TRAJECTORY_KINDS: tuple[TrajectoryKind, ...] = get_args(TrajectoryKind)

@@ -1,12 +1,10 @@
-"""The installed version of ctc, read from the package metadata (``pip install`` wrote it)."""
+"""The version of ctc, a constant: ``ctc --version`` imports nothing to say it.
+
+tests/core/test_package.py checks that it is the version ``pip install`` wrote from pyproject.toml.
+"""
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("ctc")
-except PackageNotFoundError:  # a source tree on sys.path that was never installed
-    __version__ = "0+unknown"
+__version__ = "0.1.0"
 
 __all__ = ["__version__"]

@@ -11,7 +11,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """The parser of ``ctc analyze``."""
-    from ctc.controller import CONTROLLERS
+    from ctc.names import CONTROLLER_KINDS as CONTROLLERS
 
     p = sub.add_parser(
         "analyze",

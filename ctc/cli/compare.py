@@ -16,7 +16,7 @@ _RUN_FLAGS: set[str] = set()
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """The parser of ``ctc compare``: the run flags of ``ctc simulate``, and the controllers."""
-    from ctc.controller import CONTROLLERS
+    from ctc.names import CONTROLLER_KINDS as CONTROLLERS
 
     p = sub.add_parser(
         "compare",

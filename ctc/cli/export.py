@@ -18,7 +18,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """The parser of ``ctc export``."""
-    from ctc.export.law import EXPORTED_KINDS
+    from ctc.names import JOINT_SPACE_KINDS as EXPORTED_KINDS
 
     p = sub.add_parser(
         "export",

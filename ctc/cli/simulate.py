@@ -23,9 +23,8 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """The parser of ``ctc simulate``."""
-    from ctc.controller import CONTROLLERS
-    from ctc.record.files import RECORD_FORMATS
-    from ctc.trajectories import TRAJECTORY_KINDS
+    from ctc.names import CONTROLLER_KINDS as CONTROLLERS
+    from ctc.names import RECORD_FORMATS, TRAJECTORY_KINDS
 
     motion = (
         "The desired motion: --trajectory FILE (a TOML [trajectory] table, or a .csv/.parquet table of t [s] and "

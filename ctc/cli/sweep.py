@@ -12,7 +12,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """The parser of ``ctc sweep``."""
-    from ctc.sweeps.executors import EXECUTORS
+    from ctc.names import EXECUTORS
 
     p = sub.add_parser("sweep", help="many runs of a spec: a grid, random or Latin-hypercube sweep of its settings")
     add = p.add_argument

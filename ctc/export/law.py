@@ -32,7 +32,7 @@ import pinocchio as pin
 from ctc.controller import Controller, is_builtin
 from ctc.engines.contract import Adaptation
 from ctc.exceptions import InvalidConfig
-from ctc.names import VelocityEstimate
+from ctc.names import JOINT_SPACE_KINDS, VelocityEstimate
 from ctc.plant.friction import Friction
 from ctc.regressor import inertial_names, inertial_parameters
 
@@ -52,7 +52,7 @@ __all__ = [
 ]
 
 #: The controller kinds that are exported: the joint-space built-in kinds (not the task-space controller of issue 23).
-EXPORTED_KINDS: tuple[str, ...] = ("ctc", "feedforward", "pd", "pd_gravity", "adaptive")
+EXPORTED_KINDS: tuple[str, ...] = JOINT_SPACE_KINDS
 #: Why a kind is not exported, by kind.
 NOT_EXPORTED = {"task_space": "the task-space controller (issue 23) is not exported yet: export a joint-space law"}
 

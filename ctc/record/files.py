@@ -24,11 +24,12 @@ import stat
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
-from typing import IO, Literal, get_args
+from typing import IO
 
 import numpy as np
 
 from ctc.exceptions import CtcError
+from ctc.names import RECORD_FORMATS, RecordFormat
 from ctc.record.layout import POSE_AXES, RecordLayout, layout_from_header, record_columns
 from ctc.record.npz import read_npz, write_npz
 from ctc.record.parquet import read_parquet, write_parquet
@@ -47,9 +48,6 @@ __all__ = [
     "write_record_file",
 ]
 
-#: Record file formats; the first is the default.
-RecordFormat = Literal["parquet", "csv", "npz"]
-RECORD_FORMATS: tuple[RecordFormat, ...] = get_args(RecordFormat)
 #: A run folder's record file of each format.
 RECORD_FILES: dict[RecordFormat, str] = {fmt: f"record.{fmt}" for fmt in RECORD_FORMATS}
 #: Rows formatted per call when a CSV record is written (bounds the text held in memory).

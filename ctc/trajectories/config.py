@@ -7,6 +7,7 @@ from numbers import Real
 from typing import TYPE_CHECKING, Any
 
 from ctc.exceptions import InvalidConfig, InvalidTrajectory
+from ctc.names import TRAJECTORY_KINDS
 from ctc.trajectories.base import Trajectory
 from ctc.trajectories.data import DataTrajectory
 from ctc.trajectories.fourier import Fourier
@@ -128,8 +129,8 @@ _BUILDERS: dict[str, Callable[..., Trajectory]] = {
     **TASK_TRAJECTORIES,
 }
 
-#: The accepted values of the "kind" key.
-TRAJECTORY_KINDS = tuple(_SCHEMAS)
+if tuple(_SCHEMAS) != TRAJECTORY_KINDS:  # the vocabulary (ctc.names, read by the CLI's help) and the readers agree
+    raise RuntimeError(f"ctc.names.TRAJECTORY_KINDS {TRAJECTORY_KINDS} differs from the readers {tuple(_SCHEMAS)}")
 
 
 def _is_number(x: Any) -> bool:

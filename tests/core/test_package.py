@@ -25,3 +25,28 @@ def test_core_does_not_import_viewer_or_plotting():
     code = "import sys, ctc; print('meshcat' in sys.modules, 'matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
+
+
+def test_the_version_is_the_one_pip_installed_from_pyproject():
+    """ctc.__version__ (a constant, read by `ctc --version` without importing anything) = pyproject's = the wheel's."""
+    import tomllib
+    from importlib.metadata import version
+    from pathlib import Path
+
+    pyproject = tomllib.loads((Path(__file__).resolve().parents[2] / "pyproject.toml").read_text())
+    assert ctc.__version__ == pyproject["project"]["version"] == version("ctc")
+
+
+def test_the_parser_imports_no_library():
+    """Building the `ctc` parser (`ctc --version`, `--help`, any usage) loads no library.
+
+    Neither numpy nor Pinocchio, scipy, matplotlib, pyarrow or importlib.metadata: they come with the command that
+    runs (`ctc --version` took 0.72 s, 6x `python -c "import numpy"`, before; 0.07 s after).
+    """
+    code = (
+        "import sys; from ctc.cli import build_parser; build_parser(); "
+        "print(sorted(m for m in ('numpy', 'pinocchio', 'scipy', 'matplotlib', 'pyarrow', 'importlib.metadata') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -12,16 +12,11 @@ executor too.
 
 from __future__ import annotations
 
-from typing import Literal, get_args
-
 from ctc.exceptions import InvalidConfig
+from ctc.names import EXECUTORS, ExecutorName
 from ctc.sweeps.executors.base import Executor
 
 __all__ = ["EXECUTORS", "Executor", "ExecutorName", "check_executor", "make_executor"]
-
-#: The executors by name (``ctc sweep --executor``).
-ExecutorName = Literal["threads", "processes", "dask"]
-EXECUTORS: tuple[ExecutorName, ...] = get_args(ExecutorName)
 
 
 def check_executor(name: str, *, workers: int | None = None, scheduler: str | None = None) -> None:
