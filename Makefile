@@ -55,9 +55,11 @@ types: $(VENV)/.test-installed
 docs: $(VENV)/.test-installed
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
-# The figures the site shows: every example run with its figures written into docs/figures/<example>/.
+# The figures the site shows: every example run with its figures written into docs/figures/<example>/, and the
+# animation's picture (headless Chromium: `sudo make browser`).
 figures: $(VENV)/.test-installed
 	for example in examples/*.py; do CTC_EXAMPLES_OUT=docs/figures MPLBACKEND=Agg $(BIN)/python $$example || exit 1; done
+	$(BIN)/python scripts/viewer_screenshot.py docs/figures/viewer/paper_animation.png
 	find docs/figures -mindepth 1 ! -name '*.png' ! -type d -delete && find docs/figures -mindepth 1 -type d -empty -delete
 
 # The notebooks: examples/*.ipynb from the scripts (jupytext pairs; edit the .py, then run this).

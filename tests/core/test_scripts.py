@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -68,3 +69,20 @@ def test_make_two_link_urdf_script_writes_where_asked(tmp_path):
     out = tmp_path / "arm.urdf"
     subprocess.run([sys.executable, str(ROOT / "scripts" / "make_two_link_urdf.py"), "--out", str(out)], check=True)
     assert pin.buildModelFromUrdf(str(out)).nv == 2
+
+
+@pytest.mark.slow
+@pytest.mark.browser
+def test_viewer_screenshot_draws_the_paper_run(tmp_path):
+    """scripts/viewer_screenshot.py (make figures) writes a PNG of the animation with the arm drawn in it."""
+    from browser import chromium
+
+    chromium()  # skips with the hint without it, fails under CI
+    out = tmp_path / "shot.png"
+    subprocess.run([sys.executable, str(ROOT / "scripts" / "viewer_screenshot.py"), str(out)], check=True,
+                   capture_output=True, timeout=1200)  # fmt: skip
+    from PIL import Image
+
+    img = np.asarray(Image.open(out).convert("RGB"), dtype=int)
+    orange = np.sum((img[:, :, 0] > 200) & (img[:, :, 1] > 100) & (img[:, :, 1] < 180) & (img[:, :, 2] < 80))
+    assert img.shape == (640, 1000, 3) and orange > 500  # the upper arm's orange cylinder
