@@ -5,6 +5,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 LIBRARY = ROOT / "docs" / "guides" / "library.md"
@@ -53,3 +55,23 @@ def test_readme_quick_start_is_two_commands():
     block = re.search(r"## Quick start.*?```sh\n(.*?)```", text, re.S).group(1)
     commands = [line.split("#")[0].strip() for line in block.splitlines() if line.split("#")[0].strip()]
     assert commands == ["make demo", "make test"]
+
+
+@pytest.mark.slow
+def test_readme_shell_example_runs_command_by_command(tmp_path, monkeypatch, capsys):
+    """Every `ctc` command of the README's "From the shell" block exits 0, in order, in a scratch folder."""
+    import shlex
+    import shutil
+
+    from ctc.cli import main
+
+    text = README.read_text()
+    block = re.search(r"## From the shell.*?```sh\n(.*?)```", text, re.S).group(1)
+    commands = [c.strip() for line in block.splitlines() for c in line.split("#")[0].split("&&") if c.strip()]
+    assert len(commands) >= 5
+    shutil.copytree(ROOT / "docs", tmp_path / "docs")
+    monkeypatch.chdir(tmp_path)
+    for command in commands:
+        argv = shlex.split(command)
+        assert argv[0] == "ctc", command
+        assert main([*argv[1:], "--quiet"] if argv[1] != "view" else argv[1:]) == 0, (command, capsys.readouterr().err)
