@@ -12,7 +12,15 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from ctc.checks.report import CheckReport, CheckRow
     from ctc.checks.suite import check_robot
-    from ctc.controller import PD, AdaptiveComputedTorque, ComputedTorque, Controller, PDGravity, make_controller
+    from ctc.controller import (
+        PD,
+        AdaptiveComputedTorque,
+        ComputedTorque,
+        Controller,
+        PDGravity,
+        TaskSpace,
+        make_controller,
+    )
     from ctc.controller.spec import ControllerSpec
     from ctc.exceptions import (
         CtcError,
@@ -130,6 +138,7 @@ _HOME: dict[str, str] = {
     "Sinusoid": "ctc.trajectories",
     "sweep": "ctc.sweeps.runner",
     "SweepResult": "ctc.sweeps",
+    "TaskSpace": "ctc.controller",
     "TABLE1": "ctc.two_link.params",
     "Trajectory": "ctc.trajectories",
     "trajectory_from_dict": "ctc.trajectories",
@@ -202,6 +211,7 @@ __all__ = [
     "SimulationSpec",
     "Sinusoid",
     "SweepResult",
+    "TaskSpace",
     "Trajectory",
     "TrajectorySample",
     "Trapezoid",
