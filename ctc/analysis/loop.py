@@ -68,8 +68,30 @@ STABILITY_TOL = 1e-12
 MAX_STATES = 4000
 
 
+class _LoopFacts:
+    """What a sampling and a joint's loop both say of their lag and velocity estimate (their fields give them)."""
+
+    actuator_time_constant: float
+    velocity: VelocityEstimate
+
+    @property
+    def lagged(self) -> bool:
+        """True with an actuator lag (T_a > 0)."""
+        return self.actuator_time_constant > 0
+
+    @property
+    def estimated(self) -> bool:
+        """True when the velocity is the low-passed difference."""
+        return self.velocity == "difference"
+
+    @property
+    def plant_states(self) -> int:
+        """m, the plant's states per joint: 2, or 3 with the lag."""
+        return 3 if self.lagged else 2
+
+
 @dataclass(frozen=True)
-class Sampling:
+class Sampling(_LoopFacts):
     """What every joint's loop shares: the period, the delay, the actuator lag and the velocity estimate.
 
     Attributes:
@@ -118,21 +140,6 @@ class Sampling:
         velocity: VelocityEstimate = "exact" if sensor is None else sensor.velocity
         alpha = 1.0 if sensor is None else sensor.filter_gain(period)
         return cls(period, delay_periods, actuator_time_constant, velocity, alpha)
-
-    @property
-    def lagged(self) -> bool:
-        """True with an actuator lag (T_a > 0)."""
-        return self.actuator_time_constant > 0
-
-    @property
-    def estimated(self) -> bool:
-        """True when the velocity is the low-passed difference."""
-        return self.velocity == "difference"
-
-    @property
-    def plant_states(self) -> int:
-        """m, the plant's states per joint: 2, or 3 with the lag."""
-        return 3 if self.lagged else 2
 
     def states(self, n: int) -> int:
         """The closed loop's number of states for n joints: n (m + [2] + d)."""
@@ -310,7 +317,7 @@ def _radius(a: FloatArray) -> float:
 
 
 @dataclass(frozen=True)
-class JointLoop:
+class JointLoop(_LoopFacts):
     """One joint's sampled, delayed, lagged, estimated error loop (see the module docstring).
 
     Attributes:
@@ -375,21 +382,6 @@ class JointLoop:
         return JointLoop(
             kp, kd, s.period, s.delay_periods, s.actuator_time_constant, s.velocity, s.filter_gain, self.stiffness
         )
-
-    @property
-    def lagged(self) -> bool:
-        """True with an actuator lag (T_a > 0)."""
-        return self.actuator_time_constant > 0
-
-    @property
-    def estimated(self) -> bool:
-        """True when the velocity is the low-passed difference."""
-        return self.velocity == "difference"
-
-    @property
-    def plant_states(self) -> int:
-        """m: 2, or 3 with the lag."""
-        return 3 if self.lagged else 2
 
     @property
     def size(self) -> int:
