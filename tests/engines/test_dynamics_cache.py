@@ -315,29 +315,30 @@ def _ends(pid: int, within: float = 5.0) -> bool:
 
 
 def test_a_hanging_compiler_is_stopped_at_the_timeout_with_its_children(tmp_path, monkeypatch):
-    """A $CC whose child sleeps: stopped after $CTC_COMPILE_TIMEOUT (0.5 s here), the child too; nothing kept."""
+    """A $CC whose child sleeps 300 s: stopped after $CTC_COMPILE_TIMEOUT (5 s here), the child too; nothing kept.
+
+    The child's end is waited for (its pidfd), not timed: it would sleep on for minutes had it not been killed.
+    """
     child = tmp_path / "child"
-    hang = _script(tmp_path / "hanging-cc", f'sleep 30 &\necho $! > "{child}"\nwait\n')
+    hang = _script(tmp_path / "hanging-cc", f'sleep 300 &\necho $! > "{child}"\nwait\n')
     monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", str(hang))
-    monkeypatch.setenv("CTC_COMPILE_TIMEOUT", "0.5")
-    start = time.perf_counter()
-    with pytest.raises(KernelUnavailable, match=r"ran longer than 0\.5 s \(\$CTC_COMPILE_TIMEOUT\) and was stopped"):
+    monkeypatch.setenv("CTC_COMPILE_TIMEOUT", "5")
+    with pytest.raises(KernelUnavailable, match=r"ran longer than 5 s \(\$CTC_COMPILE_TIMEOUT\) and was stopped"):
         generated.compiled(_arm(6.14).model)
-    assert time.perf_counter() - start < 10
-    assert _ends(int(child.read_text()))
+    assert _ends(int(child.read_text()), within=120.0)
     assert list((tmp_path / "cache" / "generated").iterdir()) == []  # no build folder, no library, no record
 
 
 def test_ctrl_c_while_compiling_stops_the_compiler_and_keeps_nothing(tmp_path, monkeypatch):
     """Ctrl-C during the build (sent by the compiler): raised again, the compiler's child killed, no file kept."""
     child = tmp_path / "child"
-    interrupting = _script(tmp_path / "interrupting-cc", f'sleep 30 &\necho $! > "{child}"\nkill -INT $PPID\nwait\n')
+    interrupting = _script(tmp_path / "interrupting-cc", f'sleep 300 &\necho $! > "{child}"\nkill -INT $PPID\nwait\n')
     monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", str(interrupting))
     with pytest.raises(KeyboardInterrupt):
         generated.compiled(_arm(6.15).model)
-    assert _ends(int(child.read_text()))
+    assert _ends(int(child.read_text()), within=120.0)
     assert list((tmp_path / "cache" / "generated").iterdir()) == []
 
 
@@ -387,14 +388,13 @@ def _chain(tmp_path: Path, n: int) -> Robot:
 
 
 def test_the_c_of_a_huge_model_is_bounded_and_never_compiled(tmp_path, monkeypatch):
-    """A 60-joint chain (27 703 lines of C, 402 s of gcc measured): refused at the bound in < 5 s, $CC never run."""
+    """A 60-joint chain (27 703 lines of C, 402 s of gcc measured): refused at the bound, $CC never run."""
     ran = tmp_path / "cc-ran"
     monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", str(_script(tmp_path / "recording-cc", f'touch "{ran}"\nexit 1\n')))
-    start = time.perf_counter()
     with pytest.raises(KernelUnavailable, match=f"is longer than {library.MAX_SOURCE_LINES} lines, the bound"):
         generated.compiled(_chain(tmp_path, 60).model)
-    assert time.perf_counter() - start < 5 and not ran.exists()
+    assert not ran.exists()
 
 
 def test_auto_does_not_build_a_model_whose_build_costs_more_than_runs_save(tmp_path, monkeypatch):

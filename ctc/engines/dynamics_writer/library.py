@@ -38,6 +38,7 @@ import shutil
 import signal
 import subprocess
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -292,14 +293,18 @@ def _run_compiler(command: list[str], build: Path, output: str, timeout: float) 
             are killed); Ctrl-C kills them too and is raised again.
     """
     argv = [*command, *CFLAGS, "-o", output, "dynamics.c", "-lm"]
+    held: list[int] = []
+    previous = _hold_interrupts(held)  # a Ctrl-C while Popen starts it would leave the compiler running
     try:
         proc = subprocess.Popen(
             argv, cwd=build, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
             text=True, errors="replace", start_new_session=True,
         )  # fmt: skip
     except OSError as err:
+        _release_interrupts(previous, held)
         raise KernelUnavailable(f"generated dynamics: cannot run the C compiler {command[0]!r}: {err}") from err
     try:
+        _release_interrupts(previous, held)  # one that came meanwhile is raised here, where it stops the compiler
         stdout, stderr = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
         _stop(proc)
@@ -314,6 +319,30 @@ def _run_compiler(command: list[str], build: Path, output: str, timeout: float) 
         raise KernelUnavailable(
             f"generated dynamics: the C compiler {command[0]!r} failed: {_one_line(stderr or stdout)}"
         )
+
+
+#: The signals that end a command (SIGTERM is Ctrl-C under the CLI): held back while the compiler starts.
+_INTERRUPTS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _hold_interrupts(held: list[int]) -> dict[int, object] | None:
+    """Record SIGINT and SIGTERM in ``held`` instead of acting on them; return the handlers they replace.
+
+    None off the main thread, where Python runs no signal handler and nothing is held.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return {sig: signal.signal(sig, lambda signum, _frame: held.append(signum)) for sig in _INTERRUPTS}
+
+
+def _release_interrupts(previous: dict[int, object] | None, held: list[int]) -> None:
+    """Put the handlers back, then deliver the signals that came meanwhile (a Ctrl-C raises KeyboardInterrupt)."""
+    if previous is None:
+        return
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)  # type: ignore[arg-type]
+    for sig in dict.fromkeys(held):
+        signal.raise_signal(sig)
 
 
 def _stop(proc: subprocess.Popen[str]) -> None:
