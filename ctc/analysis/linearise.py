@@ -12,7 +12,15 @@ from typing import Any
 
 import numpy as np
 
-from ctc.analysis.loop import MAX_STATES, CoupledLoop, FloatArray, Sampling, gravity_stiffness, loop_warnings
+from ctc.analysis.loop import (
+    MAX_STATES,
+    CoupledLoop,
+    FloatArray,
+    JointLoop,
+    Sampling,
+    gravity_stiffness,
+    loop_warnings,
+)
 from ctc.exceptions import InvalidConfig
 
 __all__ = ["coupled_loop_of_run", "linearisation_point", "sampling_of_run", "warnings_of_run"]
@@ -50,6 +58,9 @@ def coupled_loop_of_run(run: Any, period: float | None = None) -> CoupledLoop:
     from ctc.gains import Gains
 
     gains = getattr(run.controller, "gains", None)
+    if getattr(run.controller, "kind", None) == "task_space":
+        raise InvalidConfig("controller.kind", "the loop analysis is of joint-space laws; the task-space law's "
+                            "pre-run warning checks one sampled loop per task axis")  # fmt: skip
     if not isinstance(gains, Gains):
         kind = getattr(run.controller, "kind", type(run.controller).__name__)
         raise InvalidConfig("controller.kind", f"the loop analysis takes joint gains K_p, K_d; {kind!r} has none")
@@ -70,8 +81,24 @@ def warnings_of_run(run: Any, period: float, periods: int) -> list[str]:
     if sampling.states(run.robot.nv) > MAX_STATES:
         return [f"the sampled loop was not checked for stability: {delay} periods of delay make "
                 f"{sampling.states(run.robot.nv)} states (at most {MAX_STATES} are analysed)"]  # fmt: skip
+    if getattr(run.controller, "kind", None) == "task_space":
+        return _task_warnings(run, sampling)
     try:
         coupled = coupled_loop_of_run(run, period)
     except (ValueError, np.linalg.LinAlgError):  # a singular M at q*, gains out of range: the run says what is wrong
         return []
     return loop_warnings(coupled.joints(), run.robot.dof_names, coupled)
+
+
+def _task_warnings(run: Any, s: Sampling) -> list[str]:
+    """One sampled loop per task axis, named by its axis.
+
+    The task-space law makes each axis's error a double integrator, as the joint-space law does each joint's
+    (gravity cancelled in the task's coordinates; the change of J over a period is left out).
+    """
+    gains = run.controller.gains
+    loops = [
+        JointLoop(float(p), float(d), s.period, s.delay_periods, s.actuator_time_constant, s.velocity, s.filter_gain)
+        for p, d in zip(np.diag(gains.kp), np.diag(gains.kd), strict=True)
+    ]
+    return loop_warnings(loops, run.controller.axis_names, what="task axis")

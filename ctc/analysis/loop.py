@@ -531,12 +531,14 @@ def gravity_stiffness(model: pin.Model, q: FloatArray) -> FloatArray:
     return np.linalg.solve(m, np.asarray(dg, dtype=float))
 
 
-def loop_warnings(loops: Sequence[JointLoop], names: Sequence[str], coupled: CoupledLoop | None = None) -> list[str]:
+def loop_warnings(
+    loops: Sequence[JointLoop], names: Sequence[str], coupled: CoupledLoop | None = None, what: str = "joint"
+) -> list[str]:
     """Why the sampled loops would be unstable, one line per unstable joint (none: every loop is stable).
 
     The pre-run warning of ``ctc simulate`` and sweeps: the exact model of the module docstring, with
     the delay, the actuator lag and the velocity estimate; ``coupled`` adds one line when the joints are
-    stable alone but not coupled by gravity.
+    stable alone but not coupled by gravity. ``what`` names a loop in the lines ("task axis" for a task-space law).
     """
     out = []
     for name, loop in zip(names, loops, strict=True):
@@ -544,7 +546,7 @@ def loop_warnings(loops: Sequence[JointLoop], names: Sequence[str], coupled: Cou
         if rho < 1.0 - STABILITY_TOL:
             continue
         out.append(
-            f"joint {name!r}: K_p = {loop.kp:.4g}, K_d = {loop.kd:.4g} with a control period of {loop.period:g} s"
+            f"{what} {name!r}: K_p = {loop.kp:.4g}, K_d = {loop.kd:.4g} with a control period of {loop.period:g} s"
             f"{_extras(loop)} make the sampled loop unstable (spectral radius {rho:.4g} > 1); lower the gains or "
             "the period, or see `ctc analyze` for the stability region"
         )
