@@ -58,6 +58,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ctc.engines import workers
 from ctc.engines.contract import (
     KernelLaw,
     LoopController,
@@ -235,7 +236,8 @@ def usable_cores() -> int:
 def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     """The closed loop of :func:`ctc.engines.python_loop.run_loop`, in the compiled kernel.
 
-    The kernel runs the whole loop in one call, on a worker thread with the GIL released, and
+    The kernel runs the whole loop in one call, on a worker thread with the GIL released (a thread parked
+    by an earlier run, :mod:`ctc.engines.workers`: no thread start-up per run), and
     publishes its step in a flag array that this thread reads to report progress (progress(k, N),
     about ten times a second); Ctrl-C (or SIGTERM turned into it by the CLI, or a progress callback
     raising KeyboardInterrupt) sets the stop flag, and the kernel ends at its next check (every 1024
@@ -250,18 +252,15 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     flags = np.zeros(2, dtype=np.int64)  # [step reached, stop requested]
     outcome: list[Outcome] = []
     failure: list[BaseException] = []
-    done = threading.Event()  # set by the worker: Event.wait stays right when Ctrl-C interrupts it
+    done = threading.Event()  # set after the work: Event.wait stays right when Ctrl-C interrupts it
 
     def work() -> None:
         try:
             outcome.extend(run_cases([inp], [law], [rec], 1, flags))
         except BaseException as err:  # handed to the caller's thread
             failure.append(err)
-        finally:
-            done.set()
 
-    worker = threading.Thread(target=work, name="ctc-kernel", daemon=True)
-    worker.start()
+    workers.submit(work, done)  # a parked worker thread of an earlier run, or a new one
     interrupted = False
     while not done.is_set():
         try:
@@ -269,7 +268,6 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
                 progress(int(flags[0]), inp.n_steps)
         except KeyboardInterrupt:  # Ctrl-C (or a progress callback that stops the run): the kernel ends soon
             flags[1], interrupted = 1, True
-    worker.join()
     if failure:
         raise failure[0]
     done_case = outcome[0]
