@@ -11,13 +11,17 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-# Installs are stamped so a second `make` does not reinstall; pyproject changes re-trigger them.
+# Installs are stamped so a second `make` does not reinstall; pyproject changes re-trigger them. The sources are
+# byte-compiled after the (editable) install, as a wheel's install does: a command does not compile ~100 modules
+# each time it starts where PYTHONDONTWRITEBYTECODE keeps Python from caching them (0.2 s of `ctc simulate`).
 $(VENV)/.demo-installed: pyproject.toml CMakeLists.txt ctc/engines/_kernel.cpp | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[plots,viz,robots]'
+	$(BIN)/python -m compileall -q ctc
 	touch $@
 
 $(VENV)/.test-installed: pyproject.toml CMakeLists.txt ctc/engines/_kernel.cpp | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m compileall -q ctc
 	touch $@ $(VENV)/.demo-installed
 
 # The paper run: the cross-check table, then Figs. 2-5, the record and the HTML animation in $(OUT)/.
@@ -40,6 +44,7 @@ test-fast: $(VENV)/.test-installed
 
 # The speed and memory figures (full sizes: about a minute; run it alone on the machine).
 bench: $(VENV)/.test-installed
+	$(BIN)/python -m compileall -q ctc
 	$(BIN)/python scripts/benchmark.py --out bench.json
 
 lint: $(VENV)/.test-installed

@@ -1,8 +1,8 @@
 """Figures of a run, as the paper's Figs. 2–5: positions, velocities, errors, torques.
 
-Imports matplotlib (its Agg canvas, not pyplot) only when called. A long record is drawn from at
-most :data:`PIXEL_COLUMNS` buckets of samples per line, each kept as its first, smallest, largest
-and last sample (:func:`envelope`): what a figure of that many pixels across can show, peaks
+Imports matplotlib (its Agg canvas, not pyplot, quickly: :mod:`ctc.runs.canvas`) only when called. A
+long record is drawn from at most :data:`PIXEL_COLUMNS` buckets of samples per line, each kept as its
+first, smallest, largest and last sample (:func:`envelope`): what a figure of that many pixels across can show, peaks
 included, so a 1000-s run draws as fast as a 10-s one and looks the same.
 """
 
@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ctc.record.result import SimulationResult
+from ctc.runs.canvas import new_figure
 
 #: The four figures, by file name: (record field, desired field or None, quantity, y label before the unit).
 #: Positions are one per degree of freedom (a continuous joint's angle, not its cos and sin), and each
@@ -64,9 +65,6 @@ def _grid(n: int) -> tuple[int, int]:
 
 def run_figure(result: SimulationResult, name: str, ideal_error: np.ndarray | None = None):
     """The figure ``name`` of :data:`FIGURES` (an unsaved matplotlib ``Figure``): one axis per joint."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     key, des_key, quantity, ylabel = FIGURES[name]
     desired: np.ndarray | None
     if key == "q":
@@ -77,8 +75,7 @@ def run_figure(result: SimulationResult, name: str, ideal_error: np.ndarray | No
     units = result.units(quantity) if values.shape[1] == len(result.v_names) else ["rad"] * values.shape[1]
     rows, cols = _grid(values.shape[1])
     width, height = (8 if cols == 1 else 11), 1.2 + 2.0 * rows
-    fig = Figure(figsize=(width, height), dpi=DPI)
-    FigureCanvasAgg(fig)
+    fig = new_figure(width, height, DPI)
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
     lines = [values] + ([desired] if desired is not None else [])
     lines += [ideal_error] if ideal_error is not None and key == "e" else []
@@ -151,9 +148,6 @@ TASK_FIGURES = ("task_errors.png", "path.png")
 
 def task_error_figure(result: SimulationResult):
     """The frame's error ex (p_des − p [m], log₃(R_des Rᵀ) [rad]) on each task axis against time."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     from ctc.record.layout import POSE_AXES
 
     assert result.ex is not None
@@ -163,8 +157,7 @@ def task_error_figure(result: SimulationResult):
     cols = [names.index(a) for a in axes_names]
     rows, ncols = _grid(len(cols))
     width, height = (8 if ncols == 1 else 11), 1.2 + 2.0 * rows
-    fig = Figure(figsize=(width, height), dpi=DPI)
-    FigureCanvasAgg(fig)
+    fig = new_figure(width, height, DPI)
     axes = fig.subplots(rows, ncols, squeeze=False, sharex=True)
     t, drawn = envelope(result.t, result.ex[:, cols])
     for i, ax in enumerate(axes.flat):
@@ -190,12 +183,8 @@ def task_error_figure(result: SimulationResult):
 
 def path_figure(result: SimulationResult):
     """The frame's desired and actual path [m], seen from above (x-y) and from the side (x-z)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     assert result.x is not None and result.x_des is not None
-    fig = Figure(figsize=(11, 5), dpi=DPI)
-    FigureCanvasAgg(fig)
+    fig = new_figure(11, 5, DPI)
     above, side = fig.subplots(1, 2, squeeze=True)
     step = max(1, len(result.t) // (4 * PIXEL_COLUMNS))
     for ax, (i, j), title in ((above, (0, 1), "from above (x-y)"), (side, (0, 2), "from the side (x-z)")):
