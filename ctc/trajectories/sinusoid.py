@@ -73,11 +73,13 @@ class Sinusoid(Trajectory):
         """Desired q [rad], v [rad/s], a [rad/s²] at the times t [s]; shapes (N, n)."""
         ts = as_times(t)
         w = 2 * np.pi * self.frequency_hz  # (n,) [rad/s]
-        angle = ts[:, None] * w + self.phase  # (N, n)
+        # Joint-major (n, N) so that numpy's loops run along time (an (N, 2) array's are two long), then (N, n).
+        angle = w[:, None] * ts + self.phase[:, None]
         s, c = np.sin(angle), np.cos(angle)
-        return TrajectorySample(
-            t=ts, q=self.offset + self.amplitude * s, v=self.amplitude * w * c, a=-self.amplitude * w**2 * s
-        )
+        q = self.offset[:, None] + self.amplitude[:, None] * s
+        v = (self.amplitude * w)[:, None] * c
+        a = (-self.amplitude * w**2)[:, None] * s
+        return TrajectorySample(t=ts, q=q.T.copy(), v=v.T.copy(), a=a.T.copy())
 
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "sinusoid", "amplitude", "frequency_hz", "phase", "offset"}`` (lists of n floats)."""
