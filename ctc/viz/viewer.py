@@ -161,9 +161,9 @@ def _ghost_material(rgba: Sequence[float]) -> MeshPhongMaterial:
 
 def _ghost_visualizer_class(rgba: Sequence[float]) -> type[MeshcatVisualizer]:
     """Pinocchio's meshcat visualizer, drawing the robot's meshes see-through in ``rgba``."""
-    from pinocchio.visualize import MeshcatVisualizer
+    from ctc.viz.pin_meshcat import meshcat_visualizer
 
-    class GhostVisualizer(MeshcatVisualizer):
+    class GhostVisualizer(meshcat_visualizer()):  # type: ignore[misc]
         def loadViewerGeometryObject(  # noqa: N802 (Pinocchio's name)
             self,
             geometry_object: pin.GeometryObject,
@@ -200,9 +200,9 @@ def _robot_visualizer(
     rgba: Sequence[float] | None = None,
 ) -> MeshcatVisualizer:
     """Pinocchio's meshcat visualizer of ``robot`` under ``root``; with ``rgba``, a see-through ghost."""
-    from pinocchio.visualize import MeshcatVisualizer
+    from ctc.viz.pin_meshcat import meshcat_visualizer
 
-    kind = MeshcatVisualizer if rgba is None else _ghost_visualizer_class(rgba)
+    kind = meshcat_visualizer() if rgba is None else _ghost_visualizer_class(rgba)
     viz = kind(robot.model, None, geom)
     viz.initViewer(viewer=vis)
     with _warnings_to(warn):
