@@ -5,6 +5,7 @@
     ctc export --config results/config.toml --out law/    # a run folder's config, or the usual simulate flags
     ctc export --controller adaptive --control-period 0.001 --out law/
     ctc export --check results/                            # compile and replay the record: the worst difference
+    ctc export --config task_run/config.toml --out law/    # a task-space law: ctc_law_task_step takes x_des too
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """The parser of ``ctc export``."""
-    from ctc.names import JOINT_SPACE_KINDS as EXPORTED_KINDS
+    from ctc.names import CONTROLLER_KINDS as EXPORTED_KINDS
 
     p = sub.add_parser(
         "export",
@@ -50,12 +51,13 @@ def run(args: argparse.Namespace, warn: Warnings) -> int:
         print(check.line())
         return EXIT_OK if check.passed else EXIT_FAIL
     spec = run_spec(args)
-    check_kind(spec.controller.kind)  # before the run is built (task_space is refused by name)
+    check_kind(spec.controller.kind)  # before the run is built
     built = build_run(spec)
     warn(built.robot.warnings)
     law = law_of_run(built, config=args.config)
     written = write_export(law, args.out or "ctc_law")
     mode = f"period {law.period:g} s" if law.sampled else f"continuous control (period taken as dt = {law.period:g} s)"
-    print(f"law {law.kind!r} of {built.robot.name}: nq = {law.nq}, nv = {law.nv}, {mode}")
+    task = "" if law.task is None else f", frame {law.task.frame!r}, axes {', '.join(law.task.axis_names)}"
+    print(f"law {law.kind!r} of {built.robot.name}: nq = {law.nq}, nv = {law.nv}{task}, {mode}")
     print("wrote " + ", ".join(str(p) for p in written))
     return EXIT_OK

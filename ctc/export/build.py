@@ -7,6 +7,7 @@
     compiled = compile_export("law/")          # gcc -std=c99 -Wall -Wextra -Werror -pedantic, a shared library
     tau = compiled.torque(q, v, q_des, v_des, a_des)
     state = compiled.new_state(); tau = compiled.step(state, t, q, v, q_des, v_des, a_des)
+    tau = compiled.task_torque(q, v, q_des, v_des, a_des, x_des)   # a task-space law: x_des (24,) too
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from numpy.typing import ArrayLike
 from ctc.exceptions import InvalidConfig, KernelUnavailable, OutputDirError
 from ctc.export.c_code import source_text
 from ctc.export.c_header import header_text
+from ctc.export.c_task import TARGET_SIZE
 from ctc.export.law import ExportedLaw
 from ctc.export.readme import cmake_text, readme_text
 
@@ -51,7 +53,10 @@ class LawStepError(RuntimeError):
     """``ctc_law_step`` or ``ctc_law_torque`` returned a negative code (a non-finite input or torque)."""
 
     def __init__(self, code: int) -> None:
-        super().__init__(f"the exported law returned {code} (-1: a non-finite input, -2: a non-finite torque)")
+        super().__init__(
+            f"the exported law returned {code} (-1: a non-finite input, -2: a non-finite torque, -3: a task-space law "
+            "needs its frame target: call task_torque or task_step)"
+        )
         self.code = code
 
 
@@ -148,6 +153,7 @@ class CompiledLaw:
         nv: CTC_LAW_NV.
         n_parameters: CTC_LAW_NP (adaptive estimates).
         period: CTC_LAW_PERIOD [s].
+        task_axes: CTC_LAW_TASK_AXES (m of a task-space law, 0 for a joint-space law).
     """
 
     library: ctypes.CDLL
@@ -156,6 +162,7 @@ class CompiledLaw:
     nv: int
     n_parameters: int
     period: float
+    task_axes: int = 0
 
     @classmethod
     def load(cls, path: Path, header: Path) -> CompiledLaw:
@@ -172,9 +179,16 @@ class CompiledLaw:
         lib.ctc_law_torque.argtypes = [_DOUBLES] * 6
         lib.ctc_law_estimates.restype = _DOUBLES
         lib.ctc_law_estimates.argtypes = [ctypes.c_void_p]
+        axes = re.search(r"^#define CTC_LAW_TASK_AXES (\d+)", text, flags=re.M)
+        task_axes = int(axes.group(1)) if axes is not None else 0
+        if task_axes:
+            lib.ctc_law_task_torque.restype = ctypes.c_int
+            lib.ctc_law_task_torque.argtypes = [_DOUBLES] * 7
+            lib.ctc_law_task_step.restype = ctypes.c_int
+            lib.ctc_law_task_step.argtypes = [ctypes.c_void_p, ctypes.c_double, *(_DOUBLES,) * 7]
         return cls(
             lib, path, int(_define(text, "CTC_LAW_NQ")), int(_define(text, "CTC_LAW_NV")),
-            int(_define(text, "CTC_LAW_NP")), float(_define(text, "CTC_LAW_PERIOD")),
+            int(_define(text, "CTC_LAW_NP")), float(_define(text, "CTC_LAW_PERIOD")), task_axes,
         )  # fmt: skip
 
     def _vector(self, x: ArrayLike, n: int, name: str) -> np.ndarray:
@@ -222,6 +236,54 @@ class CompiledLaw:
         arrays = self._inputs(q, v, q_des, v_des, a_des)
         tau = np.zeros(self.nv)
         code = self.library.ctc_law_step(
+            ctypes.addressof(state), float(t), *(a.ctypes.data_as(_DOUBLES) for a in [*arrays, tau])
+        )
+        if code != 0:
+            raise LawStepError(code)
+        return tau
+
+    def _target(self, x_des: ArrayLike) -> np.ndarray:
+        if not self.task_axes:
+            raise InvalidConfig("export", f"{self.path}: a joint-space law takes no frame target (x_des)")
+        return self._vector(x_des, TARGET_SIZE, "x_des")
+
+    def task_torque(
+        self, q: ArrayLike, v: ArrayLike, q_des: ArrayLike, v_des: ArrayLike, a_des: ArrayLike, x_des: ArrayLike
+    ) -> np.ndarray:
+        """``ctc_law_task_torque`` of a task-space law: τ [N m], shape (nv,).
+
+        Args:
+            q: measured configuration (nq,).
+            v: measured velocity (nv,).
+            q_des: the posture q_0 (nq,).
+            v_des: its velocity (nv,).
+            a_des: its acceleration (nv,).
+            x_des: the frame's target (24,): p [m], R row-major, ν [m/s, rad/s], ν̇ (:func:`x_des_vector`).
+
+        Raises:
+            InvalidConfig: a joint-space law, or arrays of the wrong shapes.
+            LawStepError: a negative code.
+        """
+        arrays = [*self._inputs(q, v, q_des, v_des, a_des), self._target(x_des)]
+        tau = np.zeros(self.nv)
+        code = self.library.ctc_law_task_torque(*(a.ctypes.data_as(_DOUBLES) for a in [*arrays, tau]))
+        if code != 0:
+            raise LawStepError(code)
+        return tau
+
+    def task_step(
+        self, state: ctypes.Array, t: float, q: ArrayLike, v: ArrayLike, q_des: ArrayLike, v_des: ArrayLike,
+        a_des: ArrayLike, x_des: ArrayLike,
+    ) -> np.ndarray:  # fmt: skip
+        """``ctc_law_task_step`` on ``state``: τ [N m], shape (nv,) (arguments as :meth:`task_torque`).
+
+        Raises:
+            InvalidConfig: a joint-space law, or arrays of the wrong shapes.
+            LawStepError: a negative code.
+        """
+        arrays = [*self._inputs(q, v, q_des, v_des, a_des), self._target(x_des)]
+        tau = np.zeros(self.nv)
+        code = self.library.ctc_law_task_step(
             ctypes.addressof(state), float(t), *(a.ctypes.data_as(_DOUBLES) for a in [*arrays, tau])
         )
         if code != 0:

@@ -17,7 +17,8 @@ are literal constants (entries that are zero left out); the adaptive law's regre
     \text{adaptive: } \tau = Y(q, \dot q, \dot q_r, \ddot q_r)\hat\Phi + \operatorname{diag}(a_m)\ddot q_r + K_D s
 
 each plus :math:`\hat F(\dot q)` ("model") or :math:`\hat F(\dot q_{des})` ("desired"). Every
-operation is the Python controller's, in its order where it matters (sums of the same terms).
+operation is the Python controller's, in its order where it matters (sums of the same terms). The
+task-space law is :mod:`ctc.export.c_task`'s (``ctc_law_task_torque``, ``ctc_law_task_step``).
 """
 
 from __future__ import annotations
@@ -30,23 +31,13 @@ from ctc.engines.dynamics_writer import c_source
 from ctc.engines.dynamics_writer.library import MAX_SOURCE_LINES
 from ctc.engines.dynamics_writer.writer import joint_kind
 from ctc.exceptions import InvalidConfig, KernelUnavailable
-from ctc.export.c_header import ERROR_NON_FINITE_INPUT, ERROR_NON_FINITE_TORQUE
+from ctc.export.c_header import ERROR_NEEDS_TARGET, ERROR_NON_FINITE_INPUT, ERROR_NON_FINITE_TORQUE
 from ctc.export.c_regressor import regressor_functions
-from ctc.export.c_text import literal
+from ctc.export.c_task import TARGET_SIZE, task_functions
+from ctc.export.c_text import literal, matvec
 from ctc.export.law import ExportedLaw
 
 __all__ = ["live_lines", "source_text"]
-
-
-def _matvec(out: str, m: np.ndarray, x: str, first: str | None = None) -> list[str]:
-    """Lines ``out[i] = (first[i] +) sum_j m[i, j] * x[j]`` over the nonzero m[i, j] (0.0 for an empty row)."""
-    lines = []
-    for i in range(m.shape[0]):
-        terms = [f"{literal(m[i, j])} * {x}[{j}]" for j in range(m.shape[1]) if m[i, j] != 0.0]
-        if first is not None:
-            terms = [f"{first}[{i}]", f"({' + '.join(terms)})"] if terms else [f"{first}[{i}]"]
-        lines.append(f"  {out}[{i}] = {' + '.join(terms) if terms else '0.0'};")
-    return lines
 
 
 def _difference(law: ExportedLaw) -> list[str]:
@@ -133,18 +124,18 @@ def _tau_of_kind(law: ExportedLaw) -> list[str]:
     nv, kind = law.nv, law.kind
     if kind == "ctc":
         return [f"  double y[{nv}], kde[{nv}];",
-                *_matvec("kde", law.kd, "ed", "ad"),
-                *_matvec("y", law.kp, "e", "kde"),
+                *matvec("kde", law.kd, "ed", "ad"),
+                *matvec("y", law.kp, "e", "kde"),
                 "  law_rnea(q, v, y, tau);"]  # fmt: skip
     if kind == "feedforward":
         return [f"  double kpe[{nv}], u[{nv}], m0u[{nv}];",
-                *_matvec("kpe", law.kp, "e"),
-                *_matvec("u", law.kd, "ed", "kpe"),
-                *_matvec("m0u", law.m0, "u"),
+                *matvec("kpe", law.kp, "e"),
+                *matvec("u", law.kd, "ed", "kpe"),
+                *matvec("m0u", law.m0, "u"),
                 "  law_rnea(qd, vd, ad, tau);",
                 *(f"  tau[{i}] = tau[{i}] + m0u[{i}];" for i in range(nv))]  # fmt: skip
     m0kp, m0kd = law.m0 @ law.kp, law.m0 @ law.kd  # (nv, nv), as ctc.controller.pd.PD
-    lines = [f"  double pe[{nv}];", *_matvec("pe", m0kp, "e"), *_matvec("tau", m0kd, "ed", "pe")]
+    lines = [f"  double pe[{nv}];", *matvec("pe", m0kp, "e"), *matvec("tau", m0kd, "ed", "pe")]
     if kind == "pd_gravity":
         lines += [f"  double zero[{nv}] = {{0.0}}, g[{nv}];", "  law_rnea(q, zero, zero, g);",
                   *(f"  tau[{i}] = tau[{i}] + g[{i}];" for i in range(nv))]  # fmt: skip
@@ -158,16 +149,16 @@ def _adaptive_body(law: ExportedLaw) -> list[str]:
     nv, p = law.nv, law.n_parameters
     armature = np.array(law.model.armature, dtype=float)
     lines = [f"  double lam_e[{nv}], s[{nv}], vr[{nv}], ar[{nv}], yphi[{nv}], yts[{p}], kds[{nv}];",
-             *_matvec("lam_e", a.lambda_, "e"),
+             *matvec("lam_e", a.lambda_, "e"),
              *(f"  s[{i}] = ed[{i}] + lam_e[{i}];" for i in range(nv)),
              *(f"  vr[{i}] = vd[{i}] + lam_e[{i}];" for i in range(nv)),
-             *_matvec("ar", a.lambda_, "ed", "ad"),
+             *matvec("ar", a.lambda_, "ed", "ad"),
              "  law_regressor(q, v, vr, ar, s, phi, yphi, yts);",
-             *_matvec("kds", a.damping, "s")]  # fmt: skip
+             *matvec("kds", a.damping, "s")]  # fmt: skip
     for i in range(nv):
         arm = f" + {literal(armature[i])} * ar[{i}]" if armature[i] != 0.0 else ""
         lines.append(f"  tau[{i}] = (yphi[{i}]{arm}) + kds[{i}];")
-    lines += _matvec("dphi", a.gamma, "yts")
+    lines += matvec("dphi", a.gamma, "yts")
     return lines
 
 
@@ -218,16 +209,40 @@ def _finite() -> list[str]:
             ""]  # fmt: skip
 
 
-def _inputs_finite(with_time: bool) -> str:
+def _inputs_finite(with_time: bool, task: bool = False) -> str:
     t = "isfinite(t) && " if with_time else ""
+    x = f" && law_finite(x_des, {TARGET_SIZE})" if task else ""
     return (f"{t}law_finite(q, CTC_LAW_NQ) && law_finite(v, CTC_LAW_NV) && law_finite(q_des, CTC_LAW_NQ) && "
-            "law_finite(v_des, CTC_LAW_NV) && law_finite(a_des, CTC_LAW_NV)")  # fmt: skip
+            f"law_finite(v_des, CTC_LAW_NV) && law_finite(a_des, CTC_LAW_NV){x}")  # fmt: skip
+
+
+_ARGS = "const double *q, const double *v, const double *q_des, const double *v_des, const double *a_des"
+
+
+def _needs_target() -> list[str]:
+    """``ctc_law_torque`` and ``ctc_law_step`` of a task-space law: they say that it needs its frame target."""
+    return ["/* A task-space law needs the frame's target x_des: ctc_law_task_torque, ctc_law_task_step. */",
+            f"int ctc_law_torque({_ARGS}, double *tau) {{",
+            "  (void)q; (void)v; (void)q_des; (void)v_des; (void)a_des; (void)tau;",
+            f"  return {ERROR_NEEDS_TARGET};",
+            "}",
+            "",
+            f"int ctc_law_step(ctc_law_state *s, double t, {_ARGS}, double *tau) {{",
+            "  (void)s; (void)t; (void)q; (void)v; (void)q_des; (void)v_des; (void)a_des; (void)tau;",
+            f"  return {ERROR_NEEDS_TARGET};",
+            "}",
+            ""]  # fmt: skip
 
 
 def _public(law: ExportedLaw) -> list[str]:
-    """``ctc_law_state_size``, ``ctc_law_init``, ``ctc_law_step``, ``ctc_law_torque``, ``ctc_law_estimates``."""
+    """``ctc_law_state_size``, ``ctc_law_init``, ``ctc_law_step``, ``ctc_law_torque``, ``ctc_law_estimates``.
+
+    A task-space law's ``ctc_law_torque`` and ``ctc_law_step`` return ``CTC_LAW_ERROR_NEEDS_TARGET``; its
+    ``ctc_law_task_torque`` and ``ctc_law_task_step`` take x_des too.
+    """
     nv, nq, p = law.nv, law.nq, law.n_parameters
     adaptive = law.adaptation is not None
+    task = law.task is not None
     lines = ["size_t ctc_law_state_size(void) { return sizeof(struct ctc_law_state); }", "",
              "void ctc_law_init(ctc_law_state *s) {", "  s->started = 0;"]  # fmt: skip
     if law.velocity == "difference":
@@ -240,18 +255,21 @@ def _public(law: ExportedLaw) -> list[str]:
     if adaptive:
         lines.append(f"  {{ int i; for (i = 0; i < {p}; ++i) s->phi[i] = law_phi0[i]; }}")
     lines += ["}", ""]
-    call = (
-        "law_eval(law_phi0, q, v, q_des, v_des, a_des, tau, dphi)"
-        if adaptive
-        else "law_eval(q, v, q_des, v_des, a_des, tau)"
-    )
-    lines += ["int ctc_law_torque(const double *q, const double *v, const double *q_des, const double *v_des,",
-              "                   const double *a_des, double *tau) {",
+    if task:
+        call = "law_task_eval(q, v, q_des, v_des, a_des, x_des, tau)"
+    elif adaptive:
+        call = "law_eval(law_phi0, q, v, q_des, v_des, a_des, tau, dphi)"
+    else:
+        call = "law_eval(q, v, q_des, v_des, a_des, tau)"
+    name, x_arg = ("ctc_law_task_torque", "const double *x_des, ") if task else ("ctc_law_torque", "")
+    lines += [f"int {name}({_ARGS}, {x_arg}double *tau) {{",
               *([f"  double dphi[{p}];"] if adaptive else []),
-              f"  if (!({_inputs_finite(False)})) return {ERROR_NON_FINITE_INPUT};",
+              f"  if (!({_inputs_finite(False, task)})) return {ERROR_NON_FINITE_INPUT};",
               f"  {call};",
               f"  return law_finite(tau, CTC_LAW_NV) ? 0 : {ERROR_NON_FINITE_TORQUE};",
               "}", ""]  # fmt: skip
+    if task:
+        lines += _needs_target()
     lines += _step(law)
     lines += ["const double *ctc_law_estimates(const ctc_law_state *s) {",
               "  return s->phi;" if adaptive else "  (void)s;\n  return 0;",
@@ -260,15 +278,17 @@ def _public(law: ExportedLaw) -> list[str]:
 
 
 def _step(law: ExportedLaw) -> list[str]:
+    """``ctc_law_step`` (``ctc_law_task_step`` for a task-space law: x_des too): estimate, law, adapt, delay."""
     nv, nq, p, d = law.nv, law.nq, law.n_parameters, law.delay
     adaptive = law.adaptation is not None
-    lines = ["int ctc_law_step(ctc_law_state *s, double t, const double *q, const double *v, const double *q_des,",
-             "                 const double *v_des, const double *a_des, double *tau) {",
+    task = law.task is not None
+    name, x_arg = ("ctc_law_task_step", "const double *x_des, ") if task else ("ctc_law_step", "")
+    lines = [f"int {name}(ctc_law_state *s, double t, {_ARGS}, {x_arg}double *tau) {{",
              f"  double cmd[{nv}];",
              "  const double *vm = v;",
              "  int i;",
              *([f"  double dphi[{p}];"] if adaptive else []),
-             f"  if (!({_inputs_finite(True)})) return {ERROR_NON_FINITE_INPUT};"]  # fmt: skip
+             f"  if (!({_inputs_finite(True, task)})) return {ERROR_NON_FINITE_INPUT};"]  # fmt: skip
     if law.velocity == "difference":
         lines += ["  if (!s->started) {",
                   f"    for (i = 0; i < {nv}; ++i) s->est[i] = v[i]; /* started on the velocity given */",
@@ -284,6 +304,8 @@ def _step(law: ExportedLaw) -> list[str]:
         lines += ["  law_eval(s->phi, q, vm, q_des, v_des, a_des, cmd, dphi);",
                   f"  for (i = 0; i < {p}; ++i)",
                   "    s->phi[i] = s->phi[i] + CTC_LAW_PERIOD * dphi[i]; /* forward Euler */"]  # fmt: skip
+    elif task:
+        lines.append("  law_task_eval(q, vm, q_des, v_des, a_des, x_des, cmd);")
     else:
         lines.append("  law_eval(q, vm, q_des, v_des, a_des, cmd);")
     if d:
@@ -319,12 +341,12 @@ def source_text(law: ExportedLaw) -> str:
              *_difference(law)]  # fmt: skip
     if law.compensation != "none":
         lines += _friction(law)
-    if law.kind in ("ctc", "feedforward", "pd_gravity"):
+    if law.kind in ("ctc", "feedforward", "pd_gravity", "task_space"):
         lines += _rnea(law)
     if law.adaptation is not None:
         lines.append(_array("law_phi0", law.adaptation.phi0))
         lines += regressor_functions(law.model)
-    lines += _eval(law)
+    lines += task_functions(law) if law.task is not None else _eval(law)
     lines += _public(law)
     return "\n".join(lines)
 

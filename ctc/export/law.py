@@ -16,6 +16,10 @@ around it at each control period of T seconds, in the order of the simulator's s
 
 The torque limit and the actuator's lag are the plant's (the record's applied ``tau``), not the law's:
 they are not exported.
+
+The task-space law (kind "task_space", :mod:`ctc.controller.task_space`) also takes the frame's desired
+motion x_des at each period (:class:`ExportedTask`: the frame, the task axes and their gains; K_p, K_d
+are then the null-space posture's).
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ import pinocchio as pin
 from ctc.controller import Controller, is_builtin
 from ctc.engines.contract import Adaptation
 from ctc.exceptions import InvalidConfig
-from ctc.names import JOINT_SPACE_KINDS, VelocityEstimate
+from ctc.names import CONTROLLER_KINDS, TaskKind, VelocityEstimate
 from ctc.plant.friction import Friction
 from ctc.regressor import inertial_names, inertial_parameters
 
@@ -41,8 +45,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "EXPORTED_KINDS",
-    "NOT_EXPORTED",
     "ExportedLaw",
+    "ExportedTask",
     "Provenance",
     "check_kind",
     "law_of_controller",
@@ -51,21 +55,18 @@ __all__ = [
     "sha256_of",
 ]
 
-#: The controller kinds that are exported: the joint-space built-in kinds (not the task-space controller of issue 23).
-EXPORTED_KINDS: tuple[str, ...] = JOINT_SPACE_KINDS
-#: Why a kind is not exported, by kind.
-NOT_EXPORTED = {"task_space": "the task-space controller (issue 23) is not exported yet: export a joint-space law"}
+#: The controller kinds that are exported: every built-in kind.
+EXPORTED_KINDS: tuple[str, ...] = CONTROLLER_KINDS
 
 
 def check_kind(kind: str) -> str:
     """``kind`` when it is exported.
 
     Raises:
-        InvalidConfig: a kind that is not exported (task_space named), the exported kinds listed.
+        InvalidConfig: an unknown kind, the exported kinds listed.
     """
     if kind not in EXPORTED_KINDS:
-        why = NOT_EXPORTED.get(kind, f"unknown controller {kind!r}")
-        raise InvalidConfig("controller.kind", why, valid=EXPORTED_KINDS)
+        raise InvalidConfig("controller.kind", f"unknown controller {kind!r}", valid=EXPORTED_KINDS)
     return kind
 
 
@@ -101,6 +102,41 @@ class Provenance:
 
 
 @dataclass(frozen=True, eq=False)
+class ExportedTask:
+    """The task of a task-space law (:class:`ctc.controller.task_space.TaskSpace`), as the C computes it.
+
+    Attributes:
+        frame: the frame's name in the controller's model.
+        frame_id: its id there.
+        task: "position" or "pose".
+        rows: the task axes among (x, y, z, rx, ry, rz), increasing (m of them).
+        kp: K_p of the task axes [1/s²], (m, m).
+        kd: K_d of the task axes [1/s], (m, m).
+        threshold: ε, the smallest singular value of J_S below which the pseudo-inverse is damped.
+    """
+
+    frame: str
+    frame_id: int
+    task: TaskKind
+    rows: tuple[int, ...]
+    kp: np.ndarray
+    kd: np.ndarray
+    threshold: float
+
+    @property
+    def m(self) -> int:
+        """The number of task axes (``CTC_LAW_TASK_AXES``)."""
+        return len(self.rows)
+
+    @property
+    def axis_names(self) -> list[str]:
+        """The task axes' names, e.g. ["x", "z"]."""
+        from ctc.controller.task_space import TASK_AXES
+
+        return [TASK_AXES[r] for r in self.rows]
+
+
+@dataclass(frozen=True, eq=False)
 class ExportedLaw:
     """One control law as C will compute it (module docstring).
 
@@ -123,6 +159,8 @@ class ExportedLaw:
         filter_gain: α of the velocity low-pass (1: the raw difference).
         delay: the command delay d [control periods].
         provenance: where the model comes from.
+        task: the frame, axes and gains of a task-space law (None for the joint-space kinds; kp, kd are then the
+            null-space posture's).
     """
 
     kind: str
@@ -143,6 +181,7 @@ class ExportedLaw:
     filter_gain: float = 1.0
     delay: int = 0
     provenance: Provenance = field(default_factory=lambda: Provenance("", "", None))
+    task: ExportedTask | None = None
 
     @property
     def nq(self) -> int:
@@ -161,8 +200,6 @@ class ExportedLaw:
 
 
 def _checked_kind(controller: Controller) -> str:
-    if controller.kind in NOT_EXPORTED:
-        check_kind(controller.kind)
     if not is_builtin(controller):
         name = getattr(controller, "kind", "") or type(controller).__name__
         raise InvalidConfig(
@@ -224,6 +261,17 @@ def law_of_controller(
     if bad is not None:
         raise InvalidConfig("controller.model", f"not exported as C: {bad[1]}")
     robot = controller.robot
+    task = None
+    if law.task is not None:
+        from ctc.controller.task_space import TaskSpace
+
+        assert isinstance(controller, TaskSpace)  # the one built-in kind with a task
+        task = ExportedTask(
+            frame=law.model.frames[law.task.frame].name, frame_id=int(law.task.frame), task=controller.task,
+            rows=tuple(law.task.rows),
+            kp=np.array(law.task.kp, dtype=float), kd=np.array(law.task.kd, dtype=float),
+            threshold=float(law.task.threshold),
+        )  # fmt: skip
     if provenance is None:
         provenance = Provenance(robot.name, robot.source, sha256_of(robot.urdf_path))
     return ExportedLaw(
@@ -245,6 +293,7 @@ def law_of_controller(
         filter_gain=float(filter_gain),
         delay=delay,
         provenance=provenance,
+        task=task,
     )
 
 

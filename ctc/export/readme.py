@@ -17,7 +17,22 @@ _LAWS = {
     "adaptive": "s = e_dot + Lambda e, v_r = v_des + Lambda e, a_r = a_des + Lambda e_dot; "
     "tau = Y(q, v, v_r, a_r) phi_hat + diag(armature) a_r + K_D s; d(phi_hat)/dt = Gamma Y^T s "
     "(Slotine & Li 1987; Y the regressor of the standard inertial parameters)",
+    "task_space": "tau = RNEA(q, v, qdd*), qdd* = J_S^+ (a* - S Jdot v) + (I - J_S^+ J_S) qdd_0 (below)",
 }
+
+#: The task-space law, step by step (README section "The task").
+_TASK_LAW = """With the frame's world placement (p, R), its velocity nu = (pdot, omega) = J v and its Jacobian J
+(6 x nv), both LOCAL_WORLD_ALIGNED, Jdot v its classical acceleration at qdd = 0, and S the selection of
+the task axes (m rows):
+
+    e       = S [p_des - p; log3(R_des R^T)]            (log3: Pinocchio's, the rotation vector [rad])
+    e_dot   = S (nu_des - nu)
+    a*      = S nudot_des + K_d e_dot + K_p e
+    qdd_0   = a_des + K_d0 (v_des - v) + K_p0 (q_des (-) q)       (the null-space posture)
+    J_S     = S J,  J_S^+ = J_S^T (J_S J_S^T + lambda^2 I)^-1
+    lambda^2 = 0 when sigma_min(J_S)^2 >= eps^2, else eps^2 - sigma_min(J_S)^2
+    qdd*    = J_S^+ (a* - S Jdot v - J_S qdd_0) + qdd_0
+    tau     = RNEA(q, v, qdd*)"""
 
 _COMPENSATION = {
     "model": "plus F(v) = F_v v + F_c tanh(v / eps), the controller model's friction at the measured velocity",
@@ -78,6 +93,42 @@ def _provenance(law: ExportedLaw) -> list[str]:
     return out
 
 
+def _task_section(law: ExportedLaw) -> str:
+    """The README's section on the task (frame, axes, gains, x_des layout), empty for a joint-space law."""
+    task = law.task
+    if task is None:
+        return ""
+    axes = ", ".join(task.axis_names)
+    return f"""
+## The task
+
+{_TASK_LAW}
+
+- frame: `{task.frame}` of the controller's model (its placement on its joint is a constant of `ctc_law.c`)
+- task: {task.task}; the axes (CTC_LAW_TASK_AXES = {task.m}): {axes} (x, y, z of p [m]; rx, ry, rz of the
+  rotation vector [rad]), in the world frame
+- K_p [1/s^2] = {_diagonal_or_matrix(task.kp)} (the task axes)
+- K_d [1/s] = {_diagonal_or_matrix(task.kd)}
+- K_p0 [1/s^2] = {_diagonal_or_matrix(law.kp)} (the posture, every joint)
+- K_d0 [1/s] = {_diagonal_or_matrix(law.kd)}
+- eps = {task.threshold!r} (sigma_min(J_S), computed by Jacobi rotations on J_S J_S^T, below which the
+  pseudo-inverse is damped)
+
+The frame's target `x_des` is 24 doubles, in the world frame:
+
+| x_des | what | units |
+|---|---|---|
+| [0..2] | p_des, the frame's position | m |
+| [3..11] | R_des, its orientation, row-major (R_des[i][j] = x_des[3 + 3 i + j]) | - |
+| [12..17] | nu_des = (pdot_des, omega_des) | m/s, rad/s |
+| [18..23] | nudot_des = (pddot_des, omegadot_des) | m/s^2, rad/s^2 |
+
+q_des, v_des, a_des are the null-space posture q_0 (ctc's runs: the initial configuration, at rest).
+`ctc_law_torque` and `ctc_law_step` return `CTC_LAW_ERROR_NEEDS_TARGET` (-3) for this law: call
+`ctc_law_task_torque` and `ctc_law_task_step`, which take x_des too.
+"""
+
+
 def readme_text(law: ExportedLaw) -> str:
     """The README of an exported law: what it computes, in which units and order, from which model, how to call it."""
     f = law.friction
@@ -91,7 +142,8 @@ def readme_text(law: ExportedLaw) -> str:
     )
     step = [
         f"1. velocity: {velocity};",
-        "2. the law below at (q, velocity, q_des, v_des, a_des)"
+        "2. the law below at (q, velocity, q_des, v_des, a_des"
+        + (", x_des)" if law.task else ")")
         + (" and the estimates phi_hat;" if law.adaptation else ";"),
     ]
     if law.adaptation is not None:
@@ -122,6 +174,18 @@ def readme_text(law: ExportedLaw) -> str:
         if law.sampled
         else f"T = {law.period!r} s, the simulator's step (the run was under continuous control)"
     )
+    task = law.task is not None
+    errors = (
+        "The frame's error linearised (the task below; q_des, v_des, a_des: the null-space posture):"
+        if task
+        else "With e = q_des (-) q (the difference on the configuration manifold: a continuous joint's angle\n"
+        "difference) and e_dot = v_des - v:"
+    )
+    gains = (
+        "" if task else f"- K_p [1/s^2] = {_diagonal_or_matrix(law.kp)}\n- K_d [1/s] = {_diagonal_or_matrix(law.kd)}\n"
+    )
+    x_arg, prefix = ("x_des, ", "ctc_law_task_") if task else ("", "ctc_law_")
+    at_phi0 = " (the adaptive law at phi_hat(0))" if law.adaptation is not None else ""
     return f"""# ctc_law: the `{law.kind}` control law of `{law.provenance.robot}`, exported by ctc
 
 Written by `ctc export`; do not edit, export again. C99, libm only, no allocation, no global mutable
@@ -130,23 +194,20 @@ state: every function is reentrant and thread-safe (one `ctc_law_state` per loop
 
 ## The law
 
-With e = q_des (-) q (the difference on the configuration manifold: a continuous joint's angle
-difference) and e_dot = v_des - v:
+{errors}
 
     {_LAWS[law.kind]}
 
 {_COMPENSATION[law.compensation]}{friction}.
 
-- K_p [1/s^2] = {_diagonal_or_matrix(law.kp)}
-- K_d [1/s] = {_diagonal_or_matrix(law.kd)}
-{"- M_0 [kg m^2] = " + _matrix(law.m0) if law.kind in ("feedforward", "pd", "pd_gravity") else ""}
+{gains}{"- M_0 [kg m^2] = " + _matrix(law.m0) if law.kind in ("feedforward", "pd", "pd_gravity") else ""}
 {chr(10).join(adaptive)}
-
+{_task_section(law)}
 M(q), C(q, v), G(q) and RNEA are those of the controller's model (Pinocchio's conventions, the
 model's armature in M; its numbers are constants of `ctc_law.c`).
 
-`ctc_law_torque(q, v, q_des, v_des, a_des, tau)` is this law alone (the adaptive law at phi_hat(0)).
-`ctc_law_step(s, t, q, v, q_des, v_des, a_des, tau)` is one control period, {timing}:
+`{prefix}torque(q, v, q_des, v_des, a_des, {x_arg}tau)` is this law alone{at_phi0}.
+`{prefix}step(s, t, q, v, q_des, v_des, a_des, {x_arg}tau)` is one control period, {timing}:
 
 {chr(10).join(step)}
 

@@ -6,6 +6,10 @@ under continuous control) the step is fed what the controller measured there —
 output at period p must equal the record's command of period p − d (``tau_cmd``, or ``tau`` where the
 record has no separate command: no delay, limit or lag), the delay line starting full of the first
 command, as in the simulator (:mod:`ctc.engines.python_loop`).
+
+A task-space law's step (``ctc_law_task_step``) is also fed the frame's target x_des of the instant:
+the run's own task trajectory on the engines' grid (:func:`task_at_steps`: the rows the loop reads at
+step k, :attr:`ctc.engines.contract.DesiredGrid.task`), not the record's rounded x_des columns.
 """
 
 from __future__ import annotations
@@ -15,15 +19,21 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ctc.engines.contract import TaskGrid
 from ctc.exceptions import InvalidConfig
 from ctc.export.build import CompiledLaw, compile_export, write_export
+from ctc.export.c_task import x_des_vector
 from ctc.export.law import ExportedLaw, check_kind, law_of_run
 from ctc.record.result import SimulationResult
 
-__all__ = ["REPLAY_RTOL", "ReplayCheck", "check_run", "replay_record"]
+if TYPE_CHECKING:
+    from ctc.runs.run import Run
+
+__all__ = ["REPLAY_RTOL", "ReplayCheck", "check_run", "replay_record", "task_at_steps"]
 
 #: The replay passes when the worst difference is at most this fraction of the record's largest |τ|.
 REPLAY_RTOL = 1e-12
@@ -42,6 +52,7 @@ class ReplayCheck:
         compared: what was compared: "tau_cmd" or "tau".
         fed: what was fed: "q_meas, v_meas" or "q, v".
         export: the export folder that was compiled (None: a temporary one, removed).
+        function: the step replayed: "ctc_law_step", or "ctc_law_task_step" (a task-space law, x_des fed too).
     """
 
     periods: int
@@ -52,6 +63,7 @@ class ReplayCheck:
     compared: str
     fed: str
     export: Path | None = None
+    function: str = "ctc_law_step"
 
     @property
     def passed(self) -> bool:
@@ -62,7 +74,8 @@ class ReplayCheck:
         """One line for the CLI."""
         verdict = "equal" if self.passed else "DIFFERENT"
         return (
-            f"replayed {self.periods} control periods through ctc_law_step ({self.fed} in, {self.compared} compared): "
+            f"replayed {self.periods} control periods through {self.function} ({self.fed} in, "
+            f"{self.compared} compared): "
             f"worst difference {self.worst_abs:.3e} ({self.worst_rel:.3e} of the largest |tau|) at period "
             f"{self.worst_period}, joint {self.worst_joint}: {verdict} to {REPLAY_RTOL:g}"
         )
@@ -84,8 +97,28 @@ def _control_rows(result: SimulationResult, dt: float, hold: int) -> np.ndarray:
     return rows
 
 
+def task_at_steps(run: Run) -> TaskGrid | None:
+    """The frame's desired motion of a task-space run at its steps k = 0..N (row k), as its engine reads it.
+
+    The run's own grid (:meth:`ctc.runs.run.Run.assemble`: the task trajectory from the frame's pose at q0),
+    its rows at the steps; None for a joint-space run.
+    """
+    from ctc.controller.task_space import TaskSpace
+
+    if not isinstance(run.controller, TaskSpace):
+        return None
+    grid = run.assemble(auto_generated=False).inp.grid
+    assert grid.task is not None  # a task-space run's grid holds its task
+    return grid.task.rows(grid.at_steps())
+
+
 def replay_record(
-    compiled: CompiledLaw, law: ExportedLaw, result: SimulationResult, dt: float, hold: int
+    compiled: CompiledLaw,
+    law: ExportedLaw,
+    result: SimulationResult,
+    dt: float,
+    hold: int,
+    task: TaskGrid | None = None,
 ) -> ReplayCheck:
     """Feed the record's measured states at its control instants through ``ctc_law_step`` (module docstring).
 
@@ -95,10 +128,12 @@ def replay_record(
         result: the run's record.
         dt: the simulator's step [s].
         hold: steps per control period (0: continuous control).
+        task: a task-space law's frame target at the steps, row k for step k (:func:`task_at_steps`).
 
     Raises:
-        InvalidConfig: a record without rows, one that leaves out control instants, or an adaptive law under
-            continuous control (the simulator integrates Φ̂ by RK4 inside its steps, the step by Euler).
+        InvalidConfig: a record without rows, one that leaves out control instants, an adaptive law under
+            continuous control (the simulator integrates Φ̂ by RK4 inside its steps, the step by Euler), a
+            task-space law without its task (or one shorter than the record).
     """
     if law.adaptation is not None and hold == 0:
         raise InvalidConfig(
@@ -109,6 +144,11 @@ def replay_record(
     if len(result.t) == 0:
         raise InvalidConfig("record", "the record has no rows: nothing to replay")
     rows = _control_rows(result, dt, hold)
+    steps = np.rint(result.t[rows] / dt).astype(np.int64)  # the step of each control instant
+    if law.task is not None and (task is None or len(task.p) <= int(steps[-1])):
+        raise InvalidConfig(
+            "trajectory", "a task-space law is replayed with its frame target at every step (task_at_steps(run))"
+        )
     measured = result.q_meas is not None and result.v_meas is not None
     q_in = result.q_meas if measured else result.q
     v_in = result.v_meas if measured else result.v
@@ -121,7 +161,12 @@ def replay_record(
         inputs = (q_in[row], v_in[row], result.q_des[row], result.v_des[row], result.a_des[row])
         if not all(np.all(np.isfinite(x)) for x in inputs):
             break  # a diverged run's failing row
-        out[p] = compiled.step(state, float(result.t[row]), *inputs)
+        if task is not None and law.task is not None:
+            k = steps[p]
+            x_des = x_des_vector(task.p[k], task.rot[k], task.v[k], task.a[k])
+            out[p] = compiled.task_step(state, float(result.t[row]), *inputs, x_des)
+        else:
+            out[p] = compiled.step(state, float(result.t[row]), *inputs)
         done = p + 1
     if done == 0:
         raise InvalidConfig("record", "the record's first control instant is not finite: nothing to replay")
@@ -136,7 +181,8 @@ def replay_record(
         worst_period=int(worst[0]),
         worst_joint=result.v_names[int(worst[1])],
         compared="tau_cmd" if result.tau_cmd is not None else "tau",
-        fed="q_meas, v_meas" if measured else "q, v",
+        fed=("q_meas, v_meas" if measured else "q, v") + (", x_des" if law.task is not None else ""),
+        function="ctc_law_task_step" if law.task is not None else "ctc_law_step",
     )
 
 
@@ -168,5 +214,6 @@ def check_run(folder: str | os.PathLike[str], out: str | os.PathLike[str] | None
         target = Path(out) if out is not None else Path(tmp) / "law"
         write_export(law, target)
         compiled = compile_export(target, Path(tmp) / "libctc_law.so")
-        check = replay_record(compiled, law, saved.result, s.dt, hold_steps(s.control_period, s.dt))
+        hold = hold_steps(s.control_period, s.dt)
+        check = replay_record(compiled, law, saved.result, s.dt, hold, task=task_at_steps(run))
     return dataclasses.replace(check, export=None if out is None else target.resolve())

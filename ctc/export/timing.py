@@ -12,6 +12,9 @@ gains, sampled at 1 ms):
   against, Eigen's being a build-time dependency);
 - ``ratio`` = step_ns / rnea_cpp_ns, ``python_ratio`` = python_api_ns / rnea_cpp_ns.
 
+``two_link_task``: the task-space law on the two-link arm (its tool on x, z, bent at q = (0.4, 0.8)):
+``ctc_law_task_step`` from C, ``TaskSpace.task_torque`` from Python, against the same C++ RNEA.
+
 Medians of ``repeats`` rounds; ``quick`` takes tiny sizes (seconds; the keys, not the speed).
 """
 
@@ -41,6 +44,12 @@ _PROGRAM = r"""/* Times ctc_law_step: ns per call over CALLS calls (argv[1]). */
 #include <time.h>
 #include "ctc_law.h"
 
+#ifdef CTC_LAW_TASK_TARGET_SIZE
+#define LAW_STEP(t) ctc_law_task_step(s, (t), q, v, qd, vd, ad, XDES, tau)
+#else
+#define LAW_STEP(t) ctc_law_step(s, (t), q, v, qd, vd, ad, tau)
+#endif
+
 int main(int argc, char **argv) {
   static double buffer[CTC_LAW_STATE_DOUBLES];
   ctc_law_state *s = (ctc_law_state *)buffer;
@@ -56,7 +65,7 @@ int main(int argc, char **argv) {
   clock_gettime(CLOCK_MONOTONIC, &t0);
   for (k = 0; k < calls; ++k) {
     v[0] = 0.3 + 1e-9 * (double)(k & 7);
-    if (ctc_law_step(s, 1e-3 * (double)k, q, v, qd, vd, ad, tau) != 0) return 1;
+    if (LAW_STEP(1e-3 * (double)k) != 0) return 1;
     sink += tau[0];
   }
   clock_gettime(CLOCK_MONOTONIC, &t1);
@@ -67,11 +76,14 @@ int main(int argc, char **argv) {
 """
 
 
-def _program(folder: Path, q_ref: np.ndarray) -> Path:
-    """The timing program compiled with the export in ``folder``."""
+def _program(folder: Path, q_ref: np.ndarray, x_des: np.ndarray | None = None) -> Path:
+    """The timing program compiled with the export in ``folder`` (a task-space law: with its target x_des (24,))."""
     table = ", ".join(repr(float(x)) for x in q_ref)
+    target = ""
+    if x_des is not None:
+        target = f"static const double xdes_[] = {{{', '.join(repr(float(x)) for x in x_des)}}};\n#define XDES xdes_\n"
     source = folder / "time_step.c"
-    source.write_text(f"static const double qref_[] = {{{table}}};\n#define QREF(i) qref_[i]\n" + _PROGRAM)
+    source.write_text(f"static const double qref_[] = {{{table}}};\n#define QREF(i) qref_[i]\n{target}" + _PROGRAM)
     exe = folder / "time_step"
     cmd = [c_compiler(), *STRICT_FLAGS, "-D_POSIX_C_SOURCE=199309L", "-O2", "-ffp-contract=off", "-I", str(folder),
            str(source), str(folder / "ctc_law.c"), "-o", str(exe), "-lm"]  # fmt: skip
@@ -118,8 +130,40 @@ def _python_api_ns(controller: Any, q: np.ndarray, nv: int, calls: int, repeats:
     return 1e9 * statistics.median(times) / calls
 
 
+def _task_entry(folder: Path, calls: int, repeats: int, states: int) -> dict[str, Any]:
+    """The ``two_link_task`` entry: the task-space law of the two-link arm's tool on x, z at q = (0.4, 0.8)."""
+    from ctc.controller.task_space import TaskSpace
+    from ctc.export.c_task import x_des_vector
+    from ctc.gains import Gains
+    from ctc.robot import load_robot
+
+    robot = load_robot("two_link")
+    law = TaskSpace(robot, Gains.from_values(40.0, 12.6, 2), axes=("x", "z"))
+    q = np.array([0.4, 0.8])
+    pose = law.frame_pose(q)
+    x_des = (pose.p + np.array([0.01, 0.0, 0.01]), pose.rot, np.zeros(6), np.zeros(6))
+    write_export(law_of_controller(law, period=1e-3), folder)
+    compile_export(folder, folder / "libctc_law.so")
+    # the program's state is q + 0.01 (its QREF + 0.01): the target near it
+    step = law_step_ns(_program(folder, q - 0.01, x_des_vector(*x_des)), calls, repeats)
+    rnea = _rnea_cpp_ns(robot.model, q, states, repeats)
+    v, zero = np.full(2, 0.3), np.zeros(2)
+    law.task_torque(q, v, q, zero, zero, x_des)
+    times = []
+    n = max(calls // 20, 100)
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(n):
+            law.task_torque(q, v, q, zero, zero, x_des)
+        times.append(time.perf_counter() - start)
+    python = 1e9 * statistics.median(times) / n
+    return {"step_ns": step, "python_api_ns": python, "rnea_cpp_ns": rnea, "ratio": step / rnea,
+            "python_ratio": python / rnea, "nq": 2, "nv": 2, "calls": calls, "repeats": repeats,
+            "law": "task_space (tool on x, z), exported; ctc_law_task_step timed from C"}  # fmt: skip
+
+
 def export_timing(quick: bool = False) -> dict[str, dict[str, Any]]:
-    """Per robot: step_ns, python_api_ns, rnea_cpp_ns, ratio, python_ratio, nq, nv, calls (module docstring)."""
+    """Per robot (and ``two_link_task``): step_ns, python_api_ns, rnea_cpp_ns, ratios, nq, nv, calls (module doc)."""
     from ctc.robot import load_robot
     from ctc.simulation import default_controller
 
@@ -149,4 +193,5 @@ def export_timing(quick: bool = False) -> dict[str, dict[str, Any]]:
                 "repeats": repeats,
                 "law": "ctc (paper gains), exported; ctc_law_step timed from C",
             }
+        out["two_link_task"] = _task_entry(Path(tmp) / "two_link_task", calls, repeats, states)
     return out

@@ -91,13 +91,13 @@ def test_check_of_a_run_whose_record_was_changed_fails(tmp_path, capsys):
     ("argv", "words"),
     [
         (["--controller", "nonsense"], ["unknown controller 'nonsense'", "ctc, feedforward, pd, pd_gravity, adaptive"]),
-        (["--controller", "task_space"], ["task-space controller (issue 23) is not exported"]),
+        (["--controller", "task_space"], ["controller.task", "robot 'two_link' has 2 joints"]),
         (["--check", "no/such/run"], ["no/such/run", "no such run folder"]),
         (["--robot", "no_such_arm.urdf"], ["no_such_arm.urdf"]),
     ],
 )
 def test_bad_input_is_one_line_exit_2(tmp_path, capsys, argv, words):
-    """An unknown kind, task_space, a missing run folder, a missing robot: one line naming it, exit 2."""
+    """An unknown kind, task_space with 3 axes on 2 joints, a missing run folder, a missing robot: one line, exit 2."""
     code, out, err = cli(capsys, "export", *argv, "--out", str(tmp_path / "law"))
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and err.startswith("ctc export: error: ")
@@ -106,9 +106,12 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys, argv, words):
     assert not (tmp_path / "law").exists()
 
 
-def test_a_task_space_config_is_refused(tmp_path, capsys):
-    """A config whose controller is task_space is refused in one line, whether or not that kind is known yet."""
+def test_a_task_space_config_is_exported(tmp_path, capsys):
+    """A config whose controller is task_space is exported (issue 26): frame and axes printed, the task ABI declared."""
     config = tmp_path / "run.toml"
-    config.write_text('[controller]\nkind = "task_space"\n')
-    code, _, err = cli(capsys, "export", "--config", str(config), "--out", str(tmp_path / "law"))
-    assert code == 2 and len(err.strip().splitlines()) == 1 and "task_space" in err.replace("task-space", "task_space")
+    config.write_text('[controller]\nkind = "task_space"\naxes = ["x", "z"]\n')
+    code, out, err = cli(capsys, "export", "--config", str(config), "--out", str(tmp_path / "law"))
+    assert code == 0 and err == ""
+    assert "law 'task_space' of two_link: nq = 2, nv = 2, frame 'tool', axes x, z" in out
+    header = (tmp_path / "law" / "ctc_law.h").read_text()
+    assert "#define CTC_LAW_TASK_AXES 2 " in header and "int    ctc_law_task_step(" in header

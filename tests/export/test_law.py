@@ -211,8 +211,8 @@ def test_states_in_threads_are_independent(robots, compiled):
         np.testing.assert_array_equal(np.array(r), np.array(alone))
 
 
-def test_task_space_and_user_controllers_are_refused(robots):
-    """A controller that is not a built-in joint-space law is refused with the kinds that are exported."""
+def test_user_controllers_and_unknown_kinds_are_refused(robots):
+    """A controller that is not a built-in law, or an unknown kind, is refused with the kinds that are exported."""
     from ctc.controller import ComputedTorque
     from ctc.exceptions import InvalidConfig
     from ctc.gains import Gains
@@ -225,8 +225,9 @@ def test_task_space_and_user_controllers_are_refused(robots):
         law_of_controller(Mine(robot, Gains.from_values(40.0, 12.6, 2)), period=1e-3)
     from ctc.export.law import check_kind
 
-    with pytest.raises(InvalidConfig, match="task-space controller"):
-        check_kind("task_space")
+    assert check_kind("task_space") == "task_space"  # exported since issue 26's last kind
+    with pytest.raises(InvalidConfig, match=r"unknown controller 'nonsense'.*task_space"):
+        check_kind("nonsense")
 
 
 def test_a_model_with_mimic_joints_is_refused_by_joint():

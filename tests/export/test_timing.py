@@ -14,13 +14,13 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.mark.slow
 def test_export_only_writes_the_step_ns_entries(tmp_path):
-    """``benchmark.py --export-only --quick`` gives export.<robot>.step_ns and its ratios to one C++ rnea."""
+    """``benchmark.py --export-only --quick``: export.<robot>.step_ns (two_link_task too), ratios to one C++ rnea."""
     out = tmp_path / "export.json"
     subprocess.run([sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--export-only", "--quick", "--out",
                     str(out)], check=True, capture_output=True)  # fmt: skip
     report = json.loads(out.read_text())["export"]
-    assert sorted(report) == ["panda7", "two_link"]
-    for key, nv in (("two_link", 2), ("panda7", 7)):
+    assert sorted(report) == ["panda7", "two_link", "two_link_task"]
+    for key, nv in (("two_link", 2), ("panda7", 7), ("two_link_task", 2)):
         entry = report[key]
         assert entry["nv"] == nv
         for name in ("step_ns", "python_api_ns", "rnea_cpp_ns"):
