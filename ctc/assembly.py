@@ -425,7 +425,7 @@ def assemble(
     )  # fmt: skip  # sampled control reads the steps alone
     q0, v0 = initial_state(robot, grid, s.q0, s.v0, s.initial_error)
     grid = with_task(controller, trajectory, grid, q0)
-    engine, note = engine_choice(s.engine, controller, robot.model, generated=s.auto_generated)
+    engine, note = engine_choice(s.engine, controller, robot.model, generated=s.auto_generated, steps=n)
     sensor_terms = sensor_terms_of(sensor, robot, n, hold, s.dt)
     cancelled = cancelled_friction(controller, hold, sensor_terms)
     if plant.disturbances or memo is None:

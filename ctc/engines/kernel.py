@@ -177,7 +177,7 @@ def generated_reason(controller: LoopController, plant: pin.Model) -> str | None
 
 
 def engine_choice(
-    value: object, controller: LoopController, plant: pin.Model, *, generated: bool = True
+    value: object, controller: LoopController, plant: pin.Model, *, generated: bool = True, steps: int | None = None
 ) -> tuple[EngineName, str | None]:
     """The engine for ``value`` of :func:`ctc.simulation.simulate`, and why "auto" did not take generated code.
 
@@ -185,12 +185,14 @@ def engine_choice(
 
     "python" stays; "kernel" and "generated" run when they can and raise when they cannot. "auto" is
     "generated" when the kernel can run the controller and the models' dynamics are in the cache or can
-    be generated and compiled within "auto"'s bound (done here, once per set of model numbers, then cached:
-    0.1 s for the two-link arm, ~1 s for the Panda; at most ``AUTO_MAX_LINES`` lines of C, about 10
-    joints, where a build is repaid within ~10 runs: the rule of :func:`ctc.engines.dynamics_writer.compiled`),
+    be generated and compiled within "auto"'s bounds (done here, once per set of model numbers, then cached:
+    0.06 s for the two-link arm, ~0.6 s for the Panda; at most ``AUTO_MAX_LINES`` lines of C, about 33
+    joints: :func:`ctc.engines.dynamics_writer.compiled`),
     else the kernel (with the reason as the note), else the Python loop (a controller
     the kernel does not run: no note, that is what "auto" means). ``generated=False`` leaves generated
-    code out of "auto" (sweeps: a sweep over plant parameters would compile per case).
+    code out of "auto" (sweeps: a sweep over plant parameters would compile per case). With ``steps`` (the
+    run's), "auto" builds only where the run repays the build (:func:`ctc.engines.dynamics_writer.repaid`;
+    else the kernel, no note); a library already built is taken whatever the run.
 
     Raises:
         InvalidSimulation: ``value`` is no engine name.
@@ -205,7 +207,10 @@ def engine_choice(
             return "python", None
         if not generated:
             return "kernel", None
-        why = generated_reason(controller, plant) or _compile_reason(controller, plant)
+        why = generated_reason(controller, plant)
+        if why is None and steps is not None and not _repaid(controller, plant, steps):
+            return "kernel", None
+        why = why or _compile_reason(controller, plant)
         if why:
             return "kernel", f"engine 'auto': the Pinocchio kernel runs, not generated dynamics: {why}"
         return "generated", None
@@ -214,6 +219,16 @@ def engine_choice(
     if reason:
         raise KernelUnavailable(f"engine {engine!r} cannot run: {reason}")
     return engine, None
+
+
+def _repaid(controller: LoopController, plant: pin.Model, steps: int) -> bool:
+    """Whether a run of ``steps`` repays building the models' generated dynamics (True: built, or it cannot say)."""
+    from ctc.engines.dynamics_writer import repaid
+
+    try:
+        return all(repaid(model, steps) for model in _generated_models(controller, plant))
+    except KernelUnavailable:
+        return True  # compiling says why in the note
 
 
 def _compile_reason(controller: LoopController, plant: pin.Model) -> str | None:

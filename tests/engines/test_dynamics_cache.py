@@ -287,7 +287,7 @@ def test_a_compiler_that_makes_no_usable_library_falls_back_with_one_line(tmp_pa
         if how == "truncated":
             made.write_bytes(made.read_bytes()[:6000])
     env = {**os.environ, "CTC_CACHE": str(tmp_path / "cache"), "CC": str(_fake_compiler(tmp_path, made))}
-    argv = [sys.executable, "-m", "ctc.cli", "simulate", "--gravity", gravity, "--duration", "0.05", "--no-figures"]
+    argv = [sys.executable, "-m", "ctc.cli", "simulate", "--gravity", gravity, "--duration", "150", "--no-figures"]
     auto = _run([*argv, "--out", str(tmp_path / "auto")], env)
     assert auto.returncode == 0, (auto.returncode, auto.stderr[-2000:])
     lines = [x for x in auto.stderr.splitlines() if "engine 'auto'" in x]
@@ -388,35 +388,38 @@ def _chain(tmp_path: Path, n: int) -> Robot:
 
 
 def test_the_c_of_a_huge_model_is_bounded_and_never_compiled(tmp_path, monkeypatch):
-    """A 60-joint chain (27 703 lines of C, 402 s of gcc measured): refused at the bound, $CC never run."""
-    ran = tmp_path / "cc-ran"
-    monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setenv("CC", str(_script(tmp_path / "recording-cc", f'touch "{ran}"\nexit 1\n')))
-    with pytest.raises(KernelUnavailable, match=f"is longer than {library.MAX_SOURCE_LINES} lines, the bound"):
-        generated.compiled(_chain(tmp_path, 60).model)
-    assert not ran.exists()
+    """A 120-joint chain (~9 700 lines of the ABA's C; the old writer's 60 joints: 27 703, 402 s of gcc): refused.
 
-
-def test_auto_does_not_build_a_model_whose_build_costs_more_than_runs_save(tmp_path, monkeypatch):
-    """A 14-joint chain (1 943 lines of C, beyond AUTO_MAX_LINES): "auto" runs the kernel, says why, never runs $CC.
-
-    The two-link arm (104 lines) is still built by "auto".
+    Refused at the bound, $CC never run.
     """
     ran = tmp_path / "cc-ran"
     monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", str(_script(tmp_path / "recording-cc", f'touch "{ran}"\nexit 1\n')))
-    monkeypatch.setattr(library, "AUTO_MAX_LINES", 1_900)
-    run = simulate(_chain(tmp_path, 14), duration=0.02, allow_limits=True)
+    with pytest.raises(KernelUnavailable, match=f"is longer than {library.MAX_SOURCE_LINES} lines, the bound"):
+        generated.compiled(_chain(tmp_path, 120).model)
+    assert not ran.exists()
+
+
+def test_auto_does_not_build_a_model_whose_build_costs_more_than_runs_save(tmp_path, monkeypatch):
+    """A 14-joint chain (1 069 lines of C, beyond AUTO_MAX_LINES): "auto" runs the kernel, says why, never runs $CC.
+
+    The two-link arm (89 lines) is still built by "auto" for a run that repays its build (150 s).
+    """
+    ran = tmp_path / "cc-ran"
+    monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", str(_script(tmp_path / "recording-cc", f'touch "{ran}"\nexit 1\n')))
+    monkeypatch.setattr(library, "AUTO_MAX_LINES", 1_000)
+    run = simulate(_chain(tmp_path, 14), duration=5.0, allow_limits=True)  # long enough that a build could pay
     assert run.info.engine == "kernel" and not ran.exists()
-    assert "longer than 1900 lines, more than engine 'auto' builds" in run.info.engine_note
+    assert "longer than 1000 lines, more than engine 'auto' builds" in run.info.engine_note
     monkeypatch.delenv("CC")
-    assert simulate(_arm(6.19), duration=0.02).info.engine == "generated"
+    assert simulate(_arm(6.19), duration=150.0).info.engine == "generated"
 
 
 def test_auto_loads_a_library_already_built_whatever_its_size(tmp_path, monkeypatch):
     """Beyond "auto"'s bound but in the cache (built by engine "generated"): "auto" takes it (nothing to pay)."""
     monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(library, "AUTO_MAX_LINES", 50)  # below the two-link arm's 104 lines
+    monkeypatch.setattr(library, "AUTO_MAX_LINES", 50)  # below the two-link arm's 89 lines
     robot = _arm(6.20)
     assert simulate(robot, duration=0.02).info.engine == "kernel"
     assert simulate(robot, duration=0.02, engine="generated").info.engine == "generated"

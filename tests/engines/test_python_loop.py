@@ -63,16 +63,16 @@ def test_kernel_stops_at_once_when_the_stop_flag_is_set():
 
 
 def test_auto_picks_generated_code_for_builtins_and_python_otherwise():
-    """engine="auto": generated dynamics for computed torque, Python for a user-written controller."""
+    """engine="auto": generated dynamics for computed torque (a 150-s run repays the build), Python for a user's."""
     from ctc.controller import ComputedTorque
 
     class Mine(ComputedTorque):
         """A user's variant (its torque could be anything)."""
 
     robot = load_robot("two_link")
-    run = simulate(robot, duration=0.1)
+    run = simulate(robot, duration=150.0)
     assert (run.info.engine, run.info.engine_note) == ("generated", None)
-    same = simulate(robot, duration=0.1, engine="kernel")
+    same = simulate(robot, duration=150.0, engine="kernel")
     assert np.max(np.abs(run.q - same.q)) <= 1e-12 and np.max(np.abs(run.tau - same.tau)) <= 1e-12 * np.max(
         np.abs(same.tau)
     )
@@ -87,7 +87,7 @@ def test_auto_falls_back_to_the_kernel_with_one_line_saying_why(tmp_path, monkey
     monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", "false")  # a compiler that always fails
     robot = load_robot("two_link", gravity=7.25)  # numbers no other test compiled in this process
-    run = simulate(robot, duration=0.1)
+    run = simulate(robot, duration=150.0)  # a run that repays a build: "auto" tries to build
     assert run.info.engine == "kernel"
     note = run.info.engine_note
     assert "\n" not in note and "not generated dynamics" in note and "C compiler 'false' failed" in note
@@ -111,7 +111,7 @@ def test_the_cli_prints_the_fallback_once(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", "false")
     out = tmp_path / "run"
-    code = main(["simulate", "--gravity", "7.5", "--duration", "0.1", "--no-figures", "--out", str(out)])
+    code = main(["simulate", "--gravity", "7.5", "--duration", "150", "--no-figures", "--out", str(out)])
     assert code == 0
     lines = [x for x in capsys.readouterr().err.splitlines() if "engine 'auto'" in x]
     assert len(lines) == 1 and lines[0].startswith("ctc simulate: warning: engine 'auto': the Pinocchio kernel runs")

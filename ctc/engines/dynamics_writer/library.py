@@ -11,12 +11,14 @@ again, once; a folder or file that is not the user's own is refused. One loaded 
 Bounds (each refusal is a :class:`~ctc.exceptions.KernelUnavailable`: engine "auto" then runs the kernel
 and says why in one line):
 
-- the C: at most :data:`MAX_SOURCE_LINES` lines (written until the bound, never past it): gcc took 18–25 s
-  and 490 MB here for a 30-joint chain's 13 536 lines (about where generated code stops paying), 9 s and
-  330 MB for 25 joints' 9 722, and 402 s and 2.9 GB for 60 joints' 27 703;
+- the C: at most :data:`MAX_SOURCE_LINES` lines (written until the bound, never past it): the old writer's
+  13 536 lines of a 30-joint chain took gcc 18–25 s and 490 MB here; the ABA's C of a 30-joint chain has
+  5 384 lines (6.2 s), of a 45-joint one about 8 000 (13 s modelled, :mod:`ctc.engines.dynamics_writer.choice`);
 - the compiler: at most ``$CTC_COMPILE_TIMEOUT`` seconds (default :data:`COMPILE_TIMEOUT_S`), then it and
   every process it started are killed;
-- engine "auto" builds only models of at most :data:`AUTO_MAX_LINES` lines of C (see :func:`compiled`);
+- engine "auto" builds only models of at most :data:`AUTO_MAX_LINES` lines of C, lets the compiler run at
+  most :data:`AUTO_COMPILE_TIMEOUT_S` (or ``$CTC_COMPILE_TIMEOUT`` if shorter), and only where the run
+  repays the build (:func:`repaid`, the rule of :mod:`ctc.engines.dynamics_writer.choice`);
 - the cache: the size cap of :mod:`ctc.engines.dynamics_writer.cache`, least recently used entries
   evicted after each build.
 
@@ -47,6 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.engines.dynamics_writer import cache
+from ctc.engines.dynamics_writer.choice import BuildChoice, build_choice, choose, surely_unpaid
 from ctc.engines.dynamics_writer.trust import (
     Loaded,
     load_checked,
@@ -59,6 +62,7 @@ from ctc.engines.dynamics_writer.writer import c_source, joint_kind
 from ctc.exceptions import CacheEntryDamaged, InvalidConfig, KernelUnavailable
 
 __all__ = [
+    "AUTO_COMPILE_TIMEOUT_S",
     "AUTO_MAX_LINES",
     "COMPILE_TIMEOUT_S",
     "GENERATOR_VERSION",
@@ -69,20 +73,24 @@ __all__ = [
     "compile_timeout",
     "compiled",
     "model_key",
+    "repaid",
 ]
 
 #: Part of every model key: a change of the C writer that changes its output bumps it (old libraries stay unused).
-GENERATOR_VERSION = "2"
+GENERATOR_VERSION = "3"
 
 #: The compiler's flags: optimised, no errno from sqrt (pure functions), IEEE arithmetic kept (no FMA contraction).
 CFLAGS = ("-O2", "-shared", "-fPIC", "-fno-math-errno", "-ffp-contract=off")
 
-#: The most lines of C written for a model: about a 30-joint chain (13 536 lines: 18–25 s and 490 MB of gcc
-#: here), where generated code stops being faster than Pinocchio's.
-MAX_SOURCE_LINES = 15_000
-#: The most lines of C engine "auto" compiles: 10 joints of mixed axes (1 897 lines, 1.7–3.5 s of gcc here)
-#: or 14 parallel ones (1 943); the Panda's 1 305 lines take ~1 s, the two-link arm's 104 lines 0.1 s.
-AUTO_MAX_LINES = 2_000
+#: The most lines of C written for a model: about a 45-joint chain (the ABA's C: ~180 lines a joint; 13 s of
+#: gcc modelled, :mod:`ctc.engines.dynamics_writer.choice`).
+MAX_SOURCE_LINES = 8_000
+#: The most lines of C engine "auto" compiles: about a 33-joint chain (7.6 s of gcc modelled; the 30-joint
+#: chain's 5 384 lines took 6.2 s here), the Panda's 1 142 lines 0.6 s, the two-link arm's 89 lines 0.07 s.
+AUTO_MAX_LINES = 6_000
+#: The longest engine "auto" lets the compiler run [s] (4× the modelled time of AUTO_MAX_LINES lines): then
+#: it is stopped and the kernel runs.
+AUTO_COMPILE_TIMEOUT_S = 30.0
 #: The compiler's time bound where ``$CTC_COMPILE_TIMEOUT`` is not set [s].
 COMPILE_TIMEOUT_S = 120.0
 #: The environment variable of the compiler's time bound [s].
@@ -109,6 +117,8 @@ class GeneratedDynamics:
 
 
 _LOADED: dict[str, GeneratedDynamics] = {}
+#: The rule's figures of each model written in this process, by model key (the C written once).
+_CHOICES: dict[str, BuildChoice] = {}
 
 
 def model_key(model: pin.Model) -> str:
@@ -137,12 +147,9 @@ def compiled(model: pin.Model, *, auto: bool = False) -> GeneratedDynamics:
 
     Args:
         model: the model to generate.
-        auto: for engine "auto": build only a model of at most :data:`AUTO_MAX_LINES` lines of C. The rule:
-            the build is paid once per model and every later run loads the library, while generated code
-            saves 7–30 µs a step here (two-link 10.4 → 3.6 µs, 7 joints 15.3 → 4.2, 20 joints 67 → 37): a
-            default 10 s run saves 0.07–0.3 s, so a build of ≤ ~2 s (≤ 2 000 lines) is repaid within about
-            ten runs, a 20-joint build (6.5 s) only after twenty, a 30-joint one (25 s) never. A library
-            already in the cache is loaded whatever its size (nothing to pay).
+        auto: for engine "auto": build only a model of at most :data:`AUTO_MAX_LINES` lines of C, the compiler
+            stopped after :data:`AUTO_COMPILE_TIMEOUT_S` (whether the run repays the build is :func:`repaid`'s
+            question, asked before). A library already in the cache is loaded whatever its size (nothing to pay).
 
     Raises:
         KernelUnavailable: an unsupported joint (named in ``joint``) or a non-finite number in the model, C
@@ -164,6 +171,29 @@ def compiled(model: pin.Model, *, auto: bool = False) -> GeneratedDynamics:
     out = GeneratedDynamics(library, loaded.rnea, loaded.forward, loaded.library, compiled_now)
     _LOADED[key] = out
     return out
+
+
+def repaid(model: pin.Model, steps: int) -> bool:
+    """Whether engine "auto" should take generated code for a run of ``steps`` steps on this model.
+
+    True when its library is loaded or in the cache (nothing to pay), or when the run repays its build
+    (:func:`ctc.engines.dynamics_writer.choice.build_choice`); False when it does not. A model whose C
+    cannot be written within :data:`AUTO_MAX_LINES` lines raises (:func:`compiled` says why in the note).
+
+    Raises:
+        KernelUnavailable: the model cannot be written as C, or its C is longer than :data:`AUTO_MAX_LINES`.
+        InvalidConfig: ``$CTC_COMPILE_TIMEOUT`` is no valid value.
+    """
+    compile_timeout()  # a bad $CTC_COMPILE_TIMEOUT is named whether or not this run builds
+    key = model_key(model)
+    if key in _LOADED or os.path.lexists(cache.library_path(cache.cache_folder(), key)):
+        return True
+    if surely_unpaid(model.nv, steps):  # no C to write: even the least a model can be would not pay
+        return False
+    if key not in _CHOICES:  # the C written once per set of model numbers and process (18 ms for the Panda)
+        _CHOICES[key] = build_choice(model, 1, max_lines=AUTO_MAX_LINES, bound=_size_bound(True))
+    figures = _CHOICES[key]
+    return choose(figures.lines, model.nv, figures.forward_flops, figures.rnea_flops, steps).build
 
 
 def _from_disk(library: Path, key: str) -> Loaded | None:
@@ -199,10 +229,10 @@ def compile_library(model: pin.Model, library: Path, *, max_lines: int = MAX_SOU
 def _size_bound(auto: bool) -> str:
     if auto:
         return (
-            f"more than engine 'auto' builds ({AUTO_MAX_LINES}: its build would cost more than runs save; "
+            f"more than engine 'auto' builds ({AUTO_MAX_LINES}: ~8 s of the C compiler, about 33 joints; "
             "engine 'generated' builds it)"
         )
-    return f"the bound of generated code ({MAX_SOURCE_LINES}: ~30 joints, where it stops being faster)"
+    return f"the bound of generated code ({MAX_SOURCE_LINES}: ~45 joints, ~13 s of the C compiler)"
 
 
 def _build(model: pin.Model, library: Path, max_lines: int, auto: bool) -> Loaded:
@@ -213,6 +243,8 @@ def _build(model: pin.Model, library: Path, max_lines: int, auto: bool) -> Loade
     """
     source = c_source(model, max_lines=max_lines, bound=_size_bound(auto))
     command, timeout = _compiler(), compile_timeout()
+    if auto:
+        timeout = min(timeout, AUTO_COMPILE_TIMEOUT_S)
     start = time.perf_counter()
     try:
         with tempfile.TemporaryDirectory(
