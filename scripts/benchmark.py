@@ -1,7 +1,8 @@
-"""Benchmark ctc: controller step, paper run (vs a plain loop and MuJoCo), batch throughput, memory.
+"""Benchmark ctc: controller step, paper run (vs a plain loop and MuJoCo), anchors, batch throughput, memory.
 
-Prints a table and, with ``--out FILE``, writes the report (see ``ctc.bench.suite``): the same
-command as ``ctc bench``, runnable from a checkout. Usage:
+Prints a table, ending with issue 25's goals (each key, its value, its bound, met or not) and, with
+``--out FILE``, writes the report (see ``ctc.bench.suite``): the same command as ``ctc bench``,
+runnable from a checkout. Usage:
 ``python scripts/benchmark.py [--out FILE] [--json] [--quick] [--threads N] [--quiet]``.
 
 The report written with ``--out`` also holds ``export.<robot>``: ``step_ns`` of the exported C law's

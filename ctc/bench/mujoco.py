@@ -17,9 +17,11 @@ DT = 1e-3
 
 MUJOCO_NOTES = {
     "sampled": "mj_step (RK4, 1 ms) with qfrc_applied = mj_inverse(qacc = y) held over the step; from Python with "
-    "mj_resetCallbacks() first (the bindings' timer callback costs ~2.5 us a step), and from C (mujoco_loop.c)",
+    "mj_resetCallbacks() first (the bindings' timer callback costs ~2.5 us a step); from C (mujoco_loop.c): tight, "
+    "tau = M y + bias at the step's first stage, held; loose, as from Python",
     "continuous": "mj_step (RK4, 1 ms); mjcb_control recomputes qfrc_applied = mj_inverse(qacc = y) at each "
-    "RK4 stage, on a second MjData; from Python (callbacks reset) and from C (mujoco_loop.c)",
+    "RK4 stage, on a second MjData; from Python (callbacks reset); from C (mujoco_loop.c): tight, tau = M y + bias "
+    "at each stage from its own forward pass; loose, as from Python",
 }
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 
@@ -28,7 +30,8 @@ def mjcf_from_model(model: pin.Model, dt: float = DT) -> str:
     """MJCF of a revolute chain, body by body from the pin.Model: same frames, inertias, armature and gravity.
 
     No geometry; contacts, constraints, joint limits, friction loss and equality constraints disabled;
-    no damping; integrator RK4 with step ``dt``.
+    no damping; integrator RK4 with step ``dt``; ``nuserdata`` = 2 nv, where the C loops of
+    :mod:`ctc.bench.mujoco_c` read each run's gains (K_p, K_d diagonals).
 
     Raises:
         ValueError: a joint that is not revolute.
@@ -63,6 +66,7 @@ def mjcf_from_model(model: pin.Model, dt: float = DT) -> str:
     return (
         '<mujoco model="ctc_benchmark">'
         '<compiler angle="radian" inertiafromgeom="false" balanceinertia="false" boundmass="0" boundinertia="0"/>'
+        f'<size nuserdata="{2 * model.nv}"/>'
         f'<option timestep="{dt!r}" integrator="RK4" gravity="{num(model.gravity.linear)}">'
         '<flag contact="disable" constraint="disable" limit="disable" frictionloss="disable" equality="disable"/>'
         f"</option><worldbody>{world}</worldbody></mujoco>"

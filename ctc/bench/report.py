@@ -55,21 +55,49 @@ def machine_info() -> dict[str, Any]:
     }
 
 
-#: The issue's goals: (figure path, comparison, bound, what it means).
+#: The goals of issue 25 (the contract), each a ratio measured side by side in one run (or a bound of this
+#: run): (figure path, comparison, bound, what it means). The memory goals of the round before stay.
 GOALS = (
-    (("whole_process", "long_run_ratio"), "<=", 0.3, "ctc simulate 300 s (whole process) <= 0.3x the plain loop"),
-    (("whole_process", "long_run_1000s_rss_mb"), "<=", 400.0, "peak RSS of the 1000-s run <= 400 MB"),
-    (("whole_process", "default_simulate_s"), "<=", 0.8, "default ctc simulate (figures on) <= 0.8 s"),
+    (("paper_run", "two_link", "sampled", "ratio_vs_mujoco_c"), "<=", 0.2, "two-link sampled <= 0.2x tight MuJoCo-C"),
+    (
+        ("paper_run", "two_link", "continuous", "ratio_vs_mujoco_c"),
+        "<=",
+        0.25,
+        "two-link continuous <= 0.25x tight MuJoCo-C",
+    ),
+    (("paper_run", "panda7", "sampled", "ratio_vs_mujoco_c"), "<=", 0.5, "Panda sampled <= 0.5x tight MuJoCo-C"),
+    (("paper_run", "panda7", "continuous", "ratio_vs_mujoco_c"), "<=", 0.6, "Panda continuous <= 0.6x tight MuJoCo-C"),
+    (("chain", "ratio_generated_vs_mujoco_c"), "<=", 0.8, "30-joint chain: generated <= 0.8x tight MuJoCo-C"),
+    (("sweep", "per_case_vs_mujoco_rollout"), "<=", 0.35, "sweep per case <= 0.35x mujoco.rollout (1 thread)"),
+    (
+        ("paper_run", "two_link", "sampled_full_plant", "ratio_vs_plain"),
+        "<=",
+        1.5,
+        "full plant <= 1.5x the plain run (default engine)",
+    ),
+    (
+        ("whole_process", "default_simulate_vs_import_floor"),
+        "<=",
+        2.5,
+        "default ctc simulate <= 2.5x import numpy, pinocchio",
+    ),
+    (("whole_process", "version_vs_import_numpy"), "<=", 1.2, "ctc --version <= 1.2x import numpy"),
     (
         ("paper_run", "two_link", "sampled", "python_around_share"),
         "<=",
-        0.05,
-        "Python around the loop <= 5 % of a paper run",
+        0.10,
+        "Python around the loop <= 10 % (default engine)",
     ),
+    (("bench_wall_s",), "<=", 600.0, "the benchmark's own wall time <= 10 min [s]"),
+    (("whole_process", "long_run_1000s_rss_mb"), "<=", 400.0, "peak RSS of the 1000-s run <= 400 MB"),
+    (("sweep", "memory", "rss_mb"), "<=", 400.0, "sweep: peak RSS of the 100 000-case sweep <= 400 MB"),
+)
+
+#: The goals of the rounds before that no goal above replaces, judged and printed apart for continuity.
+EARLIER_GOALS = (
+    (("whole_process", "long_run_ratio"), "<=", 0.3, "ctc simulate 300 s (whole process) <= 0.3x the plain loop"),
     (("paper_run", "two_link", "sampled", "ratio_vs_reference"), "<=", 0.2, "paper run >= 5x the plain loop"),
     (("paper_run", "two_link", "sampled", "ratio_vs_mujoco"), "<=", 0.5, "paper run >= 2x MuJoCo"),
-    (("paper_run", "two_link", "sampled", "ratio_vs_mujoco_c"), "<=", 0.2, "paper run >= 5x MuJoCo's C loop"),
-    (("paper_run", "panda7", "sampled", "ratio_vs_mujoco_c"), "<=", 1 / 1.5, "Panda run >= 1.5x MuJoCo's C loop"),
     (("paper_run", "panda7", "sampled", "ratio_vs_reference"), "<=", 0.5, "Panda run >= 2x its plain loop"),
     (("controller_step", "panda7", "ratio"), "<=", 2.5, "Panda step <= 2.5x bare rnea"),
     (("controller_step", "two_link", "ratio"), "<=", 4.0, "two-link step <= 4x bare rnea"),
@@ -83,12 +111,6 @@ GOALS = (
         "Panda's generated dynamics: first use (C written and compiled) <= 60 s",
     ),
     (
-        ("paper_run", "two_link", "sampled_full_plant", "ratio_vs_plain_kernel"),
-        "<=",
-        1.3,
-        "full plant (friction, disturbance, payload, noise) <= 1.3x the plain run",
-    ),
-    (
         ("paper_run", "two_link", "sampled_full_plant", "kernel_speedup_vs_python"),
         ">=",
         5.0,
@@ -99,8 +121,10 @@ GOALS = (
     (("sweep", "ratios", "dask_2_vs_1"), ">=", 1.5, "sweep: dask, 2 workers >= 1.5x 1 worker"),
     (("sweep", "ratios", "dask_2_over_threads_2"), "<=", 1.3, "sweep: dask within 1.3x of threads"),
     (("sweep", "overhead_share"), "<=", 0.10, "sweep: per-case overhead <= 10 % of a 1-s case"),
-    (("sweep", "memory", "rss_mb"), "<=", 400.0, "sweep: peak RSS of the memory sweep <= 400 MB"),
 )
+
+#: A table of goals: (figure path, "<=" or ">=", bound, what it means).
+GoalTable = tuple[tuple[tuple[str, ...], str, float, str], ...]
 
 
 #: Goals judged only when a condition of the machine held: figure path -> (condition path, what it means).
@@ -118,10 +142,15 @@ def _figure(report: dict[str, Any], path: tuple[str, ...]) -> Any:
     return value
 
 
-def goals(report: dict[str, Any]) -> list[dict[str, Any]]:
-    """Each goal with its figure and whether this run met it (None where the figure is missing or not judged)."""
+def goals(report: dict[str, Any], table: GoalTable = GOALS) -> list[dict[str, Any]]:
+    """Each goal of ``table`` with its figure and whether this run met it (None: the figure is missing or not judged).
+
+    Returns:
+        one dict per goal: goal (its text), figure (the dotted key), value, bound ("<= x" or ">= x"), met
+        (True, False or None), and for a goal judged only under a condition of the machine judged and note.
+    """
     out = []
-    for path, op, bound, text in GOALS:
+    for path, op, bound, text in table:
         value = _figure(report, path)
         met = None if value is None else (value <= bound if op == "<=" else value >= bound)
         goal: dict[str, Any] = {
@@ -182,25 +211,30 @@ def format_table(report: dict[str, Any]) -> str:
     lines += [
         "",
         f"{'paper run':<24} {'ours [s]':>9} {'kernel':>8} {'generated':>9} {'loop':>8} {'around':>6} {'python':>8} "
-        f"{'plain':>8} {'ours/plain':>10} {'mj-py':>8} {'ours/mj-py':>10} {'mj-C':>8} {'ours/mj-C':>9} {'same':>4}",
+        f"{'plain':>8} {'ours/plain':>10} {'mj-py':>8} {'ours/mj-py':>10} {'mj-C':>8} {'ours/mj-C':>9} "
+        f"{'/loose':>6} {'same':>4}",
     ]
     for key, modes in report["paper_run"].items():
         for mode, r in modes.items():
             if mode == "sampled_full_plant":
                 continue  # its own line below
-            checks = (r["reference_check"], r["mujoco_check"], r.get("mujoco_c_check"), r.get("generated_check"))
+            checks = (r["reference_check"], r["mujoco_check"], r.get("mujoco_c_check"), r.get("generated_check"),
+                      r.get("mujoco_c_loose_check"))  # fmt: skip
             same = all(c["passed"] for c in checks if c)
             lines.append(
                 f"{key + ' ' + mode:<24} {r['wall_s']:>9.4f} {r['kernel_wall_s']:>8.4f} "
-                f"{fmt(r['generated_wall_s'], '.4f'):>9} {r['loop_s']:>8.4f} {100 * r['python_around_share']:>5.1f}% "
+                f"{fmt(r['generated_wall_s'], '.4f'):>9} {r['loop_s']:>8.4f} "
+                f"{fmt(_pct(r['python_around_share']), '.1f'):>5}% "
                 f"{r['python_wall_s']:>8.3f} {r['reference_wall_s']:>8.4f} {r['ratio_vs_reference']:>10.3f} "
                 f"{fmt(r['mujoco_wall_s'], '.4f'):>8} {fmt(r['ratio_vs_mujoco'], '.3f'):>10} "
-                f"{fmt(r.get('mujoco_c_wall_s'), '.4f'):>8} {fmt(r.get('ratio_vs_mujoco_c'), '.3f'):>9} "
-                f"{'yes' if same else 'NO':>4}"
+                f"{fmt(r.get('mujoco_c_cpu_s'), '.4f'):>8} {fmt(r.get('ratio_vs_mujoco_c'), '.3f'):>9} "
+                f"{fmt(r.get('ratio_vs_mujoco_c_loose'), '.3f'):>6} {'yes' if same else 'NO':>4}"
             )
     lines.append(
         "  ours = ctc.simulate end to end, default engine; kernel = engine 'kernel'; loop = the kernel loop's own "
-        "time; around = Python around it; mj-py = MuJoCo from Python (callbacks reset), mj-C = from C (loop only)"
+        "time; around = the default engine's call outside its loop; mj-py = MuJoCo from Python (callbacks reset); "
+        "mj-C = the tight C loop's CPU time [s] (ctypes, same process, alternating rounds), ours/mj-C and /loose "
+        "(the first, mj_inverse anchor) = CPU-time ratios"
     )
     first: dict[str, Any] = next(iter(report["paper_run"].get("two_link", {}).values()), {})
     generated = first.get("generated_note")
@@ -214,6 +248,7 @@ def format_table(report: dict[str, Any]) -> str:
             f"{'':>10} {'':>10}  kernel / plain kernel {full['ratio_vs_plain_kernel']:.2f}, "
             f"Python / kernel {full['kernel_speedup_vs_python']:.1f}"
         )
+    lines += _anchor_lines(report)
     fd = report.get("forward_dynamics")
     if fd is not None:
         ratios = ", ".join(f"{r['nv']}: {r['crba_over_aba']:.2f}" for r in fd["chains"])
@@ -257,7 +292,12 @@ def format_table(report: dict[str, Any]) -> str:
             f"({lr['ctc']['rss_mb']:.0f} MB) against the plain loop keeping its arrays {lr['plain']['wall_s']:.3f} s: "
             f"ratio {w['long_run_ratio']:.3f}",
             f"  {w['run_1000s']['command']}: {w['run_1000s']['wall_s']:.3f} s, peak RSS "
-            f"{w['long_run_1000s_rss_mb']:.0f} MB; {w['default_run']['command']}: {w['default_simulate_s']:.3f} s",
+            f"{w['long_run_1000s_rss_mb']:.0f} MB",
+            f"  start-up ({w['startup_rounds']} alternating rounds, medians): {w['default_run']['command']} "
+            f"{w['default_simulate_s']:.3f} s / {w['import_numpy_pinocchio']['command']} "
+            f"{w['import_numpy_pinocchio']['wall_s']:.3f} s = {w['default_simulate_vs_import_floor']:.2f}; "
+            f"ctc --version {w['version']['wall_s']:.3f} s / {w['import_numpy']['command']} "
+            f"{w['import_numpy']['wall_s']:.3f} s = {w['version_vs_import_numpy']:.2f}",
         ]
     sw = report.get("sweep")
     if sw is not None and "note" in sw:
@@ -273,6 +313,14 @@ def format_table(report: dict[str, Any]) -> str:
         for key in ("threads_1", "threads_2", "kernel_1", "simulate_kernel", "simulate_python", "dask_1", "dask_2"):
             c = sw[key]
             lines.append(f"  {key:<16} {c['wall_ms_per_case']:>15.3f} {c['cpu_ms_per_case']:>14.3f}")
+        ro = sw.get("mujoco_rollout")
+        if ro is not None:
+            lines.append(
+                f"  against mujoco.rollout ({ro['cases']} K_p x K_d cases, 1 thread each, CPU, {ro['rounds']} "
+                f"alternating rounds): ctc.sweep {ro['ctc_cpu_ms_per_case']:.3f} ms / rollout "
+                f"{ro['mujoco_cpu_ms_per_case']:.3f} ms per case = {ro['per_case_vs_mujoco_rollout']:.2f}; "
+                f"same cases: {'yes' if ro['check']['passed'] else 'NO'}"
+            )
         lines.append(
             f"  threads 2 / 1 {r['threads_2_vs_1']:.2f}, one-by-one simulate / threads 2 "
             f"{r['threads_2_vs_simulate_kernel']:.1f}, dask 2 / 1 {r['dask_2_vs_1']:.2f}, dask 2 / threads 2 "
@@ -287,10 +335,44 @@ def format_table(report: dict[str, Any]) -> str:
         f"peak RSS [MB]: paper run {m['paper_run_rss_mb']:.0f}, batch {m['batch_rss_mb']:.0f}, "
         f"baseline (import + load) {m['baseline_rss_mb']:.0f}",
         "",
-        "goals:",
+        f"the benchmark's own wall time: {fmt(report.get('bench_wall_s'), '.0f')} s",
     ]
-    for g in report["goals"]:
-        verdict = {True: "met", False: "NOT met", None: "n/a"}[g["met"]]
-        note = f" ({g['note']})" if g.get("note") else ""
-        lines.append(f"  {g['goal']:<58} {fmt(g['value'], '.3f'):>8} {g['bound']:>7}  {verdict}{note}")
+    for title, key in (("goals (issue 25):", "goals"), ("earlier goals:", "earlier_goals")):
+        lines += ["", title]
+        for g in report.get(key, []):
+            verdict = {True: "met", False: "NOT met", None: "n/a"}[g["met"]]
+            note = f" ({g['note']})" if g.get("note") else ""
+            lines.append(
+                f"  {g['goal']:<58} {g['figure']:<58} {fmt(g['value'], '.3f'):>8} {g['bound']:>8}  {verdict}{note}"
+            )
+    short = [g["figure"] for g in report.get("goals", []) if g["met"] is False]
+    lines.append(f"  short of the goal: {', '.join(short) if short else 'none'}")
     return "\n".join(lines)
+
+
+def _pct(x: float | None) -> float | None:
+    return None if x is None else 100 * x
+
+
+def _anchor_lines(report: dict[str, Any]) -> list[str]:
+    """The tight anchor against the loose one, the 30-joint chain against MuJoCo-C, Python around the loop."""
+    out = []
+    tl = [
+        f"{key} {mode} {r['tight_over_loose']:.2f}"
+        for key, modes in report["paper_run"].items()
+        for mode, r in modes.items()
+        if isinstance(r, dict) and r.get("tight_over_loose") is not None
+    ]
+    if tl:
+        out.append("  MuJoCo-C tight / loose (CPU): " + ", ".join(tl))
+    ch = report.get("chain")
+    if ch is not None:
+        ratio = ch["ratio_generated_vs_mujoco_c"]
+        out.append(
+            f"{ch['joints']}-joint chain ({ch['duration_s']:g} s sampled, CPU, {ch['rounds']} rounds): generated / "
+            f"tight MuJoCo-C {'—' if ratio is None else format(ratio, '.3f')}, kernel / MuJoCo-C "
+            f"{ch['ratio_kernel_vs_mujoco_c']:.3f}; generated dynamics' first use "
+            f"{'—' if ch['first_use_s'] is None else format(ch['first_use_s'], '.1f')} s"
+            + (f" ({ch['generated_note']})" if ch.get("generated_note") else "")
+        )
+    return out

@@ -1,25 +1,33 @@
-"""The benchmark: controller step, closed-loop paper run, batch throughput and memory, as one report.
+"""The benchmark: controller step, closed-loop paper run, anchors, batch throughput and memory, as one report.
 
-Every figure is a median over repeated runs (``time.perf_counter``), and every comparison is a
-ratio of two figures measured in the same process run, ``ours / theirs`` (below 1: ours is faster):
+Every figure is a median over repeated runs, and every comparison is a ratio of two figures measured
+in the same process run, ``ours / theirs`` (below 1: ours is faster); the sides of a comparison run
+in alternating rounds (:mod:`ctc.bench.timing`: wall time and CPU time of each call):
 
 1. **controller step**: one call of the public API ``controller(q, v, q_des, v_des, a_des)``
    (computed torque, the paper's gains) against a bare ``pin.rnea`` call on the same inputs;
 2. **paper run**: 10 s at 1 ms RK4, sampled (1 ms zero-order hold) and continuous control,
-   ``ctc.simulate`` end to end (kernel, generated and Python engines; the generated dynamics'
+   ``ctc.simulate`` end to end (default, kernel, generated and Python engines; the generated dynamics'
    first use, writing and compiling them, timed apart in :mod:`ctc.bench.generated`), against a
    plain reference loop written here as a user would (RK4 with 4 ``pin.aba`` and 1 ``pin.rnea`` per
-   step; 4 of each in continuous control) and, when ``mujoco`` is installed, the same arm in MuJoCo
-   (its MJCF written here from the very ``pin.Model``). Each comparison checks that both end in
-   the same state, so that both solve the same problem;
-3. **batch**: cases per second for many cases sharing one model, one by one in Python
+   step; 4 of each in continuous control), and, when ``mujoco`` is installed, the same arm in MuJoCo
+   (its MJCF written here from the very ``pin.Model``) driven from Python and by the C loops of
+   :mod:`ctc.bench.mujoco_c` called in this process: ``ratio_vs_mujoco_c`` is ours ÷ the **tight** C
+   loop (τ = M y + bias from MuJoCo's own forward pass), CPU time, and ``ratio_vs_mujoco_c_loose`` ours ÷
+   the first, loose one (``mj_inverse``). Each comparison checks that both end in the same state;
+   ``python_around_share`` is the share of a default-engine call's wall time outside its compiled loop;
+3. **anchors** of issue 25: generated dynamics ÷ the tight C loop on a 30-joint chain
+   (:mod:`ctc.bench.chain`), ``ctc.sweep`` ÷ ``mujoco.rollout`` per case (:mod:`ctc.bench.rollout`),
+   the full plant ÷ the plain run on the default engine, start-up against the import floors
+   (:mod:`ctc.bench.processes`), and the benchmark's own wall time (``bench_wall_s``);
+4. **batch**: cases per second for many cases sharing one model, one by one in Python
    (``ctc.simulate(engine="python")``, a subset timed) and in the kernel (``run_batch``) with 1 and 2
    threads, the batch checked against single runs;
-4. **memory**: peak RSS (VmHWM) of the paper run and of the batch, each in a child process
+5. **memory**: peak RSS (VmHWM) of the paper run and of the batch, each in a child process
    (:mod:`ctc.bench.memory`).
 
 ``run_benchmark(quick=True)`` runs tiny sizes (seconds) with the same keys; :mod:`ctc.bench.report`
-holds the machine description, the goals and the table.
+holds the machine description, the goals (:data:`~ctc.bench.report.GOALS`: issue 25's table) and the table.
 """
 
 from __future__ import annotations
@@ -36,16 +44,18 @@ import numpy as np
 import pinocchio as pin
 
 from ctc.assembly import desired_grid, initial_state, steps_for
+from ctc.bench.chain import CHAIN_JOINTS, chain_anchor
 from ctc.bench.forward_dynamics import forward_dynamics
 from ctc.bench.generated import first_use
 from ctc.bench.memory import memory, peak_rss_mb
 from ctc.bench.mujoco import MUJOCO_NOTES, mujoco_loop, mujoco_model
-from ctc.bench.mujoco_c import build_program, run_program
+from ctc.bench.mujoco_c import MujocoC, MujocoEnd, build_library
 from ctc.bench.processes import whole_process
 from ctc.bench.reference import reference_loop
-from ctc.bench.report import GOALS, busy_cpu_s, format_table, goals, machine_info
+from ctc.bench.report import EARLIER_GOALS, GOALS, busy_cpu_s, format_table, goals, machine_info
+from ctc.bench.timing import interleaved
 from ctc.bench.urdf_check import urdf_check
-from ctc.controller import ComputedTorque
+from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque
 from ctc.engines.contract import LoopInput, LoopOutput
 from ctc.gains import Gains
 from ctc.names import EngineName
@@ -59,7 +69,9 @@ from ctc.simulation import default_controller, default_trajectory, simulate
 from ctc.trajectories import Trajectory
 
 __all__ = [
+    "EARLIER_GOALS",
     "FULL",
+    "FULL_PLANT_FRICTION_STEP",
     "GOALS",
     "QUICK",
     "ROBOTS",
@@ -107,16 +119,8 @@ QUICK = Sizes(200, 3, 0.05, 2, 1, 20, 0.05, 4, 1)
 
 
 def _interleaved(fns: dict[str, Callable[[], object]], repeats: int, warmup: bool = True) -> dict[str, float]:
-    """Median wall time [s] of each function, timed in turn in every round (machine drifts hit all alike)."""
-    for fn in fns.values() if warmup else ():
-        fn()
-    times: dict[str, list[float]] = {key: [] for key in fns}
-    for _ in range(repeats):
-        for key, fn in fns.items():
-            start = time.perf_counter()
-            fn()
-            times[key].append(time.perf_counter() - start)
-    return {key: statistics.median(t) for key, t in times.items()}
+    """Median wall time [s] of each function, timed in turn in every round (:func:`ctc.bench.timing.interleaved`)."""
+    return {key: t.wall_s for key, t in interleaved(fns, repeats, warmup).items()}
 
 
 def _median_time(fn: Callable[[], object], repeats: int, warmup: bool = True) -> float:
@@ -186,6 +190,11 @@ def controller_step(robot: Robot, calls: int, repeats: int, seed: int = 0) -> di
 # --- 2. paper run ----------------------------------------------------------------------------------
 
 
+#: What the C loops are (report["mujoco_c"]["note"]).
+MUJOCO_C_NOTE = (
+    "mujoco_loop.c built as a shared library against the wheel, called through ctypes in this process: tight "
+    "(tau = M y + bias from MuJoCo's own forward pass; ratio_vs_mujoco_c) and loose (mj_inverse; *_loose)"
+)
 #: What ``generated_wall_s`` measures.
 GENERATED_NOTE = (
     "engine 'generated': the kernel on the model's RNEA and forward dynamics generated as C and compiled once per "
@@ -208,35 +217,46 @@ def _generated_ready(robot: Robot) -> tuple[bool, str]:
     return True, GENERATED_NOTE
 
 
-def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c: Path | None = None) -> dict:
-    """Wall times and ratios of one paper run (``mode`` "sampled" or "continuous"), with end-state checks.
+def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c: MujocoC | None = None) -> dict:
+    """Times and ratios of one paper run (``mode`` "sampled" or "continuous"), with end-state checks.
+
+    Every side runs once per round, in turn (:func:`ctc.bench.timing.interleaved`, ``sizes.run_repeats``
+    rounds, medians); the ``*_wall_s`` figures are wall times, ``cpu_s`` holds the CPU times of the same
+    calls, and the ratios to MuJoCo from C are ratios of CPU times (steady under load).
 
     Args:
         robot: the robot.
         mode: "sampled" or "continuous".
         sizes: the sizes.
         mujoco_model: its ``mujoco.MjModel`` (None: no MuJoCo figures).
-        mujoco_c: the compiled ``mujoco_loop.c`` (:mod:`ctc.bench.mujoco_c`), or None.
+        mujoco_c: the compiled C loops (:class:`ctc.bench.mujoco_c.MujocoC`), or None.
 
     Returns:
         dict with wall_s (``ctc.simulate`` with the default engine, end to end), kernel_wall_s (engine "kernel"),
         generated_wall_s (engine "generated", None when it cannot run: see generated_note), generated_check (its
         end state against the kernel's, 1e-12), ratio_generated_vs_kernel, ratio_generated_vs_mujoco_c, loop_s (the
-        kernel loop's own time) and python_around_share
-        (1 − loop_s / kernel_wall_s), rtf (simulated / wall time), python_wall_s, reference_wall_s,
-        ratio_vs_reference, reference_check, mujoco_wall_s (from Python, callbacks reset), ratio_vs_mujoco,
-        mujoco_check, mujoco_c_wall_s (the C program's loop), ratio_vs_mujoco_c, mujoco_c_check (MuJoCo entries
-        None, with a note, when MuJoCo or the C program is missing), duration_s, dt_s, repeats.
+        kernel loop's own time), default_loop_s (the default engine's), python_around_share (the share of a
+        default-engine ``ctc.simulate`` call's wall time outside its compiled loop, median over the calls),
+        python_around_share_kernel (the same for engine "kernel"), rtf (simulated / wall time), python_wall_s,
+        reference_wall_s, ratio_vs_reference, reference_check, mujoco_wall_s (from Python, callbacks reset),
+        ratio_vs_mujoco, mujoco_check, mujoco_c_wall_s and mujoco_c_cpu_s (the tight C loop), ratio_vs_mujoco_c
+        (ours ÷ tight, CPU), mujoco_c_check, mujoco_c_loose_cpu_s, ratio_vs_mujoco_c_loose, mujoco_c_loose_check,
+        tight_over_loose (MuJoCo entries None, with a note, when MuJoCo or the C loops are missing), cpu_s (every
+        side's CPU time), clock, duration_s, dt_s, repeats.
     """
     duration, continuous = sizes.run_duration, mode == "continuous"
     ctrl, trajectory = default_controller(robot), default_trajectory(robot)
     period = None if continuous else DT
-    loops: list[float] = []
+    loops: dict[str, list[float]] = {"kernel": [], "auto": []}
+    around: dict[str, list[float]] = {"kernel": [], "auto": []}
 
     def ours(engine: EngineName) -> SimulationResult:
+        start = time.perf_counter()
         result = simulate(robot, ctrl, trajectory, duration=duration, dt=DT, control_period=period, engine=engine)
-        if engine == "kernel" and result.info.loop_s is not None:
-            loops.append(result.info.loop_s)
+        call = time.perf_counter() - start
+        if engine in loops and result.info.loop_s is not None:  # the loop's own wall time (steady clock, in C++)
+            loops[engine].append(result.info.loop_s)
+            around[engine].append(1.0 - result.info.loop_s / call)
         return result
 
     def plain():
@@ -251,11 +271,23 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
         timed["generated_wall_s"] = lambda: ours("generated")
     if mujoco_model is not None:
         timed["mujoco_wall_s"] = theirs
+    c_side = _c_loops(mujoco_c, mujoco_model, robot, trajectory, duration, continuous) if mujoco_model else None
+    if c_side is not None:
+        timed["mujoco_c_wall_s"] = lambda: c_side(True)
+        timed["mujoco_c_loose_wall_s"] = lambda: c_side(False)
+    if mujoco_model is not None:
+        import mujoco
+
+        mujoco.mj_resetCallbacks()  # the bindings' timer callback costs ~3 µs a step: not MuJoCo's own
     out: dict[str, Any] = {
         "duration_s": duration, "dt_s": DT, "repeats": sizes.run_repeats, "mujoco_wall_s": None,
-        "generated_wall_s": None,
+        "generated_wall_s": None, "mujoco_c_wall_s": None,
     }  # fmt: skip
-    out.update(_interleaved(timed, sizes.run_repeats))
+    times = interleaved(timed, sizes.run_repeats)
+    out.update({key: t.wall_s for key, t in times.items()})
+    cpu = out["cpu_s"] = {
+        ("ours" if key == "wall_s" else key.removesuffix("_wall_s")): t.cpu_s for key, t in times.items()
+    }
     out["python_wall_s"] = _median_time(lambda: ours("python"), sizes.python_run_repeats)
     end = ours("kernel")
     q_end, v_end = end.q[-1], end.v[-1]
@@ -263,17 +295,26 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
     out.update(
         engine=ours("auto").info.engine,  # the default engine's name
         generated_note=generated_note,
-        loop_s=statistics.median(loops),
+        loop_s=statistics.median(loops["kernel"]),
+        default_loop_s=statistics.median(loops["auto"]) if loops["auto"] else None,
+        python_around_share=statistics.median(around["auto"]) if around["auto"] else None,
+        python_around_share_kernel=statistics.median(around["kernel"]),
+        python_around_note="per default-engine ctc.simulate call: 1 - info.loop_s / the call's wall time "
+        "(perf_counter around the whole call; loop_s: steady_clock around the compiled loop on its thread), median",
         rtf=duration / wall,
         ratio_vs_reference=wall / out["reference_wall_s"],
         reference_check=_end_check(plain(), q_end, v_end, REFERENCE_TOL),
         ratio_vs_mujoco=None,
         mujoco_check=None,
-        mujoco_c_wall_s=None,
+        mujoco_c_cpu_s=None,
         ratio_vs_mujoco_c=None,
         mujoco_c_check=None,
+        mujoco_c_loose_cpu_s=None,
+        ratio_vs_mujoco_c_loose=None,
+        mujoco_c_loose_check=None,
+        tight_over_loose=None,
+        clock="wall: time.perf_counter; cpu_s and the ratios to MuJoCo-C: time.process_time (ctc.bench.timing)",
     )
-    out["python_around_share"] = 1.0 - out["loop_s"] / out["kernel_wall_s"]
     out.update(generated_check=None, ratio_generated_vs_kernel=None, ratio_generated_vs_mujoco_c=None)
     if generated:
         last = ours("generated")
@@ -285,22 +326,55 @@ def paper_run(robot: Robot, mode: str, sizes: Sizes, mujoco_model=None, mujoco_c
     out["ratio_vs_mujoco"] = wall / out["mujoco_wall_s"]
     out["mujoco_check"] = _end_check(theirs(), q_end, v_end, MUJOCO_TOL)
     out["mujoco_note"] = MUJOCO_NOTES[mode]
-    if mujoco_c is not None:
-        runs = [run_program(mujoco_c, mujoco_c.parent, robot, trajectory, duration, DT, continuous)
-                for _ in range(sizes.run_repeats)]  # fmt: skip
-        out["mujoco_c_wall_s"] = statistics.median(r.seconds for r in runs)
-        out["ratio_vs_mujoco_c"] = wall / out["mujoco_c_wall_s"]
-        out["mujoco_c_check"] = _end_check((runs[0].q, runs[0].v), q_end, v_end, MUJOCO_TOL)
-        if out["generated_wall_s"] is not None:
-            out["ratio_generated_vs_mujoco_c"] = out["generated_wall_s"] / out["mujoco_c_wall_s"]
+    if c_side is not None:
+        tight, loose = c_side(True), c_side(False)
+        out.update(
+            mujoco_c_cpu_s=cpu["mujoco_c"],
+            ratio_vs_mujoco_c=cpu["ours"] / cpu["mujoco_c"],
+            mujoco_c_check=_end_check(tight, q_end, v_end, MUJOCO_TOL),
+            mujoco_c_loose_cpu_s=cpu["mujoco_c_loose"],
+            ratio_vs_mujoco_c_loose=cpu["ours"] / cpu["mujoco_c_loose"],
+            mujoco_c_loose_check=_end_check(loose, q_end, v_end, MUJOCO_TOL),
+            mujoco_c_tight_vs_loose_check=_end_check(tight, loose.q, loose.v, MUJOCO_TOL),
+            tight_over_loose=cpu["mujoco_c"] / cpu["mujoco_c_loose"],
+        )
+        if generated:
+            out["ratio_generated_vs_mujoco_c"] = cpu["generated"] / cpu["mujoco_c"]
     return out
+
+
+def _c_loops(
+    loops: MujocoC | None, model: Any, robot: Robot, trajectory: Trajectory, duration: float, continuous: bool
+) -> Callable[[bool], MujocoEnd] | None:
+    """The C loops on this run: a function of ``tight`` that runs one (its desired motion set first) and ends."""
+    if loops is None:
+        return None
+    import mujoco
+
+    n = round(duration / DT)
+    s = trajectory.sample(np.arange(2 * n + 1) * (DT / 2))
+    data = mujoco.MjData(model)
+    kp, kd = np.full(robot.nv, PAPER_KP), np.full(robot.nv, PAPER_KD)
+
+    def run(tight: bool) -> MujocoEnd:
+        loops.set_desired(s.q, s.v, s.a, DT)  # the library holds one motion: each run sets its own (µs)
+        loops.run(model, data, s.q[0], s.v[0], kp, kd, n, continuous, tight)
+        return MujocoC.end(data)
+
+    return run
+
+
+#: Plant settings of the full plant's friction step, passed to ``build_plant`` (the hook for an implicit or
+#: event-aware dry-friction step once the plant has such a setting, e.g. ``{"friction_step": "implicit"}``).
+FULL_PLANT_FRICTION_STEP: dict[str, Any] = {}
 
 
 def full_plant(robot: Robot) -> tuple[Plant, Sensor]:
     """The paper run's plant with every term the issue names: friction, disturbance, a payload, sensor noise.
 
     Viscous 0.8/0.5 N m s/rad and dry friction 0.6/0.4 N m (ε = 1e-3 rad/s, sub-stepped near velocity
-    reversals), τ_d = 0.3 N m + a 2 Hz sine + 20 Hz filtered noise, 0.5 kg on the forearm, 1e-4 rad noise.
+    reversals), τ_d = 0.3 N m + a 2 Hz sine + 20 Hz filtered noise, 0.5 kg on the forearm, 1e-4 rad noise;
+    and :data:`FULL_PLANT_FRICTION_STEP`.
     """
     nv = robot.nv
     dist = (
@@ -310,16 +384,22 @@ def full_plant(robot: Robot) -> tuple[Plant, Sensor]:
     )
     viscous, coulomb = [0.8, 0.5][:nv] + [0.5] * max(0, nv - 2), [0.6, 0.4][:nv] + [0.4] * max(0, nv - 2)
     payload = Payload("link2", 0.5, (0.0, 0.0, -0.2))
-    plant = build_plant(robot, viscous=viscous, coulomb=coulomb, payload=[payload], disturbance=dist)
+    plant = build_plant(robot, viscous=viscous, coulomb=coulomb, payload=[payload], disturbance=dist,
+                        **FULL_PLANT_FRICTION_STEP)  # fmt: skip
     return plant, Sensor(position_noise=1e-4, seed=1)
 
 
 def full_plant_run(robot: Robot, sizes: Sizes) -> dict:
     """The sampled paper run on the full plant (:func:`full_plant`) against the plain (rigid) paper run.
 
+    The four runs (full and plain plant, default engine and kernel) alternate in rounds
+    (:func:`ctc.bench.timing.interleaved`); the ratios are of CPU times.
+
     Returns:
-        dict with wall_s (kernel, full plant), plain_kernel_wall_s (kernel, rigid plant), ratio_vs_plain_kernel,
-        python_wall_s (the Python loop on the full plant) and kernel_speedup_vs_python, duration_s, dt_s.
+        dict with default_wall_s (default engine, full plant), plain_default_wall_s (default engine, rigid plant),
+        ratio_vs_plain (their CPU-time ratio: the goal's figure), engines (the engine "auto" took for each), wall_s
+        (kernel, full plant), plain_kernel_wall_s (kernel, rigid plant), ratio_vs_plain_kernel, python_wall_s (the
+        Python loop on the full plant) and kernel_speedup_vs_python, cpu_s, duration_s, dt_s.
     """
     plant, sensor = full_plant(robot)
     duration, trajectory = sizes.run_duration, default_trajectory(robot)
@@ -328,20 +408,29 @@ def full_plant_run(robot: Robot, sizes: Sizes) -> dict:
         return simulate(target, default_controller(robot), trajectory, duration=duration, dt=DT, control_period=DT,
                         engine=engine, sensor=sensor if noisy else None)  # fmt: skip
 
-    timed = _interleaved(
-        {"wall_s": lambda: run(plant, "kernel", True), "plain_kernel_wall_s": lambda: run(robot, "kernel", False)},
+    t = interleaved(
+        {
+            "default_wall_s": lambda: run(plant, "auto", True),
+            "plain_default_wall_s": lambda: run(robot, "auto", False),
+            "wall_s": lambda: run(plant, "kernel", True),
+            "plain_kernel_wall_s": lambda: run(robot, "kernel", False),
+        },
         sizes.run_repeats,
     )
     python = _median_time(lambda: run(plant, "python", True), sizes.python_run_repeats)
     return {
-        **timed,
-        "ratio_vs_plain_kernel": timed["wall_s"] / timed["plain_kernel_wall_s"],
+        **{key: x.wall_s for key, x in t.items()},
+        "cpu_s": {key.removesuffix("_wall_s"): x.cpu_s for key, x in t.items()},
+        "ratio_vs_plain": t["default_wall_s"].cpu_s / t["plain_default_wall_s"].cpu_s,
+        "engines": {"full": run(plant, "auto", True).info.engine, "plain": run(robot, "auto", False).info.engine},
+        "ratio_vs_plain_kernel": t["wall_s"].wall_s / t["plain_kernel_wall_s"].wall_s,
         "python_wall_s": python,
-        "kernel_speedup_vs_python": python / timed["wall_s"],
+        "kernel_speedup_vs_python": python / t["wall_s"].wall_s,
         "duration_s": duration,
         "dt_s": DT,
         "terms": "viscous + dry friction (sub-stepped), constant + sine + noise disturbance, 0.5 kg payload, "
         "1e-4 rad position noise",
+        "friction_step": dict(FULL_PLANT_FRICTION_STEP),
     }
 
 
@@ -487,13 +576,13 @@ def child_workload(name: str, quick: bool, threads: int = 2) -> dict:
 # --- the report ------------------------------------------------------------------------------------
 
 
-def _mujoco_program(folder: Path) -> tuple[Path | None, str | None]:
-    """The compiled ``mujoco_loop.c`` in ``folder``, or None and why not."""
+def _mujoco_loops(folder: Path) -> tuple[MujocoC | None, str | None]:
+    """The compiled C loops of ``mujoco_loop.c`` (a library in ``folder``, loaded), or None and why not."""
     from ctc.exceptions import CtcError
 
     try:
-        return build_program(folder), None
-    except CtcError as err:
+        return MujocoC(build_library(folder)), None
+    except (CtcError, OSError) as err:
         return None, str(err)
 
 
@@ -505,8 +594,15 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
         threads: the batch's thread count besides 1 and 2.
         progress: called with a short text before each part.
     """
+    start = time.perf_counter()
     sizes = QUICK if quick else FULL
-    say = progress or (lambda text: None)
+    parts: list[tuple[str, float]] = []  # (what, when it started [s since start])
+
+    def say(text: str) -> None:
+        parts.append((text, time.perf_counter() - start))
+        if progress is not None:
+            progress(text)
+
     robots = load_robots()
     report: dict = {"quick": quick, "sizes": asdict(sizes), "machine": machine_info(), "controller_step": {}}
     for key, robot in robots.items():
@@ -516,13 +612,17 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
     report["generated"] = first_use(robots)
     report["paper_run"] = {}
     with tempfile.TemporaryDirectory(prefix="ctc-bench-mujoco-") as tmp:
-        program, why = _mujoco_program(Path(tmp))
-        report["mujoco_c"] = {"built": program is not None, "note": why or "mujoco_loop.c built against the wheel"}
+        loops, why = _mujoco_loops(Path(tmp))
+        report["mujoco_c"] = {"built": loops is not None, "note": why or MUJOCO_C_NOTE}
         for key, robot in robots.items():
             model = mujoco_model(robot)
             for mode in MODES:
                 say(f"paper run: {key}, {mode}")
-                report["paper_run"].setdefault(key, {})[mode] = paper_run(robot, mode, sizes, model, program)
+                report["paper_run"].setdefault(key, {})[mode] = paper_run(robot, mode, sizes, model, loops)
+        if loops is not None:
+            say(f"generated dynamics on a {CHAIN_JOINTS}-joint chain against MuJoCo-C (first use, then rounds)")
+            report["chain"] = chain_anchor(loops, sizes.run_repeats, quick)
+        report["sweep"] = _sweeps(quick, say, loops)
     say("paper run: two_link, sampled, full plant")
     report["paper_run"]["two_link"]["sampled_full_plant"] = full_plant_run(robots["two_link"], sizes)
     say("batch")
@@ -534,19 +634,27 @@ def run_benchmark(quick: bool = False, threads: int = 2, progress: Callable[[str
     report["forward_dynamics"] = forward_dynamics(repeats=1, steps=50, dofs=(2, 7)) if quick else forward_dynamics()
     say("memory")
     report["memory"] = memory(quick, threads)
-    say("whole processes: ctc simulate against the plain loop")
+    say("whole processes: ctc simulate against the plain loop, start-up against the import floors")
     report["whole_process"] = whole_process(quick)
-    report["sweep"] = _sweeps(quick, say)
+    report["bench_wall_s"] = time.perf_counter() - start
+    ends = [when for _, when in parts[1:]] + [report["bench_wall_s"]]
+    report["parts_s"] = {text: end - when for (text, when), end in zip(parts, ends, strict=True)}
     report["goals"] = goals(report)
+    report["earlier_goals"] = goals(report, EARLIER_GOALS)
     return report
 
 
-def _sweeps(quick: bool, say: Callable[[str], None]) -> dict:
-    """The ``sweep`` keys (:func:`ctc.bench.sweep.sweep_bench`), or a note where pyarrow is missing."""
+def _sweeps(quick: bool, say: Callable[[str], None], loops: MujocoC | None) -> dict:
+    """The ``sweep`` keys (:func:`ctc.bench.sweep.sweep_bench`, and the rollout anchor), or a note without pyarrow."""
     from importlib.util import find_spec
 
     if find_spec("pyarrow") is None:
         return {"note": "not measured: sweeps need pyarrow (pip install 'ctc[sweep]')"}
+    from ctc.bench.rollout import rollout_anchor
     from ctc.bench.sweep import sweep_bench
 
-    return sweep_bench(quick, say)
+    out = sweep_bench(quick, say)
+    if loops is not None:
+        out["mujoco_rollout"] = anchor = rollout_anchor(loops, quick, say)
+        out["per_case_vs_mujoco_rollout"] = anchor["per_case_vs_mujoco_rollout"]
+    return out
