@@ -343,6 +343,7 @@ def plant_terms(
         return None, {"every_step": 1, "near_stick": 1}
     samples = np.vstack([q0, grid.q[:: max(1, len(grid.q) // 50)]])
     every, stiff, lam = plant.substeps(samples, dt, cancelled)
+    step = plant.friction_step_for(cancelled)
     terms = PlantTerms(
         plant.friction,
         plant.disturbance_on(half_step_times(n, dt)),
@@ -350,8 +351,9 @@ def plant_terms(
         plant.actuator_time_constant,
         every,
         stiff,
+        step,
     )
-    return terms, {"every_step": every, "near_stick": stiff, "stiffness_per_s": lam}
+    return terms, {"every_step": every, "near_stick": stiff, "stiffness_per_s": lam, "friction_step": step}
 
 
 def _terms_key(plant: Plant, q0: np.ndarray, dt: float, cancelled: Friction | None, grid: DesiredGrid) -> tuple:
@@ -363,7 +365,7 @@ def _terms_key(plant: Plant, q0: np.ndarray, dt: float, cancelled: Friction | No
     )
     return (
         id(plant.robot.model), id(grid), q0.tobytes(), dt, f.viscous.tobytes(), f.coulomb.tobytes(), f.smoothing,
-        limit, plant.actuator_time_constant, back,
+        limit, plant.actuator_time_constant, back, plant.friction_step,
     )  # fmt: skip
 
 

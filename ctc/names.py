@@ -16,6 +16,7 @@ __all__ = [
     "EXECUTORS",
     "FORWARD_DYNAMICS",
     "FRICTION_COMPENSATIONS",
+    "FRICTION_STEPS",
     "GEOMETRY_KINDS",
     "JOINT_SPACE_KINDS",
     "KERNEL_STATUSES",
@@ -31,6 +32,7 @@ __all__ = [
     "ExecutorName",
     "ForwardDynamics",
     "FrictionCompensation",
+    "FrictionStep",
     "GainValue",
     "GeometryKind",
     "KernelStatus",
@@ -64,6 +66,12 @@ TaskKind = Literal["position", "pose"]
 #: velocity ("desired"), or nothing ("none": the paper's eq. (2) literally).
 FrictionCompensation = Literal["model", "desired", "none"]
 FRICTION_COMPENSATIONS: tuple[FrictionCompensation, ...] = get_args(FrictionCompensation)
+
+#: How the engines integrate the plant's friction F(q̇) (``[plant] friction_step``): inside classical RK4, cut into
+#: sub-steps near a velocity reversal of a joint with dry friction ("substep"), or by an L-stable implicit step of
+#: its own, Strang-split from RK4 on the rest of eq. (1) ("implicit", :mod:`ctc.plant.friction_step`).
+FrictionStep = Literal["substep", "implicit"]
+FRICTION_STEPS: tuple[FrictionStep, ...] = get_args(FrictionStep)
 
 #: The velocity a controller measures: the true one, or the low-passed backward difference of the
 #: measured positions over the control period (sampled control).

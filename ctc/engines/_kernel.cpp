@@ -28,7 +28,10 @@
 //   plant (eq. 1): qdot = v, vdot = aba(P, q, v, tau_a - F(v) - tau_d), tau_a the (lagged) applied torque
 //   continuous control: stage torques at (q_k, v_k, 2k), (q2, v2, 2k+1), (q3, v3, 2k+1), (q4, v4, 2k+2);
 //   sampled control (hold m): tau(q_k, v_k, 2k) when k % m == 0, held over every stage of the step;
-//   a step is cut into sub-steps where stiff terms need them (dry friction near a velocity reversal).
+//   a step is cut into sub-steps where stiff terms need them (dry friction near a velocity reversal); or, with the
+//   implicit friction step (ctc/plant/friction_step.py), such a step takes F(v) out of its stages: a0 = the rest's
+//   acceleration at (q_k, v_k), v <- SDIRK2 of v' = a0 - M(q)^-1 F(v) over dt/2, RK4 of the rest minus a0, the same
+//   half-step at q_{k+1} (balanced Strang splitting; FrictionSolver).
 //   The desired arrays may hold the whole-step grid t_k = k dt only (N+1 rows; sampled control reads no other), and
 //   the record every r-th row only (rows k = 0, r, 2r, ...); the run's statistics (max |v|, |tau|, |e|, rms e,
 //   q's range) cover every step.
@@ -86,6 +89,8 @@ enum Compensation { COMP_MODEL = 0, COMP_DESIRED = 1, COMP_NONE = 2 };
 const char* const FRICTION_COMPENSATIONS[] = {"model", "desired", "none"};
 enum Velocity { VEL_EXACT = 0, VEL_DIFFERENCE = 1 };
 const char* const VELOCITY_ESTIMATES[] = {"exact", "difference"};
+enum FrictionStepKind { STEP_SUBSTEP = 0, STEP_IMPLICIT = 1 };  // how the plant's friction is integrated
+const char* const FRICTION_STEPS[] = {"substep", "implicit"};
 enum ForwardDynamics { FD_ABA = 0, FD_CRBA = 1 };  // crba: M = crba, M a = u - nle by a dense Cholesky
 const char* const FORWARD_DYNAMICS[] = {"aba", "crba"};
 enum Status { COMPLETED = 0, NON_FINITE = 1, TAU_BOUND = 2, V_BOUND = 3, ERROR = 4, INTERRUPTED = 5 };
@@ -170,6 +175,83 @@ inline void project_consistent(Vec& phi) {
   }
 }
 
+// The friction sub-problem v' = a0 - M^-1 F(v) (q frozen) by the two-stage SDIRK of ctc/plant/friction_step.py, in the
+// order of its friction_flow and solve_stage: gamma = 1 + 1/sqrt(2) (L-stable, R(z) > 0 for z < 0), each stage
+// M (x - b) + c F(x) = 0 (c = h gamma) by Newton on M + c diag(F'(x)), a long step (max |dx| > eps) halved until
+// r(x + s dx).dx <= eta |r(x).dx|, stopped after a whole step with max |dx| <= tol (eps + max |x|).
+class FrictionSolver {
+ public:
+  static constexpr double GAMMA = 1.0 + 0.70710678118654752440;  // 1 + 1/sqrt(2), as friction_step.py's GAMMA
+  static constexpr double NEWTON_TOL = 1e-13;
+  static constexpr long MAX_NEWTON = 60;
+  static constexpr long MAX_HALVINGS = 40;
+  static constexpr double LINE_SEARCH_SLOPE = 1e-3;
+
+  explicit FrictionSolver(long nv)
+      : x1_(nv), b_(nv), shift_(nv), r_(nv), r_new_(nv), th_(nv), th_new_(nv), delta_(nv), x_new_(nv), d_(nv),
+        jac_(nv, nv), llt_(nv) {}
+
+  // out = v+ after h [s] from v (nv,), M (nv, nv) the inertia, a0 (nv,) the balance [rad/s^2].
+  void flow(const Mat& m, const Vec& v, double h, const Friction& f, const Vec& a0, Vec& out) {
+    const double c = h * GAMMA;
+    shift_ = c * a0;
+    b_ = v + shift_;
+    x1_ = v;
+    solve_stage(m, c, f, x1_);
+    b_ = v + ((1.0 - GAMMA) / GAMMA) * (x1_ - v);
+    b_ += shift_;
+    out = x1_;
+    solve_stage(m, c, f, out);
+  }
+
+ private:
+  // r = M (x - b) + c F(x), th = tanh(x / eps)
+  void residual(const Mat& m, double c, const Friction& f, const Vec& x, Vec& r, Vec& th) {
+    for (long i = 0; i < x.size(); ++i) th[i] = std::tanh(x[i] / f.eps);
+    d_ = x - b_;
+    r.noalias() = m * d_;
+    r += c * (f.viscous.cwiseProduct(x) + f.coulomb.cwiseProduct(th));
+  }
+
+  // x: the first guess, then the root of M (x - b_) + c F(x) = 0.
+  void solve_stage(const Mat& m, double c, const Friction& f, Vec& x) {
+    const double eps = f.eps;
+    residual(m, c, f, x, r_, th_);
+    for (long it = 0; it < MAX_NEWTON; ++it) {
+      jac_ = m;
+      for (long i = 0; i < x.size(); ++i)
+        jac_(i, i) += c * (f.viscous[i] + f.coulomb[i] * (1.0 - th_[i] * th_[i]) / eps);  // M + c diag(F'(x))
+      llt_.compute(jac_);
+      delta_ = llt_.solve(r_);
+      delta_ = -delta_;
+      const double longest = delta_.size() ? delta_.cwiseAbs().maxCoeff() : 0.0;
+      x_new_ = x + delta_;
+      residual(m, c, f, x_new_, r_new_, th_new_);
+      bool whole = true;
+      if (longest > eps) {
+        const double slope0 = std::abs(r_.dot(delta_));
+        double s = 1.0;
+        long halvings = 0;
+        while (r_new_.dot(delta_) > LINE_SEARCH_SLOPE * slope0 && halvings < MAX_HALVINGS) {
+          s *= 0.5;
+          ++halvings;
+          x_new_ = x + s * delta_;
+          residual(m, c, f, x_new_, r_new_, th_new_);
+        }
+        whole = halvings == 0;
+      }
+      x = x_new_;
+      r_.swap(r_new_);
+      th_.swap(th_new_);
+      if (whole && longest <= NEWTON_TOL * (eps + (x.size() ? x.cwiseAbs().maxCoeff() : 0.0))) break;
+    }
+  }
+
+  Vec x1_, b_, shift_, r_, r_new_, th_, th_new_, delta_, x_new_, d_;
+  Mat jac_;
+  Eigen::LLT<Mat> llt_;
+};
+
 // One closed-loop run; the Python wrapper has checked every shape and value.
 struct Case {
   LawSpec law;
@@ -186,6 +268,7 @@ struct Case {
   Vec torque_limit;    // (nv,), or size 0: none
   double lag;          // first-order actuator time constant [s]; 0: none
   long substeps, stiff_substeps;
+  int friction_step;  // STEP_SUBSTEP or STEP_IMPLICIT
   // The sensor: position noise on the half-step grid, encoder steps per dof, velocity estimate.
   RowMap noise;    // (2N+1, nv), or no rows: none
   Vec resolution;  // (nv,), or size 0: none
@@ -424,15 +507,16 @@ class Loop {
   Loop(const Model& plant, const Model& controller, const Case& c)
       : c_(c), model_(plant), data_(plant), law_(controller, c.law), nv_(plant.nv), lag_(c.lag > 0),
         adaptive_(law_.adaptive()), integrate_phi_(adaptive_ && c.hold == 0), project_(adaptive_ && c.law.project),
-        task_(law_.task_space()) {
+        task_(law_.task_space()), implicit_(c.friction.active && c.friction_step == STEP_IMPLICIT), solver_(plant.nv) {
     const long np = c.law.phi0.size();
     for (Vec* x : {&phi_, &phi2_, &phi3_, &phi4_, &phi_cmd_, &dphi1_, &dphi2_, &dphi3_, &dphi4_}) x->setZero(np);
     const long nq = plant.nq;
     for (Vec* x : {&q2_, &q3_, &q4_, &qm_, &q_prev_, &qd_}) x->resize(nq);
     for (Vec* x : {&v2_, &v3_, &v4_, &a1_, &a2_, &a3_, &a4_, &ta_, &ta2_, &ta3_, &ta4_, &dta1_, &dta2_, &dta3_,
                    &dta4_, &tin_, &tin2_, &tin3_, &tin4_, &cmd_, &applied_cmd_, &dq_, &u_, &d_, &n_, &vm_, &est_,
-                   &vd_, &ad_, &raw_, &tin_stage_, &dqd_})
+                   &vd_, &ad_, &raw_, &tin_stage_, &dqd_, &a0_, &dta0_, &vf_})
       x->resize(nv_);
+    inertia_.resize(nv_, nv_);
     dta1_.setZero();
     dta2_.setZero();
     dta3_.setZero();
@@ -671,13 +755,15 @@ class Loop {
   }
 
   // The plant of eq. (1): acc = M^-1 (applied - F(v) - tau_d(p) - C v - G), and the actuator lag's rate.
-  void derivative(const Vec& q, const Vec& v, const Vec& ta, GridPos p, const Vec& tin, Vec& acc, Vec& dta) {
+  // Without friction: the rest of eq. (1), the RK4 part of the implicit friction step.
+  void derivative(const Vec& q, const Vec& v, const Vec& ta, GridPos p, const Vec& tin, Vec& acc, Vec& dta,
+                  bool friction = true) {
     const Vec& applied = lag_ ? ta : tin;
     if (!c_.friction.active && !c_.disturbance.rows()) {
       forward(q, v, applied, acc);
     } else {
       u_ = applied;
-      if (c_.friction.active) c_.friction.add_to(v, -1.0, u_);
+      if (c_.friction.active && friction) c_.friction.add_to(v, -1.0, u_);
       if (c_.disturbance.rows()) {
         sample(c_.disturbance, p, d_);
         u_ -= d_;
@@ -704,45 +790,62 @@ class Loop {
     llt_.solveInPlace(acc);
   }
 
+  // True when step k is near a velocity reversal of a joint with dry friction (a1_ known).
+  bool near_stick(const Vec& v) const {
+    for (long i = 0; i < nv_; ++i)
+      if (c_.friction.coulomb[i] > 0 && std::abs(v[i]) <= c_.dt * std::abs(a1_[i]) + STICK_BAND * c_.friction.eps)
+        return true;
+    return false;
+  }
+
   // Sub-steps of step k: more near a velocity reversal of a joint with dry friction (a1_ known).
   long substeps_of(const Vec& v) const {
-    if (c_.stiff_substeps > c_.substeps)
-      for (long i = 0; i < nv_; ++i)
-        if (c_.friction.coulomb[i] > 0 &&
-            std::abs(v[i]) <= c_.dt * std::abs(a1_[i]) + STICK_BAND * c_.friction.eps)
-          return c_.stiff_substeps;
+    if (c_.stiff_substeps > c_.substeps && near_stick(v)) return c_.stiff_substeps;
     return c_.substeps;
   }
 
   // Classical RK4 over step k in m sub-steps, on the configuration manifold, in place on (q, v, ta_, phi_); the
   // first stage (a1_, dta1_, dphi1_ with input tin_) is known. Under sampled control phi_ is held (phi2_.. unused).
   void rk4_step(long k, Vec& q, Vec& v) {
+    const bool implicit = implicit_ && near_stick(v);  // the implicit friction step near a reversal only
+    if (!implicit) inertia_valid_ = false;              // q moves on: the cached M(q) is no longer of it
     const long m = substeps_of(v);
     const double h = c_.dt / m, h2 = 0.5 * h, h6 = h / 6.0;
     const Vec& phi2 = integrate_phi_ ? phi2_ : phi_;
     const Vec& phi3 = integrate_phi_ ? phi3_ : phi_;
     const Vec& phi4 = integrate_phi_ ? phi4_ : phi_;
+    const bool friction = !implicit;  // the implicit step: F(v) out of the stages, in a half-step before and after
+    if (implicit) {
+      derivative(q, v, ta_, {2 * k, 0.0}, tin_, a0_, dta0_, false);
+      friction_half_step(q, v, true);
+    }
     for (long s = 0; s < m; ++s) {
       const GridPos p0 = grid_pos(k, s, m, 0), p1 = grid_pos(k, s, m, 1), p2 = grid_pos(k, s, m, 2);
-      if (s > 0) derivative(q, v, ta_, p0, stage_torque(q, v, phi_, p0, tin_stage_, dphi1_), a1_, dta1_);
+      if (s > 0 || implicit) {
+        derivative(q, v, ta_, p0, stage_torque(q, v, phi_, p0, tin_stage_, dphi1_), a1_, dta1_, friction);
+        if (implicit) a1_ -= a0_;
+      }
       dq_ = h2 * v;
       pinocchio::integrate(model_, q, dq_, q2_);
       v2_ = v + h2 * a1_;
       if (lag_) ta2_ = ta_ + h2 * dta1_;
       if (integrate_phi_) phi2_ = phi_ + h2 * dphi1_;
-      derivative(q2_, v2_, ta2_, p1, stage_torque(q2_, v2_, phi2, p1, tin2_, dphi2_), a2_, dta2_);
+      derivative(q2_, v2_, ta2_, p1, stage_torque(q2_, v2_, phi2, p1, tin2_, dphi2_), a2_, dta2_, friction);
+      if (implicit) a2_ -= a0_;
       dq_ = h2 * v2_;
       pinocchio::integrate(model_, q, dq_, q3_);
       v3_ = v + h2 * a2_;
       if (lag_) ta3_ = ta_ + h2 * dta2_;
       if (integrate_phi_) phi3_ = phi_ + h2 * dphi2_;
-      derivative(q3_, v3_, ta3_, p1, stage_torque(q3_, v3_, phi3, p1, tin3_, dphi3_), a3_, dta3_);
+      derivative(q3_, v3_, ta3_, p1, stage_torque(q3_, v3_, phi3, p1, tin3_, dphi3_), a3_, dta3_, friction);
+      if (implicit) a3_ -= a0_;
       dq_ = h * v3_;
       pinocchio::integrate(model_, q, dq_, q4_);
       v4_ = v + h * a3_;
       if (lag_) ta4_ = ta_ + h * dta3_;
       if (integrate_phi_) phi4_ = phi_ + h * dphi3_;
-      derivative(q4_, v4_, ta4_, p2, stage_torque(q4_, v4_, phi4, p2, tin4_, dphi4_), a4_, dta4_);
+      derivative(q4_, v4_, ta4_, p2, stage_torque(q4_, v4_, phi4, p2, tin4_, dphi4_), a4_, dta4_, friction);
+      if (implicit) a4_ -= a0_;
       dq_ = h6 * (v + 2.0 * v2_ + 2.0 * v3_ + v4_);
       pinocchio::integrate(model_, q, dq_, q2_);
       q = q2_;
@@ -750,6 +853,19 @@ class Loop {
       if (lag_) ta_ = ta_ + h6 * (dta1_ + 2.0 * dta2_ + 2.0 * dta3_ + dta4_);
       if (integrate_phi_) phi_ = phi_ + h6 * (dphi1_ + 2.0 * dphi2_ + 2.0 * dphi3_ + dphi4_);
     }
+    if (implicit) friction_half_step(q, v, false);
+  }
+
+  // v after the friction sub-problem v' = a0_ - M(q)^-1 F(v) over dt/2 (python_loop.py's friction_half_step); M(q)
+  // taken at the start of a step when the end of the one before has not left it, else afresh.
+  void friction_half_step(const Vec& q, Vec& v, bool start) {
+    if (!start || !inertia_valid_) {
+      pinocchio::crba(model_, data_, q);  // the upper triangle of data.M
+      inertia_ = data_.M.selfadjointView<Eigen::Upper>();
+      inertia_valid_ = true;
+    }
+    vf_ = v;
+    solver_.flow(inertia_, vf_, 0.5 * c_.dt, c_.friction, a0_, v);
   }
 
   int check(const Vec& q, const Vec& v, const Vec& tau) const {
@@ -767,6 +883,10 @@ class Loop {
   const bool lag_;
   const bool adaptive_, integrate_phi_, project_;  // the law has estimates; RK4 on them; project them
   const bool task_;                                  // a task-space law (its target read from the task arrays)
+  const bool implicit_;                              // the implicit friction step (FrictionSolver)
+  FrictionSolver solver_;
+  Mat inertia_;                                      // M(q) of the current q (implicit friction step)
+  bool inertia_valid_ = false;
   TaskTarget target_;
   std::vector<Encoder> encoders_;
   Eigen::LLT<Mat> llt_;
@@ -775,6 +895,7 @@ class Loop {
   Vec v2_, v3_, v4_, a1_, a2_, a3_, a4_, ta_, ta2_, ta3_, ta4_, dta1_, dta2_, dta3_, dta4_;
   Vec dqd_, tin_, tin2_, tin3_, tin4_, tin_stage_, cmd_, applied_cmd_, dq_, u_, d_, n_, vm_, est_, vd_, ad_, raw_;
   Vec phi_, phi2_, phi3_, phi4_, phi_cmd_, dphi1_, dphi2_, dphi3_, dphi4_;  // (p,) estimates and their rates
+  Vec a0_, dta0_, vf_;  // the implicit friction step's balance a0 [rad/s^2], (unused) lag rate, velocity before a half
 };
 
 void run_case(const Model& plant, const Model& controller, const Case& c, Record& r) {
@@ -904,6 +1025,7 @@ Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
               bp::extract<double>(d["lag"]),
               bp::extract<long>(d["substeps"]),
               bp::extract<long>(d["stiff_substeps"]),
+              bp::extract<int>(d["friction_step"]),
               optional_read(views, d["noise"], rows, nv, "noise"),
               resolution.is_none() ? Vec() : Vec(bp::extract<Vec>(resolution)()),
               bp::extract<int>(d["velocity"]),
@@ -1039,6 +1161,7 @@ BOOST_PYTHON_MODULE(_kernel) {
   bp::scope().attr("FRICTION_COMPENSATIONS") = table(ctc_kernel::FRICTION_COMPENSATIONS);
   bp::scope().attr("VELOCITY_ESTIMATES") = table(ctc_kernel::VELOCITY_ESTIMATES);
   bp::scope().attr("FORWARD_DYNAMICS") = table(ctc_kernel::FORWARD_DYNAMICS);
+  bp::scope().attr("FRICTION_STEPS") = table(ctc_kernel::FRICTION_STEPS);
   bp::scope().attr("STATUS_NAMES") = table(ctc_kernel::STATUS_NAMES);
   bp::def("run_batch", &ctc_kernel::run_batch,
           (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"), bp::arg("records"), bp::arg("threads")),

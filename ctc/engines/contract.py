@@ -37,6 +37,7 @@ from ctc.names import (
     EngineName,
     ForwardDynamics,
     FrictionCompensation,
+    FrictionStep,
     RecordExtra,
     RunStatus,
     VelocityEstimate,
@@ -359,6 +360,9 @@ class PlantTerms:
         substeps: RK4 sub-steps of every step (≥ 1): more when a stiff term needs them everywhere.
         stiff_substeps: sub-steps of a step near a velocity reversal of a joint with dry friction,
             |v_i| ≤ dt |a_i| + 4 ε (≥ substeps).
+        friction_step: "substep" (F(q̇) in the RK4 derivative) or "implicit" (on a step near a velocity
+            reversal, F(q̇) out of it, in an L-stable step of its own before and after the RK4 step:
+            :mod:`ctc.plant.friction_step`).
     """
 
     friction: Friction
@@ -367,6 +371,7 @@ class PlantTerms:
     actuator_time_constant: float = 0.0
     substeps: int = 1
     stiff_substeps: int = 1
+    friction_step: FrictionStep = "substep"
 
     @classmethod
     def rigid(cls, nv: int) -> PlantTerms:

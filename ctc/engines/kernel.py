@@ -77,6 +77,7 @@ from ctc.names import (
     CONTROLLER_KINDS,
     FORWARD_DYNAMICS,
     FRICTION_COMPENSATIONS,
+    FRICTION_STEPS,
     KERNEL_STATUSES,
     VELOCITY_ESTIMATES,
     DivergenceCause,
@@ -500,6 +501,7 @@ def _pack(inp: LoopInput, law: KernelLaw, where: str) -> dict[str, Any]:
         "lag": float(terms.actuator_time_constant),
         "substeps": int(terms.substeps),
         "stiff_substeps": int(terms.stiff_substeps),
+        "friction_step": _friction_step(terms.friction_step),
         "noise": sensor.noise,
         "resolution": sensor.resolution,
         "velocity": VELOCITY_ESTIMATES.index(sensor.velocity),
@@ -509,6 +511,19 @@ def _pack(inp: LoopInput, law: KernelLaw, where: str) -> dict[str, Any]:
         **_generated(inp, law),
         **_task_arrays(inp, law, rows, where),
     }
+
+
+def _friction_step(step: str) -> int:
+    """The index of the plant's friction step in the kernel's FRICTION_STEPS (a kernel built before it: substep only).
+
+    Raises:
+        InvalidSimulation: "implicit" asked of a kernel that predates it (rebuild it with pip install -e .).
+    """
+    if step != "substep" and getattr(_kernel, "FRICTION_STEPS", None) != FRICTION_STEPS:
+        raise InvalidSimulation(
+            f"plant friction_step {step!r}: ctc.engines._kernel predates it, rebuild it with pip install -e ."
+        )
+    return FRICTION_STEPS.index(step)
 
 
 def _task_arrays(inp: LoopInput, law: KernelLaw, rows: int, where: str) -> dict[str, np.ndarray | None]:

@@ -3,7 +3,8 @@ r"""The reference closed loop in plain Python: any controller, the oracle of the
 Written in the shape of the C++ loop so that the two read side by side: :class:`ReferenceLoop` is
 ``_kernel.cpp``'s ``class Loop`` method for method (``run``, ``loop``, ``control``, ``law``,
 ``measure_q``, ``estimate_velocity``, ``delayed``, ``saturate``, ``stage_torque``, ``derivative``,
-``forward``, ``substeps_of``, ``rk4_step``, ``check``), and :func:`run_loop` builds one and runs it.
+``forward``, ``substeps_of``, ``rk4_step``, ``friction_half_step``, ``check``), and :func:`run_loop` builds one and
+runs it.
 For k = 0..N (:meth:`ReferenceLoop.loop`):
 
 1. at a control instant (every row under continuous control, ``k % hold == 0`` under sampled
@@ -25,7 +26,12 @@ For k = 0..N (:meth:`ReferenceLoop.loop`):
 (τ_a = τ_in without an actuator lag; τ_in the clamped command, held over the step under sampled
 control, the continuous law's at each stage under continuous control; on a model with mimic joints,
 which ABA refuses, q̈ = M⁻¹(u − nle) by CRBA and a dense solve), cut into ``substeps`` (or, near a
-velocity reversal of a joint with dry friction, ``stiff_substeps``) RK4 sub-steps. A stage at a
+velocity reversal of a joint with dry friction, ``stiff_substeps``) RK4 sub-steps. With the implicit friction
+step (``plant_terms.friction_step == "implicit"``, :mod:`ctc.plant.friction_step`) a step near a velocity
+reversal of a joint with dry friction (where sub-steps would cut it) takes F(q̇) out of the stages:
+a_0 = q̈ of the rest at (q_k, q̇_k) (no friction), q̇ ← the friction sub-problem q̇' = a_0 − M(q_k)⁻¹F(q̇) over dt/2
+(:meth:`~ReferenceLoop.friction_half_step`), the RK4 sub-steps of the rest minus a_0 (the first stage evaluated
+afresh at the new q̇), then the same half-step at q_{k+1} (balanced Strang splitting). A stage at a
 fractional position of the half-step grid reads the desired motion by cubic Hermite interpolation
 (q_des from q_des and v_des at both ends, on the configuration manifold; v_des from v_des and
 a_des), a_des, the disturbance and the noise linearly.
@@ -82,6 +88,7 @@ from ctc.engines.contract import (
 )
 from ctc.joints import has_mimic_joints
 from ctc.names import RunStatus
+from ctc.plant.friction_step import friction_flow
 from ctc.plant.sensor import quantize
 
 __all__ = ["STICK_BAND", "ReferenceLoop", "grid_pos", "hermite", "run_loop"]
@@ -139,11 +146,12 @@ class ReferenceLoop:
     # Fixed slots (every attribute __init__ sets): cheaper attribute reads in the per-stage methods.
     __slots__ = (
         "a_des", "adaptive", "adaptive_ctrl", "applied_cmd", "cmd", "data", "difference_estimate", "disturbance",
-        "dphi", "dt", "est", "every", "failed", "friction", "has_friction", "hold", "hs", "inp", "integrate_phi", "lag",
-        "lag_t", "limit", "mimic", "model", "n", "noise", "per_step", "period_s", "phi", "phi_cmd", "project", "q",
+        "dphi", "dt", "est", "every", "failed", "friction", "has_friction", "hold", "hs", "implicit", "inertia_q",
+        "inp", "integrate_phi", "lag", "lag_t", "limit", "mimic", "model", "n", "noise", "per_step", "period_s", "phi",
+        "phi_cmd", "project", "q",
         "q_des", "q_prev", "rec", "rec_a", "rec_cmd", "rec_phi", "rec_qm", "rec_vm", "resolution", "rigid", "ring",
         "rows", "saturated", "sensor", "start", "stats", "steps", "ta", "task", "task_torque", "tau_bound", "terms",
-        "tin", "torque", "v", "v_bound", "v_des", "vm"
+        "tin", "torque", "v", "v_bound", "v_des", "vm", "zero"
     )  # fmt: skip
 
     def __init__(self, inp: LoopInput) -> None:
@@ -160,6 +168,9 @@ class ReferenceLoop:
         self.friction, self.disturbance, self.limit = terms.friction, terms.disturbance, terms.torque_limit
         self.has_friction = not terms.friction.is_zero
         self.rigid = not self.has_friction and terms.disturbance is None  # no term but the actuator's torque
+        self.implicit = self.has_friction and terms.friction_step == "implicit"  # F(q̇) out of RK4 (friction_flow)
+        self.inertia_q: np.ndarray | None = None  # M(q) [kg m²] (nv, nv) of the current q (implicit friction step)
+        self.zero = np.zeros(nv)  # the balance a_0 = 0: q̈ of the rest of eq. (1) alone
         self.lag, self.lag_t = terms.actuator_time_constant > 0, terms.actuator_time_constant
         self.noise, self.resolution = sensor.noise, sensor.resolution
         self.difference_estimate = bool(inp.hold) and sensor.velocity == "difference"
@@ -348,20 +359,33 @@ class ReferenceLoop:
         return self.saturate(tau), rate
 
     def derivative(
-        self, q: np.ndarray, v: np.ndarray, ta: np.ndarray, i: int, w: float, tin: np.ndarray
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        ta: np.ndarray,
+        i: int,
+        w: float,
+        tin: np.ndarray,
+        balance: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(q̈ [rad/s²] (nv,), τ̇_a [N m/s] (nv,)) of the plant of eq. (1) at a stage; ``tin`` the actuator's input."""
+        """(q̈ [rad/s²] (nv,), τ̇_a [N m/s] (nv,)) of the plant of eq. (1) at a stage; ``tin`` the actuator's input.
+
+        With a ``balance`` a_0 [rad/s²] (nv,): q̈ of the rest of eq. (1) (no friction) less a_0, the RK4 part of
+        the implicit friction step (:mod:`ctc.plant.friction_step`).
+        """
         lag = self.lag
         applied = ta if lag else tin
         if self.rigid:
             acc = self.forward(q, v, applied)
         else:
             u = applied
-            if self.has_friction:
+            if self.has_friction and balance is None:
                 u = u - self.friction.force(v)
             if self.disturbance is not None:
                 u = u - _sample(self.disturbance, i, w)
             acc = self.forward(q, v, u)
+        if balance is not None:
+            acc = acc - balance
         return acc, ((tin - ta) / self.lag_t if lag else ta)
 
     def forward(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -372,20 +396,54 @@ class ReferenceLoop:
         m = pin.crba(model, data, q)  # (nv, nv)
         return np.linalg.solve(np.triu(m) + np.triu(m, 1).T, u - pin.nonLinearEffects(model, data, q, v))
 
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """M(q) [kg m²], shape (nv, nv), by CRBA (its upper triangle, mirrored)."""
+        m = pin.crba(self.model, self.data, q)
+        return np.triu(m) + np.triu(m, 1).T
+
+    def friction_half_step(self, q: np.ndarray, v: np.ndarray, a0: np.ndarray, start: bool) -> np.ndarray:
+        """The velocity [rad/s] (nv,) after the friction sub-problem v̇ = a_0 − M(q)⁻¹F(v) over dt/2.
+
+        The sub-problem is :func:`~ctc.plant.friction_step.friction_flow`'s.
+
+        M(q) is taken at the ``start`` of a step when the end of the one before has not left it, else afresh.
+        """
+        if not start or self.inertia_q is None:
+            self.inertia_q = self.inertia(q)
+        return friction_flow(self.inertia_q, v, self.hs, self.friction, a0)
+
+    def near_stick(self, v: np.ndarray, a1: np.ndarray) -> bool:
+        """True when a step from v [rad/s], q̈ a1 (nv,) is near a velocity reversal of a joint with dry friction."""
+        friction = self.friction
+        near = (friction.coulomb > 0) & (np.abs(v) <= self.dt * np.abs(a1) + STICK_BAND * friction.smoothing)
+        return bool(np.any(near))
+
+    def friction_start(
+        self, k: int, q: np.ndarray, v: np.ndarray, ta: np.ndarray, a1: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """(q̇ [rad/s], a_0 [rad/s²]) (nv,) to start step k from: the implicit friction step's first half, or (v, None).
+
+        The implicit friction step is taken near a velocity reversal of a joint with dry friction only
+        (:meth:`near_stick`); a_0 is q̈ of the rest of eq. (1) at (q_k, q̇_k), under the step's input.
+        """
+        if not (self.implicit and self.near_stick(v, a1)):
+            self.inertia_q = None  # q moves on: the cached M(q) is no longer of it
+            return v, None
+        a0 = self.derivative(q, v, ta, 2 * k, 0.0, self.tin, self.zero)[0]
+        return self.friction_half_step(q, v, a0, start=True), a0
+
     def substeps_of(self, v: np.ndarray, a1: np.ndarray) -> int:
         """Sub-steps of a step from v [rad/s], q̈ a1 (nv,): more near a velocity reversal of a dry-friction joint."""
-        terms, friction = self.terms, self.friction
-        if terms.stiff_substeps > terms.substeps:
-            near = (friction.coulomb > 0) & (np.abs(v) <= self.dt * np.abs(a1) + STICK_BAND * friction.smoothing)
-            if np.any(near):
-                return terms.stiff_substeps
+        terms = self.terms
+        if terms.stiff_substeps > terms.substeps and self.near_stick(v, a1):
+            return terms.stiff_substeps
         return terms.substeps
 
     def rk4_step(self, k: int, a1: np.ndarray, dta1: np.ndarray) -> None:
         """Classical RK4 over step k in m sub-steps from (q, v, τ_a, Φ̂), in place on the loop's state.
 
-        The first stage (a1, dta1 with input ``tin``, and Φ̂̇ ``dphi``) is known; under sampled control Φ̂
-        is held.
+        The first stage (a1, dta1 with input ``tin``, and Φ̂̇ ``dphi``) is known (with the implicit friction
+        step it is evaluated afresh, after the first friction half-step); under sampled control Φ̂ is held.
         """
         q, v, ta, phi, tin1, dphi1 = self.q, self.v, self.ta, self.phi, self.tin, self.dphi
         model, integrate, lag, integrate_phi = self.model, pin.integrate, self.lag, self.integrate_phi
@@ -393,34 +451,37 @@ class ReferenceLoop:
         m = self.substeps_of(v, a1)
         h = self.dt / m
         h2, h6 = 0.5 * h, h / 6.0
+        v, a0 = self.friction_start(k, q, v, ta, a1)  # a0: None, or F(q̇) out of the stages (less a_0)
         for s in range(m):
             i0, w0 = grid_pos(k, s, m, 0)
             i1, w1 = grid_pos(k, s, m, 1)
             i2, w2 = grid_pos(k, s, m, 2)
-            if s > 0:
+            if s > 0 or a0 is not None:
                 tin_s, dphi1 = stage_torque(q, v, phi, i0, w0, tin1)
-                a1, dta1 = derivative(q, v, ta, i0, w0, tin_s)
+                a1, dta1 = derivative(q, v, ta, i0, w0, tin_s, a0)
             q2, v2 = integrate(model, q, h2 * v), v + h2 * a1
             ta2 = ta + h2 * dta1 if lag else ta
             phi2 = phi + h2 * dphi1 if integrate_phi else phi
             tin2, dphi2 = stage_torque(q2, v2, phi2, i1, w1, tin1)
-            a2, dta2 = derivative(q2, v2, ta2, i1, w1, tin2)
+            a2, dta2 = derivative(q2, v2, ta2, i1, w1, tin2, a0)
             q3, v3 = integrate(model, q, h2 * v2), v + h2 * a2
             ta3 = ta + h2 * dta2 if lag else ta
             phi3 = phi + h2 * dphi2 if integrate_phi else phi
             tin3, dphi3 = stage_torque(q3, v3, phi3, i1, w1, tin1)
-            a3, dta3 = derivative(q3, v3, ta3, i1, w1, tin3)
+            a3, dta3 = derivative(q3, v3, ta3, i1, w1, tin3, a0)
             q4, v4 = integrate(model, q, h * v3), v + h * a3
             ta4 = ta + h * dta3 if lag else ta
             phi4 = phi + h * dphi3 if integrate_phi else phi
             tin4, dphi4 = stage_torque(q4, v4, phi4, i2, w2, tin1)
-            a4, dta4 = derivative(q4, v4, ta4, i2, w2, tin4)
+            a4, dta4 = derivative(q4, v4, ta4, i2, w2, tin4, a0)
             q = integrate(model, q, h6 * (v + 2.0 * v2 + 2.0 * v3 + v4))
             v = v + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             if lag:
                 ta = ta + h6 * (dta1 + 2.0 * dta2 + 2.0 * dta3 + dta4)
             if integrate_phi:
                 phi = phi + h6 * (dphi1 + 2.0 * dphi2 + 2.0 * dphi3 + dphi4)
+        if a0 is not None:
+            v = self.friction_half_step(q, v, a0, start=False)
         self.q, self.v, self.ta, self.phi = q, v, ta, phi
 
     def check(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> DivergenceCause | None:

@@ -22,11 +22,17 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ctc.exceptions import InvalidConfig
+from ctc.names import FrictionStep
 
 FloatArray = NDArray[np.float64]
 
 #: Default smoothing ε of the dry friction's sign [rad/s | m/s].
 DEFAULT_SMOOTHING = 1e-3
+#: How the engines integrate the plant's friction unless told (``[plant] friction_step``; see
+#: :mod:`ctc.plant.friction_step`). "substep": it is the more accurate at the default ε and dt = 1 ms (the
+#: paper run, F_v = 0.1, F_c = 0.5, against a 10 µs reference: max |q error| 5.0e-10 rad sampled, 6.0e-9
+#: continuous, against 9.0e-6 and 1.6e-5 for "implicit", which costs 2.5-3.3x the plain run there, not 8.6-14x).
+DEFAULT_FRICTION_STEP: FrictionStep = "substep"
 
 
 def joint_vector(value: ArrayLike, nv: int, key: str, *, nonnegative: bool = True) -> FloatArray:

@@ -15,7 +15,9 @@ classical RK4's stability |λ h| ≲ 2.8 at dt = 1 ms on a light link. :meth:`Pl
 steps where it matters — those near a velocity reversal of a joint with dry friction — into
 sub-steps with |λ h| ≤ 2 (and every step, when a term is that stiff everywhere: viscous friction
 on a light link, a fast actuator), so a run at the default smoothing is accurate; beyond
-:data:`MAX_SUBSTEPS` the step is refused as too coarse, naming the numbers.
+:data:`MAX_SUBSTEPS` the step is refused as too coarse, naming the numbers. With
+``friction_step = "implicit"`` a step near a reversal takes the dry friction out of RK4 into an L-stable
+implicit step of its own (:mod:`ctc.plant.friction_step`): no sub-steps for it, at any smoothing.
 """
 
 from __future__ import annotations
@@ -30,9 +32,16 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ctc.exceptions import InvalidConfig, InvalidSimulation
-from ctc.names import PerJoint
+from ctc.names import FRICTION_STEPS, FrictionStep, PerJoint
 from ctc.plant.disturbance import Disturbance, disturbance_grid
-from ctc.plant.friction import DEFAULT_SMOOTHING, FloatArray, Friction, friction_of_model, joint_vector
+from ctc.plant.friction import (
+    DEFAULT_FRICTION_STEP,
+    DEFAULT_SMOOTHING,
+    FloatArray,
+    Friction,
+    friction_of_model,
+    joint_vector,
+)
 from ctc.plant.payload import Payload, with_payloads
 from ctc.plant.perturb import Perturbation, perturbed
 from ctc.robot import Robot
@@ -57,6 +66,8 @@ class Plant:
         friction_source: where F_v and F_c come from: "urdf" (the URDF's ``<dynamics>``) or "given".
         seed: the run's seed (a noise term without a seed of its own gets it plus its index).
         spec: the settings it was built from (:class:`PlantSpec`).
+        friction_step: how the engines integrate F(q̇): "substep" (inside RK4, sub-stepped near velocity
+            reversals) or "implicit" (:mod:`ctc.plant.friction_step`).
     """
 
     robot: Robot
@@ -68,6 +79,7 @@ class Plant:
     friction_source: dict[str, str] = field(default_factory=lambda: {"viscous": "urdf", "coulomb": "urdf"})
     seed: int = 0
     spec: PlantSpec | None = None
+    friction_step: FrictionStep = DEFAULT_FRICTION_STEP
 
     @classmethod
     def of(cls, robot: Robot) -> Plant:
@@ -104,8 +116,23 @@ class Plant:
         """τ_d at the times ``t`` [s], shape (J, nv), or None without a disturbance."""
         return disturbance_grid(self.disturbances, t, self.robot.nv, self.seed) if self.disturbances else None
 
+    def friction_step_for(self, cancelled: Friction | None = None) -> FrictionStep:
+        """The friction step the engines take: :attr:`friction_step`, but "substep" under a cancelling controller.
+
+        A controller that adds back a friction model with a non-zero term at the true velocity in every
+        stage (``cancelled``, see :meth:`substeps`) cancels the plant's inside each RK4 evaluation; the
+        implicit step would split the two stiff terms apart, so such a run keeps the sub-stepped step.
+        """
+        if self.friction_step == "implicit" and (cancelled is None or cancelled.is_zero):
+            return "implicit"
+        return "substep"
+
     def substeps(self, q_samples: np.ndarray, dt: float, cancelled: Friction | None = None) -> tuple[int, int, float]:
         """RK4 sub-steps of every step and of a step near a dry-friction velocity reversal, and λ [1/s].
+
+        With the implicit friction step (:meth:`friction_step_for`) a step near a reversal takes the dry
+        friction out of RK4 (:mod:`ctc.plant.friction_step`): it is cut as every other step (by viscous
+        friction over μ1 and the actuator's lag), and λ stays the dry friction's stiffness.
 
         Args:
             q_samples: configurations along the motion (nq each), where μ1 = min eig M(q) is taken.
@@ -128,17 +155,27 @@ class Plant:
             mu1 = smallest_inertia(self.robot.model, q_samples)
             lam_all = max(lam_all, float(np.max(net.viscous)) / mu1)
             lam_stiff = max(lam_all, float(np.max(net.slope_at_rest())) / mu1)
-        every, stiff = _count(lam_all * dt), _count(lam_stiff * dt)
+        every = _count(lam_all * dt)
+        implicit = self.friction_step_for(cancelled) == "implicit"
+        stiff = every if implicit else _count(lam_stiff * dt)  # implicit: no sub-steps near a reversal
         if stiff > MAX_SUBSTEPS:
-            eps = self.friction.smoothing
-            raise InvalidSimulation(
-                f"dt = {dt:g} s cannot resolve the plant's stiffest term: λ = {lam_stiff:.3g} 1/s (dry friction "
-                f"F_c/ε with ε = {eps:g} rad/s, viscous friction over μ1, or 1/T_a) needs |λ h| <= {STIFF_LAMBDA_H:g}, "
-                f"{stiff} RK4 sub-steps per step (at most {MAX_SUBSTEPS}): use dt <= "
-                f"{MAX_SUBSTEPS * STIFF_LAMBDA_H / lam_stiff:.3g} s, a larger plant.coulomb_smoothing or a slower "
-                "actuator"
-            )
+            raise InvalidSimulation(self._too_stiff(dt, lam_all if implicit else lam_stiff, stiff, implicit=implicit))
         return every, stiff, lam_stiff
+
+    def _too_stiff(self, dt: float, lam: float, count: int, *, implicit: bool) -> str:
+        eps = self.friction.smoothing
+        dry = "" if implicit else f"dry friction F_c/ε with ε = {eps:g} rad/s, "
+        what = f"{dry}viscous friction over μ1, or 1/T_a"
+        fix = (
+            "less viscous friction or a slower actuator"
+            if implicit
+            else "a larger plant.coulomb_smoothing or a slower actuator"
+        )
+        return (
+            f"dt = {dt:g} s cannot resolve the plant's stiffest term: λ = {lam:.3g} 1/s ({what}) needs |λ h| <= "
+            f"{STIFF_LAMBDA_H:g}, {count} RK4 sub-steps per step (at most {MAX_SUBSTEPS}): use dt <= "
+            f"{MAX_SUBSTEPS * STIFF_LAMBDA_H / lam:.3g} s, {fix}"
+        )
 
     def describe(self) -> dict[str, Any]:
         """What the plant contains, for summaries."""
@@ -155,6 +192,7 @@ class Plant:
             "seed": self.seed,
             "torque_limit": None if self.torque_limit is None else self.torque_limit.tolist(),
             "actuator_time_constant_s": self.actuator_time_constant,
+            "friction_step": self.friction_step,
         }
 
 
@@ -187,6 +225,7 @@ class PlantSpec:
         disturbance = { kind = "constant", value = [0.3, 0.0] }   # or a list of tables, summed
         torque_limit = "urdf"        # or a number, or a list per joint [N m | N]
         actuator_time_constant = 0.0 # [s]
+        friction_step = "substep"    # or "implicit": how the engines integrate F(q̇)
 
     Attributes:
         viscous: F_v per joint [N m s/rad | N s/m] in place of the URDF's damping (None: the URDF's).
@@ -198,6 +237,8 @@ class PlantSpec:
         torque_limit: "urdf" (the URDF's effort limits; joints without one are not clamped), a limit per
             joint [N m | N] (inf: none), or None (no clamp).
         actuator_time_constant: T_a [s] ≥ 0.
+        friction_step: "substep" (F(q̇) inside RK4, sub-stepped near velocity reversals) or "implicit" (an
+            L-stable step of its own, :mod:`ctc.plant.friction_step`); default :data:`DEFAULT_FRICTION_STEP`.
 
     Values whose length depends on the robot are checked when the plant is built (:func:`build_plant`).
     """
@@ -212,6 +253,7 @@ class PlantSpec:
         default=None, metadata={"what": '"urdf", a number or a list per joint [N m]'}
     )
     actuator_time_constant: float = field(default=0.0, metadata={"what": "a time >= 0 [s]"})
+    friction_step: FrictionStep = DEFAULT_FRICTION_STEP
 
     def __post_init__(self) -> None:
         """A single payload or disturbance given in Python becomes a tuple of one."""
@@ -287,6 +329,10 @@ def build_plant(
     tc = spec.actuator_time_constant
     if isinstance(tc, bool) or not isinstance(tc, int | float) or not math.isfinite(tc) or tc < 0:
         raise InvalidConfig("plant.actuator_time_constant", f"expected a time >= 0 [s], got {tc!r}")
+    if spec.friction_step not in FRICTION_STEPS:
+        raise InvalidConfig(
+            "plant.friction_step", f"expected one of {list(FRICTION_STEPS)}, got {spec.friction_step!r}"
+        )
     return Plant(
         robot=simulated_robot(robot, spec, seed) if simulated is None else simulated,
         nominal=robot,
@@ -297,6 +343,7 @@ def build_plant(
         friction_source=source,
         seed=seed,
         spec=spec,
+        friction_step=spec.friction_step,
     )
 
 
