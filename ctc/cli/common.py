@@ -1,8 +1,7 @@
 """What the commands share: exit codes, warnings, the progress bar, argument types, and the flags of a run.
 
-The one road from flags to a robot or a run: :func:`spec_of` (``--config``, or the defaults, with the
-robot flags over it), :func:`run_spec` (also the run flags of ``simulate`` and ``compare``, by dotted
-path), :func:`robot_of` (the spec's robot, loaded).
+The one road from flags to a robot or a run: :func:`spec_of` (``--config``, or the defaults, with the robot flags
+over it), :func:`run_spec` (also the run flags of simulate and compare), :func:`robot_of` (the spec's robot, loaded).
 """
 
 from __future__ import annotations
@@ -45,9 +44,8 @@ EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 0, 1, 2, 13
 class Warnings:
     """The warnings of one command: each printed once, in ctc's format, or collected, or dropped.
 
-    Two warnings are the same when their first clause (the text before the first ``"; "``) is:
-    the loader's "mesh 'x' not found; its visuals will be skipped" and the viewer's "mesh 'x' not
-    found; the viewer shows that link without it" are one warning, printed once.
+    Two warnings are the same when their first clause (the text before the first ``"; "``) is: the loader's
+    "mesh 'x' not found; its visuals will be skipped" and the viewer's "mesh 'x' not found; ..." are printed once.
 
     Args:
         command: the command's name, in every line (``ctc simulate: warning: ...``).
@@ -188,7 +186,7 @@ def add_robot_args(p: argparse.ArgumentParser, config_help: str = "TOML run spec
 
 def add_run_args(p: argparse.ArgumentParser) -> None:
     """The run flags of ``simulate`` and ``compare``: gains, time, control mode, start, engine, plant, sensor."""
-    from ctc.names import ENGINES, FRICTION_COMPENSATIONS
+    from ctc.names import ENGINES, FRICTION_COMPENSATIONS, FRICTION_STEPS
 
     add = p.add_argument
     add("--kp", type=parse_floats, help="K_p [1/s^2]: one number or one per joint (40,40)")
@@ -216,6 +214,7 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
     add("--viscous", type=parse_floats, help="plant viscous friction F_v [N m s/rad]: one number or one per joint")
     add("--coulomb", type=parse_floats, help="plant dry friction F_c [N m] (F_c tanh(v/eps)): one or per joint")
     add("--coulomb-smoothing", type=float, metavar="EPS", help="eps [rad/s] of the dry friction's tanh (default 1e-3)")
+    add("--friction-step", choices=FRICTION_STEPS, help="plant friction: RK4 sub-steps near reversals, or implicit")
     add("--disturbance", type=parse_floats, metavar="VALUE", help="a constant disturbance tau_d [N m] (eq. 1)")
     add("--torque-limit", metavar="urdf|N", help="clamp the applied torque: 'urdf' (effort limits) or values [N m]")
     add("--position-noise", type=parse_floats, metavar="STD", help="sensor position noise std [rad]")
@@ -291,6 +290,7 @@ def run_spec(args: argparse.Namespace) -> RunSpec:
         "plant.viscous": _one_or_list(args.viscous),
         "plant.coulomb": _one_or_list(args.coulomb),
         "plant.coulomb_smoothing": args.coulomb_smoothing,
+        "plant.friction_step": args.friction_step,
         "plant.payload": [parse_payload_flag(text) for text in args.payload] if args.payload else None,
         "plant.disturbance": None if d is None else [Disturbance("constant", value=d[0] if len(d) == 1 else tuple(d))],
         "plant.torque_limit": _torque_limit(args.torque_limit),

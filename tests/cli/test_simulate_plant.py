@@ -201,6 +201,21 @@ def test_coulomb_smoothing_is_a_flag_too(tmp_path):
     assert main([*argv, "--coulomb-smoothing", "-1", "--force"]) == 2
 
 
+def test_friction_step_is_a_flag_and_the_summary_says_the_step_taken(tmp_path, capsys):
+    """--friction-step implicit sets [plant] friction_step; the summary's sub-steps say it; an unknown one: exit 2."""
+    out = tmp_path / "run"
+    argv = ["simulate", "--coulomb", "0.5", "--duration", "0.5", "--no-figures", "--quiet", "--out", str(out)]
+    assert main([*argv, "--friction-step", "implicit"]) == 0
+    assert RunSpec.load(out / "config.toml").plant.friction_step == "implicit"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["substeps"]["friction_step"] == "implicit"
+    assert main([*argv, "--force"]) == 0  # the default: sub-steps near a reversal
+    assert json.loads((out / "summary.json").read_text())["substeps"]["friction_step"] == "substep"
+    with pytest.raises(SystemExit) as stop:
+        main([*argv, "--friction-step", "backward", "--force"])
+    assert stop.value.code == 2 and "--friction-step: invalid choice: 'backward'" in capsys.readouterr().err
+
+
 def test_the_summary_and_figures_name_what_the_controller_does_not_know(tmp_path, capsys):
     """Payload, friction, disturbance, noise and delay: listed in summary.json, in one printed line, in the titles."""
     out = tmp_path / "run"
