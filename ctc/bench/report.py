@@ -246,7 +246,8 @@ def format_table(report: dict[str, Any]) -> str:
         lines.append(
             f"{'two_link full plant':<24} {full['wall_s']:>10.4f} {'':>7} {full['python_wall_s']:>10.4f} "
             f"{'':>10} {'':>10}  kernel / plain kernel {full['ratio_vs_plain_kernel']:.2f}, "
-            f"Python / kernel {full['kernel_speedup_vs_python']:.1f}"
+            f"Python / kernel {full['kernel_speedup_vs_python']:.1f}, "
+            f"implicit friction step / plain {full.get('ratio_vs_plain_implicit', float('nan')):.2f}"
         )
     lines += _anchor_lines(report)
     fd = report.get("forward_dynamics")

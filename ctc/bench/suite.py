@@ -58,8 +58,9 @@ from ctc.bench.urdf_check import urdf_check
 from ctc.controller import PAPER_KD, PAPER_KP, ComputedTorque
 from ctc.engines.contract import LoopInput, LoopOutput
 from ctc.gains import Gains
-from ctc.names import EngineName
+from ctc.names import EngineName, FrictionStep
 from ctc.plant.disturbance import Disturbance
+from ctc.plant.friction import DEFAULT_FRICTION_STEP
 from ctc.plant.payload import Payload
 from ctc.plant.plant import Plant, build_plant
 from ctc.plant.sensor import Sensor
@@ -364,17 +365,16 @@ def _c_loops(
     return run
 
 
-#: Plant settings of the full plant's friction step, passed to ``build_plant`` (the hook for an implicit or
-#: event-aware dry-friction step once the plant has such a setting, e.g. ``{"friction_step": "implicit"}``).
-FULL_PLANT_FRICTION_STEP: dict[str, Any] = {}
+#: The dry-friction step of the full plant's second measurement (the plant's default is "substep").
+FULL_PLANT_FRICTION_STEP: FrictionStep = "implicit"
 
 
-def full_plant(robot: Robot) -> tuple[Plant, Sensor]:
+def full_plant(robot: Robot, friction_step: FrictionStep = DEFAULT_FRICTION_STEP) -> tuple[Plant, Sensor]:
     """The paper run's plant with every term the issue names: friction, disturbance, a payload, sensor noise.
 
-    Viscous 0.8/0.5 N m s/rad and dry friction 0.6/0.4 N m (ε = 1e-3 rad/s, sub-stepped near velocity
-    reversals), τ_d = 0.3 N m + a 2 Hz sine + 20 Hz filtered noise, 0.5 kg on the forearm, 1e-4 rad noise;
-    and :data:`FULL_PLANT_FRICTION_STEP`.
+    Viscous 0.8/0.5 N m s/rad and dry friction 0.6/0.4 N m (ε = 1e-3 rad/s; near velocity reversals
+    sub-stepped, or the implicit ``friction_step``), τ_d = 0.3 N m + a 2 Hz sine + 20 Hz filtered noise,
+    0.5 kg on the forearm, 1e-4 rad noise.
     """
     nv = robot.nv
     dist = (
@@ -385,7 +385,7 @@ def full_plant(robot: Robot) -> tuple[Plant, Sensor]:
     viscous, coulomb = [0.8, 0.5][:nv] + [0.5] * max(0, nv - 2), [0.6, 0.4][:nv] + [0.4] * max(0, nv - 2)
     payload = Payload("link2", 0.5, (0.0, 0.0, -0.2))
     plant = build_plant(robot, viscous=viscous, coulomb=coulomb, payload=[payload], disturbance=dist,
-                        **FULL_PLANT_FRICTION_STEP)  # fmt: skip
+                        friction_step=friction_step)  # fmt: skip
     return plant, Sensor(position_noise=1e-4, seed=1)
 
 
@@ -397,11 +397,13 @@ def full_plant_run(robot: Robot, sizes: Sizes) -> dict:
 
     Returns:
         dict with default_wall_s (default engine, full plant), plain_default_wall_s (default engine, rigid plant),
-        ratio_vs_plain (their CPU-time ratio: the goal's figure), engines (the engine "auto" took for each), wall_s
+        ratio_vs_plain (their CPU-time ratio: the goal's figure), ratio_vs_plain_implicit (the same with
+        friction_step = "implicit": implicit_default_wall_s), engines (the engine "auto" took for each), wall_s
         (kernel, full plant), plain_kernel_wall_s (kernel, rigid plant), ratio_vs_plain_kernel, python_wall_s (the
         Python loop on the full plant) and kernel_speedup_vs_python, cpu_s, duration_s, dt_s.
     """
     plant, sensor = full_plant(robot)
+    implicit, _ = full_plant(robot, FULL_PLANT_FRICTION_STEP)
     duration, trajectory = sizes.run_duration, default_trajectory(robot)
 
     def run(target: Robot | Plant, engine: EngineName, noisy: bool) -> SimulationResult:
@@ -414,6 +416,7 @@ def full_plant_run(robot: Robot, sizes: Sizes) -> dict:
             "plain_default_wall_s": lambda: run(robot, "auto", False),
             "wall_s": lambda: run(plant, "kernel", True),
             "plain_kernel_wall_s": lambda: run(robot, "kernel", False),
+            "implicit_default_wall_s": lambda: run(implicit, "auto", True),
         },
         sizes.run_repeats,
     )
@@ -422,15 +425,15 @@ def full_plant_run(robot: Robot, sizes: Sizes) -> dict:
         **{key: x.wall_s for key, x in t.items()},
         "cpu_s": {key.removesuffix("_wall_s"): x.cpu_s for key, x in t.items()},
         "ratio_vs_plain": t["default_wall_s"].cpu_s / t["plain_default_wall_s"].cpu_s,
+        "ratio_vs_plain_implicit": t["implicit_default_wall_s"].cpu_s / t["plain_default_wall_s"].cpu_s,
         "engines": {"full": run(plant, "auto", True).info.engine, "plain": run(robot, "auto", False).info.engine},
         "ratio_vs_plain_kernel": t["wall_s"].wall_s / t["plain_kernel_wall_s"].wall_s,
         "python_wall_s": python,
         "kernel_speedup_vs_python": python / t["wall_s"].wall_s,
         "duration_s": duration,
         "dt_s": DT,
-        "terms": "viscous + dry friction (sub-stepped), constant + sine + noise disturbance, 0.5 kg payload, "
-        "1e-4 rad position noise",
-        "friction_step": dict(FULL_PLANT_FRICTION_STEP),
+        "terms": "viscous + dry friction, constant + sine + noise disturbance, 0.5 kg payload, 1e-4 rad position noise",
+        "friction_step": {"default": DEFAULT_FRICTION_STEP, "implicit_default_wall_s": FULL_PLANT_FRICTION_STEP},
     }
 
 

@@ -73,6 +73,7 @@ def assert_complete(report: dict) -> None:
         assert _number(report["memory"][key]) and report["memory"][key] > 0, key
     full = report["paper_run"]["two_link"]["sampled_full_plant"]
     assert _number(full["ratio_vs_plain"]) and full["ratio_vs_plain"] > 0
+    assert _number(full["ratio_vs_plain_implicit"]) and full["ratio_vs_plain_implicit"] > 0
     assert set(full["engines"]) == {"full", "plain"}
     assert _number(report["bench_wall_s"]) and report["bench_wall_s"] > 0
     if HAS_MUJOCO:
