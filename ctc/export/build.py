@@ -18,8 +18,10 @@ import re
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -217,12 +219,7 @@ class CompiledLaw:
         Raises:
             LawStepError: a negative code.
         """
-        arrays = self._inputs(q, v, q_des, v_des, a_des)
-        tau = np.zeros(self.nv)
-        code = self.library.ctc_law_torque(*(a.ctypes.data_as(_DOUBLES) for a in [*arrays, tau]))
-        if code != 0:
-            raise LawStepError(code)
-        return tau
+        return self._torque(self.library.ctc_law_torque, (), self._inputs(q, v, q_des, v_des, a_des))
 
     def step(
         self, state: ctypes.Array, t: float, q: ArrayLike, v: ArrayLike, q_des: ArrayLike, v_des: ArrayLike,
@@ -233,14 +230,8 @@ class CompiledLaw:
         Raises:
             LawStepError: a negative code.
         """
-        arrays = self._inputs(q, v, q_des, v_des, a_des)
-        tau = np.zeros(self.nv)
-        code = self.library.ctc_law_step(
-            ctypes.addressof(state), float(t), *(a.ctypes.data_as(_DOUBLES) for a in [*arrays, tau])
-        )
-        if code != 0:
-            raise LawStepError(code)
-        return tau
+        leading = (ctypes.addressof(state), float(t))
+        return self._torque(self.library.ctc_law_step, leading, self._inputs(q, v, q_des, v_des, a_des))
 
     def _target(self, x_des: ArrayLike) -> np.ndarray:
         if not self.task_axes:
@@ -265,11 +256,7 @@ class CompiledLaw:
             LawStepError: a negative code.
         """
         arrays = [*self._inputs(q, v, q_des, v_des, a_des), self._target(x_des)]
-        tau = np.zeros(self.nv)
-        code = self.library.ctc_law_task_torque(*(a.ctypes.data_as(_DOUBLES) for a in [*arrays, tau]))
-        if code != 0:
-            raise LawStepError(code)
-        return tau
+        return self._torque(self.library.ctc_law_task_torque, (), arrays)
 
     def task_step(
         self, state: ctypes.Array, t: float, q: ArrayLike, v: ArrayLike, q_des: ArrayLike, v_des: ArrayLike,
@@ -282,10 +269,16 @@ class CompiledLaw:
             LawStepError: a negative code.
         """
         arrays = [*self._inputs(q, v, q_des, v_des, a_des), self._target(x_des)]
+        return self._torque(self.library.ctc_law_task_step, (ctypes.addressof(state), float(t)), arrays)
+
+    def _torque(self, function: Any, leading: tuple[Any, ...], arrays: Sequence[np.ndarray]) -> np.ndarray:
+        """τ [N m] (nv,) of one of the four law functions, called on ``leading`` then the arrays' pointers and τ's.
+
+        Raises:
+            LawStepError: a negative code.
+        """
         tau = np.zeros(self.nv)
-        code = self.library.ctc_law_task_step(
-            ctypes.addressof(state), float(t), *(a.ctypes.data_as(_DOUBLES) for a in [*arrays, tau])
-        )
+        code = function(*leading, *(a.ctypes.data_as(_DOUBLES) for a in [*arrays, tau]))
         if code != 0:
             raise LawStepError(code)
         return tau
