@@ -213,7 +213,8 @@ def _check_values(where: str, values: list[Any]) -> None:
         found = json_problem(item)
         if found is not None:
             path, reason = found
-            raise InvalidConfig(where, f"the value {_short(item)} is {reason}" + (f" (at {path})" if path else ""))
+            shown = path if path.isprintable() else repr(path)  # a key with a newline stays on the one line
+            raise InvalidConfig(where, f"the value {_short(item)} is {reason}" + (f" (at {shown})" if path else ""))
 
 
 def _short(value: Any) -> str:

@@ -102,6 +102,13 @@ def test_integers_outside_int64_are_refused_at_the_axis(capsys, tmp_path, spec, 
     assert named in err and "400 digits, outside int64" in err
 
 
+def test_a_refused_value_under_a_key_with_a_newline_is_named_on_one_line():
+    """The fuzzer's find: a newline key holding 2**63 in a list; the key is shown escaped, the error one line."""
+    with pytest.raises(InvalidConfig) as err:
+        spec_from_dict({"sweep": {"kind": "random", "n": 1, "controller.kp": [{"\n": 2**63}]}})
+    assert "\n" not in str(err.value) and "outside int64 (at '\\n')" in str(err.value)
+
+
 def test_the_base_values_of_every_case_are_checked_for_int64():
     """A setting of the base (not an axis) beyond int64 is refused naming its key."""
     with pytest.raises(InvalidConfig, match=r"sensor\.seed.*outside int64"):
