@@ -71,8 +71,10 @@ class Settings:
         max_speed: |q̇| [rad/s] beyond which the run counts as diverged.
         delay_periods: sampled control: the command of period p applied from period p + d.
         record_every: record the steps k = 0, r, 2r, ... only (r >= 1).
-        auto_generated: engine "auto" may take generated dynamics (a sweep's does not: it would compile per
-            plant model).
+        auto_generated: engine "auto" may take generated dynamics (a sweep's only when its cases share one
+            model: :mod:`ctc.sweeps.engine`).
+        auto_steps: the steps engine "auto" weighs building generated dynamics against (None: this run's; a
+            sweep's: all its cases').
     """
 
     duration: float = 10.0
@@ -87,6 +89,7 @@ class Settings:
     delay_periods: int = 0
     record_every: int = 1
     auto_generated: bool = True
+    auto_steps: int | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -427,7 +430,8 @@ def assemble(
     )  # fmt: skip  # sampled control reads the steps alone
     q0, v0 = initial_state(robot, grid, s.q0, s.v0, s.initial_error)
     grid = with_task(controller, trajectory, grid, q0)
-    engine, note = engine_choice(s.engine, controller, robot.model, generated=s.auto_generated, steps=n)
+    steps = n if s.auto_steps is None else s.auto_steps
+    engine, note = engine_choice(s.engine, controller, robot.model, generated=s.auto_generated, steps=steps)
     sensor_terms = sensor_terms_of(sensor, robot, n, hold, s.dt)
     cancelled = cancelled_friction(controller, hold, sensor_terms)
     if plant.disturbances or memo is None:

@@ -57,7 +57,8 @@ def ideal_error_response(
         kd: K_d [1/s], shape (n, n).
         e0: e(0) [rad], shape (n,).
         e_dot0: ė(0) [rad/s], shape (n,).
-        t: times [s] from the start, shape (N,); a uniform grid is propagated step by step.
+        t: times [s] from the start, shape (N,); on a uniform grid, x(t_0) is propagated by the one-step transition
+            Φ = e^{A Δt} in blocks that double (rows [m, 2m) = Φ^m applied to rows [0, m)): log₂ N products, not N.
 
     Returns:
         (e, ė), shapes (N, n), (N, n).
@@ -69,10 +70,14 @@ def ideal_error_response(
     out = np.empty((len(t), len(x0)))
     steps = np.diff(t)
     if len(t) > 1 and np.allclose(steps, steps[0], rtol=1e-9, atol=0):
-        phi = expm(a * steps[0])  # (2n, 2n)
+        power = expm(a * steps[0])  # Φ^m with m the rows filled, (2n, 2n)
         out[0] = expm(a * t[0]) @ x0
-        for k in range(1, len(t)):
-            out[k] = phi @ out[k - 1]
+        filled = 1
+        while filled < len(t):
+            m = min(filled, len(t) - filled)
+            out[filled : filled + m] = out[:m] @ power.T
+            power = power @ power
+            filled += m
     else:
         for k, tk in enumerate(t):
             out[k] = expm(a * tk) @ x0

@@ -191,7 +191,7 @@ def engine_choice(
     joints: :func:`ctc.engines.dynamics_writer.compiled`),
     else the kernel (with the reason as the note), else the Python loop (a controller
     the kernel does not run: no note, that is what "auto" means). ``generated=False`` leaves generated
-    code out of "auto" (sweeps: a sweep over plant parameters would compile per case). With ``steps`` (the
+    code out of "auto" (a sweep whose cases do not share one model: :mod:`ctc.sweeps.engine`). With ``steps`` (the
     run's), "auto" builds only where the run repays the build (:func:`ctc.engines.dynamics_writer.repaid`;
     else the kernel, no note); a library already built is taken whatever the run.
 
@@ -209,7 +209,7 @@ def engine_choice(
         if not generated:
             return "kernel", None
         why = generated_reason(controller, plant)
-        if why is None and steps is not None and not _repaid(controller, plant, steps):
+        if why is None and steps is not None and not build_repaid(controller, plant, steps):
             return "kernel", None
         why = why or _compile_reason(controller, plant)
         if why:
@@ -222,12 +222,16 @@ def engine_choice(
     return engine, None
 
 
-def _repaid(controller: LoopController, plant: pin.Model, steps: int) -> bool:
-    """Whether a run of ``steps`` repays building the models' generated dynamics (True: built, or it cannot say)."""
+def build_repaid(controller: LoopController, plant: pin.Model, steps: int, *, if_built: bool = True) -> bool:
+    """Whether a run of ``steps`` repays building the models' generated dynamics (True: built, or it cannot say).
+
+    ``if_built=False``: the models' figures alone decide, not the libraries this machine holds (a sweep's rule,
+    :mod:`ctc.sweeps.engine`, the same on every worker).
+    """
     from ctc.engines.dynamics_writer import repaid
 
     try:
-        return all(repaid(model, steps) for model in _generated_models(controller, plant))
+        return all(repaid(model, steps, if_built=if_built) for model in _generated_models(controller, plant))
     except KernelUnavailable:
         return True  # compiling says why in the note
 

@@ -58,20 +58,30 @@ class Run:
     trajectory: Trajectory
     sensor: Sensor | None = None
 
-    def settings(self, record_every: int = 1, *, auto_generated: bool = True) -> Settings:
+    def settings(
+        self, record_every: int = 1, *, auto_generated: bool = True, auto_steps: int | None = None
+    ) -> Settings:
         """The spec's ``[simulation]`` settings (and the controller's delay) for :func:`~ctc.assembly.assemble`."""
         s = self.spec.simulation
         return Settings(
             duration=s.duration, dt=s.dt, control_period=s.control_period, q0=s.q0, v0=s.v0,
             initial_error=s.initial_error, allow_limits=s.allow_limits, engine=s.engine,
             delay_periods=self.spec.controller.delay_periods, record_every=record_every,
-            auto_generated=auto_generated,
+            auto_generated=auto_generated, auto_steps=auto_steps,
         )  # fmt: skip
 
-    def assemble(self, *, memo: Memo | None = None, record_every: int = 1, auto_generated: bool = True) -> Assembly:
-        """The engine's input of this run (see :func:`ctc.assembly.assemble`)."""
+    def assemble(
+        self,
+        *,
+        memo: Memo | None = None,
+        record_every: int = 1,
+        auto_generated: bool = True,
+        auto_steps: int | None = None,
+    ) -> Assembly:
+        """The engine's input of this run (:func:`ctc.assembly.assemble`; auto_*: :class:`~ctc.assembly.Settings`)."""
+        settings = self.settings(record_every, auto_generated=auto_generated, auto_steps=auto_steps)
         return assemble(
-            self.plant, self.controller, self.trajectory, self.settings(record_every, auto_generated=auto_generated),
+            self.plant, self.controller, self.trajectory, settings,
             sensor=self.sensor, memo=memo,
         )  # fmt: skip
 

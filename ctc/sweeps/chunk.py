@@ -45,12 +45,14 @@ class ChunkTask:
         base: the spec's base as a config document (``{"robot": {...}, "controller": {...}, ...}``).
         cases: the chunk's cases.
         threads: the kernel's threads for the chunk's batches (1: the executor runs chunks in parallel).
+        auto: how the cases' engine "auto" chooses (:class:`ctc.sweeps.engine.AutoRule`, as a plain pair).
     """
 
     digest: str
     base: dict[str, Any]
     cases: tuple[Case, ...]
     threads: int = 1
+    auto: tuple[bool, int | None] = (False, None)
 
 
 _lock = threading.Lock()
@@ -69,7 +71,9 @@ def context_for(digest: str, base: dict[str, Any]) -> tuple[RunSpec, Memo]:
         return _contexts[digest]
 
 
-def _row(case: Case, status: CaseStatus, message: str | None, figures: dict[str, Any]) -> dict[str, Any]:
+def _row(
+    case: Case, status: CaseStatus, message: str | None, figures: dict[str, Any], engine: str | None = None
+) -> dict[str, Any]:
     return {
         "id": case.id,
         "index": case.index,
@@ -77,6 +81,7 @@ def _row(case: Case, status: CaseStatus, message: str | None, figures: dict[str,
         "values": case.values,
         "status": status,
         "message": message,
+        "engine": engine,
         "diverged_at_s": None,
         "stable_predicted": None,
         **figures,
@@ -92,7 +97,7 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     """Run a chunk's cases; one row per case, in the chunk's order.
 
     A row holds ``id``, ``index``, ``seed``, ``values`` (the axis values), ``status``, ``message``,
-    ``diverged_at_s``, ``stable_predicted`` (:func:`stable_predicted`), the figures of
+    ``engine`` (the one that ran it), ``diverged_at_s``, ``stable_predicted`` (:func:`stable_predicted`), the figures of
     :mod:`ctc.sweeps.metrics` and ``wall_time_s``. A case whose
     configuration or input is refused, or whose run raises, is "failed" with the error's message.
     """
@@ -101,7 +106,7 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     batches: dict[tuple[int, int, str], list[tuple[int, PreparedCase]]] = {}
     for i, case in enumerate(task.cases):
         try:
-            prepared = prepare(case.spec(base), memo)
+            prepared = prepare(case.spec(base), memo, task.auto)
             batches.setdefault(prepared.batch, []).append((i, prepared))
         except Exception as err:  # a case that cannot be built fails alone
             rows[i] = _row(case, "failed", _failure(err), failed_row())
@@ -132,7 +137,7 @@ def _run_batch(
         if isinstance(out, Exception):
             out_rows.append((k, _row(case, "failed", _failure(out), failed_row())))
             continue
-        row = _row(case, "completed", None, metrics_of_output(p, out))
+        row = _row(case, "completed", None, metrics_of_output(p, out), p.engine)
         row["stable_predicted"] = stable_predicted(p)
         if out.status != "completed" and out.divergence is not None:
             d, inp = out.divergence, p.inp

@@ -274,7 +274,7 @@ def read_part(path: Path, schema: pa.Schema) -> pa.Table:
 
 #: Columns later versions added to the results table: a part written before them reads with them empty (null),
 #: so a sweep folder of the older version resumes without running its cases again.
-ADDED_COLUMNS = ("stable_predicted",)
+ADDED_COLUMNS = ("stable_predicted", "engine")
 
 
 def _with_added_columns(table: pa.Table, schema: pa.Schema) -> pa.Table:

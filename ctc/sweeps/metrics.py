@@ -9,6 +9,8 @@ One row per case (the columns of ``results.parquet``, :mod:`ctc.sweeps.table`):
 *axis keys*         one column per axis, named exactly as the key (``controller.kp``)
 ``status``          "completed", "diverged" or "failed"
 ``message``         what stopped a diverged case, the error of a failed one (null otherwise)
+``engine``          the engine that ran it: "kernel", "generated" or "python" (null for a failed case;
+                    a sweep's "auto": :mod:`ctc.sweeps.engine`)
 ``steps``           steps recorded (rows − 1; the rows before the divergence)
 ``diverged_at_s``   when it diverged [s] (null otherwise)
 ``stable_predicted`` the exact sampled loop's verdict, every joint (:func:`ctc.sweeps.chunk.stable_predicted`;
@@ -103,4 +105,5 @@ def metrics_of_output(case: PreparedCase, out: LoopOutput) -> dict[str, Any]:
 
 def failed_row() -> dict[str, Any]:
     """The metric columns of a case that did not run (all null)."""
-    return {"steps": None, "peak_abs_error": None, "stable_predicted": None, **dict.fromkeys(JOINT_METRICS)}
+    nulls = ("steps", "peak_abs_error", "stable_predicted", "engine", *JOINT_METRICS)
+    return dict.fromkeys(nulls)

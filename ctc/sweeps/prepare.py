@@ -28,7 +28,7 @@ class PreparedCase(NamedTuple):
     Attributes:
         inp: the closed-loop input (its plant and controller models shared with the cases of its batch).
         engine: "kernel", "generated" or "python" (the engine ``ctc.simulate`` would choose for it, except
-            that "auto" never takes generated code: a sweep over plant parameters would compile per case).
+            that "auto" takes generated code only by the sweep's rule: :mod:`ctc.sweeps.engine`).
         gains: the controller's K_p, K_d (the error bound's), or None for a controller without them.
         torque_limit: True when the plant clamps the applied torque (the saturated share is defined).
         batch: what cases share to run in one batch: the ids of the plant's and the controller's models, the engine.
@@ -41,15 +41,18 @@ class PreparedCase(NamedTuple):
     batch: tuple[int, int, str]
 
 
-def prepare(spec: RunSpec, memo: Memo) -> PreparedCase:
+def prepare(spec: RunSpec, memo: Memo, auto: tuple[bool, int | None] = (False, None)) -> PreparedCase:
     """The input of one case, as :func:`~ctc.runs.run.build_run` and ``Run.simulate`` would make it.
+
+    ``auto``: how engine "auto" chooses, (may take generated code, the steps it weighs a build against)
+    (:class:`ctc.sweeps.engine.AutoRule`; default: never generated code).
 
     Raises:
         CtcError: what building or simulating the case's run would raise before it runs (an invalid
             value, a control period that is not a multiple of the step, a missing link ...).
     """
     run = build_run(spec, memo)
-    asm = run.assemble(memo=memo, auto_generated=False)
+    asm = run.assemble(memo=memo, auto_generated=auto[0], auto_steps=auto[1])
     gains = getattr(run.controller, "gains", None)
     batch = (id(asm.inp.plant), id(run.controller.robot.model), asm.engine)
     return PreparedCase(

@@ -3,7 +3,7 @@
 The case's spec (the base with its overrides and seed) goes through
 :func:`~ctc.runs.run.build_run` and :meth:`~ctc.runs.run.Run.simulate`, the path of ``ctc simulate``;
 its figures (:func:`~ctc.sweeps.metrics.metrics_of_result`) equal the sweep's row bit for bit (on the
-engine the row ran: a sweep's "auto" is the kernel, not generated code), and the
+engine the row ran: a sweep's "auto" chooses by the sweep's rule, :mod:`ctc.sweeps.engine`), and the
 run folder (:func:`~ctc.runs.saved.simulate_to_folder`: record, config, summary, figures) repeats it
 with ``ctc simulate --config DIR/config.toml``.
 """
@@ -11,12 +11,13 @@ with ``ctc simulate --config DIR/config.toml``.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 from ctc.exceptions import CtcError, SimulationDiverged
 from ctc.record.result import SimulationResult
-from ctc.runs.run import build_run
+from ctc.runs.run import Run, build_run
 from ctc.runs.saved import WrittenRun, simulate_to_folder
 from ctc.sweeps.cases import Case, CaseSet
 from ctc.sweeps.metrics import metrics_of_result
@@ -50,6 +51,7 @@ def replay(
     *,
     figures: bool = True,
     force: bool = False,
+    engine: str | None = None,
 ) -> Replay:
     """Run one case of a sweep again, with its full record.
 
@@ -59,6 +61,7 @@ def replay(
         out: write its run folder here (None: only return the record).
         figures: the run folder's figures.
         force: write into a folder of files ctc did not write.
+        engine: the engine its row names (its ``engine`` column); None: the one the sweep's rule gives it.
 
     Raises:
         CtcError: no such case, or what building the case's run raises (a failed case's error).
@@ -70,10 +73,9 @@ def replay(
         raise CtcError(f"replay: {err.args[0]}") from None
     case_spec = chosen.spec(spec.base)
     run = build_run(case_spec)
-    if case_spec.simulation.engine == "auto":  # a sweep's "auto" leaves generated code out: replay the row's engine
-        from ctc.engines.kernel import engine_choice
-
-        engine, _ = engine_choice("auto", run.controller, run.plant.robot.model, generated=False)
+    if case_spec.simulation.engine == "auto":  # a sweep's "auto" chooses by the sweep's rule: replay the row's engine
+        if engine is None:
+            engine = _sweep_engine(spec, run)
         run = build_run(case_spec.with_values({"simulation.engine": engine}))
     written, diverged = None, None
     if out is not None:
@@ -85,3 +87,15 @@ def replay(
         except SimulationDiverged as err:
             result, diverged = err.result, err
     return Replay(chosen, result, metrics_of_result(result), written, diverged)
+
+
+def _sweep_engine(spec: SweepSpec, run: Run) -> str:
+    """The engine a sweep's "auto" takes for a case's run (the rule of :mod:`ctc.sweeps.engine`)."""
+    from ctc.engines.kernel import engine_choice
+    from ctc.sweeps.check import check_cases
+
+    with warnings.catch_warnings():  # the sweep warned when it ran
+        warnings.simplefilter("ignore")
+        rule = check_cases(spec, CaseSet(spec))
+    engine, _ = engine_choice("auto", run.controller, run.plant.robot.model, generated=rule.generated, steps=rule.steps)
+    return engine

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ctc.exceptions import CtcError
+from ctc.sweeps.cases import CaseSet
 from ctc.sweeps.replay import Replay, replay
 from ctc.sweeps.spec import SweepSpec
 
@@ -72,5 +73,12 @@ class SweepResult:
         return rows[0]
 
     def replay(self, case: str | int, out: str | os.PathLike[str] | None = None, *, figures: bool = True) -> Replay:
-        """Run one case again with its full record, its run folder in ``out`` if given (:func:`~ctc.sweeps.replay`)."""
-        return replay(self.spec, case, out, figures=figures)
+        """Run one case again with its full record, its run folder in ``out`` if given (:func:`~ctc.sweeps.replay`).
+
+        It runs on the engine its row names.
+        """
+        try:
+            engine = self.row(CaseSet(self.spec).find(case).id).get("engine")
+        except KeyError:  # no such case (replay says so) or no row: the sweep's rule
+            engine = None
+        return replay(self.spec, case, out, figures=figures, engine=engine)

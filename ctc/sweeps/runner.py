@@ -28,144 +28,40 @@ named in the README's "Sweeps" section.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import os
 import resource
 import time
-import warnings
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import numpy as np
 
-from ctc.exceptions import CtcError, InvalidConfig
+from ctc.exceptions import CtcError
 from ctc.memo import Memo
 from ctc.runs import strict_json
-from ctc.spec.paths import parse_path
 from ctc.spec.run_spec import RunSpec
-from ctc.sweeps.cases import SEED_KEY, Case, CaseSet, id_number
-from ctc.sweeps.chunk import CHUNK_BYTES, MAX_CHUNK, ChunkTask, context_for, run_chunk, stable_predicted
+from ctc.sweeps.cases import Case, CaseSet, id_number
+from ctc.sweeps.check import check_cases, spec_digest
+from ctc.sweeps.chunk import CHUNK_BYTES, MAX_CHUNK, ChunkTask, context_for, run_chunk
+from ctc.sweeps.engine import KERNEL_ONLY, AutoRule
 from ctc.sweeps.executors import Executor, check_executor, make_executor
 from ctc.sweeps.folder import RESULTS, SUMMARY, SweepFolder
 from ctc.sweeps.memory import check_sweep_size
-from ctc.sweeps.prepare import PreparedCase, prepare
+from ctc.sweeps.prepare import prepare
 from ctc.sweeps.progress import SweepProgress
 from ctc.sweeps.result import SweepResult
 from ctc.sweeps.spec import SweepSpec, as_spec
 from ctc.sweeps.summary import sweep_summary
 from ctc.sweeps.table import pyarrow_module, rows_to_table, schema, sorted_by_id
 
-__all__ = ["CaseStream", "check_cases", "chunk_size_for", "spec_digest", "sweep"]
+__all__ = ["CaseStream", "chunk_size_for", "sweep"]
 
 #: Finished rows are written as a part once this many have come, or this long [s] after the last part
 #: (the first chunk's rows at once).
 PART_ROWS, PART_SECONDS = 2048, 1.0
-#: The most distinct trajectories checked before a sweep runs (about 0.2 ms each); beyond, each case's
-#: trajectory is checked when the case is built (a refused one fails that case alone, with its message).
-TRAJECTORY_CHECKS = 4096
-
-
-def spec_digest(spec: SweepSpec) -> str:
-    """16 hex digits of the SHA-256 of the canonical spec (a worker keeps its memo per digest)."""
-    import hashlib
-
-    from ctc.memo import canonical_json
-
-    return hashlib.sha256(canonical_json(spec.canonical()).encode()).hexdigest()[:16]
-
-
-def _named(where: str, err: Exception) -> InvalidConfig:
-    """A refused value as one error naming it (an error of ctc's with its reason, any other with its type)."""
-    reason = str(err) if isinstance(err, CtcError) else f"{type(err).__name__}: {err}"
-    return InvalidConfig(where, reason)
-
-
-def check_cases(spec: SweepSpec, cases: CaseSet) -> None:
-    """Build every axis value into a case's input (the other axes at their first case's values), running nothing.
-
-    Grid and choice axes are tried at every value, distributions at both bounds; the trajectory of every
-    case is built too (its distinct trajectories, up to :data:`TRAJECTORY_CHECKS`). On engine "generated",
-    a UserWarning names the axes whose values change the plant's or the controller's model (each such case
-    compiles its own library).
-
-    Raises:
-        InvalidConfig: the first refused value, named as ``[sweep] "key" = value`` with the reason; a
-            value refused whatever the others are is named as the first case's.
-    """
-    digest = spec_digest(spec)
-    base, memo = context_for(digest, spec.canonical()["base"])
-    first = cases[0]
-    failures: list[tuple[str, Any, Exception]] = []
-    passed: set[str] = set()
-    models: dict[str, set[tuple[str, ...]]] = {}  # engine "generated": the models each axis's values give
-    unstable: list[str] = []  # axis values whose sampled loop ctc.analysis predicts unstable
-    for axis in spec.axes:
-        for value in axis.extremes():
-            try:
-                case = prepare(base.with_values({**first.values, axis.key: value, SEED_KEY: first.seed}), memo)
-                passed.add(axis.key)
-                if stable_predicted(case) is False:
-                    unstable.append(f"{axis.key} = {value!r}")
-                if case.engine == "generated":
-                    models.setdefault(axis.key, set()).add(_generated_keys(case))
-            except Exception as err:  # any error building a case is a refused value, named
-                failures.append((axis.key, value, err))
-    if failures:
-        key, value, cause = next((f for f in failures if f[0] in passed), failures[0])
-        raise _named(f'[sweep] "{key}" = {value!r}', cause) from cause
-    _check_trajectories(spec, cases, base, first)
-    if unstable:
-        warnings.warn(
-            f"the sampled loop is predicted unstable at {', '.join(unstable[:3])}"
-            + (f" and {len(unstable) - 3} more axis values" if len(unstable) > 3 else "")
-            + " (the others at the first case's values); see the column stable_predicted and `ctc analyze`",
-            stacklevel=2,
-        )
-    _warn_compiling(spec, sorted(key for key, found in models.items() if len(found) > 1))
-
-
-def _generated_keys(case: PreparedCase) -> tuple[str, ...]:
-    """The model keys engine "generated" compiles for a case: the plant's and the controller model's."""
-    from ctc.engines.dynamics_writer import model_key
-
-    robot = getattr(case.inp.controller, "robot", None)
-    return (model_key(case.inp.plant), model_key(robot.model) if robot is not None else "")
-
-
-def _warn_compiling(spec: SweepSpec, axes: list[str]) -> None:
-    """Warn when engine "generated" would compile the dynamics of (nearly) every case: axes that change a model."""
-    if axes:
-        keys = ", ".join(repr(a) for a in axes)
-        warnings.warn(
-            f"engine 'generated': the sweep's {keys} change the robot's dynamics, so its cases compile their own "
-            f"libraries (up to {spec.n}, 0.1 s to tens of seconds of the C compiler each, kept up to the cache's "
-            'size cap); engine = "kernel" runs them without compiling',
-            stacklevel=3,
-        )
-
-
-def _check_trajectories(spec: SweepSpec, cases: CaseSet, base: RunSpec, first: Case) -> None:
-    """Build the trajectory of every case: each distinct combination of the trajectory axes' values."""
-    keys = [a.key for a in spec.axes if parse_path(a.key, RunSpec).section == "trajectory"]
-    if not keys:
-        return
-    combos: Iterable[tuple[Any, ...]]
-    if spec.design == "grid":
-        lists = [a.values for a in spec.axes if a.key in keys]
-        if math.prod(map(len, lists)) > TRAJECTORY_CHECKS:
-            return
-        combos = itertools.product(*lists)
-    elif spec.n <= TRAJECTORY_CHECKS:
-        combos = {tuple(c.values[k] for k in keys): None for c in cases}  # distinct, in case order
-    else:
-        return
-    for combo in combos:
-        values = dict(zip(keys, combo, strict=True))
-        try:
-            base.with_values({**first.values, **values, SEED_KEY: first.seed})
-        except Exception as err:
-            raise _named("[sweep] " + ", ".join(f'"{k}" = {v!r}' for k, v in values.items()), err) from err
 
 
 def chunk_size_for(spec: SweepSpec, todo: int, workers: int) -> int:
@@ -187,12 +83,18 @@ class CaseStream:
         cases: its cases.
         done: the id numbers of the cases already finished, sorted (:meth:`SweepFolder.done_ids`).
         on_skip: called with the number of cases found done, as they are found.
+        auto: how the cases' engine "auto" chooses (:func:`check_cases`).
     """
 
     def __init__(
-        self, spec: SweepSpec, cases: CaseSet, done: np.ndarray, on_skip: Callable[[int], None] | None = None
+        self,
+        spec: SweepSpec,
+        cases: CaseSet,
+        done: np.ndarray,
+        on_skip: Callable[[int], None] | None = None,
+        auto: AutoRule = KERNEL_ONLY,
     ) -> None:
-        self.spec, self.cases, self.done, self.on_skip = spec, cases, done, on_skip
+        self.spec, self.cases, self.done, self.on_skip, self.auto = spec, cases, done, on_skip, auto
         self.known = np.zeros(len(cases), dtype=np.uint64)
         self.handed = self.skipped = 0
 
@@ -215,11 +117,11 @@ class CaseStream:
                     chunk.append(case)
                 if len(chunk) == size:
                     self.handed += size
-                    yield ChunkTask(digest, base, tuple(chunk))
+                    yield ChunkTask(digest, base, tuple(chunk), auto=self.auto)
                     chunk = []
         if chunk:
             self.handed += len(chunk)
-            yield ChunkTask(digest, base, tuple(chunk))
+            yield ChunkTask(digest, base, tuple(chunk), auto=self.auto)
 
 
 def _cpu_seconds() -> float:
@@ -275,11 +177,14 @@ def sweep(
     base, memo = context_for(spec_digest(spec), spec.canonical()["base"])
     check_sweep_size(spec, _robot_nv(base, memo), _workers(executor, workers))
     cases = CaseSet(spec)
-    check_cases(spec, cases)
+    auto = check_cases(spec, cases)
+    if auto.generated:  # the cases' one model built here, once (a library in the cache: loaded), not by each worker
+        with contextlib.suppress(Exception):  # a first case refused at run time fails in its row
+            prepare(cases[0].spec(base), memo, auto)
     folder = None if out is None else SweepFolder(out, spec.canonical(), schema(spec), force=force)
     done = folder.done_ids() if folder is not None else np.zeros(0, dtype=np.uint64)
     bar = SweepProgress(len(cases), 0, enabled=progress)
-    stream = CaseStream(spec, cases, done, on_skip=bar.resumed)
+    stream = CaseStream(spec, cases, done, on_skip=bar.resumed, auto=auto)
     start_wall, start_cpu = time.perf_counter(), _cpu_seconds()
     owned = isinstance(executor, str)
     runner: Executor | None = None

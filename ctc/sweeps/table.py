@@ -77,13 +77,14 @@ def _arrow_type(pa: Any, kind: str) -> Any:
 
 
 def schema(spec: SweepSpec) -> pa.Schema:
-    """The table's schema: id, index, seed, the axes, status, message, steps, the figures, wall time."""
+    """The table's schema: id, index, seed, the axes, status, message, engine, steps, the figures, wall time."""
     pa = pyarrow_module()
     columns = [("id", pa.string()), ("index", pa.int64()), ("seed", pa.int64())]
     columns += [(a.key, _arrow_type(pa, axis_type(a))) for a in spec.axes]
     columns += [
         ("status", pa.string()),
         ("message", pa.string()),
+        ("engine", pa.string()),
         ("steps", pa.int64()),
         ("diverged_at_s", pa.float64()),
         ("stable_predicted", pa.bool_()),

@@ -79,8 +79,9 @@ def table_without_times(path: Path):
     return table.drop_columns(["wall_time_s"])
 
 
-#: Columns of the results table added since the old version (issue 24: the sampled loop's verdict per case).
-ADDED = ["stable_predicted"]
+#: Columns of the results table added since the old version (issue 24: the sampled loop's verdict per case;
+#: issue 25: the engine of each case).
+ADDED = ["stable_predicted", "engine"]
 
 
 @pytest.mark.parametrize("name", ["sweep", "sweep_random"])
@@ -98,6 +99,11 @@ def test_a_sweep_spec_of_the_old_version_gives_the_same_table(name):
         a, b = old.column(column).to_pylist(), new.column(column).to_pylist()
         if isinstance(a[0], float):
             np.testing.assert_allclose(np.array(b, dtype=float), np.array(a, dtype=float), rtol=TOL, atol=TOL)
+        elif any(isinstance(x, list) for x in a):  # per joint: "auto" may take a cached generated library (~1e-15)
+            assert [x is None for x in a] == [x is None for x in b], column
+            for x, y in zip(a, b, strict=True):
+                if x is not None:
+                    np.testing.assert_allclose(np.array(y, dtype=float), np.array(x, dtype=float), rtol=TOL, atol=TOL)
         else:
             assert a == b, column
 

@@ -173,10 +173,11 @@ def compiled(model: pin.Model, *, auto: bool = False) -> GeneratedDynamics:
     return out
 
 
-def repaid(model: pin.Model, steps: int) -> bool:
+def repaid(model: pin.Model, steps: int, *, if_built: bool = True) -> bool:
     """Whether engine "auto" should take generated code for a run of ``steps`` steps on this model.
 
-    True when its library is loaded or in the cache (nothing to pay), or when the run repays its build
+    True when its library is loaded or in the cache (nothing to pay; unless ``if_built`` is False: then the
+    model's figures alone decide, whatever this machine holds), or when the run repays its build
     (:func:`ctc.engines.dynamics_writer.choice.build_choice`); False when it does not. A model whose C
     cannot be written within :data:`AUTO_MAX_LINES` lines raises (:func:`compiled` says why in the note).
 
@@ -186,7 +187,7 @@ def repaid(model: pin.Model, steps: int) -> bool:
     """
     compile_timeout()  # a bad $CTC_COMPILE_TIMEOUT is named whether or not this run builds
     key = model_key(model)
-    if key in _LOADED or os.path.lexists(cache.library_path(cache.cache_folder(), key)):
+    if if_built and (key in _LOADED or os.path.lexists(cache.library_path(cache.cache_folder(), key))):
         return True
     if surely_unpaid(model.nv, steps):  # no C to write: even the least a model can be would not pay
         return False
