@@ -20,6 +20,7 @@ the 2n×2n state matrix, so full gain matrices and ζ = 1 work alike). Stability
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -33,13 +34,22 @@ def state_matrix(kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
 
 
 def expm(a: np.ndarray) -> np.ndarray:
-    """Matrix exponential by scaling and squaring of a Taylor series (accurate to round-off)."""
-    norm = np.linalg.norm(a, 1)
+    """Matrix exponential by scaling and squaring of a Taylor series (accurate to round-off).
+
+    The series of the scaled matrix B (‖B‖₁ ≤ 1/4) stops after the first K terms whose remainder bound
+    ‖B‖^(K+1) / (K+1)! · e^‖B‖ is below 1e-18 (at most 13 terms; 7 for the 1-ms step of typical gains).
+    """
+    norm = float(np.linalg.norm(a, 1))
     s = max(0, int(np.ceil(np.log2(norm / 0.25))) if norm > 0.25 else 0)
     b = a / 2.0**s
+    scaled = norm / 2.0**s
+    terms, bound = 0, 1.0
+    while bound * math.exp(scaled) > 1e-18 and terms < 19:
+        terms += 1
+        bound *= scaled / (terms + 1)  # ‖B‖^(K+1) / (K+1)! for K = terms
     term = np.eye(a.shape[0])
     out = term.copy()
-    for k in range(1, 20):
+    for k in range(1, terms + 1):
         term = term @ b / k
         out = out + term
     for _ in range(s):
@@ -71,7 +81,7 @@ def ideal_error_response(
     steps = np.diff(t)
     if len(t) > 1 and np.allclose(steps, steps[0], rtol=1e-9, atol=0):
         power = expm(a * steps[0])  # Φ^m with m the rows filled, (2n, 2n)
-        out[0] = expm(a * t[0]) @ x0
+        out[0] = expm(a * t[0]) @ x0 if t[0] != 0.0 else x0
         filled = 1
         while filled < len(t):
             m = min(filled, len(t) - filled)
