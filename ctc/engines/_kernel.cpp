@@ -63,7 +63,9 @@
 #include <cstring>
 #include <deque>
 #include <exception>
+#include <iterator>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -280,6 +282,7 @@ struct Case {
   bool half;             // the desired arrays are on the half-step grid (2N+1 rows), else on the whole steps (N+1)
   DynFn plant_forward;   // the plant's generated forward dynamics, or null
   DynFn law_rnea;        // the controller model's generated RNEA, or null
+  DynFn plant_forward_lanes;  // plant_forward of LANES cases per call (arrays lane-interleaved), or null
   // task_space: the frame's desired position (rows, 3), rotation (rows, 9, row-major), velocity and acceleration
   // (rows, 6) on the rows of q_des; no rows for the other laws.
   RowMap x_p, x_rot, x_v, x_a;
@@ -331,12 +334,43 @@ inline void sample(const RowMap& a, GridPos p, Vec& out) {
     out = (a.row(p.i) + p.w * (a.row(p.i + 1) - a.row(p.i))).transpose();
 }
 
+// True when every joint's configuration is a vector space of its velocity (revolute and prismatic joints, about or
+// along any axis): Pinocchio's integrate is q + v and its difference q1 - q0 there, computed so below (the same
+// bits, without the visitor over each joint's variant).
+inline bool flat_configuration(const Model& m) {
+  static const char* const FLAT[] = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+                                     "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"};
+  for (long j = 1; j < m.njoints; ++j) {
+    const std::string name = m.joints[j].shortname();
+    if (std::none_of(std::begin(FLAT), std::end(FLAT), [&](const char* f) { return name == f; })) return false;
+  }
+  return true;
+}
+
+// q (+) v: pinocchio::integrate, or q + v on a flat configuration.
+template <typename Q, typename V, typename Out>
+inline void config_integrate(const Model& m, bool flat, const Q& q, const V& v, Out& out) {
+  if (flat)
+    out = q + v;
+  else
+    pinocchio::integrate(m, q, v, out);
+}
+
+// q1 (-) q0: pinocchio::difference, or q1 - q0 on a flat configuration.
+template <typename Q0, typename Q1, typename Out>
+inline void config_difference(const Model& m, bool flat, const Q0& q0, const Q1& q1, Out& out) {
+  if (flat)
+    out = q1 - q0;
+  else
+    pinocchio::difference(m, q0, q1, out);
+}
+
 // The control law of the built-in controllers: torque from the measured state (q, v) and the desired (q_des, v_des,
 // a_des). Used by the loop below and by Python's one-call step (StepLaw, exposed as _kernel.ControlLaw).
 class Law {
  public:
   Law(const Model& model, const LawSpec& spec)
-      : model_(model), data_(model), spec_(spec), e_(model.nv), e_dot_(model.nv), y_(model.nv), s_(model.nv),
+      : model_(model), flat_(flat_configuration(model)), data_(model), spec_(spec), e_(model.nv), e_dot_(model.nv), y_(model.nv), s_(model.nv),
         vr_(model.nv), ar_(model.nv), vpm_(model.nv), zero_(Vec::Zero(model.nv)), armature_(model.armature),
         ys_(spec.phi0.size()), rate_(spec.phi0.size()), jac6_(6, model.nv) {
     const long m = static_cast<long>(spec.rows.size());
@@ -360,7 +394,7 @@ class Law {
     }
     if (spec_.kind == TASK_SPACE)
       throw std::invalid_argument("a task_space law takes the frame's desired motion: the loop calls it (task)");
-    pinocchio::difference(model_, q, q_des, e_);  // (nv,) q_des - q
+    config_difference(model_, flat_, q, q_des, e_);  // (nv,) q_des - q
     e_dot_ = v_des - v;                            // (nv,)
     // Products accumulate in place (noalias: no temporaries in the loop), in the order written in the comments.
     switch (spec_.kind) {
@@ -402,7 +436,7 @@ class Law {
   // difference), as ctc/regressor.py's mixed_regressor.
   void adaptive(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
                 const Vec& phi, Vec& tau, Vec& phi_dot) {
-    pinocchio::difference(model_, q, q_des, e_);  // (nv,) q_des - q
+    config_difference(model_, flat_, q, q_des, e_);  // (nv,) q_des - q
     e_dot_ = v_des - v;
     y_.noalias() = spec_.lambda * e_;  // L e
     s_ = e_dot_ + y_;                  // s = e_dot + L e
@@ -451,7 +485,7 @@ class Law {
     }
     astar_.noalias() += spec_.task_kd * ted_;  // a* = (dnu_des + kd e_dot) + kp e
     astar_.noalias() += spec_.task_kp * te_;
-    pinocchio::difference(model_, q, q_des, e_);  // the posture's q_des - q
+    config_difference(model_, flat_, q, q_des, e_);  // the posture's q_des - q
     e_dot_ = v_des - v;
     y_ = a_des;  // qdd0 = (a_des + kd e_dot) + kp e
     y_.noalias() += spec_.kd * e_dot_;
@@ -484,6 +518,7 @@ class Law {
   }
 
   const Model& model_;
+  const bool flat_;  // flat_configuration(model_)
   Data data_;
   const LawSpec spec_;
   Vec e_, e_dot_, y_, s_, vr_, ar_, vpm_;
@@ -505,7 +540,8 @@ struct Encoder {
 class Loop {
  public:
   Loop(const Model& plant, const Model& controller, const Case& c)
-      : c_(c), model_(plant), data_(plant), law_(controller, c.law), nv_(plant.nv), lag_(c.lag > 0),
+      : c_(c), model_(plant), flat_(flat_configuration(plant)), data_(plant), law_(controller, c.law), nv_(plant.nv),
+        lag_(c.lag > 0),
         adaptive_(law_.adaptive()), integrate_phi_(adaptive_ && c.hold == 0), project_(adaptive_ && c.law.project),
         task_(law_.task_space()), implicit_(c.friction.active && c.friction_step == STEP_IMPLICIT), solver_(plant.nv) {
     const long np = c.law.phi0.size();
@@ -528,84 +564,195 @@ class Loop {
       }
     if (c.delay > 0) ring_.resize(c.delay + 1, nv_);
     law_.use_generated(c.law_rnea);
+    phi2p_ = integrate_phi_ ? &phi2_ : &phi_;
+    phi3p_ = integrate_phi_ ? &phi3_ : &phi_;
+    phi4p_ = integrate_phi_ ? &phi4_ : &phi_;
   }
 
+  // One run to its end, the plant's forward dynamics evaluated here (the scalar path).
   void run(Record& r) {
-    const auto start = std::chrono::steady_clock::now();
-    loop(r);
-    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    start(r);
+    while (advance()) forward(*fq_, *fv_, *fu_, *facc_);
+    finish();
   }
+
+  // The run as a resumable state machine (run() above; run_lanes below: several runs in lockstep). start(r) sets
+  // it up; each advance() runs the loop until the plant's forward dynamics are needed, states the request
+  // (acc = forward(q, v, u) with the pointers request()) and returns true; the caller evaluates it and calls
+  // advance() again; false: the run has ended, finish() then. The loop is loop + rk4_step of earlier versions, line
+  // for line, with every forward call a resume point (a "case" of the switch on resume_: the protothread idiom).
+  void start(Record& r) {
+    start_time_ = std::chrono::steady_clock::now();
+    r_ = &r;
+    resume_ = 0;
+  }
+
+  void finish() {
+    r_->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time_).count();
+  }
+
+  struct Request {
+    const Vec *q, *v, *u;
+    Vec* acc;
+  };
+  Request request() const { return {fq_, fv_, fu_, facc_}; }
+
+#define CTC_AWAIT_FORWARD(n) \
+  do {                       \
+    resume_ = n;             \
+    return true;             \
+    case n:;                 \
+  } while (0)
+
+  bool advance() {
+    Record& r = *r_;
+    switch (resume_) {
+      case 0:
+        q_ = c_.q0;
+        v_ = c_.v0;
+        e_.resize(nv_);
+        e_dot_.resize(nv_);
+        applied_.resize(nv_);
+        phi_ = c_.law.phi0;  // the estimates, a state of the loop (empty without adaptation)
+        r.saturated.assign(nv_, 0);
+        r.v_max.setZero(nv_);
+        r.tau_max.setZero(nv_);
+        r.e_max.setZero(nv_);
+        r.e_ssq.setZero(nv_);
+        r.q_min.setConstant(q_.size(), std::numeric_limits<double>::infinity());
+        r.q_max.setConstant(q_.size(), -std::numeric_limits<double>::infinity());
+        for (k_ = 0; k_ <= c_.n_steps; ++k_) {
+          if ((k_ & 1023) == 0) {
+            publish_progress(c_.control, k_);
+            if (stop_requested(c_.control)) {
+              r.status = INTERRUPTED;
+              break;
+            }
+          }
+          if (!begin_step(r)) break;  // the row stays in the record, past the valid rows
+          derivative(q_, v_, ta_, {2 * k_, 0.0}, tin_, a1_, dta1_);
+          CTC_AWAIT_FORWARD(1);
+          if (recorded_ && r.a.rows()) r.a.row(row_) = a1_.transpose();
+          if (k_ == c_.n_steps) continue;
+          // Classical RK4 over step k in m sub-steps, on the configuration manifold, in place on (q, v, ta_, phi_);
+          // the first stage (a1_, dta1_, dphi1_ with input tin_) is known. Under sampled control phi_ is held.
+          implicit_now_ = implicit_ && near_stick(v_);  // the implicit friction step near a reversal only
+          if (!implicit_now_) inertia_valid_ = false;    // q moves on: the cached M(q) is no longer of it
+          m_ = substeps_of(v_);
+          h_ = c_.dt / m_;
+          h2_ = 0.5 * h_;
+          h6_ = h_ / 6.0;
+          friction_now_ = !implicit_now_;  // the implicit step: F(v) out of the stages, in a half-step before, after
+          if (implicit_now_) {
+            derivative(q_, v_, ta_, {2 * k_, 0.0}, tin_, a0_, dta0_, false);
+            CTC_AWAIT_FORWARD(2);
+            friction_half_step(q_, v_, true);
+          }
+          for (s_ = 0; s_ < m_; ++s_) {
+            p0_ = grid_pos(k_, s_, m_, 0);
+            p1_ = grid_pos(k_, s_, m_, 1);
+            p2_ = grid_pos(k_, s_, m_, 2);
+            if (s_ > 0 || implicit_now_) {
+              derivative(q_, v_, ta_, p0_, stage_torque(q_, v_, phi_, p0_, tin_stage_, dphi1_), a1_, dta1_,
+                         friction_now_);
+              CTC_AWAIT_FORWARD(3);
+              if (implicit_now_) a1_ -= a0_;
+            }
+            dq_ = h2_ * v_;
+            config_integrate(model_, flat_, q_, dq_, q2_);
+            v2_ = v_ + h2_ * a1_;
+            if (lag_) ta2_ = ta_ + h2_ * dta1_;
+            if (integrate_phi_) phi2_ = phi_ + h2_ * dphi1_;
+            derivative(q2_, v2_, ta2_, p1_, stage_torque(q2_, v2_, *phi2p_, p1_, tin2_, dphi2_), a2_, dta2_,
+                       friction_now_);
+            CTC_AWAIT_FORWARD(4);
+            if (implicit_now_) a2_ -= a0_;
+            dq_ = h2_ * v2_;
+            config_integrate(model_, flat_, q_, dq_, q3_);
+            v3_ = v_ + h2_ * a2_;
+            if (lag_) ta3_ = ta_ + h2_ * dta2_;
+            if (integrate_phi_) phi3_ = phi_ + h2_ * dphi2_;
+            derivative(q3_, v3_, ta3_, p1_, stage_torque(q3_, v3_, *phi3p_, p1_, tin3_, dphi3_), a3_, dta3_,
+                       friction_now_);
+            CTC_AWAIT_FORWARD(5);
+            if (implicit_now_) a3_ -= a0_;
+            dq_ = h_ * v3_;
+            config_integrate(model_, flat_, q_, dq_, q4_);
+            v4_ = v_ + h_ * a3_;
+            if (lag_) ta4_ = ta_ + h_ * dta3_;
+            if (integrate_phi_) phi4_ = phi_ + h_ * dphi3_;
+            derivative(q4_, v4_, ta4_, p2_, stage_torque(q4_, v4_, *phi4p_, p2_, tin4_, dphi4_), a4_, dta4_,
+                       friction_now_);
+            CTC_AWAIT_FORWARD(6);
+            if (implicit_now_) a4_ -= a0_;
+            dq_ = h6_ * (v_ + 2.0 * v2_ + 2.0 * v3_ + v4_);
+            config_integrate(model_, flat_, q_, dq_, q2_);
+            q_ = q2_;
+            v_ = v_ + h6_ * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_);
+            if (lag_) ta_ = ta_ + h6_ * (dta1_ + 2.0 * dta2_ + 2.0 * dta3_ + dta4_);
+            if (integrate_phi_) phi_ = phi_ + h6_ * (dphi1_ + 2.0 * dphi2_ + 2.0 * dphi3_ + dphi4_);
+          }
+          if (implicit_now_) friction_half_step(q_, v_, false);
+        }
+    }
+    resume_ = -1;
+    return false;
+  }
+#undef CTC_AWAIT_FORWARD
 
  private:
-  void loop(Record& r) {
-    const long N = c_.n_steps;
-    Vec q = c_.q0, v = c_.v0, e(nv_), e_dot(nv_), applied(nv_);
-    phi_ = c_.law.phi0;  // the estimates, a state of the loop (empty without adaptation)
-    r.saturated.assign(nv_, 0);
-    r.v_max.setZero(nv_);
-    r.tau_max.setZero(nv_);
-    r.e_max.setZero(nv_);
-    r.e_ssq.setZero(nv_);
-    r.q_min.setConstant(q.size(), std::numeric_limits<double>::infinity());
-    r.q_max.setConstant(q.size(), -std::numeric_limits<double>::infinity());
-    for (long k = 0; k <= N; ++k) {
-      if ((k & 1023) == 0) {
-        publish_progress(c_.control, k);
-        if (stop_requested(c_.control)) {
-          r.status = INTERRUPTED;
-          break;
-        }
+  // Step k up to its first forward dynamics: control (when due), the error, the checks, the row, the statistics.
+  // False when the state is unhealthy (its row written past the valid rows: the run ends).
+  bool begin_step(Record& r) {
+    const long k = k_, jd = c_.des_row(k);
+    const Vec &q = q_, &v = v_;
+    // tin_: the actuator's input (the saturated command) during step k; cmd_: the newest command.
+    if (c_.hold == 0 || k % c_.hold == 0) control(k, q, v);
+    if (k == 0 && lag_) ta_ = tin_;  // the actuator starts settled on the first command
+    applied_ = lag_ ? ta_ : tin_;
+    config_difference(model_, flat_, q, VecRef(c_.q_des.row(jd).transpose()), e_);
+    e_dot_ = c_.v_des.row(jd).transpose() - v;
+    if (c_.torque_limit.size())
+      for (long i = 0; i < nv_; ++i) r.saturated[i] += std::abs(applied_cmd_[i]) > c_.torque_limit[i];
+    r.status = check(q, v, applied_);
+    row_ = r.n_valid;  // the row of step k, when it is recorded
+    recorded_ = k % c_.every == 0 || r.status != COMPLETED;
+    if (recorded_) {
+      const long row = row_;
+      r.q.row(row) = q.transpose();
+      r.v.row(row) = v.transpose();
+      r.tau.row(row) = applied_.transpose();
+      r.e.row(row) = e_.transpose();
+      r.e_dot.row(row) = e_dot_.transpose();
+      if (r.tau_cmd.rows()) r.tau_cmd.row(row) = cmd_.transpose();
+      if (r.q_meas.rows()) {
+        measure_q(q, {2 * k, 0.0}, qm_);
+        r.q_meas.row(row) = qm_.transpose();
       }
-      const long j = 2 * k, jd = c_.des_row(k);
-      // tin_: the actuator's input (the saturated command) during step k; cmd_: the newest command.
-      if (c_.hold == 0 || k % c_.hold == 0) control(k, q, v);
-      if (k == 0 && lag_) ta_ = tin_;  // the actuator starts settled on the first command
-      applied = lag_ ? ta_ : tin_;
-      pinocchio::difference(model_, q, VecRef(c_.q_des.row(jd).transpose()), e);
-      e_dot = c_.v_des.row(jd).transpose() - v;
-      if (c_.torque_limit.size())
-        for (long i = 0; i < nv_; ++i) r.saturated[i] += std::abs(applied_cmd_[i]) > c_.torque_limit[i];
-      r.status = check(q, v, applied);
-      const long row = r.n_valid;  // the row of step k, when it is recorded
-      const bool recorded = k % c_.every == 0 || r.status != COMPLETED;
-      if (recorded) {
-        r.q.row(row) = q.transpose();
-        r.v.row(row) = v.transpose();
-        r.tau.row(row) = applied.transpose();
-        r.e.row(row) = e.transpose();
-        r.e_dot.row(row) = e_dot.transpose();
-        if (r.tau_cmd.rows()) r.tau_cmd.row(row) = cmd_.transpose();
-        if (r.q_meas.rows()) {
-          measure_q(q, {j, 0.0}, qm_);
-          r.q_meas.row(row) = qm_.transpose();
-        }
-        if (r.v_meas.rows()) r.v_meas.row(row) = (c_.hold && c_.velocity == VEL_DIFFERENCE ? vm_ : v).transpose();
-        if (r.phi.rows()) r.phi.row(row) = phi_cmd_.transpose();
-      }
-      if (r.status != COMPLETED) break;  // the row stays in the record, past the valid rows
-      if (recorded) r.n_valid = row + 1;
-      r.steps = k + 1;
-      for (long i = 0; i < nv_; ++i) {  // the run's statistics, the arithmetic of python_loop.py
-        r.v_max[i] = std::max(r.v_max[i], std::abs(v[i]));
-        r.tau_max[i] = std::max(r.tau_max[i], std::abs(applied[i]));
-        const double a = std::abs(e[i]);  // sum of squares scaled by the running max (LAPACK's nrm2 update)
-        if (a > r.e_max[i]) {
-          const double ratio = r.e_max[i] / a;
-          r.e_ssq[i] = r.e_ssq[i] * (ratio * ratio) + 1.0;
-          r.e_max[i] = a;
-        } else if (a > 0.0) {
-          const double ratio = a / r.e_max[i];
-          r.e_ssq[i] += ratio * ratio;
-        }
-      }
-      for (long i = 0; i < q.size(); ++i) {
-        r.q_min[i] = std::min(r.q_min[i], q[i]);
-        r.q_max[i] = std::max(r.q_max[i], q[i]);
-      }
-      derivative(q, v, ta_, {j, 0.0}, tin_, a1_, dta1_);
-      if (recorded && r.a.rows()) r.a.row(row) = a1_.transpose();
-      if (k < N) rk4_step(k, q, v);
+      if (r.v_meas.rows()) r.v_meas.row(row) = (c_.hold && c_.velocity == VEL_DIFFERENCE ? vm_ : v).transpose();
+      if (r.phi.rows()) r.phi.row(row) = phi_cmd_.transpose();
     }
+    if (r.status != COMPLETED) return false;
+    if (recorded_) r.n_valid = row_ + 1;
+    r.steps = k + 1;
+    for (long i = 0; i < nv_; ++i) {  // the run's statistics, the arithmetic of python_loop.py
+      r.v_max[i] = std::max(r.v_max[i], std::abs(v[i]));
+      r.tau_max[i] = std::max(r.tau_max[i], std::abs(applied_[i]));
+      const double a = std::abs(e_[i]);  // sum of squares scaled by the running max (LAPACK's nrm2 update)
+      if (a > r.e_max[i]) {
+        const double ratio = r.e_max[i] / a;
+        r.e_ssq[i] = r.e_ssq[i] * (ratio * ratio) + 1.0;
+        r.e_max[i] = a;
+      } else if (a > 0.0) {
+        const double ratio = a / r.e_max[i];
+        r.e_ssq[i] += ratio * ratio;
+      }
+    }
+    for (long i = 0; i < q.size(); ++i) {
+      r.q_min[i] = std::min(r.q_min[i], q[i]);
+      r.q_max[i] = std::max(r.q_max[i], q[i]);
+    }
+    return true;
   }
 
   // The control instant of row k: measure, (project the estimates,) run the law, (update the estimates,) delay,
@@ -676,7 +823,7 @@ class Loop {
   void measure_q(const Vec& q, GridPos p, Vec& out) {
     if (c_.noise.rows()) {
       sample(c_.noise, p, n_);
-      pinocchio::integrate(model_, q, n_, out);
+      config_integrate(model_, flat_, q, n_, out);
     } else {
       out = q;
     }
@@ -700,7 +847,7 @@ class Loop {
     if (period == 0) {
       est_ = v;  // the estimator starts on the true initial velocity
     } else {
-      pinocchio::difference(model_, q_prev_, qm_, raw_);
+      config_difference(model_, flat_, q_prev_, qm_, raw_);
       raw_ /= c_.hold * c_.dt;
       est_ += c_.alpha * (raw_ - est_);
     }
@@ -743,9 +890,9 @@ class Loop {
       const VecRef q0 = c_.q_des.row(p.i).transpose(), q1 = c_.q_des.row(p.i + 1).transpose();
       const VecRef v0 = c_.v_des.row(p.i).transpose(), v1 = c_.v_des.row(p.i + 1).transpose();
       const VecRef a0 = c_.a_des.row(p.i).transpose(), a1 = c_.a_des.row(p.i + 1).transpose();
-      pinocchio::difference(model_, q0, q1, vd_);
+      config_difference(model_, flat_, q0, q1, vd_);
       dqd_ = (h10 * hs) * v0 + h01 * vd_ + (h11 * hs) * v1;
-      pinocchio::integrate(model_, q0, dqd_, qd_);
+      config_integrate(model_, flat_, q0, dqd_, qd_);
       vd_ = h00 * v0 + (h10 * hs) * a0 + h01 * v1 + (h11 * hs) * a1;
       sample(c_.a_des, p, ad_);
       law(qm_, v, qd_, vd_, ad_, phi, raw_, dphi, p);
@@ -754,23 +901,27 @@ class Loop {
     return out;
   }
 
-  // The plant of eq. (1): acc = M^-1 (applied - F(v) - tau_d(p) - C v - G), and the actuator lag's rate.
-  // Without friction: the rest of eq. (1), the RK4 part of the implicit friction step.
+  // The plant of eq. (1) as a request for the forward dynamics: acc = M^-1 (applied - F(v) - tau_d(p) - C v - G)
+  // (evaluated by the caller of advance()), and the actuator lag's rate. Without friction: the rest of eq. (1), the
+  // RK4 part of the implicit friction step.
   void derivative(const Vec& q, const Vec& v, const Vec& ta, GridPos p, const Vec& tin, Vec& acc, Vec& dta,
                   bool friction = true) {
     const Vec& applied = lag_ ? ta : tin;
-    if (!c_.friction.active && !c_.disturbance.rows()) {
-      forward(q, v, applied, acc);
-    } else {
-      u_ = applied;
-      if (c_.friction.active && friction) c_.friction.add_to(v, -1.0, u_);
-      if (c_.disturbance.rows()) {
-        sample(c_.disturbance, p, d_);
-        u_ -= d_;
-      }
-      forward(q, v, u_, acc);
-    }
     if (lag_) dta = (tin - ta) / c_.lag;
+    fq_ = &q;
+    fv_ = &v;
+    facc_ = &acc;
+    if (!c_.friction.active && !c_.disturbance.rows()) {
+      fu_ = &applied;
+      return;
+    }
+    u_ = applied;
+    if (c_.friction.active && friction) c_.friction.add_to(v, -1.0, u_);
+    if (c_.disturbance.rows()) {
+      sample(c_.disturbance, p, d_);
+      u_ -= d_;
+    }
+    fu_ = &u_;
   }
 
   // Forward dynamics a = M(q)^-1 (u - nle(q, v)): ABA, or CRBA + a dense Cholesky solve (the same to ~1e-14; the
@@ -804,58 +955,6 @@ class Loop {
     return c_.substeps;
   }
 
-  // Classical RK4 over step k in m sub-steps, on the configuration manifold, in place on (q, v, ta_, phi_); the
-  // first stage (a1_, dta1_, dphi1_ with input tin_) is known. Under sampled control phi_ is held (phi2_.. unused).
-  void rk4_step(long k, Vec& q, Vec& v) {
-    const bool implicit = implicit_ && near_stick(v);  // the implicit friction step near a reversal only
-    if (!implicit) inertia_valid_ = false;              // q moves on: the cached M(q) is no longer of it
-    const long m = substeps_of(v);
-    const double h = c_.dt / m, h2 = 0.5 * h, h6 = h / 6.0;
-    const Vec& phi2 = integrate_phi_ ? phi2_ : phi_;
-    const Vec& phi3 = integrate_phi_ ? phi3_ : phi_;
-    const Vec& phi4 = integrate_phi_ ? phi4_ : phi_;
-    const bool friction = !implicit;  // the implicit step: F(v) out of the stages, in a half-step before and after
-    if (implicit) {
-      derivative(q, v, ta_, {2 * k, 0.0}, tin_, a0_, dta0_, false);
-      friction_half_step(q, v, true);
-    }
-    for (long s = 0; s < m; ++s) {
-      const GridPos p0 = grid_pos(k, s, m, 0), p1 = grid_pos(k, s, m, 1), p2 = grid_pos(k, s, m, 2);
-      if (s > 0 || implicit) {
-        derivative(q, v, ta_, p0, stage_torque(q, v, phi_, p0, tin_stage_, dphi1_), a1_, dta1_, friction);
-        if (implicit) a1_ -= a0_;
-      }
-      dq_ = h2 * v;
-      pinocchio::integrate(model_, q, dq_, q2_);
-      v2_ = v + h2 * a1_;
-      if (lag_) ta2_ = ta_ + h2 * dta1_;
-      if (integrate_phi_) phi2_ = phi_ + h2 * dphi1_;
-      derivative(q2_, v2_, ta2_, p1, stage_torque(q2_, v2_, phi2, p1, tin2_, dphi2_), a2_, dta2_, friction);
-      if (implicit) a2_ -= a0_;
-      dq_ = h2 * v2_;
-      pinocchio::integrate(model_, q, dq_, q3_);
-      v3_ = v + h2 * a2_;
-      if (lag_) ta3_ = ta_ + h2 * dta2_;
-      if (integrate_phi_) phi3_ = phi_ + h2 * dphi2_;
-      derivative(q3_, v3_, ta3_, p1, stage_torque(q3_, v3_, phi3, p1, tin3_, dphi3_), a3_, dta3_, friction);
-      if (implicit) a3_ -= a0_;
-      dq_ = h * v3_;
-      pinocchio::integrate(model_, q, dq_, q4_);
-      v4_ = v + h * a3_;
-      if (lag_) ta4_ = ta_ + h * dta3_;
-      if (integrate_phi_) phi4_ = phi_ + h * dphi3_;
-      derivative(q4_, v4_, ta4_, p2, stage_torque(q4_, v4_, phi4, p2, tin4_, dphi4_), a4_, dta4_, friction);
-      if (implicit) a4_ -= a0_;
-      dq_ = h6 * (v + 2.0 * v2_ + 2.0 * v3_ + v4_);
-      pinocchio::integrate(model_, q, dq_, q2_);
-      q = q2_;
-      v = v + h6 * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_);
-      if (lag_) ta_ = ta_ + h6 * (dta1_ + 2.0 * dta2_ + 2.0 * dta3_ + dta4_);
-      if (integrate_phi_) phi_ = phi_ + h6 * (dphi1_ + 2.0 * dphi2_ + 2.0 * dphi3_ + dphi4_);
-    }
-    if (implicit) friction_half_step(q, v, false);
-  }
-
   // v after the friction sub-problem v' = a0_ - M(q)^-1 F(v) over dt/2 (python_loop.py's friction_half_step); M(q)
   // taken at the start of a step when the end of the one before has not left it, else afresh.
   void friction_half_step(const Vec& q, Vec& v, bool start) {
@@ -877,6 +976,7 @@ class Loop {
 
   const Case& c_;
   const Model& model_;
+  const bool flat_;  // flat_configuration(model_)
   Data data_;
   Law law_;
   const long nv_;
@@ -896,6 +996,18 @@ class Loop {
   Vec dqd_, tin_, tin2_, tin3_, tin4_, tin_stage_, cmd_, applied_cmd_, dq_, u_, d_, n_, vm_, est_, vd_, ad_, raw_;
   Vec phi_, phi2_, phi3_, phi4_, phi_cmd_, dphi1_, dphi2_, dphi3_, dphi4_;  // (p,) estimates and their rates
   Vec a0_, dta0_, vf_;  // the implicit friction step's balance a0 [rad/s^2], (unused) lag rate, velocity before a half
+  const Vec *phi2p_, *phi3p_, *phi4p_;  // the estimates of RK4's stages 2-4: phi2_.. (integrated), else phi_ (held)
+  // The state of advance() between its resume points: the run's state, step k and its row, the step's RK4 figures.
+  Record* r_ = nullptr;
+  std::chrono::steady_clock::time_point start_time_;
+  int resume_ = 0;
+  Vec q_, v_, e_, e_dot_, applied_;
+  long k_ = 0, row_ = 0, m_ = 1, s_ = 0;
+  bool recorded_ = false, implicit_now_ = false, friction_now_ = true;
+  double h_ = 0.0, h2_ = 0.0, h6_ = 0.0;
+  GridPos p0_{0, 0.0}, p1_{0, 0.0}, p2_{0, 0.0};
+  const Vec *fq_ = nullptr, *fv_ = nullptr, *fu_ = nullptr;  // the pending forward dynamics request
+  Vec* facc_ = nullptr;
 };
 
 void run_case(const Model& plant, const Model& controller, const Case& c, Record& r) {
@@ -908,10 +1020,71 @@ void run_case(const Model& plant, const Model& controller, const Case& c, Record
   }
 }
 
-// --- Python boundary -------------------------------------------------------------------------------
+// Cases evaluated by the generated plant_forward_lanes: the cases per call (ctc/engines/dynamics_writer/lanes.py).
+constexpr long LANES = 4;
 
-// Float64 C-contiguous numpy arrays seen in place through the buffer protocol. Each view holds a reference
-// to its array until this object is destroyed (the GIL held), so the arrays outlive the threads that use them.
+// Runs cases next, next + 1, ... (taken from `next` as lanes free up) LANES at a time in lockstep: each lane's loop
+// advances to its next forward-dynamics request, then one call of `lanes` evaluates every lane's (an idle lane's
+// slot holds a copy of a busy one's, its result unread). Each lane's acc is bit for bit plant_forward's, so a case's
+// record is the one run_case writes; its seconds are the wall time from its start to its end (the lanes' shared).
+void run_lanes(const Model& plant, const Model& controller, const std::vector<Case>& inputs,
+               std::vector<Record>& outputs, std::atomic<long>& next, DynFn lanes) {
+  const long n = static_cast<long>(inputs.size()), nq = plant.nq, nv = plant.nv;
+  std::vector<std::unique_ptr<Loop>> loops(LANES);
+  std::vector<long> index(LANES, -1);
+  std::vector<double> q(nq * LANES), v(nv * LANES), u(nv * LANES), acc(nv * LANES);
+  auto fail = [&](long l, const std::exception& err) {
+    Record& r = outputs[index[l]];
+    r.n_valid = 0;
+    r.status = ERROR;
+    r.message = err.what();
+  };
+  // Lane l's loop advanced to its first request, its case the next one with a request; index[l] = -1: none left.
+  auto refill = [&](long l) {
+    loops[l].reset();
+    for (index[l] = next++; index[l] < n; index[l] = next++) {
+      try {
+        loops[l] = std::make_unique<Loop>(plant, controller, inputs[index[l]]);
+        loops[l]->start(outputs[index[l]]);
+        if (loops[l]->advance()) return;
+        loops[l]->finish();
+      } catch (const std::exception& err) {
+        fail(l, err);
+      }
+      loops[l].reset();
+    }
+    index[l] = -1;
+  };
+  for (long l = 0; l < LANES; ++l) refill(l);
+  for (;;) {
+    long busy = -1;
+    for (long l = 0; l < LANES && busy < 0; ++l)
+      if (index[l] >= 0) busy = l;
+    if (busy < 0) return;
+    for (long l = 0; l < LANES; ++l) {
+      const Loop::Request req = loops[index[l] >= 0 ? l : busy]->request();
+      for (long i = 0; i < nq; ++i) q[i * LANES + l] = (*req.q)[i];
+      for (long i = 0; i < nv; ++i) {
+        v[i * LANES + l] = (*req.v)[i];
+        u[i * LANES + l] = (*req.u)[i];
+      }
+    }
+    lanes(q.data(), v.data(), u.data(), acc.data());
+    for (long l = 0; l < LANES; ++l) {
+      if (index[l] < 0) continue;
+      Vec& out = *loops[l]->request().acc;
+      for (long i = 0; i < nv; ++i) out[i] = acc[i * LANES + l];
+      try {
+        if (loops[l]->advance()) continue;
+        loops[l]->finish();
+      } catch (const std::exception& err) {
+        fail(l, err);
+      }
+      refill(l);
+    }
+  }
+}
+
 class Views {
  public:
   Views() = default;
@@ -1036,6 +1209,7 @@ Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
               half,
               function_at(d["plant_forward"]),
               function_at(d["law_rnea"]),
+              function_at(d["plant_forward_lanes"]),
               optional_read(views, d["x_p"], des_rows, 3, "x_p"),
               optional_read(views, d["x_rot"], des_rows, 9, "x_rot"),
               optional_read(views, d["x_v"], des_rows, 6, "x_v"),
@@ -1072,7 +1246,7 @@ class GilRelease {
 // saturated, steps, statistics, seconds) tuple per case (saturated: per joint, the steps whose applied command exceeded
 // the torque limit; statistics: a dict of v_max, tau_max, e_max, e_ssq, q_min, q_max over the healthy steps).
 bp::list run_batch(const Model& plant, const Model& controller, const bp::list& cases, const bp::list& records,
-                   int threads) {
+                   int threads, bool lanes) {
   const long n = bp::len(cases);
   if (bp::len(records) != n) throw std::invalid_argument("records: expected one dict per case");
   Views views;  // declared first: released last, after the threads are done, with the GIL
@@ -1090,7 +1264,12 @@ bp::list run_batch(const Model& plant, const Model& controller, const bp::list& 
   {
     GilRelease no_gil;
     std::atomic<long> next{0};
+    // LANES cases per forward call where every case has the same lanes function (one plant: its generated code).
+    DynFn together = lanes && n > 1 ? inputs[0].plant_forward_lanes : nullptr;
+    for (const Case& c : inputs)
+      if (c.plant_forward_lanes != together) together = nullptr;
     auto worker = [&]() {
+      if (together) return run_lanes(plant, controller, inputs, outputs, next, together);
       for (long i = next++; i < n; i = next++) run_case(plant, controller, inputs[i], outputs[i]);
     };
     const long n_threads = std::max(1L, std::min<long>(threads, n));
@@ -1164,9 +1343,11 @@ BOOST_PYTHON_MODULE(_kernel) {
   bp::scope().attr("FRICTION_STEPS") = table(ctc_kernel::FRICTION_STEPS);
   bp::scope().attr("STATUS_NAMES") = table(ctc_kernel::STATUS_NAMES);
   bp::def("run_batch", &ctc_kernel::run_batch,
-          (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"), bp::arg("records"), bp::arg("threads")),
+          (bp::arg("plant"), bp::arg("controller"), bp::arg("cases"), bp::arg("records"), bp::arg("threads"),
+           bp::arg("lanes") = true),
           "Run closed-loop cases (dicts of arrays, checked by ctc.engines.kernel) on threads, writing each record into its "
-          "dict of arrays; one (n_valid, status, message, saturated, steps, statistics, seconds) tuple per case.");
+          "dict of arrays (lanes: cases sharing a plant_forward_lanes run 4 per forward call on each thread, the same "
+          "records); one (n_valid, status, message, saturated, steps, statistics, seconds) tuple per case.");
   bp::class_<ctc_kernel::StepLaw, boost::noncopyable>(
       "ControlLaw", "A built-in control law on a pin.Model (a dict of its kind, gains and friction compensation, "
       "checked by ctc.engines.kernel).",

@@ -302,7 +302,7 @@ def run_loop(inp: LoopInput, progress: ProgressFn | None = None) -> LoopOutput:
     return LoopOutput.of_record(rec, rows, "completed", None, *done_case.figures)
 
 
-def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[LoopOutput]:
+def run_batch(inputs: Sequence[LoopInput], threads: int | None = None, *, lanes: bool = True) -> list[LoopOutput]:
     """Run many closed loops sharing one plant and one controller model, on threads, the GIL released.
 
     The kernel reads float64 C-contiguous desired arrays in place (inputs that share one grid share
@@ -313,6 +313,9 @@ def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[L
         inputs: the runs; all on the same plant ``pin.Model`` object, all their controllers' laws
             on the same controller ``pin.Model`` object (not to be changed while this runs).
         threads: worker threads; default: the cores this process may use.
+        lanes: on generated code with lanes (:data:`ctc.engines.dynamics_writer.LANES` cases per call of the
+            plant's forward dynamics, SIMD), each thread runs that many cases in lockstep; the records are
+            those of the cases run one by one, bit for bit (False: one by one).
 
     Returns:
         one record per input, in order (a truncated record is copied out of its allocation).
@@ -331,7 +334,7 @@ def run_batch(inputs: Sequence[LoopInput], threads: int | None = None) -> list[L
         empty_record(inp.plant, inp.n_steps, inp.extras, _parameters(law), inp.record_every)
         for inp, law in zip(inputs, laws, strict=True)
     ]
-    outcomes = run_cases(inputs, laws, records, threads)
+    outcomes = run_cases(inputs, laws, records, threads, lanes=lanes)
     return [
         LoopOutput.of_record(rec, case.rows, "completed", None, *case.figures)
         if case.status == "completed"
@@ -375,6 +378,8 @@ def run_cases(
     records: Sequence[dict[str, np.ndarray]],
     threads: int,
     flags: np.ndarray | None = None,
+    *,
+    lanes: bool = True,
 ) -> list[Outcome]:
     """Check and run the inputs, writing into ``records``; how each ended (:func:`run_batch` builds the records).
 
@@ -388,7 +393,7 @@ def run_cases(
     ]
     if flags is not None:
         packed[0]["control"] = flags
-    raw = cast(ModuleType, _kernel).run_batch(plant, ctrl, packed, list(records), threads)
+    raw = cast(ModuleType, _kernel).run_batch(plant, ctrl, packed, list(records), threads, lanes)
     outcomes: list[Outcome] = []
     for i, (rows, code, message, saturated, steps, figures, seconds) in enumerate(raw):
         status = KERNEL_STATUSES[code]
@@ -550,13 +555,15 @@ def _task_arrays(inp: LoopInput, law: KernelLaw, rows: int, where: str) -> dict[
 
 
 def _generated(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
-    """The addresses of the plant's generated forward dynamics and the law model's RNEA (0: Pinocchio's)."""
+    """The addresses of the plant's generated forward dynamics (one case, and its lanes: several cases per call) and
+    the law model's RNEA (0: Pinocchio's; lanes 0: none)."""
     if not inp.generated:
-        return {"plant_forward": 0, "law_rnea": 0}
+        return {"plant_forward": 0, "law_rnea": 0, "plant_forward_lanes": 0}
     from ctc.engines.dynamics_writer import compiled
 
     rnea = compiled(law.model).rnea if law.kind in GENERATED_LAW_KINDS else 0
-    return {"plant_forward": compiled(inp.plant).forward, "law_rnea": rnea}
+    plant = compiled(inp.plant)
+    return {"plant_forward": plant.forward, "law_rnea": rnea, "plant_forward_lanes": getattr(plant, "forward_lanes", 0)}
 
 
 def law_dict(law: KernelLaw) -> dict[str, Any]:
