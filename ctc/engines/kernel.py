@@ -555,8 +555,10 @@ def _task_arrays(inp: LoopInput, law: KernelLaw, rows: int, where: str) -> dict[
 
 
 def _generated(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
-    """The addresses of the plant's generated forward dynamics (one case, and its lanes: several cases per call) and
-    the law model's RNEA (0: Pinocchio's; lanes 0: none)."""
+    """The addresses of the plant's generated forward dynamics and the law model's RNEA (0: Pinocchio's).
+
+    ``plant_forward_lanes``: the plant's forward dynamics of several cases per call (0: the library has none).
+    """
     if not inp.generated:
         return {"plant_forward": 0, "law_rnea": 0, "plant_forward_lanes": 0}
     from ctc.engines.dynamics_writer import compiled
