@@ -42,14 +42,16 @@ from typing import NamedTuple
 import pinocchio as pin
 
 from ctc.engines.dynamics_writer.algebra import live
+from ctc.engines.dynamics_writer.lanes import LANES_FUNCTION
 from ctc.engines.dynamics_writer.operations import count_lines
-from ctc.engines.dynamics_writer.writer import FILE_LINES, function_bodies
+from ctc.engines.dynamics_writer.writer import FILE_LINES, FUNCTIONS, function_bodies
 
 __all__ = [
     "BUILD_S",
     "FORWARD_CALLS",
     "GENERATED_US",
     "KERNEL_US",
+    "LANES_LINE_WEIGHT",
     "LEAST_LINES",
     "BuildChoice",
     "build_choice",
@@ -67,6 +69,10 @@ KERNEL_US = (-1.23, 1.76)
 GENERATED_US = (0.49, 4.09e-4)
 #: The fewest lines of C a model of nv joints has: (a, b) of a + b nv (measured least: 9.3 a joint).
 LEAST_LINES = (8, 8)
+#: What a line of the lanes function (``ctc_forward_lanes``, compiled twice: AVX2 and baseline) weighs in the
+#: build's time against a scalar line, fitted on the files with lanes (the Panda's 1 142 + 832 lines 1.75 s,
+#: a 15-joint chain's 2 524 + 1 891 lines 6.8 s, the two-link arm's 89 + 66 lines 0.10 s: all within 2 %).
+LANES_LINE_WEIGHT = 1.66
 #: ``ctc_forward`` calls per step (the four stages of RK4); ``ctc_rnea`` is called once (sampled control).
 FORWARD_CALLS = 4
 
@@ -82,6 +88,7 @@ class BuildChoice(NamedTuple):
         build_s: the build's modelled time [s].
         saving_us: the time a step saves, modelled [µs] (≤ 0: none).
         steps: the run's steps.
+        lanes_lines: lines of the lanes function among ``lines`` (they weigh :data:`LANES_LINE_WEIGHT` in the build).
     """
 
     build: bool
@@ -91,6 +98,7 @@ class BuildChoice(NamedTuple):
     build_s: float
     saving_us: float
     steps: int
+    lanes_lines: int = 0
 
 
 def build_seconds(lines: int) -> float:
@@ -106,11 +114,15 @@ def step_saving_us(nv: int, forward_flops: int, rnea_flops: int) -> float:
     return kernel - generated
 
 
-def choose(lines: int, nv: int, forward_flops: int, rnea_flops: int, steps: int) -> BuildChoice:
-    """The rule of the module docstring on given figures: build iff build_s ≤ steps × saving (saving > 0)."""
-    build_s, saving = build_seconds(lines), step_saving_us(nv, forward_flops, rnea_flops)
+def choose(lines: int, nv: int, forward_flops: int, rnea_flops: int, steps: int, lanes_lines: int = 0) -> BuildChoice:
+    """The rule of the module docstring on given figures: build iff build_s ≤ steps × saving (saving > 0).
+
+    ``lanes_lines`` of the ``lines`` are the lanes function's: each weighs :data:`LANES_LINE_WEIGHT` lines.
+    """
+    weighted = lines + round((LANES_LINE_WEIGHT - 1.0) * lanes_lines)
+    build_s, saving = build_seconds(weighted), step_saving_us(nv, forward_flops, rnea_flops)
     build = saving > 0.0 and build_s <= steps * saving * 1e-6
-    return BuildChoice(build, lines, forward_flops, rnea_flops, build_s, saving, steps)
+    return BuildChoice(build, lines, forward_flops, rnea_flops, build_s, saving, steps, lanes_lines)
 
 
 def surely_unpaid(nv: int, steps: int) -> bool:
@@ -131,6 +143,7 @@ def build_choice(model: pin.Model, steps: int, *, max_lines: int | None = None, 
         KernelUnavailable: the model cannot be written as C, or within ``max_lines`` lines (``bound`` says which).
     """
     bodies = function_bodies(model, max_lines=max_lines, bound=bound)
-    flops = {name: count_lines(live(body))[0] for name, body in bodies.items()}
+    flops = {name: count_lines(live(bodies[name]))[0] for name in FUNCTIONS}
     lines = sum(len(body) for body in bodies.values()) + FILE_LINES - 1  # as c_source(model).count("\n")
-    return choose(lines, model.nv, flops["ctc_forward"], flops["ctc_rnea"], steps)
+    lanes = len(bodies.get(LANES_FUNCTION, ()))
+    return choose(lines, model.nv, flops["ctc_forward"], flops["ctc_rnea"], steps, lanes)

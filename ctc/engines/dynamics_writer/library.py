@@ -5,8 +5,8 @@ the C compiler (``$CC``, else ``cc`` or ``gcc``; ``-O2``, no fast-math, no FMA c
 folder (:mod:`ctc.engines.dynamics_writer.cache`) under a name holding :func:`model_key`, with an integrity
 record beside it, and loads it with :mod:`ctypes`. A library already in the cache is loaded without
 compiling once it passes the checks of :mod:`ctc.engines.dynamics_writer.trust` (private folder, the user's
-own files, the bytes of the record, a whole ELF library with both functions); one that fails them is built
-again, once; a folder or file that is not the user's own is refused. One loaded in this process is reused.
+own files, the bytes of the record, a whole ELF library with the functions its record lists); one that fails
+them is built again, once; a folder or file that is not the user's own is refused. One loaded in this process is reused.
 
 Bounds (each refusal is a :class:`~ctc.exceptions.KernelUnavailable`: engine "auto" then runs the kernel
 and says why in one line):
@@ -14,6 +14,8 @@ and says why in one line):
 - the C: at most :data:`MAX_SOURCE_LINES` lines (written until the bound, never past it): the old writer's
   13 536 lines of a 30-joint chain took gcc 18–25 s and 490 MB here; the ABA's C of a 30-joint chain has
   5 384 lines (6.2 s), of a 45-joint one about 8 000 (13 s modelled, :mod:`ctc.engines.dynamics_writer.choice`);
+  the whole file's lines, ``ctc_forward_lanes`` included where written (a model whose file fits only without
+  it is built without it: :mod:`ctc.engines.dynamics_writer.writer`);
 - the compiler: at most ``$CTC_COMPILE_TIMEOUT`` seconds (default :data:`COMPILE_TIMEOUT_S`), then it and
   every process it started are killed;
 - engine "auto" builds only models of at most :data:`AUTO_MAX_LINES` lines of C, lets the compiler run at
@@ -58,7 +60,7 @@ from ctc.engines.dynamics_writer.trust import (
     read_library,
     write_record,
 )
-from ctc.engines.dynamics_writer.writer import c_source, joint_kind
+from ctc.engines.dynamics_writer.writer import c_file, function_bodies, joint_kind
 from ctc.exceptions import CacheEntryDamaged, InvalidConfig, KernelUnavailable
 
 __all__ = [
@@ -77,7 +79,7 @@ __all__ = [
 ]
 
 #: Part of every model key: a change of the C writer that changes its output bumps it (old libraries stay unused).
-GENERATOR_VERSION = "3"
+GENERATOR_VERSION = "4"
 
 #: The compiler's flags: optimised, no errno from sqrt (pure functions), IEEE arithmetic kept (no FMA contraction).
 CFLAGS = ("-O2", "-shared", "-fPIC", "-fno-math-errno", "-ffp-contract=off")
@@ -99,7 +101,7 @@ TIMEOUT_VARIABLE = "CTC_COMPILE_TIMEOUT"
 
 @dataclass(frozen=True, eq=False)
 class GeneratedDynamics:
-    """One model's compiled dynamics: the shared library and its two functions' addresses.
+    """One model's compiled dynamics: the shared library and its functions' addresses.
 
     Attributes:
         path: the shared library in the cache.
@@ -107,6 +109,11 @@ class GeneratedDynamics:
         forward: the address of ``ctc_forward(q, v, u, acc)``: q̈ = M(q)⁻¹ (u − h(q, v)), u and acc (nv,).
         library: the loaded library (kept alive while the addresses are used).
         compiled_now: whether this call compiled it (False: it came from the disk cache).
+        forward_lanes: the address of ``ctc_forward_lanes(q, v, u, acc)``: ``ctc_forward`` on
+            :data:`~ctc.engines.dynamics_writer.lanes.LANES` cases at once, lane-interleaved (entry i of lane l
+            at ``[i * LANES + l]``; q (nq·LANES,), the rest (nv·LANES,)), each lane bit for bit ``ctc_forward``'s;
+            0 when the model's C has none (more than :data:`~ctc.engines.dynamics_writer.writer.LANES_MAX_LINES`
+            lines without it).
     """
 
     path: Path
@@ -114,6 +121,7 @@ class GeneratedDynamics:
     forward: int
     library: ctypes.CDLL
     compiled_now: bool
+    forward_lanes: int = 0
 
 
 _LOADED: dict[str, GeneratedDynamics] = {}
@@ -168,7 +176,7 @@ def compiled(model: pin.Model, *, auto: bool = False) -> GeneratedDynamics:
         cap = cache.max_bytes()
         loaded = _build(model, library, AUTO_MAX_LINES if auto else MAX_SOURCE_LINES, auto)
         cache.evict(folder, key, cap)
-    out = GeneratedDynamics(library, loaded.rnea, loaded.forward, loaded.library, compiled_now)
+    out = GeneratedDynamics(library, loaded.rnea, loaded.forward, loaded.library, compiled_now, loaded.forward_lanes)
     _LOADED[key] = out
     return out
 
@@ -194,7 +202,7 @@ def repaid(model: pin.Model, steps: int, *, if_built: bool = True) -> bool:
     if key not in _CHOICES:  # the C written once per set of model numbers and process (18 ms for the Panda)
         _CHOICES[key] = build_choice(model, 1, max_lines=AUTO_MAX_LINES, bound=_size_bound(True))
     figures = _CHOICES[key]
-    return choose(figures.lines, model.nv, figures.forward_flops, figures.rnea_flops, steps).build
+    return choose(figures.lines, model.nv, figures.forward_flops, figures.rnea_flops, steps, figures.lanes_lines).build
 
 
 def _from_disk(library: Path, key: str) -> Loaded | None:
@@ -203,8 +211,8 @@ def _from_disk(library: Path, key: str) -> Loaded | None:
         return None
     record = cache.record_path(library)
     try:
-        _, st = read_checked(library, record, key)
-        loaded = load_checked(library, st)
+        _, st, functions = read_checked(library, record, key)
+        loaded = load_checked(library, st, functions)
     except CacheEntryDamaged:
         return None
     try:
@@ -221,7 +229,7 @@ def compile_library(model: pin.Model, library: Path, *, max_lines: int = MAX_SOU
 
     Raises:
         KernelUnavailable: an unsupported joint, C beyond ``max_lines``, no C compiler, a compiler error or
-            timeout, or what it built is no loadable library with both functions.
+            timeout, or what it built is no loadable library with the functions its C defines.
     """
     private_folder(library.parent)
     return _build(model, library, max_lines, auto=False)
@@ -242,7 +250,8 @@ def _build(model: pin.Model, library: Path, max_lines: int, auto: bool) -> Loade
     Raises:
         KernelUnavailable: see :func:`compile_library`; also a folder that cannot be written (named).
     """
-    source = c_source(model, max_lines=max_lines, bound=_size_bound(auto))
+    bodies = function_bodies(model, max_lines=max_lines, bound=_size_bound(auto))
+    source, functions = c_file(bodies), tuple(bodies)  # the functions it defines, checked once built
     command, timeout = _compiler(), compile_timeout()
     if auto:
         timeout = min(timeout, AUTO_COMPILE_TIMEOUT_S)
@@ -254,13 +263,13 @@ def _build(model: pin.Model, library: Path, max_lines: int, auto: bool) -> Loade
             build = Path(tmp)
             (build / "dynamics.c").write_text(source)
             _run_compiler(command, build, library.name, timeout)
-            data, loaded = _load_built(build / library.name, command[0])
+            data, loaded = _load_built(build / library.name, command[0], functions)
             facts = {
                 "robot": model.name, "nq": model.nq, "nv": model.nv, "source_lines": source.count("\n"),
                 "build_s": round(time.perf_counter() - start, 3),
             }  # fmt: skip
             record = build / cache.record_path(library).name
-            write_record(record, model_key(model), data, facts)
+            write_record(record, model_key(model), data, functions, facts)
             os.replace(build / library.name, library)  # atomic: another process may compile the same model meanwhile
             os.replace(record, cache.record_path(library))
     except OSError as err:  # the folder cannot be written (full, read-only ...)
@@ -271,12 +280,12 @@ def _build(model: pin.Model, library: Path, max_lines: int, auto: bool) -> Loade
     return loaded
 
 
-def _load_built(built: Path, compiler: str) -> tuple[bytes, Loaded]:
+def _load_built(built: Path, compiler: str, functions: tuple[str, ...]) -> tuple[bytes, Loaded]:
     """What the compiler made, as bytes and loaded (before it is moved into the cache)."""
     try:
         os.chmod(built, 0o600)  # the compiler's umask may leave it group-writable
         data, st = read_library(built)
-        return data, load_checked(built, st)
+        return data, load_checked(built, st, functions)
     except (CacheEntryDamaged, OSError) as err:
         raise KernelUnavailable(
             f"generated dynamics: the C compiler {compiler!r} made no usable library: {err}"

@@ -43,8 +43,8 @@ def operation_count(model: pin.Model) -> dict[str, int]:
         KernelUnavailable: the model cannot be written as C (see :func:`ctc.engines.dynamics_writer.c_source`).
     """
     out: dict[str, int] = {}
-    for name, body in function_bodies(model).items():
-        flops, trig = count_lines(live(body))
+    bodies = function_bodies(model)
+    for name in FUNCTIONS:  # ctc_forward_lanes, where written, is ctc_forward's operations in each lane
+        flops, trig = count_lines(live(bodies[name]))
         out[name], out[f"{name}_sincos"] = flops, trig
-    assert set(FUNCTIONS) <= set(out)
     return out

@@ -13,7 +13,10 @@ A compiled model is native code that runs as the user running ctc, so nothing re
    are an ELF shared object whose loadable segments lie inside the file (:func:`elf_problem`: a
    truncated library would be mapped past its end and kill the process with SIGBUS);
 4. after loading, the file loaded under that name is the one checked (same device and inode), and it
-   has both functions (:data:`SYMBOLS`).
+   has the functions its record lists: both of :data:`SYMBOLS` always, ``ctc_forward_lanes``
+   (:data:`LANES_SYMBOL`) when its C had it (the writer adds it to files of at most
+   :data:`~ctc.engines.dynamics_writer.writer.LANES_MAX_LINES` lines; ctc writes the list when it builds
+   the library: a record without one, or listing other functions, is none of ctc's).
 
 A folder or file that fails 1 or 2 raises :class:`~ctc.exceptions.KernelUnavailable` (never loaded,
 never built over); a library that fails 3 or 4 raises :class:`~ctc.exceptions.CacheEntryDamaged`,
@@ -31,9 +34,11 @@ import struct
 from dataclasses import dataclass
 from pathlib import Path
 
+from ctc.engines.dynamics_writer.lanes import LANES_FUNCTION
 from ctc.exceptions import CacheEntryDamaged, KernelUnavailable
 
 __all__ = [
+    "LANES_SYMBOL",
     "MAX_LIBRARY_BYTES",
     "MAX_RECORD_BYTES",
     "SYMBOLS",
@@ -49,6 +54,8 @@ __all__ = [
 
 #: The functions every library must have: τ = RNEA(q, v, a) and q̈ = FD(q, v, u).
 SYMBOLS = ("ctc_rnea", "ctc_forward")
+#: The function a library has when its C had it: q̈ of LANES cases at once (lane-interleaved arrays).
+LANES_SYMBOL = LANES_FUNCTION
 #: The largest library ctc reads [bytes] (the 30-joint chain's is ~2 MiB); larger ones are damaged.
 MAX_LIBRARY_BYTES = 64 * 2**20
 #: The largest integrity record ctc reads [bytes].
@@ -57,11 +64,12 @@ MAX_RECORD_BYTES = 4096
 
 @dataclass(frozen=True, eq=False)
 class Loaded:
-    """A checked library, loaded: the handle and the addresses of ``ctc_rnea`` and ``ctc_forward``."""
+    """A checked library, loaded: the handle and its functions' addresses (``forward_lanes`` 0: it has none)."""
 
     library: ctypes.CDLL
     rnea: int
     forward: int
+    forward_lanes: int
 
 
 def untrusted(st: os.stat_result) -> str | None:
@@ -134,9 +142,12 @@ def _read_own(path: Path, limit: int) -> tuple[bytes, os.stat_result]:
         os.close(fd)
 
 
-def write_record(record: Path, key: str, data: bytes, facts: dict[str, object]) -> None:
-    """Write the integrity record of a library's bytes ``data`` (mode 0o600; with ``facts`` for listing)."""
-    body = {"key": key, "size": len(data), "sha256": hashlib.sha256(data).hexdigest(), **facts}
+def write_record(record: Path, key: str, data: bytes, functions: tuple[str, ...], facts: dict[str, object]) -> None:
+    """Write the integrity record of a library's bytes ``data`` and ``functions`` (mode 0o600; ``facts``: listing)."""
+    body = {
+        "key": key, "size": len(data), "sha256": hashlib.sha256(data).hexdigest(), "functions": list(functions),
+        **facts,
+    }  # fmt: skip
     fd = os.open(record, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW, 0o600)
     with os.fdopen(fd, "w") as out:
         json.dump(body, out)
@@ -156,29 +167,35 @@ def read_library(library: Path) -> tuple[bytes, os.stat_result]:
     return data, st
 
 
-def read_checked(library: Path, record: Path, key: str) -> tuple[bytes, os.stat_result]:
-    """A cached library's bytes and status, checked against its record (rules 2 and 3 of the module docstring).
+def read_checked(library: Path, record: Path, key: str) -> tuple[bytes, os.stat_result, tuple[str, ...]]:
+    """A cached library's bytes, status and functions, checked against its record (module docstring, rules 2–4).
 
     Raises:
         KernelUnavailable: the library or the record is another user's or writable by others.
-        CacheEntryDamaged: no record, or one that does not describe these bytes; a library ctc cannot map.
+        CacheEntryDamaged: no record, or one that does not describe these bytes or lists no valid functions; a
+            library ctc cannot map.
     """
     data, st = read_library(library)
     text, _ = _read_own(record, MAX_RECORD_BYTES)
     try:
         facts = json.loads(text)
         want = (facts["key"], int(facts["size"]), facts["sha256"])
+        functions = tuple(facts["functions"])
     except (ValueError, TypeError, KeyError) as err:
         raise CacheEntryDamaged(f"{record.name}: not an integrity record", path=str(record)) from err
+    if functions not in (SYMBOLS, (*SYMBOLS, LANES_SYMBOL)):
+        raise CacheEntryDamaged(f"{record.name}: lists the functions {functions!r}, not ctc's", path=str(record))
     if want != (key, len(data), hashlib.sha256(data).hexdigest()):
         raise CacheEntryDamaged(
             f"{library.name}: {len(data)} bytes that are not the ones its record describes", path=str(library)
         )
-    return data, st
+    return data, st, functions
 
 
-def load_checked(library: Path, st: os.stat_result) -> Loaded:
-    """Load a library whose bytes were checked (status ``st``), then check it is that file and has its functions.
+def load_checked(library: Path, st: os.stat_result, functions: tuple[str, ...] = SYMBOLS) -> Loaded:
+    """Load a library whose bytes were checked (status ``st``), then check it is that file and has ``functions``.
+
+    ``functions`` are the ones its C had (its record's): :data:`SYMBOLS`, and :data:`LANES_SYMBOL` when written.
 
     Raises:
         CacheEntryDamaged: the loader refuses it, the file changed meanwhile, or a function is missing.
@@ -190,11 +207,15 @@ def load_checked(library: Path, st: os.stat_result) -> Loaded:
         raise CacheEntryDamaged(f"{library.name}: the loader refuses it ({err})", path=str(library)) from err
     if (now.st_dev, now.st_ino) != (st.st_dev, st.st_ino):
         raise CacheEntryDamaged(f"{library.name}: replaced while it was loaded", path=str(library))
-    missing = [name for name in SYMBOLS if not hasattr(lib, name)]
+    wanted = tuple(dict.fromkeys((*SYMBOLS, *functions)))
+    missing = [name for name in wanted if not hasattr(lib, name)]
     if missing:
         raise CacheEntryDamaged(f"{library.name}: has no function {', '.join(missing)}", path=str(library))
-    rnea, forward = (int(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value or 0) for name in SYMBOLS)
-    return Loaded(lib, rnea, forward)
+    rnea, forward, lanes = (
+        int(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value or 0) if name in wanted else 0
+        for name in (*SYMBOLS, LANES_SYMBOL)
+    )
+    return Loaded(lib, rnea, forward, lanes)
 
 
 #: ELF header fields by class (1: 32-bit, 2: 64-bit): (e_phoff format and offset, e_phentsize offset,

@@ -10,15 +10,31 @@ constant 0 or 1 left out (:mod:`ctc.engines.dynamics_writer.algebra`):
 - ``ctc_forward(q, v, u, acc)``: :math:`\ddot q = M(q)^{-1} (u - h(q, \dot q))` by the articulated-body
   algorithm of :func:`pinocchio.aba` (:mod:`ctc.engines.dynamics_writer.aba`).
 
-Conventions are Pinocchio's (:mod:`ctc.engines.dynamics_writer.joints`). ``model.armature`` is in both,
-as in Pinocchio's RNEA and ABA; ``model.rotorInertia`` is in neither (Pinocchio ignores it there).
+A file of at most :data:`LANES_MAX_LINES` lines (its two functions) holds a third,
+
+- ``ctc_forward_lanes(q, v, u, acc)``: ``ctc_forward`` on :data:`~ctc.engines.dynamics_writer.lanes.LANES`
+  cases a call, lane-interleaved, each lane bit for bit ``ctc_forward``'s
+  (:mod:`ctc.engines.dynamics_writer.lanes`: the same lines on vectors; 0.32× the CPU time per case on the
+  Panda, 0.81× on the two-link arm).
+
+It costs compile time (gcc 12 -O2 here, CPU time, the file without → with it): the two-link arm
+0.06 → 0.10 s, the Panda (1 142 lines → 1 974) 0.56 → 1.75 s; chains of alternating axes: 10 joints
+(1 564 → 2 725 lines) 0.80 → 3.1 s, 15 joints (2 524 → 4 415) 1.9 → 6.8 s, 20 joints (3 474 → 6 085, over
+the bound) would take 2.8 → 11.2 s, 30 joints have 5 384 lines. The bound keeps the lanes' build under
+~10 s (a fifth of it is their AVX2 copy, :mod:`ctc.engines.dynamics_writer.lanes`). The bound of lines a
+caller gives (``max_lines``) is the whole file's: a model whose file fits it without ``ctc_forward_lanes``
+but not with it is written without it, as before.
+
+Conventions are Pinocchio's (:mod:`ctc.engines.dynamics_writer.joints`). ``model.armature`` is in each
+function, as in Pinocchio's RNEA and ABA; ``model.rotorInertia`` is in none (Pinocchio ignores it there).
 
 Every constant written is a finite number: a model with a number that is not (a placement, inertia,
 armature or gravity; named by joint), or whose constants overflow when folded, is refused, never
-written as ``inf`` or ``nan``. The C grows as nv (both functions are linear in the joints): 89 lines
-for the two-link arm, 1 142 for the Panda (7 joints), 5 384 for a 30-joint chain of alternating axes
-(the old writer's M by n RNEA passes grew as nv²: 104, 1 305, 14 598); ``max_lines`` stops the writer at
-a bound instead of writing past it. ``ctc_forward`` has no dead temporary (the unread ones are left out).
+written as ``inf`` or ``nan``. The C grows as nv (each function is linear in the joints): the two
+functions' file has 89 lines for the two-link arm, 1 142 for the Panda (7 joints), 5 384 for a 30-joint
+chain of alternating axes (the old writer's M by n RNEA passes grew as nv²: 104, 1 305, 14 598);
+``max_lines`` stops the writer at a bound instead of writing past it. ``ctc_forward`` has no dead
+temporary (the unread ones are left out).
 """
 
 from __future__ import annotations
@@ -31,12 +47,15 @@ import pinocchio as pin
 from ctc.engines.dynamics_writer.aba import aba
 from ctc.engines.dynamics_writer.algebra import Code, TooLong, Vec, lit, live
 from ctc.engines.dynamics_writer.joints import JointKind, joint_kind, joints
+from ctc.engines.dynamics_writer.lanes import LANES_FUNCTION, lanes_function
 from ctc.engines.dynamics_writer.rnea import rnea
 from ctc.exceptions import KernelUnavailable
 
 __all__ = [
     "FUNCTIONS",
+    "LANES_MAX_LINES",
     "JointKind",
+    "c_file",
     "c_source",
     "check_writable",
     "function_bodies",
@@ -49,6 +68,8 @@ __all__ = [
 FUNCTIONS = ("ctc_rnea", "ctc_forward")
 #: The file's lines around the two functions' bodies (its list of lines; ``c_source(m).count("\n")`` is one fewer).
 FILE_LINES = 9
+#: The most lines of the scalar file (its two functions) that also gets ``ctc_forward_lanes``.
+LANES_MAX_LINES = 3_000
 
 
 def unsupported_joint(model: pin.Model) -> tuple[str, str] | None:
@@ -104,9 +125,9 @@ def check_writable(model: pin.Model) -> None:
 
 
 def c_source(model: pin.Model, *, max_lines: int | None = None, bound: str = "") -> str:
-    """The C file: ``ctc_rnea(q, v, a, tau)`` and ``ctc_forward(q, v, u, acc)`` for this model.
+    """The C file: ``ctc_rnea(q, v, a, tau)``, ``ctc_forward(q, v, u, acc)`` (and ``ctc_forward_lanes``) for this model.
 
-    ``q`` has nq entries, ``v``, ``a``, ``tau``, ``u`` and ``acc`` nv; both functions are pure (no state, no
+    ``q`` has nq entries, ``v``, ``a``, ``tau``, ``u`` and ``acc`` nv; the functions are pure (no state, no
     allocation), so the kernel's threads may call them at once.
 
     Args:
@@ -119,11 +140,20 @@ def c_source(model: pin.Model, *, max_lines: int | None = None, bound: str = "")
             a number that is not finite (:func:`non_finite`; the joint named) or constants that overflow, or
             its C is longer than ``max_lines``.
     """
-    return "\n".join(_functions(function_bodies(model, max_lines=max_lines, bound=bound)))
+    return c_file(function_bodies(model, max_lines=max_lines, bound=bound))
+
+
+def c_file(bodies: dict[str, list[str]]) -> str:
+    """The C file of these functions' bodies (:func:`function_bodies`'s); it defines the functions named by its keys."""
+    return "\n".join(_functions(bodies))
 
 
 def function_bodies(model: pin.Model, *, max_lines: int | None = None, bound: str = "") -> dict[str, list[str]]:
-    """Each function's body, its lines by name (:data:`FUNCTIONS`), as :func:`c_source` writes them.
+    r"""Each function's body, its lines by name (:data:`FUNCTIONS`), as :func:`c_source` writes them.
+
+    With ``ctc_forward_lanes`` when the file has it (see the module docstring): its lines are all the file
+    holds for it (its vector types, helpers, the function and a blank line), so the file's lines are always
+    these lists' and :data:`FILE_LINES`' (``c_source(m).count("\n")`` is one fewer).
 
     Args:
         model: the model to write.
@@ -139,11 +169,16 @@ def function_bodies(model: pin.Model, *, max_lines: int | None = None, bound: st
         bodies = _bodies(model, limit)
     except TooLong:
         bodies = None
-    if bodies is None or sum(len(b) for b in bodies.values()) + FILE_LINES > limit:
+    size = math.inf if bodies is None else sum(len(b) for b in bodies.values()) + FILE_LINES  # the file's list of lines
+    if bodies is None or size > limit:
         tail = f", {bound}" if bound else ""
         raise KernelUnavailable(
             f"generated dynamics: the model's C (nv = {model.nv}) is longer than {max_lines} lines{tail}"
         )
+    if size - 1 <= LANES_MAX_LINES:
+        part = lanes_function(bodies["ctc_forward"])
+        if size + len(part) <= limit:  # a model that fits without its lanes is written without them
+            bodies[LANES_FUNCTION] = part
     return bodies
 
 
@@ -174,4 +209,5 @@ def _functions(bodies: dict[str, list[str]]) -> list[str]:
         *bodies["ctc_forward"],
         "}",
         "",
+        *bodies.get(LANES_FUNCTION, []),
     ]
