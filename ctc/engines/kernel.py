@@ -87,11 +87,13 @@ from ctc.names import (
 
 __all__ = [
     "GENERATED_LAW_KINDS",
+    "LANES_MIN_NV",
     "ControlLaw",
     "Outcome",
     "available",
     "engine_choice",
     "extension",
+    "generated_addresses",
     "law_dict",
     "load_extension",
     "run_batch",
@@ -158,6 +160,11 @@ def unavailable_reason(controller: LoopController | None = None) -> str | None:
 #: The laws that call the controller model's RNEA, which engine "generated" runs as generated code (pd calls
 #: none; the adaptive law's regressor stays Pinocchio's).
 GENERATED_LAW_KINDS = ("ctc", "feedforward", "pd_gravity", "task_space")
+#: The fewest velocities a plant has for a batch to run its cases in lanes (4 a forward call, in lockstep). Measured
+#: (CPU per case, 128 continuous computed-torque cases of a gain grid, medians of 7 interleaved rounds, one thread):
+#: lanes ÷ one by one 1.04 for the two-link arm (0.1 s cases: its forward dynamics are 62 flops, the lockstep costs
+#: more than the lanes save), 0.81 for the UR5 (6 joints), 0.75 for the Panda (7).
+LANES_MIN_NV = 6
 
 
 def _generated_models(controller: LoopController, plant: pin.Model) -> list[pin.Model]:
@@ -517,7 +524,7 @@ def _pack(inp: LoopInput, law: KernelLaw, where: str) -> dict[str, Any]:
         "alpha": float(sensor.filter_gain),
         "control": None,
         "forward_dynamics": FORWARD_DYNAMICS.index(inp.forward_algorithm),
-        **_generated(inp, law),
+        **generated_addresses(inp, law),
         **_task_arrays(inp, law, rows, where),
     }
 
@@ -554,10 +561,11 @@ def _task_arrays(inp: LoopInput, law: KernelLaw, rows: int, where: str) -> dict[
     }
 
 
-def _generated(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
+def generated_addresses(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
     """The addresses of the plant's generated forward dynamics and the law model's RNEA (0: Pinocchio's).
 
-    ``plant_forward_lanes``: the plant's forward dynamics of several cases per call (0: the library has none).
+    ``plant_forward_lanes``: the plant's forward dynamics of several cases per call (0: the library has none, or
+    the plant has fewer than :data:`LANES_MIN_NV` joints).
     """
     if not inp.generated:
         return {"plant_forward": 0, "law_rnea": 0, "plant_forward_lanes": 0}
@@ -565,7 +573,8 @@ def _generated(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
 
     rnea = compiled(law.model).rnea if law.kind in GENERATED_LAW_KINDS else 0
     plant = compiled(inp.plant)
-    return {"plant_forward": plant.forward, "law_rnea": rnea, "plant_forward_lanes": getattr(plant, "forward_lanes", 0)}
+    lanes = plant.forward_lanes if inp.plant.nv >= LANES_MIN_NV else 0
+    return {"plant_forward": plant.forward, "law_rnea": rnea, "plant_forward_lanes": lanes}
 
 
 def law_dict(law: KernelLaw) -> dict[str, Any]:

@@ -74,7 +74,7 @@ def with_lanes(monkeypatch):
     made: dict[int, object] = {}  # one callback per scalar function (the batch's cases share it), kept alive
 
     def install(error: float = 0.0):
-        original = kernel._generated
+        original = kernel.generated_addresses
 
         def generated(inp, law):
             out = original(inp, law)
@@ -83,7 +83,7 @@ def with_lanes(monkeypatch):
                 made[scalar] = stand_in(scalar, inp.plant.nq, inp.plant.nv, error)
             return {**out, "plant_forward_lanes": ctypes.cast(made[scalar], ctypes.c_void_p).value}
 
-        monkeypatch.setattr(kernel, "_generated", generated)
+        monkeypatch.setattr(kernel, "generated_addresses", generated)
 
     return install
 
@@ -127,3 +127,26 @@ def test_fewer_cases_than_lanes_run_in_lanes(inputs, with_lanes):
     with_lanes()
     batch = kernel.run_batch(inputs[:2], threads=1)
     assert all(same(a, kernel.run_loop(inp)) for a, inp in zip(batch, inputs[:2], strict=True))
+
+
+def test_the_generated_lanes_of_a_six_joint_arm_give_the_cases_one_by_one():
+    """The UR5's library has ctc_forward_lanes and a batch uses it: the records of the cases alone, and lanes=False.
+
+    The two-link arm's batch runs one by one (fewer than LANES_MIN_NV joints: lanes would cost more than they save).
+    """
+    from ctc.engines.dynamics_writer import compiled
+
+    memo = Memo()
+    base = {"robot": {"source": "ur5"}, "simulation": {"duration": 0.1, "engine": "generated", "initial_error": 0.05},
+            "trajectory": {"kind": "sinusoid", "amplitude": 0.2, "frequency_hz": 0.5,
+                           "offset": [0.0, -1.5, 1.5, 0.0, 0.0, 0.0]}}  # fmt: skip
+    gains = [{"kp": kp, "kd": kd} for kp in (40.0, 90.0, 250.0) for kd in (12.0, 30.0)]
+    ur5 = [prepare(RunSpec.from_dict({**base, "controller": g}), memo).inp for g in gains]
+    assert ur5[0].plant.nv >= kernel.LANES_MIN_NV and compiled(ur5[0].plant).forward_lanes != 0
+    assert kernel.generated_addresses(ur5[0], ur5[0].controller.kernel_law())["plant_forward_lanes"] != 0
+    alone = [kernel.run_loop(inp) for inp in ur5]
+    for lanes in (True, False):
+        batch = kernel.run_batch(ur5, threads=2, lanes=lanes)
+        assert [same(a, b) for a, b in zip(batch, alone, strict=True)] == [True] * len(ur5)
+    arm = prepare(_spec({}), Memo()).inp
+    assert kernel.generated_addresses(arm, arm.controller.kernel_law())["plant_forward_lanes"] == 0

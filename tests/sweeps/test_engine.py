@@ -42,12 +42,12 @@ def gain_sweep(mass: float, kp: int, kd: int, duration: float) -> dict:
 
 
 def test_a_gain_sweep_whose_steps_repay_the_build_runs_generated_code(fresh_cache):
-    """48 one-second cases on one model: 48 000 steps repay the build, 1 000 (one case) do not; every row generated."""
+    """80 one-second cases on one model: 80 000 steps repay the build, 1 000 (one case) do not; every row generated."""
     model = payload_model(0.311)
     assert not repaid(model, 1000) and repaid(
-        model, 48_000, if_built=False
+        model, 80_000, if_built=False
     )  # the premise, by the rule of a run's "auto"
-    result = sweep(gain_sweep(0.311, 8, 6, 1.0), workers=2)
+    result = sweep(gain_sweep(0.311, 8, 10, 1.0), workers=2)
     assert set(result.table.column("engine").to_pylist()) == {"generated"}
     for row in result.table.to_pylist()[:3]:
         again = result.replay(row["id"])  # on the row's engine
@@ -69,15 +69,15 @@ def test_a_short_gain_sweep_stays_on_the_kernel(fresh_cache):
 def test_a_sweep_over_a_model_parameter_stays_on_the_kernel_however_long(fresh_cache):
     """Payload masses change the plant's model: a library per case would be built, so "auto" is the kernel."""
     spec = gain_sweep(0.313, 1, 1, 1.0)
-    spec["sweep"] = {"plant.payload.mass": [0.1 + 0.01 * i for i in range(48)]}
-    assert repaid(payload_model(0.1), 48_000, if_built=False)  # one model would repay it
+    spec["sweep"] = {"plant.payload.mass": [0.1 + 0.01 * i for i in range(80)]}
+    assert repaid(payload_model(0.1), 80_000, if_built=False)  # one model would repay it
     result = sweep(spec, workers=2)
     assert set(result.table.column("engine").to_pylist()) == {"kernel"}
 
 
 def test_an_explicit_engine_is_kept_and_named_in_every_row(fresh_cache):
     """Engine "kernel" on a sweep whose steps would repay the build runs the kernel; "python" the Python loop."""
-    spec = {**gain_sweep(0.314, 8, 6, 1.0), "engine": "kernel"}
+    spec = {**gain_sweep(0.314, 8, 10, 1.0), "engine": "kernel"}
     assert set(sweep(spec, workers=2).table.column("engine").to_pylist()) == {"kernel"}
     spec = {**gain_sweep(0.314, 2, 1, 0.05), "engine": "python"}
     assert set(sweep(spec, workers=1).table.column("engine").to_pylist()) == {"python"}
@@ -93,9 +93,9 @@ def test_the_rule_counts_every_case_steps_and_needs_one_model(fresh_cache):
         s = as_spec(spec)
         return check_cases(s, CaseSet(s))
 
-    assert rule(gain_sweep(0.315, 8, 6, 1.0)) == AutoRule(True, 48_000)
+    assert rule(gain_sweep(0.315, 8, 10, 1.0)) == AutoRule(True, 80_000)
     assert rule(gain_sweep(0.315, 2, 2, 0.2)) == KERNEL_ONLY  # 800 steps
-    payloads = {**gain_sweep(0.315, 1, 1, 1.0), "sweep": {"plant.payload.mass": [0.1 + 0.01 * i for i in range(48)]}}
+    payloads = {**gain_sweep(0.315, 1, 1, 1.0), "sweep": {"plant.payload.mass": [0.1 + 0.01 * i for i in range(80)]}}
     assert rule(payloads) == KERNEL_ONLY
 
     class Checked:  # two cases on other model objects
