@@ -393,7 +393,10 @@ def full_plant_run(robot: Robot, sizes: Sizes) -> dict:
     """The sampled paper run on the full plant (:func:`full_plant`) against the plain (rigid) paper run.
 
     The four runs (full and plain plant, default engine and kernel) alternate in rounds
-    (:func:`ctc.bench.timing.interleaved`); the ratios are of CPU times.
+    (:func:`ctc.bench.timing.interleaved`); the ratios are of CPU times. The full plant's generated dynamics (its
+    payload makes it another model than the rigid arm's) are built before timing, as the paper run's are: the
+    default engine is then generated code for both plants (a 10-s run alone would not repay the build, and the
+    ratio would compare the kernel with generated code by the state of the cache).
 
     Returns:
         dict with default_wall_s (default engine, full plant), plain_default_wall_s (default engine, rigid plant),
@@ -410,6 +413,8 @@ def full_plant_run(robot: Robot, sizes: Sizes) -> dict:
         return simulate(target, default_controller(robot), trajectory, duration=duration, dt=DT, control_period=DT,
                         engine=engine, sensor=sensor if noisy else None)  # fmt: skip
 
+    for target in (plant, implicit, robot):  # built (or loaded) once: "auto" then takes them
+        run(target, "generated", target is not robot)
     t = interleaved(
         {
             "default_wall_s": lambda: run(plant, "auto", True),
