@@ -13,6 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from strategies import chain_urdf
+from trees import random_tree
 
 from ctc.engines import dynamics_writer as generated
 from ctc.engines.dynamics_writer import choice, library, writer
@@ -53,37 +54,6 @@ def test_forward_dynamics_equal_pinocchios_aba(name, rng):
     }[name]().copy()
     model.armature[:] = np.linspace(0.01, 0.05, model.nv)
     assert_forward_equals_aba(model, rng, 100)
-
-
-#: Joint models of a random tree: revolute about x, y, z or an unaligned axis, continuous, prismatic (continuous
-#: joints about an unaligned axis: the URDF trees of tests/engines/test_dynamics_writer.py).
-_JOINTS = (
-    lambda axis: pin.JointModelRX(),
-    lambda axis: pin.JointModelRY(),
-    lambda axis: pin.JointModelRZ(),
-    lambda axis: pin.JointModelRevoluteUnaligned(axis),
-    lambda axis: pin.JointModelRUBZ(),
-    lambda axis: pin.JointModelRUBX(),
-    lambda axis: pin.JointModelPY(),
-    lambda axis: pin.JointModelPrismaticUnaligned(axis),
-)
-
-
-def random_tree(seed: int, joints: int) -> pin.Model:
-    """A fixed-base tree: each joint's parent drawn among the joints before it, random kinds, placements, bodies."""
-    rng = np.random.default_rng(seed)
-    model = pin.Model()
-    for i in range(1, joints + 1):
-        parent = int(rng.integers(0, i))  # branching: any earlier joint (0: the base)
-        axis = rng.normal(size=3)
-        joint = _JOINTS[int(rng.integers(len(_JOINTS)))](axis / np.linalg.norm(axis))
-        rotation = pin.rpy.rpyToMatrix(*rng.uniform(-np.pi, np.pi, 3))
-        placement = pin.SE3(rotation, rng.uniform(-0.5, 0.5, 3))
-        j = model.addJoint(parent, joint, placement, f"j{i}")
-        body = pin.Inertia.FromEllipsoid(float(rng.uniform(0.1, 5.0)), *rng.uniform(0.05, 0.3, 3))
-        model.appendBodyToJoint(j, pin.Inertia(body.mass, rng.uniform(-0.2, 0.2, 3), body.inertia), pin.SE3.Identity())
-    model.armature[:] = rng.uniform(0.0, 0.1, model.nv)
-    return model
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from trees import random_tree
 
 from ctc.engines import dynamics_writer as generated
 from ctc.engines.dynamics_writer import LANES, library, trust, writer
@@ -22,35 +23,6 @@ from ctc.robot import load_robot
 
 FUNCTION = ctypes.CFUNCTYPE(None, *(ctypes.POINTER(ctypes.c_double),) * 4)
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
-
-#: Joint models of a random tree (those of tests/engines/test_generated_forward.py): revolute about x, y, z or an
-#: unaligned axis, continuous (nq = 2) about z or x, prismatic along y or an unaligned axis.
-_JOINTS = (
-    lambda axis: pin.JointModelRX(),
-    lambda axis: pin.JointModelRY(),
-    lambda axis: pin.JointModelRZ(),
-    lambda axis: pin.JointModelRevoluteUnaligned(axis),
-    lambda axis: pin.JointModelRUBZ(),
-    lambda axis: pin.JointModelRUBX(),
-    lambda axis: pin.JointModelPY(),
-    lambda axis: pin.JointModelPrismaticUnaligned(axis),
-)
-
-
-def random_tree(seed: int, joints: int) -> pin.Model:
-    """A fixed-base tree: each joint's parent among the joints before it, random kinds, placements, bodies, armature."""
-    rng = np.random.default_rng(seed)
-    model = pin.Model()
-    for i in range(1, joints + 1):
-        parent = int(rng.integers(0, i))
-        axis = rng.normal(size=3)
-        joint = _JOINTS[int(rng.integers(len(_JOINTS)))](axis / np.linalg.norm(axis))
-        placement = pin.SE3(pin.rpy.rpyToMatrix(*rng.uniform(-np.pi, np.pi, 3)), rng.uniform(-0.5, 0.5, 3))
-        j = model.addJoint(parent, joint, placement, f"j{i}")
-        body = pin.Inertia.FromEllipsoid(float(rng.uniform(0.1, 5.0)), *rng.uniform(0.05, 0.3, 3))
-        model.appendBodyToJoint(j, pin.Inertia(body.mass, rng.uniform(-0.2, 0.2, 3), body.inertia), pin.SE3.Identity())
-    model.armature[:] = rng.uniform(0.0, 0.1, model.nv)
-    return model
 
 
 #: The random trees of the tests: (seed, joints).
