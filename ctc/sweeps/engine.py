@@ -1,7 +1,7 @@
 """Engine "auto" in a sweep: generated dynamics when every case runs on one model and the sweep repays the build.
 
 A run's "auto" builds a model's generated dynamics only where that run repays the build
-(:mod:`ctc.engines.dynamics_writer.choice`: the two-link arm after ~40 000 steps), so each case of a sweep
+(:mod:`ctc.engines.dynamics_writer.choice`: the two-link arm after ~60 000 steps), so each case of a sweep
 alone would never build it. A sweep whose cases share one plant model and one controller model (its axes
 change no dynamics: gains, noise, limits, delays, the trajectory) weighs the one build against the steps of
 all its cases, and its cases' "auto" takes the generated code when that repays it, by the model's figures

@@ -20,10 +20,10 @@ on this machine (2026-12-22, gcc -O2, CPU time of one core; two-link arm, Panda 
 - the generated step: :math:`t_{generated} = 0.49 + 4.09\cdot10^{-4} F` µs (about 2.4 Gflop/s, and
   the loop's own 0.5 µs).
 
-So the two-link arm (89 lines, 0.066 s to build, 1.7 µs saved a step) repays its build after about
-40 000 steps (40 s at 1 ms), the Panda (1 142 lines, 0.55 s, 6.8 µs) after ~81 000, a 30-joint chain
-(5 384 lines, 6.2 s, 34 µs) after ~184 000: shorter runs run the kernel, without a note (that is what
-"auto" means); :func:`ctc.engines.dynamics_writer.compiled` with ``auto=True`` never writes more than
+So the two-link arm (155 lines with its lanes function, 0.10 s to build, 1.7 µs saved a step) repays its
+build after about 60 000 steps (60 s at 1 ms), the Panda (1 974 lines, 1.75 s, 6.8 µs) after ~255 000, a
+30-joint chain (5 384 lines, no lanes, 6.2 s, 34 µs) after ~184 000: shorter runs run the kernel, without a
+note (that is what "auto" means); :func:`ctc.engines.dynamics_writer.compiled` with ``auto=True`` never writes more than
 :data:`~ctc.engines.dynamics_writer.library.AUTO_MAX_LINES` lines (about 33 joints, 7.6 s modelled) and
 never lets the compiler run longer than :data:`~ctc.engines.dynamics_writer.library.AUTO_COMPILE_TIMEOUT_S`.
 
