@@ -395,8 +395,17 @@ def run_cases(
     if not inputs:
         return []
     plant, ctrl = _shared_models(inputs, laws)
+    addresses: dict[tuple[bool, bool], dict[str, int]] = {}  # one plant, one law model: looked up once per kind
+
+    def generated(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
+        key = (inp.generated, law.kind in GENERATED_LAW_KINDS)
+        if key not in addresses:
+            addresses[key] = generated_addresses(inp, law)
+        return addresses[key]
+
     packed = [
-        _pack(inp, law, case_prefix(i, len(inputs))) for i, (inp, law) in enumerate(zip(inputs, laws, strict=True))
+        _pack(inp, law, case_prefix(i, len(inputs)), generated(inp, law))
+        for i, (inp, law) in enumerate(zip(inputs, laws, strict=True))
     ]
     if flags is not None:
         packed[0]["control"] = flags
@@ -474,10 +483,11 @@ def _check_unit_pairs(plant: pin.Model, q: np.ndarray, what: str) -> None:
                 )
 
 
-def _pack(inp: LoopInput, law: KernelLaw, where: str) -> dict[str, Any]:
+def _pack(inp: LoopInput, law: KernelLaw, where: str, addresses: dict[str, int]) -> dict[str, Any]:
     """The kernel's dict of one input, checked (its desired arrays: the very ones, when float64).
 
-    ``where``: the input's :func:`case_prefix`, before each message.
+    ``where``: the input's :func:`case_prefix`, before each message; ``addresses``: its
+    :func:`generated_addresses`.
     """
     nq, nv = inp.plant.nq, inp.plant.nv
     _check_settings(inp, where)
@@ -524,7 +534,7 @@ def _pack(inp: LoopInput, law: KernelLaw, where: str) -> dict[str, Any]:
         "alpha": float(sensor.filter_gain),
         "control": None,
         "forward_dynamics": FORWARD_DYNAMICS.index(inp.forward_algorithm),
-        **generated_addresses(inp, law),
+        **addresses,
         **_task_arrays(inp, law, rows, where),
     }
 
