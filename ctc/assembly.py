@@ -431,7 +431,14 @@ def assemble(
     q0, v0 = initial_state(robot, grid, s.q0, s.v0, s.initial_error)
     grid = with_task(controller, trajectory, grid, q0)
     steps = n if s.auto_steps is None else s.auto_steps
-    engine, note = engine_choice(s.engine, controller, robot.model, generated=s.auto_generated, steps=steps)
+    law_model = getattr(getattr(controller, "robot", None), "model", None)
+    engine, note = remember(
+        memo, "engine",
+        lambda: (s.engine, s.auto_generated, steps, id(robot.model), type(controller),
+                 getattr(controller, "kind", None), id(law_model)),
+        lambda: engine_choice(s.engine, controller, robot.model, generated=s.auto_generated, steps=steps),
+        keep=(robot.model, law_model),
+    )  # fmt: skip  # a sweep's cases on one model: the engine chosen once (the gains do not change it)
     sensor_terms = sensor_terms_of(sensor, robot, n, hold, s.dt)
     cancelled = cancelled_friction(controller, hold, sensor_terms)
     if plant.disturbances or memo is None:
