@@ -658,29 +658,17 @@ class Loop {
               CTC_AWAIT_FORWARD(3);
               if (implicit_now_) a1_ -= a0_;
             }
-            dq_ = h2_ * v_;
-            config_integrate(model_, flat_, q_, dq_, q2_);
-            v2_ = v_ + h2_ * a1_;
-            if (lag_) ta2_ = ta_ + h2_ * dta1_;
-            if (integrate_phi_) phi2_ = phi_ + h2_ * dphi1_;
+            stage_state(h2_, v_, a1_, dta1_, dphi1_, q2_, v2_, ta2_, phi2_);
             derivative(q2_, v2_, ta2_, p1_, stage_torque(q2_, v2_, *phi2p_, p1_, tin2_, dphi2_), a2_, dta2_,
                        friction_now_);
             CTC_AWAIT_FORWARD(4);
             if (implicit_now_) a2_ -= a0_;
-            dq_ = h2_ * v2_;
-            config_integrate(model_, flat_, q_, dq_, q3_);
-            v3_ = v_ + h2_ * a2_;
-            if (lag_) ta3_ = ta_ + h2_ * dta2_;
-            if (integrate_phi_) phi3_ = phi_ + h2_ * dphi2_;
+            stage_state(h2_, v2_, a2_, dta2_, dphi2_, q3_, v3_, ta3_, phi3_);
             derivative(q3_, v3_, ta3_, p1_, stage_torque(q3_, v3_, *phi3p_, p1_, tin3_, dphi3_), a3_, dta3_,
                        friction_now_);
             CTC_AWAIT_FORWARD(5);
             if (implicit_now_) a3_ -= a0_;
-            dq_ = h_ * v3_;
-            config_integrate(model_, flat_, q_, dq_, q4_);
-            v4_ = v_ + h_ * a3_;
-            if (lag_) ta4_ = ta_ + h_ * dta3_;
-            if (integrate_phi_) phi4_ = phi_ + h_ * dphi3_;
+            stage_state(h_, v3_, a3_, dta3_, dphi3_, q4_, v4_, ta4_, phi4_);
             derivative(q4_, v4_, ta4_, p2_, stage_torque(q4_, v4_, *phi4p_, p2_, tin4_, dphi4_), a4_, dta4_,
                        friction_now_);
             CTC_AWAIT_FORWARD(6);
@@ -701,6 +689,17 @@ class Loop {
 #undef CTC_AWAIT_FORWARD
 
  private:
+  // The state of an RK4 stage h [s] after the step's start along the previous stage's rates: q (+) h v_from,
+  // v + h a, and the actuator's and the estimates' (where they are integrated) ta + h dta, phi + h dphi.
+  void stage_state(double h, const Vec& v_from, const Vec& a, const Vec& dta, const Vec& dphi, Vec& qs, Vec& vs,
+                   Vec& tas, Vec& phis) {
+    dq_ = h * v_from;
+    config_integrate(model_, flat_, q_, dq_, qs);
+    vs = v_ + h * a;
+    if (lag_) tas = ta_ + h * dta;
+    if (integrate_phi_) phis = phi_ + h * dphi;
+  }
+
   // Step k up to its first forward dynamics: control (when due), the error, the checks, the row, the statistics.
   // False when the state is unhealthy (its row written past the valid rows: the run ends).
   bool begin_step(Record& r) {
