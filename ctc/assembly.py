@@ -416,7 +416,7 @@ def assemble(
         RunTooLarge: a record beyond the memory budget.
     """
     from ctc.budget import check_run_size
-    from ctc.engines.kernel import engine_choice  # the extension loads when a run needs it, not at import ctc
+    from ctc.engines.kernel import chosen_engine  # the extension loads when a run needs it, not at import ctc
 
     s = settings
     robot = plant.robot
@@ -432,11 +432,11 @@ def assemble(
     grid = with_task(controller, trajectory, grid, q0)
     steps = n if s.auto_steps is None else s.auto_steps
     law_model = getattr(getattr(controller, "robot", None), "model", None)
-    engine, note = remember(
+    engine, note, code = remember(
         memo, "engine",
         lambda: (s.engine, s.auto_generated, steps, id(robot.model), type(controller),
                  getattr(controller, "kind", None), id(law_model)),
-        lambda: engine_choice(s.engine, controller, robot.model, generated=s.auto_generated, steps=steps),
+        lambda: chosen_engine(s.engine, controller, robot.model, generated=s.auto_generated, steps=steps),
         keep=(robot.model, law_model),
     )  # fmt: skip  # a sweep's cases on one model: the engine chosen once (the gains do not change it)
     sensor_terms = sensor_terms_of(sensor, robot, n, hold, s.dt)
@@ -452,6 +452,6 @@ def assemble(
     inp = LoopInput(
         robot.model, controller, grid, q0, v0, s.dt, n, hold, v_bound=s.max_speed,
         terms=terms, sensor=sensor_terms, delay=s.delay_periods, extras=extras, record_every=s.record_every,
-        generated=engine == "generated",
+        generated=engine == "generated", generated_code=code,
     )  # fmt: skip
     return Assembly(inp, engine, note, substeps, plant, sensor, s.duration)

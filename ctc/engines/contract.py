@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
@@ -43,6 +43,9 @@ from ctc.names import (
     VelocityEstimate,
 )
 from ctc.plant.friction import Friction
+
+if TYPE_CHECKING:
+    from ctc.engines.dynamics_writer.library import GeneratedDynamics
 
 #: The largest nv for which the kernel takes CRBA + Cholesky over ABA (measured on chains of 2 to 30
 #: revolute joints with ``ctc bench``'s "forward_dynamics" part, 2026-12-15, 2 free cores: CRBA + Cholesky
@@ -490,6 +493,9 @@ class LoopInput:
             :class:`LoopStats` cover every step all the same.
         generated: the kernel runs the plant's forward dynamics and the controller model's RNEA as
             generated code (:mod:`ctc.engines.dynamics_writer`) in place of Pinocchio's (the Python loop ignores it).
+        generated_code: with ``generated``, the libraries already loaded for these very models (the plant's, then
+            the controller model's when its law calls RNEA: :func:`ctc.engines.kernel.chosen_engine`'s); empty:
+            the kernel looks them up by the models' hashes.
     """
 
     plant: pin.Model
@@ -509,6 +515,7 @@ class LoopInput:
     forward_dynamics: ForwardDynamics | None = None
     record_every: int = 1
     generated: bool = False
+    generated_code: tuple[GeneratedDynamics, ...] = ()
 
     @property
     def control(self) -> ControlMode:

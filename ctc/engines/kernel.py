@@ -51,7 +51,7 @@ import os
 import threading
 from collections.abc import Callable, Sequence
 from types import ModuleType
-from typing import Any, NamedTuple, cast
+from typing import TYPE_CHECKING, Any, NamedTuple, cast
 
 import eigenpy
 import numpy as np
@@ -59,6 +59,9 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ctc.engines import workers
+
+if TYPE_CHECKING:
+    from ctc.engines.dynamics_writer.library import GeneratedDynamics
 from ctc.engines.contract import (
     KernelLaw,
     LoopController,
@@ -167,17 +170,25 @@ GENERATED_LAW_KINDS = ("ctc", "feedforward", "pd_gravity", "task_space")
 LANES_MIN_NV = 6
 
 
-def _generated_models(controller: LoopController, plant: pin.Model) -> list[pin.Model]:
-    """The models engine "generated" writes as C: the plant's, and the law's when it calls RNEA."""
-    law = controller.kernel_law()
+def _generated_models(controller: LoopController, plant: pin.Model, law: KernelLaw | None = None) -> list[pin.Model]:
+    """The models engine "generated" writes as C: the plant's, and the law's when it calls RNEA.
+
+    ``law``: the controller's :meth:`kernel_law`, when the caller has it (None: asked here).
+    """
+    law = controller.kernel_law() if law is None else law
     return [plant] + ([law.model] if law is not None and law.kind in GENERATED_LAW_KINDS else [])
 
 
 def generated_reason(controller: LoopController, plant: pin.Model) -> str | None:
     """Why engine "generated" cannot run this controller on this plant (a joint it does not write); None: it can."""
+    return _unwritable(_generated_models(controller, plant))
+
+
+def _unwritable(models: Sequence[pin.Model]) -> str | None:
+    """Why one of the models cannot be written as C (the joint named), or None."""
     from ctc.engines.dynamics_writer import unsupported_joint
 
-    for model in _generated_models(controller, plant):
+    for model in models:
         bad = unsupported_joint(model)
         if bad is not None:
             return bad[1]
@@ -206,27 +217,53 @@ def engine_choice(
         InvalidSimulation: ``value`` is no engine name.
         KernelUnavailable: "kernel" or "generated" cannot run (the reason named).
     """
+    engine, note, _ = chosen_engine(value, controller, plant, generated=generated, steps=steps)
+    return engine, note
+
+
+def chosen_engine(
+    value: object, controller: LoopController, plant: pin.Model, *, generated: bool = True, steps: int | None = None
+) -> tuple[EngineName, str | None, tuple[GeneratedDynamics, ...]]:
+    """:func:`engine_choice`'s engine and note, with the libraries "auto" loaded when it took generated code.
+
+    The libraries are those of :func:`_generated_models`, in its order (the plant's, then the law model's when
+    its law calls RNEA), for :attr:`LoopInput.generated_code`; empty for any other choice. The controller's law
+    is built and each model hashed once here.
+    """
     engine = engine_name(value)
     if engine == "python":
-        return "python", None
-    reason = unavailable_reason(controller)
-    if engine == "auto":
+        return "python", None, ()
+    law = controller.kernel_law()
+    reason = _UNAVAILABLE if law is not None else unavailable_reason(controller)
+    if engine != "auto":
+        if engine == "generated" and reason is None:
+            reason = _unwritable(_generated_models(controller, plant, law))
         if reason:
-            return "python", None
-        if not generated:
-            return "kernel", None
-        why = generated_reason(controller, plant)
-        if why is None and steps is not None and not build_repaid(controller, plant, steps):
-            return "kernel", None
-        why = why or _compile_reason(controller, plant)
-        if why:
-            return "kernel", f"engine 'auto': the Pinocchio kernel runs, not generated dynamics: {why}"
-        return "generated", None
-    if engine == "generated" and reason is None:
-        reason = generated_reason(controller, plant)
+            raise KernelUnavailable(f"engine {engine!r} cannot run: {reason}")
+        return engine, None, ()
     if reason:
-        raise KernelUnavailable(f"engine {engine!r} cannot run: {reason}")
-    return engine, None
+        return "python", None, ()
+    return _auto_engine(_generated_models(controller, plant, law), generated, steps)
+
+
+def _auto_engine(
+    models: list[pin.Model], generated: bool, steps: int | None
+) -> tuple[EngineName, str | None, tuple[GeneratedDynamics, ...]]:
+    """Engine "auto" for a controller the kernel runs: :func:`chosen_engine` given the models to generate."""
+    if not generated:
+        return "kernel", None, ()
+    from ctc.engines.dynamics_writer import model_key
+
+    why = _unwritable(models)
+    keys = [model_key(model) for model in models] if why is None else []
+    if why is None and steps is not None and not _repaid(models, keys, steps, if_built=True):
+        return "kernel", None, ()
+    code: tuple[GeneratedDynamics, ...] = ()
+    if why is None:
+        code, why = _compiled_code(models, keys)
+    if why:
+        return "kernel", f"engine 'auto': the Pinocchio kernel runs, not generated dynamics: {why}", ()
+    return "generated", None, code
 
 
 def build_repaid(controller: LoopController, plant: pin.Model, steps: int, *, if_built: bool = True) -> bool:
@@ -235,24 +272,32 @@ def build_repaid(controller: LoopController, plant: pin.Model, steps: int, *, if
     ``if_built=False``: the models' figures alone decide, not the libraries this machine holds (a sweep's rule,
     :mod:`ctc.sweeps.engine`, the same on every worker).
     """
+    from ctc.engines.dynamics_writer import model_key
+
+    models = _generated_models(controller, plant)
+    return _repaid(models, [model_key(model) for model in models], steps, if_built=if_built)
+
+
+def _repaid(models: Sequence[pin.Model], keys: Sequence[str], steps: int, *, if_built: bool) -> bool:
+    """:func:`build_repaid` of the models and their :func:`model_key` values."""
     from ctc.engines.dynamics_writer import repaid
 
     try:
-        return all(repaid(model, steps, if_built=if_built) for model in _generated_models(controller, plant))
+        return all(repaid(m, steps, if_built=if_built, key=k) for m, k in zip(models, keys, strict=True))
     except KernelUnavailable:
         return True  # compiling says why in the note
 
 
-def _compile_reason(controller: LoopController, plant: pin.Model) -> str | None:
-    """Compile (or load from the cache) the models' generated dynamics; why that failed, or None."""
+def _compiled_code(
+    models: Sequence[pin.Model], keys: Sequence[str]
+) -> tuple[tuple[GeneratedDynamics, ...], str | None]:
+    """Compile (or load from the cache) the models' generated dynamics: the libraries, or () and why that failed."""
     from ctc.engines.dynamics_writer import compiled
 
     try:
-        for model in _generated_models(controller, plant):
-            compiled(model, auto=True)
+        return tuple(compiled(m, auto=True, key=k) for m, k in zip(models, keys, strict=True)), None
     except KernelUnavailable as err:
-        return str(err)
-    return None
+        return (), str(err)
 
 
 def usable_cores() -> int:
@@ -581,8 +626,12 @@ def generated_addresses(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
         return {"plant_forward": 0, "law_rnea": 0, "plant_forward_lanes": 0}
     from ctc.engines.dynamics_writer import compiled
 
-    rnea = compiled(law.model).rnea if law.kind in GENERATED_LAW_KINDS else 0
-    plant = compiled(inp.plant)
+    calls_rnea = law.kind in GENERATED_LAW_KINDS
+    if len(inp.generated_code) == 1 + calls_rnea:  # the assembly's libraries: no model hashed again
+        plant, rnea = inp.generated_code[0], inp.generated_code[-1].rnea if calls_rnea else 0
+    else:
+        rnea = compiled(law.model).rnea if calls_rnea else 0
+        plant = compiled(inp.plant)
     lanes = plant.forward_lanes if inp.plant.nv >= LANES_MIN_NV else 0
     return {"plant_forward": plant.forward, "law_rnea": rnea, "plant_forward_lanes": lanes}
 

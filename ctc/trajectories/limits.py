@@ -51,17 +51,23 @@ def limit_violations(
     if names is not None and len(names) != n:
         raise InvalidTrajectory(f"names: expected {n} joint names, got {len(names)}")
     out: list[str] = []
-    speed = np.abs(sample.v)  # (N, n)
+    if len(sample.t) == 0:
+        return out
+    qt = np.ascontiguousarray(sample.q.T)  # (n, N): each joint's samples contiguous (a column's reductions are slow)
+    st = np.abs(np.ascontiguousarray(sample.v.T))
+    worst = (np.argmin(qt, axis=1), np.argmax(qt, axis=1), np.argmax(st, axis=1))
     for i in range(n):
-        who = f"joint {i}" + (f" ({names[i]})" if names is not None else "")
-        q = sample.q[:, i]
         checks = (
-            (q < lo[i], int(np.argmin(q)), "q_des", q, "below the lower limit", lo[i]),
-            (q > hi[i], int(np.argmax(q)), "q_des", q, "above the upper limit", hi[i]),
-            (speed[:, i] > vl[i], int(np.argmax(speed[:, i])), "|v_des|", speed[:, i], "above the speed limit", vl[i]),
+            (qt[i], int(worst[0][i]), False, "q_des", "below the lower limit", lo[i]),
+            (qt[i], int(worst[1][i]), True, "q_des", "above the upper limit", hi[i]),
+            (st[i], int(worst[2][i]), True, "|v_des|", "above the speed limit", vl[i]),
         )
-        for bad, k, what, values, relation, limit in checks:
+        for values, k, upper, what, relation, limit in checks:
+            if (values[k] <= limit) if upper else (values[k] >= limit):  # the worst inside: all are (NaN: not)
+                continue
+            bad = values > limit if upper else values < limit
             if np.any(bad):
+                who = f"joint {i}" + (f" ({names[i]})" if names is not None else "")
                 out.append(
                     f"{who}: {what} = {values[k]:.6g} at t = {sample.t[k]:.6g} s is {relation} {limit:.6g} "
                     f"(outside at {int(np.count_nonzero(bad))} of {bad.size} samples)"

@@ -68,15 +68,30 @@ class Quintic(Trajectory):
     def sample(self, t: ArrayLike) -> TrajectorySample:
         """Desired q [rad], v [rad/s], a [rad/s²] at the times t [s]; shapes (N, n)."""
         ts = as_times(t)
-        T = self.duration
-        u = np.clip((ts - self.t_start) / T, 0.0, 1.0)[:, None]  # (N, 1)
+        u = np.clip((ts - self.t_start) / self.duration, 0.0, 1.0)
+        start, end = int(np.searchsorted(u, 0.0, "right")), int(np.searchsorted(u, 1.0, "left"))
+        if len(u) < 2 or not np.all(u[1:] >= u[:-1]) or (start, end) == (0, len(u)):
+            return TrajectorySample(ts, *self._at(u))  # unsorted times (or no rest): the formula on every row
+        # Before the start and after the end the motion rests: those rows are the formula's at u = 0 and u = 1
+        # (the same numbers, bit for bit, evaluated once), the formula on the moving rows alone.
+        out = [np.empty((len(u), self.n)) for _ in range(3)]
+        for rows, values in ((slice(0, start), self._at(np.zeros(1))), (slice(end, None), self._at(np.ones(1)))):
+            for x, row in zip(out, values, strict=True):
+                x[rows] = row
+        for x, moving in zip(out, self._at(u[start:end]), strict=True):
+            x[start:end] = moving
+        return TrajectorySample(ts, *out)
+
+    def _at(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, v, a at the phases u = (t − t_start) / duration in [0, 1], shapes (N, n) from (N,)."""
+        T, u = self.duration, u[:, None]
         s = u**3 * (10 + u * (-15 + 6 * u))
         ds = 30 * u**2 * (1 + u * (-2 + u))  # = 30u²(1 − u)²
         dds = 60 * u * (1 + u * (-3 + 2 * u))  # = 60u(1 − u)(1 − 2u)
         dq = self.q_end - self.q_start  # (n,)
         q = self.q_start + dq * s
         q[u[:, 0] >= 1.0] = self.q_end  # exact end value
-        return TrajectorySample(t=ts, q=q, v=dq * ds / T, a=dq * dds / T**2)
+        return q, dq * ds / T, dq * dds / T**2
 
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "quintic", "q_start", "q_end", "duration", "t_start"}``."""

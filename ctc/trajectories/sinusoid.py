@@ -76,10 +76,11 @@ class Sinusoid(Trajectory):
         # Joint-major (n, N) so that numpy's loops run along time (an (N, 2) array's are two long), then (N, n).
         angle = w[:, None] * ts + self.phase[:, None]
         s, c = np.sin(angle), np.cos(angle)
-        q = self.offset[:, None] + self.amplitude[:, None] * s
-        v = (self.amplitude * w)[:, None] * c
-        a = (-self.amplitude * w**2)[:, None] * s
-        return TrajectorySample(t=ts, q=q.T.copy(), v=v.T.copy(), a=a.T.copy())
+        q, v, a = (np.empty((len(ts), self.n)) for _ in range(3))  # written through their transposes
+        np.add(self.offset[:, None], self.amplitude[:, None] * s, out=q.T)
+        np.multiply((self.amplitude * w)[:, None], c, out=v.T)
+        np.multiply((-self.amplitude * w**2)[:, None], s, out=a.T)
+        return TrajectorySample(t=ts, q=q, v=v, a=a)
 
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "sinusoid", "amplitude", "frequency_hz", "phase", "offset"}`` (lists of n floats)."""

@@ -426,6 +426,34 @@ def test_auto_loads_a_library_already_built_whatever_its_size(tmp_path, monkeypa
     assert simulate(robot, duration=0.02).info.engine == "generated"
 
 
+def test_an_auto_run_on_generated_code_hashes_each_model_once(tmp_path, monkeypatch):
+    """ "auto" taking generated code hashes the plant's and the law's model once each, and runs what it loaded.
+
+    The libraries it loaded go with the run's input: the kernel looks nothing up again; the record is that of engine
+    "generated" (which looks them up by their hashes when it runs), bit for bit.
+    """
+    monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
+    robot = _arm(6.41)
+    simulate(robot, duration=0.02, engine="generated")  # built and loaded
+    hashed: list[int] = []
+    real = library.model_key
+
+    def counting(model: pin.Model) -> str:
+        hashed.append(id(model))
+        return real(model)
+
+    monkeypatch.setattr(library, "model_key", counting)
+    monkeypatch.setattr(generated, "model_key", counting)
+    run = simulate(robot, duration=0.5)
+    assert run.info.engine == "generated"
+    assert len(hashed) == 2 and len(set(hashed)) == 2  # the plant's model and the controller's copy
+    hashed.clear()
+    looked_up = simulate(robot, duration=0.5, engine="generated")
+    assert len(hashed) == 2  # at run time, by the kernel
+    for name in ("q", "v", "tau"):
+        assert getattr(run, name).tobytes() == getattr(looked_up, name).tobytes()
+
+
 # ------------------------------------------------------------------ 4. non-finite constants
 
 

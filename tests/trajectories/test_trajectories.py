@@ -521,6 +521,58 @@ def test_limit_violations_empty_when_inside_and_checks_lengths():
         limit_violations(s, lower=0.0, upper=[1.0, 2.0, 3.0], v_limit=np.inf)
 
 
+def _violations_one_by_one(s, lower, upper, v_limit) -> list[tuple[int, str, int]]:
+    """(joint, which limit, samples outside) by comparing every sample, the test's own way (no early exits)."""
+    found = []
+    for i in range(s.n):
+        q, speed = s.q[:, i], np.abs(s.v[:, i])
+        for which, bad in (("below", q < lower[i]), ("above the upper", q > upper[i]), ("speed", speed > v_limit[i])):
+            if bad.any():
+                found.append((i, which, int(bad.sum())))
+    return found
+
+
+@settings(max_examples=120, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_limit_violations_are_those_of_every_sample_compared(seed):
+    """The messages are those of comparing each sample with its limits, whatever the samples and limits.
+
+    NaN and ±inf among the samples, ±inf among the limits: one message per joint and limit crossed, with the
+    count of samples outside.
+    """
+    rng = np.random.default_rng(seed)
+    n, rows = int(rng.integers(1, 6)), int(rng.integers(1, 40))
+    q, v = rng.normal(size=(rows, n)), 2 * rng.normal(size=(rows, n))
+    q[rng.random((rows, n)) < 0.03], v[rng.random((rows, n)) < 0.03] = np.nan, np.inf
+    lower, upper = rng.choice([-np.inf, -1.0, -3.0], n), rng.choice([np.inf, 1.0, 3.0], n)
+    v_limit = rng.choice([np.inf, 1.0, 5.0], n)
+    s = Quintic(np.zeros(n), np.ones(n), 1.0).sample(np.arange(rows) * 0.1)
+    s = type(s)(t=s.t, q=q, v=v, a=v)
+    msgs = limit_violations(s, lower, upper, v_limit)
+    expected = _violations_one_by_one(s, lower, upper, v_limit)
+    assert len(msgs) == len(expected)
+    for msg, (i, which, count) in zip(msgs, expected, strict=True):
+        assert msg.startswith(f"joint {i}:") and which in msg and f"outside at {count} of {rows} samples" in msg
+
+
+@pytest.mark.parametrize("t_start", [-0.5, 0.0, 0.3, 3.0])
+def test_quintic_rows_at_rest_and_moving_are_the_formula_of_each_time_alone(t_start):
+    """Times before, during and after the motion: every row is, bit for bit, the sample of its time alone.
+
+    Before the start q = q_start and after the end q = q_end exactly, with v = a = 0; the same unsorted.
+    """
+    traj = Quintic([0.1, -2.0, 3.0], [1.3, 0.5, -4.0], duration=1.7, t_start=t_start)
+    ts = np.linspace(-1.0, 4.0, 1001)
+    for times in (ts, ts[::-1].copy(), np.random.default_rng(2).permutation(ts)):
+        s = traj.sample(times)
+        alone = [traj.sample(np.array([t])) for t in times]
+        for name in ("q", "v", "a"):
+            assert np.concatenate([getattr(x, name) for x in alone]).tobytes() == getattr(s, name).tobytes()
+        before, after = times < t_start, times > t_start + 1.7
+        assert np.all(s.q[before] == traj.q_start) and np.all(s.q[after] == traj.q_end)
+        assert not np.any(s.v[before | after]) and not np.any(s.a[before | after])
+
+
 @pytest.mark.parametrize(
     ("q_end", "v_max", "a_max"),
     [([1e308, -1e308], [1e-300, 1.0], [1e-300, 1.0]), ([1.0, 1.0], [1e308, 1.0], [1e-308, 1.0])],

@@ -150,7 +150,7 @@ def model_key(model: pin.Model) -> str:
     return digest.hexdigest()[:32]
 
 
-def compiled(model: pin.Model, *, auto: bool = False) -> GeneratedDynamics:
+def compiled(model: pin.Model, *, auto: bool = False, key: str | None = None) -> GeneratedDynamics:
     """The model's generated dynamics, compiled on first use and cached by :func:`model_key` (on disk and here).
 
     Args:
@@ -158,6 +158,7 @@ def compiled(model: pin.Model, *, auto: bool = False) -> GeneratedDynamics:
         auto: for engine "auto": build only a model of at most :data:`AUTO_MAX_LINES` lines of C, the compiler
             stopped after :data:`AUTO_COMPILE_TIMEOUT_S` (whether the run repays the build is :func:`repaid`'s
             question, asked before). A library already in the cache is loaded whatever its size (nothing to pay).
+        key: the model's :func:`model_key`, when the caller has it (None: hashed here).
 
     Raises:
         KernelUnavailable: an unsupported joint (named in ``joint``) or a non-finite number in the model, C
@@ -165,7 +166,7 @@ def compiled(model: pin.Model, *, auto: bool = False) -> GeneratedDynamics:
             written or is not private, a library there that is not the user's own.
         InvalidConfig: ``$CTC_COMPILE_TIMEOUT`` or ``$CTC_CACHE_MAX_BYTES`` is no valid value.
     """
-    key = model_key(model)
+    key = model_key(model) if key is None else key
     if key in _LOADED:
         return _LOADED[key]
     folder = private_folder(cache.cache_root(), cache.cache_folder())
@@ -181,20 +182,21 @@ def compiled(model: pin.Model, *, auto: bool = False) -> GeneratedDynamics:
     return out
 
 
-def repaid(model: pin.Model, steps: int, *, if_built: bool = True) -> bool:
+def repaid(model: pin.Model, steps: int, *, if_built: bool = True, key: str | None = None) -> bool:
     """Whether engine "auto" should take generated code for a run of ``steps`` steps on this model.
 
     True when its library is loaded or in the cache (nothing to pay; unless ``if_built`` is False: then the
     model's figures alone decide, whatever this machine holds), or when the run repays its build
     (:func:`ctc.engines.dynamics_writer.choice.build_choice`); False when it does not. A model whose C
     cannot be written within :data:`AUTO_MAX_LINES` lines raises (:func:`compiled` says why in the note).
+    ``key``: the model's :func:`model_key`, when the caller has it (None: hashed here).
 
     Raises:
         KernelUnavailable: the model cannot be written as C, or its C is longer than :data:`AUTO_MAX_LINES`.
         InvalidConfig: ``$CTC_COMPILE_TIMEOUT`` is no valid value.
     """
     compile_timeout()  # a bad $CTC_COMPILE_TIMEOUT is named whether or not this run builds
-    key = model_key(model)
+    key = model_key(model) if key is None else key
     if if_built and (key in _LOADED or os.path.lexists(cache.library_path(cache.cache_folder(), key))):
         return True
     if surely_unpaid(model.nv, steps):  # no C to write: even the least a model can be would not pay
