@@ -117,6 +117,34 @@ struct TaskTarget {
 // A model's generated dynamics (ctc/engines/dynamics_writer.py): ctc_rnea(q, v, a, tau) and ctc_forward(q, v, u, acc), arrays
 // of nv doubles; null: Pinocchio's algorithms.
 using DynFn = void (*)(const double*, const double*, const double*, double*);
+// The same on the cos and sin of the revolute joints' angles, given (ctc_rnea_trig(q, trig, v, a, tau),
+// ctc_forward_trig(q, trig, v, u, acc)): cos q[k] at trig[2k], sin q[k] at trig[2k + 1].
+using TrigFn = void (*)(const double*, const double*, const double*, const double*, double*);
+
+// The cos and sin of the revolute joints' angles of the last configuration asked for, for the generated *_trig
+// functions: a configuration asked for again (the law's RNEA and the plant's forward dynamics at one RK4 stage
+// share it) reuses them. They are libm's sincos, the values the generated plain functions compute (gcc makes each
+// cos/sin pair of theirs one sincos call), so a *_trig call gives the plain call's result bit for bit.
+class TrigCache {
+ public:
+  TrigCache(std::vector<long> coordinates, long nq)
+      : coordinates_(std::move(coordinates)), q_(static_cast<size_t>(nq)), trig_(2 * static_cast<size_t>(nq) + 1) {}
+
+  const double* of(const double* q) {
+    const size_t bytes = sizeof(double) * q_.size();
+    if (!valid_ || std::memcmp(q, q_.data(), bytes) != 0) {  // bit for bit the same q: the same values
+      for (long k : coordinates_) ::sincos(q[k], &trig_[2 * k + 1], &trig_[2 * k]);
+      std::memcpy(q_.data(), q, bytes);
+      valid_ = true;
+    }
+    return trig_.data();
+  }
+
+ private:
+  std::vector<long> coordinates_;  // the entries k of q whose cos and sin are read
+  std::vector<double> q_, trig_;
+  bool valid_ = false;
+};
 
 // Joint friction F(v) = viscous v + coulomb tanh(v / eps), per joint (eq. 1, property 2.4).
 struct Friction {
@@ -283,6 +311,9 @@ struct Case {
   DynFn plant_forward;   // the plant's generated forward dynamics, or null
   DynFn law_rnea;        // the controller model's generated RNEA, or null
   DynFn plant_forward_lanes;  // plant_forward of LANES cases per call (arrays lane-interleaved), or null
+  TrigFn plant_forward_trig;  // plant_forward on the trig of q given (TrigCache), or null
+  TrigFn law_rnea_trig;       // law_rnea likewise, or null (then each computes its own)
+  std::vector<long> trig_coordinates;  // the entries of q whose cos and sin the two read
   // task_space: the frame's desired position (rows, 3), rotation (rows, 9, row-major), velocity and acceleration
   // (rows, 6) on the rows of q_des; no rows for the other laws.
   RowMap x_p, x_rot, x_v, x_a;
@@ -382,8 +413,23 @@ class Law {
   bool adaptive() const { return spec_.kind == ADAPTIVE; }
   bool task_space() const { return spec_.kind == TASK_SPACE; }
   const LawSpec& spec() const { return spec_; }
-  // The controller model's generated RNEA in place of Pinocchio's (kinds ctc, feedforward, pd_gravity).
-  void use_generated(DynFn rnea) { rnea_fn_ = rnea; }
+  // The controller model's generated RNEA in place of Pinocchio's (kinds ctc, feedforward, pd_gravity, task_space);
+  // rnea_trig (or null): the same on the trig of q from the loop's cache, at q (not feedforward's q_des).
+  void use_generated(DynFn rnea, TrigFn rnea_trig = nullptr, TrigCache* trig = nullptr) {
+    rnea_fn_ = rnea;
+    rnea_trig_ = trig ? rnea_trig : nullptr;
+    trig_ = trig;
+  }
+
+  // tau = RNEA(q, v, a) of the controller model: generated (on the shared trig of q when it can) or Pinocchio's.
+  void rnea_at(const VecRef& q, const VecRef& v, const Vec& a, Vec& tau) {
+    if (rnea_trig_)
+      rnea_trig_(q.data(), trig_->of(q.data()), v.data(), a.data(), tau.data());
+    else if (rnea_fn_)
+      rnea_fn_(q.data(), v.data(), a.data(), tau.data());
+    else
+      tau = pinocchio::rnea(model_, data_, q, v, a);
+  }
 
   // The torque of a law without a state; an adaptive law's at its initial estimates phi(0) (the one-call step).
   void torque(const VecRef& q, const VecRef& v, const VecRef& q_des, const VecRef& v_des, const VecRef& a_des,
@@ -402,10 +448,7 @@ class Law {
         y_ = a_des;  // y = (a_des + kd e_dot) + kp e, eq. (4)
         y_.noalias() += spec_.kd * e_dot_;
         y_.noalias() += spec_.kp * e_;
-        if (rnea_fn_)
-          rnea_fn_(q.data(), v.data(), y_.data(), tau.data());
-        else
-          tau = pinocchio::rnea(model_, data_, q, v, y_);  // eq. (2): M y + C v + G
+        rnea_at(q, v, y_, tau);  // eq. (2): M y + C v + G
         break;
       case FEEDFORWARD:
         if (rnea_fn_)
@@ -421,7 +464,7 @@ class Law {
         y_.noalias() += spec_.kd * e_dot_;
         tau.noalias() = spec_.m0 * y_;
         if (spec_.kind == PD_GRAVITY && rnea_fn_) {
-          rnea_fn_(q.data(), zero_.data(), zero_.data(), vpm_.data());  // g(q) = RNEA(q, 0, 0)
+          rnea_at(q, zero_, zero_, vpm_);  // g(q) = RNEA(q, 0, 0)
           tau += vpm_;
         } else if (spec_.kind == PD_GRAVITY) {
           tau += pinocchio::computeGeneralizedGravity(model_, data_, q);
@@ -500,10 +543,7 @@ class Law {
     sol_ = jjt_.partialPivLu().solve(rhs_);
     ar_.noalias() = jac_.transpose() * sol_;  // J+ (a* - Jdot v - J qdd0) + qdd0
     ar_ += y_;
-    if (rnea_fn_)
-      rnea_fn_(q.data(), v.data(), ar_.data(), tau.data());
-    else
-      tau = pinocchio::rnea(model_, data_, q, v, ar_);
+    rnea_at(q, v, ar_, tau);
     compensate(v, v_des, tau);
   }
 
@@ -528,6 +568,8 @@ class Law {
   Mat jac6_, jac_, jjt_;  // task_space: the frame's Jacobian (6, nv), its task rows (m, nv), J J^T (m, m)
   Vec te_, ted_, astar_, rhs_, sol_;  // (m,)
   DynFn rnea_fn_ = nullptr;
+  TrigFn rnea_trig_ = nullptr;
+  TrigCache* trig_ = nullptr;
 };
 
 // Encoder quantisation of a configuration: (idx_q, nq, step) per joint with a resolution.
@@ -543,7 +585,8 @@ class Loop {
       : c_(c), model_(plant), flat_(flat_configuration(plant)), data_(plant), law_(controller, c.law), nv_(plant.nv),
         lag_(c.lag > 0),
         adaptive_(law_.adaptive()), integrate_phi_(adaptive_ && c.hold == 0), project_(adaptive_ && c.law.project),
-        task_(law_.task_space()), implicit_(c.friction.active && c.friction_step == STEP_IMPLICIT), solver_(plant.nv) {
+        task_(law_.task_space()), implicit_(c.friction.active && c.friction_step == STEP_IMPLICIT), solver_(plant.nv),
+        trig_(c.trig_coordinates, plant.nq) {
     const long np = c.law.phi0.size();
     for (Vec* x : {&phi_, &phi2_, &phi3_, &phi4_, &phi_cmd_, &dphi1_, &dphi2_, &dphi3_, &dphi4_}) x->setZero(np);
     const long nq = plant.nq;
@@ -563,7 +606,7 @@ class Loop {
         if (j.nv() == 1 && c.resolution[j.idx_v()] > 0) encoders_.push_back({j.idx_q(), j.nq(), c.resolution[j.idx_v()]});
       }
     if (c.delay > 0) ring_.resize(c.delay + 1, nv_);
-    law_.use_generated(c.law_rnea);
+    law_.use_generated(c.law_rnea, c.law_rnea_trig, &trig_);
     phi2p_ = integrate_phi_ ? &phi2_ : &phi_;
     phi3p_ = integrate_phi_ ? &phi3_ : &phi_;
     phi4p_ = integrate_phi_ ? &phi4_ : &phi_;
@@ -926,6 +969,10 @@ class Loop {
   // Forward dynamics a = M(q)^-1 (u - nle(q, v)): ABA, or CRBA + a dense Cholesky solve (the same to ~1e-14; the
   // one that works on models with mimic joints, which Pinocchio's aba and cholesky refuse).
   void forward(const Vec& q, const Vec& v, const Vec& u, Vec& acc) {
+    if (c_.plant_forward_trig) {
+      c_.plant_forward_trig(q.data(), trig_.of(q.data()), v.data(), u.data(), acc.data());
+      return;
+    }
     if (c_.plant_forward) {
       c_.plant_forward(q.data(), v.data(), u.data(), acc.data());
       return;
@@ -984,6 +1031,7 @@ class Loop {
   const bool task_;                                  // a task-space law (its target read from the task arrays)
   const bool implicit_;                              // the implicit friction step (FrictionSolver)
   FrictionSolver solver_;
+  TrigCache trig_;  // the trig of the last q asked for, shared by the law's and the plant's generated functions
   Mat inertia_;                                      // M(q) of the current q (implicit friction step)
   bool inertia_valid_ = false;
   TaskTarget target_;
@@ -1168,9 +1216,21 @@ LawSpec law_from_dict(const bp::dict& d) {
 }
 
 // A function address handed over from Python (ctypes), 0 for none.
-DynFn function_at(const bp::object& address) {
+template <typename Fn = DynFn>
+Fn function_at(const bp::object& address) {
   const unsigned long long value = bp::extract<unsigned long long>(address);
-  return reinterpret_cast<DynFn>(static_cast<std::uintptr_t>(value));
+  return reinterpret_cast<Fn>(static_cast<std::uintptr_t>(value));
+}
+
+// The entries of q whose cos and sin the *_trig functions read (a list of ints, each in [0, nq)).
+std::vector<long> coordinates_from(const bp::object& list, long nq) {
+  std::vector<long> out;
+  for (long i = 0, n = bp::len(list); i < n; ++i) {
+    const long k = bp::extract<long>(list[i]);
+    if (k < 0 || k >= nq) throw std::invalid_argument("trig_coordinates: an entry outside [0, nq)");
+    out.push_back(k);
+  }
+  return out;
 }
 
 Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
@@ -1209,6 +1269,9 @@ Case case_from_dict(const bp::dict& d, long nq, long nv, Views& views) {
               function_at(d["plant_forward"]),
               function_at(d["law_rnea"]),
               function_at(d["plant_forward_lanes"]),
+              function_at<TrigFn>(d["plant_forward_trig"]),
+              function_at<TrigFn>(d["law_rnea_trig"]),
+              coordinates_from(d["trig_coordinates"], nq),
               optional_read(views, d["x_p"], des_rows, 3, "x_p"),
               optional_read(views, d["x_rot"], des_rows, 9, "x_rot"),
               optional_read(views, d["x_v"], des_rows, 6, "x_v"),

@@ -168,6 +168,12 @@ GENERATED_LAW_KINDS = ("ctc", "feedforward", "pd_gravity", "task_space")
 #: lanes ÷ one by one 1.04 for the two-link arm (0.1 s cases: its forward dynamics are 62 flops, the lockstep costs
 #: more than the lanes save), 0.81 for the UR5 (6 joints), 0.75 for the Panda (7).
 LANES_MIN_NV = 6
+#: Whether the kernel computes the cos and sin of the revolute joints' angles once per configuration for the law's
+#: generated RNEA and the plant's generated forward dynamics (the records are bit for bit the same either way).
+SHARE_TRIG = True
+#: The laws whose RNEA is at the measured configuration, which the plant's forward dynamics at a stage share
+#: (feedforward's is at q_des).
+TRIG_LAW_KINDS = ("ctc", "pd_gravity", "task_space")
 
 
 def _generated_models(controller: LoopController, plant: pin.Model, law: KernelLaw | None = None) -> list[pin.Model]:
@@ -616,24 +622,36 @@ def _task_arrays(inp: LoopInput, law: KernelLaw, rows: int, where: str) -> dict[
     }
 
 
-def generated_addresses(inp: LoopInput, law: KernelLaw) -> dict[str, int]:
+def generated_addresses(inp: LoopInput, law: KernelLaw) -> dict[str, Any]:
     """The addresses of the plant's generated forward dynamics and the law model's RNEA (0: Pinocchio's).
 
     ``plant_forward_lanes``: the plant's forward dynamics of several cases per call (0: the library has none, or
-    the plant has fewer than :data:`LANES_MIN_NV` joints).
+    the plant has fewer than :data:`LANES_MIN_NV` joints). ``plant_forward_trig`` and ``law_rnea_trig``: the two on
+    the cos and sin of the revolute joints' angles (``trig_coordinates``, the union of both models' entries of q),
+    which the kernel computes once per configuration for both (0 and []: each computes its own; with
+    :data:`SHARE_TRIG` False, or a law whose RNEA is not at the plant's configuration).
     """
+    none: dict[str, Any] = {
+        "plant_forward": 0, "law_rnea": 0, "plant_forward_lanes": 0, "plant_forward_trig": 0, "law_rnea_trig": 0,
+        "trig_coordinates": [],
+    }  # fmt: skip
     if not inp.generated:
-        return {"plant_forward": 0, "law_rnea": 0, "plant_forward_lanes": 0}
-    from ctc.engines.dynamics_writer import compiled
+        return none
+    from ctc.engines.dynamics_writer import compiled, trig_coordinates
 
     calls_rnea = law.kind in GENERATED_LAW_KINDS
     if len(inp.generated_code) == 1 + calls_rnea:  # the assembly's libraries: no model hashed again
-        plant, rnea = inp.generated_code[0], inp.generated_code[-1].rnea if calls_rnea else 0
+        plant, rnea = inp.generated_code[0], inp.generated_code[-1] if calls_rnea else None
     else:
-        rnea = compiled(law.model).rnea if calls_rnea else 0
+        rnea = compiled(law.model) if calls_rnea else None
         plant = compiled(inp.plant)
     lanes = plant.forward_lanes if inp.plant.nv >= LANES_MIN_NV else 0
-    return {"plant_forward": plant.forward, "law_rnea": rnea, "plant_forward_lanes": lanes}
+    out = {**none, "plant_forward": plant.forward, "law_rnea": rnea.rnea if rnea else 0, "plant_forward_lanes": lanes}
+    if SHARE_TRIG:
+        law_trig = rnea.rnea_trig if rnea is not None and law.kind in TRIG_LAW_KINDS else 0
+        coordinates = set(trig_coordinates(inp.plant)) | (set(trig_coordinates(law.model)) if law_trig else set())
+        out.update(plant_forward_trig=plant.forward_trig, law_rnea_trig=law_trig, trig_coordinates=sorted(coordinates))
+    return out
 
 
 def law_dict(law: KernelLaw) -> dict[str, Any]:

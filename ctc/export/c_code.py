@@ -1,7 +1,8 @@
 r"""The C of an exported law, ``ctc_law.c`` (C99, libm only; its header: :mod:`ctc.export.c_header`).
 
-The controller model's RNEA is :func:`ctc.engines.dynamics_writer.c_source`'s ``ctc_rnea`` (straight-line,
-the model's numbers as constants), made ``static`` as ``law_rnea``; the gains, M_0, F̂ and the adaptation
+The controller model's RNEA is the writer's ``ctc_rnea`` body
+(:func:`ctc.engines.dynamics_writer.writer.function_bodies`: straight-line, the model's numbers as constants),
+made ``static`` as ``law_rnea``; the gains, M_0, F̂ and the adaptation
 are literal constants (entries that are zero left out); the adaptive law's regressor products
 (:math:`Y\hat\Phi`, :math:`Y^\top s`) are :mod:`ctc.export.c_regressor`'s. The laws, with
 :math:`e = q_{des} \ominus q`, :math:`\dot e = \dot q_{des} - \dot q`:
@@ -27,9 +28,8 @@ import re
 
 import numpy as np
 
-from ctc.engines.dynamics_writer import c_source
 from ctc.engines.dynamics_writer.library import MAX_SOURCE_LINES
-from ctc.engines.dynamics_writer.writer import joint_kind
+from ctc.engines.dynamics_writer.writer import function_bodies, joint_kind
 from ctc.exceptions import InvalidConfig, KernelUnavailable
 from ctc.export.c_header import ERROR_NEEDS_TARGET, ERROR_NON_FINITE_INPUT, ERROR_NON_FINITE_TORQUE
 from ctc.export.c_regressor import regressor_functions
@@ -74,18 +74,15 @@ def _friction(law: ExportedLaw) -> list[str]:
 def _rnea(law: ExportedLaw) -> list[str]:
     """The writer's ``ctc_rnea`` of the controller's model, as ``static void law_rnea``."""
     try:
-        text = c_source(
+        bodies = function_bodies(
             law.model, max_lines=MAX_SOURCE_LINES, bound=f"the bound of generated code ({MAX_SOURCE_LINES})"
         )
     except KernelUnavailable as err:
         raise InvalidConfig("controller.model", f"not exported as C: {err}") from None
-    start = text.index("void ctc_rnea(")
-    end = text.index("\n}\n", start) + 3
-    function = text[start:end].replace("void ctc_rnea(", "static void law_rnea(", 1)
-    head, brace, body = function.partition("{\n")
+    head = "static void law_rnea(const double* q, const double* v, const double* a, double* tau) {\n"
     used = "  (void)q;\n  (void)v;\n  (void)a;\n"  # a model may leave one unused (no -Wunused-parameter)
     return ["/* tau = RNEA(q, v, a) of the controller's model (ctc.engines.dynamics_writer, armature included). */",
-            head + brace + used + "\n".join(live_lines(body.split("\n")))]  # fmt: skip
+            head + used + "\n".join(live_lines([*bodies["ctc_rnea"], "}", ""]))]  # fmt: skip
 
 
 _TEMPORARY = re.compile(r"^  const double (t\d+) = ")

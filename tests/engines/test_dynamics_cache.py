@@ -419,7 +419,7 @@ def test_auto_does_not_build_a_model_whose_build_costs_more_than_runs_save(tmp_p
 def test_auto_loads_a_library_already_built_whatever_its_size(tmp_path, monkeypatch):
     """Beyond "auto"'s bound but in the cache (built by engine "generated"): "auto" takes it (nothing to pay)."""
     monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(library, "AUTO_MAX_LINES", 50)  # below the two-link arm's 89 lines
+    monkeypatch.setattr(library, "AUTO_MAX_LINES", 50)  # below the two-link arm's 99 lines
     robot = _arm(6.20)
     assert simulate(robot, duration=0.02).info.engine == "kernel"
     assert simulate(robot, duration=0.02, engine="generated").info.engine == "generated"
@@ -427,7 +427,7 @@ def test_auto_loads_a_library_already_built_whatever_its_size(tmp_path, monkeypa
 
 
 def test_an_auto_run_on_generated_code_hashes_each_model_once(tmp_path, monkeypatch):
-    """ "auto" taking generated code hashes the plant's and the law's model once each, and runs what it loaded.
+    """Engine "auto" taking generated code hashes the plant's and the law's model once each, and runs what it loaded.
 
     The libraries it loaded go with the run's input: the kernel looks nothing up again; the record is that of engine
     "generated" (which looks them up by their hashes when it runs), bit for bit.

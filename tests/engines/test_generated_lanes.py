@@ -104,9 +104,9 @@ def test_the_two_link_arms_lanes_are_ctc_forward_bit_for_bit(rng):
 
 
 def test_the_pandas_lanes_are_ctc_forward_bit_for_bit(rng):
-    """The Panda (fingers locked; its scalar file 1 142 lines), with armature: ctc_forward_lanes, bit for bit."""
+    """The Panda (fingers locked; its scalar file 1 152 lines), with armature: ctc_forward_lanes, bit for bit."""
     model = load_robot("panda", lock=FINGERS).model
-    assert writer.c_source(model).count("\n") - len(writer.function_bodies(model)[LANES_FUNCTION]) == 1142
+    assert writer.c_source(model).count("\n") - len(writer.function_bodies(model)[LANES_FUNCTION]) == 1152
     model = model.copy()
     model.armature[:] = np.linspace(0.01, 0.05, model.nv)
     for _ in range(20):
@@ -211,7 +211,7 @@ def test_files_over_the_lanes_bound_have_no_lanes_and_its_lines_count_in_the_fil
 def test_a_model_that_fits_only_without_its_lanes_is_written_without_them():
     """The least bound the arm's scalar file is written under (as before the lanes): written, without lanes.
 
-    Its lanes are written from a bound of the scalar file's lines and theirs (90 + 66 listed lines) on.
+    Its lanes are written from a bound of the scalar file's lines and theirs (100 + 66 listed lines) on.
     """
     model = load_robot("two_link").model
     full = writer.function_bodies(model)
@@ -224,7 +224,7 @@ def test_a_model_that_fits_only_without_its_lanes_is_written_without_them():
             return None
 
     least = next(bound for bound in range(1, 400) if written(bound) is not None)
-    assert written(least) == scalar and writer.c_source(model, max_lines=least).count("\n") == 89
+    assert written(least) == scalar and writer.c_source(model, max_lines=least).count("\n") == 99
     both = sum(len(body) for body in full.values()) + writer.FILE_LINES
     assert least < both and written(both) == full and written(both - 1) == scalar
 
@@ -234,14 +234,14 @@ def _arm(gravity: float) -> pin.Model:
 
 
 def test_a_model_over_the_lanes_bound_still_builds_and_loads_from_the_cache(tmp_path, monkeypatch, rng):
-    """Lanes bound below the arm's 89 lines: built without lanes (forward_lanes 0), ABA right; loaded so again."""
+    """Lanes bound below the arm's 99 lines: built without lanes (forward_lanes 0), ABA right; loaded so again."""
     monkeypatch.setenv("CTC_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(writer, "LANES_MAX_LINES", 50)
     model = _arm(6.31)
     built = generated.compiled(model)
     assert built.compiled_now and built.forward_lanes == 0 and built.forward != 0
     facts = json.loads(built.path.with_suffix(".json").read_text())
-    assert facts["functions"] == ["ctc_rnea", "ctc_forward"]
+    assert facts["functions"] == ["ctc_rnea", "ctc_forward", "ctc_rnea_trig", "ctc_forward_trig"]
     monkeypatch.setattr(library, "_LOADED", {})
     again = generated.compiled(model)
     assert not again.compiled_now and again.forward_lanes == 0

@@ -29,7 +29,7 @@ from ctc.engines.dynamics_writer.choice import BuildChoice, build_choice
 from ctc.engines.dynamics_writer.lanes import LANES
 from ctc.engines.dynamics_writer.library import GeneratedDynamics, compiled, model_key, repaid
 from ctc.engines.dynamics_writer.operations import operation_count
-from ctc.engines.dynamics_writer.writer import c_source, non_finite, unsupported_joint
+from ctc.engines.dynamics_writer.writer import c_source, non_finite, trig_coordinates, unsupported_joint
 
 __all__ = [
     "LANES",
@@ -43,5 +43,6 @@ __all__ = [
     "non_finite",
     "operation_count",
     "repaid",
+    "trig_coordinates",
     "unsupported_joint",
 ]

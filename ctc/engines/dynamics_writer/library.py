@@ -53,6 +53,7 @@ import pinocchio as pin
 from ctc.engines.dynamics_writer import cache
 from ctc.engines.dynamics_writer.choice import BuildChoice, build_choice, choose, surely_unpaid
 from ctc.engines.dynamics_writer.trust import (
+    SYMBOLS,
     Loaded,
     load_checked,
     private_folder,
@@ -79,7 +80,7 @@ __all__ = [
 ]
 
 #: Part of every model key: a change of the C writer that changes its output bumps it (old libraries stay unused).
-GENERATOR_VERSION = "4"
+GENERATOR_VERSION = "5"
 
 #: The compiler's flags: optimised, no errno from sqrt (pure functions), IEEE arithmetic kept (no FMA contraction).
 CFLAGS = ("-O2", "-shared", "-fPIC", "-fno-math-errno", "-ffp-contract=off")
@@ -114,6 +115,9 @@ class GeneratedDynamics:
             at ``[i * LANES + l]``; q (nq·LANES,), the rest (nv·LANES,)), each lane bit for bit ``ctc_forward``'s;
             0 when the model's C has none (more than :data:`~ctc.engines.dynamics_writer.writer.LANES_MAX_LINES`
             lines without it).
+        rnea_trig: the address of ``ctc_rnea_trig(q, trig, v, a, tau)``: ``ctc_rnea`` given the cos and sin of the
+            revolute joints' angles (cos q[k] at ``trig[2k]``, sin q[k] at ``trig[2k + 1]``; 2 nq entries).
+        forward_trig: the address of ``ctc_forward_trig(q, trig, v, u, acc)``, likewise.
     """
 
     path: Path
@@ -122,6 +126,8 @@ class GeneratedDynamics:
     library: ctypes.CDLL
     compiled_now: bool
     forward_lanes: int = 0
+    rnea_trig: int = 0
+    forward_trig: int = 0
 
 
 _LOADED: dict[str, GeneratedDynamics] = {}
@@ -177,7 +183,10 @@ def compiled(model: pin.Model, *, auto: bool = False, key: str | None = None) ->
         cap = cache.max_bytes()
         loaded = _build(model, library, AUTO_MAX_LINES if auto else MAX_SOURCE_LINES, auto)
         cache.evict(folder, key, cap)
-    out = GeneratedDynamics(library, loaded.rnea, loaded.forward, loaded.library, compiled_now, loaded.forward_lanes)
+    out = GeneratedDynamics(
+        library, loaded.rnea, loaded.forward, loaded.library, compiled_now, loaded.forward_lanes, loaded.rnea_trig,
+        loaded.forward_trig,
+    )  # fmt: skip
     _LOADED[key] = out
     return out
 
@@ -253,7 +262,8 @@ def _build(model: pin.Model, library: Path, max_lines: int, auto: bool) -> Loade
         KernelUnavailable: see :func:`compile_library`; also a folder that cannot be written (named).
     """
     bodies = function_bodies(model, max_lines=max_lines, bound=_size_bound(auto))
-    source, functions = c_file(bodies), tuple(bodies)  # the functions it defines, checked once built
+    source = c_file(bodies)
+    functions = (*SYMBOLS, *(name for name in bodies if name not in SYMBOLS))  # what it defines, checked once built
     command, timeout = _compiler(), compile_timeout()
     if auto:
         timeout = min(timeout, AUTO_COMPILE_TIMEOUT_S)

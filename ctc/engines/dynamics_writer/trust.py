@@ -13,7 +13,7 @@ A compiled model is native code that runs as the user running ctc, so nothing re
    are an ELF shared object whose loadable segments lie inside the file (:func:`elf_problem`: a
    truncated library would be mapped past its end and kill the process with SIGBUS);
 4. after loading, the file loaded under that name is the one checked (same device and inode), and it
-   has the functions its record lists: both of :data:`SYMBOLS` always, ``ctc_forward_lanes``
+   has the functions its record lists: all of :data:`SYMBOLS` always, ``ctc_forward_lanes``
    (:data:`LANES_SYMBOL`) when its C had it (the writer adds it to files of at most
    :data:`~ctc.engines.dynamics_writer.writer.LANES_MAX_LINES` lines; ctc writes the list when it builds
    the library: a record without one, or listing other functions, is none of ctc's).
@@ -52,8 +52,8 @@ __all__ = [
     "write_record",
 ]
 
-#: The functions every library must have: τ = RNEA(q, v, a) and q̈ = FD(q, v, u).
-SYMBOLS = ("ctc_rnea", "ctc_forward")
+#: The functions every library must have: τ = RNEA(q, v, a) and q̈ = FD(q, v, u), and both on the trig of q given.
+SYMBOLS = ("ctc_rnea", "ctc_forward", "ctc_rnea_trig", "ctc_forward_trig")
 #: The function a library has when its C had it: q̈ of LANES cases at once (lane-interleaved arrays).
 LANES_SYMBOL = LANES_FUNCTION
 #: The largest library ctc reads [bytes] (the 30-joint chain's is ~2 MiB); larger ones are damaged.
@@ -70,6 +70,8 @@ class Loaded:
     rnea: int
     forward: int
     forward_lanes: int
+    rnea_trig: int
+    forward_trig: int
 
 
 def untrusted(st: os.stat_result) -> str | None:
@@ -211,11 +213,11 @@ def load_checked(library: Path, st: os.stat_result, functions: tuple[str, ...] =
     missing = [name for name in wanted if not hasattr(lib, name)]
     if missing:
         raise CacheEntryDamaged(f"{library.name}: has no function {', '.join(missing)}", path=str(library))
-    rnea, forward, lanes = (
+    rnea, forward, rnea_trig, forward_trig, lanes = (
         int(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value or 0) if name in wanted else 0
         for name in (*SYMBOLS, LANES_SYMBOL)
     )
-    return Loaded(lib, rnea, forward, lanes)
+    return Loaded(lib, rnea, forward, lanes, rnea_trig, forward_trig)
 
 
 #: ELF header fields by class (1: 32-bit, 2: 64-bit): (e_phoff format and offset, e_phentsize offset,

@@ -10,7 +10,13 @@ constant 0 or 1 left out (:mod:`ctc.engines.dynamics_writer.algebra`):
 - ``ctc_forward(q, v, u, acc)``: :math:`\ddot q = M(q)^{-1} (u - h(q, \dot q))` by the articulated-body
   algorithm of :func:`pinocchio.aba` (:mod:`ctc.engines.dynamics_writer.aba`).
 
-A file of at most :data:`LANES_MAX_LINES` lines (its two functions) holds a third,
+Each is written as a twin on the cos and sin of the revolute joints' angles given, ``ctc_rnea_trig(q, trig, v, a,
+tau)`` and ``ctc_forward_trig(q, trig, v, u, acc)`` (cos q[k] at ``trig[2k]``, sin q[k] at ``trig[2k + 1]``), and
+the plain function computes them and calls its twin (:func:`_functions`): the kernel computes them once for a
+configuration where the law's RNEA and the plant's forward dynamics both run (two ``sincos`` calls of four an
+RK4 stage for the two-link arm under continuous control), bit for bit the same.
+
+A file of at most :data:`LANES_MAX_LINES` lines (its two functions) holds a fifth,
 
 - ``ctc_forward_lanes(q, v, u, acc)``: ``ctc_forward`` on :data:`~ctc.engines.dynamics_writer.lanes.LANES`
   cases a call, lane-interleaved, each lane bit for bit ``ctc_forward``'s
@@ -31,8 +37,9 @@ function, as in Pinocchio's RNEA and ABA; ``model.rotorInertia`` is in none (Pin
 Every constant written is a finite number: a model with a number that is not (a placement, inertia,
 armature or gravity; named by joint), or whose constants overflow when folded, is refused, never
 written as ``inf`` or ``nan``. The C grows as nv (each function is linear in the joints): the two
-functions' file has 89 lines for the two-link arm, 1 142 for the Panda (7 joints), 5 384 for a 30-joint
-chain of alternating axes (the old writer's M by n RNEA passes grew as nv²: 104, 1 305, 14 598);
+functions' file has 99 lines for the two-link arm, 1 152 for the Panda (7 joints), 5 394 for a 30-joint
+chain of alternating axes, 10 of them the plain functions around their trig twins (the old writer's M by n
+RNEA passes grew as nv²: 104, 1 305, 14 598; the compile times here were measured before the twins);
 ``max_lines`` stops the writer at a bound instead of writing past it. ``ctc_forward`` has no dead
 temporary (the unread ones are left out).
 """
@@ -40,13 +47,14 @@ temporary (the unread ones are left out).
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pinocchio as pin
 
 from ctc.engines.dynamics_writer.aba import aba
 from ctc.engines.dynamics_writer.algebra import Code, TooLong, Vec, lit, live
-from ctc.engines.dynamics_writer.joints import JointKind, joint_kind, joints
+from ctc.engines.dynamics_writer.joints import KINDS, JointKind, joint_kind, joints
 from ctc.engines.dynamics_writer.lanes import LANES_FUNCTION, lanes_function
 from ctc.engines.dynamics_writer.rnea import rnea
 from ctc.exceptions import KernelUnavailable
@@ -54,6 +62,7 @@ from ctc.exceptions import KernelUnavailable
 __all__ = [
     "FUNCTIONS",
     "LANES_MAX_LINES",
+    "TRIG_FUNCTIONS",
     "JointKind",
     "c_file",
     "c_source",
@@ -61,13 +70,16 @@ __all__ = [
     "function_bodies",
     "joint_kind",
     "non_finite",
+    "trig_coordinates",
     "unsupported_joint",
 ]
 
 #: The functions of every file, in order.
 FUNCTIONS = ("ctc_rnea", "ctc_forward")
+#: Each of :data:`FUNCTIONS` taking the cos and sin of the revolute joints' angles as an input (see :func:`c_file`).
+TRIG_FUNCTIONS = ("ctc_rnea_trig", "ctc_forward_trig")
 #: The file's lines around the two functions' bodies (its list of lines; ``c_source(m).count("\n")`` is one fewer).
-FILE_LINES = 9
+FILE_LINES = 19
 #: The most lines of the scalar file (its two functions) that also gets ``ctc_forward_lanes``.
 LANES_MAX_LINES = 3_000
 
@@ -195,19 +207,60 @@ def _bodies(model: pin.Model, limit: float) -> dict[str, list[str]]:
     return {"ctc_rnea": body, "ctc_forward": forward}
 
 
+#: A revolute joint's cos or sin of its angle in a body: ``cos(q[k])``, ``sin(q[k])``.
+_TRIG_CALL = re.compile(r"\b(cos|sin)\(q\[(\d+)\]\)")
+
+
+def trig_coordinates(model: pin.Model) -> tuple[int, ...]:
+    """The entries k of q whose cos and sin the ``*_trig`` functions read (the revolute joints' angles), in order."""
+    return tuple(
+        model.joints[i].idx_q
+        for i in range(1, model.njoints)
+        if KINDS.get(model.joints[i].shortname().removeprefix("JointModel")) == "R"
+    )
+
+
+def _trig_body(body: list[str]) -> tuple[list[str], str]:
+    """The body reading ``trig[2k]`` = cos q[k], ``trig[2k + 1]`` = sin q[k], and the plain function's trig array."""
+    used: set[int] = set()
+
+    def read(match: re.Match[str]) -> str:
+        k = int(match[2])
+        used.add(k)
+        return f"trig[{2 * k + (match[1] == 'sin')}]"
+
+    lines = [_TRIG_CALL.sub(read, line) for line in body]
+    size = 2 * (max(used) + 1) if used else 1
+    entries = [f"{'cos' if j % 2 == 0 else 'sin'}(q[{j // 2}])" if j // 2 in used else "0.0" for j in range(size)]
+    return lines, f"  const double trig[{size}] = {{{', '.join(entries)}}};"
+
+
 def _functions(bodies: dict[str, list[str]]) -> list[str]:
-    """The file's lines."""
-    return [
+    """The file's lines: each function on the trig of q (``ctc_rnea_trig``, ``ctc_forward_trig``), then itself.
+
+    ``ctc_rnea(q, v, a, tau)`` computes the cos and sin of each revolute joint's angle (gcc makes each pair one
+    ``sincos`` call) and calls ``ctc_rnea_trig(q, trig, v, a, tau)``, the same body with those values read
+    from ``trig`` (cos q[k] at ``trig[2k]``, sin q[k] at ``trig[2k + 1]``); so ``ctc_forward``. Given the libm
+    values, each ``*_trig`` function is bit for bit the plain one: the kernel computes the trig once for a
+    configuration the law's RNEA and the plant's forward dynamics share.
+    """
+    out = [
         "/* Generated by ctc.engines.dynamics_writer: RNEA and forward dynamics (ABA) of one model (do not edit). */",
         "#include <math.h>",
         "",
-        "void ctc_rnea(const double* q, const double* v, const double* a, double* tau) {",
-        *bodies["ctc_rnea"],
-        "}",
-        "",
-        "void ctc_forward(const double* q, const double* v, const double* u, double* acc) {",
-        *bodies["ctc_forward"],
-        "}",
-        "",
-        *bodies.get(LANES_FUNCTION, []),
     ]
+    for name, (x, y, z) in zip(FUNCTIONS, (("v", "a", "tau"), ("v", "u", "acc")), strict=True):
+        lines, trig = _trig_body(bodies[name])
+        out += [
+            f"void {name}_trig(const double* q, const double* trig, const double* {x}, const double* {y}, "
+            f"double* {z}) {{",
+            *lines,
+            "}",
+            "",
+            f"void {name}(const double* q, const double* {x}, const double* {y}, double* {z}) {{",
+            trig,
+            f"  {name}_trig(q, trig, {x}, {y}, {z});",
+            "}",
+            "",
+        ]
+    return [*out, *bodies.get(LANES_FUNCTION, [])]
