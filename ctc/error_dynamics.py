@@ -95,6 +95,41 @@ def ideal_error_response(
     return out[:, :n], out[:, n:]
 
 
+def free_response_peak(kp: np.ndarray, kd: np.ndarray, e0: np.ndarray, e_dot0: np.ndarray, t: np.ndarray) -> np.ndarray:
+    r"""Per joint, max over the times t of |e_h,i(t)|, the free response of eq. (5) for diagonal gains with ζ_i ≥ 1.
+
+    Each joint's ë + K_d ė + K_p e = 0 has the real poles λ₁ = −2K_p / (K_d + r), λ₂ = −(K_d + r)/2,
+    r = √(K_d² − 4K_p) (where round-off makes K_d² − 4K_p negative: r = 0, λ₁ = λ₂ = −K_d/2), and the solution
+
+    .. math::
+
+        e(t) = e^{\lambda_1 t} \bigl(e_0 + t\,\varphi((\lambda_2 - \lambda_1) t)\,(\dot e_0 - \lambda_1 e_0)\bigr),
+        \qquad \varphi(x) = (e^x - 1)/x,\ \varphi(0) = 1,
+
+    which stays accurate as the poles meet (ζ = 1: e^{λt}(e₀ + t(ė₀ − λe₀))). It equals
+    :func:`ideal_error_response`'s e for such gains to round-off, in one vectorised pass over the rows.
+
+    Args:
+        kp: the diagonal of K_p [1/s²], shape (n,), > 0.
+        kd: the diagonal of K_d [1/s], shape (n,), with K_d ≥ 2√K_p (to round-off).
+        e0: e(0) [rad], shape (n,).
+        e_dot0: ė(0) [rad/s], shape (n,).
+        t: times [s] from the start, shape (N,), ≥ 0.
+
+    Returns:
+        shape (n,) [rad].
+    """
+    r = np.sqrt(np.maximum(kd * kd - 4.0 * kp, 0.0))
+    fast = -(kd + r) / 2.0
+    slow = np.where(r > 0.0, -2.0 * kp / (kd + r), fast)  # (n,): λ₁ without the cancellation of −K_d + r
+    tt = np.asarray(t, float)[None, :]  # (1, N): joint-major, so that the reductions run along contiguous rows
+    x = (fast - slow)[:, None] * tt  # (n, N), ≤ 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        phi = np.where(x == 0.0, 1.0, np.expm1(x) / np.where(x == 0.0, 1.0, x))
+    e = np.exp(slow[:, None] * tt) * (e0[:, None] + tt * phi * (e_dot0 - slow * e0)[:, None])
+    return np.max(np.abs(e), axis=1)
+
+
 def lyapunov(e: np.ndarray, e_dot: np.ndarray, kp: np.ndarray, kd: np.ndarray, eps: float) -> np.ndarray:
     """V(e, ė) of eq. (11) for each row of e, ė (shapes (N, n)); returns shape (N,)."""
     p = kp + eps * kd  # (n, n)
@@ -176,9 +211,8 @@ def error_bound(
         w = unmodelled_acceleration(e, e_dot, a_des, a, kp, kd)
         free = np.zeros(kp_d.shape)
         if np.any(e[0]) or np.any(e_dot[0]):
-            e_h, _ = ideal_error_response(kp, kd, e[0], e_dot[0], t - t[0])
-            free = np.max(np.abs(e_h), axis=0)
-        bound = free + np.max(np.abs(w), axis=0) / kp_d
+            free = free_response_peak(kp_d, kd_d, e[0], e_dot[0], t - t[0])
+        bound = free + np.max(np.abs(np.ascontiguousarray(w.T)), axis=1) / kp_d  # (nv, N): a fast reduction
     return bound if np.all(np.isfinite(bound)) else None
 
 

@@ -333,12 +333,18 @@ def _checked_matrix(name: str, value: ArrayLike, nv: int, unit: str) -> FloatArr
         raise InvalidGain(name, value, f"expected a ({nv}, {nv}) matrix of numbers") from None
     if k.shape != (nv, nv):
         raise InvalidGain(name, value, f"expected shape ({nv}, {nv}), got {k.shape}")
-    for (i, j), x in np.ndenumerate(k):
-        if not math.isfinite(x):
-            raise InvalidGain(name, float(x), f"entry ({i}, {j}): expected a finite number")
-    for i, x in enumerate(np.diag(k)):
-        if x <= 0.0:
-            raise InvalidGain(name, float(x), f"joint {i}: diagonal entry must be > 0 [{unit}]")
+    if not np.all(np.isfinite(k)):
+        for (i, j), x in np.ndenumerate(k):
+            if not math.isfinite(x):
+                raise InvalidGain(name, float(x), f"entry ({i}, {j}): expected a finite number")
+    diagonal = np.diagonal(k)
+    if not np.all(diagonal > 0.0):
+        for i, x in enumerate(diagonal):
+            if x <= 0.0:
+                raise InvalidGain(name, float(x), f"joint {i}: diagonal entry must be > 0 [{unit}]")
+    if np.count_nonzero(k) == np.count_nonzero(diagonal):  # diagonal: symmetric, its eigenvalues its entries (> 0)
+        k.setflags(write=False)
+        return k
     asym = float(np.max(np.abs(k - k.T)))
     if asym > 1e-12 * float(np.max(np.abs(k))):
         raise InvalidGain(name, k.tolist(), f"expected a symmetric matrix, got max |K - K^T| = {asym:.3g}")

@@ -462,6 +462,8 @@ class TaskLoopController(LoopController, Protocol):
 
 def adaptation_of(controller: object) -> Adaptation | None:
     """The adaptation of an adaptive controller (:class:`AdaptiveLoopController`), None for any other."""
+    if not hasattr(controller, "adaptation"):  # most controllers: no structural check needed (it is slow)
+        return None
     return controller.adaptation() if isinstance(controller, AdaptiveLoopController) else None
 
 

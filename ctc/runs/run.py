@@ -192,7 +192,9 @@ def build_controller(spec: RunSpec, robot: Robot, plant: Plant, memo: Memo | Non
     smoothing = plant.friction.smoothing
 
     def make(own: Robot, copy_model: bool) -> Controller:
-        friction = friction_of_model(own.model, smoothing)
+        friction = remember(
+            memo, "friction", lambda: (id(own), smoothing), lambda: friction_of_model(own.model, smoothing), keep=(own,)
+        )  # the model's URDF friction: one per model copy (and ε), whatever the gains
         if gains is None:
             from ctc.controller.task_space import task_space_from_spec
 

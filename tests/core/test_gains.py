@@ -390,6 +390,31 @@ def test_gains_validation_names_gain_and_value(kp, kd, name, words):
     assert str(exc.value).startswith(f"invalid {name} = ")
 
 
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["diagonal", "symmetric", "any"]))
+def test_a_gain_matrix_is_accepted_exactly_when_it_is_finite_symmetric_and_positive_definite(seed, shape):
+    """A gain matrix is accepted (read-only) iff finite, symmetric, with a positive diagonal and eigenvalues.
+
+    Diagonal, symmetric and arbitrary matrices with NaN, inf, zeros and negative entries; the definition is
+    computed here.
+    """
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 5))
+    k = rng.choice([-1.0, 0.0, 0.5, 3.0, 40.0, np.nan, np.inf], size=(n, n), p=[0.1, 0.2, 0.2, 0.2, 0.2, 0.05, 0.05])
+    if shape == "diagonal":
+        k = np.diag(np.diag(k))
+    elif shape == "symmetric":
+        k = np.triu(k) + np.triu(k, 1).T
+    finite = bool(np.all(np.isfinite(k)))
+    good = finite and np.all(np.diag(k) > 0) and np.array_equal(k, k.T) and np.linalg.eigvalsh(k)[0] > 0
+    if good:
+        g = Gains(k, np.eye(n))
+        assert np.array_equal(g.kp, k) and not g.kp.flags.writeable
+    else:
+        with pytest.raises(InvalidGain):
+            Gains(k, np.eye(n))
+
+
 def test_direct_constructor_validates_too():
     """Gains(kp, kd) refuses a non-square kp and a kd of another size."""
     with pytest.raises(InvalidGain, match="square"):

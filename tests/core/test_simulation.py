@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from ctc.controller import ComputedTorque, Controller
-from ctc.error_dynamics import ideal_error_response, lyapunov, lyapunov_rate, valid_epsilon
+from ctc.error_dynamics import free_response_peak, ideal_error_response, lyapunov, lyapunov_rate, valid_epsilon
 from ctc.exceptions import InvalidSimulation, SimulationDiverged
 from ctc.gains import Gains
 from ctc.record.result import SimulationResult
@@ -121,6 +121,37 @@ def test_ideal_response_matches_the_textbook_critically_damped_solution():
     t = np.linspace(0, 2, 201)
     e, _ = ideal_error_response([[wn**2]], [[2 * wn]], [0.3], [0.0], t)
     assert np.allclose(e[:, 0], 0.3 * (1 + wn * t) * np.exp(-wn * t), atol=1e-13)
+
+
+@pytest.mark.parametrize("zeta", [1.0, 1.0 - 5e-13, 1.0 + 1e-7, 1.3, 4.0, 50.0])
+def test_the_free_responses_peak_is_the_exact_solutions(zeta):
+    """The peak of |e_h| over the rows (diagonal gains, ζ ≥ 1 to round-off) is the exact solution's, to 40 digits.
+
+    The exact solution is written here from its poles in mpmath (critically damped: e^{λt}(e₀ + t(ė₀ − λe₀)));
+    the matrix exponential's response agrees too, less closely (its 1 000 products round).
+    """
+    import mpmath as mp
+
+    mp.mp.dps = 40
+    rng = np.random.default_rng(int(zeta * 1e6) % 2**32)
+    t = np.arange(1001) * 1e-3
+    for _ in range(5):
+        kp = rng.uniform(1.0, 400.0, 2)
+        kd = 2.0 * zeta * np.sqrt(kp)
+        e0, ed0 = rng.normal(size=2), 5.0 * rng.normal(size=2)
+        got = free_response_peak(kp, kd, e0, ed0, t)
+        for i in range(2):
+            disc = mp.mpf(kd[i]) ** 2 - 4 * mp.mpf(kp[i])
+            lam = -mp.mpf(kd[i]) / 2
+            if disc <= 0:  # critically damped (within the round-off the bound allows)
+                peak = max(abs(mp.e ** (lam * tt) * (e0[i] + tt * (ed0[i] - lam * e0[i]))) for tt in map(mp.mpf, t))
+            else:
+                l1, l2 = lam + mp.sqrt(disc) / 2, lam - mp.sqrt(disc) / 2
+                a = (ed0[i] - l2 * e0[i]) / (l1 - l2)
+                peak = max(abs(a * mp.e ** (l1 * tt) + (e0[i] - a) * mp.e ** (l2 * tt)) for tt in map(mp.mpf, t))
+            assert abs(got[i] - float(peak)) <= 1e-14 * float(peak)
+        by_expm = np.max(np.abs(ideal_error_response(np.diag(kp), np.diag(kd), e0, ed0, t)[0]), axis=0)
+        np.testing.assert_allclose(got, by_expm, rtol=1e-11)
 
 
 def test_lyapunov_function_decreases_along_a_run(two_link):
