@@ -342,9 +342,9 @@ def _checked_matrix(name: str, value: ArrayLike, nv: int, unit: str) -> FloatArr
         for i, x in enumerate(diagonal):
             if x <= 0.0:
                 raise InvalidGain(name, float(x), f"joint {i}: diagonal entry must be > 0 [{unit}]")
-    if np.count_nonzero(k) == np.count_nonzero(diagonal):  # diagonal: symmetric, its eigenvalues its entries (> 0)
-        k.setflags(write=False)
-        return k
+    if np.count_nonzero(k) == np.count_nonzero(diagonal) and 1e-140 <= diagonal.min() and diagonal.max() <= 1e140:
+        k.setflags(write=False)  # diagonal: symmetric, its eigenvalues its entries (> 0; within LAPACK's unscaled
+        return k  # range, where eigvalsh returns them exactly: beyond it, its scaling decides as it always did)
     asym = float(np.max(np.abs(k - k.T)))
     if asym > 1e-12 * float(np.max(np.abs(k))):
         raise InvalidGain(name, k.tolist(), f"expected a symmetric matrix, got max |K - K^T| = {asym:.3g}")
