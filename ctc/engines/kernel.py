@@ -454,8 +454,9 @@ def run_cases(
             addresses[key] = generated_addresses(inp, law)
         return addresses[key]
 
+    checked: dict = {}  # the desired arrays checked, by grid (a sweep's cases share one)
     packed = [
-        _pack(inp, law, case_prefix(i, len(inputs)), generated(inp, law))
+        _pack(inp, law, case_prefix(i, len(inputs)), generated(inp, law), checked)
         for i, (inp, law) in enumerate(zip(inputs, laws, strict=True))
     ]
     if flags is not None:
@@ -534,11 +535,14 @@ def _check_unit_pairs(plant: pin.Model, q: np.ndarray, what: str) -> None:
                 )
 
 
-def _pack(inp: LoopInput, law: KernelLaw, where: str, addresses: dict[str, int]) -> dict[str, Any]:
+def _pack(
+    inp: LoopInput, law: KernelLaw, where: str, addresses: dict[str, int], checked: dict | None = None
+) -> dict[str, Any]:
     """The kernel's dict of one input, checked (its desired arrays: the very ones, when float64).
 
     ``where``: the input's :func:`case_prefix`, before each message; ``addresses``: its
-    :func:`generated_addresses`.
+    :func:`generated_addresses`; ``checked``: what a batch checked already of the desired arrays, by grid, rows
+    and plant (cases sharing a grid check it once, in the same order: the first case raises as it would alone).
     """
     nq, nv = inp.plant.nq, inp.plant.nv
     _check_settings(inp, where)
@@ -547,10 +551,18 @@ def _pack(inp: LoopInput, law: KernelLaw, where: str, addresses: dict[str, int])
     what = "2 n_steps + 1 rows" if grid.half_steps else "n_steps + 1 rows"
     if not grid.half_steps and not inp.hold:
         raise InvalidSimulation(f"{where}grid: continuous control reads the half-step grid, got the steps alone")
+    done = {} if checked is None else checked
+    key = (id(grid), rows, id(inp.plant))
+
+    def once(part: str, make: Callable[[], Any]) -> Any:
+        if (part, key) not in done:
+            done[(part, key)] = make()
+        return done[(part, key)]
+
     q0 = _array(inp.q0, (nq,), f"{where}q0", InvalidSimulation)
-    q_des = _array(grid.q, (rows, nq), f"{where}q_des ({what})", InvalidTrajectory)
+    q_des = once("q", lambda: _array(grid.q, (rows, nq), f"{where}q_des ({what})", InvalidTrajectory))
     _check_unit_pairs(inp.plant, q0, f"{where}q0")
-    _check_unit_pairs(inp.plant, q_des, f"{where}q_des")
+    once("pairs", lambda: _check_unit_pairs(inp.plant, q_des, f"{where}q_des"))
     terms, sensor = inp.plant_terms, inp.sensor_terms
     _check_terms(inp, terms, sensor, where)
     if "phi" in inp.extras and law.adaptation is None:
@@ -563,8 +575,8 @@ def _pack(inp: LoopInput, law: KernelLaw, where: str, addresses: dict[str, int])
         "q0": q0,
         "v0": _array(inp.v0, (nv,), f"{where}v0", InvalidSimulation),
         "q_des": q_des,
-        "v_des": _array(grid.v, (rows, nv), f"{where}v_des ({what})", InvalidTrajectory),
-        "a_des": _array(grid.a, (rows, nv), f"{where}a_des ({what})", InvalidTrajectory),
+        "v_des": once("v", lambda: _array(grid.v, (rows, nv), f"{where}v_des ({what})", InvalidTrajectory)),
+        "a_des": once("a", lambda: _array(grid.a, (rows, nv), f"{where}a_des ({what})", InvalidTrajectory)),
         "half_steps": bool(grid.half_steps),
         "record_every": int(inp.record_every),
         "tau_bound": float(inp.tau_bound),
