@@ -611,6 +611,9 @@ class Loop {
     phi3p_ = integrate_phi_ ? &phi3_ : &phi_;
     phi4p_ = integrate_phi_ ? &phi4_ : &phi_;
   }
+  // Pointers into itself (law_ to trig_, phi2p_.. to its estimates): a loop is built where it runs, never copied.
+  Loop(const Loop&) = delete;
+  Loop& operator=(const Loop&) = delete;
 
   // One run to its end, the plant's forward dynamics evaluated here (the scalar path).
   void run(Record& r) {
